@@ -1,0 +1,197 @@
+"""The `gaitopt` command.
+
+Exit status: 0 on success, 1 on a numerical failure that is explained, 2 on bad
+input (a problem file or an option), which is reported in one line without a
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+from . import __version__
+from .problem import ProblemError, key_reference, load, parse_override
+from .simulate import STEP_COLUMNS, SimulationSettings, simulate
+
+STATE_CONVENTION = ("post-impact state (theta_stance, theta_swing, omega_stance, omega_swing): "
+                    "leg angles in rad from the slope normal, positive in the walking direction; "
+                    "rates in rad/s")
+
+
+class UsageError(Exception):
+    """A command-line option that cannot be accepted."""
+
+
+def versions() -> dict:
+    """Versions recorded in every result gaitopt writes."""
+    import casadi
+
+    return {"gaitopt": __version__, "casadi": casadi.__version__}
+
+
+def _overrides(pairs: list[str]) -> dict:
+    overrides = {}
+    for text in pairs or []:
+        key, value = parse_override(text)
+        overrides[key] = value
+    return overrides
+
+
+def _load(args) -> "object":
+    return load(args.problem, _overrides(args.set))
+
+
+def _parse_state(text: str | None):
+    if text is None:
+        return None
+    try:
+        values = [float(v) for v in text.replace(" ", "").split(",")]
+    except ValueError:
+        raise UsageError(f"--state '{text}': expected four numbers separated by commas "
+                         "(theta_stance,theta_swing,omega_stance,omega_swing)") from None
+    if len(values) != 4:
+        raise UsageError(f"--state '{text}': expected four numbers, got {len(values)}")
+    return values
+
+
+def _write_csv(path: str, rows: list[dict], columns) -> None:
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = target.with_suffix(target.suffix + ".tmp")
+    with tmp.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(columns), extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(target)
+
+
+def cmd_simulate(args) -> int:
+    problem = _load(args)
+    if args.steps < 1:
+        raise UsageError(f"--steps {args.steps}: must be >= 1")
+    run = simulate(problem, _parse_state(args.state), args.steps, settings=SimulationSettings())
+    rows = [step.as_dict() for step in run.steps]
+    if args.csv:
+        _write_csv(args.csv, rows, STEP_COLUMNS)
+    if args.json:
+        print(json.dumps({
+            "problem": problem.name,
+            "source": problem.source,
+            "outcome": run.outcome.name.lower(),
+            "outcome_message": run.outcome.value,
+            "steps_taken": len(run.steps),
+            "steps": rows,
+            "final_state": [float(v) for v in run.final_state],
+            "final_stance_leg": problem.legs[run.final_stance].name,
+            "state_convention": STATE_CONVENTION,
+            "versions": versions(),
+        }, indent=1))
+        return 0
+    print(f"{problem.name}: {len(run.steps)} steps, {run.outcome.value}")
+    header = f"{'step':>4} {'stance':>10} {'period s':>10} {'angle rad':>10} {'length m':>9} " \
+             f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7}"
+    print(header)
+    for i, step in enumerate(run.steps, 1):
+        print(f"{i:4d} {step.stance_leg:>10} {step.step_period:10.6f} {step.interleg_angle:10.6f} "
+              f"{step.step_length:9.5f} {step.velocity:9.5f} {step.energy:11.5f} "
+              f"{step.hindfoot_length_used:7.4f} {step.forefoot_length_used:7.4f}")
+    if len(run.steps) >= 2:
+        print(f"step-to-step change of the heel-strike state: {run.step_change():.3e}")
+    return 0
+
+
+def cmd_check(args) -> int:
+    problem = _load(args)
+    legs = ", ".join(f"{leg.name} ({leg.foot.kind.value} foot)" for leg in problem.legs)
+    print(f"{problem.source}: valid. {problem.name}: slope {problem.slope_deg:g} deg, "
+          f"hip mass {problem.hip_mass:g} kg, legs {legs}")
+    return 0
+
+
+def cmd_keys(args) -> int:
+    for path, key in key_reference():
+        default = "required" if key.required else f"default {key.default!r}"
+        unit = f" [{key.unit}]" if key.unit else ""
+        print(f"{path}{unit}: {key.doc} ({default}; {key.allowed()})")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_benchmarks
+
+    report = run_benchmarks(quick=args.quick)
+    if args.json:
+        print(json.dumps({"cases": report, "versions": versions()}, indent=1))
+    else:
+        for case in report:
+            print(f"{case['name']}: " + ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+                                                   for k, v in case.items() if k != "name"))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="gaitopt",
+        description="Passive bipedal walking with rolling feet and unequal legs.")
+    parser.add_argument("--version", action="version", version=f"gaitopt {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def with_problem(p):
+        p.add_argument("problem", help="problem file (TOML)")
+        p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                       help="override a problem key, e.g. slope_deg=4 or leg.foot.gain=1.2 (repeatable)")
+
+    p = sub.add_parser("simulate", help="simulate steps from a post-impact state")
+    with_problem(p)
+    p.add_argument("--steps", type=int, default=10, help="number of steps (default 10)")
+    p.add_argument("--state", help="post-impact state theta_st,theta_sw,omega_st,omega_sw "
+                   "(rad, rad/s); default: the documented default start")
+    p.add_argument("--json", action="store_true", help="print the step table as JSON")
+    p.add_argument("--csv", metavar="FILE", help="also write the step table to FILE")
+    p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser("check", help="validate a problem file")
+    with_problem(p)
+    p.set_defaults(run=cmd_check)
+
+    p = sub.add_parser("keys", help="list every problem-file key with unit, default and range")
+    p.set_defaults(run=cmd_keys)
+
+    p = sub.add_parser("bench", help="time gaitopt's methods against the obvious alternatives")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quick", action="store_true", help="fewer repetitions")
+    p.set_defaults(run=cmd_bench)
+    return parser
+
+
+def _join_negative_values(argv: list[str]) -> list[str]:
+    """Let '--state -0.27,0.27,1.09,0.38' through: argparse would take the value for an option."""
+    joined, i = [], 0
+    while i < len(argv):
+        if argv[i] == "--state" and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+            joined.append(f"--state={argv[i + 1]}")
+            i += 2
+        else:
+            joined.append(argv[i])
+            i += 1
+    return joined
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
+    try:
+        return args.run(args)
+    except (ProblemError, UsageError) as error:
+        print(f"gaitopt: error: {error}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

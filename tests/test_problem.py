@@ -1,0 +1,233 @@
+"""Problem files: loading, overrides and every kind of bad input."""
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import gaitopt
+from gaitopt.cli import main
+from gaitopt.feet import ArcFoot, PointFoot, RolloverFoot
+from gaitopt.problem import ProblemError, load, loads, parse_override
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
+
+GOSWAMI = """
+name = "test walker"
+slope_deg = 3.0
+hip_mass = 10.0
+[leg]
+mass = 5.0
+length = 1.0
+com_from_ankle = 0.5
+[leg.foot]
+kind = "point"
+"""
+
+ROLLOVER = """
+slope_deg = 2.0
+hip_mass = 10.0
+[leg]
+mass = 5.0
+length = 1.0
+com_from_ankle = 0.5
+[leg.foot]
+kind = "rollover"
+hindfoot_gain = 0.8
+forefoot_gain = 0.8
+hindfoot_length = 0.16
+forefoot_length = 0.16
+"""
+
+TWO_LEGS = """
+slope_deg = 2.0
+hip_mass = 50.0
+first_stance = "prosthetic"
+[legs.physiological]
+mass = 11.6
+length = 0.884
+com_from_ankle = 0.55
+[legs.physiological.foot]
+kind = "parabola"
+gain = 1.5
+hindfoot_arc = 0.03
+forefoot_arc = 0.14
+[legs.prosthetic]
+mass = 9.1
+length = 0.884
+com_from_ankle = 0.63
+[legs.prosthetic.foot]
+kind = "arc"
+radius = 0.4
+hindfoot_arc = 0.03
+forefoot_arc = 0.14
+"""
+
+
+@pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
+def test_shipped_problems_load(path):
+    problem = load(path)
+    assert problem.hip_mass > 0 and len(problem.legs) == 2
+
+
+def test_identical_legs_layout():
+    problem = loads(GOSWAMI)
+    assert problem.identical_legs
+    assert [leg.name for leg in problem.legs] == ["left", "right"]
+    assert problem.slope == pytest.approx(math.radians(3.0))
+    assert isinstance(problem.legs[0].foot, PointFoot)
+    assert problem.gravity == 9.81  # the documented default
+
+
+def test_two_legs_layout():
+    problem = loads(TWO_LEGS)
+    assert not problem.identical_legs
+    assert [leg.name for leg in problem.legs] == ["physiological", "prosthetic"]
+    assert problem.first_stance == 1
+    assert isinstance(problem.legs[1].foot, ArcFoot)
+
+
+def test_rollover_defaults():
+    foot = loads(ROLLOVER).legs[0].foot
+    assert isinstance(foot, RolloverFoot)
+    assert (foot.midfoot_length, foot.midfoot_gain, foot.midfoot_vertex_offset) == (0, 0, 0)
+
+
+def test_overrides_are_applied_and_validated():
+    problem = loads(ROLLOVER, {"slope_deg": 4, "leg.foot.forefoot_gain": 0.9})
+    assert problem.slope_deg == pytest.approx(4.0)
+    assert problem.legs[1].foot.forefoot_gain == 0.9
+    assert problem.with_values({"hip_mass": 12.0}).hip_mass == 12.0
+    with pytest.raises(ProblemError, match="hip_mass.*must be a number > 0"):
+        problem.with_values({"hip_mass": -1})
+
+
+def test_parse_override():
+    assert parse_override("slope_deg=4") == ("slope_deg", 4)
+    assert parse_override("leg.foot.kind=arc") == ("leg.foot.kind", "arc")
+    assert parse_override('leg.foot.kind="arc"') == ("leg.foot.kind", "arc")
+    with pytest.raises(ProblemError, match="expected KEY=VALUE"):
+        parse_override("slope_deg")
+
+
+def error_of(text, overrides=None):
+    with pytest.raises(ProblemError) as info:
+        loads(text, overrides, source="walker.toml")
+    message = str(info.value)
+    assert message.startswith("walker.toml: ")
+    return message
+
+
+@pytest.mark.parametrize("edit, key, fragment", [
+    (("hip_mass = 10.0", ""), "hip_mass", "missing key 'hip_mass'"),
+    (("mass = 5.0", "mas = 5.0"), "leg.mas", "did you mean 'mass'"),
+    (("slope_deg = 3.0", "slope_deg = \"steep\""), "slope_deg", "must be a number >= 0 and < 45"),
+    (("slope_deg = 3.0", "slope_deg = 45.0"), "slope_deg", "< 45"),
+    (("slope_deg = 3.0", "slope_deg = -1.0"), "slope_deg", ">= 0"),
+    (("mass = 5.0", "mass = 0.0"), "leg.mass", "> 0"),
+    (("mass = 5.0", "mass = -5.0"), "leg.mass", "= -5.0"),
+    (("mass = 5.0", "mass = true"), "leg.mass", "must be a number"),
+    (("com_from_ankle = 0.5", "com_from_ankle = 1.5"), "leg.com_from_ankle", "[0, 1]"),
+    (("com_from_ankle = 0.5", "com_from_ankle = -0.1"), "leg.com_from_ankle", ">= 0"),
+    (("length = 1.0", "length = -1.0"), "leg.length", "> 0"),
+    (("kind = \"point\"", "kind = \"wheel\""), "leg.foot.kind", '"point", "rollover"'),
+    (("kind = \"point\"", "kind = \"point\"\ngain = 1.0"), "leg.foot.gain", "unknown key"),
+    (("name = \"test walker\"", "name = \"x\"\nslop_deg = 2"), "slop_deg", "did you mean 'slope_deg'"),
+])
+def test_bad_keys(edit, key, fragment):
+    old, new = edit
+    message = error_of(GOSWAMI.replace(old, new))
+    assert f"'{key}'" in message or key in message
+    assert fragment in message
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (("hindfoot_gain = 0.8", "hindfoot_gain = 0.0"), "'leg.foot.hindfoot_gain' = 0.0: must be a number > 0"),
+    (("forefoot_gain = 0.8", "forefoot_gain = -0.8"), "'leg.foot.forefoot_gain' = -0.8"),
+    (("hindfoot_length = 0.16", "hindfoot_length = -0.16"), "'leg.foot.hindfoot_length' = -0.16"),
+    (("forefoot_length = 0.16", "forefoot_length = 2.0"), "'leg.foot.forefoot_length' = 2.0: the roll-over shape's toe end rises 5 m above the ankle, past the hip"),
+    (("forefoot_gain = 0.8", "forefoot_gain = 0.8\nmidfoot_gain = 1.0"), "must be 0 when"),
+    (("forefoot_gain = 0.8", "forefoot_gain = 0.8\nmidfoot_length = 0.02"), "midfoot_gain' = 0.0: must be > 0"),
+    (("forefoot_gain = 0.8", "forefoot_gain = 0.8\nmidfoot_length = 0.02\nmidfoot_gain = 1\n"
+      "midfoot_centre = 0.05"), "so that the ankle is on the midfoot"),
+    (("hindfoot_gain = 0.8", ""), "missing key 'leg.foot.hindfoot_gain'"),
+])
+def test_bad_rollover_shapes(edit, fragment):
+    old, new = edit
+    assert fragment in error_of(ROLLOVER.replace(old, new))
+
+
+def test_bad_arc_and_parabola():
+    message = error_of(TWO_LEGS.replace("radius = 0.4", "radius = 0.05"))
+    assert "legs.prosthetic.foot.hindfoot_arc" in message or "quarter circle" in message
+    assert "quarter circle" in message
+    message = error_of(TWO_LEGS.replace("gain = 1.5", "gain = 0"))
+    assert "'legs.physiological.foot.gain' = 0" in message
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (("first_stance = \"prosthetic\"", "first_stance = \"left\""), "'first_stance' = 'left'"),
+    (("[legs.prosthetic]", "[legs.prosthetic]\nfoo = 1"), "unknown key 'legs.prosthetic.foo'"),
+])
+def test_bad_two_leg_files(edit, fragment):
+    old, new = edit
+    assert fragment in error_of(TWO_LEGS.replace(old, new))
+
+
+def test_layout_errors():
+    assert "not both" in error_of(GOSWAMI + "\n[legs.a]\nmass = 1\n")
+    assert "missing key 'leg'" in error_of("slope_deg = 1\nhip_mass = 1\n")
+    three = TWO_LEGS + "\n[legs.third]\nmass = 1.0\nlength = 1.0\ncom_from_ankle = 0.5\n"
+    assert "exactly two" in error_of(three)
+
+
+def test_bad_overrides():
+    assert "unknown key 'leg.foot.forefoot_gian'" in error_of(ROLLOVER, {"leg.foot.forefoot_gian": 1})
+    assert "did you mean 'leg.foot.forefoot_gain'" in error_of(ROLLOVER, {"leg.foot.forefoot_gian": 1})
+    assert "'leg.foot.forefoot_gain' = -1" in error_of(ROLLOVER, {"leg.foot.forefoot_gain": -1})
+    assert "unknown key 'leg.mass'" in error_of(TWO_LEGS, {"leg.mass": 1.0})
+
+
+def test_file_errors(tmp_path):
+    with pytest.raises(ProblemError, match="no such problem file"):
+        load(tmp_path / "missing.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("slope_deg = = 3\n")
+    with pytest.raises(ProblemError, match="bad.toml: malformed TOML"):
+        load(bad)
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["simulate", "nowhere.toml"], "nowhere.toml: no such problem file"),
+    (["simulate", "problems/goswami.toml", "--set", "leg.mas=3"], "did you mean 'leg.mass'"),
+    (["simulate", "problems/goswami.toml", "--set", "slope_deg=50"], "'slope_deg' = 50"),
+    (["simulate", "problems/goswami.toml", "--state", "1,2"], "expected four numbers"),
+    (["simulate", "problems/goswami.toml", "--steps", "0"], "--steps 0"),
+    (["check", "problems/goswami.toml", "--set", "leg.com_from_ankle=2"], "[0, 1]"),
+])
+def test_cli_bad_input_exits_2_without_traceback(argv, fragment, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert fragment in err
+    assert "Traceback" not in err
+    assert err.count("\n") == 1
+
+
+def test_console_command_reports_bad_file(tmp_path):
+    """The installed command: exit status 2 and one line on stderr."""
+    bad = tmp_path / "walker.toml"
+    bad.write_text(GOSWAMI.replace("mass = 5.0", "mass = -5.0"))
+    command = Path(sys.executable).parent / "gaitopt"
+    argv = [str(command)] if command.exists() else [sys.executable, "-m", "gaitopt"]
+    done = subprocess.run(argv + ["simulate", str(bad)], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert "leg.mass' = -5.0: must be a number > 0 (kg)" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_version():
+    assert gaitopt.__version__.count(".") == 2

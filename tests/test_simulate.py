@@ -1,0 +1,247 @@
+"""The hybrid simulation: analytic motion, no slip, settling, falls, the command.
+
+Expected numbers:
+* rolling disk (thesis Section 3.3.5.1): a point mass at the centre of a disk
+  rolling from rest down a slope phi moves as s(t) = g sin(phi) t^2 / 2;
+* no slip: the contact advances by the arc length rolled over, measured by
+  quadrature of the roll-over shape (scipy.integrate.quad);
+* an independent integrator (scipy DOP853 with its own event location) gives the
+  same step to the tolerances of both.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from gaitopt.cli import main
+from gaitopt.problem import load, loads
+from gaitopt.simulate import (
+    Outcome,
+    SimulationSettings,
+    _StepIntegrator,
+    integrate_stance,
+    reference_step,
+    simulate,
+)
+from gaitopt.walker import WalkerModel
+
+ROOT = Path(__file__).resolve().parent.parent
+GOSWAMI = load(ROOT / "problems" / "goswami.toml")
+ROLLOVER = load(ROOT / "problems" / "rollover_gain08.toml")
+
+DISK = """
+slope_deg = 4.0
+hip_mass = 1.0
+[leg]
+mass = 1e-12
+length = 10.0
+com_from_ankle = 5.0
+[leg.foot]
+kind = "arc"
+radius = 10.0
+hindfoot_arc = 7.0
+forefoot_arc = 7.0
+"""
+
+def foot_problem(kind):
+    """A walker on 2 deg with the given foot (mass ratio 2, length ratio 1)."""
+    feet = {
+        "rollover": ROLLOVER.raw["leg"]["foot"],
+        "parabola": {"kind": "parabola", "gain": 1.5, "vertex_offset": 0.01,
+                     "hindfoot_arc": 0.05, "forefoot_arc": 0.14},
+        "arc": {"kind": "arc", "radius": 0.3, "hindfoot_arc": 0.05, "forefoot_arc": 0.12},
+    }
+    raw = dict(ROLLOVER.raw)
+    raw["leg"] = dict(raw["leg"], foot=feet[kind])
+    from gaitopt.problem import from_dict
+
+    return from_dict(raw, source=f"<{kind}>")
+
+
+def test_rolling_disk_matches_analytic_motion():
+    """Hip mass at the centre of an arc foot of radius R = leg length, legs 1e-12 of the hip.
+
+    The leg masses perturb the motion by O(1e-12); what remains is integration
+    error, CVODES at rtol = atol = 1e-12 over 4 s.
+    """
+    p = loads(DISK)
+    model = WalkerModel(p)
+    f, body, phases = model.functions(0), model.body(0), model.phases(0)
+    trajectory, outcome = integrate_stance(p, [0.0, 0.0, 0.0, 0.0], 4.0)
+    assert outcome is Outcome.STOPPED
+    assert trajectory.time[-1] == pytest.approx(4.0, abs=1e-12)
+    g_sin = 9.81 * math.sin(math.radians(4.0))
+    hips = np.array([np.array(f.points(x, body, phases.segments[k]), dtype=float)[:, 1]
+                     for x, k in zip(trajectory.state, trajectory.phase)])
+    times = np.array(trajectory.time)
+    expected = g_sin * times**2 / 2
+    travelled = hips[:, 0] - hips[0, 0]
+    # Measured: 1.5e-11 of the distance; the bound allows the global error of
+    # a 1e-12 local tolerance to grow over the 4 s by an order of magnitude.
+    assert np.max(np.abs(travelled - expected)) < 1e-10 * expected[-1]
+    assert np.ptp(hips[:, 1]) < 1e-12  # the centre moves parallel to the slope
+    assert expected[-1] == pytest.approx(5.474, abs=1e-3)  # 4 s at 4 deg: about 5.47 m
+
+
+@pytest.mark.parametrize("kind", ["rollover", "parabola", "arc"])
+def test_no_slip_and_contact_advances_by_arc_length(kind):
+    p = foot_problem(kind)
+    model = WalkerModel(p)
+    settings = SimulationSettings()
+    integ = _StepIntegrator(model, 0, settings)
+    f, body, phases = integ.functions, integ.body, integ.phases
+    geometry = p.legs[0].foot.geometry()
+    values = p.legs[0].foot.values()
+    trajectory, _ = integrate_stance(p, [-0.45, 0.3, 2.2, -0.8], 0.5, stance=0)
+    assert len(set(trajectory.phase)) == phases.count
+
+    def slope(s, d=1e-7):
+        return (geometry.profile_values(values, [s + d])[0] - geometry.profile_values(values, [s - d])[0]) / (2 * d)
+
+    def foot_point_world(x, seg, c_star):
+        """World position of the stance foot's material point c_star (shank frame)."""
+        ankle = np.array(f.points(x, body, seg), dtype=float)[:, 0]
+        th = x[0]
+        return ankle + c_star[0] * np.array([math.cos(th), -math.sin(th)]) + \
+            c_star[1] * np.array([math.sin(th), math.cos(th)])
+
+    h = 1e-4
+    first = None
+    inside = [(x, k) for x, k in zip(trajectory.state, trajectory.phase)
+              if all(abs(x[0] - b) > 1e-2 for b in phases.boundaries)]
+    for x, k in inside[3::9]:
+        seg = phases.segments[k]
+        arc, cx = np.array(f.contact(x, body, seg), dtype=float).ravel()
+        cy = geometry.profile_values(values, [cx])[0]
+        point = foot_point_world(x, seg, (cx, cy))
+        assert abs(point[1]) < 1e-14  # the contact point is on the slope
+        assert point[0] == pytest.approx(arc, abs=1e-14)
+        # Velocity of the material contact point, one-sided second-order difference:
+        # zero for rolling without slip (the difference error is O(h^2)).
+        p1 = foot_point_world(integ.flow(x, seg, h), seg, (cx, cy))
+        p2 = foot_point_world(integ.flow(x, seg, 2 * h), seg, (cx, cy))
+        velocity = (-3 * point + 4 * p1 - p2) / (2 * h)
+        hip_speed = abs(x[2]) * p.legs[0].length
+        assert np.linalg.norm(velocity) < 1e-6 * hip_speed
+        if first is None:
+            first = (arc, cx)
+            continue
+        rolled, _ = quad(lambda s: math.sqrt(1 + slope(s) ** 2), first[1], cx,
+                         epsabs=1e-13, epsrel=1e-12, limit=200)
+        assert arc - first[0] == pytest.approx(rolled, abs=1e-10)
+
+
+def test_foot_never_penetrates_the_slope():
+    """The contact is the lowest point of the stance shape (sampled densely)."""
+    p = foot_problem("rollover")
+    model = WalkerModel(p)
+    f, body, phases = model.functions(0), model.body(0), model.phases(0)
+    geometry = p.legs[0].foot.geometry()
+    values = p.legs[0].foot.values()
+    ends = geometry.end_values(values)
+    xs = np.linspace(ends["heel"], ends["toe"], 2001)
+    ys = geometry.profile_values(values, xs)
+    for theta in np.linspace(-0.6, 0.6, 25):
+        x = [theta, 0.0, 0.0, 0.0]
+        ankle = np.array(f.points(x, body, phases.segments[phases.index(theta)]), dtype=float)[:, 0]
+        heights = ankle[1] - xs * math.sin(theta) + ys * math.cos(theta)
+        assert heights.min() > -1e-14
+        assert heights.min() < 1e-6  # and it touches
+
+
+def test_goswami_settles_to_period_one():
+    run = simulate(GOSWAMI, steps=100)
+    assert run.outcome is Outcome.WALKED and len(run.steps) == 100
+    assert run.step_change() < 1e-9
+    last, before = run.steps[-1], run.steps[-2]
+    assert last.step_period == pytest.approx(before.step_period, abs=1e-9)
+    # Symmetric gait of the compass walker: theta_st+ = -theta_sw+.
+    assert last.state_start[0] == pytest.approx(-last.state_start[1], abs=1e-12)
+    # Goswami et al. (1998), 3 deg: step period about 0.73 s, inter-leg angle about 0.54 rad.
+    assert last.step_period == pytest.approx(0.734, abs=2e-3)
+    assert last.interleg_angle == pytest.approx(0.542, abs=2e-3)
+
+
+@pytest.mark.parametrize("problem", [GOSWAMI, ROLLOVER], ids=["point", "rollover"])
+def test_independent_integrator_gives_the_same_step(problem):
+    state = simulate(problem, steps=20).final_state
+    run = simulate(problem, state, 1)
+    x_end, period, x_plus = reference_step(problem, state, stance=0)
+    assert np.max(np.abs(x_end - np.array(run.steps[0].state_end))) < 1e-9
+    assert period == pytest.approx(run.steps[0].step_period, abs=1e-9)
+    assert np.max(np.abs(x_plus - run.final_state)) < 1e-9
+
+
+def test_small_gain_walks_like_point_feet():
+    tiny = GOSWAMI.with_values({"leg.foot.kind": "parabola", "leg.foot.gain": 1e-7,
+                                "leg.foot.hindfoot_arc": 0.01, "leg.foot.forefoot_arc": 0.01})
+    state = simulate(GOSWAMI, steps=30).final_state
+    a, b = simulate(GOSWAMI, state, 3), simulate(tiny, state, 3)
+    for sa, sb in zip(a.steps, b.steps):
+        assert sb.step_period == pytest.approx(sa.step_period, abs=1e-5)
+        assert np.max(np.abs(np.array(sa.state_end) - np.array(sb.state_end))) < 1e-5
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "problems").glob("*.toml")), ids=lambda p: p.name)
+def test_default_start_walks(path):
+    run = simulate(load(path), steps=20)
+    assert run.outcome is Outcome.WALKED
+
+
+def test_unequal_legs_alternate_stance():
+    p = GOSWAMI.with_values({})
+    raw = dict(p.raw)
+    leg = raw.pop("leg")
+    raw["legs"] = {"physiological": leg, "prosthetic": dict(leg, mass=4.0, com_from_ankle=0.6)}
+    from gaitopt.problem import from_dict
+
+    p = from_dict(raw)
+    run = simulate(p, steps=30)
+    assert run.outcome is Outcome.WALKED
+    names = [s.stance_leg for s in run.steps]
+    assert names[:4] == ["physiological", "prosthetic", "physiological", "prosthetic"]
+    # The two legs' steps differ (a period-two gait), successive strides agree.
+    assert abs(run.steps[-1].step_period - run.steps[-2].step_period) > 1e-4
+    assert run.step_change(lag=2) < 1e-6
+
+
+def test_falls_are_outcomes_not_exceptions():
+    backwards = simulate(GOSWAMI, [-0.3, 0.3, 0.3, 0.0], 5)
+    assert backwards.outcome is Outcome.FELL_BACKWARDS and not backwards.steps
+    # Too fast for the swing leg: the stance leg topples forwards.
+    forwards = simulate(GOSWAMI, [-0.2, 0.2, 4.0, 4.0], 5)
+    assert forwards.outcome in (Outcome.FELL_HIP, Outcome.NO_HEEL_STRIKE)
+    assert forwards.fell
+    short = SimulationSettings(max_step_time=0.5)
+    state = simulate(GOSWAMI, steps=10).final_state
+    timed_out = simulate(GOSWAMI, state, 3, settings=short)
+    assert timed_out.outcome is Outcome.NO_HEEL_STRIKE
+
+
+def test_simulate_command_json(capsys, monkeypatch, tmp_path):
+    monkeypatch.chdir(ROOT)
+    csv_path = tmp_path / "steps.csv"
+    assert main(["simulate", "problems/goswami.toml", "--steps", "3", "--json", "--csv", str(csv_path),
+                 "--set", "slope_deg=3.5"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["outcome"] == "walked" and len(out["steps"]) == 3
+    step = out["steps"][0]
+    for key in ("step_period", "interleg_angle", "step_length", "velocity", "energy",
+                "hindfoot_length_used", "forefoot_length_used", "interleg_length", "stance_leg"):
+        assert key in step
+    assert 0.3 < step["interleg_angle"] < 1.0  # radians, not degrees
+    assert csv_path.read_text().splitlines()[0].startswith("stance_leg,step_period,interleg_angle")
+    assert "casadi" in out["versions"]
+
+
+def test_simulate_command_with_state(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["simulate", "problems/goswami.toml", "--steps", "2", "--state",
+                 "-0.2710287,0.2710287,1.0923836,0.3773739", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["steps"][0]["state_start"] == pytest.approx([-0.2710287, 0.2710287, 1.0923836, 0.3773739])
+    assert out["steps"][0]["step_period"] == pytest.approx(0.7343, abs=1e-3)
