@@ -17,11 +17,15 @@ $(STAMP): pyproject.toml
 test: install
 	$(BIN)/python -m pytest -q
 
+# Solve the periodic gait of every shipped problem: results/gait/<name>.json and .png
 gait: install
-	mkdir -p results/gait
-	$(BIN)/gaitopt simulate problems/goswami.toml --steps 100 \
-	    --csv results/gait/goswami_steps.csv --json > results/gait/goswami_steps.json
-	@echo "wrote results/gait/goswami_steps.csv and results/gait/goswami_steps.json"
+	@mkdir -p results/gait; status=0; \
+	for problem in problems/*.toml; do \
+	    name=$$(basename $$problem .toml); \
+	    if $(BIN)/gaitopt solve $$problem --json --plot results/gait/$$name.png > results/gait/$$name.json; \
+	    then echo "solved $$problem -> results/gait/$$name.json, $$name.png"; \
+	    else echo "FAILED $$problem (see results/gait/$$name.json)"; status=1; fi; \
+	done; exit $$status
 
 bench: install
 	$(BIN)/gaitopt bench

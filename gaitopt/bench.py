@@ -7,6 +7,8 @@ several repetitions, and reported with the ratio of the two.
 from __future__ import annotations
 
 import time
+
+import numpy as np
 from pathlib import Path
 
 from . import problem as problems
@@ -48,11 +50,32 @@ def bench_step(problem, repeats: int) -> dict:
             "scipy_dop853_s": theirs, "ratio": theirs / ours}
 
 
+def bench_direct_solve(problem, repeats: int) -> dict:
+    """The warm direct solve against simulating until the step-to-step change is below 1e-9."""
+    from .orbit import OrbitSettings, solve
+
+    settings = OrbitSettings()
+    start = default_state(problem, settings.simulation)
+    gait = solve(problem, settings)
+    direct = _best(lambda: solve(problem, settings), repeats)
+    run = simulate(problem, start, 5000, settings=settings.simulation, until_change=1e-9)
+    baseline = _best(lambda: simulate(problem, start, 5000, settings=settings.simulation,
+                                      until_change=1e-9), max(1, repeats // 3))
+    return {"name": f"periodic gait ({problem.name}, {problem.slope_deg:g} deg)",
+            "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
+            "baseline_steps": len(run.steps),
+            "same_gait_to": float(np.max(np.abs(run.final_state - gait.state0))),
+            "converged": gait.converged}
+
+
 def run_benchmarks(quick: bool = False) -> list[dict]:
     repeats = 3 if quick else 10
     cases = []
-    for name in ("goswami.toml", "rollover_gain08.toml"):
-        problem = problems.load(PROBLEMS / name)
+    goswami = problems.load(PROBLEMS / "goswami.toml")
+    rollover = problems.load(PROBLEMS / "rollover_gain08.toml")
+    for problem in (goswami, rollover):
         cases.append(bench_model_build(problem, repeats))
         cases.append(bench_step(problem, repeats))
+    for problem in (goswami, rollover, goswami.with_values({"slope_deg": 4.2})):
+        cases.append(bench_direct_solve(problem, repeats))
     return cases

@@ -14,6 +14,9 @@ import sys
 from pathlib import Path
 
 from . import __version__
+import numpy as np
+
+from .orbit import GaitError
 from .problem import ProblemError, key_reference, load, parse_override
 from .simulate import STEP_COLUMNS, SimulationSettings, simulate
 
@@ -104,6 +107,52 @@ def cmd_simulate(args) -> int:
     return 0
 
 
+def _orbit_settings(args):
+    from .orbit import GaitChoice, OrbitSettings, SolveMethod
+
+    return OrbitSettings(period=args.period, method=SolveMethod(args.method), gait=GaitChoice(args.gait))
+
+
+def cmd_solve(args) -> int:
+    from .orbit import solve
+
+    problem = _load(args)
+    gait = solve(problem, _orbit_settings(args))
+    if args.plot and gait.converged:
+        from .plots import phase_plane
+
+        phase_plane(gait, args.plot)
+    if args.json:
+        out = gait.to_dict()
+        out["state_convention"] = STATE_CONVENTION
+        out["versions"] = versions()
+        print(json.dumps(out, indent=1))
+        return 0 if gait.converged else 1
+    if not gait.converged:
+        print(f"{problem.name}: no gait. converged: false, status: {gait.status}, "
+              f"residual: {gait.residual:.3e}", file=sys.stderr)
+        print(f"reason: {gait.reason}", file=sys.stderr)
+        return 1
+    stability = "stable" if gait.stable else "UNSTABLE"
+    print(f"{problem.name}: period-{gait.period} gait, {stability} (spectral radius "
+          f"{gait.spectral_radius:.6f}); solved by {gait.method} in {gait.iterations} iterations, "
+          f"residual {gait.residual:.1e}, verified by simulation to {gait.verification_error:.1e}")
+    print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
+          f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7} {'arc m':>7}")
+    for i, step in enumerate(gait.steps, 1):
+        print(f"{i:4d} {step.stance_leg:>13} {step.step_period:10.6f} {step.interleg_angle:10.6f} "
+              f"{step.step_length:9.5f} {step.velocity:9.5f} {step.energy:11.5f} "
+              f"{step.hindfoot_length_used:7.4f} {step.forefoot_length_used:7.4f} "
+              f"{step.rollover_arc_used:7.4f}")
+    multipliers = ", ".join(f"{v.real:.6f}{v.imag:+.6f}i" if v.imag else f"{v.real:.6f}"
+                            for v in gait.floquet_multipliers)
+    print(f"Floquet multipliers: {multipliers}")
+    print(f"cost of transport: {gait.cost_of_transport:.6f} (sin(slope) = {np.sin(problem.slope):.6f})")
+    print("state0: " + ", ".join(f"{v:.9f}" for v in gait.state0)
+          + f"  (post-impact, {problem.legs[gait.stance0].name} stance)")
+    return 0
+
+
 def cmd_check(args) -> int:
     problem = _load(args)
     legs = ", ".join(f"{leg.name} ({leg.foot.kind.value} foot)" for leg in problem.legs)
@@ -154,6 +203,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", metavar="FILE", help="also write the step table to FILE")
     p.set_defaults(run=cmd_simulate)
 
+    p = sub.add_parser("solve", help="solve for the periodic gait directly (multiple shooting)")
+    with_problem(p)
+    p.add_argument("--period", type=int, default=None,
+                   help="steps K in the period (default 1 for identical legs, 2 otherwise)")
+    p.add_argument("--method", choices=["auto", "newton", "ipopt"], default="auto",
+                   help="auto: Newton's method, Ipopt if it fails (default)")
+    p.add_argument("--gait", choices=["stable", "long", "short"], default="stable",
+                   help="which gait when there are several: the one the walker falls into "
+                   "(default), or the longest or shortest step period found")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--plot", metavar="FILE", help="write the phase-plane figure (PNG)")
+    p.set_defaults(run=cmd_solve)
+
     p = sub.add_parser("check", help="validate a problem file")
     with_problem(p)
     p.set_defaults(run=cmd_check)
@@ -186,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
     try:
         return args.run(args)
-    except (ProblemError, UsageError) as error:
+    except (ProblemError, UsageError, GaitError) as error:
         print(f"gaitopt: error: {error}", file=sys.stderr)
         return 2
     except BrokenPipeError:

@@ -61,11 +61,21 @@ class FootKind(enum.Enum):
     ARC = "arc"
 
 
-class PhaseKind(enum.Enum):
-    """What the stance foot does during a phase of single support."""
+class SegmentKind(enum.Enum):
+    """The shape of the segment in contact during a phase of single support.
 
-    PIVOT = "pivot"      # a fixed point: heel S1, toe S4, or the point foot
-    ROLLING = "rolling"  # a smooth segment rolls without slip
+    The kind fixes which terms of the general segment formula are structurally
+    zero, so the model is compiled once per kind with only the terms it needs.
+    """
+
+    PIVOT = "pivot"        # a fixed point: heel S1, toe S4, or the point foot (r = rho = 0)
+    PARABOLA = "parabola"  # a parabola of gain r rolls without slip (rho = 0)
+    CIRCLE = "circle"      # a circular arc of radius rho rolls without slip (r = 0)
+    GENERAL = "general"    # both terms: any segment
+
+    @property
+    def rolling(self) -> bool:
+        return self is not SegmentKind.PIVOT
 
 
 # ---------------------------------------------------------------------------
@@ -98,18 +108,25 @@ def parabola_tangent_at_arc(gain, arc):
     return ca.sign(arc) * t
 
 
-def segment_contact(seg, theta):
+def segment_contact(seg, theta, kind: "SegmentKind" = None):
     """Contact point (cx, cy) in the shank frame and its arc coordinate S.
 
     The Minkowski parabola-plus-circle segment of the module docstring, at leg
-    angle `theta`.  Returns casadi expressions (cx, cy, S).
+    angle `theta`; `kind` drops the terms that are structurally zero (default:
+    keep all).  Returns casadi expressions (cx, cy, S).
     """
-    t = ca.tan(theta)
-    sec = ca.sqrt(1 + t**2)
-    r, rho = seg[SEG_GAIN], seg[SEG_RADIUS]
-    cx = seg[SEG_X0] + r * t / 2 + rho * ca.sin(theta)
-    cy = seg[SEG_Y0] + r * t**2 / 4 - rho * ca.cos(theta)
-    arc = seg[SEG_SIGMA0] + r / 4 * (t * sec + ca.asinh(t)) + rho * theta
+    kind = kind or SegmentKind.GENERAL
+    cx, cy, arc = seg[SEG_X0], seg[SEG_Y0], seg[SEG_SIGMA0]
+    if kind in (SegmentKind.PARABOLA, SegmentKind.GENERAL):
+        r, t = seg[SEG_GAIN], ca.tan(theta)
+        cx = cx + r * t / 2
+        cy = cy + r * t**2 / 4
+        arc = arc + r / 4 * (t * ca.sqrt(1 + t**2) + ca.asinh(t))
+    if kind in (SegmentKind.CIRCLE, SegmentKind.GENERAL):
+        rho = seg[SEG_RADIUS]
+        cx = cx + rho * ca.sin(theta)
+        cy = cy - rho * ca.cos(theta)
+        arc = arc + rho * theta
     return cx, cy, arc
 
 
@@ -254,7 +271,7 @@ class FootPhases:
 
     boundaries: np.ndarray
     segments: np.ndarray
-    kinds: tuple[PhaseKind, ...]
+    kinds: tuple[SegmentKind, ...]
     names: tuple[str, ...]
 
     def index(self, theta: float) -> int:
@@ -275,11 +292,9 @@ class FootGeometry:
     horizontal positions (x_S1, x_S4) of heel and toe.
     """
 
-    phase_kinds: tuple[PhaseKind, ...]
+    phase_kinds: tuple[SegmentKind, ...]
     phase_names: tuple[str, ...]
     n_params: int
-    # (start, end) of the hindfoot's and the forefoot's horizontal extent in
-    # terms of named points; see `hind_fore_split`.
 
     def phases(self, p):
         """(boundaries, segments) as lists of expressions of p."""
@@ -338,7 +353,7 @@ class FootGeometry:
 
 
 class PointGeometry(FootGeometry):
-    phase_kinds = (PhaseKind.PIVOT,)
+    phase_kinds = (SegmentKind.PIVOT,)
     phase_names = ("ankle",)
     n_params = 0
 
@@ -361,10 +376,10 @@ class RolloverGeometry(FootGeometry):
     def __init__(self, has_midfoot: bool):
         self.has_midfoot = has_midfoot
         if has_midfoot:
-            self.phase_kinds = (PhaseKind.PIVOT,) + (PhaseKind.ROLLING,) * 3 + (PhaseKind.PIVOT,)
+            self.phase_kinds = (SegmentKind.PIVOT,) + (SegmentKind.PARABOLA,) * 3 + (SegmentKind.PIVOT,)
             self.phase_names = ("heel", "hindfoot", "midfoot", "forefoot", "toe")
         else:
-            self.phase_kinds = (PhaseKind.PIVOT,) + (PhaseKind.ROLLING,) * 2 + (PhaseKind.PIVOT,)
+            self.phase_kinds = (SegmentKind.PIVOT,) + (SegmentKind.PARABOLA,) * 2 + (SegmentKind.PIVOT,)
             self.phase_names = ("heel", "hindfoot", "forefoot", "toe")
 
     def _unpack(self, p):
@@ -436,7 +451,7 @@ class RolloverGeometry(FootGeometry):
 class ParabolaGeometry(FootGeometry):
     """Eq 4.20 with arc-length ends (see `ParabolaFoot`)."""
 
-    phase_kinds = (PhaseKind.PIVOT, PhaseKind.ROLLING, PhaseKind.PIVOT)
+    phase_kinds = (SegmentKind.PIVOT, SegmentKind.PARABOLA, SegmentKind.PIVOT)
     phase_names = ("heel", "parabola", "toe")
     n_params = len(ParabolaFoot.PARAMETERS)
 
@@ -467,7 +482,7 @@ class ParabolaGeometry(FootGeometry):
 class ArcGeometry(FootGeometry):
     """A circle of radius R centred on the leg axis at (0, R)."""
 
-    phase_kinds = (PhaseKind.PIVOT, PhaseKind.ROLLING, PhaseKind.PIVOT)
+    phase_kinds = (SegmentKind.PIVOT, SegmentKind.CIRCLE, SegmentKind.PIVOT)
     phase_names = ("heel", "arc", "toe")
     n_params = len(ArcFoot.PARAMETERS)
 

@@ -11,14 +11,16 @@ each iterate integrated afresh from the last grid point, so an event is found to
 the integrator's accuracy and no integration step ever straddles a curvature
 jump of the roll-over shape.
 
-Heel strike (assumption A1, scuffing ignored): the first zero of the swing
-foot's height above the slope (the guard) at which the swing foot's lowest point
-lies ahead of the stance contact point by more than `min_heel_strike_gap` leg
-lengths.  The straight swing leg passes through the slope near mid-stance, where
-the two feet are side by side (gap near 0, or the swing foot behind); those
-zeros are not heel strikes.  A zero is accepted in either direction: a swing foot
-that is below the slope when it moves ahead (allowed by A1) strikes when it
-reaches the surface, as in Goswami et al. (1998).
+Heel strike (assumption A1, scuffing ignored): the first downward zero of the
+swing foot's height above the slope (the guard), the foot reaching the slope
+from above, at which the swing foot's lowest point lies ahead of the stance
+contact point by more than `min_heel_strike_gap` leg lengths.  The straight
+swing leg passes through the slope near mid-stance: its foot dips below the
+surface where the feet are side by side, and when the legs cross after
+mid-stance it comes back up ahead of the stance foot.  Neither the dip nor the
+emergence is a heel strike; with this rule both gaits of the simplest walking
+model (Garcia et al. 1998) are found, the short-period one included, whose
+swing foot emerges at a small inter-leg angle before striking at the large one.
 
 A fall ends the run and is reported, never raised: the hip reaches the slope,
 the stance leg stops and rolls backwards, or no heel strike happens within
@@ -37,6 +39,7 @@ import numpy as np
 
 from .feet import SEGMENT_SIZE
 from .problem import Problem
+from .feet import foot_geometry
 from .walker import (
     BODY_SIZE,
     EVENT_BACKWARDS,
@@ -121,14 +124,18 @@ class Step:
     contact_start_x: float
     contact_end_x: float
     phases: tuple[str, ...]
+    phase_durations: tuple[float, ...]
     state_start: tuple[float, ...]
     state_end: tuple[float, ...]
+    phase_indices: tuple[int, ...] = field(default=(), repr=False)
+    phase_states: tuple[tuple[float, ...], ...] = field(default=(), repr=False)
 
     def as_dict(self) -> dict:
         row = asdict(self)
-        row["phases"] = list(self.phases)
-        row["state_start"] = list(self.state_start)
-        row["state_end"] = list(self.state_end)
+        for name in ("phase_indices", "phase_states"):
+            row.pop(name)
+        for name in ("phases", "phase_durations", "state_start", "state_end"):
+            row[name] = list(row[name])
         return row
 
 
@@ -182,28 +189,36 @@ class Simulation:
 
 @dataclass(frozen=True)
 class _Integrators:
-    scan: ca.Function   # (x0, p=[body, seg, T]) -> states at T*k/n, k = 1..n
-    shot: ca.Function   # (x0, p) -> state at T
-    events: ca.Function  # mapped over n + 1 states
-    ode: ca.Function
+    """CVODES integrators and mapped event functions of one segment kind."""
+
+    scan: ca.Function    # (x0, p=[body, seg, T]) -> states at T*k/n, k = 1..n
+    shot: ca.Function    # (x0, p) -> state at T
+    events: ca.Function  # events mapped over n + 1 states
+    single_events: ca.Function
 
 
 @functools.lru_cache(maxsize=None)
-def _integrators(structures: tuple, settings: SimulationSettings) -> _Integrators:
+def _integrators(structures: tuple, settings: SimulationSettings) -> dict:
+    """Per segment kind of the stance foot: its integrators (cached per structure)."""
     functions = step_functions(*structures)
     x = ca.SX.sym("x", 4)
     body = ca.SX.sym("body", BODY_SIZE)
     seg = ca.SX.sym("seg", SEGMENT_SIZE)
     duration = ca.SX.sym("T")
-    dae = {"x": x, "p": ca.vertcat(body, seg, duration),
-           "ode": duration * functions.ode(x, body, seg)}
     opts = {"abstol": settings.atol, "reltol": settings.rtol, "max_num_steps": 100000,
             "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
     n = settings.scan_points
     grid = [k / n for k in range(1, n + 1)]
-    scan = ca.integrator("scan", "cvodes", dae, 0.0, grid, opts)
-    shot = ca.integrator("shot", "cvodes", dae, 0.0, 1.0, opts)
-    return _Integrators(scan=scan, shot=shot, events=functions.events.map(n + 1), ode=functions.ode)
+    tools = {}
+    for kind in set(foot_geometry(structures[0]).phase_kinds):
+        dae = {"x": x, "p": ca.vertcat(body, seg, duration),
+               "ode": duration * functions.ode[kind](x, body, seg)}
+        tools[kind] = _Integrators(
+            scan=ca.integrator(f"scan_{kind.value}", "cvodes", dae, 0.0, grid, opts),
+            shot=ca.integrator(f"shot_{kind.value}", "cvodes", dae, 0.0, 1.0, opts),
+            events=functions.events[kind].map(n + 1),
+            single_events=functions.events[kind])
+    return tools
 
 
 class _StepIntegrator:
@@ -219,38 +234,49 @@ class _StepIntegrator:
         self.leg_length = min(leg.length for leg in model.legs)
         self.tau = model.time_scale
 
-    def flow(self, x0, seg, duration):
+    def _p(self, phase, duration):
+        return np.concatenate([self.body, self.phases.segments[phase], [duration]])
+
+    def flow(self, x0, phase, duration):
+        """The state `duration` seconds after x0, within stance phase `phase`."""
         if duration <= 0:
             return np.array(x0, dtype=float)
-        p = np.concatenate([self.body, seg, [duration]])
-        return np.array(self.tools.shot(x0=x0, p=p)["xf"], dtype=float).ravel()
+        shot = self.tools[self.phases.kinds[phase]].shot
+        return np.array(shot(x0=x0, p=self._p(phase, duration))["xf"], dtype=float).ravel()
 
-    def scan(self, x0, seg, duration):
-        p = np.concatenate([self.body, seg, [duration]])
-        xs = np.array(self.tools.scan(x0=x0, p=p)["xf"], dtype=float)
+    def scan(self, x0, phase, duration):
+        scan = self.tools[self.phases.kinds[phase]].scan
+        xs = np.array(scan(x0=x0, p=self._p(phase, duration))["xf"], dtype=float)
         return np.column_stack([x0, xs])
 
-    def event_table(self, states, seg, theta_next):
-        table = self.tools.events(states, self.body, seg, self.swing_foot, theta_next)
+    def theta_next(self, phase):
+        bounds = self.phases.boundaries
+        return bounds[phase] if phase < len(bounds) else _NO_BOUNDARY
+
+    def event_table(self, states, phase):
+        tools = self.tools[self.phases.kinds[phase]]
+        table = tools.events(states, self.body, self.phases.segments[phase], self.swing_foot,
+                             self.theta_next(phase))
         return np.array(table, dtype=float).reshape(EVENT_COUNT, 2, -1, order="F")
 
-    def event_value(self, x, seg, theta_next, which):
-        table = np.array(self.functions.events(x, self.body, seg, self.swing_foot, theta_next),
-                         dtype=float)
+    def event_value(self, x, phase, which):
+        tools = self.tools[self.phases.kinds[phase]]
+        table = np.array(tools.single_events(x, self.body, self.phases.segments[phase], self.swing_foot,
+                                             self.theta_next(phase)), dtype=float)
         return table[which, 0], table[which, 1]
 
-    def armed(self, x, seg):
-        gap = float(self.functions.guard(x, self.body, seg, self.swing_foot)[1])
+    def armed(self, x, phase):
+        gap = float(self.functions.guard(x, self.body, self.phases.segments[phase], self.swing_foot)[1])
         return gap > self.settings.min_heel_strike_gap * self.leg_length
 
-    def locate(self, x_left, seg, theta_next, which, h, v_left, v_right):
+    def locate(self, x_left, phase, which, h, v_left, v_right):
         """Time in [0, h] after x_left where event `which` is zero (Newton + bisection)."""
         lo, hi = 0.0, h
         f_lo, f_hi = v_left, v_right
         t = h * f_lo / (f_lo - f_hi) if f_lo != f_hi else h / 2
         for _ in range(60):
-            x = self.flow(x_left, seg, t)
-            value, rate = self.event_value(x, seg, theta_next, which)
+            x = self.flow(x_left, phase, t)
+            value, rate = self.event_value(x, phase, which)
             if value == 0:
                 return t, x
             if np.sign(value) == np.sign(f_lo):
@@ -262,18 +288,17 @@ class _StepIntegrator:
             if not (lo < t_new < hi):
                 t_new = 0.5 * (lo + hi)
             if abs(t_new - t) < self.settings.event_time_tol or hi - lo < self.settings.event_time_tol:
-                return t_new, self.flow(x_left, seg, t_new)
+                return t_new, self.flow(x_left, phase, t_new)
             t = t_new
-        return t, self.flow(x_left, seg, t)
+        return t, self.flow(x_left, phase, t)
 
 
 def _crossed(which: int, v0: float, v1: float) -> bool:
     """Did event `which` occur between two scan points?"""
     if which == EVENT_BOUNDARY:
         return v0 < 0 <= v1
-    if which in (EVENT_BACKWARDS, EVENT_HIP):
-        return v0 > 0 >= v1
-    return (v0 < 0 <= v1) or (v0 > 0 >= v1)
+    # the stance rate, the hip height and the guard: crossings downwards
+    return v0 > 0 >= v1
 
 
 @dataclass
@@ -287,9 +312,6 @@ def _run_phase(integ: _StepIntegrator, x0, phase: int, t_left: float, stop_on_gu
                trajectory: Trajectory | None, t_offset: float, step_index: int) -> _PhaseEnd:
     """Integrate one phase until its first event or until `t_left` has passed."""
     settings = integ.settings
-    seg = integ.phases.segments[phase]
-    bounds = integ.phases.boundaries
-    theta_next = bounds[phase] if phase < len(bounds) else _NO_BOUNDARY
     h = settings.scan_interval * integ.tau
     n = settings.scan_points
     x = np.array(x0, dtype=float)
@@ -299,8 +321,8 @@ def _run_phase(integ: _StepIntegrator, x0, phase: int, t_left: float, stop_on_gu
         chunk = min(n * h, t_left - t)
         if chunk <= 0:
             return _PhaseEnd(None, t, x)
-        states = integ.scan(x, seg, chunk)
-        table = integ.event_table(states, seg, theta_next)
+        states = integ.scan(x, phase, chunk)
+        table = integ.event_table(states, phase)
         dt = chunk / n
         found: _PhaseEnd | None = None
         for k in range(n):
@@ -308,8 +330,8 @@ def _run_phase(integ: _StepIntegrator, x0, phase: int, t_left: float, stop_on_gu
                 v0, v1 = table[which, 0, k], table[which, 0, k + 1]
                 if not _crossed(which, v0, v1):
                     continue
-                tk, xk = integ.locate(states[:, k], seg, theta_next, which, dt, v0, v1)
-                if which == EVENT_GUARD and not integ.armed(xk, seg):
+                tk, xk = integ.locate(states[:, k], phase, which, dt, v0, v1)
+                if which == EVENT_GUARD and not integ.armed(xk, phase):
                     continue
                 if found is None or k * dt + tk < found.time:
                     found = _PhaseEnd(which, k * dt + tk, xk)
@@ -328,45 +350,59 @@ def _run_phase(integ: _StepIntegrator, x0, phase: int, t_left: float, stop_on_gu
         x = states[:, -1]
 
 
-def _record(integ: _StepIntegrator, x_start, x_end, duration, visited) -> Step:
-    f, model = integ.functions, integ.model
-    leg = model.legs[integ.stance]
-    geometry = leg.foot.geometry()
-    split = geometry.end_values(leg.foot.values())
-    first, last = visited[0], visited[-1]
-    seg_first, seg_last = integ.phases.segments[first], integ.phases.segments[last]
-    arc_start, x_start_c = np.array(f.contact(x_start, integ.body, seg_first), dtype=float).ravel()
-    arc_end, x_end_c = np.array(f.contact(x_end, integ.body, seg_last), dtype=float).ravel()
-    guard = np.array(f.guard(x_end, integ.body, seg_last, integ.swing_foot), dtype=float).ravel()
+def step_record(model: WalkerModel, stance: int, phase_states, phase_durations, visited,
+                x_end) -> Step:
+    """The descriptors of one step (see `Step`) from its phases and end state.
+
+    `phase_states[i]` is the state at the start of the step's i-th phase,
+    `visited[i]` that phase's index in the stance foot's phases.
+    """
+    f = model.functions(stance)
+    body, phases = model.body(stance), model.phases(stance)
+    swing_foot = model.foot(1 - stance)
+    leg = model.legs[stance]
+    split = leg.foot.geometry().end_values(leg.foot.values())
+    x_start = np.asarray(phase_states[0], dtype=float)
+    x_end = np.asarray(x_end, dtype=float)
+    seg_first, seg_last = phases.segments[visited[0]], phases.segments[visited[-1]]
+    arc_start, x_start_c = np.array(f.contact(x_start, body, seg_first), dtype=float).ravel()
+    arc_end, x_end_c = np.array(f.contact(x_end, body, seg_last), dtype=float).ravel()
+    guard = np.array(f.guard(x_end, body, seg_last, swing_foot), dtype=float).ravel()
+    duration = float(sum(phase_durations))
     arc_used = arc_end - arc_start
     interleg_length = guard[1]
     step_length = arc_used + interleg_length
     return Step(
         stance_leg=leg.name,
-        step_period=float(duration),
+        step_period=duration,
         interleg_angle=float(x_end[0] - x_end[1]),
         step_length=float(step_length),
         velocity=float(step_length / duration),
-        energy=float(f.energy(x_start, integ.body, seg_first)),
+        energy=float(f.energy(x_start, body, seg_first)),
         hindfoot_length_used=float(max(0.0, split["hindfoot_end"] - x_start_c)),
         forefoot_length_used=float(max(0.0, x_end_c - split["forefoot_start"])),
         rollover_arc_used=float(arc_used),
         interleg_length=float(interleg_length),
         contact_start_x=float(x_start_c),
         contact_end_x=float(x_end_c),
-        phases=tuple(integ.phases.names[k] for k in visited),
+        phases=tuple(phases.names[k] for k in visited),
+        phase_durations=tuple(float(t) for t in phase_durations),
         state_start=tuple(float(v) for v in x_start),
         state_end=tuple(float(v) for v in x_end),
+        phase_indices=tuple(int(k) for k in visited),
+        phase_states=tuple(tuple(float(v) for v in state) for state in phase_states),
     )
 
 
 def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None = None,
-             settings: SimulationSettings | None = None, record: bool = False) -> Simulation:
+             settings: SimulationSettings | None = None, record: bool = False,
+             until_change: float | None = None, lag: int = 1) -> Simulation:
     """Simulate `steps` steps from a post-impact `state` (default: `default_state`).
 
     `stance` is the index of the leg that is stance in the first step (default:
-    the problem's `first_stance`).  Returns a `Simulation`; a fall ends it early
-    with its `outcome`.
+    the problem's `first_stance`).  With `until_change`, stop early once the
+    heel-strike state changes by less than that (max norm) over `lag` steps.
+    Returns a `Simulation`; a fall ends it early with its `outcome`.
     """
     settings = settings or SimulationSettings()
     model = WalkerModel(problem)
@@ -377,34 +413,42 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
     trajectory = Trajectory() if record else None
     records: list[Step] = []
     t_total = 0.0
+
+    def result(outcome):
+        return Simulation(problem, tuple(records), outcome, x, stance, trajectory)
+
     for index in range(steps):
         integ = _StepIntegrator(model, stance, settings)
         if x[2] <= 0:
-            return Simulation(problem, tuple(records), Outcome.FELL_BACKWARDS, x, stance, trajectory)
+            return result(Outcome.FELL_BACKWARDS)
         phase = integ.phases.index(x[0])
-        x_start, visited, t_step = x.copy(), [phase], 0.0
+        visited, starts, durations, t_step = [phase], [x.copy()], [], 0.0
         t_limit = settings.max_step_time * integ.tau
         if trajectory is not None:
             trajectory.append(t_total, x, stance, phase, index)
         while True:
             end = _run_phase(integ, x, phase, t_limit - t_step, True, trajectory, t_total + t_step, index)
             t_step += end.time
+            durations.append(end.time)
             x = end.state
-            if end.kind == EVENT_BOUNDARY:
-                phase += 1
-                visited.append(phase)
-                continue
-            break
+            if end.kind != EVENT_BOUNDARY:
+                break
+            phase += 1
+            visited.append(phase)
+            starts.append(x.copy())
         if end.kind != EVENT_GUARD:
-            outcome = {EVENT_HIP: Outcome.FELL_HIP, EVENT_BACKWARDS: Outcome.FELL_BACKWARDS,
-                       None: Outcome.NO_HEEL_STRIKE}[end.kind]
-            return Simulation(problem, tuple(records), outcome, x, stance, trajectory)
-        records.append(_record(integ, x_start, x, t_step, visited))
+            return result({EVENT_HIP: Outcome.FELL_HIP, EVENT_BACKWARDS: Outcome.FELL_BACKWARDS,
+                           None: Outcome.NO_HEEL_STRIKE}[end.kind])
+        records.append(step_record(model, stance, starts, durations, visited, x))
         t_total += t_step
         x_plus, _ = integ.functions.impact(x, integ.body, integ.phases.segments[phase], integ.swing_foot)
         x = np.array(x_plus, dtype=float).ravel()
         stance = 1 - stance
-    return Simulation(problem, tuple(records), Outcome.WALKED, x, stance, trajectory)
+        if until_change is not None and len(records) > lag:
+            change = np.max(np.abs(np.array(records[-1].state_end) - np.array(records[-1 - lag].state_end)))
+            if change < until_change:
+                break
+    return result(Outcome.WALKED)
 
 
 def integrate_stance(problem: Problem, state, duration: float, stance: int | None = None,
@@ -506,8 +550,10 @@ def reference_step(problem: Problem, state, stance: int | None = None, rtol: flo
         bounds = integ.phases.boundaries
         theta_next = bounds[phase] if phase < len(bounds) else _NO_BOUNDARY
 
+        ode = f.ode[integ.phases.kinds[phase]]
+
         def rhs(_, y):
-            return np.array(f.ode(y, integ.body, seg), dtype=float).ravel()
+            return np.array(ode(y, integ.body, seg), dtype=float).ravel()
 
         def boundary(_, y):
             return y[0] - theta_next
@@ -518,7 +564,7 @@ def reference_step(problem: Problem, state, stance: int | None = None, rtol: flo
         def guard(_, y):
             return float(f.guard(y, integ.body, seg, integ.swing_foot)[0])
 
-        for event, terminal, direction in ((boundary, True, 1), (backwards, True, -1), (guard, False, 0)):
+        for event, terminal, direction in ((boundary, True, 1), (backwards, True, -1), (guard, False, -1)):
             event.terminal, event.direction = terminal, direction
         sol = solve_ivp(rhs, (0.0, t_limit - t_total), x, method="DOP853", rtol=rtol, atol=rtol,
                         events=(boundary, backwards, guard))

@@ -27,11 +27,26 @@ contact point c(theta) and its arc coordinate S(theta) of the active segment
 which makes the velocity of the material contact point zero (no slip) and the
 contact the instantaneous centre of rotation.  Hip H = A + L_st e_y(theta_st),
 stance centre of mass A + a_st e_y(theta_st), swing centre of mass
-H - (L_sw - a_sw) e_y(theta_sw).  The equations of motion are Lagrange's,
-derived here symbolically: M(q) q'' = Q(q) - h(q, q'), with M the sum of
-m_i J_i^T J_i, h = (d(M q')/dq) q' - (1/2) d(q'^T M q')/dq and Q the
-generalised gravity force.  The constraint is holonomic (a planar curve rolling
-on a line), so the reduced Lagrangian is exact.
+H - (L_sw - a_sw) e_y(theta_sw).  The constraint is holonomic (a planar curve
+rolling on a line), so Lagrange's equations in q = (theta_st, theta_sw) are
+exact: M(q) q'' = Q(q) - h(q, q'), h = (d(M q')/dq) q' - (1/2) d(q'^T M q')/dq.
+
+Rolling without slip makes the contact point C the instantaneous centre of
+rotation of the stance leg: every point p attached to it has
+dp/dtheta_st = R(p - C), R(r) = (r_y, -r_x).  With r measured from the contact
+in the shank frame, r_H = -c + L_st e_y, r_S = -c + a_st e_y, this gives the
+mass matrix
+
+    M11 = (m_H + m_sw) |r_H|^2 + m_st |r_S|^2,
+    M12 = -m_sw b_sw ((L_st - c_y) cos(theta_st - theta_sw) + c_x sin(theta_st - theta_sw)),
+    M22 = m_sw b_sw^2,                       b_sw = L_sw - a_sw,
+
+and, by virtual work, the generalised gravity forces
+Q1 = G . ((m_H + m_sw) R(r_H) + m_st R(r_S)), Q2 = -m_sw b_sw G . e_x(theta_sw).
+h is obtained by symbolic differentiation of M.  This compact form is compiled
+once per segment kind (pivot, parabola, circle), which keeps the equations small
+enough for fast sensitivities; a test checks it against the Lagrangian of the
+point-mass positions differentiated as they stand.
 
 Heel strike: inelastic, no slip, at the swing foot's lowest point; the old
 stance foot leaves the ground.  The impulse-momentum balance in extended
@@ -54,7 +69,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .feet import SEGMENT_SIZE, FootGeometry, FootPhases, foot_geometry, segment_contact
+from .feet import SEGMENT_SIZE, FootGeometry, FootPhases, SegmentKind, foot_geometry, segment_contact
 from .problem import Problem
 
 # Layout of the body parameter vector, for the stance/swing role order of one step.
@@ -145,19 +160,39 @@ def gravity_vector(body):
     return body[0] * ca.vertcat(ca.sin(body[1]), -ca.cos(body[1]))
 
 
-def lagrangian_terms(q, dq, body, seg):
-    """Mass matrix M, bias h and generalised gravity Q (Lagrange, symbolic)."""
-    kin = kinematics(q, body, seg)
+def _perp(r):
+    """R(r): velocity per unit stance rate of a point at r from the contact."""
+    return ca.vertcat(r[1], -r[0])
+
+
+def equations_of_motion(q, dq, body, seg, kind: SegmentKind = SegmentKind.GENERAL):
+    """Mass matrix M, bias h and generalised gravity Q in the compact rolling form.
+
+    See the module docstring; `kind` selects the contact formula of the stance
+    segment (`feet.segment_contact`).
+    """
+    th_st, th_sw = q[0], q[1]
+    m_h, m_st, l_st, a_st = body[2], body[3], body[4], body[5]
+    m_sw, b_sw = body[6], body[7] - body[8]
+    cx, cy, _ = segment_contact(seg, th_st, kind)
+    rel = th_st - th_sw
+    m11 = (m_h + m_sw) * (cx**2 + (l_st - cy) ** 2) + m_st * (cx**2 + (a_st - cy) ** 2)
+    m12 = -m_sw * b_sw * ((l_st - cy) * ca.cos(rel) + cx * ca.sin(rel))
+    mass_matrix = ca.blockcat([[m11, m12], [m12, m_sw * b_sw**2]])
+    r_hip = -cx * e_x(th_st) + (l_st - cy) * e_y(th_st)
+    r_com = -cx * e_x(th_st) + (a_st - cy) * e_y(th_st)
     grav = gravity_vector(body)
-    mass_matrix = ca.SX.zeros(2, 2)
-    force = ca.SX.zeros(2, 1)
-    for mass, point in _masses(body):
-        jac = ca.jacobian(getattr(kin, point), q)
-        mass_matrix += mass * jac.T @ jac
-        force += mass * jac.T @ grav
+    force = ca.vertcat(ca.dot(grav, (m_h + m_sw) * _perp(r_hip) + m_st * _perp(r_com)),
+                       -m_sw * b_sw * ca.dot(grav, e_x(th_sw)))
     momentum = mass_matrix @ dq
     bias = ca.jacobian(momentum, q) @ dq - 0.5 * ca.gradient(ca.dot(dq, momentum), q)
     return mass_matrix, bias, force
+
+
+def dynamics(x, body, seg, kind: SegmentKind = SegmentKind.GENERAL):
+    """dx/dt of single support on the stance segment `seg`."""
+    mass_matrix, bias, force = equations_of_motion(x[:2], x[2:], body, seg, kind)
+    return ca.vertcat(x[2:], solve2(mass_matrix, force - bias))
 
 
 def mechanical_energy(q, dq, body, seg):
@@ -192,7 +227,7 @@ class StepFunctions:
     scale T of the integrators.
     """
 
-    ode: ca.Function            # (x, body, seg) -> dx/dt
+    ode: dict                   # SegmentKind -> (x, body, seg) -> dx/dt (GENERAL: any segment)
     energy: ca.Function         # (x, body, seg) -> E
     points: ca.Function         # (x, body, seg) -> 2x5 [ankle_st hip com_st com_sw ankle_sw]
     velocities: ca.Function     # (x, body, seg) -> 2x3 [hip com_st com_sw]
@@ -201,7 +236,7 @@ class StepFunctions:
     ground_reaction: ca.Function  # (x, body, seg) -> [F_tangential, F_normal, F_horizontal, F_vertical]
     guard: ca.Function          # (x, body, seg, swing_foot) -> [height, gap, X_contact, c_x, sigma]
     impact: ca.Function         # (x, body, seg, swing_foot) -> (x+, seg+ of new stance)
-    events: ca.Function         # (x, body, seg, swing_foot, theta_next) -> 4x2 [value, rate]
+    events: dict                # SegmentKind -> (x, body, seg, swing_foot, theta_next) -> 4x2 [value, rate]
     stance_phases: ca.Function  # (stance_foot) -> (bounds, segs)
     swing_phases: ca.Function   # (swing_foot) -> (bounds, segs)
 
@@ -218,10 +253,10 @@ def build_step_functions(stance: FootGeometry, swing: FootGeometry) -> StepFunct
     args = [x, body, seg]
     names = ["x", "body", "seg"]
 
-    mass_matrix, bias, force = lagrangian_terms(q, dq, body, seg)
-    ddq = solve2(mass_matrix, force - bias)
-    rhs = ca.vertcat(dq, ddq)
-    ode = ca.Function("ode", args, [rhs], names, ["dx"])
+    kinds = tuple(SegmentKind)
+    rhs_of = {kind: dynamics(x, body, seg, kind) for kind in kinds}
+    rhs = rhs_of[SegmentKind.GENERAL]
+    ode = {kind: ca.Function(f"ode_{kind.value}", args, [rhs_of[kind]], names, ["dx"]) for kind in kinds}
 
     energy = mechanical_energy(q, dq, body, seg)
     kin = kinematics(q, body, seg)
@@ -268,7 +303,10 @@ def build_step_functions(stance: FootGeometry, swing: FootGeometry) -> StepFunct
     x_plus = ca.vertcat(q[1], q[0], dq_plus)
 
     event_values = ca.vertcat(q[0] - theta_next, dq[0], kin.hip[1], height)
-    event_rates = ca.jacobian(event_values, x) @ rhs
+    event_jacobian = ca.jacobian(event_values, x)
+    events = {kind: ca.Function(f"events_{kind.value}", args + [swing_params, theta_next],
+                                [ca.horzcat(event_values, event_jacobian @ rhs_of[kind])],
+                                names + ["swing_foot", "theta_next"], ["events"]) for kind in kinds}
 
     s_bounds, s_segs = stance.phases(stance_params)
     w_bounds, w_segs = swing.phases(swing_params)
@@ -289,9 +327,7 @@ def build_step_functions(stance: FootGeometry, swing: FootGeometry) -> StepFunct
         guard=ca.Function("guard", args + [swing_params], [guard_out], names + ["swing_foot"], ["guard"]),
         impact=ca.Function("impact", args + [swing_params], [x_plus, seg_sw],
                            names + ["swing_foot"], ["x_plus", "seg_plus"]),
-        events=ca.Function("events", args + [swing_params, theta_next],
-                           [ca.horzcat(event_values, event_rates)],
-                           names + ["swing_foot", "theta_next"], ["events"]),
+        events=events,
         stance_phases=phase_function("stance_phases", stance_params, s_bounds, s_segs),
         swing_phases=phase_function("swing_phases", swing_params, w_bounds, w_segs),
     )

@@ -15,7 +15,7 @@ from scipy.integrate import quad
 from gaitopt.feet import (
     ArcFoot,
     ParabolaFoot,
-    PhaseKind,
+    SegmentKind,
     RolloverFoot,
     parabola_arc,
     parabola_tangent_at_arc,
@@ -57,7 +57,7 @@ def test_rollover_is_c1_at_s2_and_s3(foot):
     """At each joint the two adjacent parabolas (eq 3.1) agree in value and slope."""
     ends = foot.geometry().end_values(foot.values())
     rolling = [seg for kind, seg in zip(foot.phases().kinds, foot.phases().segments)
-               if kind is PhaseKind.ROLLING]
+               if kind.rolling]
     joints = [ends["hindfoot_end"], ends["forefoot_start"]][: len(rolling) - 1]
     if len(rolling) == 2:  # no midfoot: one joint, at the ankle
         joints = [0.0]
@@ -107,7 +107,7 @@ def test_segments_follow_the_shape(foot):
     phases = foot.phases()
     bounds = np.concatenate([[-1.2], phases.boundaries, [1.2]])
     for k, (kind, seg) in enumerate(zip(phases.kinds, phases.segments)):
-        if kind is not PhaseKind.ROLLING:
+        if not kind.rolling:
             continue
         for theta in np.linspace(bounds[k], bounds[k + 1], 7)[1:-1]:
             cx, cy, sigma = contact(seg, theta)

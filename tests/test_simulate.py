@@ -122,8 +122,8 @@ def test_no_slip_and_contact_advances_by_arc_length(kind):
         assert point[0] == pytest.approx(arc, abs=1e-14)
         # Velocity of the material contact point, one-sided second-order difference:
         # zero for rolling without slip (the difference error is O(h^2)).
-        p1 = foot_point_world(integ.flow(x, seg, h), seg, (cx, cy))
-        p2 = foot_point_world(integ.flow(x, seg, 2 * h), seg, (cx, cy))
+        p1 = foot_point_world(integ.flow(x, k, h), seg, (cx, cy))
+        p2 = foot_point_world(integ.flow(x, k, 2 * h), seg, (cx, cy))
         velocity = (-3 * point + 4 * p1 - p2) / (2 * h)
         hip_speed = abs(x[2]) * p.legs[0].length
         assert np.linalg.norm(velocity) < 1e-6 * hip_speed

@@ -22,7 +22,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from gaitopt.feet import segment_contact
+from gaitopt.feet import SegmentKind, segment_contact
 from gaitopt.problem import loads
 from gaitopt.simulate import integrate_stance, simulate
 from gaitopt.walker import WalkerModel
@@ -85,7 +85,7 @@ def test_point_feet_match_goswami_equations():
         coriolis = np.array([-m * l * b * math.sin(t1 - t2) * w2**2, m * l * b * math.sin(t1 - t2) * w1**2])
         gravity = np.array([-(m_h * l + m * a + m * l) * g * math.sin(t1 + phi), m * b * g * math.sin(t2 + phi)])
         expected = np.linalg.solve(mass, -coriolis - gravity)
-        got = np.array(f.ode([t1, t2, w1, w2], body, seg), dtype=float).ravel()
+        got = np.array(f.ode[SegmentKind.PIVOT]([t1, t2, w1, w2], body, seg), dtype=float).ravel()
         assert got[:2] == pytest.approx([w1, w2], abs=1e-15)
         assert got[2:] == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
@@ -278,7 +278,7 @@ def test_ground_reaction_is_total_mass_times_com_acceleration(kind):
     f, body, phases = model.functions(0), model.body(0), model.phases(0)
     x = np.array([0.05, -0.1, 1.2, -0.7])
     seg = phases.segments[phases.index(x[0])]
-    dx = np.array(f.ode(x, body, seg), dtype=float).ravel()
+    dx = np.array(f.ode[SegmentKind.GENERAL](x, body, seg), dtype=float).ravel()
     h = 1e-6
     com_plus = np.array(f.centre_of_mass(x + h * dx, body, seg), dtype=float).ravel()
     com_minus = np.array(f.centre_of_mass(x - h * dx, body, seg), dtype=float).ravel()
@@ -302,7 +302,7 @@ def test_derivatives_with_respect_to_parameters():
     x = np.array([0.1, -0.2, 1.1, -0.4])
     _, segs = f.stance_phases(foot)
     k = model.phases(0).index(x[0])
-    outputs = ca.vertcat(f.ode(x, body, segs[k, :].T)[2:], f.energy(x, body, segs[k, :].T),
+    outputs = ca.vertcat(f.ode[SegmentKind.GENERAL](x, body, segs[k, :].T)[2:], f.energy(x, body, segs[k, :].T),
                          f.guard(x, body, segs[k, :].T, foot)[0])
     jac = ca.Function("parameter_jacobian", [params], [ca.jacobian(outputs, params)])
     value = ca.Function("value", [params], [outputs])
@@ -317,3 +317,44 @@ def test_derivatives_with_respect_to_parameters():
         assert exact[:, i] == pytest.approx(numeric, rel=1e-6, abs=1e-6)
     # the foot parameters do reach the outputs (a gain and a length at least)
     assert np.abs(exact[:, len(model.body(0)):]).max() > 1e-3
+
+
+def lagrangian_of_positions(q, dq, body, seg):
+    """Reference: M, h, Q by differentiating the point-mass positions as they stand.
+
+    M = sum m_i J_i^T J_i with J_i = d p_i / d q of the positions in
+    `walker.kinematics` (which contain S(theta) and c(theta) of the rolling
+    contact), Q = sum m_i J_i^T g; no use of the rolling-velocity identity.
+    """
+    from gaitopt.walker import gravity_vector, kinematics
+
+    kin = kinematics(q, body, seg)
+    grav = gravity_vector(body)
+    mass_matrix, force = ca.SX.zeros(2, 2), ca.SX.zeros(2, 1)
+    for mass, point in ((body[2], kin.hip), (body[3], kin.stance_com), (body[6], kin.swing_com)):
+        jac = ca.jacobian(point, q)
+        mass_matrix += mass * jac.T @ jac
+        force += mass * jac.T @ grav
+    momentum = mass_matrix @ dq
+    bias = ca.jacobian(momentum, q) @ dq - 0.5 * ca.gradient(ca.dot(dq, momentum), q)
+    return mass_matrix, bias, force
+
+
+@pytest.mark.parametrize("kind", list(FEET))
+def test_compact_equations_equal_the_lagrangian_of_positions(kind):
+    from gaitopt.walker import equations_of_motion
+
+    p = walker(FEET[kind], m_b=3.0, a_b=0.62, l_b=0.95)
+    model = WalkerModel(p)
+    x, body, seg = ca.SX.sym("x", 4), ca.SX.sym("body", 9), ca.SX.sym("seg", 5)
+    compact = ca.Function("compact", [x, body, seg], list(equations_of_motion(x[:2], x[2:], body, seg)))
+    reference = ca.Function("reference", [x, body, seg], list(lagrangian_of_positions(x[:2], x[2:], body, seg)))
+    phases = model.phases(0)
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        state = rng.uniform(-0.6, 0.6, 4) * [1, 1, 3, 3]
+        seg_value = phases.segments[phases.index(state[0])]
+        for got, expected in zip(compact(state, model.body(0), seg_value),
+                                 reference(state, model.body(0), seg_value)):
+            np.testing.assert_allclose(np.array(got, dtype=float), np.array(expected, dtype=float),
+                                       rtol=1e-12, atol=1e-12)

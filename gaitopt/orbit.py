@@ -1,0 +1,720 @@
+"""Periodic gaits solved directly: multiple shooting, Newton or Ipopt, Floquet multipliers.
+
+A gait of K steps is the root of the multiple-shooting equations
+(`ShootingSystem`).  Unknowns, for every step k and every phase j of its
+stance (heel pivot, rolling segments, toe pivot; `feet`): the states at the
+starts of the phase's shooting intervals and the phase duration T_kj.
+Equations:
+
+* continuity: the interval map (8th-order fixed-step Runge-Kutta, `rk`) carries
+  each node onto the next;
+* phase ends fixed by the geometry: at the end of every phase but the last of a
+  step the stance angle equals the phase's boundary angle atan(f'(S_i));
+* heel strike: the swing foot's height above the slope (the guard) is zero at
+  the end of the step's last phase;
+* impact and swap: the impact map of the end state of step k is the first node
+  of step k + 1, and that of the last step is the first node of step 0.
+
+These are as many equations as unknowns.  They are solved by Newton's method
+(the fast path) or by Ipopt, which also takes the inequalities that keep the
+gait physical (durations >= 0, the swing foot ahead of the stance contact at
+heel strike) and, in later studies, objectives.  The phase sequence of every
+step is fixed by the initial guess, which comes from simulation
+(`initial_guess`); a solution is accepted only after an independent
+event-resolved simulation from its first state returns to it after K steps.
+
+Floquet multipliers are those of the K-step return map on the post-impact
+section, from the exact Jacobian of the shooting equations (`monodromy`):
+eliminating all unknowns but the first state y by the implicit function theorem
+includes the sensitivities of the phase durations, i.e. the corrections for
+the event times.  The map of R^4 has one structural multiplier 0, whose
+eigenvector is the flow direction at y (a start moved along its own trajectory
+reaches the same heel strike); it is left out, and the three multipliers of the
+map on the quotient R^4 / span(f(y)) are reported.
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+import math
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .feet import SegmentKind
+from .problem import Problem
+from .rk import interval_map
+from .simulate import (
+    SimulationSettings,
+    Step,
+    _StepIntegrator,
+    default_state,
+    simulate,
+    step_record,
+)
+from .walker import BODY_SIZE, WalkerModel, step_functions, swap_roles
+
+
+class GaitError(ValueError):
+    """A request that cannot be solved as asked (e.g. an odd period for different legs)."""
+
+
+class SolveMethod(enum.Enum):
+    """How the shooting equations are solved."""
+
+    AUTO = "auto"      # Newton's method; Ipopt when Newton does not converge
+    NEWTON = "newton"  # Newton's method with a backtracking line search
+    IPOPT = "ipopt"    # Ipopt (interior point), with the physical inequalities
+
+
+class GaitChoice(enum.Enum):
+    """Which gait to return when a problem has several."""
+
+    STABLE = "stable"  # the gait the walker falls into from the default start
+    LONG = "long"      # the longest step period among the gaits found
+    SHORT = "short"    # the shortest step period among the gaits found
+
+
+@dataclass(frozen=True)
+class OrbitSettings:
+    """Options of the periodic-gait solve.  Times in pendulum times sqrt(L / g)."""
+
+    period: int | None = None
+    """Steps K in the period; default 1 for identical legs, 2 otherwise."""
+    method: SolveMethod = SolveMethod.AUTO
+    gait: GaitChoice = GaitChoice.STABLE
+    rk_step: float = 0.2
+    """Largest Runge-Kutta step inside a shooting interval (8th order; the step-doubling
+    estimate of the resulting error is reported as `integration_error`, ~1e-11)."""
+    interval: float = 0.5
+    """Largest shooting interval."""
+    tol: float = 1e-11
+    """Converged when every shooting equation holds to this (rad, rad/s, s)."""
+    max_iter: int = 50
+    verify_tol: float = 1e-8
+    """The independent simulation must return to the first state within this."""
+    settle_tols: tuple[float, ...] = (math.inf, 1e-3, 1e-9)
+    """Initial guesses, tried in turn until one solves: the period simulated from
+    the default start after settling until the heel-strike state repeats to
+    each tolerance in turn (inf: no settling, the first K steps)."""
+    settle_steps: int = 300
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+
+    def __post_init__(self):
+        if self.period is not None and (not isinstance(self.period, int) or self.period < 1):
+            raise GaitError(f"period = {self.period!r}: must be an integer >= 1")
+        for name in ("rk_step", "interval", "tol", "verify_tol"):
+            if not getattr(self, name) > 0:
+                raise GaitError(f"OrbitSettings.{name} = {getattr(self, name)!r}: must be > 0")
+
+
+# ---------------------------------------------------------------------------
+# Structure of a gait: which phases each step visits, and their discretisation
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PhasePlan:
+    phase: int       # index into the stance foot's phases
+    kind: SegmentKind
+    intervals: int   # shooting intervals in the phase
+    rk_steps: int    # Runge-Kutta steps per interval
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    stance: int
+    phases: tuple[PhasePlan, ...]
+
+
+def parameter_vector(problem: Problem) -> np.ndarray:
+    """The physical parameters, in the order of `parameter_names`."""
+    model = WalkerModel(problem)
+    return np.concatenate([model.body(0), model.foot(0), model.foot(1)])
+
+
+def parameter_names(problem: Problem) -> tuple[str, ...]:
+    """Names of the entries of `parameter_vector` (problem keys; slope in rad)."""
+    legs = problem.legs
+    names = ["gravity", "slope", "hip_mass"]
+    for leg in legs:
+        names += [f"{leg.name}.mass", f"{leg.name}.length", f"{leg.name}.com_from_ankle"]
+    for leg in legs:
+        names += [f"{leg.name}.foot.{key}" for key in leg.foot.PARAMETERS]
+    return tuple(names)
+
+
+class ShootingSystem:
+    """The multiple-shooting equations of one gait structure, compiled once.
+
+    Unknowns z, in order: for every step, every phase: the interval start
+    states (4 each), then the phase duration.  Parameters p: `parameter_vector`.
+    Built for the foot structures of both legs and a plan per step; solving
+    again with other parameter values or another start reuses everything.
+    """
+
+    def __init__(self, structures: tuple[tuple, tuple], foot_sizes: tuple[int, int],
+                 plan: tuple[StepPlan, ...], min_gap: float):
+        self.plan, self.structures, self.min_gap = plan, structures, min_gap
+        n_p = BODY_SIZE + foot_sizes[0] + foot_sizes[1]
+        p = ca.MX.sym("p", n_p)
+        self.n_params = n_p
+        feet = (p[BODY_SIZE:BODY_SIZE + foot_sizes[0]], p[BODY_SIZE + foot_sizes[0]:])
+        body0 = p[:BODY_SIZE]
+
+        # Layout of z.
+        self.node_index: list[list[list[int]]] = []    # [step][phase][interval] -> start column
+        self.duration_index: list[list[int]] = []      # [step][phase] -> column
+        n_z = 0
+        for step in plan:
+            nodes, durations = [], []
+            for phase in step.phases:
+                nodes.append([n_z + 4 * i for i in range(phase.intervals)])
+                n_z += 4 * phase.intervals
+                durations.append(n_z)
+                n_z += 1
+            self.node_index.append(nodes)
+            self.duration_index.append(durations)
+        self.n_z = n_z
+        z = ca.MX.sym("z", n_z)
+
+        def node(k, j, i):
+            start = self.node_index[k][j][i]
+            return z[start:start + 4]
+
+        equations, gaps, step_ends = [], [], []
+        for k, step in enumerate(plan):
+            s = step.stance
+            f = step_functions(structures[s], structures[1 - s])
+            body = body0 if s == 0 else swap_roles(body0)
+            stance_foot, swing_foot = feet[s], feet[1 - s]
+            bounds, segs = f.stance_phases(stance_foot)
+            for j, phase in enumerate(step.phases):
+                seg = segs[phase.phase, :].T
+                phi = _interval_map(structures[s], phase.kind, phase.rk_steps)
+                tau = z[self.duration_index[k][j]] / phase.intervals
+                for i in range(phase.intervals):
+                    x_end = phi(node(k, j, i), body, seg, tau)
+                    if i + 1 < phase.intervals:
+                        equations.append(node(k, j, i + 1) - x_end)
+                    elif j + 1 < len(step.phases):
+                        equations.append(node(k, j + 1, 0) - x_end)
+                        equations.append(x_end[0] - bounds[phase.phase])
+                    else:
+                        guard = f.guard(x_end, body, seg, swing_foot)
+                        equations.append(guard[0])
+                        gaps.append(guard[1])
+                        x_plus = f.impact(x_end, body, seg, swing_foot)[0]
+                        k_next = (k + 1) % len(plan)
+                        equations.append(x_plus - node(k_next, 0, 0))
+                        step_ends.append(x_end)
+        residual = ca.vertcat(*equations)
+        if residual.size1() != n_z:
+            raise RuntimeError(f"shooting system is not square: {residual.size1()} equations, {n_z} unknowns")
+        # Expanded to SX: evaluated by CasADi's virtual machine without MX overhead.
+        self.residual = ca.Function("shooting", [z, p], [residual], ["z", "p"], ["G"]).expand()
+        self.residual_jacobian = ca.Function("shooting_jacobian", [z, p],
+                                             [residual, ca.jacobian(residual, z)], ["z", "p"],
+                                             ["G", "J"]).expand()
+        self.step_ends = ca.Function("step_ends", [z, p], [ca.horzcat(*step_ends)], ["z", "p"], ["x_end"])
+        self.gaps = ca.vertcat(*gaps)
+        self._z, self._p, self._equations = z, p, residual
+        # The closure (impact of the last step onto the first node) is the last 4 rows.
+        self.closure_rows = np.arange(n_z - 4, n_z)
+        self.start_columns = np.arange(4)
+
+    @functools.cached_property
+    def _ipopt(self):
+        nlp = {"x": self._z, "p": self._p, "f": 0, "g": ca.vertcat(self._equations, self.gaps)}
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-12,
+                "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": 200}
+        return ca.nlpsol("gait", "ipopt", nlp, opts)
+
+    def lower_bounds(self) -> np.ndarray:
+        lbz = np.full(self.n_z, -np.inf)
+        for durations in self.duration_index:
+            lbz[durations] = 0.0
+        return lbz
+
+    def evaluate(self, z, p) -> tuple[np.ndarray, np.ndarray]:
+        g, jac = self.residual_jacobian(z, p)
+        return np.array(g, dtype=float).ravel(), np.array(jac, dtype=float)
+
+    def newton(self, z0, p, tol: float, max_iter: int, deflate=()) -> "_SolverReport":
+        """Newton's method with backtracking on the max-norm of the residual.
+
+        With `deflate` (known roots of this system), Newton is applied to the
+        deflated residual m(z) G(z), m(z) = prod_i (1 / |z - z_i|^2 + 1)
+        (Farrell, Birkisson and Funke 2015), which keeps it from converging to
+        those roots again; convergence is still judged on G itself.
+        """
+        z = np.array(z0, dtype=float)
+        lbz = self.lower_bounds()
+        known = [np.asarray(root, dtype=float) for root in deflate]
+
+        def deflated(z, g, jac=None):
+            factor, grad = 1.0, np.zeros_like(z)
+            for root in known:
+                d2 = float(np.dot(z - root, z - root))
+                if d2 == 0:
+                    return np.full_like(g, np.inf), None
+                term = 1 / d2 + 1
+                factor *= term
+                grad += (-2 * (z - root) / d2**2) / term
+            if jac is None:
+                return factor * g, None
+            return factor * g, factor * (jac + np.outer(g, grad))
+
+        g, jac = self.evaluate(z, p)
+        r = np.max(np.abs(g))
+        for iteration in range(max_iter):
+            if r < tol:
+                return _SolverReport(z, True, "converged", r, iteration, "newton")
+            h, jac_h = deflated(z, g, jac)
+            if jac_h is None or not np.all(np.isfinite(h)):
+                return _SolverReport(z, False, "started on a deflated root", r, iteration, "newton")
+            try:
+                dz = np.linalg.solve(jac_h, -h)
+            except np.linalg.LinAlgError:
+                return _SolverReport(z, False, "singular Jacobian", r, iteration, "newton")
+            merit = np.max(np.abs(h))
+            alpha = 1.0
+            while True:
+                trial = z + alpha * dz
+                if np.all(trial >= lbz):
+                    g_trial = np.array(self.residual(trial, p), dtype=float).ravel()
+                    h_trial, _ = deflated(trial, g_trial)
+                    merit_trial = np.max(np.abs(h_trial))
+                    if np.isfinite(merit_trial) and (merit_trial < (1 - 1e-4 * alpha) * merit
+                                                     or np.max(np.abs(g_trial)) < tol):
+                        break
+                alpha /= 2
+                if alpha < 1e-6:
+                    return _SolverReport(z, False, "line search failed (no decrease of the residual)",
+                                         r, iteration, "newton")
+            z = trial
+            g, jac = self.evaluate(z, p)
+            r = np.max(np.abs(g))
+        ok = r < tol
+        return _SolverReport(z, ok, "converged" if ok else "maximum iterations reached", r, max_iter, "newton")
+
+    def ipopt(self, z0, p, tol: float) -> "_SolverReport":
+        n_eq = self.n_z
+        n_gap = self.gaps.size1()
+        lbg = np.concatenate([np.zeros(n_eq), np.full(n_gap, self.min_gap)])
+        ubg = np.concatenate([np.zeros(n_eq), np.full(n_gap, np.inf)])
+        solver = self._ipopt
+        sol = solver(x0=z0, p=p, lbx=self.lower_bounds(), ubx=np.inf, lbg=lbg, ubg=ubg)
+        stats = solver.stats()
+        z = np.array(sol["x"], dtype=float).ravel()
+        r = float(np.max(np.abs(np.array(self.residual(z, p), dtype=float))))
+        return _SolverReport(z, bool(stats["success"]) and r < tol, str(stats["return_status"]), r,
+                             int(stats["iter_count"]), "ipopt")
+
+    def monodromy(self, z, p) -> np.ndarray:
+        """The exact Jacobian of the K-step return map at the first node (4 x 4)."""
+        _, jac = self.evaluate(z, p)
+        open_rows = np.setdiff1d(np.arange(self.n_z), self.closure_rows)
+        rest = np.setdiff1d(np.arange(self.n_z), self.start_columns)
+        dz_dy = -np.linalg.solve(jac[np.ix_(open_rows, rest)], jac[np.ix_(open_rows, self.start_columns)])
+        close = jac[self.closure_rows]
+        return close[:, self.start_columns] + np.eye(4) + close[:, rest] @ dz_dy
+
+
+@dataclass
+class _SolverReport:
+    z: np.ndarray
+    success: bool
+    status: str
+    residual: float
+    iterations: int
+    method: str
+
+
+@functools.lru_cache(maxsize=None)
+def _interval_map(structure: tuple, kind: SegmentKind, steps: int) -> ca.Function:
+    """The (cached) interval map of a stance foot structure's segment kind."""
+    functions = step_functions(structure, structure)
+    return interval_map(functions.ode[kind], steps, f"phi_{kind.value}_{steps}")
+
+
+@functools.lru_cache(maxsize=64)
+def shooting_system(structures, foot_sizes, plan, min_gap) -> ShootingSystem:
+    """The (cached) shooting system of a gait structure."""
+    return ShootingSystem(structures, foot_sizes, plan, min_gap)
+
+
+def reduced_multipliers(monodromy: np.ndarray, flow: np.ndarray) -> np.ndarray:
+    """Eigenvalues of the return map on R^4 / span(flow): the structural 0 removed.
+
+    In a basis (flow, E) with E completing it, the map is block triangular with
+    a zero first column (the flow direction maps to 0); the multipliers are the
+    eigenvalues of the trailing 3 x 3 block.  Sorted by decreasing modulus.
+    """
+    basis, _ = np.linalg.qr(np.column_stack([flow, np.eye(4)]))
+    change = np.column_stack([flow / np.linalg.norm(flow), basis[:, 1:4]])
+    block = np.linalg.solve(change, monodromy @ change)[1:, 1:]
+    values = np.linalg.eigvals(block)
+    return values[np.argsort(-np.abs(values), kind="stable")]
+
+
+# ---------------------------------------------------------------------------
+# The result
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Gait:
+    """A periodic gait, or the report of a solve that did not find one.
+
+    `converged` is true only for a gait that solved the shooting equations to
+    `residual` < tol and passed the independent simulation check.  Never use
+    the other fields of an unconverged result as a gait.
+    """
+
+    problem: Problem
+    converged: bool
+    status: str
+    reason: str
+    residual: float
+    method: str
+    iterations: int
+    period: int
+    steps: tuple[Step, ...] = ()
+    floquet_multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    state0: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    stance0: int = 0
+    verification_error: float = math.nan
+    integration_error: float = math.nan
+    cost_of_transport: float = math.nan
+    solve_time: float = math.nan
+    z: np.ndarray | None = field(default=None, repr=False)
+    system: ShootingSystem | None = field(default=None, repr=False)
+
+    @property
+    def spectral_radius(self) -> float:
+        m = self.floquet_multipliers
+        return float(np.max(np.abs(m))) if len(m) else math.nan
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.converged and self.spectral_radius < 1)
+
+    @property
+    def stride_period(self) -> float:
+        """Duration of the whole period (s)."""
+        return float(sum(step.step_period for step in self.steps))
+
+    @property
+    def step_period(self) -> float:
+        """Mean step period over the period (s); per step in `steps`."""
+        return self.stride_period / len(self.steps) if self.steps else math.nan
+
+    def to_dict(self) -> dict:
+        return {
+            "problem": self.problem.name,
+            "source": self.problem.source,
+            "converged": self.converged,
+            "status": self.status,
+            "reason": self.reason,
+            "residual": self.residual,
+            "method": self.method,
+            "iterations": self.iterations,
+            "period": self.period,
+            "steps": [step.as_dict() for step in self.steps],
+            "floquet_multipliers": [[float(v.real), float(v.imag)] for v in self.floquet_multipliers],
+            "spectral_radius": self.spectral_radius if self.converged else None,
+            "stable": self.stable,
+            "state0": [float(v) for v in self.state0],
+            "stance0": self.problem.legs[self.stance0].name,
+            "cost_of_transport": self.cost_of_transport,
+            "verification_error": self.verification_error,
+            "integration_error": self.integration_error,
+            "solve_time_s": self.solve_time,
+        }
+
+
+# ---------------------------------------------------------------------------
+# Initial guesses
+# ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Guess:
+    plan: tuple[StepPlan, ...]
+    z: np.ndarray
+    source: str
+
+
+def guess_from_steps(problem: Problem, steps: list[Step], settings: OrbitSettings,
+                     plan: tuple[StepPlan, ...] | None = None) -> Guess:
+    """Shooting unknowns from simulated steps: their phases, durations and nodes.
+
+    With `plan` (of the same phase sequences), its intervals and Runge-Kutta
+    steps are used, so that the guess lives in that plan's unknowns.
+    """
+    model = WalkerModel(problem)
+    tau = model.time_scale
+    names = [leg.name for leg in problem.legs]
+    plans, z = [], []
+    for k, step in enumerate(steps):
+        stance = names.index(step.stance_leg)
+        integ = _StepIntegrator(model, stance, settings.simulation)
+        phases = model.phases(stance)
+        phase_plans = []
+        for j, (phase, duration, start) in enumerate(zip(step.phase_indices, step.phase_durations,
+                                                          step.phase_states)):
+            if plan is not None:
+                given = plan[k].phases[j]
+                intervals, rk_steps = given.intervals, given.rk_steps
+            else:
+                intervals = max(1, math.ceil(duration / (settings.interval * tau)))
+                rk_steps = max(1, math.ceil(duration / intervals / (settings.rk_step * tau)))
+            phase_plans.append(PhasePlan(phase, phases.kinds[phase], intervals, rk_steps))
+            for i in range(intervals):
+                z.extend(integ.flow(np.array(start), phase, duration * i / intervals))
+            z.append(duration)
+        plans.append(StepPlan(stance, tuple(phase_plans)))
+    return Guess(tuple(plans), np.array(z, dtype=float), "simulation")
+
+
+def phase_sequence(plan: tuple[StepPlan, ...]) -> tuple:
+    return tuple((step.stance, tuple(phase.phase for phase in step.phases)) for step in plan)
+
+
+def settled_guess(problem: Problem, period: int, settle_tol: float,
+                  settings: OrbitSettings) -> tuple[Guess | None, str]:
+    """Simulate from the default start until the walk repeats to `settle_tol`
+    (or `settle_steps`); the guess is made of its last `period` steps."""
+    until = None if math.isinf(settle_tol) else settle_tol
+    steps = period if until is None else settings.settle_steps
+    run = simulate(problem, default_state(problem, settings.simulation), steps,
+                   settings=settings.simulation, until_change=until, lag=period)
+    if len(run.steps) < period:
+        return None, f"no initial guess: from the default start the walker {run.outcome.value.removeprefix('fell: ')}"
+    last = list(run.steps[-period:])
+    first_name = problem.legs[problem.first_stance].name
+    if not problem.identical_legs and last[0].stance_leg != first_name and len(run.steps) > period:
+        last = list(run.steps[-period - 1:-1])
+    return guess_from_steps(problem, last, settings), ""
+
+
+def candidate_runs(problem: Problem, period: int, settings: OrbitSettings) -> list[list[Step]]:
+    """One simulated period from each candidate pose of `default_state` that completes it."""
+    from .simulate import DEFAULT_HALF_ANGLES, DEFAULT_RATES
+    model = WalkerModel(problem)
+    before = 1 - problem.first_stance
+    functions = model.functions(before)
+    body, phases, swing = model.body(before), model.phases(before), model.foot(problem.first_stance)
+    runs = []
+    for alpha in DEFAULT_HALF_ANGLES:
+        for rate in DEFAULT_RATES:
+            pre = np.array([alpha, -alpha, rate / model.time_scale, rate / model.time_scale])
+            seg = phases.segments[phases.index(alpha)]
+            post = np.array(functions.impact(pre, body, seg, swing)[0], dtype=float).ravel()
+            run = simulate(problem, post, period, settings=settings.simulation)
+            if len(run.steps) == period:
+                runs.append(list(run.steps))
+    return runs
+
+
+# ---------------------------------------------------------------------------
+# Solving
+# ---------------------------------------------------------------------------
+
+def default_period(problem: Problem) -> int:
+    return 1 if problem.identical_legs else 2
+
+
+def check_period(problem: Problem, period: int) -> None:
+    if period < 1:
+        raise GaitError(f"period {period}: must be >= 1")
+    if not problem.identical_legs and period % 2:
+        raise GaitError(f"period {period} for '{problem.name}': its two legs differ and alternate "
+                        "as stance leg, so a periodic gait has an even number of steps (try 2)")
+
+
+def solve_from_guess(problem: Problem, guess: Guess, settings: OrbitSettings, deflate=()) -> Gait:
+    """Solve the shooting equations from a guess, then describe and verify the gait.
+
+    `deflate`: solutions z of the same structure that Newton must not return.
+    """
+    started = time.perf_counter()
+    system = system_for(problem, guess.plan, settings)
+    p = parameter_vector(problem)
+    report = None
+    if settings.method in (SolveMethod.AUTO, SolveMethod.NEWTON):
+        report = system.newton(guess.z, p, settings.tol, settings.max_iter, deflate)
+    if settings.method is SolveMethod.IPOPT or (settings.method is SolveMethod.AUTO and not report.success
+                                                and not deflate):
+        report = system.ipopt(guess.z, p, settings.tol)
+    return describe(problem, system, report, settings, time.perf_counter() - started)
+
+
+def system_for(problem: Problem, plan: tuple[StepPlan, ...], settings: OrbitSettings) -> ShootingSystem:
+    """The cached shooting system of a problem's structure and a plan."""
+    model = WalkerModel(problem)
+    structures = (problem.legs[0].foot.structure, problem.legs[1].foot.structure)
+    foot_sizes = (len(model.foot(0)), len(model.foot(1)))
+    min_gap = settings.simulation.min_heel_strike_gap * min(leg.length for leg in problem.legs)
+    return shooting_system(structures, foot_sizes, plan, min_gap)
+
+
+def describe(problem: Problem, system: ShootingSystem, report: "_SolverReport",
+             settings: OrbitSettings, solve_time: float) -> Gait:
+    """Gait descriptors, multipliers and the verification of a solver's answer."""
+    period = len(system.plan)
+    stance0 = system.plan[0].stance
+    base = dict(problem=problem, status=report.status, residual=report.residual, method=report.method,
+                iterations=report.iterations, period=period, stance0=stance0, solve_time=solve_time)
+    if not report.success:
+        return Gait(converged=False, reason=f"the shooting equations did not converge ({report.status}; "
+                    f"residual {report.residual:.2e})", **base)
+    model = WalkerModel(problem)
+    z, p = report.z, parameter_vector(problem)
+    x_ends = np.array(system.step_ends(z, p), dtype=float)
+    steps, impact_loss = [], 0.0
+    for k, step in enumerate(system.plan):
+        starts = [z[system.node_index[k][j][0]:system.node_index[k][j][0] + 4] for j in range(len(step.phases))]
+        durations = [z[system.duration_index[k][j]] for j in range(len(step.phases))]
+        visited = [phase.phase for phase in step.phases]
+        steps.append(step_record(model, step.stance, starts, durations, visited, x_ends[:, k]))
+        impact_loss += _impact_energy_loss(model, step.stance, visited[-1], x_ends[:, k])
+    state0 = z[:4].copy()
+    base.update(steps=tuple(steps), state0=state0, z=z, system=system)
+    check = simulate(problem, state0, period, stance=stance0, settings=settings.simulation)
+    if len(check.steps) < period:
+        return Gait(converged=False, verification_error=math.inf,
+                    reason=f"the independent simulation from the solved state did not complete the "
+                           f"period ({check.outcome.value}); the shooting solution is not a gait", **base)
+    error = float(np.max(np.abs(check.final_state - state0)))
+    base["verification_error"] = error
+    if error > settings.verify_tol:
+        phases_sim = [s.phases for s in check.steps]
+        phases_gait = [s.phases for s in steps]
+        why = (f"its phase sequence differs: {phases_sim} against {phases_gait}"
+               if phases_sim != phases_gait else "it returns elsewhere")
+        return Gait(converged=False, reason=f"the independent simulation from the solved state misses "
+                    f"it by {error:.2e} after {period} steps ({why}); the shooting solution is not a "
+                    "physical gait", **base)
+    # Multipliers: exact Jacobian, with the flow direction at the start removed.
+    f0 = model.functions(stance0)
+    first = system.plan[0].phases[0]
+    seg0 = model.phases(stance0).segments[first.phase]
+    flow = np.array(f0.ode[first.kind](state0, model.body(stance0), seg0), dtype=float).ravel()
+    try:
+        multipliers = reduced_multipliers(system.monodromy(z, p), flow)
+    except np.linalg.LinAlgError:
+        return Gait(converged=False, reason="the shooting Jacobian is singular at the solution (a "
+                    "multiplier at +1, e.g. a fold, or a degenerate root)", **base)
+    distance = sum(step.step_length for step in steps)
+    cot = impact_loss / (problem.total_mass * problem.gravity * distance)
+    base.update(floquet_multipliers=multipliers, cost_of_transport=cot,
+                integration_error=_integration_error(problem, system, z))
+    return Gait(converged=True, reason="", **base)
+
+
+def _impact_energy_loss(model: WalkerModel, stance: int, last_phase: int, x_end) -> float:
+    """Kinetic energy lost at the heel strike that ends a step (J)."""
+    f, body = model.functions(stance), model.body(stance)
+    seg = model.phases(stance).segments[last_phase]
+    x_plus, seg_plus = f.impact(x_end, body, seg, model.foot(1 - stance))
+    after = model.functions(1 - stance)
+    body_after = model.body(1 - stance)
+
+    def kinetic(fn, x, b, s):
+        x = np.asarray(x, dtype=float).ravel()
+        return float(fn.energy(x, b, s)) - float(fn.energy(np.r_[x[:2], 0.0, 0.0], b, s))
+
+    return kinetic(f, x_end, body, seg) - kinetic(after, x_plus, body_after, np.array(seg_plus).ravel())
+
+
+def _integration_error(problem: Problem, system: ShootingSystem, z) -> float:
+    """Error estimate of the shooting intervals' Runge-Kutta maps (step doubling).
+
+    For an 8th-order method |Phi_m - Phi_2m| (256 / 255) estimates the error of
+    Phi_m; the largest over all intervals of the solved gait is returned.
+    """
+    model = WalkerModel(problem)
+    worst = 0.0
+    for k, step in enumerate(system.plan):
+        body = model.body(step.stance)
+        for j, phase in enumerate(step.phases):
+            tau = z[system.duration_index[k][j]] / phase.intervals
+            seg = model.phases(step.stance).segments[phase.phase]
+            coarse = _interval_map(system.structures[step.stance], phase.kind, phase.rk_steps)
+            fine = _interval_map(system.structures[step.stance], phase.kind, 2 * phase.rk_steps)
+            for start in system.node_index[k][j]:
+                x = z[start:start + 4]
+                difference = np.array(coarse(x, body, seg, tau) - fine(x, body, seg, tau), dtype=float)
+                worst = max(worst, float(np.max(np.abs(difference))) * 256 / 255)
+    return worst
+
+
+def solve(problem: Problem, settings: OrbitSettings | None = None) -> Gait:
+    """The periodic gait of a problem (see the module docstring and `OrbitSettings`).
+
+    The initial guess is found automatically: for `GaitChoice.STABLE`, by
+    simulating from the default start until the walk repeats (the gait the
+    walker falls into; past a period doubling the period-K solve then finds the
+    nearby unstable gait from the settled steps); for `LONG` and `SHORT`, by
+    solving from every candidate pose of the default start and choosing among
+    the distinct gaits found.
+    """
+    settings = settings or OrbitSettings()
+    period = settings.period or default_period(problem)
+    check_period(problem, period)
+    if settings.gait is GaitChoice.STABLE:
+        # A guess from an unsettled walk may lead to another (unstable) gait:
+        # that answer is kept only if the settled walk does not give a stable one.
+        gait, fallback = None, None
+        for tol in settings.settle_tols:
+            guess, why = settled_guess(problem, period, tol, settings)
+            if guess is None:
+                return Gait(problem=problem, converged=False, status="no initial guess", reason=why,
+                            residual=math.inf, method=settings.method.value, iterations=0, period=period)
+            gait = solve_from_guess(problem, guess, settings)
+            if gait.stable:
+                return gait
+            if gait.converged and fallback is None:
+                fallback = gait
+        return gait if gait.converged or fallback is None else fallback
+    found = distinct_gaits(problem, period, settings)
+    if not found:
+        return Gait(problem=problem, converged=False, status="no gait found",
+                    reason="no candidate start led to a converged, verified gait", residual=math.inf,
+                    method=settings.method.value, iterations=0, period=period)
+    key = (lambda g: g.stride_period)
+    return max(found, key=key) if settings.gait is GaitChoice.LONG else min(found, key=key)
+
+
+def distinct_gaits(problem: Problem, period: int, settings: OrbitSettings) -> list[Gait]:
+    """Distinct converged gaits reached from the candidate starts.
+
+    From each candidate guess Newton is run on the shooting equations deflated
+    by the gaits of the same structure found so far, so a second gait is found
+    even where the first attracts Newton's method from everywhere.
+    """
+    found: list[Gait] = []
+    for steps in candidate_runs(problem, period, settings):
+        guess = guess_from_steps(problem, steps, settings)
+        same = [g for g in found if phase_sequence(g.system.plan) == phase_sequence(guess.plan)]
+        if same:
+            guess = guess_from_steps(problem, steps, settings, plan=same[0].system.plan)
+        deflate = [g.z for g in same if g.system.plan == guess.plan]
+        gait = solve_from_guess(problem, guess, settings, deflate=deflate)
+        if gait.converged and all(np.max(np.abs(gait.state0 - other.state0)) > 1e-6 for other in found):
+            found.append(gait)
+    return found
+
+
+def solve_near(gait: Gait, problem: Problem, settings: OrbitSettings | None = None) -> Gait:
+    """Re-solve warm: the same shooting system (no rebuild), new parameter values,
+    started from a converged gait's unknowns.  The route for scripted studies and
+    continuation; `problem` must have the same structure as the gait's."""
+    settings = settings or OrbitSettings()
+    if gait.z is None or gait.system is None:
+        raise GaitError("solve_near needs a solved gait (with its shooting unknowns) to start from")
+    guess = Guess(gait.system.plan, gait.z, "previous gait")
+    return solve_from_guess(problem, guess, settings)

@@ -1,0 +1,242 @@
+"""Periodic gaits by multiple shooting: agreement with simulation, exact Floquet
+multipliers, the simplest walking model, unequal legs, invariants, failure reports.
+
+Expected numbers and where they come from:
+* the gait a long simulation settles to (gaitopt's independent event-resolved
+  simulator, CVODES at rtol 1e-12);
+* Floquet multipliers: central differences (h = 1e-4) of the return map computed
+  by that simulator: truncation O(h^2) ~ 1e-7, rounding 1e-11 / h = 1e-7;
+* the simplest walking model at slope 0.009 (Garcia, Chatterjee, Ruina and
+  Coleman 1998, J. Biomech. Eng. 120:281): long-period gait theta* = 0.2003109,
+  stable, multipliers -0.190 +- 0.557i and ~0; short-period gait theta* = 0.1939374,
+  unstable (published for massless legs; ours are 1e-5 of the hip mass, which
+  shifts them by O(1e-5));
+* the cost of transport of any passive periodic gait is sin(slope): the energy
+  the impacts dissipate is the potential energy released by descending.
+"""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gaitopt.cli import main
+from gaitopt.orbit import (
+    GaitChoice,
+    GaitError,
+    Guess,
+    OrbitSettings,
+    SolveMethod,
+    reduced_multipliers,
+    solve,
+    solve_from_guess,
+    solve_near,
+)
+from gaitopt.problem import from_dict, load
+from gaitopt.simulate import simulate
+from gaitopt.walker import WalkerModel
+
+ROOT = Path(__file__).resolve().parent.parent
+GOSWAMI = load(ROOT / "problems" / "goswami.toml")
+ROLLOVER = load(ROOT / "problems" / "rollover_gain08.toml")
+SIMPLEST = load(ROOT / "problems" / "simplest_walker.toml")
+
+
+def unequal(problem):
+    """One leg 25 % lighter with its centre of mass moved 10 cm up the leg."""
+    raw = dict(problem.raw)
+    leg = raw.pop("leg")
+    raw["legs"] = {"physiological": leg,
+                   "prosthetic": dict(leg, mass=0.75 * leg["mass"], com_from_ankle=leg["com_from_ankle"] + 0.1)}
+    return from_dict(raw, source="<unequal>")
+
+
+def test_goswami_gait_equals_the_settled_simulation():
+    gait = solve(GOSWAMI)
+    assert gait.converged and gait.period == 1
+    run = simulate(GOSWAMI, steps=200)
+    assert run.step_change() < 1e-10
+    assert np.max(np.abs(run.final_state - gait.state0)) < 1e-9
+    assert gait.steps[0].step_period == pytest.approx(run.steps[-1].step_period, abs=1e-9)
+    assert gait.verification_error < 1e-8
+    assert gait.integration_error < 1e-10
+
+
+def finite_difference_multipliers(gait, h=1e-4):
+    """Multipliers of the return map differenced through the independent simulator."""
+    def return_map(y):
+        run = simulate(gait.problem, y, gait.period, stance=gait.stance0)
+        assert len(run.steps) == gait.period
+        return run.final_state
+
+    jac = np.zeros((4, 4))
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = h
+        jac[:, i] = (return_map(gait.state0 + e) - return_map(gait.state0 - e)) / (2 * h)
+    model = WalkerModel(gait.problem)
+    stance = gait.stance0
+    first = gait.system.plan[0].phases[0]
+    flow = np.array(model.functions(stance).ode[first.kind](
+        gait.state0, model.body(stance), model.phases(stance).segments[first.phase]), dtype=float).ravel()
+    # the flow direction is the structural null vector of the return map
+    assert np.linalg.norm(jac @ flow) < 1e-5 * np.linalg.norm(jac) * np.linalg.norm(flow)
+    return reduced_multipliers(jac, flow)
+
+
+def sorted_multipliers(values):
+    return sorted(values, key=lambda v: (round(abs(v), 6), v.imag))
+
+
+@pytest.mark.parametrize("problem, slope, stable", [
+    (GOSWAMI, 3.0, True),
+    (GOSWAMI, 4.5, False),   # beyond the first period doubling (between 4.0 and 4.5 deg)
+    (ROLLOVER, 2.0, True),
+])
+def test_floquet_multipliers_match_finite_differences(problem, slope, stable):
+    gait = solve(problem.with_values({"slope_deg": slope}))
+    assert gait.converged
+    assert gait.stable is stable
+    exact = sorted_multipliers(gait.floquet_multipliers)
+    numeric = sorted_multipliers(finite_difference_multipliers(gait))
+    assert len(exact) == 3
+    for a, b in zip(exact, numeric):
+        assert abs(a - b) < 1e-5
+    if not stable:
+        assert min(v.real for v in exact if abs(v.imag) < 1e-12) < -1  # period doubling: through -1
+
+
+def test_unstable_gait_is_returned_past_the_period_doubling():
+    gait = solve(GOSWAMI.with_values({"slope_deg": 5.0}))
+    assert gait.converged and not gait.stable
+    assert gait.spectral_radius > 1
+    # the walker itself does not keep this gait: it settles into a period-2 walk
+    run = simulate(GOSWAMI.with_values({"slope_deg": 5.0}), steps=300)
+    assert run.step_change(lag=1) > 1e-3
+
+
+def test_simplest_walking_model_gaits():
+    long = solve(SIMPLEST)
+    assert long.converged and long.stable
+    theta = -long.state0[0]
+    assert theta == pytest.approx(0.2003109, abs=1e-4)
+    pair = [v for v in long.floquet_multipliers if abs(v.imag) > 1e-6]
+    assert len(pair) == 2
+    assert pair[0].real == pytest.approx(-0.190, abs=2e-3)
+    assert abs(pair[0].imag) == pytest.approx(0.557, abs=2e-3)
+    short = solve(SIMPLEST, OrbitSettings(gait=GaitChoice.SHORT))
+    assert short.converged and not short.stable
+    assert -short.state0[0] == pytest.approx(0.1939374, abs=1e-4)
+    assert short.step_period < long.step_period
+    assert solve(SIMPLEST, OrbitSettings(gait=GaitChoice.LONG)).state0 == pytest.approx(long.state0, abs=1e-10)
+
+
+def test_unequal_legs_walk_a_period_two_gait():
+    problem = unequal(GOSWAMI)
+    gait = solve(problem, OrbitSettings(period=2))
+    assert gait.converged and gait.period == 2
+    a, b = gait.steps
+    assert [a.stance_leg, b.stance_leg] == ["physiological", "prosthetic"]
+    assert abs(a.step_period - b.step_period) > 1e-3
+    assert abs(a.interleg_angle - b.interleg_angle) > 1e-3
+    assert gait.cost_of_transport == pytest.approx(math.sin(problem.slope), rel=1e-9)
+    with pytest.raises(GaitError, match="period must|even number of steps"):
+        solve(problem, OrbitSettings(period=1))
+
+
+@pytest.mark.parametrize("problem", [GOSWAMI, ROLLOVER, SIMPLEST], ids=["point", "rollover", "simplest"])
+def test_cost_of_transport_is_sin_slope(problem):
+    gait = solve(problem)
+    assert gait.converged
+    # holds to the accuracy of the shooting integration (about 1e-11)
+    assert gait.cost_of_transport == pytest.approx(math.sin(problem.slope), rel=1e-9)
+
+
+def test_same_problem_twice_gives_the_same_numbers_bit_for_bit():
+    first, second = solve(ROLLOVER).to_dict(), solve(ROLLOVER).to_dict()
+    first.pop("solve_time_s")
+    second.pop("solve_time_s")
+    assert json.dumps(first) == json.dumps(second)
+
+
+def test_both_methods_find_the_same_gait():
+    newton = solve(ROLLOVER, OrbitSettings(method=SolveMethod.NEWTON))
+    ipopt = solve(ROLLOVER, OrbitSettings(method=SolveMethod.IPOPT))
+    assert newton.method == "newton" and ipopt.method == "ipopt"
+    assert np.max(np.abs(newton.state0 - ipopt.state0)) < 1e-10
+
+
+def test_warm_resolve_reuses_the_shooting_system():
+    gait = solve(GOSWAMI)
+    steeper = GOSWAMI.with_values({"slope_deg": 3.2})
+    warm = solve_near(gait, steeper)
+    cold = solve(steeper)
+    assert warm.converged and warm.system is gait.system
+    assert np.max(np.abs(warm.state0 - cold.state0)) < 1e-9
+
+
+def test_a_root_that_is_not_a_gait_is_not_reported_as_one():
+    """Standing still (legs vertical) solves the shooting equations but is no walk."""
+    gait = solve(GOSWAMI)
+    standing = gait.z.copy()
+    standing[:4] = [-GOSWAMI.slope, -GOSWAMI.slope, 0.0, 0.0]
+    standing[4:-1] = np.tile([-GOSWAMI.slope, -GOSWAMI.slope, 0.0, 0.0], (len(standing[4:-1]) // 4))
+    result = solve_from_guess(GOSWAMI, Guess(gait.system.plan, standing, "test"),
+                              OrbitSettings(method=SolveMethod.NEWTON))
+    assert result.residual < 1e-11  # the equations hold ...
+    assert not result.converged     # ... but the simulation check rejects it
+    assert "simulation" in result.reason
+
+
+def test_no_gait_is_reported_not_raised():
+    level = GOSWAMI.with_values({"slope_deg": 0.0})
+    gait = solve(level)
+    assert not gait.converged
+    assert gait.reason and gait.status
+
+
+def test_solve_command_json(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["solve", "problems/rollover_gain08.toml", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("converged", "status", "residual", "period", "steps", "floquet_multipliers",
+                "stable", "state0"):
+        assert key in out
+    assert out["converged"] is True and out["period"] == 1
+    step = out["steps"][0]
+    for key in ("step_period", "interleg_angle", "step_length", "velocity", "energy", "stance_leg",
+                "hindfoot_length_used", "forefoot_length_used", "rollover_arc_used", "interleg_length"):
+        assert key in step
+    assert all(len(pair) == 2 for pair in out["floquet_multipliers"])
+    assert len(out["state0"]) == 4
+
+
+def test_solve_command_failure_exits_1(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["solve", "problems/goswami.toml", "--set", "slope_deg=0", "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["converged"] is False and out["reason"] and out["status"]
+    assert main(["solve", "problems/goswami.toml", "--set", "slope_deg=0"]) == 1
+    err = capsys.readouterr().err
+    assert "converged: false" in err and "reason" in err
+
+
+def test_solve_command_refuses_odd_period_for_different_legs(capsys, tmp_path):
+    problem = tmp_path / "amputee.toml"
+    problem.write_text("""
+slope_deg = 3.0
+hip_mass = 10.0
+[legs.physiological]
+mass = 5.0
+length = 1.0
+com_from_ankle = 0.5
+[legs.prosthetic]
+mass = 3.75
+length = 1.0
+com_from_ankle = 0.6
+""")
+    assert main(["solve", str(problem), "--period", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "even number of steps" in err and "Traceback" not in err
