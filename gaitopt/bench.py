@@ -37,7 +37,7 @@ def bench_model_build(problem, repeats: int) -> dict:
         _integrators.__wrapped__((structure, structure), SimulationSettings())
 
     return {"name": f"model construction ({problem.legs[0].foot.kind.value} feet)",
-            "build_s": _best(build, repeats)}
+            "seconds": _best(build, repeats)}
 
 
 def bench_step(problem, repeats: int) -> dict:
@@ -46,8 +46,8 @@ def bench_step(problem, repeats: int) -> dict:
     state = default_state(problem, settings)
     ours = _best(lambda: simulate(problem, state, 1, settings=settings), repeats)
     theirs = _best(lambda: reference_step(problem, state, settings=settings), repeats)
-    return {"name": f"one simulated step ({problem.name})", "gaitopt_s": ours,
-            "scipy_dop853_s": theirs, "ratio": theirs / ours}
+    return {"name": f"one simulated step ({problem.name}): CVODES with scanned events "
+                    "against scipy DOP853", "direct_s": ours, "baseline_s": theirs, "ratio": theirs / ours}
 
 
 def bench_direct_solve(problem, repeats: int) -> dict:
@@ -68,14 +68,15 @@ def bench_direct_solve(problem, repeats: int) -> dict:
             "converged": gait.converged}
 
 
-def run_benchmarks(quick: bool = False) -> list[dict]:
+def run_benchmarks(quick: bool = False) -> dict:
+    """{"cases": comparisons (name, direct_s, baseline_s, ratio, ...), "timings": plain timings}."""
     repeats = 3 if quick else 10
-    cases = []
+    cases, timings = [], []
     goswami = problems.load(PROBLEMS / "goswami.toml")
     rollover = problems.load(PROBLEMS / "rollover_gain08.toml")
     for problem in (goswami, rollover):
-        cases.append(bench_model_build(problem, repeats))
+        timings.append(bench_model_build(problem, repeats))
         cases.append(bench_step(problem, repeats))
     for problem in (goswami, rollover, goswami.with_values({"slope_deg": 4.2})):
         cases.append(bench_direct_solve(problem, repeats))
-    return cases
+    return {"cases": cases, "timings": timings}

@@ -174,11 +174,12 @@ def cmd_bench(args) -> int:
 
     report = run_benchmarks(quick=args.quick)
     if args.json:
-        print(json.dumps({"cases": report, "versions": versions()}, indent=1))
-    else:
-        for case in report:
-            print(f"{case['name']}: " + ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
-                                                   for k, v in case.items() if k != "name"))
+        print(json.dumps({**report, "versions": versions()}, indent=1))
+        return 0
+    for case in report["timings"] + report["cases"]:
+        print(f"{case['name']}:")
+        print("    " + ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+                                  for k, v in case.items() if k != "name"))
     return 0
 
 

@@ -240,3 +240,15 @@ com_from_ankle = 0.6
     assert main(["solve", str(problem), "--period", "1"]) == 2
     err = capsys.readouterr().err
     assert "even number of steps" in err and "Traceback" not in err
+
+
+def test_bench_reports_comparisons(monkeypatch):
+    """The benchmark's JSON shape (timings themselves are not asserted)."""
+    import gaitopt.bench as bench
+
+    monkeypatch.setattr(bench, "_best", lambda fn, repeats: (fn(), 1.0)[1])
+    report = bench.run_benchmarks(quick=True)
+    for case in report["cases"]:
+        assert {"name", "direct_s", "baseline_s", "ratio"} <= set(case)
+    solves = [c for c in report["cases"] if c["name"].startswith("periodic gait")]
+    assert solves and all(c["converged"] and c["same_gait_to"] < 1e-8 for c in solves)
