@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test gait bench clean
+.PHONY: install test gait bench clean pivots pivots-disk pivots-walker pivots-cost
 
 install: $(STAMP)
 
@@ -26,6 +26,19 @@ gait: install
 	    then echo "solved $$problem -> results/gait/$$name.json, $$name.png"; \
 	    else echo "FAILED $$problem (see results/gait/$$name.json)"; status=1; fi; \
 	done; exit $$status
+
+# The pivot model against exact rolling (results/pivots/: CSV, PNG, REPORT.md)
+pivots-disk: install
+	$(BIN)/gaitopt pivot-study disk --out results/pivots
+
+pivots-walker: install
+	$(BIN)/gaitopt pivot-study walker --out results/pivots
+
+pivots-cost: install
+	$(BIN)/gaitopt pivot-study cost --out results/pivots
+
+pivots: pivots-disk pivots-walker pivots-cost
+	$(BIN)/gaitopt pivot-study report --out results/pivots
 
 bench: install
 	$(BIN)/gaitopt bench

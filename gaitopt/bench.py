@@ -79,4 +79,24 @@ def run_benchmarks(quick: bool = False) -> dict:
         cases.append(bench_step(problem, repeats))
     for problem in (goswami, rollover, goswami.with_values({"slope_deg": 4.2})):
         cases.append(bench_direct_solve(problem, repeats))
+    cases.append(bench_pivot_model(rollover, repeats))
     return {"cases": cases, "timings": timings}
+
+
+def bench_pivot_model(problem, repeats: int, pivots: int = 3000) -> dict:
+    """The thesis' route (e = 3000 pivots, simulated until it settles) against the
+    rolling model's direct solve."""
+    from .orbit import OrbitSettings, solve
+
+    pivot_problem = problem.with_values({"model": "pivots", "pivots": pivots})
+    settings = OrbitSettings()
+    start = default_state(problem, settings.simulation)
+    gait = solve(problem, settings)
+    direct = _best(lambda: solve(problem, settings), repeats)
+    run = simulate(pivot_problem, start, 5000, until_change=1e-9)
+    baseline = _best(lambda: simulate(pivot_problem, start, 5000, until_change=1e-9), 1)
+    return {"name": f"pivot model e = {pivots}, settled by simulation, against the rolling model's "
+                    f"direct solve ({problem.name})",
+            "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
+            "baseline_steps": len(run.steps),
+            "step_period_difference_s": run.steps[-1].step_period - gait.steps[0].step_period}

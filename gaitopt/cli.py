@@ -183,6 +183,20 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_pivot_study(args) -> int:
+    from . import pivot_study
+
+    out = Path(args.out)
+    runs = {"disk": pivot_study.run_disk, "walker": pivot_study.run_walker, "cost": pivot_study.run_cost}
+    selected = list(runs) if args.study == "all" else [args.study] if args.study != "report" else []
+    for name in selected:
+        for path in runs[name](out, quick=args.quick):
+            print(f"wrote {path}")
+    if args.study in ("all", "report"):
+        print(f"wrote {pivot_study.write_report(out)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gaitopt",
@@ -223,6 +237,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("keys", help="list every problem-file key with unit, default and range")
     p.set_defaults(run=cmd_keys)
+
+    p = sub.add_parser("pivot-study", help="the pivot model's convergence studies (results/pivots)")
+    p.add_argument("study", choices=["disk", "walker", "cost", "report", "all"])
+    p.add_argument("--out", default="results/pivots", help="output folder (default results/pivots)")
+    p.add_argument("--quick", action="store_true", help="six pivot counts from 10 to 320 only")
+    p.set_defaults(run=cmd_pivot_study)
 
     p = sub.add_parser("bench", help="time gaitopt's methods against the obvious alternatives")
     p.add_argument("--json", action="store_true")

@@ -39,19 +39,20 @@ import enum
 import functools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
 from .feet import SegmentKind
-from .problem import Problem
+from .problem import ContactModel, Problem
 from .rk import interval_map
 from .simulate import (
     SimulationSettings,
     Step,
     _StepIntegrator,
     default_state,
+    heel_strike_loss,
     simulate,
     step_record,
 )
@@ -574,13 +575,16 @@ def describe(problem: Problem, system: ShootingSystem, report: "_SolverReport",
     model = WalkerModel(problem)
     z, p = report.z, parameter_vector(problem)
     x_ends = np.array(system.step_ends(z, p), dtype=float)
-    steps, impact_loss = [], 0.0
+    steps = []
     for k, step in enumerate(system.plan):
         starts = [z[system.node_index[k][j][0]:system.node_index[k][j][0] + 4] for j in range(len(step.phases))]
         durations = [z[system.duration_index[k][j]] for j in range(len(step.phases))]
         visited = [phase.phase for phase in step.phases]
-        steps.append(step_record(model, step.stance, starts, durations, visited, x_ends[:, k]))
-        impact_loss += _impact_energy_loss(model, step.stance, visited[-1], x_ends[:, k])
+        phases = model.phases(step.stance)
+        loss, _ = heel_strike_loss(model, step.stance, x_ends[:, k], phases.segments[visited[-1]])
+        steps.append(step_record(model, step.stance, starts[0], x_ends[:, k], durations,
+                                 phases.segments[visited[0]], phases.segments[visited[-1]],
+                                 [phases.names[i] for i in visited], visited, starts, loss))
     state0 = z[:4].copy()
     base.update(steps=tuple(steps), state0=state0, z=z, system=system)
     check = simulate(problem, state0, period, stance=stance0, settings=settings.simulation)
@@ -608,26 +612,17 @@ def describe(problem: Problem, system: ShootingSystem, report: "_SolverReport",
     except np.linalg.LinAlgError:
         return Gait(converged=False, reason="the shooting Jacobian is singular at the solution (a "
                     "multiplier at +1, e.g. a fold, or a degenerate root)", **base)
-    distance = sum(step.step_length for step in steps)
-    cot = impact_loss / (problem.total_mass * problem.gravity * distance)
-    base.update(floquet_multipliers=multipliers, cost_of_transport=cot,
+    base.update(floquet_multipliers=multipliers, cost_of_transport=cost_of_transport(problem, steps),
                 integration_error=_integration_error(problem, system, z))
     return Gait(converged=True, reason="", **base)
 
 
-def _impact_energy_loss(model: WalkerModel, stance: int, last_phase: int, x_end) -> float:
-    """Kinetic energy lost at the heel strike that ends a step (J)."""
-    f, body = model.functions(stance), model.body(stance)
-    seg = model.phases(stance).segments[last_phase]
-    x_plus, seg_plus = f.impact(x_end, body, seg, model.foot(1 - stance))
-    after = model.functions(1 - stance)
-    body_after = model.body(1 - stance)
-
-    def kinetic(fn, x, b, s):
-        x = np.asarray(x, dtype=float).ravel()
-        return float(fn.energy(x, b, s)) - float(fn.energy(np.r_[x[:2], 0.0, 0.0], b, s))
-
-    return kinetic(f, x_end, body, seg) - kinetic(after, x_plus, body_after, np.array(seg_plus).ravel())
+def cost_of_transport(problem: Problem, steps) -> float:
+    """Energy dissipated over the steps (heel strikes, and pivot transitions in the
+    pivot model) per unit weight and distance travelled along the slope."""
+    dissipated = sum(s.energy - s.energy_end + s.heel_strike_loss for s in steps)
+    distance = sum(s.step_length for s in steps)
+    return dissipated / (problem.total_mass * problem.gravity * distance)
 
 
 def _integration_error(problem: Problem, system: ShootingSystem, z) -> float:
@@ -665,6 +660,8 @@ def solve(problem: Problem, settings: OrbitSettings | None = None) -> Gait:
     settings = settings or OrbitSettings()
     period = settings.period or default_period(problem)
     check_period(problem, period)
+    if problem.model is ContactModel.PIVOTS:
+        return solve_pivot_gait(problem, period, settings)
     if settings.gait is GaitChoice.STABLE:
         # A guess from an unsettled walk may lead to another (unstable) gait:
         # that answer is kept only if the settled walk does not give a stable one.
@@ -718,3 +715,85 @@ def solve_near(gait: Gait, problem: Problem, settings: OrbitSettings | None = No
         raise GaitError("solve_near needs a solved gait (with its shooting unknowns) to start from")
     guess = Guess(gait.system.plan, gait.z, "previous gait")
     return solve_from_guess(problem, guess, settings)
+
+
+def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings) -> Gait:
+    """The periodic gait of the pivot model: Newton's method on its simulated return map.
+
+    With pivots fixed on the shapes (`pivots`), the pivot model is an autonomous
+    hybrid system and its gaits are exact periodic orbits; but a step crosses
+    thousands of pivots, so instead of multiple shooting over every pivot
+    segment, the fixed point of the K-step return map P is found by Newton's
+    method with a forward-difference Jacobian of P (each column one simulated
+    period), started from the rolling model's gait (its e -> infinity limit for
+    the rigid transition).  The map is continuous but only piecewise smooth (the
+    number of pivots crossed changes where a heel-strike contact passes a
+    pivot); a solve that stalls on such a kink is reported as not converged.
+    Floquet multipliers come from a central-difference Jacobian at the solution.
+    """
+    started = time.perf_counter()
+    rolling = solve(problem.with_values({"model": "rolling"}), replace(settings, gait=GaitChoice.STABLE))
+    base = dict(problem=problem, method="newton (simulated return map)", period=period)
+    if not rolling.converged:
+        return Gait(converged=False, status="no initial guess", residual=math.inf, iterations=0,
+                    reason="the rolling model, whose gait starts the pivot solve, has no gait: "
+                    + rolling.reason, **base)
+    y, stance0 = rolling.state0.copy(), rolling.stance0
+    sim = settings.simulation
+
+    def return_map(state):
+        run = simulate(problem, state, period, stance=stance0, settings=sim)
+        return run.final_state if len(run.steps) == period else None
+
+    h = 1e-7
+    tol = max(settings.tol, 1e-10)  # the simulated map is accurate to about 1e-11
+    residual, iteration, status = math.inf, 0, "maximum iterations reached"
+    for iteration in range(settings.max_iter):
+        p_y = return_map(y)
+        if p_y is None:
+            status = "the walker fell during the iteration"
+            break
+        r = p_y - y
+        residual = float(np.max(np.abs(r)))
+        if residual < tol:
+            status = "converged"
+            break
+        jac = np.zeros((4, 4))
+        for i in range(4):
+            e = np.zeros(4)
+            e[i] = h
+            p_e = return_map(y + e)
+            if p_e is None:
+                break
+            jac[:, i] = (p_e - p_y) / h
+        try:
+            y = y - np.linalg.solve(jac - np.eye(4), r)
+        except np.linalg.LinAlgError:
+            status = "singular Jacobian"
+            break
+    base.update(status=status, residual=residual, iterations=iteration, stance0=stance0, state0=y)
+    if status != "converged":
+        return Gait(converged=False, reason=f"Newton on the return map did not converge ({status}; "
+                    f"residual {residual:.2e})", solve_time=time.perf_counter() - started, **base)
+    run = simulate(problem, y, period, stance=stance0, settings=sim)
+    jac = np.zeros((4, 4))
+    hc = 1e-5
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = hc
+        jac[:, i] = (return_map(y + e) - return_map(y - e)) / (2 * hc)
+    model = WalkerModel(problem)
+    first_seg = _first_pivot_segment(problem, y, stance0, sim)
+    flow = np.array(model.functions(stance0).ode[SegmentKind.PIVOT](y, model.body(stance0), first_seg),
+                    dtype=float).ravel()
+    multipliers = reduced_multipliers(jac, flow)
+    return Gait(converged=True, reason="", steps=run.steps, floquet_multipliers=multipliers,
+                verification_error=residual, cost_of_transport=cost_of_transport(problem, run.steps),
+                solve_time=time.perf_counter() - started, **base)
+
+
+def _first_pivot_segment(problem: Problem, state, stance: int, settings) -> np.ndarray:
+    from .pivots import _PivotStance
+
+    walker = _PivotStance(WalkerModel(problem), stance, settings)
+    return walker.first_pivot(np.asarray(state, dtype=float))[0]

@@ -50,3 +50,85 @@ def phase_plane(gait: Gait, path: str | Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def pivot_disk_figure(rows: list[dict], path, asymptote: float | None = None) -> Path:
+    """Rolling disk with NP pivots (thesis Fig 3.5): |error| at 4 s against NP."""
+    counts = np.array([r["pivots"] for r in rows], dtype=float)
+    errors = np.array([r["error_m"] for r in rows], dtype=float)
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
+    ax.loglog(counts[errors > 0], errors[errors > 0], "o", label="pivot model ahead of the analytic disk")
+    ax.loglog(counts[errors < 0], -errors[errors < 0], "s", mfc="none", label="pivot model behind it")
+    if asymptote is not None:
+        ax.loglog(counts, asymptote / (counts - 1), "k--", lw=1,
+                  label=f"impact dissipation alone: {asymptote:.3f} m / (NP - 1)")
+    ax.set_xlabel("pivots NP on the disk's arc")
+    ax.set_ylabel("|distance error| after 4 s (m)")
+    ax.set_title("Rolling disk, 4 deg, 4 s: pivot model against g sin(phi) t^2 / 2", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", lw=0.3)
+    return _save(fig, path)
+
+
+def pivot_walker_figure(rows: list[dict], path) -> Path:
+    """Step period, inter-leg angle and their errors against e (thesis Fig 3.6)."""
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    fig, axes = plt.subplots(len(cases), 3, figsize=(13, 4.2 * len(cases)), constrained_layout=True,
+                             squeeze=False)
+    for row_axes, case in zip(axes, cases):
+        subset = [r for r in rows if r["case"] == case and r["converged"]]
+        reference = subset[0]
+        for impact, marker in (("rigid", "o"), ("thesis", "^")):
+            part = [r for r in subset if r["pivot_impact"] == impact]
+            if not part:
+                continue
+            e = np.array([r["pivots"] for r in part], dtype=float)
+            label = "rigid-body transition" if impact == "rigid" else "thesis A4 (swing rate kept)"
+            row_axes[0].semilogx(e, [r["step_period_s"] for r in part], marker + "-", ms=4, label=label)
+            row_axes[1].semilogx(e, [r["interleg_angle_rad"] for r in part], marker + "-", ms=4, label=label)
+            for key, style in (("period_error_s", "-"), ("angle_error_rad", ":")):
+                err = np.abs([r[key] for r in part])
+                name = "step period" if key == "period_error_s" else "inter-leg angle"
+                row_axes[2].loglog(e, err, marker + style, ms=4, label=f"{name}, {impact}")
+        row_axes[0].axhline(reference["rolling_step_period_s"], color="k", lw=1, label="exact rolling")
+        row_axes[1].axhline(reference["rolling_interleg_angle_rad"], color="k", lw=1, label="exact rolling")
+        e_all = np.array(sorted({r["pivots"] for r in subset}), dtype=float)
+        row_axes[2].loglog(e_all, 1e-2 * e_all[0] / e_all, "k--", lw=0.8, label="slope -1")
+        row_axes[0].set_ylabel("step period (s)")
+        row_axes[1].set_ylabel("inter-leg angle (rad)")
+        row_axes[2].set_ylabel("|pivot model - exact rolling|")
+        for ax in row_axes:
+            ax.set_xlabel("pivots e on each roll-over shape")
+            ax.grid(True, which="both", lw=0.3)
+            ax.legend(fontsize=7)
+        row_axes[0].set_title(case, fontsize=10)
+    return _save(fig, path)
+
+
+def pivot_cost_figure(walker_rows: list[dict], path) -> Path:
+    """Accuracy and solve time of the pivot model against e (rigid transition)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    for case in dict.fromkeys(r["case"] for r in walker_rows):
+        part = [r for r in walker_rows if r["case"] == case and r["pivot_impact"] == "rigid" and r["converged"]]
+        e = np.array([r["pivots"] for r in part], dtype=float)
+        rel = np.abs([r["period_error_s"] / r["rolling_step_period_s"] for r in part])
+        left.loglog(e, rel, "o-", ms=4, label=case)
+        right.loglog(e, [r["solve_seconds"] for r in part], "o-", ms=4, label=case)
+    for ax in (left, right):
+        ax.axvline(3000, color="grey", lw=0.8, ls="--")
+        ax.set_xlabel("pivots e")
+        ax.grid(True, which="both", lw=0.3)
+        ax.legend(fontsize=8)
+    left.set_ylabel("relative step-period error against exact rolling")
+    right.set_ylabel("time to the pivot model's gait (s)")
+    left.set_title("accuracy (dashed: the thesis' e = 3000)", fontsize=10)
+    right.set_title("cost (Newton on the simulated return map)", fontsize=10)
+    return _save(fig, path)

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import difflib
+import enum
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -57,6 +58,20 @@ class ProblemError(ValueError):
 
 
 _REQUIRED = object()
+
+
+class ContactModel(enum.Enum):
+    """How the stance foot meets the slope (problem key `model`)."""
+
+    ROLLING = "rolling"
+    PIVOTS = "pivots"
+
+
+class PivotImpact(enum.Enum):
+    """The impact at a new pivot of the pivot model (problem key `pivot_impact`)."""
+
+    RIGID = "rigid"    # impulse-momentum balance of the rigid walker
+    THESIS = "thesis"  # assumption A4: the swing leg keeps its angular velocity
 
 
 @dataclass(frozen=True)
@@ -127,6 +142,15 @@ TOP_KEYS: tuple[Key, ...] = (
     Key("hip_mass", "kg", "Point mass at the hip (upper body).", low=0, low_open=True),
     Key("first_stance", "", "Name of the leg that is stance in the first step "
         "(default: the first leg in the file; 'left' for [leg]).", default=None, type=str),
+    Key("model", "", "The contact model: exact rolling of the roll-over shapes, or the thesis' "
+        "discrete pivot points (Sections 3.2.2-3.3.5).", default="rolling", type=str,
+        choices=("rolling", "pivots")),
+    Key("pivots", "", "With model = \"pivots\": the number e of pivot points on each roll-over "
+        "shape, equally spaced in arc length from heel S1 to toe S4.", default=3000, type=int,
+        low=2, high=200000),
+    Key("pivot_impact", "", "With model = \"pivots\": the impact at each new pivot; \"rigid\": "
+        "the rigid-body impulse balance, \"thesis\": assumption A4, the swing leg keeps its "
+        "angular velocity.", default="rigid", type=str, choices=("rigid", "thesis")),
 )
 
 LEG_KEYS: tuple[Key, ...] = (
@@ -214,6 +238,9 @@ class Problem:
     hip_mass: float
     legs: tuple[Leg, Leg]
     first_stance: int
+    model: ContactModel = ContactModel.ROLLING
+    pivots: int = 3000
+    pivot_impact: PivotImpact = PivotImpact.RIGID
     source: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -228,6 +255,22 @@ class Problem:
     @property
     def total_mass(self) -> float:
         return self.hip_mass + self.legs[0].mass + self.legs[1].mass
+
+    def with_foot(self, table: dict[str, Any], leg: str | None = None) -> "Problem":
+        """A new problem with a leg's whole `foot` table replaced (both legs of a
+        [leg] file, or the named leg of a [legs.<name>] file), validated."""
+        raw = copy.deepcopy(self.raw)
+        if "leg" in raw:
+            if leg is not None:
+                raise ProblemError(self.source, f"with_foot: '{self.name}' has identical legs; "
+                                   "give no leg name")
+            raw["leg"]["foot"] = dict(table)
+        else:
+            if leg not in raw["legs"]:
+                raise ProblemError(self.source, f"with_foot: no leg {leg!r}; legs are "
+                                   + ", ".join(raw["legs"]))
+            raw["legs"][leg]["foot"] = dict(table)
+        return from_dict(raw, source=self.source)
 
     def with_values(self, overrides: dict[str, Any]) -> "Problem":
         """A new problem with dotted keys set (validated like a file)."""
@@ -453,6 +496,9 @@ def from_dict(raw: dict, source: str = "") -> Problem:
         hip_mass=values["hip_mass"],
         legs=legs,
         first_stance=first_index,
+        model=ContactModel(values["model"]),
+        pivots=values["pivots"],
+        pivot_impact=PivotImpact(values["pivot_impact"]),
         source=source,
         raw=raw,
     )

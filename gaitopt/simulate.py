@@ -29,6 +29,7 @@ the stance leg stops and rolls backwards, or no heel strike happens within
 
 from __future__ import annotations
 
+import copy
 import enum
 import functools
 import math
@@ -38,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from .feet import SEGMENT_SIZE
-from .problem import Problem
+from .problem import ContactModel, Problem
 from .feet import foot_geometry
 from .walker import (
     BODY_SIZE,
@@ -108,7 +109,10 @@ class Step:
 
     Angles in rad, lengths in m, times in s, energies in J.  Shank-frame x of
     the stance contact: `contact_start_x` at the start, `contact_end_x` at heel
-    strike.
+    strike.  `energy` is the mechanical energy at the start, `energy_end` just
+    before heel strike (the same for exact rolling; lower for the pivot model,
+    whose pivot transitions dissipate), `heel_strike_loss` the kinetic energy the
+    heel strike dissipates.
     """
 
     stance_leg: str
@@ -127,6 +131,8 @@ class Step:
     phase_durations: tuple[float, ...]
     state_start: tuple[float, ...]
     state_end: tuple[float, ...]
+    energy_end: float = math.nan
+    heel_strike_loss: float = math.nan
     phase_indices: tuple[int, ...] = field(default=(), repr=False)
     phase_states: tuple[tuple[float, ...], ...] = field(default=(), repr=False)
 
@@ -233,6 +239,12 @@ class _StepIntegrator:
         self.phases = model.phases(stance)
         self.leg_length = min(leg.length for leg in model.legs)
         self.tau = model.time_scale
+
+    def with_phases(self, phases) -> "_StepIntegrator":
+        """The same integrator over other phases (e.g. one pivot of the pivot model)."""
+        clone = copy.copy(self)
+        clone.phases = phases
+        return clone
 
     def _p(self, phase, duration):
         return np.concatenate([self.body, self.phases.segments[phase], [duration]])
@@ -350,21 +362,39 @@ def _run_phase(integ: _StepIntegrator, x0, phase: int, t_left: float, stop_on_gu
         x = states[:, -1]
 
 
-def step_record(model: WalkerModel, stance: int, phase_states, phase_durations, visited,
-                x_end) -> Step:
-    """The descriptors of one step (see `Step`) from its phases and end state.
+def heel_strike_loss(model: WalkerModel, stance: int, x_end, last_segment) -> tuple[float, np.ndarray]:
+    """(kinetic energy lost at the heel strike that ends a step, post-impact state)."""
+    f, body = model.functions(stance), model.body(stance)
+    x_plus, seg_plus = f.impact(x_end, body, last_segment, model.foot(1 - stance))
+    x_plus = np.array(x_plus, dtype=float).ravel()
+    after = model.functions(1 - stance)
 
-    `phase_states[i]` is the state at the start of the step's i-th phase,
-    `visited[i]` that phase's index in the stance foot's phases.
+    def kinetic(fn, x, b, s):
+        x = np.asarray(x, dtype=float).ravel()
+        return float(fn.energy(x, b, s)) - float(fn.energy(np.r_[x[:2], 0.0, 0.0], b, s))
+
+    loss = kinetic(f, x_end, body, last_segment) - kinetic(after, x_plus, model.body(1 - stance),
+                                                          np.array(seg_plus, dtype=float).ravel())
+    return loss, x_plus
+
+
+def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations, first_segment,
+                last_segment, phase_names, phase_indices=(), phase_states=(),
+                impact_loss: float = math.nan) -> Step:
+    """The descriptors of one step (see `Step`).
+
+    `first_segment` and `last_segment` are the stance segments in contact at the
+    start and at heel strike; their arc coordinates S measure the contact's
+    advance along the slope.
     """
     f = model.functions(stance)
-    body, phases = model.body(stance), model.phases(stance)
+    body = model.body(stance)
     swing_foot = model.foot(1 - stance)
     leg = model.legs[stance]
     split = leg.foot.geometry().end_values(leg.foot.values())
-    x_start = np.asarray(phase_states[0], dtype=float)
+    x_start = np.asarray(x_start, dtype=float)
     x_end = np.asarray(x_end, dtype=float)
-    seg_first, seg_last = phases.segments[visited[0]], phases.segments[visited[-1]]
+    seg_first, seg_last = np.asarray(first_segment, dtype=float), np.asarray(last_segment, dtype=float)
     arc_start, x_start_c = np.array(f.contact(x_start, body, seg_first), dtype=float).ravel()
     arc_end, x_end_c = np.array(f.contact(x_end, body, seg_last), dtype=float).ravel()
     guard = np.array(f.guard(x_end, body, seg_last, swing_foot), dtype=float).ravel()
@@ -379,17 +409,19 @@ def step_record(model: WalkerModel, stance: int, phase_states, phase_durations, 
         step_length=float(step_length),
         velocity=float(step_length / duration),
         energy=float(f.energy(x_start, body, seg_first)),
+        energy_end=float(f.energy(x_end, body, seg_last)),
+        heel_strike_loss=float(impact_loss),
         hindfoot_length_used=float(max(0.0, split["hindfoot_end"] - x_start_c)),
         forefoot_length_used=float(max(0.0, x_end_c - split["forefoot_start"])),
         rollover_arc_used=float(arc_used),
         interleg_length=float(interleg_length),
         contact_start_x=float(x_start_c),
         contact_end_x=float(x_end_c),
-        phases=tuple(phases.names[k] for k in visited),
+        phases=tuple(phase_names),
         phase_durations=tuple(float(t) for t in phase_durations),
         state_start=tuple(float(v) for v in x_start),
         state_end=tuple(float(v) for v in x_end),
-        phase_indices=tuple(int(k) for k in visited),
+        phase_indices=tuple(int(k) for k in phase_indices),
         phase_states=tuple(tuple(float(v) for v in state) for state in phase_states),
     )
 
@@ -410,6 +442,10 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
     x = np.array(default_state(problem) if state is None else state, dtype=float)
     if x.shape != (4,):
         raise ValueError(f"state must have 4 entries (theta_st, theta_sw, omega_st, omega_sw), got {x.shape}")
+    if problem.model is ContactModel.PIVOTS:
+        from .pivots import simulate_pivots
+
+        return simulate_pivots(problem, x, steps, stance, settings, record, until_change, lag)
     trajectory = Trajectory() if record else None
     records: list[Step] = []
     t_total = 0.0
@@ -439,10 +475,13 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
         if end.kind != EVENT_GUARD:
             return result({EVENT_HIP: Outcome.FELL_HIP, EVENT_BACKWARDS: Outcome.FELL_BACKWARDS,
                            None: Outcome.NO_HEEL_STRIKE}[end.kind])
-        records.append(step_record(model, stance, starts, durations, visited, x))
+        segs = integ.phases.segments
+        loss, x_plus = heel_strike_loss(model, stance, x, segs[phase])
+        records.append(step_record(model, stance, starts[0], x, durations, segs[visited[0]],
+                                   segs[visited[-1]], [integ.phases.names[k] for k in visited],
+                                   visited, starts, loss))
         t_total += t_step
-        x_plus, _ = integ.functions.impact(x, integ.body, integ.phases.segments[phase], integ.swing_foot)
-        x = np.array(x_plus, dtype=float).ravel()
+        x = x_plus
         stance = 1 - stance
         if until_change is not None and len(records) > lag:
             change = np.max(np.abs(np.array(records[-1].state_end) - np.array(records[-1 - lag].state_end)))
@@ -501,6 +540,9 @@ def default_state(problem: Problem, settings: SimulationSettings | None = None) 
     middle candidate is returned (and a simulation from it reports its fall).
     """
     settings = settings or SimulationSettings()
+    if problem.model is not ContactModel.ROLLING:
+        # The pivot model starts where its rolling limit does.
+        return default_state(problem.with_values({"model": "rolling"}), settings)
     model = WalkerModel(problem)
     # The candidate pose is the end of a step on which the *other* leg was
     # stance, so that the walk begins on the problem's first stance leg.
@@ -525,7 +567,7 @@ def default_state(problem: Problem, settings: SimulationSettings | None = None) 
 
 
 def reference_step(problem: Problem, state, stance: int | None = None, rtol: float = 1e-12,
-                   settings: SimulationSettings | None = None):
+                   settings: SimulationSettings | None = None, odes: dict | None = None):
     """One step by an independent route: scipy's DOP853 with its own event location.
 
     The same equations of motion, integrated by an explicit Runge-Kutta method
@@ -533,6 +575,8 @@ def reference_step(problem: Problem, state, stance: int | None = None, rtol: flo
     dense output instead of gaitopt's CVODES scan and Newton iteration.  Used to
     cross-check `simulate` and as the baseline of `gaitopt bench`.  Returns
     (pre-impact state, step period, post-impact state), or None after a fall.
+    `odes` (segment kind -> function (x, body, seg) -> dx/dt) replaces the
+    equations of motion, e.g. by another model's single-support dynamics.
     """
     from scipy.integrate import solve_ivp
 
@@ -550,7 +594,7 @@ def reference_step(problem: Problem, state, stance: int | None = None, rtol: flo
         bounds = integ.phases.boundaries
         theta_next = bounds[phase] if phase < len(bounds) else _NO_BOUNDARY
 
-        ode = f.ode[integ.phases.kinds[phase]]
+        ode = (odes or f.ode)[integ.phases.kinds[phase]]
 
         def rhs(_, y):
             return np.array(ode(y, integ.body, seg), dtype=float).ravel()
