@@ -153,6 +153,134 @@ def cmd_solve(args) -> int:
     return 0
 
 
+class _RowWriter:
+    """Appends branch points to a CSV as they come, so an interrupted run keeps them."""
+
+    def __init__(self, path: str | None, parameter: str, max_period: int):
+        self.handle = None
+        if path:
+            from .continuation import STEP_FIELDS
+
+            columns = ["branch", "period", parameter, "stable", "spectral_radius", "cost_of_transport"]
+            columns += [f"multiplier_{i}_{part}" for i in (1, 2, 3) for part in ("re", "im")]
+            columns += [f"{name}_{k}" for k in range(1, max_period + 1) for name in STEP_FIELDS]
+            columns.append("special")
+            target = Path(path)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            self.handle = target.open("w", newline="")
+            self.writer = csv.DictWriter(self.handle, fieldnames=columns, extrasaction="ignore")
+            self.writer.writeheader()
+            self.pending = None
+
+    def __call__(self, branch, point):
+        from .continuation import point_row
+
+        if self.handle is None:
+            return
+        # A point's labels can be added just after it is accepted: write it one point late.
+        if self.pending is not None:
+            self.writer.writerow(point_row(*self.pending))
+            self.handle.flush()
+        self.pending = (branch, point)
+
+    def close(self):
+        if self.handle is not None:
+            if self.pending is not None:
+                from .continuation import point_row
+
+                self.writer.writerow(point_row(*self.pending))
+            self.handle.close()
+
+
+def _progress(enabled: bool):
+    """A progress bar on a terminal (points done, current parameter); None otherwise."""
+    if not (enabled and sys.stderr.isatty()):
+        return None
+    from tqdm import tqdm
+
+    return tqdm(unit=" points", file=sys.stderr, dynamic_ncols=True)
+
+
+def cmd_continue(args) -> int:
+    from .continuation import PALC, continue_gait
+
+    problem = _load(args)
+    settings = PALC(switch_branches=not args.no_switch, max_period=args.max_period,
+                    max_points=args.max_points, step=min(args.step, 0.05), max_step=max(args.step, 0.05))
+    writer = _RowWriter(args.csv, args.param, args.max_period)
+    bar = _progress(not args.json)
+
+    def on_point(branch, point):
+        writer(branch, point)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"branch {branch.name}, period {branch.period}, "
+                                f"{args.param} = {point.parameter:.6g}")
+
+    from .orbit import OrbitSettings
+
+    orbit = OrbitSettings(period=args.period)
+    interrupted, branch = False, None
+    holder = {}
+
+    def keep(branch_, point):
+        holder.setdefault("root", branch_)
+        on_point(branch_, point)
+
+    try:
+        branch = continue_gait(problem, args.param, args.start, args.stop, settings, orbit, keep)
+    except KeyboardInterrupt:
+        interrupted = True
+        branch = holder.get("root")
+    finally:
+        writer.close()
+        if bar is not None:
+            bar.close()
+    if branch is None:
+        print("gaitopt: interrupted before the first point", file=sys.stderr)
+        return 130
+    failed = any(b.end in ("failure", "step-size floor") for b in branch.all_branches())
+    if args.json:
+        print(json.dumps({"parameter": args.param, "from": args.start, "to": args.stop,
+                          "interrupted": interrupted, "branches": branch.summary(),
+                          "points": branch.to_rows(), "versions": versions()}, indent=1, default=float))
+    else:
+        for b in branch.all_branches():
+            print(f"branch {b.name}: period {b.period}, {len(b.points)} points, {args.param} from "
+                  f"{b.points[0].parameter:.8g} to {b.points[-1].parameter:.8g}; ended: "
+                  f"{b.end or 'interrupted'}")
+            for s in b.special:
+                print(f"    {s.kind.value} at {args.param} = {s.parameter:.10g}: {s.label} [{s.action}]")
+        if args.csv:
+            print(f"points written to {args.csv}")
+    if interrupted:
+        print("interrupted: the points computed so far are kept", file=sys.stderr)
+        return 130
+    return 1 if failed else 0
+
+
+def cmd_orbit_diagram(args) -> int:
+    from .continuation import orbit_diagram
+
+    problem = _load(args)
+    if args.points < 2:
+        raise UsageError(f"--points {args.points}: must be >= 2")
+    values = np.linspace(args.start, args.stop, args.points)
+    rows = orbit_diagram(problem, args.param, values, args.transient, args.record)
+    if args.csv:
+        _write_csv(args.csv, rows, list(dict.fromkeys(k for r in rows for k in r)))
+    if args.plot:
+        from .plots import orbit_diagram_figure
+
+        orbit_diagram_figure(rows, args.param, args.plot)
+    if args.json:
+        print(json.dumps({"parameter": args.param, "rows": rows, "versions": versions()}, indent=1))
+    elif not args.csv:
+        for row in rows:
+            print(", ".join(f"{k} = {v}" for k, v in row.items()))
+    return 0
+
+
 def cmd_check(args) -> int:
     problem = _load(args)
     legs = ", ".join(f"{leg.name} ({leg.foot.kind.value} foot)" for leg in problem.legs)
@@ -230,6 +358,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--plot", metavar="FILE", help="write the phase-plane figure (PNG)")
     p.set_defaults(run=cmd_solve)
+
+    p = sub.add_parser("continue", help="follow a gait in a parameter (pseudo-arclength continuation)")
+    with_problem(p)
+    p.add_argument("--param", required=True, metavar="KEY",
+                   help="a numeric problem key (slope_deg, hip_mass, leg.foot.forefoot_gain, ...) or "
+                   "mass_ratio, length_ratio, rollover_length")
+    p.add_argument("--from", dest="start", type=float, required=True, help="start value (the gait is solved there)")
+    p.add_argument("--to", dest="stop", type=float, required=True, help="end value")
+    p.add_argument("--period", type=int, default=None, help="steps K of the starting gait")
+    p.add_argument("--no-switch", action="store_true", help="do not switch onto period-doubled branches")
+    p.add_argument("--max-period", type=int, default=8, help="stop switching beyond this period (default 8)")
+    p.add_argument("--max-points", type=int, default=500, help="points per branch (default 500)")
+    p.add_argument("--step", type=float, default=0.01,
+                   help="initial arclength step as a fraction of the range (default 0.01)")
+    output = p.add_mutually_exclusive_group()
+    output.add_argument("--json", action="store_true", help="print the branches as JSON")
+    output.add_argument("--csv", metavar="FILE", help="write every point to FILE as it is computed")
+    p.set_defaults(run=cmd_continue)
+
+    p = sub.add_parser("orbit-diagram", help="brute-force bifurcation diagram by simulation")
+    with_problem(p)
+    p.add_argument("--param", required=True, metavar="KEY")
+    p.add_argument("--from", dest="start", type=float, required=True)
+    p.add_argument("--to", dest="stop", type=float, required=True)
+    p.add_argument("--points", type=int, default=50, help="parameter values (default 50)")
+    p.add_argument("--transient", type=int, default=200, help="steps discarded at each value (default 200)")
+    p.add_argument("--record", type=int, default=16, help="steps recorded at each value (default 16)")
+    p.add_argument("--csv", metavar="FILE")
+    p.add_argument("--plot", metavar="FILE", help="write the diagram (PNG)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(run=cmd_orbit_diagram)
 
     p = sub.add_parser("check", help="validate a problem file")
     with_problem(p)

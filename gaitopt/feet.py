@@ -164,7 +164,7 @@ class _Foot:
 
     def phases(self) -> "FootPhases":
         """The numeric phases of this foot (boundary angles and segments)."""
-        return self.geometry().evaluate(self.values())
+        return _phases_of(self)
 
     def as_table(self) -> dict:
         """The problem-file `[foot]` table of this foot."""
@@ -347,9 +347,13 @@ class FootGeometry:
 
     def end_values(self, values) -> dict[str, float]:
         """Heel and toe x, and the hindfoot/forefoot split points, in numbers."""
+        return dict(self._end_values(tuple(float(v) for v in np.ravel(values))))
+
+    @functools.lru_cache(maxsize=1024)
+    def _end_values(self, values: tuple) -> tuple:
         _, _, ends = self._functions
         heel, toe, hind, fore = np.array(ends(np.asarray(values, dtype=float)), dtype=float).ravel()
-        return {"heel": heel, "toe": toe, "hindfoot_end": hind, "forefoot_start": fore}
+        return (("heel", heel), ("toe", toe), ("hindfoot_end", hind), ("forefoot_start", fore))
 
 
 class PointGeometry(FootGeometry):
@@ -502,6 +506,11 @@ class ArcGeometry(FootGeometry):
     def _ends(self, p):
         radius, arc_h, arc_f = p[0], p[1], p[2]
         return -radius * ca.sin(arc_h / radius), radius * ca.sin(arc_f / radius)
+
+
+@functools.lru_cache(maxsize=1024)
+def _phases_of(foot) -> "FootPhases":
+    return foot.geometry().evaluate(foot.values())
 
 
 @functools.lru_cache(maxsize=None)

@@ -220,6 +220,13 @@ class ShootingSystem:
                                              [residual, ca.jacobian(residual, z)], ["z", "p"],
                                              ["G", "J"]).expand()
         self.step_ends = ca.Function("step_ends", [z, p], [ca.horzcat(*step_ends)], ["z", "p"], ["x_end"])
+        # For continuation: the residual, its Jacobian and its derivative along a
+        # direction dp of the parameters, in one call.
+        dp = ca.MX.sym("dp", n_p)
+        self.continuation_terms = ca.Function(
+            "shooting_continuation", [z, p, dp],
+            [residual, ca.jacobian(residual, z), ca.jtimes(residual, p, dp)],
+            ["z", "p", "dp"], ["G", "J", "G_p_dp"]).expand()
         self.gaps = ca.vertcat(*gaps)
         self._z, self._p, self._equations = z, p, residual
         # The closure (impact of the last step onto the first node) is the last 4 rows.

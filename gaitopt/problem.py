@@ -142,6 +142,9 @@ TOP_KEYS: tuple[Key, ...] = (
     Key("hip_mass", "kg", "Point mass at the hip (upper body).", low=0, low_open=True),
     Key("first_stance", "", "Name of the leg that is stance in the first step "
         "(default: the first leg in the file; 'left' for [leg]).", default=None, type=str),
+    Key("friction_coefficient", "", "Coefficient of static friction between foot and slope; when "
+        "given, continuation reports where the friction the gait needs exceeds it (default: not "
+        "checked).", default=None, low=0, low_open=True),
     Key("model", "", "The contact model: exact rolling of the roll-over shapes, or the thesis' "
         "discrete pivot points (Sections 3.2.2-3.3.5).", default="rolling", type=str,
         choices=("rolling", "pivots")),
@@ -239,6 +242,7 @@ class Problem:
     legs: tuple[Leg, Leg]
     first_stance: int
     model: ContactModel = ContactModel.ROLLING
+    friction_coefficient: float | None = None
     pivots: int = 3000
     pivot_impact: PivotImpact = PivotImpact.RIGID
     source: str = ""
@@ -497,6 +501,7 @@ def from_dict(raw: dict, source: str = "") -> Problem:
         legs=legs,
         first_stance=first_index,
         model=ContactModel(values["model"]),
+        friction_coefficient=values["friction_coefficient"],
         pivots=values["pivots"],
         pivot_impact=PivotImpact(values["pivot_impact"]),
         source=source,

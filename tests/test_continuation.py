@@ -1,0 +1,206 @@
+"""Pseudo-arclength continuation, special points, branch switching, orbit diagrams.
+
+Expected values:
+* the period doubling of the Goswami walker located independently, by the secant
+  method on prod(mu_i + 1) of gaits solved point by point;
+* at a period doubling the doubled system's multipliers are the squares of the
+  single system's (so -1 becomes +1);
+* the fold of mu + 2 r^2 - r^4 = 0 at mu = -1, r = 1 (the cycle-amplitude normal
+  form of a fold of limit cycles, r' = r (mu + 2 r^2 - r^4));
+* the simplest walking model's long-period gait period-doubles near slope
+  0.0151 rad (Garcia et al. 1998);
+* point solves (`orbit.solve`) at sampled parameter values;
+* the settled steps of brute-force simulation (the orbit diagram).
+"""
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gaitopt.continuation as continuation
+from gaitopt.cli import main
+from gaitopt.continuation import (
+    PALC,
+    AlgebraicCurve,
+    SpecialKind,
+    continuation_parameter,
+    continue_curve,
+    continue_gait,
+    orbit_diagram,
+)
+from gaitopt.orbit import OrbitSettings, solve, solve_near
+from gaitopt.problem import load
+
+ROOT = Path(__file__).resolve().parent.parent
+GOSWAMI = load(ROOT / "problems" / "goswami.toml")
+ROLLOVER = load(ROOT / "problems" / "rollover_gain08.toml")
+SIMPLEST = load(ROOT / "problems" / "simplest_walker.toml")
+
+
+@pytest.fixture(scope="module")
+def goswami_branch():
+    """Goswami's walker in slope 4.0 -> 4.6 deg, switched once onto the period-2 branch."""
+    return continue_gait(GOSWAMI, "slope_deg", 4.0, 4.6, PALC(max_period=2))
+
+
+def test_period_doubling_is_located_and_switched(goswami_branch):
+    doublings = [s for s in goswami_branch.special if s.kind is SpecialKind.PERIOD_DOUBLING]
+    assert len(doublings) == 1
+    located = doublings[0].parameter
+    # Independent location: secant on prod(mu + 1) of point solves.
+    parameter = continuation_parameter(GOSWAMI, "slope_deg")
+    gait = solve(parameter.problem_at(GOSWAMI, 4.3))
+
+    def test_value(slope):
+        g = solve_near(gait, parameter.problem_at(GOSWAMI, slope))
+        assert g.converged
+        return float(np.prod(g.floquet_multipliers + 1).real)
+
+    a, b = 4.3, 4.5
+    fa, fb = test_value(a), test_value(b)
+    for _ in range(40):
+        c = b - fb * (b - a) / (fb - fa)
+        a, fa, b, fb = b, fb, c, test_value(c)
+        if abs(b - a) < 1e-11:
+            break
+    assert abs(located - b) < 1e-6
+    # The period-2 branch: the doubled system's multipliers are the squares of the
+    # single one's at the bifurcation, so one is near +1 where the branch starts.
+    child = goswami_branch.children[0]
+    assert child.period == 2 and len(child.points) > 3
+    single = doublings[0].point.gait.floquet_multipliers
+    first = child.points[0].gait
+    assert 0 < child.points[0].parameter - located < 0.01  # started just past the doubling
+    doubled = sorted(first.floquet_multipliers, key=lambda m: -abs(m))
+    expected = sorted(single**2, key=lambda m: -abs(m))
+    assert abs(doubled[0] - 1) < 0.02
+    for got, want in zip(doubled[1:], expected[1:]):
+        assert abs(got - want) < 0.02
+    # the period-2 branch's steps differ; its gait is stable just past the doubling
+    steps = child.points[1].gait.steps
+    assert abs(steps[0].step_period - steps[1].step_period) > 1e-4
+    assert child.points[1].gait.stable
+    assert goswami_branch.end == "range covered" and child.end == "range covered"
+
+
+def test_fold_of_the_cycle_amplitude_normal_form():
+    """mu + 2 r^2 - r^4 = 0: from the large cycle at mu = -0.5 towards smaller mu the
+    branch turns at mu = -1, r = 1 and comes back on the small cycle."""
+    curve = AlgebraicCurve(lambda z, mu: np.array([mu + 2 * z[0] ** 2 - z[0] ** 4]),
+                           lambda z, mu: np.array([[4 * z[0] - 4 * z[0] ** 3, 1.0]]), 1)
+    r0 = math.sqrt(1 + math.sqrt(1 - 0.5))
+    branch = continue_curve(curve, [r0], -0.5, -2.0, PALC(step=0.05, max_step=0.1, max_points=12))
+    folds = [s for s in branch.special if s.kind is SpecialKind.FOLD]
+    assert folds, branch.special
+    fold = folds[0]
+    assert abs(fold.parameter + 1) < 1e-8
+    assert branch.points[-1].parameter > -1  # passed the turn: back towards larger mu
+    assert branch.points[-1].tests["turning"] > 0
+
+
+def test_simplest_walker_loses_stability_where_garcia_found():
+    """Garcia et al. (1998): the long-period gait is stable up to a slope of about
+    0.0151 rad, where it period-doubles."""
+    branch = continue_gait(SIMPLEST, "slope_deg", math.degrees(0.009), math.degrees(0.02),
+                           PALC(switch_branches=False))
+    doubling = [math.radians(s.parameter) for s in branch.special if s.kind is SpecialKind.PERIOD_DOUBLING]
+    assert len(doubling) == 1 and doubling[0] == pytest.approx(0.0151, abs=2e-4)
+    before = [p for p in branch.points if math.radians(p.parameter) < doubling[0]]
+    after = [p for p in branch.points if math.radians(p.parameter) > doubling[0]]
+    assert all(p.gait.stable for p in before) and not any(p.gait.stable for p in after)
+
+
+@pytest.mark.parametrize("parameter, start, stop", [
+    ("leg.foot.forefoot_gain", 0.8, 0.9),
+    ("mass_ratio", 2.0, 2.4),
+])
+def test_continuation_matches_point_solves(parameter, start, stop):
+    branch = continue_gait(ROLLOVER, parameter, start, stop, PALC(switch_branches=False))
+    assert branch.end == "range covered"
+    param = continuation_parameter(ROLLOVER, parameter)
+    for point in branch.points[1::max(1, len(branch.points) // 3)]:
+        cold = solve(param.problem_at(ROLLOVER, point.parameter))
+        assert cold.converged
+        assert np.max(np.abs(cold.state0 - point.gait.state0)) < 1e-9
+        assert cold.steps[0].step_period == pytest.approx(point.gait.steps[0].step_period, abs=1e-9)
+
+
+def test_derived_parameters_hold_the_documented_quantities():
+    mass = continuation_parameter(GOSWAMI, "mass_ratio").problem_at(GOSWAMI, 3.0)
+    assert mass.hip_mass == pytest.approx(15.0) and mass.legs[0].mass == 5.0
+    length = continuation_parameter(GOSWAMI, "length_ratio").problem_at(GOSWAMI, 1.5)
+    leg = length.legs[0]
+    assert leg.length == 1.0 and (leg.length - leg.com_from_ankle) / leg.com_from_ankle == pytest.approx(1.5)
+    assert length.legs[1].com_from_ankle == leg.com_from_ankle
+    both = continuation_parameter(ROLLOVER, "rollover_length").problem_at(ROLLOVER, 0.12)
+    assert both.legs[0].foot.hindfoot_length == both.legs[0].foot.forefoot_length == 0.12
+
+
+def test_orbit_diagram_lies_on_the_stable_branches(goswami_branch):
+    """Settled simulated steps against the branch gaits at the same slopes, away from the
+    doubling itself (where settling takes thousands of steps)."""
+    slopes = [4.1, 4.25, 4.55]
+    rows = orbit_diagram(GOSWAMI, "slope_deg", slopes, transient=300, record=4)
+    located = goswami_branch.special[0].parameter
+    parameter = continuation_parameter(GOSWAMI, "slope_deg")
+    for slope in slopes:
+        settled = sorted(r["step_period"] for r in rows if r["slope_deg"] == slope)
+        branch = goswami_branch if slope < located else goswami_branch.children[0]
+        nearest = min(branch.points, key=lambda p: abs(p.parameter - slope)).gait
+        gait = solve_near(nearest, parameter.problem_at(GOSWAMI, slope))
+        assert gait.stable
+        expected = sorted(s.step_period for s in gait.steps)
+        for value in settled:
+            assert min(abs(value - e) for e in expected) < 1e-7
+
+
+def test_continue_command_writes_points_and_special_points(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    out = tmp_path / "branch.csv"
+    assert main(["continue", "problems/goswami.toml", "--param", "slope_deg", "--from", "4.2", "--to",
+                 "4.5", "--csv", str(out), "--no-switch"]) == 0
+    text = capsys.readouterr().out
+    assert "period doubling at slope_deg = 4.39" in text
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) > 5 and float(rows[-1]["slope_deg"]) == pytest.approx(4.5)
+    assert any("period doubling" in r["special"] for r in rows)
+    assert {"stable", "multiplier_1_re", "step_period_1", "interleg_angle_1"} <= set(rows[0])
+    assert main(["continue", "problems/goswami.toml", "--param", "slope_deg", "--from", "4.2", "--to",
+                 "4.3", "--json", "--no-switch"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["branches"][0]["end"] == "range covered" and data["points"]
+
+
+def test_interrupted_continuation_keeps_its_points(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    seen = {"n": 0}
+    original = continuation.ArclengthContinuation._accept
+
+    def accept(self, branch, point):
+        original(self, branch, point)
+        seen["n"] += 1
+        if seen["n"] == 6:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(continuation.ArclengthContinuation, "_accept", accept)
+    out = tmp_path / "partial.csv"
+    assert main(["continue", "problems/goswami.toml", "--param", "slope_deg", "--from", "3", "--to", "4",
+                 "--csv", str(out)]) == 130
+    rows = list(csv.DictReader(out.open()))
+    assert len(rows) == 6
+    assert "interrupted" in capsys.readouterr().err
+
+
+def test_bad_continuation_parameter_exits_2(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["continue", "problems/goswami.toml", "--param", "leg.foot.gain", "--from", "1",
+                 "--to", "2"]) == 2
+    assert "not a numeric key" in capsys.readouterr().err
+    assert main(["continue", "problems/goswami.toml", "--param", "shoe_size", "--from", "1",
+                 "--to", "2"]) == 2
+    assert "mass_ratio" in capsys.readouterr().err
+    assert OrbitSettings().period is None
