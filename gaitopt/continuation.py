@@ -252,6 +252,7 @@ class SpecialKind(enum.Enum):
 
 
 STOPPING = {SpecialKind.LIFT_OFF, SpecialKind.FRICTION, SpecialKind.SWING_CONTACT}
+MARGINS = STOPPING | {SpecialKind.PHASE_CHANGE}
 
 
 @dataclass
@@ -372,9 +373,10 @@ class GaitCurve:
         return self.parameter.problem_at(self.base, self.value(w))
 
     def feasible(self, w) -> bool:
-        """Phase durations stay non-negative."""
-        bounded = self.system.lower_bounds() > -np.inf
-        return bool(np.all(w[:-1][bounded] >= 0))
+        """Any point of the smooth system is admitted, negative phase durations
+        included: the structure tests see such points and locate where the
+        duration reached zero (a phase vanishing)."""
+        return bool(np.all(np.isfinite(w)))
 
     def gait(self, w, residual) -> Gait:
         report = _SolverReport(np.array(w[:-1]), True, "converged", residual, 0, "continuation")
@@ -493,7 +495,7 @@ def physical_tests(curve: GaitCurve, w) -> dict:
     return tests
 
 
-TEST_KINDS = {"fold": SpecialKind.FOLD, "period_doubling": SpecialKind.PERIOD_DOUBLING,
+TEST_KINDS = {"fold": SpecialKind.FOLD, "turning": SpecialKind.FOLD, "period_doubling": SpecialKind.PERIOD_DOUBLING,
               "neimark_sacker": SpecialKind.NEIMARK_SACKER, "lift_off": SpecialKind.LIFT_OFF,
               "friction": SpecialKind.FRICTION, "swing_contact": SpecialKind.SWING_CONTACT}
 
@@ -645,6 +647,11 @@ class ArclengthContinuation:
                 if isinstance(action, tuple):  # a new curve (e.g. a new phase sequence)
                     curve, w_event, t_event = action
                     ds = min(ds, settings.step)
+                    # Compare the next point with this one on the new curve: the test
+                    # functions are the new phase sequence's.
+                    fresh = self._point(curve, w_event, 0.0, event_point.arclength, t_event)
+                    state = _State(w_event, t_event, fresh)
+                    continue
                 state = _State(w_event, t_event, branch.points[-1])
                 continue
             if not self.valid(branch, point):
@@ -666,10 +673,17 @@ class ArclengthContinuation:
         return True
 
     def _sign_changes(self, previous: BranchPoint, point: BranchPoint) -> list:
+        """Tests whose sign changed.  Margins (structure and physical tests: valid
+        while positive) count only when they turn negative, also from a value
+        within rounding of zero, i.e. from the boundary itself."""
         changes = []
         for name, b in point.tests.items():
             a = previous.tests.get(name)
             if a is None or not np.isfinite(a) or not np.isfinite(b):
+                continue
+            if test_kind(name) in MARGINS:
+                if b < 0 and (a >= 0 or (a > -1e-8 and b < a)):
+                    changes.append((name, max(a, 1e-300) if a >= 0 else a, b))
                 continue
             if a * b < 0 or (b == 0 and a != 0):
                 changes.append((name, a, b))
@@ -792,6 +806,25 @@ class Continuation(ArclengthContinuation):
                 branch.end = "phase change"
                 return "stop"
             self._special(branch, kind, value, label, "continues with the new phase sequence", point)
+            # Events at the same point (symmetric feet lose heel and toe phases together):
+            # any structure margin already negative on the new curve is applied here too.
+            for _ in range(4):
+                new_curve, w_new, t_new2 = rebuilt
+                # Margins within rounding of zero count when the branch is taking them
+                # negative (seen a small step ahead along the tangent).
+                now = structure_tests(new_curve, w_new)
+                ahead = structure_tests(new_curve, w_new + 1e-6 * t_new2)
+                violated = [k for k, v in now.items()
+                            if v < -1e-8 or (abs(v) <= 1e-8 and ahead.get(k, v) < min(v, 0))]
+                if not violated:
+                    break
+                label = self._phase_label(new_curve, *violated[0].split(":"), w_new)
+                again = self._replan(new_curve, w_new, violated[0], t_new2)
+                if again is None:
+                    break
+                self._special(branch, kind, value, label + " (at the same point)",
+                              "continues with the new phase sequence", point)
+                rebuilt = again
             return rebuilt
         mu = gait.floquet_multipliers
         if kind is SpecialKind.NEIMARK_SACKER:

@@ -204,3 +204,26 @@ def test_bad_continuation_parameter_exits_2(capsys, monkeypatch):
                  "--to", "2"]) == 2
     assert "mass_ratio" in capsys.readouterr().err
     assert OrbitSettings().period is None
+
+
+def test_phase_changes_are_located_and_crossed():
+    """Lengthening the thesis' feet: at one length the heel strike no longer lands
+    beyond the heel and the stance no longer reaches the toe, both at once
+    (the feet are symmetric); past it the walker does not use the extra length,
+    so its gait no longer changes (thesis Section 3.4.3.7, the effective
+    roll-over shape)."""
+    branch = continue_gait(ROLLOVER, "rollover_length", 0.16, 0.22, PALC(switch_branches=False))
+    assert branch.end == "range covered"
+    changes = [s for s in branch.special if s.kind is SpecialKind.PHASE_CHANGE]
+    assert len(changes) == 2 and "heel phase" in changes[0].label and "toe phase" in changes[1].label
+    assert changes[0].parameter == changes[1].parameter
+    length = changes[0].parameter
+    after = [p for p in branch.points if p.parameter > length + 1e-3]
+    assert after and all(p.gait.steps[0].phases == ("hindfoot", "forefoot") for p in after)
+    periods = [p.gait.steps[0].step_period for p in after]
+    assert max(periods) - min(periods) < 1e-9
+    assert after[-1].gait.steps[0].forefoot_length_used == pytest.approx(length, abs=1e-7)
+    # a point solve past the change finds the same gait
+    cold = solve(ROLLOVER.with_values({"leg.foot.hindfoot_length": 0.2, "leg.foot.forefoot_length": 0.2}))
+    assert cold.steps[0].phases == ("hindfoot", "forefoot")
+    assert cold.steps[0].step_period == pytest.approx(periods[-1], abs=1e-9)
