@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test gait bench clean pivots pivots-disk pivots-walker pivots-cost
+.PHONY: install test gait bench clean figures-ch3 pivots pivots-disk pivots-walker pivots-cost
 
 install: $(STAMP)
 
@@ -39,6 +39,10 @@ pivots-cost: install
 
 pivots: pivots-disk pivots-walker pivots-cost
 	$(BIN)/gaitopt pivot-study report --out results/pivots
+
+# The thesis' Chapter 3 figure set by continuation (results/ch3/: PNG, CSV, REPORT.md)
+figures-ch3: install
+	$(BIN)/gaitopt figures-ch3 --out results/ch3
 
 bench: install
 	$(BIN)/gaitopt bench

@@ -80,7 +80,44 @@ def run_benchmarks(quick: bool = False) -> dict:
     for problem in (goswami, rollover, goswami.with_values({"slope_deg": 4.2})):
         cases.append(bench_direct_solve(problem, repeats))
     cases.append(bench_pivot_model(rollover, repeats))
+    cases.append(bench_continuation(goswami, 1 if quick else 3))
     return {"cases": cases, "timings": timings}
+
+
+def bench_continuation(problem, repeats: int, low: float = 3.0, high: float = 4.35, points: int = 200) -> dict:
+    """A 200-point continuation in slope with multipliers against a brute-force sweep.
+
+    The sweep walks from the previous value's settled state until the step-to-step
+    change is below 1e-9 at each of the 200 slopes; it gives neither unstable
+    branches nor located bifurcations.  Up to 4.35 deg, just short of the period
+    doubling at 4.39 deg, where the sweep's settling time grows without bound.
+    """
+    from .continuation import PALC, continuation_parameter, continue_gait
+
+    step = (high - low) / (points - 1) / (high - low)
+    settings = PALC(step=step, max_step=step, min_step=step / 64, switch_branches=False, max_points=points)
+
+    def run_continuation():
+        return continue_gait(problem, "slope_deg", low, high, settings)
+
+    branch = run_continuation()
+    direct = _best(run_continuation, repeats)
+    parameter = continuation_parameter(problem, "slope_deg")
+
+    values = [point.parameter for point in branch.points]  # the same slopes as the branch
+
+    def sweep():
+        state = None
+        for value in values:
+            run = simulate(parameter.problem_at(problem, float(value)), state, 5000, until_change=1e-9)
+            state = run.final_state
+        return state
+
+    baseline = _best(sweep, 1)
+    return {"name": f"continuation in slope, {len(branch.points)} points with multipliers, against a "
+                    f"brute-force sweep over the same slopes ({problem.name}, {values[0]:g}-{values[-1]:g} deg)",
+            "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
+            "points": len(branch.points)}
 
 
 def bench_pivot_model(problem, repeats: int, pivots: int = 3000) -> dict:

@@ -281,6 +281,19 @@ def cmd_orbit_diagram(args) -> int:
     return 0
 
 
+def cmd_figures_ch3(args) -> int:
+    from . import chapter3
+
+    out = Path(args.out)
+    bar = _progress(True)
+    for path in chapter3.run_all(out, quick=args.quick, progress=(bar.set_postfix_str if bar else None)):
+        print(f"wrote {path}")
+    if bar is not None:
+        bar.close()
+    print(f"wrote {chapter3.write_report(out)}")
+    return 0
+
+
 def cmd_check(args) -> int:
     problem = _load(args)
     legs = ", ".join(f"{leg.name} ({leg.foot.kind.value} foot)" for leg in problem.legs)
@@ -389,6 +402,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE", help="write the diagram (PNG)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(run=cmd_orbit_diagram)
+
+    p = sub.add_parser("figures-ch3", help="the thesis' Chapter 3 figure set by continuation")
+    p.add_argument("--out", default="results/ch3")
+    p.add_argument("--quick", action="store_true", help="the mass-ratio diagram only")
+    p.set_defaults(run=cmd_figures_ch3)
 
     p = sub.add_parser("check", help="validate a problem file")
     with_problem(p)

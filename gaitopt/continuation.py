@@ -249,6 +249,7 @@ class SpecialKind(enum.Enum):
     STEP_FLOOR = "step-size floor"
     FAILURE = "failure"
     PERIOD_LIMIT = "period limit"
+    INVALID = "invalid parameters"
 
 
 STOPPING = {SpecialKind.LIFT_OFF, SpecialKind.FRICTION, SpecialKind.SWING_CONTACT}
@@ -326,7 +327,8 @@ class Branch:
                 for b in self.all_branches()]
 
 
-STEP_FIELDS = ("stance_leg", "step_period", "interleg_angle", "step_length", "velocity", "energy",
+STEP_FIELDS = ("stance_leg", "step_period", "interleg_angle", "contact_angle", "step_length", "velocity",
+               "energy",
                "hindfoot_length_used", "forefoot_length_used", "rollover_arc_used", "interleg_length")
 
 
@@ -508,6 +510,12 @@ def test_kind(name: str) -> SpecialKind:
 # The continuation core: any curve F(w) = 0, w = (z, scaled lambda)
 # ---------------------------------------------------------------------------
 
+class _LeftValidRange(Exception):
+    def __init__(self, value, reason):
+        super().__init__(reason)
+        self.value, self.reason = value, reason
+
+
 @dataclass
 class _State:
     w: np.ndarray
@@ -547,7 +555,10 @@ class ArclengthContinuation:
 
     # machinery
     def _point(self, curve, w, residual, arclength, t):
-        point = self.evaluate(curve, w, residual, arclength)
+        try:
+            point = self.evaluate(curve, w, residual, arclength)
+        except ProblemError as error:
+            raise _LeftValidRange(curve.value(w), error.reason) from None
         point.tests["turning"] = float(t[-1])
         return point
 
@@ -601,6 +612,15 @@ class ArclengthContinuation:
         return after or best
 
     def follow(self, branch: Branch, curve, w, direction: float, residual: float = 0.0):
+        try:
+            self._follow(branch, curve, w, direction, residual)
+        except _LeftValidRange as stop:
+            self._special(branch, SpecialKind.INVALID, stop.value, "the parameters leave the range "
+                          f"the problem allows: {stop.reason}", "stops",
+                          branch.points[-1] if branch.points else None)
+            branch.end = SpecialKind.INVALID.value
+
+    def _follow(self, branch: Branch, curve, w, direction: float, residual: float = 0.0):
         settings = self.settings
         _, jac = curve.terms(w)
         hint = np.zeros(curve.n + 1)
@@ -609,7 +629,14 @@ class ArclengthContinuation:
         state = _State(w, t, self._point(curve, w, residual, 0.0, t))
         self._accept(branch, state.point)
         ds = settings.step
+        rounds = 0
         while len(branch.points) < settings.max_points:
+            rounds += 1
+            if rounds > 20 * settings.max_points:  # a safety net: never loop without progress
+                self._special(branch, SpecialKind.FAILURE, state.point.parameter, "the continuation "
+                              "made no progress", "stops", state.point)
+                branch.end = "failure"
+                return
             trial = self._correct_at(curve, state, ds)
             if trial is None:
                 ds *= settings.shrink
@@ -623,11 +650,15 @@ class ArclengthContinuation:
             w_new, t_new, point, iterations = trial
             events = self._sign_changes(state.point, point)
             lam_old, lam_new = state.point.parameter, point.parameter
-            if not events and ((lam_new - self.target) * (lam_old - self.target) < 0 or lam_new == self.target):
+            end = None
+            if (lam_new - self.target) * (lam_old - self.target) < 0 or lam_new == self.target:
                 end = self._locate(curve, state, ds, None, lam_old - self.target, lam_new - self.target,
                                    target=self.target)
+                # Events in the same interval count only if they come before the end.
                 if end is not None:
-                    self._accept(branch, end[2])
+                    events = self._sign_changes(state.point, end[2])
+            if end is not None and not events:
+                self._accept(branch, end[2])
                 self._special(branch, SpecialKind.RANGE_END, self.target, f"the end of the range, "
                               f"{branch.parameter} = {self.target:g}", "stops", branch.points[-1])
                 branch.end = "range covered"
@@ -652,15 +683,19 @@ class ArclengthContinuation:
                     fresh = self._point(curve, w_event, 0.0, event_point.arclength, t_event)
                     state = _State(w_event, t_event, fresh)
                     continue
-                state = _State(w_event, t_event, branch.points[-1])
+                # Continue from the located point, past the sign change (also when the
+                # event was discarded, e.g. a real reciprocal pair of multipliers).
+                state = _State(w_event, t_event, event_point)
                 continue
             if not self.valid(branch, point):
                 return
             rebuilt = self.after_step(curve, w_new, point)
-            if rebuilt is not None:
+            if rebuilt is not None:  # new unknowns (remeshed): a fresh tangent, same direction
                 curve, w_new = rebuilt
                 _, jac = curve.terms(w_new)
-                t_new = tangent(jac, t_new)
+                hint = np.zeros(curve.n + 1)
+                hint[-1] = np.sign(t_new[-1]) or 1.0
+                t_new = tangent(jac, hint)
             self._accept(branch, point)
             state = _State(w_new, t_new, point)
             if iterations <= settings.easy_iterations:
@@ -785,12 +820,13 @@ class Continuation(ArclengthContinuation):
         value = curve.value(w_event)
         gait = point.gait
         if kind in STOPPING:
-            label = {SpecialKind.LIFT_OFF: "the stance foot's normal ground reaction reaches zero: the "
-                     "foot would lift off",
-                     SpecialKind.FRICTION: "the friction the stance foot needs reaches the friction "
-                     f"coefficient {curve.problem(w_event).friction_coefficient:g}",
-                     SpecialKind.SWING_CONTACT: "the swing foot reaches the slope ahead of the stance foot "
-                     "before its heel strike"}[kind]
+            if kind is SpecialKind.FRICTION:
+                label = ("the friction the stance foot needs reaches the friction coefficient "
+                         f"{curve.problem(w_event).friction_coefficient:g}")
+            elif kind is SpecialKind.LIFT_OFF:
+                label = "the stance foot's normal ground reaction reaches zero: the foot would lift off"
+            else:
+                label = "the swing foot reaches the slope ahead of the stance foot before its heel strike"
             self._accept(branch, point)
             self._special(branch, kind, value, label, "stops", point)
             branch.end = kind.value

@@ -76,6 +76,7 @@ from .simulate import (
     _run_phase,
     _StepIntegrator,
     heel_strike_loss,
+    settled,
     step_record,
 )
 from .walker import BODY_SIZE, WalkerModel, kinematics, solve2, step_functions
@@ -401,10 +402,8 @@ def simulate_pivots(problem: Problem, state, steps: int, stance: int | None,
                                    [f"{used} pivots"], impact_loss=loss))
         t_total += duration
         stance = 1 - stance
-        if until_change is not None and len(records) > lag:
-            change = np.max(np.abs(np.array(records[-1].state_end) - np.array(records[-1 - lag].state_end)))
-            if change < until_change:
-                break
+        if settled(records, until_change, lag):
+            break
     return result(Outcome.WALKED)
 
 

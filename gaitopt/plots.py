@@ -182,3 +182,88 @@ def orbit_diagram_figure(rows: list[dict], parameter: str, path, descriptor: str
     ax.set_ylabel(descriptor.replace("_", " "))
     ax.set_title("orbit diagram (settled steps of simulated walks)", fontsize=10)
     return _save(fig, path)
+
+
+def phase_plane_panels(panels, path) -> Path:
+    """Thesis Fig 3.10: stance-leg limit cycles for the cases of Table 3.3, one panel per row."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.4), constrained_layout=True,
+                             squeeze=False)
+    for ax, (title, gaits) in zip(axes[0], panels):
+        for (label, gait), style in zip(gaits, ("-", "--", "-")):
+            if not gait.converged:
+                continue
+            run = simulate(gait.problem, gait.state0, gait.period, stance=gait.stance0, record=True)
+            states = np.array(run.trajectory.state)
+            lw = 2.4 if label == gaits[-1][0] else 1.2
+            ax.plot(states[:, 0], states[:, 2], style, lw=lw, label=label)
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("stance leg angle (rad)")
+        ax.set_ylabel("stance leg angular velocity (rad/s)")
+        ax.legend(fontsize=8)
+        ax.grid(True, lw=0.3)
+    return _save(fig, path)
+
+
+def _row_runs(rows):
+    """Consecutive rows of one branch: (legend, period, parameters, stable, row list)."""
+    runs, current, key = [], [], None
+    for row in rows:
+        if row.get("branch") in (None, "-"):
+            continue
+        k = (row["legend"], row["direction"], row["branch"])
+        if k != key and current:
+            runs.append(current)
+            current = []
+        key = k
+        current.append(row)
+    if current:
+        runs.append(current)
+    return runs
+
+
+def chapter3_figure(diagrams, tables, overlays, panels, title, path) -> Path:
+    """One descriptor per row of panels, one diagram (parameter) per column."""
+    fig, axes = plt.subplots(len(panels), len(diagrams), figsize=(4.2 * len(diagrams), 3.4 * len(panels)),
+                             constrained_layout=True, squeeze=False)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for col, diagram in enumerate(diagrams):
+        rows = tables[diagram.parameter]
+        legend_colour = {legend.label: colours[i] for i, legend in enumerate(diagram.legends)}
+        for r, (descriptor, label) in enumerate(panels):
+            ax = axes[r][col]
+            labelled = set()
+            for run in _row_runs(rows):
+                legend = run[0]["legend"]
+                period = int(run[0]["period"])
+                x = np.array([row["parameter"] for row in run], dtype=float)
+                stable = np.array([row["stable"] in (True, "True") for row in run])
+                for k in range(1, period + 1):
+                    y = np.array([row.get(f"{descriptor}_{k}", np.nan) for row in run], dtype=float)
+                    for mask, style in ((stable, "-"), (~stable, "--")):
+                        if not mask.any():
+                            continue
+                        shown = mask | np.r_[mask[1:], False] | np.r_[False, mask[:-1]]
+                        ax.plot(x, np.where(shown, y, np.nan), style, color=legend_colour[legend],
+                                lw=1.5 if style == "-" else 0.9,
+                                label=legend if legend not in labelled and style == "-" else None)
+                        if style == "-":
+                            labelled.add(legend)
+                for row in run:
+                    special = str(row.get("special", ""))
+                    if "period doubling" in special or "fold" in special:
+                        ax.plot([row["parameter"]], [row.get(f"{descriptor}_1", np.nan)],
+                                "o" if "period doubling" in special else "s", color="k", mfc="none", ms=5)
+            overlay = overlays.get(diagram.parameter)
+            if overlay and descriptor in ("velocity", "energy", "step_period", "interleg_angle"):
+                pts = [(o[diagram.parameter], o[descriptor]) for o in overlay if o.get("outcome") == "walked"]
+                if pts:
+                    ax.plot(*zip(*pts), ".", color="0.55", ms=2.5, zorder=0)
+            ax.set_xlabel(diagram.title, fontsize=8)
+            ax.set_ylabel(label, fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.grid(True, lw=0.3)
+            if r == 0:
+                ax.legend(fontsize=7)
+    fig.suptitle(title + " (solid: stable, dashed: unstable; o period doubling, [] fold; "
+                 "grey: orbit diagram)", fontsize=10)
+    return _save(fig, path)

@@ -109,7 +109,10 @@ class Step:
 
     Angles in rad, lengths in m, times in s, energies in J.  Shank-frame x of
     the stance contact: `contact_start_x` at the start, `contact_end_x` at heel
-    strike.  `energy` is the mechanical energy at the start, `energy_end` just
+    strike.  `interleg_angle` is the angle between the leg axes at heel strike
+    (thesis Fig 3.14's alpha); `contact_angle` the angle at the hip between the
+    lines to the two contact points (our reading of its delta; the two agree for
+    point feet).  `energy` is the mechanical energy at the start, `energy_end` just
     before heel strike (the same for exact rolling; lower for the pivot model,
     whose pivot transitions dissipate), `heel_strike_loss` the kinetic energy the
     heel strike dissipates.
@@ -118,6 +121,7 @@ class Step:
     stance_leg: str
     step_period: float
     interleg_angle: float
+    contact_angle: float
     step_length: float
     velocity: float
     energy: float
@@ -146,7 +150,8 @@ class Step:
 
 
 # Step fields that are plain numbers (the columns of the step table).
-STEP_COLUMNS = ("stance_leg", "step_period", "interleg_angle", "step_length", "velocity", "energy",
+STEP_COLUMNS = ("stance_leg", "step_period", "interleg_angle", "contact_angle", "step_length", "velocity",
+                "energy",
                 "hindfoot_length_used", "forefoot_length_used", "rollover_arc_used",
                 "interleg_length", "contact_start_x", "contact_end_x")
 
@@ -398,6 +403,10 @@ def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations
     arc_start, x_start_c = np.array(f.contact(x_start, body, seg_first), dtype=float).ravel()
     arc_end, x_end_c = np.array(f.contact(x_end, body, seg_last), dtype=float).ravel()
     guard = np.array(f.guard(x_end, body, seg_last, swing_foot), dtype=float).ravel()
+    hip = np.array(f.points(x_end, body, seg_last), dtype=float)[:, 1]
+    to_stance, to_swing = np.array([arc_end, 0.0]) - hip, np.array([guard[2], guard[0]]) - hip
+    contact_angle = math.atan2(abs(to_stance[0] * to_swing[1] - to_stance[1] * to_swing[0]),
+                               float(np.dot(to_stance, to_swing)))
     duration = float(sum(phase_durations))
     arc_used = arc_end - arc_start
     interleg_length = guard[1]
@@ -406,6 +415,7 @@ def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations
         stance_leg=leg.name,
         step_period=duration,
         interleg_angle=float(x_end[0] - x_end[1]),
+        contact_angle=float(contact_angle),
         step_length=float(step_length),
         velocity=float(step_length / duration),
         energy=float(f.energy(x_start, body, seg_first)),
@@ -483,11 +493,17 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
         t_total += t_step
         x = x_plus
         stance = 1 - stance
-        if until_change is not None and len(records) > lag:
-            change = np.max(np.abs(np.array(records[-1].state_end) - np.array(records[-1 - lag].state_end)))
-            if change < until_change:
-                break
+        if settled(records, until_change, lag):
+            break
     return result(Outcome.WALKED)
+
+
+def settled(records: list[Step], until_change: float | None, lag: int) -> bool:
+    """Has the heel-strike state repeated to `until_change` over the last `lag` steps?"""
+    if until_change is None or len(records) <= lag:
+        return False
+    change = np.max(np.abs(np.array(records[-1].state_end) - np.array(records[-1 - lag].state_end)))
+    return bool(change < until_change)
 
 
 def integrate_stance(problem: Problem, state, duration: float, stance: int | None = None,

@@ -227,3 +227,67 @@ def test_phase_changes_are_located_and_crossed():
     cold = solve(ROLLOVER.with_values({"leg.foot.hindfoot_length": 0.2, "leg.foot.forefoot_length": 0.2}))
     assert cold.steps[0].phases == ("hindfoot", "forefoot")
     assert cold.steps[0].step_period == pytest.approx(periods[-1], abs=1e-9)
+
+
+def test_friction_limit_stops_the_branch():
+    """With a friction coefficient just above what the gait needs at 3 deg, a
+    steeper slope needs more friction: the branch stops where the largest
+    |F_t / F_n| over the period reaches the coefficient."""
+    base = continuation.physical_tests
+    gait = solve(GOSWAMI)
+    curve = continuation.GaitCurve(GOSWAMI, continuation_parameter(GOSWAMI, "slope_deg"), gait.system, 1.0,
+                                   OrbitSettings())
+    w = np.concatenate([gait.z, [3.0]])
+    needed = 1.0 - base(curve.__class__(GOSWAMI.with_values({"friction_coefficient": 1.0}),
+                                        curve.parameter, gait.system, 1.0, OrbitSettings()), w)["friction"]
+    problem = GOSWAMI.with_values({"friction_coefficient": needed * 1.02})
+    branch = continue_gait(problem, "slope_deg", 3.0, 4.0, PALC(switch_branches=False))
+    assert branch.end == SpecialKind.FRICTION.value
+    stop = branch.special[-1]
+    assert stop.kind is SpecialKind.FRICTION and "friction" in stop.label and stop.action == "stops"
+    assert 3.0 < stop.parameter < 4.0
+    assert abs(stop.point.tests["friction"]) < 1e-6  # located where the margin is zero
+
+
+def test_a_discarded_event_is_not_found_again():
+    """A test zero that the handler dismisses (as a real reciprocal pair of
+    multipliers is dismissed as a Neimark-Sacker candidate) must not be met again
+    at the next step: the branch goes on to the end of its range."""
+    curve = AlgebraicCurve(lambda z, lam: np.array([z[0] - lam]), lambda z, lam: np.array([[1.0, -1.0]]), 1)
+
+    class Dismissing(continuation.ArclengthContinuation):
+        seen = 0
+
+        def evaluate(self, curve, w, residual, arclength):
+            point = super().evaluate(curve, w, residual, arclength)
+            point.tests["neimark_sacker"] = point.parameter - 0.37
+            return point
+
+        def handle(self, branch, curve, name, w, point, state, t_new):
+            Dismissing.seen += 1
+            return "continue"
+
+    runner = Dismissing(PALC(step=0.05, max_step=0.05, max_points=100), 1.0, 1.0)
+    branch = continuation.Branch("lambda", 1)
+    runner.follow(branch, curve, np.array([0.0, 0.0]), 1.0)
+    assert Dismissing.seen == 1
+    assert branch.end == "range covered" and branch.points[-1].parameter == pytest.approx(1.0)
+
+
+def test_fold_on_a_walker_branch():
+    """Thesis feet with a 2 cm midfoot (gain 1), forefoot gain 0.5, 8 cm hindfoot: in
+    the hindfoot gain the branch turns back near 0.789, where a Floquet multiplier
+    passes +1, and on its way back the swing foot starts to reach the slope early."""
+    from gaitopt.chapter3 import DIAGRAMS, legend_problem
+
+    diagram = DIAGRAMS[4]
+    assert diagram.parameter == "leg.foot.hindfoot_gain"
+    problem = legend_problem(diagram.legends[2])
+    branch = continue_gait(problem, diagram.parameter, 0.5, 0.9, PALC(switch_branches=False))
+    folds = [s for s in branch.special if s.kind is SpecialKind.FOLD]
+    assert len(folds) == 1
+    fold = folds[0]
+    assert fold.parameter == pytest.approx(0.7886, abs=1e-3)
+    assert min(abs(m - 1) for m in fold.point.gait.floquet_multipliers) < 1e-3
+    assert branch.points[-1].parameter < fold.parameter  # it came back
+    assert branch.end == SpecialKind.SWING_CONTACT.value
