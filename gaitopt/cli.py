@@ -294,6 +294,40 @@ def cmd_figures_ch3(args) -> int:
     return 0
 
 
+def cmd_describe(args) -> int:
+    problem = _load(args)
+    legs = {leg.name: {"mass": leg.mass, "com_from_ankle": leg.com_from_ankle, "length": leg.length,
+                       "foot": leg.foot.as_table()} for leg in problem.legs}
+    first = problem.legs[0]
+    if problem.person is not None:
+        walker = problem.person
+        ratios = {"mass_ratio": walker.mass_ratio, "length_ratio": walker.length_ratio,
+                  "leg_mass_ratio": walker.leg_mass_ratio, "leg_length_ratio": walker.leg_length_ratio}
+    else:
+        second = problem.legs[1]
+        ratios = {"mass_ratio": problem.hip_mass / first.mass,
+                  "length_ratio": (first.length - first.com_from_ankle) / first.com_from_ankle,
+                  "leg_mass_ratio": second.mass / first.mass,
+                  "leg_length_ratio": (second.length - second.com_from_ankle)
+                  / (first.length - first.com_from_ankle)}
+    out = {"problem": problem.name, "source": problem.source, "slope_deg": problem.slope_deg,
+           "gravity": problem.gravity, "hip_mass": problem.hip_mass, "total_mass": problem.total_mass,
+           **ratios, "legs": legs, "derived_from_person": problem.person is not None}
+    if args.json:
+        print(json.dumps({**out, "versions": versions()}, indent=1))
+        return 0
+    print(f"{problem.name} ({problem.source})")
+    print(f"  hip mass {problem.hip_mass:.4f} kg, walker total {problem.total_mass:.4f} kg, "
+          f"slope {problem.slope_deg:g} deg" + (", derived from [person]" if problem.person else ""))
+    print(f"  mass ratio mu = {ratios['mass_ratio']:.4f}, length ratio beta = {ratios['length_ratio']:.4f}, "
+          f"leg mass ratio nu = {ratios['leg_mass_ratio']:.4f}, leg length ratio gamma = "
+          f"{ratios['leg_length_ratio']:.4f}")
+    for leg in problem.legs:
+        print(f"  {leg.name}: mass {leg.mass:.4f} kg, centre of mass {leg.com_from_ankle:.6f} m from the "
+              f"ankle, length {leg.length:.4f} m, {leg.foot.kind.value} foot")
+    return 0
+
+
 def cmd_check(args) -> int:
     problem = _load(args)
     legs = ", ".join(f"{leg.name} ({leg.foot.kind.value} foot)" for leg in problem.legs)
@@ -407,6 +441,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/ch3")
     p.add_argument("--quick", action="store_true", help="the mass-ratio diagram only")
     p.set_defaults(run=cmd_figures_ch3)
+
+    p = sub.add_parser("describe", help="the derived walker and the thesis' ratios mu, beta, nu, gamma")
+    with_problem(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(run=cmd_describe)
 
     p = sub.add_parser("check", help="validate a problem file")
     with_problem(p)

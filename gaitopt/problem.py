@@ -24,10 +24,11 @@ import difflib
 import enum
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from .anthropometry import AnthropometryError, Segments, Walker, from_segments, interpolated
 from .feet import (
     FOOT_CLASSES,
     QUARTER_TURN,
@@ -139,7 +140,8 @@ TOP_KEYS: tuple[Key, ...] = (
     Key("name", "", "Name shown in outputs.", default=None, type=str),
     Key("gravity", "m/s^2", "Gravitational acceleration.", default=9.81, low=0, low_open=True),
     Key("slope_deg", "deg", "Downhill slope of the walking surface.", low=0, high=45, high_open=True),
-    Key("hip_mass", "kg", "Point mass at the hip (upper body).", low=0, low_open=True),
+    Key("hip_mass", "kg", "Point mass at the hip (upper body); derived instead when the file has a "
+        "[person] table.", default=None, low=0, low_open=True),
     Key("first_stance", "", "Name of the leg that is stance in the first step "
         "(default: the first leg in the file; 'left' for [leg]).", default=None, type=str),
     Key("friction_coefficient", "", "Coefficient of static friction between foot and slope; when "
@@ -161,6 +163,29 @@ LEG_KEYS: tuple[Key, ...] = (
     Key("length", "m", "Leg length, ankle to hip.", low=0, low_open=True),
     Key("com_from_ankle", "m", "Distance a from the ankle to the leg's centre of mass "
         "(0 <= a <= length).", low=0),
+)
+
+PERSON_KEYS: tuple[Key, ...] = (
+    Key("interpolate", "", "Instead of segment data: interpolate the tabulated persons of thesis "
+        "Table 4.1 at total_mass (in the derived ratios, as the thesis does for Table 5.3).",
+        default=None, type=str, choices=("table_4_1",)),
+    Key("total_mass", "kg", "The person's total mass.", low=0, low_open=True),
+    Key("leg_length", "m", "Leg length, floor (ankle) to hip.", default=None, low=0, low_open=True),
+    Key("thigh_mass", "kg", "Thigh mass.", default=None, low=0, low_open=True),
+    Key("thigh_com_height", "m", "Height of the thigh's centre of mass above the floor.", default=None, low=0),
+    Key("calf_mass", "kg", "Calf (shank) mass.", default=None, low=0, low_open=True),
+    Key("calf_com_height", "m", "Height of the calf's centre of mass above the floor.", default=None, low=0),
+    Key("foot_mass", "kg", "Foot mass.", default=None, low=0, low_open=True),
+    Key("foot_com_height", "m", "Height of the foot's centre of mass above the floor.", default=None, low=0),
+)
+SEGMENT_KEYS = ("leg_length", "thigh_mass", "thigh_com_height", "calf_mass", "calf_com_height",
+                "foot_mass", "foot_com_height")
+
+PROSTHESIS_KEYS: tuple[Key, ...] = (
+    Key("prosthesis_mass", "kg", "With [person]: this leg is the thigh plus a prosthetic lower leg of "
+        "this mass.", default=None, low=0, low_open=True),
+    Key("prosthesis_com_height", "m", "Height of the prosthetic lower leg's centre of mass (default: "
+        "0.7385 x the calf's, the rule behind thesis Table 4.1).", default=None, low=0),
 )
 
 FOOT_KIND_KEY = Key("kind", "", "Roll-over shape family.", default="point", type=str,
@@ -204,7 +229,9 @@ FOOT_KEYS: dict[FootKind, tuple[Key, ...]] = {
 def key_reference() -> list[tuple[str, Key]]:
     """Every key with its full dotted path pattern, in documentation order."""
     rows = [(k.name, k) for k in TOP_KEYS]
+    rows += [(f"person.{k.name}", k) for k in PERSON_KEYS]
     rows += [(f"leg.{k.name}", k) for k in LEG_KEYS]
+    rows += [(f"legs.<name>.{k.name}  (with [person])", k) for k in PROSTHESIS_KEYS]
     rows.append(("leg.foot.kind", FOOT_KIND_KEY))
     for kind, keys in FOOT_KEYS.items():
         rows += [(f"leg.foot.{k.name}  (kind = \"{kind.value}\")", k) for k in keys]
@@ -245,6 +272,7 @@ class Problem:
     friction_coefficient: float | None = None
     pivots: int = 3000
     pivot_impact: PivotImpact = PivotImpact.RIGID
+    person: Walker | None = field(default=None, compare=False)
     source: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
 
@@ -347,8 +375,13 @@ def _known_paths(raw: dict) -> list[str]:
         prefixes = [f"legs.{name}" for name in raw["legs"]]
     else:
         prefixes = ["leg"]
+    if isinstance(raw.get("person"), dict):
+        paths += [f"person.{k.name}" for k in PERSON_KEYS]
     for prefix in prefixes:
-        paths += [f"{prefix}.{k.name}" for k in LEG_KEYS]
+        if isinstance(raw.get("person"), dict):
+            paths += [f"{prefix}.{k.name}" for k in PROSTHESIS_KEYS]
+        else:
+            paths += [f"{prefix}.{k.name}" for k in LEG_KEYS]
         paths.append(f"{prefix}.foot.kind")
         for keys in FOOT_KEYS.values():
             paths += [f"{prefix}.foot.{k.name}" for k in keys]
@@ -462,11 +495,75 @@ def _check_leg(source: str, prefix: str, name: str, table: Any) -> Leg:
     return Leg(name=name, foot=foot, **values)
 
 
+def _lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker]:
+    """The lumped problem dict of a file with a [person] table (see `anthropometry`)."""
+    values = _check_table(source, "person", raw["person"], PERSON_KEYS)
+    if raw.get("hip_mass") is not None:
+        raise ProblemError(source, "key 'hip_mass': derived from [person] (total mass minus both "
+                           "physiological legs); remove it", "hip_mass")
+    layout = "leg" if "leg" in raw else "legs"
+    tables = {"leg": raw["leg"]} if layout == "leg" else raw.get("legs", {})
+    if not isinstance(tables, dict):
+        raise ProblemError(source, f"'{layout}' must be a table", layout)
+    prosthesis = {}
+    for name, table in tables.items():
+        prefix = "leg" if layout == "leg" else f"legs.{name}"
+        if not isinstance(table, dict):
+            raise ProblemError(source, f"'{prefix}' must be a table", prefix)
+        for key in ("mass", "length", "com_from_ankle"):
+            if key in table:
+                raise ProblemError(source, f"key '{prefix}.{key}': derived from [person]; remove it",
+                                   f"{prefix}.{key}")
+        extra = _check_table(source, prefix, table, PROSTHESIS_KEYS, subtables=("foot",))
+        if extra["prosthesis_mass"] is not None:
+            prosthesis[name] = extra
+        elif extra["prosthesis_com_height"] is not None:
+            raise ProblemError(source, f"key '{prefix}.prosthesis_com_height' needs "
+                               f"'{prefix}.prosthesis_mass'", f"{prefix}.prosthesis_com_height")
+    if len(prosthesis) > 1:
+        raise ProblemError(source, "only one leg can be prosthetic (has prosthesis_mass)", "legs")
+    given = [k for k in SEGMENT_KEYS if values[k] is not None]
+    try:
+        if values["interpolate"]:
+            if given:
+                raise ProblemError(source, f"key 'person.{given[0]}': not with person.interpolate (the "
+                                   "tabulated persons give the segments)", f"person.{given[0]}")
+            walker = interpolated(values["total_mass"], bool(prosthesis))
+        else:
+            missing = [k for k in SEGMENT_KEYS if values[k] is None]
+            if missing:
+                raise ProblemError(source, f"missing key 'person.{missing[0]}': segment data (or "
+                                   "person.interpolate = \"table_4_1\") is needed", f"person.{missing[0]}")
+            segments = Segments(**{k: values[k] for k in ("total_mass",) + SEGMENT_KEYS})
+            extra = next(iter(prosthesis.values()), {})
+            walker = from_segments(segments, extra.get("prosthesis_mass"), extra.get("prosthesis_com_height"))
+    except AnthropometryError as error:
+        raise ProblemError(source, str(error), error.key) from None
+    lumped = {k: v for k, v in raw.items() if k != "person"}
+    lumped["hip_mass"] = walker.hip_mass
+    for name, table in tables.items():
+        mass, com, length = walker.prosthetic if name in prosthesis else walker.physiological
+        leg = {k: v for k, v in table.items() if k not in ("prosthesis_mass", "prosthesis_com_height")}
+        leg.update(mass=mass, com_from_ankle=com, length=length)
+        if layout == "leg":
+            lumped["leg"] = leg
+        else:
+            lumped["legs"][name] = leg
+    return lumped, walker
+
+
 def from_dict(raw: dict, source: str = "") -> Problem:
     """Validate a problem given as a plain dict (the parsed TOML)."""
     raw = copy.deepcopy(raw)
+    if "person" in raw:
+        lumped, walker = _lumped_from_person(source, raw)
+        problem = from_dict(lumped, source)
+        return replace(problem, raw=raw, person=walker)
     top = {k: v for k, v in raw.items() if k not in ("leg", "legs")}
     values = _check_table(source, "", top, TOP_KEYS)
+    if values["hip_mass"] is None:
+        raise ProblemError(source, "missing key 'hip_mass': Point mass at the hip (upper body). Must be "
+                           "a number > 0 (kg), or give a [person] table", "hip_mass")
     has_leg, has_legs = "leg" in raw, "legs" in raw
     if has_leg and has_legs:
         raise ProblemError(source, "give either [leg] (identical legs) or two [legs.<name>] "

@@ -1,0 +1,120 @@
+"""A person instead of lumped legs: thesis Tables 4.1 and 5.3 to their printed digits.
+
+The expected numbers are the derived rows of Table 4.1 (physiological lower and
+upper leg lengths, mass ratio, length ratio, prosthetic lower and upper leg
+lengths, leg's mass ratio, leg's length ratio) and Table 5.3 (mass ratio,
+length ratio and leg length of the 72 kg subject), copied from the thesis text.
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from gaitopt.cli import main
+from gaitopt.problem import ProblemError, load, loads
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# Table 4.1: person -> printed derived values (lengths in cm as printed)
+TABLE_4_1 = {
+    "small": dict(lower=54.9819, upper=33.4181, mu=3.4569, beta=0.6078, p_lower=62.89, p_upper=25.51,
+                  nu=0.7845, gamma=0.7634),
+    "mid": dict(lower=59.1233, upper=35.4767, mu=3.5822, beta=0.6000, p_lower=68.67, p_upper=25.93,
+                nu=0.7671, gamma=0.7309),
+    "large": dict(lower=63.4362, upper=37.3638, mu=3.6149, beta=0.5890, p_lower=74.10, p_upper=26.70,
+                  nu=0.7586, gamma=0.7146),
+}
+
+
+def printed(value, digits):
+    return round(value, digits)
+
+
+@pytest.mark.parametrize("person", list(TABLE_4_1))
+def test_table_4_1_derived_values(person):
+    problem = load(ROOT / "problems" / f"amputee_{person}.toml")
+    row = TABLE_4_1[person]
+    physiological, prosthetic = problem.legs
+    assert physiological.name == "physiological" and prosthetic.name == "prosthetic"
+    walker = problem.person
+    assert printed(physiological.com_from_ankle * 100, 4) == row["lower"]
+    assert printed((physiological.length - physiological.com_from_ankle) * 100, 4) == row["upper"]
+    assert printed(walker.mass_ratio, 4) == row["mu"]
+    assert printed(walker.length_ratio, 4) == row["beta"]
+    assert printed(prosthetic.com_from_ankle * 100, 2) == row["p_lower"]
+    assert printed((prosthetic.length - prosthetic.com_from_ankle) * 100, 2) == row["p_upper"]
+    assert printed(walker.leg_mass_ratio, 4) == row["nu"]
+    assert printed(walker.leg_length_ratio, 4) == row["gamma"]
+    # the lumped walker itself: m_H = total - 2 (thigh + calf + foot), prosthetic = thigh + 1.4 kg
+    raw = problem.raw["person"]
+    leg = raw["thigh_mass"] + raw["calf_mass"] + raw["foot_mass"]
+    assert problem.hip_mass == pytest.approx(raw["total_mass"] - 2 * leg)
+    assert physiological.mass == pytest.approx(leg)
+    assert prosthetic.mass == pytest.approx(raw["thigh_mass"] + 1.4)
+    assert physiological.length == prosthetic.length == raw["leg_length"]
+
+
+def test_table_5_3_is_interpolated_not_typed_in():
+    problem = load(ROOT / "problems" / "able_72kg.toml")
+    walker = problem.person
+    assert "mass_ratio" not in problem.raw["person"] and problem.raw["person"]["total_mass"] == 72.0
+    assert printed(walker.mass_ratio, 4) == 3.5168
+    assert printed(walker.length_ratio, 4) == 0.6041
+    assert printed(problem.legs[0].length, 4) == 0.9136
+    assert problem.identical_legs
+    assert problem.hip_mass + 2 * problem.legs[0].mass == pytest.approx(72.0)
+
+
+PERSON = """
+slope_deg = 2.0
+[person]
+total_mass = 81.5
+leg_length = 0.946
+thigh_mass = 9.8
+thigh_com_height = 0.750
+calf_mass = 3.8
+calf_com_height = 0.330
+foot_mass = 1.0
+foot_com_height = 0.028
+[legs.physiological]
+[legs.prosthetic]
+prosthesis_mass = 1.4
+"""
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (("total_mass = 81.5", "total_mass = 25.0"), "the hip (upper body) mass would be zero or negative"),
+    (("thigh_com_height = 0.750", "thigh_com_height = 1.2"), "person.thigh_com_height = 1.2 m lies above the hip"),
+    (("prosthesis_mass = 1.4", "prosthesis_mass = 1.4\nprosthesis_com_height = 2.0"), "lies above the hip"),
+    (("slope_deg = 2.0", "slope_deg = 2.0\nhip_mass = 50"), "key 'hip_mass': derived from [person]"),
+    (("[legs.prosthetic]", "[legs.prosthetic]\nmass = 3"), "key 'legs.prosthetic.mass': derived from [person]"),
+    (("foot_mass = 1.0\n", ""), "missing key 'person.foot_mass'"),
+    (("prosthesis_mass = 1.4", "prosthesis_mass = -1.4"), "'legs.prosthetic.prosthesis_mass' = -1.4"),
+    (("calf_mass = 3.8", "calf_mass = 3.8\nshoe_size = 9"), "unknown key 'person.shoe_size'"),
+])
+def test_bad_anthropometry(edit, fragment):
+    old, new = edit
+    with pytest.raises(ProblemError) as info:
+        loads(PERSON.replace(old, new), source="person.toml")
+    assert fragment in str(info.value) and str(info.value).startswith("person.toml: ")
+
+
+def test_interpolation_outside_the_table_is_refused():
+    text = "slope_deg = 2.0\n[person]\ninterpolate = \"table_4_1\"\ntotal_mass = 120.0\n[leg]\n"
+    with pytest.raises(ProblemError, match="outside the tabulated persons of Table 4.1"):
+        loads(text)
+
+
+def test_describe_command(capsys, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    assert main(["describe", "problems/amputee_mid.toml", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("hip_mass", "mass_ratio", "length_ratio", "leg_mass_ratio", "leg_length_ratio"):
+        assert key in out
+    for leg in ("physiological", "prosthetic"):
+        assert {"mass", "com_from_ankle", "length"} <= set(out["legs"][leg])
+    assert round(out["mass_ratio"], 4) == 3.5822 and round(out["leg_length_ratio"], 4) == 0.7309
+    assert main(["describe", "problems/amputee_mid.toml", "--set", "person.total_mass=20"]) == 2
+    assert "would be zero or negative" in capsys.readouterr().err
+    assert main(["describe", "problems/amputee_mid.toml", "--set", "legs.prosthetic.foot.gain=1.2"]) == 0
