@@ -228,6 +228,7 @@ class ShootingSystem:
             [residual, ca.jacobian(residual, z), ca.jtimes(residual, p, dp)],
             ["z", "p", "dp"], ["G", "J", "G_p_dp"]).expand()
         self.gaps = ca.vertcat(*gaps)
+        self.gap_function = ca.Function("gaps", [z, p], [self.gaps], ["z", "p"], ["gaps"])
         self._z, self._p, self._equations = z, p, residual
         # The closure (impact of the last step onto the first node) is the last 4 rows.
         self.closure_rows = np.arange(n_z - 4, n_z)
