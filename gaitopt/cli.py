@@ -358,6 +358,65 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def _parse_bounds(texts) -> dict:
+    bounds = {}
+    for text in texts or []:
+        key, sep, rest = text.partition("=")
+        low, sep2, high = rest.partition(":")
+        try:
+            bounds[key.strip()] = (float(low), float(high))
+        except ValueError:
+            raise UsageError(f"--bounds '{text}': expected KEY=LOW:HIGH (SI units), e.g. "
+                             "prosthetic.foot.gain=0.5:4") from None
+        if not (sep and sep2):
+            raise UsageError(f"--bounds '{text}': expected KEY=LOW:HIGH")
+    return bounds
+
+
+def cmd_symmetrize(args) -> int:
+    from .symmetry import Objective, SymmetrySettings, SymmetryTarget, both_symmetries, symmetrize
+
+    problem = _load(args)
+    if problem.identical_legs:
+        raise UsageError(f"{problem.source}: the two legs are identical; symmetrize needs an amputee "
+                         "problem (two different legs)")
+    vary = [v.strip() for v in args.vary.split(",") if v.strip()]
+    if args.margin is not None and not 0 <= args.margin < 1:
+        raise UsageError(f"--stability-margin {args.margin}: must be in [0, 1)")
+    settings = SymmetrySettings(objective=Objective(args.objective), stability_margin=args.margin)
+    bounds = _parse_bounds(args.bounds)
+    if args.target == "both":
+        result = both_symmetries(problem, vary, settings, bounds)
+    else:
+        result = symmetrize(problem, SymmetryTarget(args.target), vary, settings, bounds)
+    if args.json:
+        out = result.to_dict()
+        out["versions"] = versions()
+        print(json.dumps(out, indent=1))
+        return 0 if result.converged else 1
+    stream = sys.stdout if result.converged else sys.stderr
+    head = "symmetric gait found" if result.converged else "NO symmetric gait: " + result.reason
+    print(f"{problem.name}: {args.target} symmetry, objective {args.objective}: {head}", file=stream)
+    print("parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in result.parameters.items())
+          + (f" (at bounds: {', '.join(result.at_bounds)})" if result.at_bounds else ""), file=stream)
+    gait, asym = result.gait, result.asymmetry
+    if asym is not None:
+        legs = asym.legs
+        print(f"inter-leg angle at the strike starting each stance (rad): "
+              + ", ".join(f"{leg} {asym.interleg_angle[leg]:.6f}" for leg in legs)
+              + f"; difference {asym.interleg_difference:+.3e}", file=stream)
+        print(f"step period (s): " + ", ".join(f"{leg} {asym.step_period[leg]:.6f}" for leg in legs)
+              + f"; difference {asym.period_difference:+.3e}", file=stream)
+        print(f"step length (m): " + ", ".join(f"{leg} {asym.step_length[leg]:.6f}" for leg in legs)
+              + f"; difference {asym.length_difference:+.3e}", file=stream)
+        stability = "stable" if gait.stable else "UNSTABLE"
+        multipliers = ", ".join(f"{v.real:.6f}{v.imag:+.6f}i" if v.imag else f"{v.real:.6f}"
+                                for v in gait.floquet_multipliers)
+        print(f"stride {stability}: spectral radius {gait.spectral_radius:.6f}; multipliers {multipliers}",
+              file=stream)
+    return 0 if result.converged else 1
+
+
 def cmd_pivot_study(args) -> int:
     from . import pivot_study
 
@@ -459,6 +518,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/pivots", help="output folder (default results/pivots)")
     p.add_argument("--quick", action="store_true", help="six pivot counts from 10 to 320 only")
     p.set_defaults(run=cmd_pivot_study)
+
+    p = sub.add_parser("symmetrize", help="the prosthetic foot that makes an amputee's walk symmetric "
+                       "(one Ipopt NLP over the stride gait and the foot)")
+    with_problem(p)
+    p.add_argument("--target", choices=["interleg", "period", "both"], required=True,
+                   help="equal inter-leg angles, equal step periods, or both at once")
+    p.add_argument("--vary", default="prosthetic.foot.gain", metavar="KEYS",
+                   help="comma-separated prosthetic parameters: <leg>.foot.<key> (gain, forefoot_arc, "
+                        "hindfoot_arc, vertex_offset, ...) or <leg>.prosthesis_mass / "
+                        "prosthesis_com_height (default prosthetic.foot.gain)")
+    p.add_argument("--objective", choices=["nominal", "stability", "speed", "other"], default="nominal",
+                   help="with more parameters than constraints: closest to the problem's foot "
+                        "(nominal), largest stability margin, fastest, or least asymmetry of the "
+                        "other kind (default nominal)")
+    p.add_argument("--stability-margin", dest="margin", type=float, default=None, metavar="M",
+                   help="require spectral radius <= 1 - M")
+    p.add_argument("--bounds", action="append", metavar="KEY=LOW:HIGH",
+                   help="bounds of a varied parameter in SI units (repeatable; defaults in "
+                        "gaitopt.symmetry.DEFAULT_BOUNDS)")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.set_defaults(run=cmd_symmetrize)
 
     p = sub.add_parser("bench", help="time gaitopt's methods against the obvious alternatives")
     p.add_argument("--json", action="store_true")

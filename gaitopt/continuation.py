@@ -364,6 +364,20 @@ class GaitCurve:
     def value(self, w) -> float:
         return float(w[-1] * self.scale)
 
+    def z(self, w) -> np.ndarray:
+        """The shooting unknowns of a point of the curve."""
+        return w[:-1]
+
+    def p(self, w) -> np.ndarray:
+        """The parameter vector of a point of the curve."""
+        return self.parameter.vector(self.base_p, self.value(w))[0]
+
+    def with_system(self, system: ShootingSystem, z, w):
+        """The same curve on another shooting system (re-planned or re-meshed), and the
+        point w with the shooting unknowns z of that system."""
+        return (GaitCurve(self.base, self.parameter, system, self.scale, self.settings),
+                np.concatenate([np.asarray(z, dtype=float), [w[-1]]]))
+
     def terms(self, w):
         p, dp = self.parameter.vector(self.base_p, self.value(w))
         g, jac, g_lambda = self.system.continuation_terms(w[:-1], p, dp)
@@ -437,10 +451,10 @@ def floquet_tests(gait: Gait) -> dict:
 
 def structure_tests(curve: GaitCurve, w) -> dict:
     """Margins that vanish when a phase of a step vanishes or a new one appears."""
-    system, z = curve.system, w[:-1]
+    system, z = curve.system, curve.z(w)
     problem = curve.problem(w)
     model = WalkerModel(problem)
-    ends = np.array(system.step_ends(z, curve.parameter.vector(curve.base_p, curve.value(w))[0]), dtype=float)
+    ends = np.array(system.step_ends(z, curve.p(w)), dtype=float)
     tests = {}
     for k, step in enumerate(system.plan):
         phases = model.phases(step.stance)
@@ -460,7 +474,7 @@ def structure_tests(curve: GaitCurve, w) -> dict:
 
 def physical_tests(curve: GaitCurve, w) -> dict:
     """Least normal reaction, friction margin and swing-foot clearance over the period."""
-    system, z = curve.system, w[:-1]
+    system, z = curve.system, curve.z(w)
     problem = curve.problem(w)
     model = WalkerModel(problem)
     sim = curve.settings.simulation
@@ -910,15 +924,14 @@ class Continuation(ArclengthContinuation):
         plan = list(system.plan)
         step = plan[k]
         phases = list(step.phases)
-        z = w[:-1]
+        z = curve.z(w)
         model = WalkerModel(curve.problem(w))
         kinds = model.phases(step.stance).kinds
         blocks = []  # per step, per phase: (interval nodes, duration)
         for kk, st in enumerate(system.plan):
             blocks.append([([z[i:i + 4] for i in system.node_index[kk][j]], z[system.duration_index[kk][j]])
                            for j in range(len(st.phases))])
-        ends = np.array(system.step_ends(z, curve.parameter.vector(curve.base_p, curve.value(w))[0]),
-                        dtype=float)
+        ends = np.array(system.step_ends(z, curve.p(w)), dtype=float)
         if what == "first_vanishes":
             phases.pop(0)
             blocks[k].pop(0)
@@ -944,8 +957,7 @@ class Continuation(ArclengthContinuation):
             new_system = system_for(curve.problem(w), tuple(plan), self.orbit)
         except RuntimeError:
             return None
-        new_curve = GaitCurve(self.base, self.parameter, new_system, self.scale, self.orbit)
-        w_new = np.concatenate([np.array(z_new), [w[-1]]])
+        new_curve, w_new = curve.with_system(new_system, np.array(z_new), w)
         _, jac = new_curve.terms(w_new)
         hint = np.zeros(new_curve.n + 1)
         hint[-1] = direction[-1]
@@ -963,8 +975,7 @@ class Continuation(ArclengthContinuation):
         result = system.newton(guess.z, parameter_vector(problem), self.orbit.tol, 10)
         if not result.success:
             return None
-        return (GaitCurve(self.base, self.parameter, system, self.scale, self.orbit),
-                np.concatenate([result.z, [w[-1]]]))
+        return curve.with_system(system, result.z, w)
 
     def _switch(self, branch: Branch, special: SpecialPoint, direction: float):
         period = branch.period * 2

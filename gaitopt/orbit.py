@@ -185,18 +185,25 @@ class ShootingSystem:
             start = self.node_index[k][j][i]
             return z[start:start + 4]
 
-        equations, gaps, step_ends = [], [], []
+        equations, gaps, step_ends, descriptors, margins, clearances = [], [], [], [], [], []
         for k, step in enumerate(plan):
             s = step.stance
             f = step_functions(structures[s], structures[1 - s])
             body = body0 if s == 0 else swap_roles(body0)
             stance_foot, swing_foot = feet[s], feet[1 - s]
             bounds, segs = f.stance_phases(stance_foot)
+            # The step's contact stays in its planned phases: it starts after the
+            # previous phase's end and strikes before the next phase would begin.
+            first_phase, last_phase = step.phases[0].phase, step.phases[-1].phase
+            if first_phase > 0:
+                margins.append(node(k, 0, 0)[0] - bounds[first_phase - 1])
             for j, phase in enumerate(step.phases):
                 seg = segs[phase.phase, :].T
                 phi = _interval_map(structures[s], phase.kind, phase.rk_steps)
                 tau = z[self.duration_index[k][j]] / phase.intervals
                 for i in range(phase.intervals):
+                    if i > 0 or j > 0:  # swing-foot height and gap at the interior nodes
+                        clearances.append(f.guard(node(k, j, i), body, seg, swing_foot)[:2])
                     x_end = phi(node(k, j, i), body, seg, tau)
                     if i + 1 < phase.intervals:
                         equations.append(node(k, j, i + 1) - x_end)
@@ -211,6 +218,16 @@ class ShootingSystem:
                         k_next = (k + 1) % len(plan)
                         equations.append(x_plus - node(k_next, 0, 0))
                         step_ends.append(x_end)
+                        if last_phase < segs.size1() - 1:
+                            margins.append(bounds[last_phase] - x_end[0])
+                        # Step period, inter-leg angle at the heel strike ending the step,
+                        # step length (contact advance plus the gap between the feet).
+                        first = segs[step.phases[0].phase, :].T
+                        advance = (f.contact(x_end, body, seg)[0]
+                                   - f.contact(node(k, 0, 0), body, first)[0])
+                        durations = [z[d] for d in self.duration_index[k]]
+                        descriptors.append(ca.vertcat(sum(durations), x_end[0] - x_end[1],
+                                                      advance + guard[1]))
         residual = ca.vertcat(*equations)
         if residual.size1() != n_z:
             raise RuntimeError(f"shooting system is not square: {residual.size1()} equations, {n_z} unknowns")
@@ -229,14 +246,26 @@ class ShootingSystem:
             ["z", "p", "dp"], ["G", "J", "G_p_dp"]).expand()
         self.gaps = ca.vertcat(*gaps)
         self.gap_function = ca.Function("gaps", [z, p], [self.gaps], ["z", "p"], ["gaps"])
-        self._z, self._p, self._equations = z, p, residual
+        # Admissibility of the phase plan (>= 0): see `structure_tests` in continuation.
+        self.phase_margins = ca.vertcat(*margins)
+        # Swing-foot height above the slope and gap ahead of the stance contact at the
+        # interior shooting nodes (rows); scuffing with the feet together is ignored
+        # (assumption A1), a contact ahead of the stance foot is a premature heel strike.
+        self.node_clearances = ca.horzcat(*clearances)
+        self.clearance_function = ca.Function("clearances", [z, p], [self.node_clearances])
+        # Rows: step period, inter-leg angle, step length; one column per step.
+        self.descriptor_expressions = ca.horzcat(*descriptors)
+        self.descriptors = ca.Function("descriptors", [z, p], [self.descriptor_expressions], ["z", "p"],
+                                       ["D"])
+        # The symbols and equations, for NLPs built on this system (the symmetry solve).
+        self.z_symbol, self.p_symbol, self.equations = z, p, residual
         # The closure (impact of the last step onto the first node) is the last 4 rows.
         self.closure_rows = np.arange(n_z - 4, n_z)
         self.start_columns = np.arange(4)
 
     @functools.cached_property
     def _ipopt(self):
-        nlp = {"x": self._z, "p": self._p, "f": 0, "g": ca.vertcat(self._equations, self.gaps)}
+        nlp = {"x": self.z_symbol, "p": self.p_symbol, "f": 0, "g": ca.vertcat(self.equations, self.gaps)}
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                 "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-12,
                 "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": 200}

@@ -539,7 +539,7 @@ def _lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker]:
             walker = from_segments(segments, extra.get("prosthesis_mass"), extra.get("prosthesis_com_height"))
     except AnthropometryError as error:
         raise ProblemError(source, str(error), error.key) from None
-    lumped = {k: v for k, v in raw.items() if k != "person"}
+    lumped = copy.deepcopy({k: v for k, v in raw.items() if k != "person"})
     lumped["hip_mass"] = walker.hip_mass
     for name, table in tables.items():
         mass, com, length = walker.prosthetic if name in prosthesis else walker.physiological

@@ -1,0 +1,188 @@
+"""Stride gaits of two different legs, their asymmetry, the symmetry solve and its loci (thesis Ch. 4)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from gaitopt import cli
+from gaitopt.orbit import OrbitSettings, guess_from_steps, solve, solve_from_guess
+from gaitopt.simulate import simulate
+from gaitopt.problem import from_dict, load
+from gaitopt.symmetry import (
+    Objective,
+    SymmetrySettings,
+    SymmetryTarget,
+    asymmetry,
+    both_symmetries,
+    jury_margins,
+    symmetrize,
+    symmetry_locus,
+)
+from gaitopt.continuation import PALC
+
+import casadi as ca
+
+MID = "problems/amputee_mid.toml"
+
+
+@pytest.fixture(scope="module")
+def mid():
+    return load(MID, {"legs.prosthetic.foot.forefoot_arc": 0.17})
+
+
+@pytest.fixture(scope="module")
+def mid_stride(mid):
+    gait = solve(mid, OrbitSettings(period=2))
+    assert gait.converged, gait.reason
+    return gait
+
+
+def _identical(first_stance):
+    foot = {"kind": "parabola", "gain": 1.5, "hindfoot_arc": 0.03, "forefoot_arc": 0.14}
+    # Slope 1 deg: the period-one gait is stable there (at 2 deg it has period-doubled).
+    leg = {"mass": 10.0, "length": 0.9, "com_from_ankle": 0.55, "foot": foot}
+    return from_dict({"name": "identical", "slope_deg": 1.0, "hip_mass": 60.0, "first_stance": first_stance,
+                      "legs": {"physiological": leg, "prosthetic": dict(leg)}})
+
+
+def test_stride_of_identical_legs_is_the_period_one_gait_twice():
+    problem = _identical("physiological")
+    one = solve(problem)
+    two = solve(problem, OrbitSettings(period=2))
+    assert one.converged and two.converged and one.period == 1 and two.period == 2
+    for step in two.steps:
+        assert step.step_period == pytest.approx(one.steps[0].step_period, abs=1e-9)
+        assert step.interleg_angle == pytest.approx(one.steps[0].interleg_angle, abs=1e-9)
+    np.testing.assert_allclose(two.state0, one.state0, atol=1e-9)
+    # The two-step return map is the one-step map applied twice: multipliers square.
+    np.testing.assert_allclose(np.sort_complex(two.floquet_multipliers),
+                               np.sort_complex(one.floquet_multipliers ** 2), atol=1e-7)
+    swapped = solve(_identical("prosthetic"), OrbitSettings(period=2))
+    np.testing.assert_allclose(swapped.state0, two.state0, atol=1e-9)
+
+
+def test_swapping_the_first_stance_leg_gives_the_same_stride(mid, mid_stride):
+    other = solve(mid.with_values({"first_stance": "prosthetic"}), OrbitSettings(period=2))
+    assert other.converged
+    a, b = asymmetry(mid_stride), asymmetry(other)
+    for leg in a.legs:
+        assert b.interleg_angle[leg] == pytest.approx(a.interleg_angle[leg], abs=1e-9)
+        assert b.step_period[leg] == pytest.approx(a.step_period[leg], abs=1e-9)
+        assert b.step_length[leg] == pytest.approx(a.step_length[leg], abs=1e-9)
+    np.testing.assert_allclose(np.sort_complex(other.floquet_multipliers),
+                               np.sort_complex(mid_stride.floquet_multipliers), atol=1e-7)
+
+
+def test_interleg_angle_convention_is_the_strike_that_starts_the_stance(mid_stride):
+    """Fig 4.6: alpha(leg) = theta_s - theta_ns at the start of that leg's step.  Angles are
+    continuous through the impact, so it is read from the post-impact state independently."""
+    a = asymmetry(mid_stride)
+    for step in mid_stride.steps:
+        start = step.state_start
+        assert a.interleg_angle[step.stance_leg] == pytest.approx(abs(start[0] - start[1]), abs=1e-10)
+    assert a.interleg_difference == pytest.approx(a.interleg_angle["physiological"]
+                                                  - a.interleg_angle["prosthetic"])
+    assert a.period_ratio == pytest.approx(a.step_period["prosthetic"] / a.step_period["physiological"])
+
+
+@pytest.mark.parametrize("target", list(SymmetryTarget))
+def test_symmetry_solve_holds_and_the_plain_solve_agrees(mid, mid_stride, target):
+    result = symmetrize(mid, target, ("prosthetic.foot.gain",), start=mid_stride)
+    assert result.converged, result.reason
+    assert abs(result.constraint) < 1e-9
+    assert abs(result.asymmetry.difference(target)) < 1e-9
+    gain = result.parameters["prosthetic.foot.gain"]
+    problem = mid.with_values({"legs.prosthetic.foot.gain": gain})
+    settings = OrbitSettings(period=2)
+    if result.gait.stable:
+        plain = solve(problem, settings)  # the gait the walker falls into
+    else:
+        # Unstable (the inter-leg-symmetric gait here): the plain solve from a guess
+        # simulated from the answer's first state, on a fresh shooting mesh.
+        run = simulate(problem, result.gait.state0, 2, stance=result.gait.stance0)
+        plain = solve_from_guess(problem, guess_from_steps(problem, run.steps, settings), settings)
+    assert plain.converged
+    # The same periodic orbit: start states agree to the solves' accuracy.
+    np.testing.assert_allclose(plain.state0, result.gait.state0, atol=1e-8)
+    np.testing.assert_allclose(np.sort_complex(plain.floquet_multipliers),
+                               np.sort_complex(result.gait.floquet_multipliers), atol=1e-6)
+    assert abs(asymmetry(plain).difference(target)) < 1e-8
+
+
+def test_stability_margin_constraint_is_met_and_active(mid, mid_stride):
+    vary = ("prosthetic.foot.gain", "prosthetic.foot.forefoot_arc")
+    free = symmetrize(mid, SymmetryTarget.INTERLEG, vary, start=mid_stride)
+    assert free.converged and free.gait.spectral_radius > 0.5  # so the constraint below binds
+    bound = symmetrize(mid, SymmetryTarget.INTERLEG, vary, SymmetrySettings(stability_margin=0.5),
+                       start=mid_stride)
+    assert bound.converged, bound.reason
+    assert bound.gait.spectral_radius == pytest.approx(0.5, abs=1e-6)
+
+
+def test_jury_margins_agree_with_eigenvalues():
+    """Random 4 x 4 matrices with an eigenvalue 0 (like a monodromy): all margins >= 0
+    exactly when the other three eigenvalues lie in |lambda| <= r."""
+    rng = np.random.default_rng(3)
+    m = ca.SX.sym("m", 4, 4)
+    r = ca.SX.sym("r")
+    margins = ca.Function("j", [m, r], [jury_margins(m, r)])
+    agree = 0
+    for _ in range(300):
+        v = rng.normal(size=(4, 4))
+        d = np.diag(np.concatenate([[0.0], rng.uniform(-1.6, 1.6, 3)]))
+        matrix = v @ d @ np.linalg.inv(v)
+        radius = 1.0
+        inside = np.max(np.abs(np.linalg.eigvals(matrix))) <= radius
+        ok = bool(np.all(np.array(margins(matrix, radius)) >= -1e-12))
+        agree += ok == inside
+    assert agree == 300
+
+
+def test_both_symmetries_cannot_hold_with_gain_and_forefoot_arc(mid, mid_stride):
+    """The thesis' finding (Section 4.4.2): no (gain, forefoot arc) gives both symmetries;
+    with the prosthesis' mass as the second parameter they can hold together."""
+    shape = both_symmetries(mid, start=mid_stride)
+    assert not shape.converged and shape.closest
+    assert abs(shape.asymmetry.interleg_difference) < 1e-9
+    assert abs(shape.asymmetry.period_difference) > 0.01
+    mass = both_symmetries(mid, ("prosthetic.foot.gain", "prosthetic.prosthesis_mass"), start=mid_stride)
+    assert mass.converged, mass.reason
+    assert abs(mass.asymmetry.interleg_difference) < 1e-9 and abs(mass.asymmetry.period_difference) < 1e-9
+
+
+def test_locus_point_matches_a_one_parameter_solve(mid, mid_stride):
+    first = symmetrize(mid, SymmetryTarget.PERIOD, ("prosthetic.foot.gain",), start=mid_stride)
+    locus = symmetry_locus(mid, SymmetryTarget.PERIOD, stop=0.2, both_ways=False, start_result=first,
+                           settings=PALC(step=0.05, max_step=0.1, max_points=4, switch_branches=False))
+    point = locus.branches[0].points[-1]
+    arc = point.parameter
+    assert arc > 0.171
+    gain = point.gait.problem.legs[1].foot.gain
+    again = symmetrize(mid.with_values({"legs.prosthetic.foot.forefoot_arc": arc}), SymmetryTarget.PERIOD)
+    assert again.converged
+    assert again.parameters["prosthetic.foot.gain"] == pytest.approx(gain, abs=1e-8)
+
+
+def test_symmetrize_command(capsys):
+    code = cli.main(["symmetrize", MID, "--target", "period", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and out["converged"]
+    for key in ("parameters", "steps", "stable", "floquet_multipliers", "interleg_asymmetry",
+                "period_asymmetry"):
+        assert key in out
+    assert set(out["parameters"]) == {"prosthetic.foot.gain"}
+    assert [s["stance_leg"] for s in out["steps"]] == ["physiological", "prosthetic"]
+    assert abs(out["period_asymmetry"]) < 1e-9
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--vary", "prosthetic.foot.toe"], "has keys gain"),
+    (["--vary", "physiological.prosthesis_mass"], "only a prosthetic leg"),
+    (["--bounds", "prosthetic.foot.gain=3"], "LOW:HIGH"),
+    (["--stability-margin", "1.5"], "must be in [0, 1)"),
+])
+def test_symmetrize_bad_input(capsys, args, fragment):
+    code = cli.main(["symmetrize", MID, "--target", "interleg"] + args)
+    err = capsys.readouterr().err
+    assert code == 2 and fragment in err and "Traceback" not in err
