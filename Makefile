@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test gait bench clean figures-ch3 pivots pivots-disk pivots-walker pivots-cost
+.PHONY: install test gait bench clean figures-ch3 figures-ch4 pivots pivots-disk pivots-walker pivots-cost
 
 install: $(STAMP)
 
@@ -43,6 +43,9 @@ pivots: pivots-disk pivots-walker pivots-cost
 # The thesis' Chapter 3 figure set by continuation (results/ch3/: PNG, CSV, REPORT.md)
 figures-ch3: install
 	$(BIN)/gaitopt figures-ch3 --out results/ch3
+
+figures-ch4: install
+	$(BIN)/gaitopt figures-ch4 --out results/ch4
 
 bench: install
 	$(BIN)/gaitopt bench

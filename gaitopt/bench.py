@@ -12,7 +12,7 @@ import numpy as np
 from pathlib import Path
 
 from . import problem as problems
-from .simulate import SimulationSettings, _integrators, default_state, reference_step, simulate
+from .simulate import SimulationSettings, _integrators, default_state, reference_step, settled, simulate
 from .walker import step_functions
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -81,6 +81,7 @@ def run_benchmarks(quick: bool = False) -> dict:
         cases.append(bench_direct_solve(problem, repeats))
     cases.append(bench_pivot_model(rollover, repeats))
     cases.append(bench_continuation(goswami, 1 if quick else 3))
+    cases.append(bench_symmetry(1 if quick else 3, tol=1e-3 if quick else 1e-6, top=1.1 if quick else 1.5))
     return {"cases": cases, "timings": timings}
 
 
@@ -137,3 +138,66 @@ def bench_pivot_model(problem, repeats: int, pivots: int = 3000) -> dict:
             "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
             "baseline_steps": len(run.steps),
             "step_period_difference_s": run.steps[-1].step_period - gait.steps[0].step_period}
+
+
+def bench_symmetry(repeats: int, tol: float = 1e-6, top: float = 1.5) -> dict:
+    """One symmetry solve (mid person, forefoot arc 17 cm, gain free) against the thesis'
+    route: settle the stride by simulation at trial gains and bisect the sign change of
+    the asymmetry until the gain is known to `tol`.
+
+    Step-period symmetry: that gait is stable, so the thesis' route can reach it.  The
+    inter-leg-angle symmetric gait of this case is unstable (spectral radius 1.16):
+    no simulation settles onto it, so only the direct solve is timed for it.
+    """
+    from .orbit import OrbitSettings
+    from .symmetry import SymmetryTarget, symmetrize
+
+    problem = problems.load(PROBLEMS / "amputee_mid.toml", {"legs.prosthetic.foot.forefoot_arc": 0.17})
+    settings = OrbitSettings(period=2)
+    result = symmetrize(problem, SymmetryTarget.PERIOD)
+    direct = _best(lambda: symmetrize(problem, SymmetryTarget.PERIOD), repeats)
+    interleg = symmetrize(problem, SymmetryTarget.INTERLEG)
+    direct_interleg = _best(lambda: symmetrize(problem, SymmetryTarget.INTERLEG), repeats)
+    state = {"start": default_state(problem, settings.simulation), "stance": None}
+
+    def period_asymmetry(gain):
+        trial = problem.with_values({"legs.prosthetic.foot.gain": gain})
+        run = simulate(trial, state["start"], 5000, stance=state["stance"], settings=settings.simulation,
+                       until_change=1e-9, lag=2)
+        if not settled(run.steps, 1e-9, 2):
+            return float("nan")
+        state.update(start=run.final_state, stance=run.final_stance)
+        last = run.steps[-2:]
+        by_leg = {s.stance_leg: s.step_period for s in last}
+        return by_leg["physiological"] - by_leg["prosthetic"]
+
+    def bisect():
+        # The thesis' sweep: gains `top` down to 0.5 by 0.02, each walk started from the
+        # previous settled state, until the asymmetry changes sign between two settled
+        # walks; then bisection there.
+        previous = None
+        for gain_value in np.round(np.arange(top, 0.49, -0.02), 10):
+            value = period_asymmetry(gain_value)
+            if previous is not None and np.isfinite(value) and value * previous[1] < 0:
+                break
+            if np.isfinite(value):
+                previous = (gain_value, value)
+        low, f_low, high = gain_value, value, previous[0]
+        while high - low > tol:
+            mid = 0.5 * (low + high)
+            f_mid = period_asymmetry(mid)
+            if f_mid * f_low > 0:
+                low, f_low = mid, f_mid
+            else:
+                high = mid
+        return 0.5 * (low + high)
+
+    start_time = time.perf_counter()
+    gain = bisect()
+    baseline = time.perf_counter() - start_time
+    return {"name": "step-period symmetry of the mid amputee (gain free, forefoot arc 17 cm): one NLP "
+                    f"against bisection on simulated strides to {tol:g} in the gain",
+            "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
+            "gain_direct": result.parameters["prosthetic.foot.gain"], "gain_baseline": gain,
+            "inter_leg_symmetry_direct_s": direct_interleg,
+            "inter_leg_symmetric_gait_spectral_radius": interleg.gait.spectral_radius}

@@ -281,17 +281,28 @@ def cmd_orbit_diagram(args) -> int:
     return 0
 
 
-def cmd_figures_ch3(args) -> int:
-    from . import chapter3
-
+def _figure_set(study, args) -> int:
+    """Run a study module's `run_all` with a progress bar, then its `write_report`."""
     out = Path(args.out)
     bar = _progress(True)
-    for path in chapter3.run_all(out, quick=args.quick, progress=(bar.set_postfix_str if bar else None)):
+    for path in study.run_all(out, quick=args.quick, progress=(bar.set_postfix_str if bar else None)):
         print(f"wrote {path}")
     if bar is not None:
         bar.close()
-    print(f"wrote {chapter3.write_report(out)}")
+    print(f"wrote {study.write_report(out)}")
     return 0
+
+
+def cmd_figures_ch3(args) -> int:
+    from . import chapter3
+
+    return _figure_set(chapter3, args)
+
+
+def cmd_figures_ch4(args) -> int:
+    from . import chapter4
+
+    return _figure_set(chapter4, args)
 
 
 def cmd_describe(args) -> int:
@@ -500,6 +511,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/ch3")
     p.add_argument("--quick", action="store_true", help="the mass-ratio diagram only")
     p.set_defaults(run=cmd_figures_ch3)
+
+    p = sub.add_parser("figures-ch4", help="the thesis' Chapter 4 figure set (amputee symmetry)")
+    p.add_argument("--out", default="results/ch4")
+    p.add_argument("--quick", action="store_true", help="without the Fig 4.7 loci")
+    p.set_defaults(run=cmd_figures_ch4)
 
     p = sub.add_parser("describe", help="the derived walker and the thesis' ratios mu, beta, nu, gamma")
     with_problem(p)

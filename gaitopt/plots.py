@@ -267,3 +267,58 @@ def chapter3_figure(diagrams, tables, overlays, panels, title, path) -> Path:
     fig.suptitle(title + " (solid: stable, dashed: unstable; o period doubling, [] fold; "
                  "grey: orbit diagram)", fontsize=10)
     return _save(fig, path)
+
+
+def gamma_figure(rows: list[dict], gamma_person: float, path) -> Path:
+    """Thesis Fig 4.6: inter-leg angle (top) and step period (bottom) per stance leg against
+    gamma, one column per prosthetic shape; solid physiological, dotted prosthetic stance."""
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    fig, axes = plt.subplots(2, max(1, len(cases)), figsize=(4.6 * max(1, len(cases)), 7), squeeze=False,
+                             constrained_layout=True)
+    for j, case in enumerate(cases):
+        part = sorted((r for r in rows if r["case"] == case), key=lambda r: float(r["gamma"]))
+        gamma = np.array([float(r["gamma"]) for r in part])
+        for i, (name, unit) in enumerate((("interleg_angle", "rad"), ("step_period", "s"))):
+            ax = axes[i, j]
+            for leg, style in (("physiological", "-"), ("prosthetic", ":")):
+                ax.plot(gamma, [float(r[f"{name}_{leg}"]) for r in part], style, lw=2, label=f"{leg} stance")
+            unstable = np.array([str(r["stable"]) in ("False", "0", "0.0") for r in part])
+            if unstable.any():
+                ax.plot(gamma[unstable], [float(r[f"{name}_physiological"]) for r, u in zip(part, unstable) if u],
+                        "x", color="grey", ms=3, label="stride unstable")
+            ax.axvline(gamma_person, color="k", ls="--", lw=0.8)
+            ax.set_xlabel("leg length ratio gamma")
+            ax.set_ylabel(f"{name.replace('_', ' ')} ({unit})")
+            ax.set_title(case, fontsize=9)
+            ax.grid(True, lw=0.3)
+            ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def loci_figure(rows: list[dict], persons, gains, path) -> Path:
+    """Thesis Fig 4.7: prosthetic gain against forefoot arc giving inter-leg-angle symmetry
+    (solid) and step-period symmetry (dashed); rows persons, columns physiological gains."""
+    fig, axes = plt.subplots(len(persons), len(gains), figsize=(5 * len(gains), 3.6 * len(persons)),
+                             squeeze=False, constrained_layout=True)
+    for i, person in enumerate(persons):
+        for j, gain in enumerate(gains):
+            ax = axes[i, j]
+            for target, style in (("interleg", "-"), ("period", "--")):
+                part = [r for r in rows if r.get("person") == person and float(r.get("physiological_gain", -1)) == gain
+                        and r.get("target") == target and "prosthetic.foot.forefoot_arc" in r
+                        and r.get("prosthetic.foot.forefoot_arc") not in ("", None)]
+                part.sort(key=lambda r: float(r["prosthetic.foot.forefoot_arc"]))
+                if not part:
+                    continue
+                arc = np.array([float(r["prosthetic.foot.forefoot_arc"]) * 100 for r in part])
+                g = np.array([float(r["prosthetic.foot.gain"]) for r in part])
+                stable = np.array([str(r["stable"]) in ("True", "1", "1.0") for r in part])
+                ax.plot(arc, g, style, color="k", lw=1.2, label=f"{target} symmetry")
+                ax.plot(arc[stable], g[stable], ".", color="tab:blue", ms=3)
+                ax.plot(arc[~stable], g[~stable], ".", color="tab:red", ms=3)
+            ax.set_title(f"{person} person, physiological gain {gain}", fontsize=9)
+            ax.set_xlabel("prosthetic forefoot arc (cm)")
+            ax.set_ylabel("prosthetic gain (m)")
+            ax.grid(True, lw=0.3)
+            ax.legend(fontsize=7, title="blue: stable stride, red: unstable", title_fontsize=7)
+    return _save(fig, path)
