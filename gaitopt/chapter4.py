@@ -21,9 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import pivot_study
 from .orbit import OrbitSettings, solve, solve_near
-from .pivot_study import read_csv
+from .pivot_study import read_csv, write_csv
 from .problem import Problem, _lumped_from_person, from_dict, load
 from .symmetry import (
     SymmetryTarget,
@@ -112,15 +111,11 @@ def crossing(rows: list[dict], column: str, x: str = "gamma") -> float | None:
     return None
 
 
-def optimal_gains(problem: Problem, forefoot_arc: float = 0.17) -> dict:
-    """The prosthetic gains giving each symmetry at a forefoot arc (thesis: 2.27 and 1.1 at 17 cm)."""
-    at = problem.with_values({"legs.prosthetic.foot.forefoot_arc": forefoot_arc})
-    start = solve(at, STRIDE)
-    out = {}
-    for target in SymmetryTarget:
-        result = symmetrize(at, target, ("prosthetic.foot.gain",), start=start)
-        out[target] = result
-    return out
+def optimal_gains(problem: Problem, start=None) -> dict:
+    """The prosthetic gains giving each symmetry (thesis: 2.27 and 1.1 at forefoot arc 17 cm)."""
+    start = start or solve(problem, STRIDE)
+    return {target: symmetrize(problem, target, ("prosthetic.foot.gain",), start=start)
+            for target in SymmetryTarget}
 
 
 def loci(progress=None) -> list[dict]:
@@ -175,18 +170,15 @@ def limit_cycle_gaits(problem: Problem, gain: float = 1.2) -> dict:
 # Everything, and the report
 # ---------------------------------------------------------------------------
 
-def write_csv(path: Path, rows: list[dict]) -> Path:
-    pivot_study.write_csv(path, rows)
-    return path
-
-
 def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     from .plots import gamma_figure, loci_figure, phase_plane_panels
 
     out = Path(out)
     written = []
     mid = person_problem("mid")
-    gains = optimal_gains(mid)
+    mid17 = mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17})
+    stride17 = solve(mid17, STRIDE)
+    gains = optimal_gains(mid17, stride17)
     sweeps = gamma_sweep(mid, "identical shapes (gain 1.5, arc 14 cm)")
     for target, result in gains.items():
         if result.converged:
@@ -200,13 +192,12 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
                 "value": r.parameters["prosthetic.foot.gain"] if r.converged else math.nan,
                 "converged": r.converged, "spectral_radius": r.gait.spectral_radius if r.gait else math.nan}
                for t, r in gains.items()]
-    both = both_symmetries(mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17}))
+    both = both_symmetries(mid17, start=stride17)
     summary.append({"quantity": "both symmetries with (gain, forefoot arc): least step-period asymmetry "
                                 "with inter-leg symmetry (s)",
                     "value": both.asymmetry.period_difference if both.asymmetry else math.nan,
                     "converged": both.converged, "spectral_radius": both.gait.spectral_radius if both.gait else math.nan})
-    mass = both_symmetries(mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17}),
-                           ("prosthetic.foot.gain", "prosthetic.prosthesis_mass"))
+    mass = both_symmetries(mid17, ("prosthetic.foot.gain", "prosthetic.prosthesis_mass"), start=stride17)
     summary.append({"quantity": "both symmetries with (gain, prosthesis mass): prosthesis mass (kg)",
                     "value": mass.parameters["prosthetic.prosthesis_mass"] if mass.converged else math.nan,
                     "converged": mass.converged,

@@ -407,7 +407,8 @@ def cmd_symmetrize(args) -> int:
         return 0 if result.converged else 1
     stream = sys.stdout if result.converged else sys.stderr
     head = "symmetric gait found" if result.converged else "NO symmetric gait: " + result.reason
-    print(f"{problem.name}: {args.target} symmetry, objective {args.objective}: {head}", file=stream)
+    objective = "other (fixed for both)" if args.target == "both" else args.objective
+    print(f"{problem.name}: {args.target} symmetry, objective {objective}: {head}", file=stream)
     print("parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in result.parameters.items())
           + (f" (at bounds: {', '.join(result.at_bounds)})" if result.at_bounds else ""), file=stream)
     gait, asym = result.gait, result.asymmetry

@@ -245,7 +245,6 @@ class ShootingSystem:
             [residual, ca.jacobian(residual, z), ca.jtimes(residual, p, dp)],
             ["z", "p", "dp"], ["G", "J", "G_p_dp"]).expand()
         self.gaps = ca.vertcat(*gaps)
-        self.gap_function = ca.Function("gaps", [z, p], [self.gaps], ["z", "p"], ["gaps"])
         # Admissibility of the phase plan (>= 0): see `structure_tests` in continuation.
         self.phase_margins = ca.vertcat(*margins)
         # Swing-foot height above the slope and gap ahead of the stance contact at the

@@ -271,7 +271,7 @@ def cost_study(walker_rows: list[dict], targets=(1e-2, 1e-3, 1e-4, 1e-5)) -> lis
 # Files
 # ---------------------------------------------------------------------------
 
-def write_csv(path: Path, rows: list[dict]) -> None:
+def write_csv(path: Path, rows: list[dict]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     columns = []
     for row in rows:
@@ -282,6 +282,7 @@ def write_csv(path: Path, rows: list[dict]) -> None:
         writer.writeheader()
         writer.writerows(rows)
     tmp.replace(path)
+    return path
 
 
 def read_csv(path: Path) -> list[dict]:

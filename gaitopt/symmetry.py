@@ -50,6 +50,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .anthropometry import PROSTHESIS_COM_FRACTION
 from .continuation import PALC, Branch, BranchPoint, Continuation, SpecialKind
 from .orbit import (
     Gait,
@@ -194,7 +195,7 @@ def symmetry_expression(system: ShootingSystem, target: SymmetryTarget):
 
 @functools.lru_cache(maxsize=128)
 def symmetry_function(system: ShootingSystem, target: SymmetryTarget) -> ca.Function:
-    """c(z, p) as a function, with its derivatives for continuation: (c, dc/dz, dc/dp)."""
+    """c(z, p) of a symmetry as a function (its derivatives: `_symmetry_terms`)."""
     c = symmetry_expression(system, target)
     return ca.Function(f"symmetry_{target.value}", [system.z_symbol, system.p_symbol], [c],
                        ["z", "p"], ["c"])
@@ -265,8 +266,7 @@ def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tu
         lower, upper = bounds.get(raw_name, bounds.get(name, DEFAULT_BOUNDS.get(key, (-math.inf, math.inf))))
         if not lower < upper:
             raise ProblemError(problem.source, f"bounds of '{raw_name}': {lower} .. {upper} is empty")
-        out.append(DesignParameter(name, f"legs.{name}" if "legs" in problem.raw else f"leg.{'.'.join(parts[1:])}",
-                                   nominal, float(lower), float(upper)))
+        out.append(DesignParameter(name, _problem_key(problem, name), nominal, float(lower), float(upper)))
     if len({p.name for p in out}) != len(out):
         raise ProblemError(problem.source, "--vary names a parameter twice")
     return tuple(out)
@@ -279,7 +279,6 @@ def _prosthesis(problem: Problem, leg: str) -> dict:
     mass = float(table["prosthesis_mass"])
     height = table.get("prosthesis_com_height")
     if height is None:
-        from .anthropometry import PROSTHESIS_COM_FRACTION
         if "calf_com_height" not in person:
             raise ProblemError(problem.source, "varying the prosthesis needs segment data in [person]")
         height = PROSTHESIS_COM_FRACTION * float(person["calf_com_height"])
@@ -389,10 +388,6 @@ class SymmetryResult:
     solve_time: float = math.nan
     at_bounds: tuple[str, ...] = ()
 
-    @property
-    def solved_problem(self) -> Problem:
-        return self.gait.problem
-
     def to_dict(self) -> dict:
         gait = self.gait
         return {
@@ -417,8 +412,7 @@ class _SymmetryNLP:
     """The NLP of `symmetrize` on one shooting system (built once, solved from any start)."""
 
     def __init__(self, problem: Problem, system: ShootingSystem, design, target: SymmetryTarget,
-                 settings: SymmetrySettings, least_squares: bool = False, both: bool = False,
-                 z0=None, v0=None):
+                 settings: SymmetrySettings, least_squares: bool, both: bool, z0, v0):
         self.system, self.design = system, design
         n_v = len(design)
         z = system.z_symbol
@@ -426,16 +420,20 @@ class _SymmetryNLP:
         scales = np.array([d.scale for d in design])
         v = v_scaled * scales
         p = parameter_expression(problem, design, v)
-        equations = ca.substitute([system.equations], [system.p_symbol], [p])[0]
+
+        def of_v(expression):  # a system expression with p = p(v)
+            return ca.substitute([expression], [system.p_symbol], [p])[0]
+
+        equations = of_v(system.equations)
         # Admissibility: heel strikes ahead, the planned phases, and the swing foot above
         # the slope at the nodes where it is ahead of the stance foot in the start gait.
         p0 = np.array(ca.DM(parameter_expression(problem, design, list(v0))), dtype=float).ravel()
         clear = np.array(system.clearance_function(z0, p0), dtype=float)
         ahead = [i for i in range(clear.shape[1]) if clear[1, i] > 2 * system.min_gap]
         heights = system.node_clearances[0, ahead].T if ahead else ca.MX(0, 1)
-        gaps = ca.substitute([ca.vertcat(system.gaps, system.phase_margins, heights)], [system.p_symbol], [p])[0]
-        asym = ca.substitute([symmetry_expression(system, target)], [system.p_symbol], [p])[0]
-        other = ca.substitute([symmetry_expression(system, target.other)], [system.p_symbol], [p])[0]
+        gaps = of_v(ca.vertcat(system.gaps, system.phase_margins, heights))
+        asym = of_v(symmetry_expression(system, target))
+        other = of_v(symmetry_expression(system, target.other))
         nominal = np.array([d.nominal for d in design]) / scales
         x = [z, v_scaled]
         g = [equations, gaps]
@@ -458,7 +456,7 @@ class _SymmetryNLP:
             if objective is Objective.NOMINAL:
                 f = ca.sumsqr(v_scaled - nominal)
             elif objective is Objective.SPEED:
-                f = -ca.substitute([speed_expression(system)], [system.p_symbol], [p])[0]
+                f = -of_v(speed_expression(system))
             elif objective is Objective.OTHER:
                 f = 1e2 * other ** 2
             else:
@@ -466,7 +464,7 @@ class _SymmetryNLP:
                 x.append(margin_var)
                 f = -margin_var
         if margin_var is not None or settings.stability_margin is not None:
-            monodromy = ca.substitute([monodromy_expression(system)], [system.p_symbol], [p])[0]
+            monodromy = of_v(monodromy_expression(system))
             radius = 1 - (margin_var if margin_var is not None else settings.stability_margin)
             g.append(jury_margins(monodromy, radius))
             lbg.append(np.zeros(4))
@@ -563,7 +561,7 @@ def _solve_remeshed(problem, system, z0, v0, margin0, design, target, settings, 
     """Solve the NLP; where the answer's durations outgrow the shooting mesh of the
     start, re-mesh from the answer and solve again (at most three times)."""
     for _ in range(3):
-        nlp = _nlp(problem, system, design, target, settings, least_squares, both, z0, v0)
+        nlp = _SymmetryNLP(problem, system, design, target, settings, least_squares, both, z0, v0)
         z, v, stats = nlp.solve(z0, v0, margin0)
         result = _result(problem, system, design, target, settings, z, v, stats, started, closest, both)
         gait = result.gait
@@ -580,10 +578,6 @@ def _solve_remeshed(problem, system, z0, v0, margin0, design, target, settings, 
         system = system_for(gait.problem, guess.plan, settings.orbit)
         z0, v0 = guess.z, v
     return result
-
-
-def _nlp(problem, system, design, target, settings, least_squares, both, z0, v0) -> "_SymmetryNLP":
-    return _SymmetryNLP(problem, system, design, target, settings, least_squares, both, z0, v0)
 
 
 def _result(problem, system, design, target, settings, z, v, stats, started, closest: bool,
@@ -645,8 +639,7 @@ class LocusCurve:
                  free_scale: float, scale: float, orbit: OrbitSettings):
         self.base, self.system, self.target = base, system, target
         self.free, self.along = free, along
-        self.free_scale, self.scale, self.orbit = free_scale, scale, orbit
-        self.settings = orbit  # the name `continuation` uses
+        self.free_scale, self.scale, self.settings = free_scale, scale, orbit
         self.base_p = parameter_vector(base)
         self.n = system.n_z + 1
         self._terms = _symmetry_terms(system, target)
@@ -682,7 +675,7 @@ class LocusCurve:
 
     def with_system(self, system: ShootingSystem, z, w):
         curve = LocusCurve(self.base, system, self.target, self.free, self.along, self.free_scale, self.scale,
-                           self.orbit)
+                           self.settings)
         return curve, np.concatenate([np.asarray(z, dtype=float), w[-2:]])
 
     def problem(self, w) -> Problem:
@@ -695,7 +688,7 @@ class LocusCurve:
 
     def gait(self, w, residual) -> Gait:
         report = _SolverReport(np.array(w[:-2]), True, "converged", residual, 0, "continuation")
-        return describe(self.problem(w), self.system, report, self.orbit, 0.0)
+        return describe(self.problem(w), self.system, report, self.settings, 0.0)
 
 
 @dataclass
