@@ -82,6 +82,7 @@ def run_benchmarks(quick: bool = False) -> dict:
     cases.append(bench_pivot_model(rollover, repeats))
     cases.append(bench_continuation(goswami, 1 if quick else 3))
     cases.append(bench_symmetry(1 if quick else 3, tol=1e-3 if quick else 1e-6, top=1.1 if quick else 1.5))
+    cases.append(bench_locus(1 if quick else 3))
     return {"cases": cases, "timings": timings}
 
 
@@ -201,3 +202,43 @@ def bench_symmetry(repeats: int, tol: float = 1e-6, top: float = 1.5) -> dict:
             "gain_direct": result.parameters["prosthetic.foot.gain"], "gain_baseline": gain,
             "inter_leg_symmetry_direct_s": direct_interleg,
             "inter_leg_symmetric_gait_spectral_radius": interleg.gait.spectral_radius}
+
+
+def bench_locus(repeats: int) -> dict:
+    """One Fig 4.7 locus as `make figures-ch4` traces it (mid person, physiological gain
+    1.5, inter-leg symmetry, the prosthetic gain against the forefoot arc from 17 cm both
+    ways) by continuation of the constrained system, against the obvious alternative: a
+    one-parameter symmetry solve at each of the same forefoot arcs, each started from
+    the previous answer's gait (outwards from 17 cm on each side)."""
+    from .symmetry import SymmetryTarget, symmetrize, symmetry_locus
+
+    problem = problems.load(PROBLEMS / "amputee_mid.toml", {"legs.prosthetic.foot.forefoot_arc": 0.17})
+    target = SymmetryTarget.INTERLEG
+    first = symmetrize(problem, target)
+    locus = symmetry_locus(problem, target, start_result=first)
+    direct = _best(lambda: symmetry_locus(problem, target, start_result=first), repeats)
+    rows = locus.rows()
+    sides = [sorted((r for r in rows if r["side"] == side), key=lambda r: abs(r["prosthetic.foot.forefoot_arc"] - 0.17))
+             for side in sorted({r["side"] for r in rows})]
+
+    def one_by_one():
+        differences = []
+        for side in sides:
+            start = first.gait
+            for row in side:
+                arc = row["prosthetic.foot.forefoot_arc"]
+                result = symmetrize(problem.with_values({"legs.prosthetic.foot.forefoot_arc": arc}), target,
+                                    start=start)
+                if result.converged:
+                    start = result.gait
+                    differences.append(abs(result.parameters["prosthetic.foot.gain"] - row["prosthetic.foot.gain"]))
+        return differences
+
+    differences = one_by_one()
+    baseline = _best(one_by_one, max(1, repeats // 3))
+    arcs = [r["prosthetic.foot.forefoot_arc"] * 100 for r in rows]
+    return {"name": f"a Fig 4.7 locus ({len(rows)} points, mid person, inter-leg symmetry, forefoot arc "
+                    f"{min(arcs):.1f}-{max(arcs):.1f} cm) by continuation against one symmetry solve per point",
+            "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct, "points": len(rows),
+            "baseline_converged": len(differences),
+            "largest_gain_difference": float(max(differences)) if differences else float("nan")}

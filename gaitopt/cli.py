@@ -16,6 +16,7 @@ from pathlib import Path
 from . import __version__
 import numpy as np
 
+from .gait_data import ShapeEnd, TrialError
 from .orbit import GaitError
 from .problem import ProblemError, key_reference, load, parse_override
 from .simulate import STEP_COLUMNS, SimulationSettings, simulate
@@ -429,6 +430,45 @@ def cmd_symmetrize(args) -> int:
     return 0 if result.converged else 1
 
 
+def cmd_rollover(args) -> int:
+    from .gait_data import TrialSettings
+    from .rollover_fit import FitKind, measure_rollover
+
+    if not args.mass > 0:
+        raise UsageError(f"--mass {args.mass:g}: the body mass must be > 0 kg")
+    try:
+        settings = TrialSettings(filter_cutoff=args.filter, min_load=args.min_load,
+                                 shape_end=ShapeEnd(args.shape_end), plate_height=args.plate_height)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    measured = measure_rollover(args.trial, args.mass, settings)
+    if args.plot:
+        from .plots import rollover_figure
+
+        rollover_figure(measured, args.plot)
+    if args.foot_table:
+        Path(args.foot_table).write_text(measured.fit(FitKind(args.kind)).toml(args.table))
+    if args.json:
+        out = measured.to_dict()
+        out["versions"] = versions()
+        print(json.dumps(out, indent=1))
+        return 0
+    print(f"{measured.source}: {len(measured.stances)} complete stance phases, body mass {args.mass:g} kg")
+    for r in measured.stances:
+        print(f"  stance {r.stance.time_start:.3f}-{r.stance.time_stop:.3f} s: {len(r.x)} samples "
+              f"({r.missing} missing), roll-over shape from {int(r.in_shape.sum())}, x "
+              f"{r.shape_x.min() * 100:.1f} to {r.shape_x.max() * 100:.1f} cm, peak vertical force "
+              f"{r.force[:, 1].max() / r.body_weight:.2f} body weights")
+    print(f"effective radius (best circle, centre free): {measured.effective_radius * 100:.2f} cm, "
+          f"RMS {measured.circle['rms'] * 1000:.2f} mm")
+    for fit in measured.fits:
+        values = ", ".join(f"{k} = {v:.4g}" for k, v in fit.foot.items() if k != "kind")
+        state = "" if fit.success else f" (NOT converged: {fit.message})"
+        print(f"  {fit.kind.value}: {values}; depth {fit.depth * 100:.2f} cm, RMS {fit.rms * 1000:.2f} mm, "
+              f"effective radius {fit.effective_radius * 100:.1f} cm{state}")
+    return 0
+
+
 def cmd_pivot_study(args) -> int:
     from . import pivot_study
 
@@ -557,6 +597,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.set_defaults(run=cmd_symmetrize)
 
+    p = sub.add_parser("rollover", help="the roll-over shape of a measured walking trial and its fits "
+                       "(thesis Section 5.2)")
+    p.add_argument("trial", help="trial file: named columns of markers and force plate "
+                                 "(gaitopt.gait_data docstring)")
+    p.add_argument("--mass", type=float, required=True, metavar="KG", help="body mass (kg)")
+    p.add_argument("--filter", type=float, default=None, metavar="HZ",
+                   help="low-pass cutoff of a zero-lag 4th-order Butterworth filter (default: none)")
+    p.add_argument("--min-load", type=float, default=0.2, metavar="F",
+                   help="roll-over samples need a vertical force of F body weights (default 0.2)")
+    p.add_argument("--shape-end", choices=[e.value for e in ShapeEnd],
+                   default="second_force_peak", help="where the roll-over shape ends (default: the second "
+                   "peak of the vertical force, about opposite heel contact)")
+    p.add_argument("--plate-height", type=float, default=0.0, metavar="M",
+                   help="height of the force plate's surface in the marker frame (m, default 0)")
+    p.add_argument("--plot", metavar="FILE", help="write the shape, the fits and the forces to FILE (PNG)")
+    p.add_argument("--foot-table", metavar="FILE", help="write the --kind fit as a problem file's foot table")
+    p.add_argument("--kind", choices=["arc", "parabola", "rollover"], default="parabola",
+                   help="the fit written by --foot-table (default parabola)")
+    p.add_argument("--table", default="leg.foot", help="the table name written (default leg.foot)")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.set_defaults(run=cmd_rollover)
+
     p = sub.add_parser("bench", help="time gaitopt's methods against the obvious alternatives")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quick", action="store_true", help="fewer repetitions")
@@ -582,7 +644,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
     try:
         return args.run(args)
-    except (ProblemError, UsageError, GaitError) as error:
+    except (ProblemError, UsageError, GaitError, TrialError) as error:
         print(f"gaitopt: error: {error}", file=sys.stderr)
         return 2
     except BrokenPipeError:

@@ -271,21 +271,36 @@ def chapter3_figure(diagrams, tables, overlays, panels, title, path) -> Path:
 
 def gamma_figure(rows: list[dict], gamma_person: float, path) -> Path:
     """Thesis Fig 4.6: inter-leg angle (top) and step period (bottom) per stance leg against
-    gamma, one column per prosthetic shape; solid physiological, dotted prosthetic stance."""
+    gamma, one column per prosthetic shape; solid physiological, dotted prosthetic stance,
+    one line per continued branch (in arclength order), folds ringed, unstable strides crossed."""
     cases = list(dict.fromkeys(r["case"] for r in rows))
     fig, axes = plt.subplots(2, max(1, len(cases)), figsize=(4.6 * max(1, len(cases)), 7), squeeze=False,
                              constrained_layout=True)
     for j, case in enumerate(cases):
-        part = sorted((r for r in rows if r["case"] == case), key=lambda r: float(r["gamma"]))
-        gamma = np.array([float(r["gamma"]) for r in part])
+        part = [r for r in rows if r["case"] == case]
+        branches = list(dict.fromkeys(r.get("branch", "") for r in part))
         for i, (name, unit) in enumerate((("interleg_angle", "rad"), ("step_period", "s"))):
             ax = axes[i, j]
-            for leg, style in (("physiological", "-"), ("prosthetic", ":")):
-                ax.plot(gamma, [float(r[f"{name}_{leg}"]) for r in part], style, lw=2, label=f"{leg} stance")
-            unstable = np.array([str(r["stable"]) in ("False", "0", "0.0") for r in part])
-            if unstable.any():
-                ax.plot(gamma[unstable], [float(r[f"{name}_physiological"]) for r, u in zip(part, unstable) if u],
-                        "x", color="grey", ms=3, label="stride unstable")
+            labelled = set()
+
+            def once(text):  # one legend entry per kind of line
+                if text in labelled:
+                    return None
+                labelled.add(text)
+                return text
+
+            for branch in branches:
+                run = [r for r in part if r.get("branch", "") == branch]
+                gamma = np.array([float(r["gamma"]) for r in run])
+                for leg, style, colour in (("physiological", "-", "tab:blue"), ("prosthetic", ":", "tab:orange")):
+                    values = np.array([float(r[f"{name}_{leg}"]) for r in run])
+                    ax.plot(gamma, values, style, color=colour, lw=2, label=once(f"{leg} stance"))
+                    unstable = np.array([str(r["stable"]) in ("False", "0", "0.0") for r in run])
+                    ax.plot(gamma[unstable], values[unstable], "x", color="grey", ms=3,
+                            label=once("stride unstable") if unstable.any() else None)
+                    fold = np.array(["fold" in str(r.get("special", "")) for r in run])
+                    ax.plot(gamma[fold], values[fold], "o", mfc="none", color="k", ms=6,
+                            label=once("fold") if fold.any() else None)
             ax.axvline(gamma_person, color="k", ls="--", lw=0.8)
             ax.set_xlabel("leg length ratio gamma")
             ax.set_ylabel(f"{name.replace('_', ' ')} ({unit})")
@@ -321,4 +336,64 @@ def loci_figure(rows: list[dict], persons, gains, path) -> Path:
             ax.set_ylabel("prosthetic gain (m)")
             ax.grid(True, lw=0.3)
             ax.legend(fontsize=7, title="blue: stable stride, red: unstable", title_fontsize=7)
+    return _save(fig, path)
+
+
+def trajectory_figure(study: dict, path) -> Path:
+    """Thesis Fig 4.3: (a) the hip's path rolling on a symmetric foot with its fitted circle;
+    (b) a step of the mid person: swing-leg (dotted), stance-leg (dashed) and hip (solid)
+    masses, the walker's centre of mass bold (slope frame, cm)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 4.2), constrained_layout=True)
+    rolling, fit = study["rolling"], study["rolling_fit"]
+    left.plot(rolling["hip_x"] * 100, rolling["hip_y"] * 100, "-", color="k", lw=2, label="hip")
+    seen = np.arctan2(rolling["hip_y"] - fit["centre_y"], rolling["hip_x"] - fit["centre_x"])
+    angle = np.linspace(seen.min() - 0.02, seen.max() + 0.02, 200)
+    left.plot((fit["centre_x"] + fit["radius"] * np.cos(angle)) * 100,
+              (fit["centre_y"] + fit["radius"] * np.sin(angle)) * 100, "--", color="tab:red", lw=1,
+              label=f"fitted circle, R = {fit['radius']:.3f} m (RMS {fit['rms'] * 1e6:.0f} um)")
+    left.set_title("(a) gain 0.77, arcs 11 cm / 11 cm: the hip rolls on a circle", fontsize=9)
+    rows = study["step"]
+    for key, style, lw, label in (("swing_com", ":", 1.2, "swing leg"), ("stance_com", "--", 1.2, "stance leg"),
+                                  ("hip", "-", 1.2, "hip"), ("com", "-", 2.8, "centre of mass")):
+        right.plot([r[f"{key}_x"] * 100 for r in rows], [r[f"{key}_y"] * 100 for r in rows], style,
+                   color="k", lw=lw, label=label)
+    right.set_title("(b) mid person, gain 1.5, arcs 3 cm / 14 cm: one step", fontsize=9)
+    for ax in (left, right):
+        ax.set_xlabel("along the slope (cm)")
+        ax.set_ylabel("normal to the slope (cm)")
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def rollover_figure(measured, path) -> Path:
+    """A measured roll-over shape in the shank frame with the fitted shapes (left) and
+    the ground reaction force per body weight against normalised stance time (right)."""
+    from .rollover_fit import _profile
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10.5, 4.2), constrained_layout=True)
+    for k, r in enumerate(measured.stances):
+        left.plot(r.x * 100, r.y * 100, ".", color="0.7", ms=3, label="stance samples" if k == 0 else None)
+        left.plot(r.shape_x * 100, r.shape_y * 100, ".", color="k", ms=4, label="roll-over shape" if k == 0 else None)
+        right.plot(r.stance_time, r.force[:, 1] / r.body_weight, "-", color="k", lw=1.2,
+                   label="vertical" if k == 0 else None)
+        right.plot(r.stance_time, r.force[:, 0] / r.body_weight, "--", color="k", lw=1.2,
+                   label="horizontal" if k == 0 else None)
+    x_all = np.concatenate([r.shape_x for r in measured.stances])
+    x = np.linspace(x_all.min(), x_all.max(), 200)
+    for fit, style in zip(measured.fits, ("-", "--", ":")):
+        if not fit.success:
+            continue
+        left.plot(x * 100, (_profile(fit.kind, fit.foot, x) + fit.depth) * 100, style, lw=1.5,
+                  label=f"{fit.kind.value} fit (RMS {fit.rms * 1000:.1f} mm)")
+    left.set_xlabel("x, shank frame (cm)")
+    left.set_ylabel("y, shank frame (cm)")
+    left.set_title(f"roll-over shape; effective radius {measured.effective_radius * 100:.1f} cm", fontsize=9)
+    left.set_aspect("equal", adjustable="datalim")
+    right.set_xlabel("normalised stance time")
+    right.set_ylabel("ground reaction force (body weights)")
+    right.set_title("measured ground reaction force", fontsize=9)
+    for ax in (left, right):
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7)
     return _save(fig, path)

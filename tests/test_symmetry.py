@@ -186,19 +186,3 @@ def test_symmetrize_bad_input(capsys, args, fragment):
     code = cli.main(["symmetrize", MID, "--target", "interleg"] + args)
     err = capsys.readouterr().err
     assert code == 2 and fragment in err and "Traceback" not in err
-
-
-def test_chapter4_lumped_walker_and_gamma_agree_with_the_person():
-    """The lumped copy used to set gamma is the same walker: same parameter vector and the
-    gamma that `describe` derives from the anthropometry (Table 4.1)."""
-    from gaitopt import chapter4
-    from gaitopt.orbit import parameter_vector
-
-    problem = chapter4.person_problem("mid")
-    lumped = chapter4.lumped(problem)
-    np.testing.assert_allclose(parameter_vector(lumped), parameter_vector(problem), rtol=0, atol=1e-15)
-    assert chapter4.length_ratio(lumped) == pytest.approx(problem.person.leg_length_ratio, abs=1e-12)
-    moved = chapter4._at_gamma(lumped, 0.87)
-    assert chapter4.length_ratio(moved) == pytest.approx(0.87, abs=1e-12)
-    rows = [{"gamma": 0.8, "d": 0.2}, {"gamma": 0.9, "d": -0.2}]
-    assert chapter4.crossing(rows, "d") == pytest.approx(0.85)

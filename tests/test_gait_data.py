@@ -1,0 +1,159 @@
+"""Measured trials, the roll-over shape in the shank frame (eq 5.1) and its fits."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gaitopt import cli
+from gaitopt.gait_data import ShapeEnd, TrialError, TrialSettings, read_trial, stance_phases, trial_rollovers
+from gaitopt.orbit import solve
+from gaitopt.problem import load
+from gaitopt.rollover_fit import FitKind, _profile, fit_circle, fit_rollover, measure_rollover
+
+TRIAL = Path(__file__).parent / "data" / "csu-hmc-gait2d" / "rawdata.txt"
+MASS = 67.2  # kg, the data set's README
+
+
+def rocker_trial(path, radius=0.3, centre=(0.0, 0.2), rate=100.0):
+    """A rigid shank with a circular rocker rolling without slip on the plate Y = 0.
+
+    The rocker's centre sits at `centre` in the shank frame; the shank turns from +0.25
+    to -0.45 rad (eq 5.1's theta) while the centre moves forward by R per radian, so the
+    contact point, the centre of pressure, is directly under the centre.  Columns in
+    the generic names; moment M_z = X_cop F_y."""
+    time = np.arange(0.0, 1.2 + 0.5 / rate, 1 / rate)
+    stance = (time > 0.1) & (time < 1.1)
+    s = np.clip((time - 0.1) / 1.0, 0, 1)
+    phi = 0.25 - 0.70 * s
+    c_lab_x = 0.5 - radius * (phi - 0.25)
+    rotate = np.array([[np.cos(phi), -np.sin(phi)], [np.sin(phi), np.cos(phi)]])  # (2, 2, n)
+    centre_lab = np.vstack([c_lab_x, np.full_like(time, radius)])
+    ankle = centre_lab - np.einsum("ijn,j->in", rotate, np.array(centre))
+    knee = ankle + np.einsum("ijn,j->in", rotate, np.array([0.0, 0.4]))
+    fy = np.where(stance, 800 * np.sin(np.pi * s), 0.0)
+    fx = np.zeros_like(time)
+    moment = c_lab_x * fy
+    header = "time knee_x knee_y ankle_x ankle_y force_x force_y moment_z"
+    rows = np.column_stack([time, knee[0], knee[1], ankle[0], ankle[1], fx, fy, moment])
+    np.savetxt(path, rows, fmt="%.15g", header=header, comments="% ")
+    return phi
+
+
+def test_rolling_rocker_recovers_its_radius_and_shank_angle(tmp_path):
+    """The centre of pressure of a rolled circle, in the shank frame, lies on that circle:
+    radius and centre recovered to 1e-6 (the file's 15 digits limit it near 1e-13), the
+    shank angle of eq 5.1 is the rotation, and the arc fit finds R and the depth."""
+    path = tmp_path / "rocker.txt"
+    phi = rocker_trial(path)
+    settings = TrialSettings(shape_end=ShapeEnd.STANCE_END, min_load=0.05)
+    trial = read_trial(path, settings)
+    (shape,) = trial_rollovers(trial, 70.0, settings)
+    circle = fit_circle(shape.shape_x, shape.shape_y)
+    assert circle["radius"] == pytest.approx(0.3, abs=1e-6)
+    assert circle["centre_x"] == pytest.approx(0.0, abs=1e-6) and circle["centre_y"] == pytest.approx(0.2, abs=1e-6)
+    rows = np.searchsorted(trial.time, shape.time)
+    np.testing.assert_allclose(shape.shank_angle, phi[rows], atol=1e-12)
+    arc = fit_rollover(shape.shape_x, shape.shape_y, FitKind.ARC)
+    assert arc.foot["radius"] == pytest.approx(0.3, abs=1e-6) and arc.depth == pytest.approx(-0.1, abs=1e-6)
+    assert arc.rms < 1e-9
+
+
+@pytest.mark.parametrize("kind, foot", [
+    (FitKind.PARABOLA, {"kind": "parabola", "gain": 0.6, "vertex_offset": 0.012,
+                        "hindfoot_arc": 0.03, "forefoot_arc": 0.2}),
+    (FitKind.ROLLOVER, {"kind": "rollover", "hindfoot_gain": 0.4, "midfoot_gain": 1.2, "forefoot_gain": 0.3,
+                        "hindfoot_length": 0.03, "midfoot_length": 0.06, "forefoot_length": 0.12,
+                        "midfoot_vertex_offset": 0.01, "midfoot_centre": 0.01}),
+])
+def test_fits_reproduce_a_shape_of_their_own_kind(kind, foot):
+    """Points of a known shape, 9 cm below the ankle: the fit reproduces them (RMS below
+    1e-9 m) and, for the parabola, its parameters (to 1e-7: least squares at 1e-14)."""
+    x = np.linspace(-0.03, 0.19, 80)  # the rollover foot's S2 = -0.02, S3 = 0.04 inside
+    y = _profile(kind, foot, x) - 0.09
+    fit = fit_rollover(x, y, kind)
+    assert fit.success and fit.rms < 1e-9 and fit.depth == pytest.approx(-0.09, abs=1e-7)
+    if kind is FitKind.PARABOLA:
+        assert fit.foot["gain"] == pytest.approx(0.6, rel=1e-7)
+        assert fit.foot["vertex_offset"] == pytest.approx(0.012, abs=1e-8)
+
+
+def test_real_trial_stances_missing_samples_and_shape():
+    """The CSU trial (README: two complete right stances, the start of a third, 11 rows
+    with NaN): two stances, the incomplete third left out, the missing samples counted
+    and never used.  Pinned: the effective radius 30.45 cm and the parabola fit; the
+    computation is deterministic, the solvers stop at 1e-14, so 1e-6 m covers platform
+    rounding with room."""
+    trial = read_trial(TRIAL)
+    stances = stance_phases(trial)
+    assert [round(s.time_start, 2) for s in stances] == [7.22, 8.42]
+    shapes = trial_rollovers(trial, MASS)
+    missing_markers = ~np.isfinite(trial.ankle[:, 0]) | ~np.isfinite(trial.knee[:, 0])
+    assert shapes[0].missing == int(missing_markers[stances[0].start:stances[0].stop].sum()) > 0
+    for shape in shapes:
+        assert np.all(np.isfinite(shape.x)) and np.all(np.isfinite(shape.y))
+        assert len(shape.x) + shape.missing == shape.stance.stop - shape.stance.start
+    measured = measure_rollover(TRIAL, MASS)
+    assert measured.effective_radius == pytest.approx(0.304546, abs=1e-6)
+    parabola = measured.fit(FitKind.PARABOLA)
+    assert parabola.foot["gain"] == pytest.approx(0.510886, abs=1e-6)
+    assert parabola.rms < 2e-3  # the shape is smooth to about a millimetre
+
+
+def test_filter_does_not_fill_gaps():
+    raw = read_trial(TRIAL)
+    filtered = read_trial(TRIAL, TrialSettings(filter_cutoff=6.0))
+    np.testing.assert_array_equal(np.isnan(raw.ankle), np.isnan(filtered.ankle))
+    assert not np.allclose(raw.ankle[np.isfinite(raw.ankle)], filtered.ankle[np.isfinite(filtered.ankle)])
+    with pytest.raises(TrialError, match="Nyquist"):
+        read_trial(TRIAL, TrialSettings(filter_cutoff=80.0))
+
+
+def test_measured_foot_walks_in_the_model(tmp_path):
+    """The fitted foot written as a `[leg.foot]` table gives a problem that loads and walks."""
+    measured = measure_rollover(TRIAL, MASS)
+    text = Path("problems/able_72kg.toml").read_text()
+    for kind in FitKind:
+        path = tmp_path / f"measured_{kind.value}.toml"
+        path.write_text(text[:text.index("[leg.foot]")] + measured.fit(kind).toml("leg.foot"))
+        gait = solve(load(path))
+        assert gait.converged, (kind, gait.reason)
+
+
+def _bad_trial(tmp_path, name, edit):
+    lines = TRIAL.read_text().splitlines()
+    path = tmp_path / name
+    path.write_text("\n".join(edit(lines)) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("name, edit, fragment", [
+    ("no_ankle.txt", lambda ls: [" ".join(w for i, w in enumerate(l.replace("%", "").split()) if i not in (7, 8))
+                                 for l in ls], "missing columns: ankle_x"),
+    ("time_back.txt", lambda ls: ls[:50] + [ls[52]] + ls[51:], "time is not increasing"),
+    ("short_row.txt", lambda ls: ls[:40] + [" ".join(ls[40].split()[:-1])] + ls[41:], "line 41 has 15 values"),
+    ("no_stance.txt", lambda ls: [ls[0]] + [" ".join(l.split()[:13] + ["0", "0", "0"]) for l in ls[1:]],
+     "no complete stance phase"),
+])
+def test_bad_trials_are_refused_by_name(tmp_path, capsys, name, edit, fragment):
+    path = _bad_trial(tmp_path, name, edit)
+    with pytest.raises(TrialError, match=fragment) as caught:
+        stance_phases(read_trial(path))
+    assert str(path) in str(caught.value)
+    assert cli.main(["rollover", str(path), "--mass", "67.2"]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and "Traceback" not in err
+
+
+def test_rollover_command_json_and_foot_table(tmp_path, capsys):
+    table = tmp_path / "foot.toml"
+    plot = tmp_path / "rollover.png"
+    code = cli.main(["rollover", str(TRIAL), "--mass", str(MASS), "--json", "--foot-table", str(table),
+                     "--kind", "arc", "--plot", str(plot)])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and len(out["stances"]) == 2 and {f["kind"] for f in out["fits"]} == {"arc", "parabola", "rollover"}
+    assert math.isclose(out["effective_radius"], 0.304546, abs_tol=1e-6)
+    assert 'kind = "arc"' in table.read_text() and plot.stat().st_size > 0
+    assert cli.main(["rollover", str(TRIAL), "--mass", "-1"]) == 2
