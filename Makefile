@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test gait bench clean figures-ch3 figures-ch4 pivots pivots-disk pivots-walker pivots-cost
+.PHONY: install test gait bench clean figures-ch3 figures-ch4 figures-ch5 pivots pivots-disk pivots-walker pivots-cost
 
 install: $(STAMP)
 
@@ -46,6 +46,9 @@ figures-ch3: install
 
 figures-ch4: install
 	$(BIN)/gaitopt figures-ch4 --out results/ch4
+
+figures-ch5: install
+	$(BIN)/gaitopt figures-ch5 --out results/ch5
 
 bench: install
 	$(BIN)/gaitopt bench

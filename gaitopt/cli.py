@@ -306,6 +306,12 @@ def cmd_figures_ch4(args) -> int:
     return _figure_set(chapter4, args)
 
 
+def cmd_figures_ch5(args) -> int:
+    from . import chapter5
+
+    return _figure_set(chapter5, args)
+
+
 def cmd_describe(args) -> int:
     problem = _load(args)
     legs = {leg.name: {"mass": leg.mass, "com_from_ankle": leg.com_from_ankle, "length": leg.length,
@@ -557,6 +563,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/ch4")
     p.add_argument("--quick", action="store_true", help="without the Fig 4.7 loci")
     p.set_defaults(run=cmd_figures_ch4)
+
+    p = sub.add_parser("figures-ch5", help="the thesis' Chapter 5 figure set (roll-over shape and ground "
+                       "reaction forces from measured gait)")
+    p.add_argument("--out", default="results/ch5")
+    p.add_argument("--quick", action="store_true", help="the same (every part is quick)")
+    p.set_defaults(run=cmd_figures_ch5)
 
     p = sub.add_parser("describe", help="the derived walker and the thesis' ratios mu, beta, nu, gamma")
     with_problem(p)

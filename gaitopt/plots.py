@@ -397,3 +397,28 @@ def rollover_figure(measured, path) -> Path:
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=7)
     return _save(fig, path)
+
+
+def grf_figure(rows: list[dict], path) -> Path:
+    """Thesis Fig 5.7: vertical (top) and horizontal (bottom) ground reaction per body weight
+    against normalised stance time, measured (grey) and from the passive model."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 7), sharex=True, constrained_layout=True)
+    sources = list(dict.fromkeys(r["source"] for r in rows))
+    styles = iter(("-", "--", ":", "-."))
+    for source in sources:
+        part = [r for r in rows if r["source"] == source]
+        t = np.array([float(r["stance_time"]) for r in part])
+        measured = str(source).startswith("measured")
+        kwargs = {"color": "0.6", "lw": 1.2} if measured else {"color": "k", "lw": 1.8, "ls": next(styles)}
+        label = source if not measured or source == sources[0] else None
+        if measured:
+            label = "measured (CSU trial)" if source == sources[0] else None
+        top.plot(t, [float(r["vertical"]) for r in part], label=label, **kwargs)
+        bottom.plot(t, [float(r["horizontal"]) for r in part], label=label, **kwargs)
+    top.set_ylabel("vertical force (body weights)")
+    bottom.set_ylabel("horizontal force (body weights)")
+    bottom.set_xlabel("normalised stance time")
+    for ax in (top, bottom):
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7)
+    return _save(fig, path)
