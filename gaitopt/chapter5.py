@@ -3,6 +3,9 @@ reaction forces of a measured trial against the passive walker's.
 
 * `measured_trial`: the CSU trial shipped with the tests (67.2 kg), its roll-over
   shapes and their fits (`rollover_fit.measure_rollover`).
+* `foot_designs` (Figs 5.17, 5.19, 5.21): the three case-study keels of
+  `problems/feet/` fitted to the CSU trial's roll-over shape under its ground
+  reactions (`foot_fit.design_foot`), and the thesis' conclusions tested.
 * `grf_comparison` (Fig 5.7): the vertical and horizontal ground reaction per body
   weight against normalised stance time, measured and from the model of the 72 kg
   able subject (Table 5.3) walking on the thesis' measured foot (Table 5.2: a
@@ -20,6 +23,8 @@ from .orbit import solve
 from .pivot_study import read_csv, write_csv
 from .problem import Problem, load
 from .reactions import double_hump, step_reactions
+from .foot_fit import cases_from_measurement, design_foot
+from .keel import load_keel
 from .rollover_fit import FitKind, measure_rollover
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -65,8 +70,53 @@ def grf_comparison(measured=None) -> tuple[list[dict], list[dict]]:
     return rows, humps
 
 
+FEET = ("esar_1", "esar_2", "sach")
+MATCH_MARGIN = 0.2
+"""A design change is needed when the fit without it stays more than 20 % above the fit with it."""
+
+
+def foot_designs(measured=None, progress=None) -> dict:
+    """Each case-study foot designed against the first complete stance of the trial."""
+    measured = measured or measured_trial()
+    cases = cases_from_measurement(measured.stances[0])
+    designs = {}
+    for name in FEET:
+        if progress:
+            progress(f"foot {name}")
+        designs[name] = design_foot(load_keel(ROOT / "problems" / "feet" / f"{name}.toml"), cases)
+    return designs
+
+
+def conclusions(designs: dict) -> list[dict]:
+    """The thesis' three conclusions (Section 5.4) against our fits (rms in m)."""
+    def rms(name, stage):
+        return designs[name].stage(stage).rms
+
+    best_esar = min(rms("esar_1", "fitted thickness"), rms("esar_2", "fitted thickness"))
+    return [
+        {"foot": "ESAR_1", "thesis": "fits by material alone",
+         "test": f"modulus-only fit within {MATCH_MARGIN:.0%} of the thickness fit",
+         "holds": rms("esar_1", "fitted moduli") <= (1 + MATCH_MARGIN) * rms("esar_1", "fitted thickness")},
+        {"foot": "ESAR_2", "thesis": "needs a thinner front spring",
+         "test": f"modulus-only fit more than {MATCH_MARGIN:.0%} above the thickness fit, and the fitted front "
+                 "spring thinner than the initial where it leaves the connector",
+         "holds": bool(rms("esar_2", "fitted moduli") > (1 + MATCH_MARGIN) * rms("esar_2", "fitted thickness")
+                       and _root_thinner(designs["esar_2"], "front_spring"))},
+        {"foot": "SACH", "thesis": "cannot be made pliable enough",
+         "test": "its best fit more than twice the best ESAR fit",
+         "holds": rms("sach", "fitted thickness") > 2 * best_esar},
+    ]
+
+
+def _root_thinner(design, part_name) -> bool:
+    problem = load_keel(design.source)
+    elements = problem.keel.part_elements[[p.name for p in problem.keel.parts].index(part_name)]
+    first = int(elements[0])
+    return bool(design.stage("fitted thickness").thickness[first] < design.stage("initial").thickness[first])
+
+
 def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
-    from .plots import grf_figure, rollover_figure
+    from .plots import deflection_figure, grf_figure, rollover_figure
 
     out = Path(out)
     measured = measured_trial()
@@ -81,6 +131,24 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     written.append(write_csv(out / "fig5_7_grf.csv", rows))
     written.append(write_csv(out / "fig5_7_double_hump.csv", humps))
     written.append(grf_figure(rows, out / "fig5_7_grf.png"))
+    designs = foot_designs(measured, progress)
+    stage_rows, curve_rows = [], []
+    for name, design in designs.items():
+        for stage in design.stages:
+            stage_rows.append({"foot": name, "stage": stage.name, "status": stage.status, "rms": stage.rms,
+                               "mass": stage.mass, "thickness_min": float(stage.thickness.min()),
+                               "thickness_max": float(stage.thickness.max()),
+                               "materials": "; ".join(f"{k}: {v}" for k, v in stage.materials.items()),
+                               "pylon_offset": design.guidelines.pylon_offset,
+                               "sole_length": design.guidelines.sole_length,
+                               "rollover_length": design.guidelines.rollover_length})
+            curve_rows += [{"foot": name, "stage": stage.name, "target_x": t[0], "target_y": t[1],
+                            "deflected_x": d[0], "deflected_y": d[1]}
+                           for t, d in zip(design.targets, stage.deflection)]
+    written.append(write_csv(out / "foot_designs.csv", stage_rows))
+    written.append(write_csv(out / "fig5_17_21_deflection.csv", curve_rows))
+    written.append(write_csv(out / "conclusions.csv", conclusions(designs)))
+    written.append(deflection_figure(designs, out / "fig5_17_21_deflection.png"))
     return written
 
 
@@ -133,6 +201,35 @@ def write_report(out: Path) -> Path:
               "force rises on the heel pivot, jumps where rolling starts and falls on the toe pivot, with at most "
               "a shallow trough; the measured stance includes both double-support phases, in which the load "
               "passes to and from the other leg.", ""]
+    lines += _design_report(out)
     path = out / "REPORT.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _design_report(out: Path) -> list[str]:
+    stages = read_csv(out / "foot_designs.csv")
+    found = read_csv(out / "conclusions.csv")
+    lines = ["## Keel stiffness fits (Figs 5.17, 5.19, 5.21: `fig5_17_21_deflection.png`)", "",
+             "Three feet in the spirit of the thesis' (`problems/feet/`: our geometries, the thesis' initial "
+             "materials of Tables 5.5-5.7), loaded at every 0.01 s of the CSU trial's first stance by its ground "
+             "reaction in the shank frame at the roll-over point of that instant; the deformed load points (the "
+             "deflection curve) fitted to the measured roll-over points by one Ipopt NLP per stage "
+             "(`foot_fit.design_foot`): the springs' moduli, those snapped to the nearest catalogue material of "
+             "their family, then the thicknesses.  Euler-Bernoulli frames, linear kinematics (the largest "
+             "deflections are about 2 cm on a 20 cm forefoot).", "",
+             "| foot | stage | RMS to the roll-over shape (mm) | mass of the modelled parts (kg) | materials | solver |",
+             "|---|---|---|---|---|---|"]
+    for row in stages:
+        lines.append(f"| {row['foot']} | {row['stage']} | {_f(row['rms'] * 1000, 2)} | {_f(row['mass'], 3)} | "
+                     f"{row['materials']} | {row['status']} |")
+    lines += ["", "| foot | thesis | our test | holds? |", "|---|---|---|---|"]
+    for row in found:
+        lines.append(f"| {row['foot']} | {row['thesis']} | {row['test']} | "
+                     f"{'yes' if str(row['holds']) == 'True' else 'no'} |")
+    lines += ["", "The ESAR_1 front spring's fitted modulus snaps to High Strength Carbon Fiber, the material of the "
+              "thesis' first iteration.  The geometries are ours (the thesis prints only pictures), so the numbers "
+              "say what the method finds for feet of these kinds, not for the thesis' own CAD models; the "
+              "conclusions are tested as stated in the table.  Doubtful catalogue values (aluminium at 323 GPa, "
+              "carbon fibre at 830 GPa) are used as printed: the pylons are near-rigid either way.", ""]
+    return lines

@@ -17,7 +17,7 @@ from . import __version__
 import numpy as np
 
 from .gait_data import ShapeEnd, TrialError
-from .orbit import GaitError
+from .orbit import GaitError, solve
 from .problem import ProblemError, key_reference, load, parse_override
 from .simulate import STEP_COLUMNS, SimulationSettings, simulate
 
@@ -475,6 +475,45 @@ def cmd_rollover(args) -> int:
     return 0
 
 
+def cmd_fit_foot(args) -> int:
+    """Fit a keel's stiffness profile to a roll-over shape under its ground reactions."""
+    from .foot_fit import cases_from_gait, cases_from_measurement, design_foot
+    from .keel import load_keel
+    from .reactions import step_reactions
+    from .rollover_fit import measure_rollover
+
+    foot = load_keel(args.problem)
+    source = Path(args.rollover)
+    if source.suffix == ".toml":   # a walker: its gait's roll-over points and ground reactions
+        gait = solve(load(source))
+        if not gait.converged:
+            print(f"gaitopt: no gait of {source} to take the loads from: {gait.reason}", file=sys.stderr)
+            return 1
+        cases = cases_from_gait(step_reactions(gait), foot.keel)
+    else:                          # a measured trial
+        if args.mass is None:
+            raise UsageError("--mass KG is needed with a measured trial")
+        measured = measure_rollover(source, args.mass)
+        cases = cases_from_measurement(measured.stances[args.stance])
+    design = design_foot(foot, cases, check=not args.no_guidelines)
+    if args.json:
+        out = design.to_dict()
+        out["versions"] = versions()
+        print(json.dumps(out, indent=1))
+    else:
+        g = design.guidelines
+        print(f"{design.name}: {len(cases)} load cases; pylon {g.pylon_offset * 100:+.1f} cm from the zero-slope "
+              f"point, sole {g.sole_length * 100:.1f} cm, roll-over shape {g.rollover_length * 100:.1f} cm")
+        for stage in design.stages:
+            print(f"  {stage.name}: RMS {stage.rms * 1000:.2f} mm, mass {stage.mass:.3f} kg ({stage.status}); "
+                  + ", ".join(f"{k}: {v}" for k, v in stage.materials.items()))
+    failed = [s for s in design.stages if s.status not in ("forward solve", "Solve_Succeeded")]
+    for stage in failed:
+        print(f"gaitopt: the {stage.name} fit did not converge ({stage.status}): its design is not an answer",
+              file=sys.stderr)
+    return 1 if failed else 0
+
+
 def cmd_pivot_study(args) -> int:
     from . import pivot_study
 
@@ -630,6 +669,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--table", default="leg.foot", help="the table name written (default leg.foot)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.set_defaults(run=cmd_rollover)
+
+    p = sub.add_parser("fit-foot", help="fit a prosthetic keel's stiffness profile to a roll-over shape under "
+                       "its ground reactions (thesis Section 5.3)")
+    p.add_argument("problem", help="a keel problem file (problems/feet/*.toml)")
+    p.add_argument("--rollover", required=True, metavar="TRIAL|GAIT",
+                   help="a measured trial (roll-over points and forces) or a walker problem file (.toml: its "
+                        "gait's roll-over points and ground reactions)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG", help="body mass, with a measured trial")
+    p.add_argument("--stance", type=int, default=0, help="which complete stance of the trial (default 0)")
+    p.add_argument("--no-guidelines", action="store_true",
+                   help="fit even if the pylon or the sole length break guidelines 2 and 3")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.set_defaults(run=cmd_fit_foot)
 
     p = sub.add_parser("bench", help="time gaitopt's methods against the obvious alternatives")
     p.add_argument("--json", action="store_true")

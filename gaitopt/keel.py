@@ -31,10 +31,14 @@ differentiable for the stiffness fit (`foot_fit`).  Units SI.
 from __future__ import annotations
 
 import enum
+import tomllib
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
+from .problem import ProblemError
 
 DOF_PER_NODE = 3
 
@@ -55,6 +59,11 @@ class Part:
     width: float
     material: str
     sole: bool = False          # does the sole (the contact with the ground) run along this part?
+    component: str = ""         # parts of one component share a fitted modulus (default: the name)
+
+    @property
+    def group(self) -> str:
+        return self.component or self.name
 
 
 @dataclass
@@ -242,3 +251,208 @@ def solve_static(keel: Keel, moduli, thickness, load, kinematics: Kinematics = K
     full = np.zeros(keel.dofs)
     full[free] = u
     return full
+
+
+# ---------------------------------------------------------------------------
+# Materials and keel problem files
+# ---------------------------------------------------------------------------
+
+MATERIALS = Path(__file__).resolve().parent.parent / "problems" / "feet" / "materials.toml"
+
+
+@dataclass(frozen=True)
+class Material:
+    name: str
+    description: str
+    density: float                 # kg/m^3
+    youngs_modulus: float          # Pa
+    poisson_ratio: float
+    allowable_stress: float | None  # Pa; None: unknown
+    family: str = ""                # composite, metal, polymer, foam, wood: where a fit may snap to
+
+
+def load_materials(path=MATERIALS) -> dict[str, Material]:
+    """The materials catalogue (`problems/feet/materials.toml`, Tables 5.5-5.7)."""
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise ProblemError(str(path), f"cannot read the materials catalogue: {error}") from None
+    out = {}
+    for name, table in raw.items():
+        for key in ("density", "youngs_modulus", "poisson_ratio", "allowable_stress"):
+            if key not in table:
+                raise ProblemError(str(path), f"material '{name}': missing key '{key}'", f"{name}.{key}")
+        allowable = table["allowable_stress"]
+        if allowable != "unknown" and not (isinstance(allowable, (int, float)) and allowable > 0):
+            raise ProblemError(str(path), f"key '{name}.allowable_stress' = {allowable!r}: a stress > 0 Pa or "
+                               "\"unknown\"", f"{name}.allowable_stress")
+        for key in ("density", "youngs_modulus"):
+            if not (isinstance(table[key], (int, float)) and table[key] > 0):
+                raise ProblemError(str(path), f"key '{name}.{key}' = {table[key]!r}: must be a number > 0",
+                                   f"{name}.{key}")
+        out[name] = Material(name, table.get("description", name), float(table["density"]),
+                             float(table["youngs_modulus"]), float(table["poisson_ratio"]),
+                             None if allowable == "unknown" else float(allowable), str(table.get("family", "")))
+    return out
+
+
+PART_KEYS = {
+    "name": "the part's name (component of the foot)",
+    "material": "a key of the materials catalogue",
+    "centreline": "[[x, y], ...] control points in the shank frame (m), at least two",
+    "thickness": "m: one value, or one per control point (linear between them)",
+    "width": "m, the section's width (> 0)",
+    "elements": "elements along the centreline (integer >= 1, default 10)",
+    "sole": "true if the part's underside is the sole (default false)",
+    "component": "parts of one component share a fitted modulus (default: the name)",
+}
+KEEL_KEYS = {"name", "clamp", "materials", "parts", "target", "fit"}
+FIT_KEYS = {
+    "vary_modulus": "components (or parts) whose Young's modulus is fitted, a list of names",
+    "vary_thickness": "parts whose element thicknesses are fitted, a list of names",
+    "smoothness": "weight of the thickness profile's second differences (>= 0, default 1)",
+    "thickness_bounds": "[low, high] in m (default [0.002, 0.03])",
+    "modulus_bounds": "[low, high] in Pa (default [1e6, 1e12], above every catalogue material)",
+    "kinematics": "\"linear\" (default) or \"corotational\" (large deflection)",
+}
+
+
+@dataclass(frozen=True)
+class KeelProblem:
+    """A foot from a problem file: its keel, the materials and the target roll-over shape."""
+
+    source: str
+    name: str
+    keel: Keel
+    materials: dict[str, Material]
+    target: dict | None             # a `feet` foot table: the roll-over shape to match, if given
+    fit: dict = field(default_factory=dict)   # the [fit] table (FIT_KEYS), checked
+
+    @property
+    def moduli(self) -> np.ndarray:
+        return np.array([self.materials[p.material].youngs_modulus for p in self.keel.parts])
+
+    @property
+    def mass(self) -> float:
+        """Mass of the modelled parts (kg): density x width x thickness x length."""
+        return mass(self.keel, self.materials, self.keel.thickness)
+
+
+def mass(keel: Keel, materials: dict[str, Material], thickness) -> float:
+    lengths = keel.lengths
+    return float(sum(materials[keel.parts[p].material].density * keel.parts[p].width * thickness[e] * lengths[e]
+                     for e, p in enumerate(keel.element_part)))
+
+
+def _part(source, index, table, materials) -> Part:
+    where = f"parts[{index}]"
+    unknown = set(table) - set(PART_KEYS)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise ProblemError(source, f"unknown key '{where}.{key}'; allowed: {', '.join(PART_KEYS)}", f"{where}.{key}")
+    for key in ("name", "material", "centreline", "thickness", "width"):
+        if key not in table:
+            raise ProblemError(source, f"missing key '{where}.{key}': {PART_KEYS[key]}", f"{where}.{key}")
+    name = table["name"]
+    if table["material"] not in materials:
+        raise ProblemError(source, f"key '{where}.material' = {table['material']!r}: not in the catalogue; "
+                           f"known: {', '.join(sorted(materials))}", f"{where}.material")
+    points = np.asarray(table["centreline"], dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2:
+        raise ProblemError(source, f"key '{where}.centreline': {PART_KEYS['centreline']}", f"{where}.centreline")
+    elements = table.get("elements", 10)
+    if not (isinstance(elements, int) and elements >= 1):
+        raise ProblemError(source, f"key '{where}.elements' = {elements!r}: {PART_KEYS['elements']}",
+                           f"{where}.elements")
+    width = table["width"]
+    if not (isinstance(width, (int, float)) and width > 0):
+        raise ProblemError(source, f"key '{where}.width' = {width!r}: {PART_KEYS['width']}", f"{where}.width")
+    thickness = np.atleast_1d(np.asarray(table["thickness"], dtype=float))
+    if len(thickness) not in (1, len(points)) or np.any(thickness <= 0):
+        raise ProblemError(source, f"key '{where}.thickness' = {table['thickness']!r}: {PART_KEYS['thickness']}, "
+                           "all > 0", f"{where}.thickness")
+    # Each straight piece of the centreline gets elements in proportion to its length (at
+    # least one), so control points, where parts join, are nodes; thickness linear in arc length.
+    pieces = np.hypot(*np.diff(points, axis=0).T)
+    if np.any(pieces <= 0):
+        raise ProblemError(source, f"key '{where}.centreline': repeated control point", f"{where}.centreline")
+    arc = np.concatenate([[0.0], np.cumsum(pieces)])
+    counts = np.maximum(1, np.round(elements * pieces / arc[-1]).astype(int))
+    s = np.concatenate([np.linspace(arc[k], arc[k + 1], n + 1)[:-1] for k, n in enumerate(counts)] + [[arc[-1]]])
+    nodes = np.column_stack([np.interp(s, arc, points[:, 0]), np.interp(s, arc, points[:, 1])])
+    profile = thickness if len(thickness) > 1 else np.full(len(points), thickness[0])
+    values = np.interp((s[1:] + s[:-1]) / 2, arc, profile)
+    return Part(str(name), nodes, values, float(width), table["material"], bool(table.get("sole", False)),
+                str(table.get("component", "")))
+
+
+def load_keel(path, materials_path=None) -> KeelProblem:
+    """A keel problem file (`problems/feet/*.toml`; keys in `KEEL_KEYS` and `PART_KEYS`)."""
+    path = Path(path)
+    source = str(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except OSError as error:
+        raise ProblemError(source, f"cannot read the foot: {error.strerror}") from None
+    except tomllib.TOMLDecodeError as error:
+        raise ProblemError(source, f"not valid TOML: {error}") from None
+    unknown = set(raw) - KEEL_KEYS
+    if unknown:
+        key = sorted(unknown)[0]
+        raise ProblemError(source, f"unknown key '{key}'; allowed: {', '.join(sorted(KEEL_KEYS))}", key)
+    for key in ("clamp", "parts"):
+        if key not in raw:
+            raise ProblemError(source, f"missing key '{key}'", key)
+    catalogue = materials_path or (path.parent / raw["materials"] if "materials" in raw else MATERIALS)
+    materials = load_materials(catalogue)
+    parts = [_part(source, i, table, materials) for i, table in enumerate(raw["parts"])]
+    if not any(part.sole for part in parts):
+        raise ProblemError(source, "no part has sole = true: the loads need a sole", "parts")
+    clamp = np.asarray(raw["clamp"], dtype=float)
+    keel = assemble(parts, clamp)
+    if np.hypot(*(keel.nodes[keel.clamped[0]] - clamp)) > 1e-9:
+        raise ProblemError(source, f"key 'clamp' = {raw['clamp']!r}: not a node of any part (the clamp is at "
+                           "the top of the pylon, guideline 1)", "clamp")
+    _check_connected(source, keel)
+    fit = raw.get("fit", {})
+    unknown = set(fit) - set(FIT_KEYS)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise ProblemError(source, f"unknown key 'fit.{key}'; allowed: {', '.join(FIT_KEYS)}", f"fit.{key}")
+    names = {part.name for part in parts} | {part.group for part in parts}
+    for key in ("vary_modulus", "vary_thickness"):
+        for name in fit.get(key, []):
+            if name not in names or (key == "vary_thickness" and name not in {p.name for p in parts}):
+                raise ProblemError(source, f"key 'fit.{key}' names {name!r}: not a "
+                                   f"{'part' if key == 'vary_thickness' else 'part or component'} of this foot "
+                                   f"({', '.join(sorted(names))})", f"fit.{key}")
+    if fit.get("kinematics", "linear") not in ("linear", "corotational"):
+        raise ProblemError(source, f"key 'fit.kinematics' = {fit['kinematics']!r}: {FIT_KEYS['kinematics']}",
+                           "fit.kinematics")
+    for key in ("thickness_bounds", "modulus_bounds"):
+        if key in fit:
+            bounds = fit[key]
+            if not (isinstance(bounds, list) and len(bounds) == 2 and 0 < bounds[0] < bounds[1]):
+                raise ProblemError(source, f"key 'fit.{key}' = {bounds!r}: {FIT_KEYS[key]}, 0 < low < high",
+                                   f"fit.{key}")
+    if not (isinstance(fit.get("smoothness", 1.0), (int, float)) and fit.get("smoothness", 1.0) >= 0):
+        raise ProblemError(source, f"key 'fit.smoothness' = {fit['smoothness']!r}: {FIT_KEYS['smoothness']}",
+                           "fit.smoothness")
+    return KeelProblem(source, raw.get("name", path.stem), keel, materials, raw.get("target"), fit)
+
+
+def _check_connected(source, keel: Keel) -> None:
+    reached, frontier = {keel.clamped[0]}, [keel.clamped[0]]
+    while frontier:
+        node = frontier.pop()
+        for a, b in keel.elements:
+            for x, y in ((a, b), (b, a)):
+                if x == node and y not in reached:
+                    reached.add(int(y))
+                    frontier.append(int(y))
+    if len(reached) < len(keel.nodes):
+        loose = sorted({keel.parts[keel.element_part[e]].name for e, (a, b) in enumerate(keel.elements)
+                        if a not in reached})
+        raise ProblemError(source, f"parts {', '.join(loose)} are not joined to the clamped part (parts join "
+                           "where their centrelines share a control point)", "parts")

@@ -422,3 +422,22 @@ def grf_figure(rows: list[dict], path) -> Path:
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=7)
     return _save(fig, path)
+
+
+def deflection_figure(designs: dict, path) -> Path:
+    """Thesis Figs 5.17, 5.19, 5.21: each foot's deflection curve (deformed load points)
+    for its design stages against the measured roll-over shape (circles), shank frame."""
+    fig, axes = plt.subplots(1, len(designs), figsize=(5 * len(designs), 4), constrained_layout=True, squeeze=False)
+    styles = {"initial": ":", "fitted moduli": "--", "catalogue materials": "-.", "fitted thickness": "-"}
+    for ax, (name, design) in zip(axes[0], designs.items()):
+        targets = design.targets
+        ax.plot(targets[:, 0] * 100, targets[:, 1] * 100, "o", mfc="none", color="k", ms=4, label="roll-over shape")
+        for stage in design.stages:
+            ax.plot(stage.deflection[:, 0] * 100, stage.deflection[:, 1] * 100, styles.get(stage.name, "-"), lw=1.5,
+                    label=f"{stage.name} ({stage.rms * 1000:.1f} mm)")
+        ax.set_title(design.name, fontsize=9)
+        ax.set_xlabel("x, shank frame (cm)")
+        ax.set_ylabel("y, shank frame (cm)")
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7)
+    return _save(fig, path)

@@ -1,20 +1,28 @@
-"""The keel stiffness fit (gaitopt.foot_fit): identifiability on synthetic deformed shapes."""
+"""The keel stiffness fit (gaitopt.foot_fit): identifiability on synthetic deformed shapes,
+keel problem files, the materials catalogue and the thesis' design case studies."""
 
+import json
+from pathlib import Path
+
+import casadi as ca
 import numpy as np
 import pytest
+
+from gaitopt import chapter5, cli
+from gaitopt.problem import ProblemError
 
 from gaitopt.foot_fit import (
     FitSettings,
     LoadCase,
     StiffnessBand,
     case_load,
+    cases_from_measurement,
     fit_stiffness,
+    guidelines,
     load_point,
     sole_weights,
 )
-from gaitopt.keel import Part, assemble, solve_static
-
-import casadi as ca
+from gaitopt.keel import Kinematics, Part, assemble, load_keel, load_materials, solve_static
 
 
 def test_keel(sole_thickness=None):
@@ -104,3 +112,103 @@ def test_stress_limit_and_stiffness_band_are_enforced():
         vary_thickness=("sole",), bands=(StiffnessBand(0.15, 15e3, 25e3),)))
     assert band_fit.converged, band_fit.status
     assert 15e3 * (1 - 1e-6) <= stiffness(band_fit) <= 25e3 * (1 + 1e-6)
+
+
+# ---------------------------------------------------------------------------
+# Keel problem files, the catalogue and the design procedure
+# ---------------------------------------------------------------------------
+
+
+FEET = Path("problems/feet")
+
+
+@pytest.fixture(scope="module")
+def csu_cases():
+    return cases_from_measurement(chapter5.measured_trial().stances[0])
+
+
+def test_shipped_feet_load_and_meet_the_placement_guidelines(csu_cases):
+    for name in ("esar_1", "esar_2", "sach"):
+        foot = load_keel(FEET / f"{name}.toml")
+        assert foot.keel.clamped and len(foot.keel.sole_nodes()) > 5
+        assert guidelines(foot.keel, csu_cases).problems() == []
+
+
+def test_mass_of_a_part_is_density_width_thickness_length(tmp_path):
+    path = tmp_path / "bar.toml"
+    path.write_text('clamp = [0.0, 0.0]\n[[parts]]\nname = "bar"\nmaterial = "structural_steel"\n'
+                    'centreline = [[0.0, 0.0], [0.3, 0.0]]\nthickness = 0.01\nwidth = 0.04\nsole = true\n')
+    foot = load_keel(path)
+    assert foot.mass == pytest.approx(7850.0 * 0.04 * 0.01 * 0.3, rel=1e-12)
+
+
+def test_catalogue_holds_the_thesis_tables():
+    materials = load_materials()
+    assert materials["ultra_high_modulus_carbon_fibre"].youngs_modulus == 830e9     # Table 5.5, as printed
+    assert materials["high_strength_carbon_fibre_epoxy"].density == 1580.0           # Table 5.5
+    assert materials["syndiotactic_polystyrene_10cf"].youngs_modulus == 7.41e9       # Table 5.6
+    assert materials["polypropylene_10caco3"].poisson_ratio == 0.3944                # Table 5.7
+    assert materials["structural_steel"].allowable_stress == 250e6
+    assert materials["willow_wood"].allowable_stress is None                         # not given: unknown
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (lambda t: t.replace("clamp = [0.01, 0.12]\n", ""), "missing key 'clamp'"),
+    (lambda t: t.replace('name = "ESAR_1', 'colour = "red"\nname = "ESAR_1'), "unknown key 'colour'"),
+    (lambda t: t.replace('material = "structural_steel"', 'material = "unobtainium"'),
+     "key 'parts[2].material' = 'unobtainium'"),
+    (lambda t: t.replace("thickness = 0.006", "thickness = -0.006"), "key 'parts[3].thickness'"),
+    (lambda t: t.replace("centreline = [[0.01, 0.0], [-0.005, -0.03]]", "centreline = [[0.5, 0.5], [0.6, 0.6]]"),
+     "not joined to the clamped part"),
+    (lambda t: t.replace('vary_thickness = ["front_spring_forefoot"]', 'vary_thickness = ["front_spring"]'),
+     "key 'fit.vary_thickness' names 'front_spring'"),
+])
+def test_bad_foot_files_are_refused_by_name(tmp_path, capsys, edit, fragment):
+    path = tmp_path / "foot.toml"
+    path.write_text(edit((FEET / "esar_1.toml").read_text()))
+    with pytest.raises(ProblemError, match=fragment.replace("[", r"\[").replace("]", r"\]")) as caught:
+        load_keel(path)
+    assert str(path) in str(caught.value)
+    code = cli.main(["fit-foot", str(path), "--rollover", str(chapter5.TRIAL), "--mass", "67.2"])
+    err = capsys.readouterr().err
+    assert code == 2 and fragment in err and "Traceback" not in err
+
+
+def test_design_procedure_reproduces_the_thesis_conclusions():
+    """The three case studies (Section 5.4) with the CSU trial: ESAR_1 by material alone
+    (its front spring snaps to High Strength Carbon Fiber, the thesis' first iteration),
+    ESAR_2 needs a thinner front spring, SACH cannot be made pliable enough; every fit
+    converged and improves on its start."""
+    designs = chapter5.foot_designs()
+    for design in designs.values():
+        assert all(s.status in ("forward solve", "Solve_Succeeded") for s in design.stages)
+        assert design.stage("fitted thickness").rms < design.stage("initial").rms
+    assert designs["esar_1"].stage("catalogue materials").materials["front_spring_forefoot"] == \
+        "high_strength_carbon_fibre"
+    assert all(row["holds"] for row in chapter5.conclusions(designs)), chapter5.conclusions(designs)
+
+
+def test_fit_foot_command_json(capsys):
+    code = cli.main(["fit-foot", str(FEET / "sach.toml"), "--rollover", str(chapter5.TRIAL), "--mass", "67.2",
+                     "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and [s["name"] for s in out["stages"]][0] == "initial" and "versions" in out
+    assert out["stages"][-1]["rms"] < out["stages"][0]["rms"]
+
+
+def test_corotational_fit_recovers_the_thickness_profile():
+    """The large-deflection option in the fit: targets from corotational equilibrium,
+    fitted with the same kinematics, give back the taper (1e-6 relative)."""
+    truth = test_keel()
+    cases = []
+    for x, fx in zip(np.linspace(-0.05, 0.20, 21), np.linspace(-100, 120, 21)):
+        case = LoadCase(float(x), (float(fx), 700.0), (0.0, 0.0))
+        u = solve_static(truth, MODULI, truth.thickness, case_load(truth, case), Kinematics.COROTATIONAL,
+                         load_steps=5)
+        cases.append(LoadCase(case.x, case.force, tuple(np.array(load_point(truth, case, ca.DM(u))).ravel())))
+    start = test_keel(np.full(10, 0.0065))
+    fit = fit_stiffness(start, cases, MODULI, FitSettings(vary_thickness=("sole",), smoothness=0.0, tol=1e-12,
+                                                          kinematics=Kinematics.COROTATIONAL))
+    assert fit.converged, fit.status
+    np.testing.assert_allclose(fit.thickness[truth.part_elements[1]], truth.thickness[truth.part_elements[1]],
+                               rtol=1e-6)
