@@ -139,6 +139,7 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
                                "mass": stage.mass, "thickness_min": float(stage.thickness.min()),
                                "thickness_max": float(stage.thickness.max()),
                                "materials": "; ".join(f"{k}: {v}" for k, v in stage.materials.items()),
+                               "max_stress_mpa": "; ".join(f"{k}: {v / 1e6:.0f}" for k, v in stage.max_stress.items()),
                                "pylon_offset": design.guidelines.pylon_offset,
                                "sole_length": design.guidelines.sole_length,
                                "rollover_length": design.guidelines.rollover_length})
@@ -218,11 +219,12 @@ def _design_report(out: Path) -> list[str]:
              "(`foot_fit.design_foot`): the springs' moduli, those snapped to the nearest catalogue material of "
              "their family, then the thicknesses.  Euler-Bernoulli frames, linear kinematics (the largest "
              "deflections are about 2 cm on a 20 cm forefoot).", "",
-             "| foot | stage | RMS to the roll-over shape (mm) | mass of the modelled parts (kg) | materials | solver |",
-             "|---|---|---|---|---|---|"]
+             "| foot | stage | RMS to the roll-over shape (mm) | mass of the modelled parts (kg) | materials | "
+             "largest stress per part (MPa) | solver |",
+             "|---|---|---|---|---|---|---|"]
     for row in stages:
         lines.append(f"| {row['foot']} | {row['stage']} | {_f(row['rms'] * 1000, 2)} | {_f(row['mass'], 3)} | "
-                     f"{row['materials']} | {row['status']} |")
+                     f"{row['materials']} | {row['max_stress_mpa']} | {row['status']} |")
     lines += ["", "| foot | thesis | our test | holds? |", "|---|---|---|---|"]
     for row in found:
         lines.append(f"| {row['foot']} | {row['thesis']} | {row['test']} | "
@@ -231,5 +233,7 @@ def _design_report(out: Path) -> list[str]:
               "thesis' first iteration.  The geometries are ours (the thesis prints only pictures), so the numbers "
               "say what the method finds for feet of these kinds, not for the thesis' own CAD models; the "
               "conclusions are tested as stated in the table.  Doubtful catalogue values (aluminium at 323 GPa, "
-              "carbon fibre at 830 GPa) are used as printed: the pylons are near-rigid either way.", ""]
+              "carbon fibre at 830 GPa) are used as printed: the pylons are near-rigid either way.  Stresses are "
+              "limited only where the catalogue states an allowable (the steel connector, 250 MPa); the others "
+              "are listed for a designer to check against the laminate's own data.", ""]
     return lines

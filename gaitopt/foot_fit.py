@@ -320,18 +320,27 @@ def guidelines(keel: Keel, cases: list[LoadCase]) -> Guidelines:
 
 
 def deflection_curve(keel: Keel, cases: list[LoadCase], moduli, thickness,
-                     kinematics: Kinematics = Kinematics.LINEAR) -> np.ndarray:
+                     kinematics: Kinematics = Kinematics.LINEAR) -> tuple[np.ndarray, dict[str, float]]:
     """The deformed load point of every case for a given design (the thesis' 'deflection
-    curve', Figs 5.17-5.21), by a forward solve per case."""
+    curve', Figs 5.17-5.21), by a forward solve per case, and the largest extreme-fibre
+    stress |N / A| + |M| (h / 2) / I of each part over all cases (Pa)."""
     from .keel import solve_static
 
     functions = keel_functions(keel, kinematics)
-    points = []
+    points, stress = [], {part.name: 0.0 for part in keel.parts}
     for case in cases:
         u = solve_static(keel, moduli, thickness, case_load(keel, case), kinematics, functions,
                          load_steps=1 if kinematics is Kinematics.LINEAR else 5)
         points.append(np.array(load_point(keel, case, ca.DM(u)), dtype=float).ravel())
-    return np.array(points)
+        for e, (i, j) in enumerate(keel.elements):
+            part = keel.parts[keel.element_part[e]]
+            area, inertia = section(thickness[e], part.width)
+            n, m1, m2 = (float(v) for v in element_forces(
+                keel.nodes[i], keel.nodes[j], ca.DM(u[3 * i:3 * i + 3]), ca.DM(u[3 * j:3 * j + 3]),
+                moduli[keel.element_part[e]], area, inertia, kinematics))
+            peak = abs(n) / area + max(abs(m1), abs(m2)) * thickness[e] / (2 * inertia)
+            stress[part.name] = max(stress[part.name], peak)
+    return np.array(points), stress
 
 
 def snap_to_catalogue(keel: Keel, moduli, materials: dict, groups) -> dict[str, str]:
@@ -363,6 +372,7 @@ class DesignStage:
     rms: float
     mass: float
     status: str = "forward solve"
+    max_stress: dict = field(default_factory=dict)   # part -> largest extreme-fibre stress (Pa)
 
 
 @dataclass(frozen=True)
@@ -382,6 +392,7 @@ class FootDesign:
                                "sole_length": self.guidelines.sole_length,
                                "rollover_length": self.guidelines.rollover_length},
                 "stages": [{"name": s.name, "status": s.status, "rms": s.rms, "mass": s.mass,
+                            "max_stress": s.max_stress,
                             "materials": s.materials, "moduli": dict(zip(s.materials, s.moduli.tolist())),
                             "thickness_range": [float(s.thickness.min()), float(s.thickness.max())]}
                            for s in self.stages]}
@@ -412,10 +423,10 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesig
     part_materials = {p.name: p.material for p in keel.parts}
 
     def stage(name, moduli, thickness, names, status="forward solve"):
-        curve = deflection_curve(keel, cases, moduli, thickness, kinematics)
+        curve, stress = deflection_curve(keel, cases, moduli, thickness, kinematics)
         rms = float(np.sqrt(np.mean(np.sum((curve - targets) ** 2, axis=1))))
         return DesignStage(name, dict(names), np.asarray(moduli, dtype=float), np.asarray(thickness, dtype=float),
-                           curve, rms, mass(keel, materials, thickness), status)
+                           curve, rms, mass(keel, materials, thickness), status, stress)
 
     stages = [stage("initial", problem.moduli, keel.thickness, part_materials)]
     vary = tuple(spec.get("vary_modulus", ()))

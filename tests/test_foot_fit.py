@@ -212,3 +212,17 @@ def test_corotational_fit_recovers_the_thickness_profile():
     assert fit.converged, fit.status
     np.testing.assert_allclose(fit.thickness[truth.part_elements[1]], truth.thickness[truth.part_elements[1]],
                                rtol=1e-6)
+
+
+def test_deflection_curve_stress_is_the_beam_formula():
+    """A cantilever sole loaded at its tip: the largest extreme-fibre stress is at the clamp,
+    sigma = M c / I = 6 P L / (b h^2) (element end moments are exact for end loads)."""
+    from gaitopt.foot_fit import deflection_curve
+
+    length, force, b, h = 0.2, 300.0, 0.05, 0.006
+    part = Part("sole", np.column_stack([np.linspace(0, length, 9), np.zeros(9)]), np.full(8, h), b, "carbon",
+                sole=True)
+    keel = assemble([part], clamp=(0.0, 0.0))
+    curve, stress = deflection_curve(keel, [LoadCase(length, (0.0, force), (length, 0.0))], [50e9], keel.thickness)
+    assert stress["sole"] == pytest.approx(6 * force * length / (b * h**2), rel=1e-10)
+    assert curve[0, 1] == pytest.approx(force * length**3 / (3 * 50e9 * b * h**3 / 12), rel=1e-10)
