@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test gait bench clean figures-ch3 figures-ch4 figures-ch5 pivots pivots-disk pivots-walker pivots-cost
+.PHONY: install test gait bench clean figures-ch3 figures-ch4 figures-ch5 sweeps pivots pivots-disk pivots-walker pivots-cost
 
 install: $(STAMP)
 
@@ -49,6 +49,10 @@ figures-ch4: install
 
 figures-ch5: install
 	$(BIN)/gaitopt figures-ch5 --out results/ch5
+
+sweeps: install
+	$(BIN)/gaitopt sweep problems/sweeps/population.toml --out results/sweeps/population
+	$(BIN)/gaitopt sweep-report results/sweeps/population --out results/sweeps
 
 bench: install
 	$(BIN)/gaitopt bench

@@ -82,7 +82,7 @@ def run_benchmarks(quick: bool = False) -> dict:
     cases.append(bench_pivot_model(rollover, repeats))
     cases.append(bench_continuation(goswami, 1 if quick else 3))
     cases.append(bench_symmetry(1 if quick else 3, tol=1e-3 if quick else 1e-6, top=1.1 if quick else 1.5))
-    cases.append(bench_locus(1 if quick else 3))
+    cases.append(bench_locus(1, stop=0.19, both_ways=False) if quick else bench_locus(3))
     return {"cases": cases, "timings": timings}
 
 
@@ -204,7 +204,7 @@ def bench_symmetry(repeats: int, tol: float = 1e-6, top: float = 1.5) -> dict:
             "inter_leg_symmetric_gait_spectral_radius": interleg.gait.spectral_radius}
 
 
-def bench_locus(repeats: int) -> dict:
+def bench_locus(repeats: int, stop: float = 0.30, both_ways: bool = True) -> dict:
     """One Fig 4.7 locus as `make figures-ch4` traces it (mid person, physiological gain
     1.5, inter-leg symmetry, the prosthetic gain against the forefoot arc from 17 cm both
     ways) by continuation of the constrained system, against the obvious alternative: a
@@ -215,8 +215,9 @@ def bench_locus(repeats: int) -> dict:
     problem = problems.load(PROBLEMS / "amputee_mid.toml", {"legs.prosthetic.foot.forefoot_arc": 0.17})
     target = SymmetryTarget.INTERLEG
     first = symmetrize(problem, target)
-    locus = symmetry_locus(problem, target, start_result=first)
-    direct = _best(lambda: symmetry_locus(problem, target, start_result=first), repeats)
+    locus = symmetry_locus(problem, target, stop=stop, both_ways=both_ways, start_result=first)
+    direct = _best(lambda: symmetry_locus(problem, target, stop=stop, both_ways=both_ways, start_result=first),
+                   repeats)
     rows = locus.rows()
     sides = [sorted((r for r in rows if r["side"] == side), key=lambda r: abs(r["prosthetic.foot.forefoot_arc"] - 0.17))
              for side in sorted({r["side"] for r in rows})]

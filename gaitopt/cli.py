@@ -11,6 +11,7 @@ import argparse
 import csv
 import json
 import sys
+import time
 from pathlib import Path
 
 from . import __version__
@@ -514,6 +515,103 @@ def cmd_fit_foot(args) -> int:
     return 1 if failed else 0
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import done_keys, load_sweep, run_sweep
+
+    sweep = load_sweep(args.sweep)
+    if args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: at least 1")
+    out = Path(args.out)
+    already = len(done_keys(out) & {p.key for p in sweep.points}) if out.exists() else 0
+    bar = _progress(not args.json)
+    started = time.perf_counter()
+
+    def progress(done, failed, total):
+        if bar is not None:
+            rate = (done - already) / max(time.perf_counter() - started, 1e-9)
+            bar.total, bar.n = total, done
+            bar.set_postfix_str(f"failed {failed}, {rate:.2f} points/s, "
+                                f"{(total - done) / rate if rate > 0 else float('nan'):.0f} s left")
+            bar.refresh()
+
+    try:
+        report = run_sweep(sweep, args.out, scheduler=args.scheduler, workers=args.workers, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    summary = {"sweep": sweep.source, "out": args.out, **report.to_dict(), "versions": versions()}
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        print(f"{sweep.name}: {report.total} points, {report.skipped} already in {args.out}, {report.computed} "
+              f"computed ({report.failed} failed) in {report.seconds:.1f} s")
+    return 0
+
+
+def cmd_sweep_report(args) -> int:
+    from .plots import sweep_figures
+    from .sweep import read_dataset
+
+    rows = read_dataset(Path(args.dir))
+    if not rows:
+        raise UsageError(f"{args.dir}: no finished batches (batch-*.parquet) to report on")
+    for path in sweep_figures(rows, Path(args.out or args.dir)):
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_basin(args) -> int:
+    from .basin import COORDINATES, BasinSettings, basin
+
+    plane = tuple(v.strip() for v in args.plane.split(","))
+    try:
+        span = tuple(float(v) for v in args.span.split(","))
+    except ValueError:
+        raise UsageError(f"--span {args.span!r}: two numbers, the half-widths along the plane's axes") from None
+    if len(plane) != 2 or any(p not in COORDINATES for p in plane) or len(span) != 2:
+        raise UsageError(f"--plane {args.plane!r} --span {args.span!r}: two of {', '.join(COORDINATES)} and two "
+                         "half-widths")
+    try:
+        settings = BasinSettings(grid=args.grid, steps=args.steps, plane=plane, span=span)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    problem = _load(args)
+    gait = solve(problem)
+    if not gait.converged:
+        print(f"gaitopt: no gait to draw the basin of: {gait.reason}", file=sys.stderr)
+        return 1
+    client = cluster = None
+    if args.scheduler or args.workers:
+        from distributed import Client
+
+        from .sweep import local_cluster
+
+        if args.scheduler:
+            client = Client(args.scheduler)
+        else:
+            cluster = local_cluster(args.workers)
+            client = Client(cluster)
+    try:
+        result = basin(gait, settings, client)
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    if args.plot:
+        from .plots import basin_figure
+
+        basin_figure(result, args.plot)
+    summary = {"problem": problem.name, "plane": list(plane), "grid": args.grid, "steps": args.steps,
+               "area": result.area, "counts": result.counts(), "versions": versions()}
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        print(f"{problem.name}: basin area {result.area:.4f} of the {plane[0]}-{plane[1]} slice; "
+              + ", ".join(f"{k} {v}" for k, v in result.counts().items()))
+    return 0
+
+
 def cmd_pivot_study(args) -> int:
     from . import pivot_study
 
@@ -682,6 +780,35 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fit even if the pylon or the sole length break guidelines 2 and 3")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.set_defaults(run=cmd_fit_foot)
+
+    p = sub.add_parser("sweep", help="solve every point of a sweep file on Dask (resumable)")
+    p.add_argument("sweep", help="a sweep file (gaitopt.sweep docstring)")
+    p.add_argument("--out", required=True, metavar="DIR", help="the Parquet dataset (one file per batch)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler (Dask's configuration applies, TLS included); default: a "
+                        "local cluster on 127.0.0.1")
+    p.add_argument("--workers", type=int, default=2, help="worker processes of the local cluster (default 2)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON, no progress bar")
+    p.set_defaults(run=cmd_sweep)
+
+    p = sub.add_parser("sweep-report", help="the standard figures of a sweep's dataset")
+    p.add_argument("dir", help="the sweep's output directory")
+    p.add_argument("--out", default=None, help="where to write the figures (default: DIR)")
+    p.set_defaults(run=cmd_sweep_report)
+
+    p = sub.add_parser("basin", help="the basin of attraction of a gait in a 2-D slice (thesis Fig 3.9)")
+    with_problem(p)
+    p.add_argument("--grid", type=int, default=41, help="points along each axis (default 41)")
+    p.add_argument("--steps", type=int, default=40, help="steps simulated at most per state (default 40)")
+    p.add_argument("--plane", default="stance_angle,stance_rate",
+                   help="the two varied coordinates of the post-impact state, the rest on the gait "
+                        "(default stance_angle,stance_rate)")
+    p.add_argument("--span", default="0.1,0.5", help="half-widths along the two axes (rad, rad/s; default 0.1,0.5)")
+    p.add_argument("--plot", metavar="FILE", help="write the basin figure (PNG)")
+    p.add_argument("--workers", type=int, default=0, help="run the chunks on a local Dask cluster of N workers")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the chunks on this Dask scheduler")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(run=cmd_basin)
 
     p = sub.add_parser("bench", help="time gaitopt's methods against the obvious alternatives")
     p.add_argument("--json", action="store_true")

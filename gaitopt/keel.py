@@ -31,14 +31,13 @@ differentiable for the stiffness fit (`foot_fit`).  Units SI.
 from __future__ import annotations
 
 import enum
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .problem import ProblemError
+from .problem import ProblemError, read_toml
 
 DOF_PER_NODE = 3
 
@@ -274,10 +273,7 @@ class Material:
 def load_materials(path=MATERIALS) -> dict[str, Material]:
     """The materials catalogue (`problems/feet/materials.toml`, Tables 5.5-5.7)."""
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as error:
-        raise ProblemError(str(path), f"cannot read the materials catalogue: {error}") from None
+    raw = read_toml(path, "materials catalogue")
     out = {}
     for name, table in raw.items():
         for key in ("density", "youngs_modulus", "poisson_ratio", "allowable_stress"):
@@ -391,16 +387,7 @@ def load_keel(path, materials_path=None) -> KeelProblem:
     """A keel problem file (`problems/feet/*.toml`; keys in `KEEL_KEYS` and `PART_KEYS`)."""
     path = Path(path)
     source = str(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except OSError as error:
-        raise ProblemError(source, f"cannot read the foot: {error.strerror}") from None
-    except tomllib.TOMLDecodeError as error:
-        raise ProblemError(source, f"not valid TOML: {error}") from None
-    unknown = set(raw) - KEEL_KEYS
-    if unknown:
-        key = sorted(unknown)[0]
-        raise ProblemError(source, f"unknown key '{key}'; allowed: {', '.join(sorted(KEEL_KEYS))}", key)
+    raw = read_toml(path, "foot file", KEEL_KEYS)
     for key in ("clamp", "parts"):
         if key not in raw:
             raise ProblemError(source, f"missing key '{key}'", key)

@@ -157,8 +157,8 @@ class ShootingSystem:
     """
 
     def __init__(self, structures: tuple[tuple, tuple], foot_sizes: tuple[int, int],
-                 plan: tuple[StepPlan, ...], min_gap: float):
-        self.plan, self.structures, self.min_gap = plan, structures, min_gap
+                 plan: tuple[StepPlan, ...]):
+        self.plan, self.structures = plan, structures
         n_p = BODY_SIZE + foot_sizes[0] + foot_sizes[1]
         p = ca.MX.sym("p", n_p)
         self.n_params = n_p
@@ -338,10 +338,12 @@ class ShootingSystem:
         ok = r < tol
         return _SolverReport(z, ok, "converged" if ok else "maximum iterations reached", r, max_iter, "newton")
 
-    def ipopt(self, z0, p, tol: float) -> "_SolverReport":
+    def ipopt(self, z0, p, tol: float, min_gap: float) -> "_SolverReport":
+        """Ipopt on G = 0 with every heel strike at least `min_gap` (m) ahead of the stance
+        contact (`min_heel_strike_gap`)."""
         n_eq = self.n_z
         n_gap = self.gaps.size1()
-        lbg = np.concatenate([np.zeros(n_eq), np.full(n_gap, self.min_gap)])
+        lbg = np.concatenate([np.zeros(n_eq), np.full(n_gap, min_gap)])
         ubg = np.concatenate([np.zeros(n_eq), np.full(n_gap, np.inf)])
         solver = self._ipopt
         sol = solver(x0=z0, p=p, lbx=self.lower_bounds(), ubx=np.inf, lbg=lbg, ubg=ubg)
@@ -379,9 +381,16 @@ def _interval_map(structure: tuple, kind: SegmentKind, steps: int) -> ca.Functio
 
 
 @functools.lru_cache(maxsize=64)
-def shooting_system(structures, foot_sizes, plan, min_gap) -> ShootingSystem:
-    """The (cached) shooting system of a gait structure."""
-    return ShootingSystem(structures, foot_sizes, plan, min_gap)
+def shooting_system(structures, foot_sizes, plan) -> ShootingSystem:
+    """The (cached) shooting system of a gait structure: keyed by structure and plan
+    only, every number (body, feet, leg lengths) is a parameter, so one system serves
+    every walker of that structure (a population sweep builds it once per worker)."""
+    return ShootingSystem(structures, foot_sizes, plan)
+
+
+def min_heel_strike_gap(problem: Problem, settings: "OrbitSettings") -> float:
+    """How far (m) a heel strike must land ahead of the stance contact (assumption A1)."""
+    return settings.simulation.min_heel_strike_gap * min(leg.length for leg in problem.legs)
 
 
 def reduced_multipliers(monodromy: np.ndarray, flow: np.ndarray) -> np.ndarray:
@@ -585,7 +594,7 @@ def solve_from_guess(problem: Problem, guess: Guess, settings: OrbitSettings, de
         report = system.newton(guess.z, p, settings.tol, settings.max_iter, deflate)
     if settings.method is SolveMethod.IPOPT or (settings.method is SolveMethod.AUTO and not report.success
                                                 and not deflate):
-        report = system.ipopt(guess.z, p, settings.tol)
+        report = system.ipopt(guess.z, p, settings.tol, min_heel_strike_gap(problem, settings))
     return describe(problem, system, report, settings, time.perf_counter() - started)
 
 
@@ -594,8 +603,7 @@ def system_for(problem: Problem, plan: tuple[StepPlan, ...], settings: OrbitSett
     model = WalkerModel(problem)
     structures = (problem.legs[0].foot.structure, problem.legs[1].foot.structure)
     foot_sizes = (len(model.foot(0)), len(model.foot(1)))
-    min_gap = settings.simulation.min_heel_strike_gap * min(leg.length for leg in problem.legs)
-    return shooting_system(structures, foot_sizes, plan, min_gap)
+    return shooting_system(structures, foot_sizes, plan)
 
 
 def describe(problem: Problem, system: ShootingSystem, report: "_SolverReport",

@@ -441,3 +441,84 @@ def deflection_figure(designs: dict, path) -> Path:
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=7)
     return _save(fig, path)
+
+
+def sweep_figures(rows: list[dict], out) -> list[Path]:
+    """`gaitopt sweep-report`: for a symmetrize sweep over a population, the optimal
+    prosthetic gain against body mass and leg length, one colour per prosthesis mass
+    (filled: stable stride; hollow: unstable; crosses: no symmetric gait); for any
+    sweep, each result column against each varied parameter is in the CSV beside."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    gain = "optimal.prosthetic.foot.gain"
+    if any(gain in r for r in rows) and any("param.person.total_mass" in r for r in rows):
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+        masses = sorted({r.get("param.legs.prosthetic.prosthesis_mass") for r in rows}, key=lambda v: (v is None, v))
+        colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+        for ax, x_key, x_label, scale in ((axes[0], "param.person.total_mass", "body mass (kg)", 1.0),
+                                          (axes[1], "param.person.leg_length", "leg length (cm)", 100.0)):
+            for colour, mass in zip(colours, masses):
+                part = [r for r in rows if r.get("param.legs.prosthetic.prosthesis_mass") == mass]
+                ok = [r for r in part if r["status"] == "converged" and r.get(gain) is not None]
+                stable = [r for r in ok if r.get("stable")]
+                unstable = [r for r in ok if not r.get("stable")]
+                failed = [r for r in part if r["status"] != "converged"]
+                label = f"prosthesis {mass:g} kg" if mass is not None else "all"
+                ax.plot([r[x_key] * scale for r in stable], [r[gain] for r in stable], "o", color=colour, ms=4,
+                        label=f"{label} ({len(ok)} of {len(part)})")
+                ax.plot([r[x_key] * scale for r in unstable], [r[gain] for r in unstable], "o", mfc="none",
+                        color=colour, ms=4)
+                if failed:
+                    ax.plot([r[x_key] * scale for r in failed], [ax.get_ylim()[0]] * len(failed), "x", color=colour,
+                            ms=4)
+            ax.set_xlabel(x_label)
+            ax.set_ylabel("prosthetic gain for inter-leg symmetry (m)")
+            ax.grid(True, lw=0.3)
+            ax.legend(fontsize=7)
+        written.append(_save(fig, out / "optimal_gain_population.png"))
+    # Maps: each descriptor over the first two varied parameters, one point per row.
+    params = [k for k in rows[0] if k.startswith("param.") and isinstance(rows[0][k], (int, float))
+              and k != "param.person"]
+    if len(params) >= 2:
+        for descriptor in ("interleg_difference", "period_difference", "basin_area", "spectral_radius"):
+            ok = [r for r in rows if r.get("status") == "converged" and r.get(descriptor) is not None]
+            if not ok:
+                continue
+            fig, ax = plt.subplots(figsize=(6, 4.6), constrained_layout=True)
+            points = ax.scatter([r[params[0]] for r in ok], [r[params[1]] for r in ok],
+                                c=[r[descriptor] for r in ok], s=14, cmap="viridis")
+            failed = [r for r in rows if r.get("status") != "converged"]
+            ax.plot([r[params[0]] for r in failed], [r[params[1]] for r in failed], "x", color="k", ms=4,
+                    label=f"no result ({len(failed)})")
+            fig.colorbar(points, ax=ax, label=descriptor.replace("_", " "))
+            ax.set_xlabel(params[0][6:])
+            ax.set_ylabel(params[1][6:])
+            ax.legend(fontsize=7)
+            ax.grid(True, lw=0.3)
+            written.append(_save(fig, out / f"map_{descriptor}.png"))
+    return written
+
+
+def basin_figure(result, path) -> Path:
+    """Thesis Fig 3.9: the basin of attraction in its slice, coloured by outcome, the gait
+    marked."""
+    from matplotlib.colors import ListedColormap
+
+    from .basin import Outcome
+
+    colours = ["tab:green", "tab:blue", "0.85", "0.65", "0.45", "tab:orange"]
+    fig, ax = plt.subplots(figsize=(6.2, 5), constrained_layout=True)
+    ax.pcolormesh(result.axis_x, result.axis_y, result.outcome, cmap=ListedColormap(colours), vmin=-0.5,
+                  vmax=len(Outcome) - 0.5, shading="nearest")
+    ax.plot(*result.gait_point, "k*", ms=12, label="the gait")
+    for outcome, colour in zip(Outcome, colours):
+        ax.plot([], [], "s", color=colour, label=f"{outcome.name.lower().replace('_', ' ')} "
+                                                 f"({np.sum(result.outcome == outcome)})")
+    names = {"stance_angle": "stance angle (rad)", "swing_angle": "swing angle (rad)",
+             "stance_rate": "stance angular rate (rad/s)", "swing_rate": "swing angular rate (rad/s)"}
+    ax.set_xlabel(names[result.plane[0]])
+    ax.set_ylabel(names[result.plane[1]])
+    ax.set_title(f"{result.problem_name}: basin area {result.area:.3f}", fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    return _save(fig, path)

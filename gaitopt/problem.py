@@ -316,20 +316,32 @@ class Problem:
 # Loading
 # ---------------------------------------------------------------------------
 
-def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Problem:
-    """Read and validate a problem file, applying `overrides` (dotted keys)."""
+def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dict:
+    """A TOML file's tables, or a ProblemError naming the file: missing, unreadable,
+    malformed, or (with `allowed`) a top-level key not in `allowed`."""
     path = Path(path)
     source = str(path)
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ProblemError(source, "no such problem file") from None
+        raise ProblemError(source, f"no such {what}") from None
     except OSError as error:
-        raise ProblemError(source, f"cannot read the problem file ({error.strerror})") from None
+        raise ProblemError(source, f"cannot read the {what} ({error.strerror})") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ProblemError(source, f"malformed TOML: {error}") from None
+    unknown = sorted(set(raw) - set(allowed)) if allowed is not None else []
+    if unknown:
+        raise ProblemError(source, f"key '{unknown[0]}': unknown; allowed: {', '.join(sorted(allowed))}", unknown[0])
+    return raw
+
+
+def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Problem:
+    """Read and validate a problem file, applying `overrides` (dotted keys)."""
+    path = Path(path)
+    source = str(path)
+    raw = read_toml(path)
     raw.setdefault("name", path.stem)
     for key, value in (overrides or {}).items():
         _set_dotted(raw, key, value, source)

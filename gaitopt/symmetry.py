@@ -61,6 +61,7 @@ from .orbit import (
     _integration_error,
     describe,
     guess_from_steps,
+    min_heel_strike_gap,
     parameter_names,
     parameter_vector,
     solve,
@@ -429,7 +430,8 @@ class _SymmetryNLP:
         # the slope at the nodes where it is ahead of the stance foot in the start gait.
         p0 = np.array(ca.DM(parameter_expression(problem, design, list(v0))), dtype=float).ravel()
         clear = np.array(system.clearance_function(z0, p0), dtype=float)
-        ahead = [i for i in range(clear.shape[1]) if clear[1, i] > 2 * system.min_gap]
+        min_gap = min_heel_strike_gap(problem, settings.orbit)
+        ahead = [i for i in range(clear.shape[1]) if clear[1, i] > 2 * min_gap]
         heights = system.node_clearances[0, ahead].T if ahead else ca.MX(0, 1)
         gaps = of_v(ca.vertcat(system.gaps, system.phase_margins, heights))
         asym = of_v(symmetry_expression(system, target))
@@ -439,7 +441,7 @@ class _SymmetryNLP:
         g = [equations, gaps]
         n_gaps = system.gaps.size1()
         n_margins = system.phase_margins.size1() + len(ahead)
-        lbg = [np.zeros(system.n_z), np.concatenate([np.full(n_gaps, system.min_gap), np.zeros(n_margins)])]
+        lbg = [np.zeros(system.n_z), np.concatenate([np.full(n_gaps, min_gap), np.zeros(n_margins)])]
         ubg = [np.zeros(system.n_z), np.full(n_gaps + n_margins, np.inf)]
         margin_var = None
         objective = settings.objective
@@ -477,7 +479,9 @@ class _SymmetryNLP:
         self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
         self.scales = scales
         nlp = {"x": ca.vertcat(*x), "f": f, "g": ca.vertcat(*g)}
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+        # NaN trial points in Ipopt's line search are rejected and backtracked; CasADi's
+        # warning about them is noise in a sweep's log.
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "show_eval_warnings": False,
                 "ipopt.tol": settings.tol * 1e-1, "ipopt.constr_viol_tol": settings.tol * 1e-2,
                 "ipopt.max_iter": settings.max_iter, "ipopt.hessian_approximation": "limited-memory"}
         self.solver = ca.nlpsol("symmetry", "ipopt", nlp, opts)

@@ -154,7 +154,7 @@ def test_catalogue_holds_the_thesis_tables():
 
 @pytest.mark.parametrize("edit, fragment", [
     (lambda t: t.replace("clamp = [0.01, 0.12]\n", ""), "missing key 'clamp'"),
-    (lambda t: t.replace('name = "ESAR_1', 'colour = "red"\nname = "ESAR_1'), "unknown key 'colour'"),
+    (lambda t: t.replace('name = "ESAR_1', 'colour = "red"\nname = "ESAR_1'), "key 'colour': unknown"),
     (lambda t: t.replace('material = "structural_steel"', 'material = "unobtainium"'),
      "key 'parts[2].material' = 'unobtainium'"),
     (lambda t: t.replace("thickness = 0.006", "thickness = -0.006"), "key 'parts[3].thickness'"),

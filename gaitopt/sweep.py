@@ -1,0 +1,452 @@
+"""Studies at scale: a sweep file's points solved on Dask, resumable (`gaitopt sweep`).
+
+A sweep file (TOML) names a base problem and what varies:
+
+    name = "population"
+    base = "../amputee_mid.toml"        # relative to the sweep file
+    task = "symmetrize"                 # solve | symmetrize | continue
+    seed = 1                            # for sampled values
+    batch_size = 10                     # points per Dask task
+
+    [set]                               # dotted keys applied to the base first
+    "legs.prosthetic.foot.forefoot_arc" = 0.17
+
+    [population]                        # optional: sampled persons
+    count = 200
+    total_mass = {distribution = "normal", mean = 80.0, std = 12.0, low = 55.0, high = 110.0}
+    leg_length = {distribution = "uniform", low = 0.85, high = 1.0}
+
+    [[vary]]                            # each: values, grid [start, stop, count], or a distribution
+    key = "legs.prosthetic.prosthesis_mass"
+    values = [1.0, 1.4, 2.0]
+
+    [task_options]                      # per task (see `TASK_OPTIONS`)
+    target = "interleg"
+
+Points are the product of the population samples (or one base person) and the
+`vary` values.  A sampled person keeps the base person's segment proportions:
+segment masses scale with the total mass and centre-of-mass heights with the leg
+length (the way Table 4.1's three persons relate to Armstrong's proportions).
+
+Each point's problem is resolved in full (`Problem.raw` after every override) and
+hashed with the task: the key of its row.  Results go to DIR as a Parquet dataset,
+one file per finished batch, written to a temporary name and renamed (atomic on
+POSIX), so the dataset is readable at any moment.  A re-run skips every key
+already in DIR, so an interrupted sweep resumes, and changing the base problem
+recomputes only the points whose resolved problem changed.
+
+Dask: without a scheduler address a `LocalCluster` of worker processes on this
+machine, listening on 127.0.0.1 only, dashboard off; with one, `Client(address)`
+and Dask's own configuration (its TLS settings included).  gaitopt opens no port
+of its own.  A batch is a pure function of its points: if a worker dies, Dask
+runs the batch again elsewhere and only the client writes results, once per
+batch, so no point is lost or written twice.  The CasADi model is built once per
+foot structure per worker process: gaitopt's model caches are module-level and
+keyed by structure (`walker.step_functions`, `simulate._integrators`,
+`orbit.shooting_system`), so every later batch on that worker reuses them, and a
+batch that moves to another worker builds the model there once.
+"""
+
+from __future__ import annotations
+
+import copy
+import enum
+import hashlib
+import itertools
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .problem import Problem, ProblemError, from_dict, load, read_toml
+
+
+class Task(enum.Enum):
+    SOLVE = "solve"
+    SYMMETRIZE = "symmetrize"
+    CONTINUE = "continue"
+    BASIN = "basin"
+
+
+TASK_OPTIONS = {
+    Task.SOLVE: {"period": "steps in the period (default: the problem's)"},
+    Task.SYMMETRIZE: {"target": "interleg or period (default interleg)",
+                      "vary": "prosthetic parameters (default [\"prosthetic.foot.gain\"])"},
+    Task.CONTINUE: {"parameter": "the continuation parameter", "start": "its first value", "stop": "its last value",
+                    "period": "steps in the period (default 1)"},
+    Task.BASIN: {"grid": "points per axis (default 21)", "steps": "steps per state (default 30)",
+                 "plane": "two coordinates (default [\"stance_angle\", \"stance_rate\"])",
+                 "span": "half-widths (default [0.1, 0.5])"},
+}
+SWEEP_KEYS = {"name", "base", "task", "seed", "batch_size", "set", "population", "vary", "task_options"}
+DISTRIBUTIONS = ("normal", "uniform")
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of a sweep: its varied values (for the table) and the resolved problem."""
+
+    key: str
+    values: dict
+    raw: dict
+
+
+@dataclass(frozen=True)
+class Sweep:
+    source: str
+    name: str
+    task: Task
+    options: dict
+    batch_size: int
+    points: tuple[Point, ...]
+    base_source: str
+
+    def batches(self, todo) -> list[list[Point]]:
+        todo = list(todo)
+        return [todo[i:i + self.batch_size] for i in range(0, len(todo), self.batch_size)]
+
+
+# ---------------------------------------------------------------------------
+# Sweep files
+# ---------------------------------------------------------------------------
+
+def _error(source, key, message):
+    return ProblemError(source, f"key '{key}': {message}", key)
+
+
+def _sample(source, key, spec, count, rng) -> np.ndarray:
+    if not isinstance(spec, dict) or spec.get("distribution") not in DISTRIBUTIONS:
+        raise _error(source, key, f"{spec!r}: a table with distribution = one of {', '.join(DISTRIBUTIONS)}")
+    low, high = spec.get("low", -math.inf), spec.get("high", math.inf)
+    if spec["distribution"] == "uniform":
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise _error(source, key, "a uniform distribution needs finite low < high")
+        return rng.uniform(low, high, count)
+    mean, std = spec.get("mean"), spec.get("std")
+    if not (isinstance(mean, (int, float)) and isinstance(std, (int, float)) and std > 0):
+        raise _error(source, key, "a normal distribution needs mean and std > 0")
+    values = rng.normal(mean, std, count)
+    return np.clip(values, low, high)  # truncated: clipped to the stated range
+
+
+def _values(source, where, table, rng) -> list:
+    if "values" in table:
+        if not isinstance(table["values"], list) or not table["values"]:
+            raise _error(source, f"{where}.values", "a non-empty list")
+        return list(table["values"])
+    if "grid" in table:
+        grid = table["grid"]
+        if not (isinstance(grid, list) and len(grid) == 3 and isinstance(grid[2], int) and grid[2] >= 1):
+            raise _error(source, f"{where}.grid", f"{grid!r}: [start, stop, count], count an integer >= 1")
+        return [float(v) for v in np.linspace(grid[0], grid[1], grid[2])]
+    if "distribution" in table:
+        count = table.get("count")
+        if not (isinstance(count, int) and count >= 1):
+            raise _error(source, f"{where}.count", "a sampled parameter needs count, an integer >= 1")
+        return [float(v) for v in _sample(source, where, table, count, rng)]
+    raise _error(source, where, "needs values, grid or distribution")
+
+
+def _person_sample(base_raw: dict, total_mass: float, leg_length: float) -> dict:
+    """The base person scaled: masses with the total mass, heights with the leg length."""
+    person = dict(base_raw["person"])
+    mass_scale = total_mass / person["total_mass"]
+    length_scale = leg_length / person["leg_length"]
+    for key in list(person):
+        if key.endswith("_mass"):
+            person[key] = person[key] * mass_scale
+        elif key.endswith("_height") or key == "leg_length":
+            person[key] = person[key] * length_scale
+    return person
+
+
+def point_key(raw: dict, task: Task, options: dict) -> str:
+    """sha256 of the resolved problem, the task and its options (canonical JSON)."""
+    text = json.dumps({"problem": raw, "task": task.value, "options": options}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _set_dotted(raw: dict, key: str, value) -> None:
+    parts = key.split(".")
+    table = raw
+    for part in parts[:-1]:
+        table = table.setdefault(part, {})
+    table[parts[-1]] = value
+
+
+def load_sweep(path) -> Sweep:
+    """Read and validate a sweep file (module docstring); every point's problem is
+    resolved and validated here, so a bad point is refused before anything runs."""
+    path = Path(path)
+    source = str(path)
+    raw = read_toml(path, "sweep file", SWEEP_KEYS)
+    for key in ("base", "task"):
+        if key not in raw:
+            raise _error(source, key, "missing")
+    try:
+        task = Task(raw["task"])
+    except ValueError:
+        raise _error(source, "task", f"{raw['task']!r}: one of {', '.join(t.value for t in Task)}") from None
+    options = raw.get("task_options", {})
+    allowed = TASK_OPTIONS[task]
+    for key in options:
+        if key not in allowed:
+            raise _error(source, f"task_options.{key}", f"not an option of task {task.value}; allowed: "
+                         f"{', '.join(allowed)}")
+    if task is Task.CONTINUE:
+        for key in ("parameter", "start", "stop"):
+            if key not in options:
+                raise _error(source, f"task_options.{key}", f"missing: {allowed[key]}")
+    batch_size = raw.get("batch_size", 10)
+    if not (isinstance(batch_size, int) and batch_size >= 1):
+        raise _error(source, "batch_size", f"{batch_size!r}: an integer >= 1")
+    rng = np.random.default_rng(raw.get("seed", 0))
+    base_path = (path.parent / raw["base"]).resolve()
+    base = load(base_path, raw.get("set", {}))
+    base_raw = base.raw
+    columns: list[tuple[str, list]] = []
+    population = raw.get("population")
+    if population is not None:
+        if base.person is None or "person" not in base_raw or base_raw["person"].get("interpolate"):
+            raise _error(source, "population", "needs a base problem with segment data in [person]")
+        count = population.get("count")
+        if not (isinstance(count, int) and count >= 1):
+            raise _error(source, "population.count", f"{count!r}: an integer >= 1")
+        masses = _sample(source, "population.total_mass", population.get("total_mass"), count, rng)
+        lengths = _sample(source, "population.leg_length", population.get("leg_length"), count, rng)
+        people = [(float(m), float(l)) for m, l in zip(masses, lengths)]
+    else:
+        people = [None]
+    for i, table in enumerate(raw.get("vary", [])):
+        if "key" not in table:
+            raise _error(source, f"vary[{i}].key", "missing: the dotted problem key to vary")
+        columns.append((table["key"], _values(source, f"vary[{i}]", table, rng)))
+    points = []
+    for index, (person, combo) in enumerate(itertools.product(people, itertools.product(*[v for _, v in columns]))):
+        point_raw = copy.deepcopy(base_raw)
+        values = {}
+        if person is not None:
+            point_raw["person"] = _person_sample(base_raw, *person)
+            values.update({"person": index // max(1, math.prod(len(v) for _, v in columns)),
+                           "person.total_mass": person[0], "person.leg_length": person[1]})
+        for (key, _), value in zip(columns, combo):
+            _set_dotted(point_raw, key, value)
+            values[key] = value
+        try:
+            from_dict(copy.deepcopy(point_raw), source=f"{source} point {index}")
+        except ProblemError as error:
+            raise ProblemError(source, f"point {index} ({values}): {error.reason}", error.key) from None
+        points.append(Point(point_key(point_raw, task, options), values, point_raw))
+    return Sweep(source, raw.get("name", path.stem), task, options, batch_size, tuple(points), str(base_path))
+
+
+# ---------------------------------------------------------------------------
+# One batch (runs on a worker)
+# ---------------------------------------------------------------------------
+
+def _solve_row(problem: Problem, options: dict) -> dict:
+    from .orbit import OrbitSettings, solve
+
+    settings = OrbitSettings(period=options["period"]) if "period" in options else None
+    gait = solve(problem, settings)
+    row = {"status": "converged" if gait.converged else "failed", "reason": gait.reason,
+           "residual": float(gait.residual)}
+    if gait.converged:
+        row.update(_gait_columns(gait))
+    return row
+
+
+def _gait_columns(gait) -> dict:
+    row = {"stable": bool(gait.stable), "spectral_radius": float(gait.spectral_radius),
+           "step_period": float(gait.step_period), "period": int(gait.period),
+           "multipliers_re": json.dumps([float(v.real) for v in gait.floquet_multipliers]),
+           "multipliers_im": json.dumps([float(v.imag) for v in gait.floquet_multipliers]),
+           "interleg_angle": float(np.mean([s.interleg_angle for s in gait.steps])),
+           "velocity": float(np.mean([s.velocity for s in gait.steps])),
+           "cost_of_transport": float(gait.cost_of_transport)}
+    if len(gait.steps) % 2 == 0 and len({s.stance_leg for s in gait.steps}) == 2:
+        from .symmetry import asymmetry
+
+        a = asymmetry(gait)
+        row.update(interleg_difference=float(a.interleg_difference), period_difference=float(a.period_difference))
+    return row
+
+
+def _symmetrize_row(problem: Problem, options: dict) -> dict:
+    from .symmetry import SymmetryTarget, symmetrize
+
+    vary = tuple(options.get("vary", ("prosthetic.foot.gain",)))
+    result = symmetrize(problem, SymmetryTarget(options.get("target", "interleg")), vary)
+    row = {"status": "converged" if result.converged else "failed", "reason": result.reason,
+           "residual": float(abs(result.constraint)) if result.constraint is not None else math.nan}
+    for key, value in result.parameters.items():
+        row[f"optimal.{key}"] = float(value)
+    if result.gait is not None and result.gait.converged:
+        row.update(_gait_columns(result.gait))
+    return row
+
+
+def _continue_row(problem: Problem, options: dict) -> dict:
+    from .continuation import PALC, continue_gait
+    from .orbit import OrbitSettings
+
+    branch = continue_gait(problem, options["parameter"], float(options["start"]), float(options["stop"]),
+                           PALC(switch_branches=False), OrbitSettings(period=options.get("period", 1)))
+    values = [p.parameter for p in branch.points]
+    return {"status": "converged", "reason": branch.end, "residual": 0.0, "branch_points": len(values),
+            "branch_from": float(values[0]), "branch_to": float(values[-1]),
+            "special": json.dumps([{"kind": s.kind.value, "parameter": s.parameter} for s in branch.special])}
+
+
+def _basin_row(problem: Problem, options: dict) -> dict:
+    """The gait and its basin area (the fraction of the slice that converges to it)."""
+    from .basin import BasinSettings, basin
+    from .orbit import solve
+
+    gait = solve(problem)
+    row = {"status": "converged" if gait.converged else "failed", "reason": gait.reason,
+           "residual": float(gait.residual)}
+    if gait.converged:
+        settings = BasinSettings(grid=options.get("grid", 21), steps=options.get("steps", 30),
+                                 plane=tuple(options.get("plane", ("stance_angle", "stance_rate"))),
+                                 span=tuple(options.get("span", (0.1, 0.5))))
+        result = basin(gait, settings)
+        row.update(_gait_columns(gait), basin_area=result.area, basin_counts=json.dumps(result.counts()))
+    return row
+
+
+RUNNERS = {Task.SOLVE: _solve_row, Task.SYMMETRIZE: _symmetrize_row, Task.CONTINUE: _continue_row,
+           Task.BASIN: _basin_row}
+
+
+def run_point(point: Point, task: Task, options: dict) -> dict:
+    """One point's row: its key and values, the task's result, or the reason it failed."""
+    start = time.perf_counter()
+    row = {"key": point.key, **{f"param.{k}": v for k, v in point.values.items()}}
+    try:
+        problem = from_dict(copy.deepcopy(point.raw), source=f"point {point.key}")
+        row.update(RUNNERS[task](problem, options))
+    except Exception as error:  # a failed point is a row with its reason, never a gap
+        row.update(status="error", reason=f"{type(error).__name__}: {error}", residual=math.nan)
+    row["seconds"] = time.perf_counter() - start
+    row["gaitopt_version"] = __version__
+    return row
+
+
+def run_batch(points: list[Point], task: Task, options: dict) -> list[dict]:
+    return [run_point(point, task, options) for point in points]
+
+
+# ---------------------------------------------------------------------------
+# The dataset
+# ---------------------------------------------------------------------------
+
+def done_keys(out: Path) -> set[str]:
+    """Keys of the rows already in the dataset (finished batch files only)."""
+    import pyarrow.parquet as pq
+
+    keys: set[str] = set()
+    for path in sorted(Path(out).glob("batch-*.parquet")):
+        keys.update(pq.read_table(path, columns=["key"]).column("key").to_pylist())
+    return keys
+
+
+def write_batch(out: Path, rows: list[dict]) -> Path:
+    """One finished batch as a Parquet file, written under a temporary name and renamed."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    name = hashlib.sha256("".join(sorted(r["key"] for r in rows)).encode()).hexdigest()[:16]
+    path = out / f"batch-{name}.parquet"
+    tmp = out / f".batch-{name}.parquet.tmp"
+    columns = []
+    for row in rows:
+        columns += [k for k in row if k not in columns]
+    table = pa.table({c: [row.get(c) for row in rows] for c in columns})
+    pq.write_table(table, tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def read_dataset(out: Path) -> list[dict]:
+    """Every row of the dataset (finished batches)."""
+    import pyarrow.parquet as pq
+
+    rows = []
+    for path in sorted(Path(out).glob("batch-*.parquet")):
+        rows += pq.read_table(path).to_pylist()
+    return rows
+
+
+# ---------------------------------------------------------------------------
+# Running a sweep
+# ---------------------------------------------------------------------------
+
+@dataclass
+class SweepReport:
+    total: int
+    skipped: int
+    computed: int = 0
+    failed: int = 0
+    seconds: float = 0.0
+    files: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        return {"total": self.total, "skipped": self.skipped, "computed": self.computed, "failed": self.failed,
+                "seconds": self.seconds, "batch_files": len(self.files)}
+
+
+def local_cluster(workers: int):
+    """A LocalCluster of `workers` single-threaded worker processes, every socket on
+    127.0.0.1 (scheduler, workers, and the scheduler's small HTTP server on a free port;
+    the Bokeh dashboard is not installed, so there is none)."""
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                        dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0")
+
+
+def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, workers: int = 2,
+              progress=None) -> SweepReport:
+    """Run every point not yet in `out` (module docstring).  `client`: an existing Dask
+    client; else `scheduler` (an address) or a local cluster of `workers` processes.
+    `progress(done, failed, total)` is called after each batch."""
+    from distributed import Client, as_completed
+
+    out = Path(out)
+    done = done_keys(out) if out.exists() else set()
+    todo = [p for p in sweep.points if p.key not in done]
+    report = SweepReport(len(sweep.points), len(sweep.points) - len(todo))
+    start = time.perf_counter()
+    if not todo:
+        return report
+    own_cluster = None
+    if client is None:
+        if scheduler:
+            client = Client(scheduler)
+        else:
+            own_cluster = local_cluster(workers)
+            client = Client(own_cluster)
+    try:
+        futures = [client.submit(run_batch, batch, sweep.task, sweep.options, pure=False, retries=3)
+                   for batch in sweep.batches(todo)]
+        for future in as_completed(futures):
+            rows = future.result()
+            report.files.append(str(write_batch(out, rows)))
+            report.computed += len(rows)
+            report.failed += sum(1 for r in rows if r["status"] != "converged")
+            if progress:
+                progress(report.computed + report.skipped, report.failed, report.total)
+    finally:
+        report.seconds = time.perf_counter() - start
+        if own_cluster is not None:
+            client.close()
+            own_cluster.close()
+    return report

@@ -1,0 +1,96 @@
+"""Basins of attraction (gaitopt.basin): the batched simulation against the event-resolved
+one, the classification, Dask chunks, the command."""
+
+import json
+
+import numpy as np
+import pytest
+
+from gaitopt import cli
+from gaitopt.basin import BasinSettings, Outcome, basin, gait_points, simulate_batch
+from gaitopt.orbit import OrbitSettings, solve
+from gaitopt.problem import load
+from gaitopt.simulate import simulate
+
+
+@pytest.mark.parametrize("name", ["goswami", "rollover_gain08"])
+def test_batched_steps_agree_with_the_event_resolved_simulation(name):
+    """Six perturbed starts, three steps each: the batched RK4 (5 ms, events by secant)
+    ends within 1e-7 of CVODES at 1e-12 with Newton-located events (RK4's global error
+    at this step is about 1e-9 per step; the bound leaves a factor 30)."""
+    problem = load(f"problems/{name}.toml")
+    gait = solve(problem)
+    rng = np.random.default_rng(0)
+    states = gait.state0 + rng.normal(0, [0.01, 0.0, 0.05, 0.0], (6, 4))
+    outcome, _, steps, last = simulate_batch(problem, states, gait.stance0, [], BasinSettings(steps=3, tol=1e-14))
+    for state, o, n, end in zip(states, outcome, steps, last):
+        run = simulate(problem, state, 3, stance=gait.stance0)
+        assert n == len(run.steps)
+        if n == 3:
+            assert o in (Outcome.OTHER, Outcome.UNDECIDED)
+            assert np.max(np.abs(end - run.final_state)) < 1e-7
+        else:
+            assert run.fell and o in (Outcome.FELL_BACKWARDS, Outcome.FELL_HIP)
+
+
+def test_the_gait_is_in_its_basin_and_falls_are_classified():
+    problem = load("problems/goswami.toml")
+    gait = solve(problem)
+    on_gait = gait_points(gait)
+    states = np.array([gait.state0, gait.state0 * [1, 1, 0.4, 1]])
+    outcome, _, steps, _ = simulate_batch(problem, states, gait.stance0, on_gait, BasinSettings())
+    assert outcome[0] == Outcome.CONVERGED and steps[0] == 1
+    assert outcome[1] == Outcome.FELL_BACKWARDS   # far too slow: it rolls back
+
+
+def test_past_the_period_doubling_the_walker_finds_the_period_two_attractor():
+    """Goswami walker at 4.5 deg (period doubling at 4.39 deg): the period-one gait is
+    unstable; starts near it (an even grid: the gait itself is not a grid point) end on
+    another attractor of period 2."""
+    problem = load("problems/goswami.toml", {"slope_deg": 4.5})
+    gait = solve(problem, OrbitSettings(period=1))
+    assert gait.converged and not gait.stable
+    result = basin(gait, BasinSettings(grid=4, steps=150, span=(0.002, 0.01)))
+    assert np.all(result.outcome == Outcome.OTHER) and np.all(result.period == 2)
+
+
+def test_dask_chunks_give_the_serial_basin_bit_for_bit():
+    from distributed import Client
+
+    from gaitopt.sweep import local_cluster
+
+    gait = solve(load("problems/goswami.toml"))
+    settings = BasinSettings(grid=6, steps=15, chunk=9)
+    serial = basin(gait, settings)
+    cluster = local_cluster(2)
+    client = Client(cluster)
+    try:
+        parallel = basin(gait, settings, client)
+    finally:
+        client.close()
+        cluster.close()
+    np.testing.assert_array_equal(serial.outcome, parallel.outcome)
+    np.testing.assert_array_equal(serial.steps_taken, parallel.steps_taken)
+    assert 0 < serial.area < 1
+
+
+def test_basin_command(capsys, tmp_path):
+    plot = tmp_path / "basin.png"
+    code = cli.main(["basin", "problems/goswami.toml", "--grid", "4", "--steps", "10", "--json", "--plot", str(plot)])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 0 and 0 <= out["area"] <= 1 and sum(out["counts"].values()) == 16 and plot.stat().st_size > 0
+    assert cli.main(["basin", "problems/goswami.toml", "--plane", "stance_angle,elbow"]) == 2
+    assert "elbow" in capsys.readouterr().err
+
+
+def test_basin_area_is_a_sweep_descriptor(tmp_path):
+    from gaitopt.sweep import load_sweep, run_batch
+
+    path = tmp_path / "basins.toml"
+    path.write_text('base = "problems/../problems/goswami.toml"\ntask = "basin"\n[task_options]\ngrid = 4\n'
+                    'steps = 10\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0, 3.5]\n'.replace(
+                        "problems/../problems", str((__import__("pathlib").Path(__file__).parent.parent
+                                                     / "problems").resolve())))
+    sweep = load_sweep(path)
+    rows = run_batch(list(sweep.points), sweep.task, sweep.options)
+    assert all(r["status"] == "converged" and 0 <= r["basin_area"] <= 1 for r in rows)

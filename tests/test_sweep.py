@@ -1,0 +1,183 @@
+"""Sweeps on Dask (gaitopt.sweep): sweep files, keys, resuming, serial equality, fault tolerance."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from gaitopt import cli
+from gaitopt.problem import ProblemError
+from gaitopt.sweep import (
+    Task,
+    load_sweep,
+    local_cluster,
+    read_dataset,
+    run_batch,
+    run_sweep,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def slope_sweep(tmp_path, count=6, batch_size=2, name="slopes.toml", base="goswami.toml", extra=""):
+    path = tmp_path / name
+    path.write_text(f'base = "{ROOT / "problems" / base}"\ntask = "solve"\nbatch_size = {batch_size}\n{extra}\n'
+                    f'[[vary]]\nkey = "slope_deg"\ngrid = [2.0, 4.0, {count}]\n')
+    return path
+
+
+def _without_timing(rows):
+    return sorted(({k: v for k, v in r.items() if k != "seconds"} for r in rows), key=lambda r: r["key"])
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ('base = "x.toml"\ntask = "solve"\ncolour = 1\n', "key 'colour': unknown"),
+    ('task = "solve"\n', "key 'base': missing"),
+    ('base = "{goswami}"\ntask = "dance"\n', "key 'task': 'dance'"),
+    ('base = "{goswami}"\ntask = "solve"\n[task_options]\ntarget = "interleg"\n',
+     "key 'task_options.target': not an option of task solve"),
+    ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\ndistribution = "cauchy"\ncount = 3\n',
+     "key 'vary[0]'"),
+    ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [2.0, -99.0]\n', "point 1"),
+])
+def test_bad_sweep_files_are_refused_by_name(tmp_path, capsys, text, fragment):
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace("{goswami}", str(ROOT / "problems" / "goswami.toml")))
+    with pytest.raises(ProblemError, match=fragment.replace("[", r"\[").replace("]", r"\]")):
+        load_sweep(path)
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and "Traceback" not in err
+
+
+def test_keys_follow_the_resolved_problem(tmp_path):
+    """A point's key hashes its resolved problem and task: the same point in another
+    sweep file has the same key; a base change that the sweep overrides changes no key;
+    one it does not override changes every key."""
+    a = load_sweep(slope_sweep(tmp_path, name="a.toml"))
+    b = load_sweep(slope_sweep(tmp_path, name="b.toml", extra='[set]\nslope_deg = 9.0\n'))
+    c = load_sweep(slope_sweep(tmp_path, name="c.toml", extra='[set]\nhip_mass = 11.0\n'))
+    assert [p.key for p in a.points] == [p.key for p in b.points]
+    assert not {p.key for p in a.points} & {p.key for p in c.points}
+    assert len({p.key for p in a.points}) == len(a.points)
+
+
+def test_population_samples_keep_the_base_proportions():
+    sweep = load_sweep(ROOT / "problems" / "sweeps" / "population.toml")
+    assert len(sweep.points) == 600 and sweep.task is Task.SYMMETRIZE
+    base = load_sweep(ROOT / "problems" / "sweeps" / "population.toml")
+    assert [p.key for p in sweep.points] == [p.key for p in base.points]   # seeded: reproducible
+    mid = sweep.points[0].raw["person"]
+    from gaitopt.problem import load
+
+    person = load(ROOT / "problems" / "amputee_mid.toml").raw["person"]
+    for point in sweep.points[::50]:
+        sample = point.raw["person"]
+        assert 60.0 <= sample["total_mass"] <= 105.0 and 0.84 <= sample["leg_length"] <= 1.02
+        assert sample["thigh_mass"] / sample["total_mass"] == pytest.approx(person["thigh_mass"] / person["total_mass"])
+        assert sample["calf_com_height"] / sample["leg_length"] == pytest.approx(
+            person["calf_com_height"] / person["leg_length"])
+    assert mid["total_mass"] != person["total_mass"]
+
+
+def test_local_cluster_gives_the_serial_numbers_bit_for_bit(tmp_path):
+    sweep = load_sweep(slope_sweep(tmp_path))
+    report = run_sweep(sweep, tmp_path / "out", workers=2)
+    assert report.computed == 6 and report.failed == 0
+    serial = run_batch(list(sweep.points), sweep.task, sweep.options)
+    assert _without_timing(read_dataset(tmp_path / "out")) == _without_timing(serial)
+    again = run_sweep(sweep, tmp_path / "out", workers=2)     # everything is there: nothing runs
+    assert again.skipped == 6 and again.computed == 0
+
+
+def test_a_killed_worker_loses_and_duplicates_nothing(tmp_path):
+    """Two workers on loopback; after the first finished batch one worker process is
+    killed (SIGKILL): its batches run again elsewhere; every point is in the dataset once."""
+    from distributed import Client
+
+    sweep = load_sweep(slope_sweep(tmp_path, count=16, batch_size=1))
+    cluster = local_cluster(2)
+    client = Client(cluster)
+    try:
+        pids = list(client.run(os.getpid).values())
+        killed = []
+
+        def progress(done, failed, total):
+            if not killed:
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+
+        report = run_sweep(sweep, tmp_path / "out", client=client, progress=progress)
+    finally:
+        client.close()
+        cluster.close()
+    assert killed
+    rows = read_dataset(tmp_path / "out")
+    keys = [r["key"] for r in rows]
+    assert report.computed == 16 and len(keys) == 16 and set(keys) == {p.key for p in sweep.points}
+    assert all(r["status"] == "converged" for r in rows)
+
+
+def test_an_interrupted_sweep_resumes_without_recomputing(tmp_path):
+    """The command killed (its whole process group) after some batches are written: the
+    dataset is readable at every look, and a second run computes only the missing points."""
+    path = slope_sweep(tmp_path, count=24, batch_size=1)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "gaitopt", "sweep", str(path), "--out", str(out), "--json", "--workers", "2"]
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               start_new_session=True)
+    deadline = time.time() + 120
+    seen = 0
+    try:
+        while time.time() < deadline and process.poll() is None:
+            rows = read_dataset(out) if out.exists() else []   # readable at every moment
+            seen = len(rows)
+            if seen >= 3:
+                break
+            time.sleep(0.05)
+    finally:
+        os.killpg(process.pid, signal.SIGKILL)
+        process.wait()
+    first = {r["key"] for r in read_dataset(out)}
+    assert 3 <= len(first) < 24, "the run was not interrupted part way"
+    result = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    summary = json.loads(result.stdout)
+    rows = read_dataset(out)
+    keys = [r["key"] for r in rows]
+    assert summary["skipped"] == len(first) and summary["computed"] == 24 - len(first)
+    assert len(keys) == len(set(keys)) == 24
+
+
+def test_the_local_cluster_listens_on_loopback_only():
+    import psutil
+    from distributed import Client
+
+    cluster = local_cluster(2)
+    client = Client(cluster)
+    try:
+        pids = [os.getpid()] + list(client.run(os.getpid).values())
+        listening = [conn.laddr for pid in pids for conn in psutil.Process(pid).net_connections(kind="inet")
+                     if conn.status == psutil.CONN_LISTEN]
+    finally:
+        client.close()
+        cluster.close()
+    assert listening and all(addr.ip == "127.0.0.1" for addr in listening), listening
+
+
+def test_sweep_report_draws_the_population_figures(tmp_path):
+    from gaitopt.sweep import write_batch
+
+    rows = [{"key": f"k{i}", "param.person": i, "param.person.total_mass": 60.0 + i, "param.person.leg_length": 0.9,
+             "param.legs.prosthetic.prosthesis_mass": [1.0, 2.0][i % 2], "status": "converged" if i % 5 else "failed",
+             "reason": "", "residual": 0.0, "optimal.prosthetic.foot.gain": 1.0 + 0.01 * i, "stable": i % 3 == 0,
+             "spectral_radius": 0.9, "interleg_difference": 0.0} for i in range(20)]
+    write_batch(tmp_path / "data", rows)
+    assert cli.main(["sweep-report", str(tmp_path / "data"), "--out", str(tmp_path / "figures")]) == 0
+    names = {p.name for p in (tmp_path / "figures").glob("*.png")}
+    assert {"optimal_gain_population.png", "map_spectral_radius.png"} <= names
+    assert cli.main(["sweep-report", str(tmp_path / "empty")]) == 2
