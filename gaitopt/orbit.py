@@ -516,7 +516,10 @@ def guess_from_steps(problem: Problem, steps: list[Step], settings: OrbitSetting
                 intervals, rk_steps = given.intervals, given.rk_steps
             else:
                 intervals = max(1, math.ceil(duration / (settings.interval * tau)))
-                rk_steps = max(1, math.ceil(duration / intervals / (settings.rk_step * tau)))
+                needed = max(1, math.ceil(duration / intervals / (settings.rk_step * tau)))
+                # A power of two, so that walkers of one structure share few plans and
+                # with them their cached shooting systems (at most twice the steps needed).
+                rk_steps = 1 << (needed - 1).bit_length()
             phase_plans.append(PhasePlan(phase, phases.kinds[phase], intervals, rk_steps))
             for i in range(intervals):
                 z.extend(integ.flow(np.array(start), phase, duration * i / intervals))

@@ -469,11 +469,10 @@ def sweep_figures(rows: list[dict], out) -> list[Path]:
                         label=f"{label} ({len(ok)} of {len(part)})")
                 ax.plot([r[x_key] * scale for r in unstable], [r[gain] for r in unstable], "o", mfc="none",
                         color=colour, ms=4)
-                if failed:
-                    ax.plot([r[x_key] * scale for r in failed], [ax.get_ylim()[0]] * len(failed), "x", color=colour,
-                            ms=4)
+                if failed:  # along the bottom: no symmetric gait within the bounds
+                    ax.plot([r[x_key] * scale for r in failed], [0.0] * len(failed), "x", color=colour, ms=4)
             ax.set_xlabel(x_label)
-            ax.set_ylabel("prosthetic gain for inter-leg symmetry (m)")
+            ax.set_ylabel("prosthetic gain for inter-leg symmetry (m)\n(crosses at 0: none in the bounds)")
             ax.grid(True, lw=0.3)
             ax.legend(fontsize=7)
         written.append(_save(fig, out / "optimal_gain_population.png"))

@@ -42,9 +42,12 @@ of its own.  A batch is a pure function of its points: if a worker dies, Dask
 runs the batch again elsewhere and only the client writes results, once per
 batch, so no point is lost or written twice.  The CasADi model is built once per
 foot structure per worker process: gaitopt's model caches are module-level and
-keyed by structure (`walker.step_functions`, `simulate._integrators`,
-`orbit.shooting_system`), so every later batch on that worker reuses them, and a
-batch that moves to another worker builds the model there once.
+keyed by structure, never by numbers (`walker.step_functions`,
+`simulate._integrators`), so every later batch on that worker reuses them, and a
+batch that moves to another worker builds the model there once.  The shooting
+systems derived from it are cached per structure and mesh plan (the phases a gait
+visits and power-of-two Runge-Kutta step counts, `orbit.shooting_system`), so a
+population reuses a few dozen of them rather than building one per point.
 """
 
 from __future__ import annotations

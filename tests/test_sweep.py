@@ -181,3 +181,35 @@ def test_sweep_report_draws_the_population_figures(tmp_path):
     names = {p.name for p in (tmp_path / "figures").glob("*.png")}
     assert {"optimal_gain_population.png", "map_spectral_radius.png"} <= names
     assert cli.main(["sweep-report", str(tmp_path / "empty")]) == 2
+
+
+def test_sweep_command_shows_progress_and_is_quiet_in_json(tmp_path, monkeypatch, capsys):
+    """On a terminal the bar shows points done, failed, rate and time left (a stand-in
+    bar records it); with --json no bar is made and stdout is one JSON object."""
+    class Bar:
+        made = []
+
+        def __init__(self):
+            self.total = self.n = None
+            self.postfix = []
+            Bar.made.append(self)
+
+        def set_postfix_str(self, text):
+            self.postfix.append(text)
+
+        def refresh(self):
+            pass
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(cli, "_progress", lambda enabled: Bar() if enabled else None)
+    path = slope_sweep(tmp_path, count=4, batch_size=2)
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "a")]) == 0
+    bar = Bar.made[-1]
+    assert bar.n == bar.total == 4 and "failed 0" in bar.postfix[-1] and "points/s" in bar.postfix[-1]
+    assert "s left" in bar.postfix[-1]
+    capsys.readouterr()
+    count = len(Bar.made)
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "b"), "--json"]) == 0
+    assert len(Bar.made) == count and json.loads(capsys.readouterr().out)["computed"] == 4
