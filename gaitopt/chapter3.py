@@ -28,7 +28,7 @@ import numpy as np
 
 from .continuation import PALC, Branch, continue_gait, orbit_diagram, point_row
 from .orbit import solve
-from .pivot_study import read_csv, write_csv
+from .tables import read_csv, write_csv
 from .problem import Problem, load
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"

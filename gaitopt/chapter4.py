@@ -28,7 +28,7 @@ import numpy as np
 
 from .continuation import PALC, SpecialKind, continue_gait
 from .orbit import GaitError, OrbitSettings, solve
-from .pivot_study import read_csv, write_csv
+from .tables import read_csv, write_csv
 from .problem import Problem, _lumped_from_person, from_dict, load
 from .rollover_fit import fit_circle
 from .simulate import simulate

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .orbit import solve
-from .pivot_study import read_csv, write_csv
+from .tables import read_csv, write_csv
 from .problem import Problem, load
 from .reactions import double_hump, step_reactions
 from .foot_fit import cases_from_measurement, design_foot

@@ -21,6 +21,7 @@ from .gait_data import ShapeEnd, TrialError
 from .orbit import GaitError, solve
 from .problem import ProblemError, key_reference, load, parse_override
 from .simulate import STEP_COLUMNS, SimulationSettings, simulate
+from .tables import versions, write_csv
 
 STATE_CONVENTION = ("post-impact state (theta_stance, theta_swing, omega_stance, omega_swing): "
                     "leg angles in rad from the slope normal, positive in the walking direction; "
@@ -29,13 +30,6 @@ STATE_CONVENTION = ("post-impact state (theta_stance, theta_swing, omega_stance,
 
 class UsageError(Exception):
     """A command-line option that cannot be accepted."""
-
-
-def versions() -> dict:
-    """Versions recorded in every result gaitopt writes."""
-    import casadi
-
-    return {"gaitopt": __version__, "casadi": casadi.__version__}
 
 
 def _overrides(pairs: list[str]) -> dict:
@@ -63,17 +57,6 @@ def _parse_state(text: str | None):
     return values
 
 
-def _write_csv(path: str, rows: list[dict], columns) -> None:
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = target.with_suffix(target.suffix + ".tmp")
-    with tmp.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(columns), extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(rows)
-    tmp.replace(target)
-
-
 def cmd_simulate(args) -> int:
     problem = _load(args)
     if args.steps < 1:
@@ -81,7 +64,7 @@ def cmd_simulate(args) -> int:
     run = simulate(problem, _parse_state(args.state), args.steps, settings=SimulationSettings())
     rows = [step.as_dict() for step in run.steps]
     if args.csv:
-        _write_csv(args.csv, rows, STEP_COLUMNS)
+        write_csv(args.csv, rows, STEP_COLUMNS)
     if args.json:
         print(json.dumps({
             "problem": problem.name,
@@ -270,7 +253,7 @@ def cmd_orbit_diagram(args) -> int:
     values = np.linspace(args.start, args.stop, args.points)
     rows = orbit_diagram(problem, args.param, values, args.transient, args.record)
     if args.csv:
-        _write_csv(args.csv, rows, list(dict.fromkeys(k for r in rows for k in r)))
+        write_csv(args.csv, rows)
     if args.plot:
         from .plots import orbit_diagram_figure
 
@@ -612,6 +595,21 @@ def cmd_basin(args) -> int:
     return 0
 
 
+def cmd_reference(args) -> int:
+    from .reference import DOCS, stale_pages, write_pages
+
+    if args.check:
+        stale = stale_pages(DOCS)
+        if stale:
+            print(f"gaitopt: docs/reference is out of date: {', '.join(stale)} (run `gaitopt reference`)",
+                  file=sys.stderr)
+            return 1
+        return 0
+    for path in write_pages(DOCS):
+        print(f"wrote {path}")
+    return 0
+
+
 def cmd_pivot_study(args) -> int:
     from . import pivot_study
 
@@ -809,6 +807,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the chunks on this Dask scheduler")
     p.add_argument("--json", action="store_true")
     p.set_defaults(run=cmd_basin)
+
+    p = sub.add_parser("reference", help="write docs/reference (keys and commands) from the code")
+    p.add_argument("--check", action="store_true", help="only check that the committed pages are current")
+    p.set_defaults(run=cmd_reference)
 
     p = sub.add_parser("bench", help="time gaitopt's methods against the obvious alternatives")
     p.add_argument("--json", action="store_true")

@@ -40,7 +40,6 @@ on until `max_period` or a step-size floor.
 
 from __future__ import annotations
 
-import csv
 import enum
 import math
 from dataclasses import dataclass, field, replace
@@ -306,17 +305,9 @@ class Branch:
         return rows
 
     def to_csv(self, path) -> Path:
-        rows = self.to_rows()
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        columns = []
-        for row in rows:
-            columns += [c for c in row if c not in columns]
-        with path.open("w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=columns)
-            writer.writeheader()
-            writer.writerows(rows)
-        return path
+        from .tables import write_csv
+
+        return write_csv(path, self.to_rows())
 
     def summary(self) -> list[dict]:
         return [{"branch": b.name, "period": b.period, "points": len(b.points),

@@ -20,7 +20,6 @@ e) and the order of that envelope, fitted by least squares in log-log.
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from dataclasses import dataclass
@@ -32,6 +31,7 @@ from .orbit import solve
 from .pivots import a4_limit_functions, integrate_stance_pivots
 from .problem import Problem, from_dict, load, loads
 from .simulate import default_state, reference_step, simulate
+from .tables import read_csv, write_csv
 from .walker import WalkerModel
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
@@ -270,33 +270,6 @@ def cost_study(walker_rows: list[dict], targets=(1e-2, 1e-3, 1e-4, 1e-5)) -> lis
 # ---------------------------------------------------------------------------
 # Files
 # ---------------------------------------------------------------------------
-
-def write_csv(path: Path, rows: list[dict]) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    columns = []
-    for row in rows:
-        columns += [k for k in row if k not in columns]
-    tmp = path.with_suffix(".csv.tmp")
-    with tmp.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=columns)
-        writer.writeheader()
-        writer.writerows(rows)
-    tmp.replace(path)
-    return path
-
-
-def read_csv(path: Path) -> list[dict]:
-    def convert(value):
-        for kind in (int, float):
-            try:
-                return kind(value)
-            except ValueError:
-                pass
-        return {"True": True, "False": False}.get(value, value)
-
-    with path.open() as handle:
-        return [{k: convert(v) for k, v in row.items()} for row in csv.DictReader(handle)]
-
 
 # ---------------------------------------------------------------------------
 # Running the studies and writing the report
