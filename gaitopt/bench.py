@@ -12,10 +12,11 @@ import numpy as np
 from pathlib import Path
 
 from . import problem as problems
+from . import shipped
 from .simulate import SimulationSettings, _integrators, default_state, reference_step, settled, simulate
 from .walker import step_functions
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+PROBLEMS = shipped.PROBLEMS
 
 
 def _best(fn, repeats: int) -> float:

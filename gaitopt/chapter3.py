@@ -26,12 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
+from . import shipped
 from .continuation import PALC, Branch, continue_gait, orbit_diagram, point_row
 from .orbit import solve
 from .tables import read_csv, write_csv
 from .problem import Problem, load
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+PROBLEMS = shipped.PROBLEMS
 LENGTH = 0.16
 GAIN_HINDFOOT = 0.08
 """Hindfoot length of the gain diagrams: a 16 cm hindfoot with gain 0.01 would rise

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import shipped
 from .continuation import PALC, SpecialKind, continue_gait
 from .orbit import GaitError, OrbitSettings, solve
 from .tables import read_csv, write_csv
@@ -45,7 +46,7 @@ PERSONS = ("small", "mid", "large")
 PHYSIOLOGICAL_GAINS = (1.5, 2.5)
 STRIDE = OrbitSettings(period=2)
 GAMMA_KEY = "legs.prosthetic.com_from_ankle"
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+PROBLEMS = shipped.PROBLEMS
 
 
 def person_problem(person: str, physiological_gain: float = 1.5) -> Problem:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import shipped
 from .orbit import solve
 from .tables import read_csv, write_csv
 from .problem import Problem, load
@@ -27,8 +28,7 @@ from .foot_fit import cases_from_measurement, design_foot
 from .keel import load_keel
 from .rollover_fit import FitKind, measure_rollover
 
-ROOT = Path(__file__).resolve().parent.parent
-TRIAL = ROOT / "tests" / "data" / "csu-hmc-gait2d" / "rawdata.txt"
+TRIAL = shipped.TRIAL_DIR / "rawdata.txt"
 TRIAL_MASS = 67.2  # kg, the data set's README
 THESIS_FOOT = {"kind": "parabola", "gain": 0.572, "vertex_offset": 0.0, "hindfoot_arc": 0.03, "forefoot_arc": 0.14}
 """Table 5.2, read as Chapter 4's parabola (its L_h, L_f as arc lengths, h = 0)."""
@@ -36,7 +36,7 @@ THESIS_FOOT = {"kind": "parabola", "gain": 0.572, "vertex_offset": 0.0, "hindfoo
 
 def able_problem(foot: dict) -> Problem:
     """The 72 kg able subject of Table 5.3 on `foot` (both legs)."""
-    return load(ROOT / "problems" / "able_72kg.toml").with_values(
+    return load(shipped.PROBLEMS / "able_72kg.toml").with_values(
         {f"leg.foot.{key}": value for key, value in foot.items()})
 
 
@@ -83,7 +83,7 @@ def foot_designs(measured=None, progress=None) -> dict:
     for name in FEET:
         if progress:
             progress(f"foot {name}")
-        designs[name] = design_foot(load_keel(ROOT / "problems" / "feet" / f"{name}.toml"), cases)
+        designs[name] = design_foot(load_keel(shipped.PROBLEMS / "feet" / f"{name}.toml"), cases)
     return designs
 
 

@@ -37,6 +37,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from . import shipped
 from .problem import ProblemError, read_toml
 
 DOF_PER_NODE = 3
@@ -256,7 +257,7 @@ def solve_static(keel: Keel, moduli, thickness, load, kinematics: Kinematics = K
 # Materials and keel problem files
 # ---------------------------------------------------------------------------
 
-MATERIALS = Path(__file__).resolve().parent.parent / "problems" / "feet" / "materials.toml"
+MATERIALS = shipped.PROBLEMS / "feet" / "materials.toml"
 
 
 @dataclass(frozen=True)

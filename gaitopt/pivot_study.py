@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import shipped
 from .orbit import solve
 from .pivots import a4_limit_functions, integrate_stance_pivots
 from .problem import Problem, from_dict, load, loads
@@ -34,7 +35,7 @@ from .simulate import default_state, reference_step, simulate
 from .tables import read_csv, write_csv
 from .walker import WalkerModel
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+PROBLEMS = shipped.PROBLEMS
 
 # 19 pivot counts, about log-spaced from 10 to 5000 (disk: to 5120).
 WALKER_COUNTS = (10, 14, 20, 28, 40, 56, 80, 113, 160, 226, 320, 452, 640, 905, 1280, 1810, 2560,

@@ -23,3 +23,14 @@ def test_the_simulate_command_csv_carries_them(tmp_path):
     assert cli.main(["simulate", "problems/goswami.toml", "--steps", "2", "--csv", str(out)]) == 0
     header = out.read_text().splitlines()[0].split(",")
     assert "gaitopt_version" in header and "casadi_version" in header and "step_period" in header
+
+
+def test_shipped_problems_are_found_by_name():
+    """`gaitopt solve goswami` works from any folder: names resolve to the shipped files
+    (the repository's folders here, package data after `pip install .`)."""
+    from gaitopt import shipped
+    from gaitopt.problem import load
+
+    assert shipped.problem("goswami").is_file() and shipped.problem("feet/esar_1").is_file()
+    assert (shipped.TRIAL_DIR / "rawdata.txt").is_file() and (shipped.TRIAL_DIR / "LICENSE.txt").is_file()
+    assert load("goswami").name == load(shipped.problem("goswami")).name

@@ -1,0 +1,32 @@
+"""Files shipped with gaitopt, found by name: the problem files (`problems/`, with the
+feet, the materials catalogue and the sweeps) and the measured test trial.
+
+In a source checkout (or an editable install) they are the repository's folders; a
+regular `pip install .` installs them as package data beside the modules
+(`gaitopt/problems`, `gaitopt/trial`: the package-dir mapping in pyproject.toml).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+_HERE = Path(__file__).resolve().parent
+
+
+def _folder(repo_relative: str, installed: str) -> Path:
+    in_repo = _HERE.parent / repo_relative
+    return in_repo if in_repo.is_dir() else _HERE / installed
+
+
+PROBLEMS = _folder("problems", "problems")
+"""The shipped problem files."""
+TRIAL_DIR = _folder("tests/data/csu-hmc-gait2d", "trial")
+"""The CSU human gait trial (Apache-2.0, its LICENSE.txt beside it)."""
+
+
+def problem(name: str) -> Path:
+    """A shipped problem file by name, e.g. problem("goswami") or problem("feet/esar_1")."""
+    path = PROBLEMS / (name if name.endswith(".toml") else f"{name}.toml")
+    if not path.is_file():
+        raise FileNotFoundError(f"no shipped problem '{name}' in {PROBLEMS}")
+    return path
