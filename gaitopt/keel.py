@@ -304,7 +304,7 @@ PART_KEYS = {
     "sole": "true if the part's underside is the sole (default false)",
     "component": "parts of one component share a fitted modulus (default: the name)",
 }
-KEEL_KEYS = {"name", "clamp", "materials", "parts", "target", "fit"}
+KEEL_KEYS = {"name", "clamp", "materials", "parts", "fit"}
 FIT_KEYS = {
     "vary_modulus": "components (or parts) whose Young's modulus is fitted, a list of names",
     "vary_thickness": "parts whose element thicknesses are fitted, a list of names",
@@ -317,13 +317,13 @@ FIT_KEYS = {
 
 @dataclass(frozen=True)
 class KeelProblem:
-    """A foot from a problem file: its keel, the materials and the target roll-over shape."""
+    """A foot from a problem file: its keel, the materials and the [fit] table (the target
+    roll-over shape and its loads come from a trial or a walker, `foot_fit`)."""
 
     source: str
     name: str
     keel: Keel
     materials: dict[str, Material]
-    target: dict | None             # a `feet` foot table: the roll-over shape to match, if given
     fit: dict = field(default_factory=dict)   # the [fit] table (FIT_KEYS), checked
 
     @property
@@ -427,7 +427,7 @@ def load_keel(path, materials_path=None) -> KeelProblem:
     if not (isinstance(fit.get("smoothness", 1.0), (int, float)) and fit.get("smoothness", 1.0) >= 0):
         raise ProblemError(source, f"key 'fit.smoothness' = {fit['smoothness']!r}: {FIT_KEYS['smoothness']}",
                            "fit.smoothness")
-    return KeelProblem(source, raw.get("name", path.stem), keel, materials, raw.get("target"), fit)
+    return KeelProblem(source, raw.get("name", path.stem), keel, materials, fit)
 
 
 def _check_connected(source, keel: Keel) -> None:
