@@ -563,24 +563,13 @@ def cmd_basin(args) -> int:
     if not gait.converged:
         print(f"gaitopt: no gait to draw the basin of: {gait.reason}", file=sys.stderr)
         return 1
-    client = cluster = None
     if args.scheduler or args.workers:
-        from distributed import Client
+        from .sweep import dask_client
 
-        from .sweep import local_cluster
-
-        if args.scheduler:
-            client = Client(args.scheduler)
-        else:
-            cluster = local_cluster(args.workers)
-            client = Client(cluster)
-    try:
-        result = basin(gait, settings, client)
-    finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+        with dask_client(args.scheduler, args.workers or 2) as client:
+            result = basin(gait, settings, client)
+    else:
+        result = basin(gait, settings)
     if args.plot:
         from .plots import basin_figure
 

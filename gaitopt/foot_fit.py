@@ -148,10 +148,11 @@ def _full(keel: Keel, free, u_free):
 
 
 def fit_stiffness(keel: Keel, cases: list[LoadCase], moduli, settings: FitSettings,
-                  thickness=None) -> FitResult:
+                  thickness=None, functions=None) -> FitResult:
     """The NLP of the module docstring, from `moduli` (per part) and `thickness` (per
-    element, default the parts' own) as the start and the fixed values."""
-    functions = keel_functions(keel, settings.kinematics)
+    element, default the parts' own) as the start and the fixed values; `functions`:
+    the keel's compiled functions for `settings.kinematics`, if already built."""
+    functions = functions or keel_functions(keel, settings.kinematics)
     free = functions.free
     names = [part.name for part in keel.parts]
     moduli0 = np.asarray(moduli, dtype=float)
@@ -320,13 +321,14 @@ def guidelines(keel: Keel, cases: list[LoadCase]) -> Guidelines:
 
 
 def deflection_curve(keel: Keel, cases: list[LoadCase], moduli, thickness,
-                     kinematics: Kinematics = Kinematics.LINEAR) -> tuple[np.ndarray, dict[str, float]]:
+                     kinematics: Kinematics = Kinematics.LINEAR,
+                     functions=None) -> tuple[np.ndarray, dict[str, float]]:
     """The deformed load point of every case for a given design (the thesis' 'deflection
     curve', Figs 5.17-5.21), by a forward solve per case, and the largest extreme-fibre
     stress |N / A| + |M| (h / 2) / I of each part over all cases (Pa)."""
     from .keel import solve_static
 
-    functions = keel_functions(keel, kinematics)
+    functions = functions or keel_functions(keel, kinematics)
     points, stress = [], {part.name: 0.0 for part in keel.parts}
     for case in cases:
         u = solve_static(keel, moduli, thickness, case_load(keel, case), kinematics, functions,
@@ -421,9 +423,10 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesig
                 modulus_bounds=tuple(spec.get("modulus_bounds", (1e6, 1e12))))
     targets = np.array([c.target for c in cases])
     part_materials = {p.name: p.material for p in keel.parts}
+    functions = keel_functions(keel, kinematics)  # built once for every stage and fit below
 
     def stage(name, moduli, thickness, names, status="forward solve"):
-        curve, stress = deflection_curve(keel, cases, moduli, thickness, kinematics)
+        curve, stress = deflection_curve(keel, cases, moduli, thickness, kinematics, functions)
         rms = float(np.sqrt(np.mean(np.sum((curve - targets) ** 2, axis=1))))
         return DesignStage(name, dict(names), np.asarray(moduli, dtype=float), np.asarray(thickness, dtype=float),
                            curve, rms, mass(keel, materials, thickness), status, stress)
@@ -432,7 +435,7 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesig
     vary = tuple(spec.get("vary_modulus", ()))
     moduli, names = problem.moduli, dict(part_materials)
     if vary:
-        fit = fit_stiffness(keel, cases, moduli, FitSettings(vary_modulus=vary, **base))
+        fit = fit_stiffness(keel, cases, moduli, FitSettings(vary_modulus=vary, **base), functions=functions)
         fitted = {p.name: (f"fitted modulus {fit.moduli[k] / 1e9:.3g} GPa" if p.group in vary else p.material)
                   for k, p in enumerate(keel.parts)}
         stages.append(stage("fitted moduli", fit.moduli, keel.thickness, fitted, fit.status))
@@ -442,6 +445,6 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesig
         stages.append(stage("catalogue materials", moduli, keel.thickness, names))
     thick = tuple(spec.get("vary_thickness", ()))
     if thick:
-        fit = fit_stiffness(keel, cases, moduli, FitSettings(vary_thickness=thick, **base))
+        fit = fit_stiffness(keel, cases, moduli, FitSettings(vary_thickness=thick, **base), functions=functions)
         stages.append(stage("fitted thickness", moduli, fit.thickness, names, fit.status))
     return FootDesign(problem.source, problem.name, targets, found, stages)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .feet import FootKind, foot_geometry
+from .feet import FootKind, foot_geometry, parabola_arc
 
 
 def fit_circle(x, y) -> dict[str, float]:
@@ -111,9 +111,8 @@ def _arc_foot(v, x_min, x_max) -> dict:
 def _parabola_foot(v, x_min, x_max) -> dict:
     gain, offset = v
 
-    def arc(x):  # signed arc length from the vertex (feet.parabola_arc)
-        t = 2 * (x - offset) / gain
-        return gain / 4 * (t * math.sqrt(1 + t * t) + math.asinh(t))
+    def arc(x):  # signed arc length from the vertex to x, at slope f'(x) = 2 (x - h) / r
+        return float(parabola_arc(gain, 2 * (x - offset) / gain))
 
     return {"kind": "parabola", "gain": gain, "vertex_offset": offset,
             "hindfoot_arc": arc(0.0) - arc(x_min), "forefoot_arc": arc(x_max) - arc(0.0)}

@@ -52,6 +52,7 @@ population reuses a few dozen of them rather than building one per point.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import enum
 import hashlib
@@ -66,7 +67,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .problem import Problem, ProblemError, from_dict, load, read_toml
+from .problem import Problem, ProblemError, _set_dotted, from_dict, load, read_toml
 
 
 class Task(enum.Enum):
@@ -174,14 +175,6 @@ def point_key(raw: dict, task: Task, options: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def _set_dotted(raw: dict, key: str, value) -> None:
-    parts = key.split(".")
-    table = raw
-    for part in parts[:-1]:
-        table = table.setdefault(part, {})
-    table[parts[-1]] = value
-
-
 def load_sweep(path) -> Sweep:
     """Read and validate a sweep file (module docstring); every point's problem is
     resolved and validated here, so a bad point is refused before anything runs."""
@@ -238,7 +231,7 @@ def load_sweep(path) -> Sweep:
             values.update({"person": index // max(1, math.prod(len(v) for _, v in columns)),
                            "person.total_mass": person[0], "person.leg_length": person[1]})
         for (key, _), value in zip(columns, combo):
-            _set_dotted(point_raw, key, value)
+            _set_dotted(point_raw, key, value, source)
             values[key] = value
         try:
             from_dict(copy.deepcopy(point_raw), source=f"{source} point {index}")
@@ -416,12 +409,26 @@ def local_cluster(workers: int):
                         dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0")
 
 
+@contextlib.contextmanager
+def dask_client(scheduler: str | None = None, workers: int = 2):
+    """A Dask client: of the scheduler at `scheduler` (Dask's configuration applies), or
+    of a `local_cluster` of `workers` processes, closed on exit."""
+    from distributed import Client
+
+    if scheduler:
+        with Client(scheduler) as client:
+            yield client
+        return
+    with local_cluster(workers) as cluster, Client(cluster) as client:
+        yield client
+
+
 def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, workers: int = 2,
               progress=None) -> SweepReport:
     """Run every point not yet in `out` (module docstring).  `client`: an existing Dask
     client; else `scheduler` (an address) or a local cluster of `workers` processes.
     `progress(done, failed, total)` is called after each batch."""
-    from distributed import Client, as_completed
+    from distributed import as_completed
 
     out = Path(out)
     done = done_keys(out) if out.exists() else set()
@@ -430,26 +437,19 @@ def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, work
     start = time.perf_counter()
     if not todo:
         return report
-    own_cluster = None
-    if client is None:
-        if scheduler:
-            client = Client(scheduler)
-        else:
-            own_cluster = local_cluster(workers)
-            client = Client(own_cluster)
-    try:
-        futures = [client.submit(run_batch, batch, sweep.task, sweep.options, pure=False, retries=3)
-                   for batch in sweep.batches(todo)]
-        for future in as_completed(futures):
-            rows = future.result()
-            report.files.append(str(write_batch(out, rows)))
-            report.computed += len(rows)
-            report.failed += sum(1 for r in rows if r["status"] != "converged")
-            if progress:
-                progress(report.computed + report.skipped, report.failed, report.total)
-    finally:
-        report.seconds = time.perf_counter() - start
-        if own_cluster is not None:
-            client.close()
-            own_cluster.close()
+    with contextlib.ExitStack() as stack:
+        if client is None:
+            client = stack.enter_context(dask_client(scheduler, workers))
+        try:
+            futures = [client.submit(run_batch, batch, sweep.task, sweep.options, pure=False, retries=3)
+                       for batch in sweep.batches(todo)]
+            for future in as_completed(futures):
+                rows = future.result()
+                report.files.append(str(write_batch(out, rows)))
+                report.computed += len(rows)
+                report.failed += sum(1 for r in rows if r["status"] != "converged")
+                if progress:
+                    progress(report.computed + report.skipped, report.failed, report.total)
+        finally:
+            report.seconds = time.perf_counter() - start
     return report
