@@ -66,7 +66,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from .tables import versions
 from .problem import Problem, ProblemError, _set_dotted, from_dict, load, read_toml
 
 
@@ -330,7 +330,7 @@ def run_point(point: Point, task: Task, options: dict) -> dict:
     except Exception as error:  # a failed point is a row with its reason, never a gap
         row.update(status="error", reason=f"{type(error).__name__}: {error}", residual=math.nan)
     row["seconds"] = time.perf_counter() - start
-    row["gaitopt_version"] = __version__
+    row.update({f"{name}_version": value for name, value in versions().items()})
     return row
 
 

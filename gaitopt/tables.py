@@ -1,23 +1,52 @@
 """Result tables: CSV written atomically, with the versions that made them.
 
-Every CSV gaitopt writes carries the versions of gaitopt and CasADi in columns of
-every row (`gaitopt_version`, `casadi_version`), as every JSON result carries them
-under "versions", so that a number can be traced to the code that produced it.
+Every CSV gaitopt writes carries the versions of gaitopt, CasADi and Ipopt in columns
+of every row (`gaitopt_version`, `casadi_version`, `ipopt_version`), as every JSON
+result carries them under "versions", so that a number can be traced to the code
+that produced it.
 """
 
 from __future__ import annotations
 
 import csv
+import functools
+import re
+import subprocess
+import sys
 from pathlib import Path
 
 from . import __version__
+
+# CasADi's Python API does not expose the version of the Ipopt it loads; Ipopt's own
+# banner does.  It is printed by the C library straight to file descriptor 1, so the
+# probe runs in a child process and reads its output.
+_IPOPT_PROBE = """
+import casadi
+x = casadi.SX.sym("x")
+solver = casadi.nlpsol("probe", "ipopt", {"x": x, "f": x**2},
+                       {"print_time": False, "ipopt.print_level": 5, "ipopt.max_iter": 0})
+solver(x0=1)
+"""
+
+
+@functools.lru_cache(maxsize=1)
+def ipopt_version() -> str:
+    """Ipopt's version from its banner ("This is Ipopt version 3.14.19, ..."), or
+    "unknown" when the probe cannot run."""
+    try:
+        run = subprocess.run([sys.executable, "-c", _IPOPT_PROBE], capture_output=True,
+                             text=True, timeout=60)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    found = re.search(r"Ipopt version (\S+?),", run.stdout)
+    return found.group(1) if found else "unknown"
 
 
 def versions() -> dict:
     """Versions recorded in every result gaitopt writes."""
     import casadi
 
-    return {"gaitopt": __version__, "casadi": casadi.__version__}
+    return {"gaitopt": __version__, "casadi": casadi.__version__, "ipopt": ipopt_version()}
 
 
 def write_csv(path, rows: list[dict], columns=None) -> Path:

@@ -1,12 +1,14 @@
 """Result tables carry the versions that made them (gaitopt.tables)."""
 
 import csv
+import re
+from pathlib import Path
 
 import casadi
 
 import gaitopt
 from gaitopt import cli
-from gaitopt.tables import read_csv, write_csv
+from gaitopt.tables import ipopt_version, read_csv, write_csv
 
 
 def test_every_csv_row_carries_the_versions(tmp_path):
@@ -14,15 +16,26 @@ def test_every_csv_row_carries_the_versions(tmp_path):
     with path.open() as handle:
         rows = list(csv.DictReader(handle))
     assert rows[0]["gaitopt_version"] == gaitopt.__version__ and rows[1]["casadi_version"] == casadi.__version__
+    assert rows[0]["ipopt_version"] == ipopt_version()
     assert read_csv(path) == [{"a": 1, "b": 2.5, "c": ""}, {"a": 2, "b": "", "c": True}]
     assert not (tmp_path / "t.csv.tmp").exists()
+
+
+def test_the_ipopt_version_is_the_loaded_library():
+    """The banner probe against the version in the name of the shared library that
+    CasADi ships (libipopt.so.3.14.19 or libipopt.3.14.19.dylib): two sources."""
+    names = [p.name for p in Path(casadi.__file__).parent.iterdir() if "libipopt" in p.name]
+    shipped = {m.group(1) for n in names if (m := re.search(r"ipopt\D*(\d+\.\d+\.\d+)", n))}
+    assert re.fullmatch(r"\d+\.\d+\.\d+", ipopt_version())
+    if shipped:  # a CasADi built against a system Ipopt has no copy of its own
+        assert shipped == {ipopt_version()}
 
 
 def test_the_simulate_command_csv_carries_them(tmp_path):
     out = tmp_path / "steps.csv"
     assert cli.main(["simulate", "problems/goswami.toml", "--steps", "2", "--csv", str(out)]) == 0
     header = out.read_text().splitlines()[0].split(",")
-    assert "gaitopt_version" in header and "casadi_version" in header and "step_period" in header
+    assert {"gaitopt_version", "casadi_version", "ipopt_version"} <= set(header) and "step_period" in header
 
 
 def test_shipped_problems_are_found_by_name():
