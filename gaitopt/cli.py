@@ -238,6 +238,12 @@ def cmd_continue(args) -> int:
                 print(f"    {s.kind.value} at {args.param} = {s.parameter:.10g}: {s.label} [{s.action}]")
         if args.csv:
             print(f"points written to {args.csv}")
+    if args.plot:
+        from .plots import branch_figure
+
+        branch_figure(branch, args.param, args.plot)
+        if not args.json:
+            print(f"diagram written to {args.plot}")
     if interrupted:
         print("interrupted: the points computed so far are kept", file=sys.stderr)
         return 130
@@ -663,6 +669,7 @@ def build_parser() -> argparse.ArgumentParser:
     output = p.add_mutually_exclusive_group()
     output.add_argument("--json", action="store_true", help="print the branches as JSON")
     output.add_argument("--csv", metavar="FILE", help="write every point to FILE as it is computed")
+    p.add_argument("--plot", metavar="FILE", help="write the bifurcation diagram (step period) to FILE (PNG)")
     p.set_defaults(run=cmd_continue)
 
     p = sub.add_parser("orbit-diagram", help="brute-force bifurcation diagram by simulation")

@@ -324,6 +324,7 @@ STEP_FIELDS = ("stance_leg", "step_period", "interleg_angle", "contact_angle", "
 
 
 def point_row(branch: Branch, point: BranchPoint) -> dict:
+    """One CSV row of a branch point: parameter, stability, multipliers, every step's descriptors."""
     gait = point.gait
     row = {"branch": branch.name, "period": gait.period, branch.parameter: point.parameter,
            "stable": gait.stable, "spectral_radius": gait.spectral_radius,
@@ -434,6 +435,8 @@ def correct(curve: GaitCurve, predicted: np.ndarray, direction: np.ndarray, tol:
 # ---------------------------------------------------------------------------
 
 def floquet_tests(gait: Gait) -> dict:
+    """The test functions of the multipliers mu_i: fold prod(mu_i - 1), period doubling
+    prod(mu_i + 1), Neimark-Sacker prod_{i<j}(mu_i mu_j - 1) (docs/theory/continuation.md)."""
     mu = np.asarray(gait.floquet_multipliers)
     pairs = [mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]
     return {"fold": float(np.prod(mu - 1).real), "period_doubling": float(np.prod(mu + 1).real),
@@ -508,6 +511,7 @@ TEST_KINDS = {"fold": SpecialKind.FOLD, "turning": SpecialKind.FOLD, "period_dou
 
 
 def test_kind(name: str) -> SpecialKind:
+    """The special point that a sign change of test function `name` reports."""
     return TEST_KINDS.get(name, SpecialKind.PHASE_CHANGE)
 
 

@@ -193,6 +193,8 @@ class KeelFunctions:
 
 
 def keel_functions(keel: Keel, kinematics: Kinematics = Kinematics.LINEAR) -> KeelFunctions:
+    """The keel's compiled functions of (free displacements, moduli, thicknesses): strain
+    energy, its gradient (internal forces) and Hessian (tangent stiffness)."""
     free = keel.free_dofs
     u_free = ca.SX.sym("u", len(free))
     u = ca.SX.zeros(keel.dofs)
@@ -337,6 +339,7 @@ class KeelProblem:
 
 
 def mass(keel: Keel, materials: dict[str, Material], thickness) -> float:
+    """Mass of the keel's parts (kg): density x width x thickness x length, element by element."""
     lengths = keel.lengths
     return float(sum(materials[keel.parts[p].material].density * keel.parts[p].width * thickness[e] * lengths[e]
                      for e, p in enumerate(keel.element_part)))
@@ -385,8 +388,9 @@ def _part(source, index, table, materials) -> Part:
 
 
 def load_keel(path, materials_path=None) -> KeelProblem:
-    """A keel problem file (`problems/feet/*.toml`; keys in `KEEL_KEYS` and `PART_KEYS`)."""
-    path = Path(path)
+    """A keel problem file (`problems/feet/*.toml`; keys in `KEEL_KEYS` and `PART_KEYS`),
+    or a shipped one by name ("feet/esar_1")."""
+    path = shipped.resolve(path)
     source = str(path)
     raw = read_toml(path, "foot file", KEEL_KEYS)
     for key in ("clamp", "parts"):

@@ -529,6 +529,7 @@ def guess_from_steps(problem: Problem, steps: list[Step], settings: OrbitSetting
 
 
 def phase_sequence(plan: tuple[StepPlan, ...]) -> tuple:
+    """(stance leg, phase indices) per step: what a plan visits, without its mesh."""
     return tuple((step.stance, tuple(phase.phase for phase in step.phases)) for step in plan)
 
 
@@ -573,10 +574,12 @@ def candidate_runs(problem: Problem, period: int, settings: OrbitSettings) -> li
 # ---------------------------------------------------------------------------
 
 def default_period(problem: Problem) -> int:
+    """Steps K of a gait by default: 1 for identical legs, 2 (a stride) for different ones."""
     return 1 if problem.identical_legs else 2
 
 
 def check_period(problem: Problem, period: int) -> None:
+    """Refuse K < 1, and an odd K for different legs (they alternate in stance)."""
     if period < 1:
         raise GaitError(f"period {period}: must be >= 1")
     if not problem.identical_legs and period % 2:

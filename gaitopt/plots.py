@@ -173,6 +173,17 @@ def draw_branches(ax, root, descriptor: str, colour=None, label: str | None = No
     return colour
 
 
+def branch_figure(root, parameter: str, path, descriptor: str = "step_period") -> Path:
+    """A continuation's bifurcation diagram: every branch switched onto, stable parts
+    solid, unstable dashed, special points marked (o period doubling, s fold)."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
+    draw_branches(ax, root, descriptor, colour="k")
+    ax.set_xlabel(parameter)
+    ax.set_ylabel(descriptor.replace("_", " "))
+    ax.set_title("continuation: stable solid, unstable dashed, o period doubling", fontsize=10)
+    return _save(fig, path)
+
+
 def orbit_diagram_figure(rows: list[dict], parameter: str, path, descriptor: str = "step_period") -> Path:
     """Brute-force orbit diagram: the settled steps at each parameter value."""
     fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)

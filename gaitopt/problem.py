@@ -341,12 +341,9 @@ def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Problem:
     """Read and validate a problem file, applying `overrides` (dotted keys).  A name that
     is not a file, such as "goswami" or "feet/esar_1", is looked up among the shipped
     problems (`gaitopt.shipped`)."""
-    path = Path(path)
-    if not path.exists() and path.suffix in ("", ".toml") and not path.is_absolute():
-        from .shipped import PROBLEMS
+    from .shipped import resolve
 
-        candidate = PROBLEMS / path.with_suffix(".toml")
-        path = candidate if candidate.is_file() else path
+    path = resolve(path)
     source = str(path)
     raw = read_toml(path)
     raw.setdefault("name", path.stem)

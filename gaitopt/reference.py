@@ -1,11 +1,15 @@
 """The generated reference pages (`docs/reference/`): every problem-file key, every
-foot-file and sweep-file key, and every command with its options, built from the
-tables and the parser that the code itself uses, so that the pages cannot drift
-(`gaitopt reference --check` and the test compare them with the committed files)."""
+foot-file and sweep-file key, every command with its options, and the public Python
+API, built from the tables, the parser and the docstrings that the code itself uses,
+so that the pages cannot drift (`gaitopt reference --check` and the test compare them
+with the committed files)."""
 
 from __future__ import annotations
 
 import argparse
+import enum
+import importlib
+import inspect
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent.parent / "docs" / "reference"
@@ -69,7 +73,100 @@ def commands_page(parser: argparse.ArgumentParser | None = None) -> str:
     return "\n".join(lines)
 
 
-PAGES = {"keys.md": keys_page, "commands.md": commands_page}
+# The public modules, in the order data flows through them (the layout of the package).
+API_MODULES = ("problem", "feet", "walker", "simulate", "orbit", "continuation", "pivots", "anthropometry",
+               "symmetry", "gait_data", "rollover_fit", "reactions", "keel", "foot_fit", "sweep", "basin",
+               "shipped", "tables", "plots")
+
+
+def _default(value) -> str:
+    """A default as the reader should see it, the same on every machine (no paths, no
+    object addresses)."""
+    if isinstance(value, Path):
+        return f"<{value.name}>"
+    if isinstance(value, enum.Enum):
+        return f"{type(value).__name__}.{value.name}"
+    text = repr(value)
+    if " at 0x" in text or len(text) > 60:
+        return f"{type(value).__name__}(...)"
+    return text
+
+
+def _signature(obj) -> str:
+    try:
+        signature = inspect.signature(obj)
+    except (TypeError, ValueError):
+        return "(...)"
+    parts, star_done = [], False
+    for param in signature.parameters.values():
+        if param.kind is param.KEYWORD_ONLY and not star_done:
+            parts.append("*")
+        star_done = star_done or param.kind in (param.KEYWORD_ONLY, param.VAR_POSITIONAL)
+        text = {param.VAR_POSITIONAL: "*", param.VAR_KEYWORD: "**"}.get(param.kind, "") + param.name
+        if param.annotation is not param.empty:
+            annotation = param.annotation
+            text += f": {annotation if isinstance(annotation, str) else getattr(annotation, '__name__', annotation)}"
+        if param.default is not param.empty:
+            text += f" = {_default(param.default)}"
+        parts.append(text)
+    result = f"({', '.join(parts)})"
+    if signature.return_annotation is not signature.empty:
+        annotation = signature.return_annotation
+        result += f" -> {annotation if isinstance(annotation, str) else getattr(annotation, '__name__', annotation)}"
+    return result
+
+
+def _members(module) -> list:
+    """Public classes and functions defined in `module`, in source order."""
+    found = []
+    for name, obj in vars(module).items():
+        if name.startswith("_") or not (inspect.isclass(obj) or inspect.isfunction(obj)):
+            continue
+        if getattr(obj, "__module__", None) != module.__name__:
+            continue
+        try:
+            line = inspect.getsourcelines(obj)[1]
+        except (OSError, TypeError):
+            line = 0
+        found.append((line, name, obj))
+    return [(name, obj) for _, name, obj in sorted(found)]
+
+
+def _doc(obj) -> str:
+    return (inspect.getdoc(obj) or "(no docstring)").strip()
+
+
+def api_page() -> str:
+    """The public Python API, module by module, from the docstrings."""
+    lines = [HEADER + "# Python API", "",
+             "The public classes and functions of each module, with their signatures and docstrings, in the "
+             "order data flows through gaitopt. `import gaitopt` gives `load`, `solve`, `simulate` and their "
+             "settings; everything else is imported from its module (`from gaitopt.orbit import solve`).", ""]
+    lines += [f"* [`gaitopt.{name}`](#gaitopt{name.replace('_', '')})" for name in API_MODULES]
+    for name in API_MODULES:
+        module = importlib.import_module(f"gaitopt.{name}")
+        summary = _doc(module).split("\n\n")[0].replace("\n", " ")
+        lines += ["", f"## gaitopt.{name}", "", summary, ""]
+        for member, obj in _members(module):
+            kind = "class" if inspect.isclass(obj) else "def"
+            signature = "" if inspect.isclass(obj) and issubclass(obj, enum.Enum) else _signature(obj)
+            lines += [f"### `{kind} {member}{signature}`", "", _doc(obj), ""]
+            if inspect.isclass(obj) and issubclass(obj, enum.Enum):
+                lines += ["Members: " + ", ".join(f"`{m.name}` (`{m.value!r}`)" for m in obj), ""]
+            elif inspect.isclass(obj):
+                methods = [(n, v) for n, v in vars(obj).items()
+                           if not n.startswith("_") and (inspect.isfunction(v) or isinstance(v, property))]
+                for method, value in methods:
+                    doc = inspect.getdoc(value)
+                    first = doc.split("\n\n")[0].replace("\n", " ") if doc else ""
+                    call = "" if isinstance(value, property) else _signature(value)
+                    lines.append(f"* `{method}{call}`" + (f": {first}" if first else ""))
+                if methods:
+                    lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+PAGES = {"keys.md": keys_page, "commands.md": commands_page, "api.md": api_page}
 
 
 def write_pages(out: Path = DOCS) -> list[Path]:

@@ -30,3 +30,15 @@ def problem(name: str) -> Path:
     if not path.is_file():
         raise FileNotFoundError(f"no shipped problem '{name}' in {PROBLEMS}")
     return path
+
+
+def resolve(path) -> Path:
+    """`path` itself if it exists; else, for a relative name such as "goswami",
+    "feet/esar_1" or "sweeps/population", the shipped file of that name if there is
+    one; else `path` unchanged (its reader then reports it missing)."""
+    path = Path(path)
+    if not path.exists() and path.suffix in ("", ".toml") and not path.is_absolute():
+        candidate = PROBLEMS / path.with_suffix(".toml")
+        if candidate.is_file():
+            return candidate
+    return path

@@ -177,8 +177,11 @@ def point_key(raw: dict, task: Task, options: dict) -> str:
 
 def load_sweep(path) -> Sweep:
     """Read and validate a sweep file (module docstring); every point's problem is
-    resolved and validated here, so a bad point is refused before anything runs."""
-    path = Path(path)
+    resolved and validated here, so a bad point is refused before anything runs.  A
+    shipped sweep is found by name ("sweeps/population")."""
+    from .shipped import resolve
+
+    path = resolve(path)
     source = str(path)
     raw = read_toml(path, "sweep file", SWEEP_KEYS)
     for key in ("base", "task"):
@@ -335,6 +338,7 @@ def run_point(point: Point, task: Task, options: dict) -> dict:
 
 
 def run_batch(points: list[Point], task: Task, options: dict) -> list[dict]:
+    """The rows of a batch of points (the unit of work a Dask worker runs)."""
     return [run_point(point, task, options) for point in points]
 
 

@@ -65,6 +65,7 @@ from .orbit import (
     parameter_names,
     parameter_vector,
     solve,
+    solve_near,
     system_for,
 )
 from .problem import Problem, ProblemError
@@ -203,6 +204,7 @@ def symmetry_function(system: ShootingSystem, target: SymmetryTarget) -> ca.Func
 
 
 def speed_expression(system: ShootingSystem):
+    """Mean walking speed of the period: total step length over total duration (m/s)."""
     d = system.descriptor_expressions
     return ca.sum2(d[2, :]) / ca.sum2(d[0, :])
 
@@ -310,6 +312,7 @@ def parameter_expression(problem: Problem, design: tuple[DesignParameter, ...], 
 
 
 def problem_at(problem: Problem, design: tuple[DesignParameter, ...], values) -> Problem:
+    """The problem with the design parameters set to `values` (validated)."""
     return problem.with_values({d.problem_key: float(x) for d, x in zip(design, values)})
 
 
@@ -542,6 +545,16 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool) -> S
                              both=both)
     if result.converged:
         return result
+    bracket = None if both or len(design) != 1 else _bracketing_start(problem, design[0], target, settings, gait0)
+    if bracket is not None:
+        # A second start where the asymmetry is known to change sign nearby: the NLP from
+        # the nominal design can stall on admissibility constraints chosen from a gait far
+        # from the answer (swing-foot clearance at the nodes where that gait's foot is ahead).
+        value, gait1 = bracket
+        retry = _solve_remeshed(problem, gait1.system, gait1.z, np.array([value]),
+                                max(1 - gait1.spectral_radius, -0.5), design, target, settings, started)
+        if retry.converged:
+            return retry
     # No solution found: the least asymmetric gait within the bounds (for both
     # symmetries: the first held, the other least).
     closest = _solve_remeshed(problem, gait0.system, gait0.z, v0, margin0, design, target, settings, started,
@@ -554,6 +567,45 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool) -> S
            f"{'; ' + result.reason if result.reason else ''})")
     fields = {**closest.__dict__, "converged": False, "reason": why, "status": result.status}
     return SymmetryResult(**fields)
+
+
+def _bracketing_start(problem: Problem, design: "DesignParameter", target: SymmetryTarget,
+                      settings: SymmetrySettings, gait0: Gait, factor: float = 1.25, steps: int = 8):
+    """(value, gait) next to the sign change of the asymmetry nearest the nominal value of
+    one design parameter, or None: gaits at nominal x factor^k, k = 1 ... steps, in both
+    directions within the bounds (each warm-started from its neighbour), the thesis'
+    sweep used only to find a start for the NLP."""
+    try:
+        sign0 = np.sign(asymmetry(gait0).difference(target))
+    except GaitError:
+        return None
+    nominal = design.nominal if design.nominal != 0 else design.scale
+    walks = []
+    for direction in (1, -1):
+        values = [nominal * factor ** (direction * k) for k in range(1, steps + 1)]
+        walks.append([v for v in values if design.lower <= v <= design.upper])
+    found = []
+    for values in walks:
+        previous, previous_value = gait0, design.nominal
+        for value in values:
+            candidate = problem_at(problem, (design,), [value])
+            gait = solve_near(previous, candidate, settings.orbit)
+            if not gait.converged:
+                gait = solve(candidate, settings.orbit)
+            if not gait.converged:
+                break
+            difference = asymmetry(gait).difference(target)
+            if np.sign(difference) != sign0:
+                # the end of the bracket whose gait is closer to symmetric
+                before = abs(asymmetry(previous).difference(target))
+                found.append((abs(value - design.nominal), *((value, gait) if abs(difference) <= before
+                                                             else (previous_value, previous))))
+                break
+            previous, previous_value = gait, value
+    if not found:
+        return None
+    _, value, gait = min(found, key=lambda item: item[0])
+    return value, gait
 
 
 # A gait whose shooting intervals integrate less accurately than this is re-meshed.

@@ -157,6 +157,7 @@ def _masses(body):
 
 
 def gravity_vector(body):
+    """G = g (sin phi, -cos phi) in the slope frame (X downhill, Y along the normal)."""
     return body[0] * ca.vertcat(ca.sin(body[1]), -ca.cos(body[1]))
 
 

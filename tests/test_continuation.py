@@ -162,8 +162,9 @@ def test_continue_command_writes_points_and_special_points(tmp_path, capsys, mon
     monkeypatch.chdir(ROOT)
     out = tmp_path / "branch.csv"
     assert main(["continue", "problems/goswami.toml", "--param", "slope_deg", "--from", "4.2", "--to",
-                 "4.5", "--csv", str(out), "--no-switch"]) == 0
+                 "4.5", "--csv", str(out), "--no-switch", "--plot", str(tmp_path / "diagram.png")]) == 0
     text = capsys.readouterr().out
+    assert (tmp_path / "diagram.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "period doubling at slope_deg = 4.39" in text
     rows = list(csv.DictReader(out.open()))
     assert len(rows) > 5 and float(rows[-1]["slope_deg"]) == pytest.approx(4.5)

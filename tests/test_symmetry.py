@@ -151,6 +151,24 @@ def test_both_symmetries_cannot_hold_with_gain_and_forefoot_arc(mid, mid_stride)
     assert abs(mass.asymmetry.interleg_difference) < 1e-9 and abs(mass.asymmetry.period_difference) < 1e-9
 
 
+def test_a_stalled_nlp_is_restarted_next_to_the_sign_change():
+    """The large person with physiological gain 2.5 (thesis Fig 4.7): from the nominal
+    prosthetic gain 1.5 Ipopt stalls on admissibility constraints chosen from a gait far
+    from the answer, and reports infeasibility. Plain stride solves at gains 2.0 and 2.5
+    bracket the period symmetry (the asymmetry changes sign); the restart from the scan
+    finds the symmetric gait inside that bracket, verified by simulation."""
+    from gaitopt.chapter4 import person_problem
+
+    problem = person_problem("large", 2.5).with_values({"legs.prosthetic.foot.forefoot_arc": 0.17})
+    signs = [np.sign(asymmetry(solve(problem.with_values({"legs.prosthetic.foot.gain": g}),
+                                     OrbitSettings(period=2))).period_difference) for g in (2.0, 2.5)]
+    assert signs[0] != signs[1]
+    result = symmetrize(problem, SymmetryTarget.PERIOD)
+    assert result.converged, result.reason
+    assert 2.0 < result.parameters["prosthetic.foot.gain"] < 2.5
+    assert abs(result.asymmetry.period_difference) < 1e-10 and result.gait.verification_error < 1e-8
+
+
 def test_locus_point_matches_a_one_parameter_solve(mid, mid_stride):
     first = symmetrize(mid, SymmetryTarget.PERIOD, ("prosthetic.foot.gain",), start=mid_stride)
     locus = symmetry_locus(mid, SymmetryTarget.PERIOD, stop=0.2, both_ways=False, start_result=first,

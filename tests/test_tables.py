@@ -47,3 +47,8 @@ def test_shipped_problems_are_found_by_name():
     assert shipped.problem("goswami").is_file() and shipped.problem("feet/esar_1").is_file()
     assert (shipped.TRIAL_DIR / "rawdata.txt").is_file() and (shipped.TRIAL_DIR / "LICENSE.txt").is_file()
     assert load("goswami").name == load(shipped.problem("goswami")).name
+    from gaitopt.keel import load_keel
+    from gaitopt.sweep import load_sweep
+
+    assert load_keel("feet/esar_1").name == load_keel(shipped.problem("feet/esar_1")).name
+    assert load_sweep("sweeps/tutorial").name == "tutorial"

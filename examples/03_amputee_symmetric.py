@@ -1,0 +1,76 @@
+"""Tutorial 3: describe an amputee and make the walk symmetric
+(docs/tutorials/03-amputee-symmetric.md).
+
+The mid person of thesis Table 4.1 with a 1.4 kg prosthetic lower leg, its
+prosthetic foot a parabola of gain 1.5 m with a 17 cm forefoot arc: the stride (two different steps) is solved and its asymmetry measured; then one
+NLP finds the prosthetic foot's gain that makes the inter-leg angles equal
+(thesis Section 4.4), and another that makes the step periods equal.
+
+    python examples/03_amputee_symmetric.py [--out DIR] [--quick]
+
+--quick changes nothing here (about two seconds).
+"""
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402  (after choosing the file backend)
+
+import gaitopt  # noqa: E402
+from gaitopt.orbit import solve  # noqa: E402
+from gaitopt.symmetry import SymmetryTarget, asymmetry, symmetrize  # noqa: E402
+
+
+def show(label, a):
+    legs = a.legs
+    print(f"{label}: inter-leg angle {legs[0]} {a.interleg_angle[legs[0]]:.4f} / {legs[1]} "
+          f"{a.interleg_angle[legs[1]]:.4f} rad, step period {a.step_period[legs[0]]:.4f} / "
+          f"{a.step_period[legs[1]]:.4f} s, spectral radius {a.spectral_radius:.3f}")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="results/examples", help="folder for the figure")
+    parser.add_argument("--quick", action="store_true", help="the CI mode (the same run here)")
+    args = parser.parse_args(argv)
+
+    # the prosthetic foot's forefoot arc of thesis Section 4.4 (the shipped file has 14 cm)
+    problem = gaitopt.load("amputee_mid", {"legs.prosthetic.foot.forefoot_arc": 0.17})
+    print(f"legs: {', '.join(f'{leg.name} {leg.mass:.2f} kg, COM {leg.com_from_ankle:.4f} m' for leg in problem.legs)}"
+          f"; hip {problem.hip_mass:.2f} kg")
+    stride = solve(problem)
+    if not stride.converged:
+        raise SystemExit(f"no stride: {stride.reason}")
+    before = asymmetry(stride)
+    show("nominal prosthetic foot (gain 1.5 m)", before)
+
+    results = {target: symmetrize(problem, target, vary=("prosthetic.foot.gain",)) for target in SymmetryTarget}
+    for target, result in results.items():
+        if not result.converged:
+            raise SystemExit(f"no {target.value}-symmetric gait: {result.status}: {result.reason}")
+        gain = result.parameters["prosthetic.foot.gain"]
+        print(f"{target.value}_symmetric_gain_m = {gain:.5f}")
+        show(f"  {target.value}-symmetric foot", result.asymmetry)
+
+    legs = before.legs
+    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True)
+    cases = [("nominal", before)] + [(f"{t.value}\nsymmetric", r.asymmetry) for t, r in results.items()]
+    for ax, quantity, unit in ((left, "interleg_angle", "rad"), (right, "step_period", "s")):
+        for k, leg in enumerate(legs):
+            ax.bar([i + 0.38 * k for i in range(len(cases))], [getattr(a, quantity)[leg] for _, a in cases],
+                   0.38, label=leg, color=("0.3", "0.75")[k])
+        ax.set_xticks([i + 0.19 for i in range(len(cases))], [name for name, _ in cases])
+        ax.set_ylabel(f"{quantity.replace('_', ' ')} ({unit})")
+        ax.set_ylim(min(getattr(a, quantity)[leg] for _, a in cases for leg in legs) * 0.97, None)
+    left.legend(fontsize=8)
+    path = Path(args.out) / "03_symmetry.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    print(f"figure: {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,49 @@
+"""Every tutorial's script runs in its quick mode and prints the number its page quotes.
+
+Each page of docs/tutorials names its script (examples/NN_*.py) and the checked
+quantity (`<!-- checked: NAME -->` above its output block, which holds the line
+`NAME = VALUE` from the full run). The script runs here with --quick in a child
+process, as a user runs it, and must print the same VALUE to within one unit of
+its last printed digit: the quick modes do the same computation for that number
+(or a subset that contains it), so only rounding at the last digit may differ.
+"""
+
+import re
+import subprocess
+import sys
+from decimal import Decimal
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+PAGES = sorted((ROOT / "docs" / "tutorials").glob("[0-9][0-9]-*.md"))
+
+
+def quoted(page: Path) -> tuple[Path, str, str]:
+    text = page.read_text()
+    script = re.search(r"\(\.\./\.\./(examples/\d\d_\w+\.py)\)", text)
+    checked = re.search(r"<!-- checked: (\w+) -->", text)
+    assert script and checked, f"{page.name}: names no script or no checked number"
+    value = re.search(rf"^{checked.group(1)} = (\S+)$", text, re.MULTILINE)
+    assert value, f"{page.name}: its output block has no line '{checked.group(1)} = ...'"
+    return ROOT / script.group(1), checked.group(1), value.group(1)
+
+
+def test_every_example_has_a_page():
+    scripts = {quoted(page)[0].name for page in PAGES}
+    assert scripts == {path.name for path in (ROOT / "examples").glob("[0-9][0-9]_*.py")}
+    assert len(PAGES) >= 6
+
+
+@pytest.mark.parametrize("page", PAGES, ids=lambda p: p.stem)
+def test_example_matches_its_page(page, tmp_path):
+    script, name, page_value = quoted(page)
+    run = subprocess.run([sys.executable, str(script), "--quick", "--out", str(tmp_path)], cwd=ROOT,
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-3000:]
+    printed = re.search(rf"^{name} = (\S+)$", run.stdout, re.MULTILINE)
+    assert printed, f"{script.name} --quick printed no '{name} = ...':\n{run.stdout}"
+    unit = Decimal(1).scaleb(Decimal(page_value).as_tuple().exponent)
+    assert abs(Decimal(printed.group(1)) - Decimal(page_value)) <= unit, (name, printed.group(1), page_value)
+    assert list(tmp_path.glob("*.png")) or name == "first_point_gain_m"  # the page's figure, where it has one
