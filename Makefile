@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test gait bench clean figures-ch3 figures-ch4 figures-ch5 sweeps pivots pivots-disk pivots-walker pivots-cost
+.PHONY: install test gait bench clean examples figures-ch3 figures-ch4 figures-ch5 sweeps pivots pivots-disk pivots-walker pivots-cost
 
 install: $(STAMP)
 
@@ -53,6 +53,12 @@ figures-ch5: install
 sweeps: install
 	$(BIN)/gaitopt sweep problems/sweeps/population.toml --out results/sweeps/population
 	$(BIN)/gaitopt sweep-report results/sweeps/population --out results/sweeps
+
+# The tutorials' scripts (docs/tutorials), full runs: their output and figures in results/examples/
+examples: install
+	@for script in examples/[0-9][0-9]_*.py; do \
+	    echo "== $$script"; $(BIN)/python $$script --out results/examples || exit 1; \
+	done
 
 bench: install
 	$(BIN)/gaitopt bench

@@ -153,10 +153,48 @@ def phase_planes(out: Path) -> list[Path]:
     return [out / "phase_planes.csv", phase_plane_panels(panels, out / "fig_3_10_phase_planes.png")]
 
 
+# Thesis Tables 3.1 and 3.2 (results, Section 3.4.1): per (r_h, r_f), the horizontal
+# forefoot and hindfoot lengths L_f, L_h (cm) of the effective roll-over shape, the part
+# of a long shape the walker uses (mass ratio 2, length ratio 1, 2 deg, midfoot 2 cm of
+# gain 1).
+TABLE_31 = tuple(zip([0.5] * 11, (0.33, 0.41, 0.49, 0.57, 0.65, 0.73, 0.81, 0.89, 0.97, 1.05, 1.13),
+                     (5.13, 6.67, 8.37, 10.22, 12.3, 14.7, 17.47, 20.51, 24.68, 30.12, 42.55),
+                     (8.27, 8.41, 8.57, 8.7, 8.9, 9.07, 9.29, 9.58, 9.92, 10.46, 11.93)))
+TABLE_32 = tuple(zip((0.01, 0.09, 0.17, 0.25, 0.33, 0.41, 0.49, 0.57, 0.65), [0.5] * 9,
+                     (7.86, 7.98, 8.08, 8.18, 8.33, 8.39, 8.57, 8.67, 8.78),
+                     (0.13, 1.25, 2.45, 3.75, 5.15, 6.69, 8.34, 10.16, 12.15)))
+LONG_SHAPE_RISE = 0.25
+"""The extents of the long shapes: each parabola runs until it rises this far (m) above
+its start, L = sqrt(0.25 r), well past what any of these gaits uses and below the hip."""
+
+
+def effective_shape_tables() -> list[dict]:
+    """Tables 3.1 and 3.2 recomputed: the gait on a long three-parabola shape for every
+    (r_h, r_f) of the tables, and the horizontal hindfoot and forefoot lengths it uses
+    (`Step.hindfoot_length_used`, `forefoot_length_used`) beside the thesis' L_h, L_f."""
+    rows = []
+    for table, entries in (("3.1", TABLE_31), ("3.2", TABLE_32)):
+        for number, (r_h, r_f, thesis_fore, thesis_hind) in enumerate(entries, 1):
+            foot = rollover(r_f, r_h, midfoot=True)
+            foot.update(hindfoot_length=math.sqrt(LONG_SHAPE_RISE * r_h),
+                        forefoot_length=math.sqrt(LONG_SHAPE_RISE * r_f))
+            gait = solve(base_problem().with_foot(foot))
+            step = gait.steps[0] if gait.converged else None
+            used_ends = step is not None and any(p in ("heel", "toe") for p in step.phases)
+            rows.append({"table": table, "no": number, "r_h": r_h, "r_f": r_f, "converged": gait.converged,
+                         "thesis_L_f_cm": thesis_fore, "L_f_cm": step.forefoot_length_used * 100 if step else None,
+                         "thesis_L_h_cm": thesis_hind, "L_h_cm": step.hindfoot_length_used * 100 if step else None,
+                         "shape_end_reached": used_ends, "step_period_s": gait.step_period if step else None,
+                         "stable": gait.stable})
+    return rows
+
+
 def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     from .plots import chapter3_figure
 
     written = phase_planes(out)
+    if not quick:
+        written.append(write_csv(out / "tables_3_1_3_2.csv", effective_shape_tables()))
     diagrams = QUICK_DIAGRAMS if quick else DIAGRAMS
     tables = {}
     for diagram in diagrams:
@@ -260,6 +298,10 @@ def _trend_rows(tables) -> list[dict]:
     return rows
 
 
+def _finite(value) -> bool:
+    return isinstance(value, (int, float)) and math.isfinite(value)
+
+
 def write_report(out: Path) -> Path:
     from .pivot_study import _table
 
@@ -301,7 +343,16 @@ def write_report(out: Path) -> Path:
                 ends.append({"diagram": parameter, "legend": r["legend"], "period": r["period"],
                              "parameter": r["parameter"], "event": special[:150]})
     fmt = ", ".join
+    effective = read_csv(out / "tables_3_1_3_2.csv") if (out / "tables_3_1_3_2.csv").exists() else []
+    ratios = [r[f"L_{k}_cm"] / r[f"thesis_L_{k}_cm"] for r in effective for k in ("f", "h")
+              if _finite(r.get(f"L_{k}_cm"))]
     text = REPORT.format(
+        effective=_table([{**r, "L_f_cm": f"{r['L_f_cm']:.2f}", "L_h_cm": f"{r['L_h_cm']:.2f}"}
+                          if _finite(r.get("L_f_cm")) else r for r in effective],
+                         ["table", "no", "r_h", "r_f", "thesis_L_f_cm", "L_f_cm", "thesis_L_h_cm", "L_h_cm",
+                          "shape_end_reached", "stable"]) if effective else "not computed",
+        effective_ratio=(f"{min(ratios):.3f} to {max(ratios):.3f} (median {float(np.median(ratios)):.3f})"
+                         if ratios else "n/a"),
         mass_delta=cross_text("mass_ratio", "contact_angle"),
         mass_spread=smallest_spread(tables, "mass_ratio", "contact_angle"),
         mass_alpha=cross_text("mass_ratio", "interleg_angle"),
@@ -373,6 +424,24 @@ end, see the table), so there is no single critical forefoot gain here. Three di
 different continuous model (above); its foot lengths and midfoot placement for
 these diagrams are not printed (we use 16 cm, no midfoot, 8 cm hindfoot in the
 gain diagrams); and our reading of delta.
+
+## Tables 3.1 and 3.2: the effective roll-over shape
+
+The thesis' Tables 3.1 and 3.2 are results: for each gain, the horizontal forefoot
+and hindfoot lengths of the part of a long roll-over shape that its walker uses
+(mass ratio 2, length ratio 1, 2 deg, a 2 cm midfoot of gain 1). gaitopt solves the
+gait on a long shape for each gain and reads the lengths used
+(`tables_3_1_3_2.csv`; no gait reaches an end of its shape):
+
+{effective}
+
+Ours over the thesis' lengths: {effective_ratio}. The trends are the thesis' (both
+lengths grow with either gain; the hindfoot gain barely moves the forefoot length
+and the forefoot gain barely moves the hindfoot length), and ours are shorter by a
+nearly constant factor: the thesis' pivot model with assumption A4 walks a longer,
+slower step than exact rolling (../pivots/REPORT.md), so it rolls further over
+each part of the foot. The largest forefoot gain is the exception: there the
+thesis' 42.6 cm is well beyond the trend of its own table, ours 31 cm.
 
 ## Trends (Sections 3.4.3.1-3.4.3.7)
 

@@ -459,3 +459,17 @@ def test_relative_links_resolve(page):
         if re.match(r"[a-z]+://", target):
             continue
         assert (page.parent / target).exists(), f"{page.relative_to(ROOT)} links to missing {target}"
+
+
+def test_reproducing_the_thesis_quotes_its_reports():
+    """Every number in the gaitopt column of the thesis table appears in the report its
+    row links to, so the page cannot drift from the generated results."""
+    page = DOCS / "reproducing-the-thesis.md"
+    rows = [line for line in page.read_text().splitlines() if line.startswith("| ") and "REPORT.md)" in line
+            and line.count("|") == 6]
+    assert len(rows) >= 15
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        report = (page.parent / re.search(r"\(([^)]+)\)", cells[4]).group(1)).read_text()
+        for number in re.findall(r"\d+\.\d+", cells[3]):
+            assert number in report, f"{number} ({cells[1]}) is not in {cells[4]}"
