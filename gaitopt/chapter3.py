@@ -351,6 +351,9 @@ def write_report(out: Path) -> Path:
                           if _finite(r.get("L_f_cm")) else r for r in effective],
                          ["table", "no", "r_h", "r_f", "thesis_L_f_cm", "L_f_cm", "thesis_L_h_cm", "L_h_cm",
                           "shape_end_reached", "stable"]) if effective else "not computed",
+        ends_note=("no gait reaches an end of its shape, so the lengths are the walker's own"
+                   if effective and not any(r["shape_end_reached"] is True for r in effective)
+                   else "where a gait reaches an end of its shape, the length used is the shape's"),
         effective_ratio=(f"{min(ratios):.3f} to {max(ratios):.3f} (median {float(np.median(ratios)):.3f})"
                          if ratios else "n/a"),
         mass_delta=cross_text("mass_ratio", "contact_angle"),
@@ -431,14 +434,14 @@ The thesis' Tables 3.1 and 3.2 are results: for each gain, the horizontal forefo
 and hindfoot lengths of the part of a long roll-over shape that its walker uses
 (mass ratio 2, length ratio 1, 2 deg, a 2 cm midfoot of gain 1). gaitopt solves the
 gait on a long shape for each gain and reads the lengths used
-(`tables_3_1_3_2.csv`; no gait reaches an end of its shape):
+(`tables_3_1_3_2.csv`; {ends_note}):
 
 {effective}
 
 Ours over the thesis' lengths: {effective_ratio}. The trends are the thesis' (both
 lengths grow with either gain; the hindfoot gain barely moves the forefoot length
-and the forefoot gain barely moves the hindfoot length), and ours are shorter by a
-nearly constant factor: the thesis' pivot model with assumption A4 walks a longer,
+and the forefoot gain barely moves the hindfoot length), and ours are shorter, by
+a factor near the median for most gains: the thesis' pivot model with assumption A4 walks a longer,
 slower step than exact rolling (../pivots/REPORT.md), so it rolls further over
 each part of the foot. The largest forefoot gain is the exception: there the
 thesis' 42.6 cm is well beyond the trend of its own table, ours 31 cm.
