@@ -18,9 +18,7 @@ import gaitopt
 from gaitopt.orbit import solve
 from gaitopt.plots import rollover_figure
 from gaitopt.rollover_fit import FitKind, measure_rollover
-from gaitopt.shipped import TRIAL_DIR
-
-SUBJECT_MASS = 67.2  # kg, from the data set's README
+from gaitopt.shipped import TRIAL, TRIAL_MASS
 
 
 def main(argv=None):
@@ -29,7 +27,7 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="the CI mode (the same run here)")
     args = parser.parse_args(argv)
 
-    measured = measure_rollover(TRIAL_DIR / "rawdata.txt", SUBJECT_MASS)
+    measured = measure_rollover(TRIAL, TRIAL_MASS)   # the trial file and the subject's mass (kg)
     for stance in measured.stances:
         print(f"stance {stance.stance.time_start:.2f}-{stance.stance.time_stop:.2f} s: {len(stance.x)} samples, "
               f"{int(stance.in_shape.sum())} in the roll-over shape, {stance.missing} missing")
@@ -40,8 +38,7 @@ def main(argv=None):
                   f"{k} {v:.4g}" for k, v in fit.foot.items() if k != "kind"))
 
     parabola = measured.fit(FitKind.PARABOLA)
-    overrides = {f"leg.foot.{key}": value for key, value in parabola.foot.items() if key != "kind"}
-    walker = gaitopt.load("able_72kg", overrides)
+    walker = gaitopt.load("able_72kg").with_foot(parabola.foot)
     gait = solve(walker)
     if not gait.converged:
         raise SystemExit(f"the measured foot does not walk: {gait.reason}")

@@ -20,9 +20,7 @@ from gaitopt.foot_fit import cases_from_measurement, design_foot
 from gaitopt.keel import load_keel
 from gaitopt.plots import deflection_figure
 from gaitopt.rollover_fit import measure_rollover
-from gaitopt.shipped import TRIAL_DIR, problem
-
-SUBJECT_MASS = 67.2  # kg, from the data set's README
+from gaitopt.shipped import TRIAL, TRIAL_MASS, problem
 
 
 def main(argv=None):
@@ -32,7 +30,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
 
     foot = load_keel(problem("feet/esar_1"))
-    measured = measure_rollover(TRIAL_DIR / "rawdata.txt", SUBJECT_MASS)
+    measured = measure_rollover(TRIAL, TRIAL_MASS)
     cases = cases_from_measurement(measured.stances[0])
     print(f"{foot.name}: {len(foot.keel.elements)} elements, {len(cases)} load cases (every 0.01 s of stance)")
 

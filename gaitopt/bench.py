@@ -9,7 +9,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from pathlib import Path
 
 from . import problem as problems
 from . import shipped

@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from . import shipped
-from .continuation import PALC, Branch, continue_gait, orbit_diagram, point_row
+from .continuation import PALC, continue_gait, orbit_diagram, point_row
 from .orbit import solve
-from .tables import read_csv, write_csv
+from .tables import finite, read_csv, write_csv
 from .problem import Problem, load
 
 PROBLEMS = shipped.PROBLEMS
@@ -298,9 +298,6 @@ def _trend_rows(tables) -> list[dict]:
     return rows
 
 
-def _finite(value) -> bool:
-    return isinstance(value, (int, float)) and math.isfinite(value)
-
 
 def write_report(out: Path) -> Path:
     from .pivot_study import _table
@@ -345,10 +342,10 @@ def write_report(out: Path) -> Path:
     fmt = ", ".join
     effective = read_csv(out / "tables_3_1_3_2.csv") if (out / "tables_3_1_3_2.csv").exists() else []
     ratios = [r[f"L_{k}_cm"] / r[f"thesis_L_{k}_cm"] for r in effective for k in ("f", "h")
-              if _finite(r.get(f"L_{k}_cm"))]
+              if finite(r.get(f"L_{k}_cm"))]
     text = REPORT.format(
         effective=_table([{**r, "L_f_cm": f"{r['L_f_cm']:.2f}", "L_h_cm": f"{r['L_h_cm']:.2f}"}
-                          if _finite(r.get("L_f_cm")) else r for r in effective],
+                          if finite(r.get("L_f_cm")) else r for r in effective],
                          ["table", "no", "r_h", "r_f", "thesis_L_f_cm", "L_f_cm", "thesis_L_h_cm", "L_h_cm",
                           "shape_end_reached", "stable"]) if effective else "not computed",
         ends_note=("no gait reaches an end of its shape, so the lengths are the walker's own"

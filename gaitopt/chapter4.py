@@ -29,7 +29,7 @@ import numpy as np
 from . import shipped
 from .continuation import PALC, SpecialKind, continue_gait
 from .orbit import GaitError, OrbitSettings, solve
-from .tables import read_csv, write_csv
+from .tables import finite, read_csv, write_csv
 from .problem import Problem, _lumped_from_person, from_dict, load
 from .rollover_fit import fit_circle
 from .simulate import simulate
@@ -409,12 +409,9 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     return written
 
 
-def _finite(value) -> bool:
-    return isinstance(value, (int, float)) and math.isfinite(value)
-
 
 def _fmt(value, digits=3) -> str:
-    if not _finite(value):
+    if not finite(value):
         return "n/a"
     return f"{value:.{digits}f}"
 
@@ -483,7 +480,7 @@ def write_report(out: Path) -> Path:
                          + (f"; K = 4 gait at {_fmt(four['slope_deg'], 3)} deg, spectral radius "
                             f"{_fmt(four['value'], 3)}" if four else "")
                          + "; simulation from the default start: "
-                         + (f"settles into period {int(walked['value'])}" if walked and _finite(walked["value"])
+                         + (f"settles into period {int(walked['value'])}" if walked and finite(walked["value"])
                             else "not settled in 3000 steps") + " |")
     for gain in PHYSIOLOGICAL_GAINS:
         for target in ("period", "interleg"):
@@ -511,7 +508,7 @@ def write_report(out: Path) -> Path:
     lines += [f"| both symmetries at once with (gain, Arc_f) | impossible | "
               f"{'found' if str(both['converged']) == 'True' else 'infeasible'}; closest: step-period "
               f"difference {_fmt(both['value'], 4)} s with equal inter-leg angles |",
-              f"| both symmetries at once with (gain, prosthesis mass) | not studied | "
+              "| both symmetries at once with (gain, prosthesis mass) | not studied | "
               + (f"prosthesis mass {_fmt(mass['value'], 3)} kg, gain {_fmt(mass_gain['value'], 3)} m |"
                  if str(mass['converged']) == 'True' else "not found |"), ""]
     lines += ["## Reading the numbers", "",

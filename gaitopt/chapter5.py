@@ -28,16 +28,14 @@ from .foot_fit import cases_from_measurement, design_foot
 from .keel import load_keel
 from .rollover_fit import FitKind, measure_rollover
 
-TRIAL = shipped.TRIAL_DIR / "rawdata.txt"
-TRIAL_MASS = 67.2  # kg, the data set's README
+TRIAL, TRIAL_MASS = shipped.TRIAL, shipped.TRIAL_MASS
 THESIS_FOOT = {"kind": "parabola", "gain": 0.572, "vertex_offset": 0.0, "hindfoot_arc": 0.03, "forefoot_arc": 0.14}
 """Table 5.2, read as Chapter 4's parabola (its L_h, L_f as arc lengths, h = 0)."""
 
 
 def able_problem(foot: dict) -> Problem:
     """The 72 kg able subject of Table 5.3 on `foot` (both legs)."""
-    return load(shipped.PROBLEMS / "able_72kg.toml").with_values(
-        {f"leg.foot.{key}": value for key, value in foot.items()})
+    return load(shipped.PROBLEMS / "able_72kg.toml").with_foot(foot)
 
 
 def measured_trial():

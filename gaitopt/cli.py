@@ -411,12 +411,12 @@ def cmd_symmetrize(args) -> int:
     gait, asym = result.gait, result.asymmetry
     if asym is not None:
         legs = asym.legs
-        print(f"inter-leg angle at the strike starting each stance (rad): "
+        print("inter-leg angle at the strike starting each stance (rad): "
               + ", ".join(f"{leg} {asym.interleg_angle[leg]:.6f}" for leg in legs)
               + f"; difference {asym.interleg_difference:+.3e}", file=stream)
-        print(f"step period (s): " + ", ".join(f"{leg} {asym.step_period[leg]:.6f}" for leg in legs)
+        print("step period (s): " + ", ".join(f"{leg} {asym.step_period[leg]:.6f}" for leg in legs)
               + f"; difference {asym.period_difference:+.3e}", file=stream)
-        print(f"step length (m): " + ", ".join(f"{leg} {asym.step_length[leg]:.6f}" for leg in legs)
+        print("step length (m): " + ", ".join(f"{leg} {asym.step_length[leg]:.6f}" for leg in legs)
               + f"; difference {asym.length_difference:+.3e}", file=stream)
         stability = "stable" if gait.stable else "UNSTABLE"
         multipliers = ", ".join(f"{v.real:.6f}{v.imag:+.6f}i" if v.imag else f"{v.real:.6f}"

@@ -51,7 +51,6 @@ import numpy as np
 from .orbit import (
     Gait,
     GaitError,
-    Guess,
     OrbitSettings,
     PhasePlan,
     ShootingSystem,

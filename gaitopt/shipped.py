@@ -22,6 +22,10 @@ PROBLEMS = _folder("problems", "problems")
 """The shipped problem files."""
 TRIAL_DIR = _folder("tests/data/csu-hmc-gait2d", "trial")
 """The CSU human gait trial (Apache-2.0, its LICENSE.txt beside it)."""
+TRIAL = TRIAL_DIR / "rawdata.txt"
+"""The trial's data file (Moore et al. 2015, `gaitopt.gait_data` reads it)."""
+TRIAL_MASS = 67.2
+"""The trial subject's body mass (kg), from the data set's README."""
 
 
 def problem(name: str) -> Path:

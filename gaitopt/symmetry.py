@@ -69,7 +69,6 @@ from .orbit import (
     system_for,
 )
 from .problem import Problem, ProblemError
-from .walker import WalkerModel
 
 
 class SymmetryTarget(enum.Enum):
@@ -576,18 +575,22 @@ def _bracketing_start(problem: Problem, design: "DesignParameter", target: Symme
     directions within the bounds (each warm-started from its neighbour), the thesis'
     sweep used only to find a start for the NLP."""
     try:
-        sign0 = np.sign(asymmetry(gait0).difference(target))
-    except GaitError:
+        difference0 = asymmetry(gait0).difference(target)
+    except GaitError:   # a start gait without an even number of steps
         return None
+    sign0 = np.sign(difference0)
     nominal = design.nominal if design.nominal != 0 else design.scale
     walks = []
     for direction in (1, -1):
         values = [nominal * factor ** (direction * k) for k in range(1, steps + 1)]
         walks.append([v for v in values if design.lower <= v <= design.upper])
-    found = []
+    found = []   # (distance of the sign change from the nominal, value, gait)
     for values in walks:
         previous, previous_value = gait0, design.nominal
+        previous_difference = difference0
         for value in values:
+            if found and abs(value - design.nominal) > found[0][0]:
+                break   # any sign change further on is further from the nominal than the one found
             candidate = problem_at(problem, (design,), [value])
             gait = solve_near(previous, candidate, settings.orbit)
             if not gait.converged:
@@ -597,11 +600,10 @@ def _bracketing_start(problem: Problem, design: "DesignParameter", target: Symme
             difference = asymmetry(gait).difference(target)
             if np.sign(difference) != sign0:
                 # the end of the bracket whose gait is closer to symmetric
-                before = abs(asymmetry(previous).difference(target))
-                found.append((abs(value - design.nominal), *((value, gait) if abs(difference) <= before
-                                                             else (previous_value, previous))))
+                closer = (value, gait) if abs(difference) <= abs(previous_difference) else (previous_value, previous)
+                found.append((abs(value - design.nominal), *closer))
                 break
-            previous, previous_value = gait, value
+            previous, previous_value, previous_difference = gait, value, difference
     if not found:
         return None
     _, value, gait = min(found, key=lambda item: item[0])

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import math
 import re
 import subprocess
 import sys
@@ -47,6 +48,11 @@ def versions() -> dict:
     import casadi
 
     return {"gaitopt": __version__, "casadi": casadi.__version__, "ipopt": ipopt_version()}
+
+
+def finite(value) -> bool:
+    """A real, finite number (a CSV cell read back may be a string or empty)."""
+    return isinstance(value, (int, float)) and math.isfinite(value)
 
 
 def write_csv(path, rows: list[dict], columns=None) -> Path:

@@ -46,4 +46,5 @@ def test_example_matches_its_page(page, tmp_path):
     assert printed, f"{script.name} --quick printed no '{name} = ...':\n{run.stdout}"
     unit = Decimal(1).scaleb(Decimal(page_value).as_tuple().exponent)
     assert abs(Decimal(printed.group(1)) - Decimal(page_value)) <= unit, (name, printed.group(1), page_value)
-    assert list(tmp_path.glob("*.png")) or name == "first_point_gain_m"  # the page's figure, where it has one
+    for figure in re.findall(r"results/examples/(\w+\.png)", page.read_text()):  # the figures the page shows
+        assert (tmp_path / figure).is_file(), f"{script.name} --quick did not draw {figure}"

@@ -26,7 +26,7 @@ from gaitopt.sweep import load_sweep
 from gaitopt.rollover_fit import measure_rollover
 assert load_keel("feet/esar_1").keel.parts and load_materials()
 assert len(load_sweep("sweeps/tutorial").points) == 12
-assert measure_rollover(shipped.TRIAL_DIR / "rawdata.txt", 67.2).stances
+assert measure_rollover(shipped.TRIAL, shipped.TRIAL_MASS).stances
 assert (shipped.TRIAL_DIR / "LICENSE.txt").is_file()
 print("step_period", gait.step_period)
 """
