@@ -1,8 +1,8 @@
 """Tutorial 1: solve a gait and inspect it (docs/tutorials/01-solve-and-inspect.md).
 
 The compass gait of Goswami et al. (1998) on a 3 degree slope: load the shipped
-problem, solve its periodic gait directly, read the named fields of the result,
-check it against a simulation, and draw its phase plane (thesis Fig 3.10).
+problem, solve the gait the walker falls into directly, read the named fields of the
+result, check it against a simulation, and draw its phase plane (thesis Fig 3.10).
 
     python examples/01_solve_and_inspect.py [--out DIR] [--quick]
 
@@ -33,6 +33,8 @@ def main(argv=None):
         raise SystemExit(f"no gait: {gait.status}, residual {gait.residual:.1e}: {gait.reason}")
 
     step = gait.steps[0]
+    print(f"attractor: {gait.attractor.sentence()} ({gait.attractor.steps_simulated} steps simulated)")
+    print(f"walked = {gait.walked}")
     print(f"converged = {gait.converged} ({gait.method}, {gait.iterations} iterations, "
           f"residual {gait.residual:.1e})")
     print(f"step_period_s = {gait.step_period:.6f}")

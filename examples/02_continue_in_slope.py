@@ -34,8 +34,9 @@ def main(argv=None):
     root = continue_gait(problem, "slope_deg", start, stop, settings)
 
     for branch in root.all_branches():
+        ending = branch.end.value if branch.end else "interrupted"
         print(f"branch {branch.name}: period {branch.period}, {len(branch)} points, slope "
-              f"{branch.points[0].parameter:.4f} to {branch.points[-1].parameter:.4f} deg ({branch.end})")
+              f"{branch.points[0].parameter:.4f} to {branch.points[-1].parameter:.4f} deg ({ending})")
     doublings = sorted(s.parameter for b in root.all_branches() for s in b.special
                        if s.kind is SpecialKind.PERIOD_DOUBLING)
     for k, slope in enumerate(doublings, 1):

@@ -54,6 +54,8 @@ def main(argv=None):
         gain = result.parameters["prosthetic.foot.gain"]
         print(f"{target.value}_symmetric_gain_m = {gain:.5f}")
         show(f"  {target.value}-symmetric foot", result.asymmetry)
+        instead = "" if result.walkable else f" (at that gain {result.gait.attractor.sentence(result.gait)})"
+        print(f"  walkable: {result.walkable}{instead}")
 
     legs = before.legs
     fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True)

@@ -96,6 +96,39 @@ class Walker:
         return (self.prosthetic[2] - self.prosthetic[1]) / (self.physiological[2] - self.physiological[1])
 
 
+HUMAN_RANGES = {
+    "total_mass": (20.0, 250.0, "kg"),
+    "leg_length": (0.5, 1.3, "m"),
+    "leg_mass_fraction": (0.10, 0.25, ""),
+}
+"""Ranges outside which a person is implausible (a warning, not an error): total mass
+from a young child to severe obesity; leg length (floor to hip) from a child to the
+tallest adults; one leg's share of the body mass (Winter 2009, Table 4.1: 0.161; de
+Leva 1996: 0.199 male, 0.209 female)."""
+
+
+def plausibility(person: Segments, prosthesis_mass: float | None = None) -> list[str]:
+    """What about a person lies outside human ranges (`HUMAN_RANGES`), in words; empty
+    for a plausible person.  Such a person still makes a walker."""
+    found = []
+    values = {"total_mass": person.total_mass, "leg_length": person.leg_length,
+              "leg_mass_fraction": person.leg_mass / person.total_mass}
+    words = {"total_mass": "total mass", "leg_length": "leg length",
+             "leg_mass_fraction": "one leg's share of the body mass"}
+    for name, value in values.items():
+        low, high, unit = HUMAN_RANGES[name]
+        if not low <= value <= high:
+            unit = f" {unit}" if unit else ""
+            found.append(f"{words[name]} {value:.3g}{unit} (human: {low:g}-{high:g}{unit})")
+    if not person.thigh_com_height > person.calf_com_height > person.foot_com_height:
+        found.append("the segments' centres of mass are not in the order thigh above calf above foot")
+    intact = person.calf_mass + person.foot_mass
+    if prosthesis_mass is not None and prosthesis_mass > intact:
+        found.append(f"a prosthesis of {prosthesis_mass:g} kg, heavier than the intact shank and foot it "
+                     f"replaces ({intact:.3g} kg)")
+    return found
+
+
 class AnthropometryError(ValueError):
     """Segment data that cannot make a walker; `key` names the offending key."""
 
@@ -109,10 +142,10 @@ def from_segments(person: Segments, prosthesis_mass: float | None = None,
     """The thesis' lumping (module docstring)."""
     for name in ("thigh", "calf", "foot"):
         height = getattr(person, f"{name}_com_height")
-        if height > person.leg_length:
+        if height >= person.leg_length:
             raise AnthropometryError(f"person.{name}_com_height",
-                                     f"person.{name}_com_height = {height!r} m lies above the hip "
-                                     f"(leg length {person.leg_length:g} m)")
+                                     f"person.{name}_com_height = {height!r} m lies at or above the hip "
+                                     f"(leg length {person.leg_length:g} m); allowed: below it")
     if 2 * person.leg_mass >= person.total_mass:
         raise AnthropometryError("person.total_mass",
                                  f"the two legs' segments weigh {2 * person.leg_mass:g} kg, not less than "
@@ -124,9 +157,9 @@ def from_segments(person: Segments, prosthesis_mass: float | None = None,
     if prosthesis_mass is not None:
         height = (PROSTHESIS_COM_FRACTION * person.calf_com_height if prosthesis_com_height is None
                   else prosthesis_com_height)
-        if height > person.leg_length:
+        if height >= person.leg_length:
             raise AnthropometryError("prosthesis_com_height", f"prosthesis_com_height = {height!r} m lies "
-                                     f"above the hip (leg length {person.leg_length:g} m)")
+                                     f"at or above the hip (leg length {person.leg_length:g} m); allowed: below it")
         mass = person.thigh_mass + prosthesis_mass
         com = (person.thigh_mass * person.thigh_com_height + prosthesis_mass * height) / mass
         prosthetic = (mass, com, person.leg_length)

@@ -214,7 +214,8 @@ def simulate_batch(problem, states: np.ndarray, stance: int, gait_states: list[t
         clock += np.where(active, tau, 0.0)
         # apply the events
         boundary = hit & (which == 0)
-        phase = np.where(boundary, phase + 1, phase)
+        # past any empty phase (a segment of zero length ends where it begins)
+        phase = np.where(boundary, np.maximum(phase + 1, phase_at(x[0], stance_of)), phase)
         outcome[hit & (which == 1)] = Outcome.FELL_BACKWARDS
         outcome[hit & (which == 2)] = Outcome.FELL_HIP
         strike = hit & (which == 3)

@@ -28,6 +28,7 @@ import numpy as np
 
 from . import shipped
 from .continuation import PALC, continue_gait, orbit_diagram, point_row
+from .files import write_text
 from .orbit import solve
 from .tables import finite, read_csv, write_csv
 from .problem import Problem, load
@@ -378,7 +379,7 @@ def write_report(out: Path) -> Path:
                                             "forefoot_length_used"]),
     )
     path = out / "REPORT.md"
-    path.write_text(text)
+    write_text(path, text)
     return path
 
 

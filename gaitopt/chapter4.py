@@ -21,6 +21,7 @@ beside the thesis' in REPORT.md.
 
 from __future__ import annotations
 
+import copy
 import math
 from pathlib import Path
 
@@ -28,9 +29,10 @@ import numpy as np
 
 from . import shipped
 from .continuation import PALC, SpecialKind, continue_gait
+from .files import write_text
 from .orbit import GaitError, OrbitSettings, solve
 from .tables import finite, read_csv, write_csv
-from .problem import Problem, _lumped_from_person, from_dict, load
+from .problem import Problem, from_dict, load
 from .rollover_fit import fit_circle
 from .simulate import simulate
 from .walker import WalkerModel
@@ -44,7 +46,7 @@ from .symmetry import (
 
 PERSONS = ("small", "mid", "large")
 PHYSIOLOGICAL_GAINS = (1.5, 2.5)
-STRIDE = OrbitSettings(period=2)
+STRIDE = OrbitSettings(period=2, attractor=None)
 GAMMA_KEY = "legs.prosthetic.com_from_ankle"
 PROBLEMS = shipped.PROBLEMS
 
@@ -57,10 +59,7 @@ def person_problem(person: str, physiological_gain: float = 1.5) -> Problem:
 def lumped(problem: Problem) -> Problem:
     """The same walker as a lumped problem (hip mass and leg masses, centres of mass and
     lengths as keys), so that a leg's centre of mass can be set directly."""
-    if problem.person is None:
-        return problem
-    raw, _ = _lumped_from_person(problem.source, problem.raw)
-    return from_dict(raw, source=problem.source)
+    return problem.lumped()
 
 
 def length_ratio(problem: Problem) -> float:
@@ -127,7 +126,7 @@ def gamma_sweep(problem: Problem, label: str, low: float = 0.55, high: float = 1
         for point in branch.points:
             gammas.append((com_at_zero - point.parameter) / (com_at_zero - com_at_one))
             rows.append(gait_row(point.gait, case=label, branch=name, gamma=gammas[-1],
-                                 special="; ".join(point.labels), end=branch.end))
+                                 special="; ".join(point.labels), end=branch.end.value if branch.end else ""))
         return gammas
 
     gamma0 = length_ratio(base)
@@ -221,7 +220,7 @@ def gard_childress_problem() -> Problem:
     11 cm hindfoot and forefoot arcs; the mid person's legs otherwise.  The hip's path over
     the roll is kinematic (it depends on the shape and the leg length, not the masses)."""
     foot = {"kind": "parabola", "gain": 0.77, "vertex_offset": 0.0, "hindfoot_arc": 0.11, "forefoot_arc": 0.11}
-    raw, _ = _lumped_from_person(PROBLEMS / "amputee_mid.toml", person_problem("mid").raw)
+    raw = copy.deepcopy(person_problem("mid").lumped().raw)
     raw = dict(raw, hip_mass=52.3)
     for leg in raw["legs"].values():
         leg["foot"] = dict(foot)
@@ -557,5 +556,5 @@ def write_report(out: Path) -> Path:
               "pivot transition (a different continuous limit, results/pivots), the vertex offset h it does not "
               "print, and how its inter-leg angles were paired with stance legs.", ""]
     path = out / "REPORT.md"
-    path.write_text("\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
     return path

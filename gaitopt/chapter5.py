@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from . import shipped
+from .files import write_text
 from .orbit import solve
 from .tables import read_csv, write_csv
 from .problem import Problem, load
@@ -202,7 +203,7 @@ def write_report(out: Path) -> Path:
               "passes to and from the other leg.", ""]
     lines += _design_report(out)
     path = out / "REPORT.md"
-    path.write_text("\n".join(lines) + "\n")
+    write_text(path, "\n".join(lines) + "\n")
     return path
 
 

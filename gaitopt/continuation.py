@@ -48,9 +48,11 @@ from typing import Callable
 
 import numpy as np
 
+from . import interrupts
 from .orbit import (
     Gait,
     GaitError,
+    NoGaitError,
     OrbitSettings,
     PhasePlan,
     ShootingSystem,
@@ -58,6 +60,7 @@ from .orbit import (
     _SolverReport,
     describe,
     guess_from_steps,
+    judge,
     parameter_names,
     parameter_vector,
     solve,
@@ -250,6 +253,25 @@ class SpecialKind(enum.Enum):
     INVALID = "invalid parameters"
 
 
+class BranchEnd(enum.Enum):
+    """Why a branch ends (`Branch.end`; None while it is being followed or if interrupted)."""
+
+    RANGE_COVERED = "range covered"
+    MAX_POINTS = "maximum number of points"
+    STOPPED = "stopped at a special point"
+    """A special point beyond which the orbit is not a walk of the model (lift-off,
+    friction, premature swing-foot contact) or a locus' free parameter at its bound."""
+    INVALID = "invalid parameters"
+    PHASE_CHANGE = "phase change not set up"
+    STEP_FLOOR = "step-size floor"
+    FAILURE = "failure"
+
+    @property
+    def failed(self) -> bool:
+        """The branch ended for a numerical reason, not for one of the model's."""
+        return self in (BranchEnd.PHASE_CHANGE, BranchEnd.STEP_FLOOR, BranchEnd.FAILURE)
+
+
 STOPPING = {SpecialKind.LIFT_OFF, SpecialKind.FRICTION, SpecialKind.SWING_CONTACT}
 MARGINS = STOPPING | {SpecialKind.PHASE_CHANGE}
 
@@ -282,7 +304,9 @@ class Branch:
     points: list[BranchPoint] = field(default_factory=list)
     special: list[SpecialPoint] = field(default_factory=list)
     children: list["Branch"] = field(default_factory=list)
-    end: str = ""
+    end: BranchEnd | None = None
+    end_reason: str = ""
+    """In words, why the branch ended (the label of the special point that ended it)."""
     name: str = "1"
 
     def __iter__(self):
@@ -311,7 +335,8 @@ class Branch:
     def summary(self) -> list[dict]:
         return [{"branch": b.name, "period": b.period, "points": len(b.points),
                  "from": b.points[0].parameter if b.points else None,
-                 "to": b.points[-1].parameter if b.points else None, "end": b.end,
+                 "to": b.points[-1].parameter if b.points else None,
+                 "end": b.end.value if b.end else "interrupted", "end_reason": b.end_reason,
                  "special": [{"kind": s.kind.value, "parameter": s.parameter, "label": s.label,
                               "action": s.action} for s in b.special]}
                 for b in self.all_branches()]
@@ -327,7 +352,8 @@ def point_row(branch: Branch, point: BranchPoint) -> dict:
     gait = point.gait
     row = {"branch": branch.name, "period": gait.period, branch.parameter: point.parameter,
            "stable": gait.stable, "spectral_radius": gait.spectral_radius,
-           "cost_of_transport": gait.cost_of_transport}
+           "cost_of_transport": gait.cost_of_transport, "walked": gait.walked,
+           "attractor": _attractor_cell(gait)}
     for i, value in enumerate(gait.floquet_multipliers, 1):
         row[f"multiplier_{i}_re"] = float(value.real)
         row[f"multiplier_{i}_im"] = float(value.imag)
@@ -336,6 +362,56 @@ def point_row(branch: Branch, point: BranchPoint) -> dict:
             row[f"{name}_{k}"] = getattr(step, name)
     row["special"] = "; ".join(point.labels)
     return row
+
+
+def _attractor_cell(gait: Gait) -> str | None:
+    """'periodic 4', 'aperiodic', 'falls' or None (not judged)."""
+    a = gait.attractor
+    if a is None:
+        return None
+    return f"{a.kind.value} {a.period}" if a.period else a.kind.value
+
+
+def judge_branches(root: Branch, per_stretch: int | None = 3, orbit: OrbitSettings | None = None,
+                   progress: Callable[[int, int], None] | None = None) -> int:
+    """Judge which branch points the walker walks from its default start (`orbit.judge`).
+
+    An unstable gait is never walked (no simulation needed).  Stable points are
+    judged by simulation: every one with `per_stretch` None, else that many per
+    stretch of consecutive stable points (its two ends and evenly spaced ones
+    between); the others keep `walked` None (not judged).  Returns the number of
+    points judged by simulation; `progress(done, total)` after each.
+    """
+    orbit = orbit or OrbitSettings()
+    chosen = []
+    for branch in root.all_branches():
+        stretch = []
+        for i, point in enumerate(branch.points + [None]):
+            if point is not None and point.gait.stable:
+                stretch.append(point)
+                continue
+            if point is not None and point.gait.converged:
+                point.gait = replace(point.gait, walked=False)
+            if stretch:
+                chosen += stretch if per_stretch is None else _spread(stretch, per_stretch)
+            stretch = []
+    for done, point in enumerate(chosen, 1):
+        point.gait = judge(point.gait, settings=orbit)
+        if progress is not None:
+            progress(done, len(chosen))
+    return len(chosen)
+
+
+def _spread(items: list, count: int) -> list:
+    """`count` items of a list: its ends and evenly spaced ones between."""
+    if count <= 0:
+        return []
+    if len(items) <= count:
+        return list(items)
+    if count == 1:
+        return [items[len(items) // 2]]
+    picks = np.linspace(0, len(items) - 1, count).round().astype(int)
+    return [items[i] for i in sorted(set(picks))]
 
 
 # ---------------------------------------------------------------------------
@@ -409,6 +485,7 @@ def correct(curve: GaitCurve, predicted: np.ndarray, direction: np.ndarray, tol:
     """Newton on [G(w); direction . (w - predicted)] = 0; (w or None, iterations, residual)."""
     w = predicted.copy()
     for iteration in range(1, max_iterations + 1):
+        interrupts.check()
         g, jac = curve.terms(w)
         residual = float(np.max(np.abs(g)))
         if not np.isfinite(residual):
@@ -626,7 +703,7 @@ class ArclengthContinuation:
             self._special(branch, SpecialKind.INVALID, stop.value, "the parameters leave the range "
                           f"the problem allows: {stop.reason}", "stops",
                           branch.points[-1] if branch.points else None)
-            branch.end = SpecialKind.INVALID.value
+            branch.end, branch.end_reason = BranchEnd.INVALID, stop.reason
 
     def _follow(self, branch: Branch, curve, w, direction: float, residual: float = 0.0):
         settings = self.settings
@@ -643,16 +720,17 @@ class ArclengthContinuation:
             if rounds > 20 * settings.max_points:  # a safety net: never loop without progress
                 self._special(branch, SpecialKind.FAILURE, state.point.parameter, "the continuation "
                               "made no progress", "stops", state.point)
-                branch.end = "failure"
+                branch.end, branch.end_reason = BranchEnd.FAILURE, "the continuation made no progress"
                 return
             trial = self._correct_at(curve, state, ds)
             if trial is None:
                 ds *= settings.shrink
                 if ds < settings.min_step:
-                    self._special(branch, SpecialKind.STEP_FLOOR, state.point.parameter,
-                                  f"the step size fell below {settings.min_step:g}: the corrector does "
-                                  "not converge beyond this point", "stops", state.point)
-                    branch.end = "step-size floor"
+                    reason = (f"the step size fell below {settings.min_step:g}: the corrector does not "
+                              "converge beyond this point")
+                    self._special(branch, SpecialKind.STEP_FLOOR, state.point.parameter, reason, "stops",
+                                  state.point)
+                    branch.end, branch.end_reason = BranchEnd.STEP_FLOOR, reason
                     return
                 continue
             w_new, t_new, point, iterations = trial
@@ -669,7 +747,7 @@ class ArclengthContinuation:
                 self._accept(branch, end[2])
                 self._special(branch, SpecialKind.RANGE_END, self.target, f"the end of the range, "
                               f"{branch.parameter} = {self.target:g}", "stops", branch.points[-1])
-                branch.end = "range covered"
+                branch.end, branch.end_reason = BranchEnd.RANGE_COVERED, branch.special[-1].label
                 return
             if events:
                 name, a_value, b_value = events[0]
@@ -677,7 +755,7 @@ class ArclengthContinuation:
                 if located is None:
                     self._special(branch, SpecialKind.FAILURE, lam_new, f"could not locate the {name} "
                                   "event", "stops", point)
-                    branch.end = "failure"
+                    branch.end, branch.end_reason = BranchEnd.FAILURE, f"could not locate the {name} event"
                     return
                 w_event, t_event, event_point = located
                 action = self.handle(branch, curve, name, w_event, event_point, state, t_event)
@@ -710,7 +788,7 @@ class ArclengthContinuation:
                 ds = min(ds * settings.grow, settings.max_step)
             elif iterations >= settings.max_iterations - 1:
                 ds = max(ds * settings.shrink, settings.min_step)
-        branch.end = "maximum number of points"
+        branch.end, branch.end_reason = BranchEnd.MAX_POINTS, f"{settings.max_points} points"
 
     def valid(self, branch, point) -> bool:
         return True
@@ -813,9 +891,9 @@ class Continuation(ArclengthContinuation):
     def valid(self, branch, point) -> bool:
         if point.gait.converged:
             return True
-        self._special(branch, SpecialKind.FAILURE, point.parameter, "the gait failed its verification "
-                      f"without a detected event: {point.gait.reason}", "stops", point)
-        branch.end = "failure"
+        reason = f"the gait failed its verification without a detected event: {point.gait.reason}"
+        self._special(branch, SpecialKind.FAILURE, point.parameter, reason, "stops", point)
+        branch.end, branch.end_reason = BranchEnd.FAILURE, reason
         return False
 
     def after_step(self, curve, w, point):
@@ -837,7 +915,7 @@ class Continuation(ArclengthContinuation):
                 label = "the swing foot reaches the slope ahead of the stance foot before its heel strike"
             self._accept(branch, point)
             self._special(branch, kind, value, label, "stops", point)
-            branch.end = kind.value
+            branch.end, branch.end_reason = BranchEnd.STOPPED, label
             return "stop"
         if kind is SpecialKind.PHASE_CHANGE:
             self._accept(branch, point)
@@ -847,7 +925,7 @@ class Continuation(ArclengthContinuation):
             if rebuilt is None:
                 self._special(branch, kind, value, label + "; the new phase sequence could not be set up",
                               "stops", point)
-                branch.end = "phase change"
+                branch.end, branch.end_reason = BranchEnd.PHASE_CHANGE, label
                 return "stop"
             self._special(branch, kind, value, label, "continues with the new phase sequence", point)
             # Events at the same point (symmetric feet lose heel and toe phases together):
@@ -1041,12 +1119,17 @@ def switch_period_doubling(gait: Gait, parameter: ContinuationParameter, base: P
 def continue_gait(problem: Problem, parameter: str, start: float, stop: float,
                   settings: PALC = PALC(), orbit: OrbitSettings = OrbitSettings(),
                   on_point=None) -> Branch:
-    """Solve the gait at `parameter` = start and continue it to `stop` (see module docstring)."""
+    """Solve the gait at `parameter` = start and continue it to `stop` (see module docstring).
+
+    The first gait is the one the walker walks at `start` (`orbit.solve`), or with
+    `orbit.period` the gait of that period; the branch points are judged against the
+    walk only by `judge_branches`.
+    """
     param = continuation_parameter(problem, parameter)
     first = param.problem_at(problem, start)
-    gait = solve(first, orbit)
+    gait = solve(first, orbit if orbit.period is None else replace(orbit, attractor=None))
     if not gait.converged:
-        raise GaitError(f"no gait at {parameter} = {start:g} to start the continuation from: {gait.reason}")
+        raise NoGaitError(f"no gait at {parameter} = {start:g} to start the continuation from: {gait.reason}")
     return Continuation(problem, param, gait, stop, settings, orbit, on_point).run()
 
 
@@ -1054,19 +1137,24 @@ def orbit_diagram(problem: Problem, parameter: str, values, transient: int = 200
                   settings=None) -> list[dict]:
     """Brute-force bifurcation diagram: at each value, simulate from the previous
     attractor, discard `transient` steps and record `record` steps."""
+    return [row for rows in orbit_diagram_rows(problem, parameter, values, transient, record, settings)
+            for row in rows]
+
+
+def orbit_diagram_rows(problem: Problem, parameter: str, values, transient: int = 200, record: int = 16,
+                       settings=None):
+    """`orbit_diagram` value by value: yields the rows of each value as it is done."""
     param = continuation_parameter(problem, parameter)
-    rows, state, stance = [], None, problem.first_stance
+    state, stance = None, problem.first_stance
     for value in values:
         p = param.problem_at(problem, float(value))
         run = simulate(p, state, transient + record, stance=stance, settings=settings)
         if len(run.steps) < transient + record:
-            rows.append({parameter: float(value), "step": -1, "outcome": run.outcome.name.lower()})
+            yield [{parameter: float(value), "step": -1, "outcome": run.outcome.name.lower()}]
             state = None
             continue
-        for k, step in enumerate(run.steps[transient:]):
-            rows.append({parameter: float(value), "step": k, "outcome": "walked",
-                         "stance_leg": step.stance_leg, "step_period": step.step_period,
-                         "interleg_angle": step.interleg_angle, "velocity": step.velocity,
-                         "energy": step.energy})
+        yield [{parameter: float(value), "step": k, "outcome": "walked", "stance_leg": step.stance_leg,
+                "step_period": step.step_period, "interleg_angle": step.interleg_angle,
+                "velocity": step.velocity, "energy": step.energy}
+               for k, step in enumerate(run.steps[transient:])]
         state, stance = run.final_state, run.final_stance
-    return rows

@@ -126,9 +126,12 @@ class TrialSettings:
 
 def _header_and_rows(path: Path) -> tuple[list[str], list[list[str]]]:
     try:
-        lines = path.read_text().splitlines()
+        lines = path.read_text(encoding="utf-8").splitlines()
     except OSError as error:
-        raise TrialError(path, f"cannot read the trial: {error.strerror}") from None
+        raise TrialError(path, f"cannot read the trial: {error.strerror or error}") from None
+    except UnicodeDecodeError as error:
+        raise TrialError(path, f"not UTF-8 text (byte {error.object[error.start]:#04x} at offset "
+                         f"{error.start}): a trial is a text table") from None
     lines = [line for line in lines if line.strip()]
     if not lines:
         raise TrialError(path, "the file is empty")

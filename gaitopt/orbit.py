@@ -44,6 +44,8 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
+from . import interrupts
+from .attractor import Attractor, AttractorSettings, Walk, find_attractor, same_orbit
 from .feet import SegmentKind
 from .problem import ContactModel, Problem
 from .rk import interval_map
@@ -61,6 +63,11 @@ from .walker import BODY_SIZE, WalkerModel, step_functions, swap_roles
 
 class GaitError(ValueError):
     """A request that cannot be solved as asked (e.g. an odd period for different legs)."""
+
+
+class NoGaitError(RuntimeError):
+    """No gait where one is needed to go on (to start a continuation or a symmetry
+    solve): a failure of the solution, not of the request."""
 
 
 class SolveMethod(enum.Enum):
@@ -103,6 +110,10 @@ class OrbitSettings:
     each tolerance in turn (inf: no settling, the first K steps)."""
     settle_steps: int = 300
     simulation: SimulationSettings = field(default_factory=SimulationSettings)
+    attractor: AttractorSettings | None = field(default_factory=AttractorSettings)
+    """How the gait the walker falls into is found and judged (`attractor`); None: not
+    judged, and `solve` returns the gait of the period asked for (studies that only
+    need that gait)."""
 
     def __post_init__(self):
         if self.period is not None and (not isinstance(self.period, int) or self.period < 1):
@@ -265,7 +276,10 @@ class ShootingSystem:
     @functools.cached_property
     def _ipopt(self):
         nlp = {"x": self.z_symbol, "p": self.p_symbol, "f": 0, "g": ca.vertcat(self.equations, self.gaps)}
+        # NaN trial points are rejected by Ipopt's line search; CasADi's warnings about
+        # them would only flood the user's terminal.
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                "show_eval_warnings": False, "calc_lam_p": False, "calc_lam_x": False,
                 "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-12,
                 "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": 200}
         return ca.nlpsol("gait", "ipopt", nlp, opts)
@@ -308,6 +322,7 @@ class ShootingSystem:
         g, jac = self.evaluate(z, p)
         r = np.max(np.abs(g))
         for iteration in range(max_iter):
+            interrupts.check()
             if r < tol:
                 return _SolverReport(z, True, "converged", r, iteration, "newton")
             h, jac_h = deflated(z, g, jac)
@@ -436,6 +451,17 @@ class Gait:
     integration_error: float = math.nan
     cost_of_transport: float = math.nan
     solve_time: float = math.nan
+    monodromy: np.ndarray | None = field(default=None, repr=False)
+    """The exact Jacobian of the K-step return map at `state0` (4 x 4)."""
+    attractor: Attractor | None = None
+    """What the walker does from the default start (None: not judged)."""
+    walked: bool | None = None
+    """Whether this gait is the attractor: the walk from the default start settles onto
+    it (None: not judged)."""
+    natural_gait: "Gait | None" = field(default=None, repr=False)
+    """When the walker settles into a gait of another period: the gait of the natural
+    period (1 step, or a 2-step stride), if it exists; stable or not, it is not walked
+    from the default start (a coexisting gait, or the one that period-doubled)."""
     z: np.ndarray | None = field(default=None, repr=False)
     system: ShootingSystem | None = field(default=None, repr=False)
 
@@ -479,7 +505,16 @@ class Gait:
             "verification_error": self.verification_error,
             "integration_error": self.integration_error,
             "solve_time_s": self.solve_time,
+            "walked": self.walked,
+            "attractor": self.attractor.to_dict() if self.attractor is not None else None,
+            "natural_gait": self.natural_gait.summary() if self.natural_gait is not None else None,
         }
+
+    def summary(self) -> dict:
+        """The gait in a few numbers: period, convergence, stability, step period."""
+        return {"period": self.period, "converged": self.converged, "stable": self.stable,
+                "spectral_radius": self.spectral_radius if self.converged else None,
+                "step_period": self.step_period if self.converged else None, "walked": self.walked}
 
 
 # ---------------------------------------------------------------------------
@@ -542,7 +577,8 @@ def settled_guess(problem: Problem, period: int, settle_tol: float,
     run = simulate(problem, default_state(problem, settings.simulation), steps,
                    settings=settings.simulation, until_change=until, lag=period)
     if len(run.steps) < period:
-        return None, f"no initial guess: from the default start the walker {run.outcome.value.removeprefix('fell: ')}"
+        return None, (f"no initial guess: the walk from the default start falls in step {len(run.steps) + 1} "
+                      f"({run.outcome.value.removeprefix('fell: ')})")
     last = list(run.steps[-period:])
     first_name = problem.legs[problem.first_stance].name
     if not problem.identical_legs and last[0].stance_leg != first_name and len(run.steps) > period:
@@ -631,17 +667,24 @@ def describe(problem: Problem, system: ShootingSystem, report: "_SolverReport",
         durations = [z[system.duration_index[k][j]] for j in range(len(step.phases))]
         visited = [phase.phase for phase in step.phases]
         phases = model.phases(step.stance)
-        loss, _ = heel_strike_loss(model, step.stance, x_ends[:, k], phases.segments[visited[-1]])
+        loss, x_after = heel_strike_loss(model, step.stance, x_ends[:, k], phases.segments[visited[-1]])
         steps.append(step_record(model, step.stance, starts[0], x_ends[:, k], durations,
                                  phases.segments[visited[0]], phases.segments[visited[-1]],
-                                 [phases.names[i] for i in visited], visited, starts, loss))
+                                 [phases.names[i] for i in visited], visited, starts, loss, x_after))
     state0 = z[:4].copy()
     base.update(steps=tuple(steps), state0=state0, z=z, system=system)
-    check = simulate(problem, state0, period, stance=stance0, settings=settings.simulation)
+    # The shooting equations are solved; what fails from here is the gait, not the solver.
+    solved = f"the shooting equations are solved ({report.method}, residual {report.residual:.1e}), but "
+    base["status"] = "verification failed"
+    try:
+        check = simulate(problem, state0, period, stance=stance0, settings=settings.simulation)
+    except ValueError as error:   # a root outside the walker's states (e.g. the hip below the ankle)
+        return Gait(converged=False, verification_error=math.inf,
+                    reason=solved + f"its first state is not a walker's: {error}", **base)
     if len(check.steps) < period:
         return Gait(converged=False, verification_error=math.inf,
-                    reason=f"the independent simulation from the solved state did not complete the "
-                           f"period ({check.outcome.value}); the shooting solution is not a gait", **base)
+                    reason=solved + f"the independent simulation from the solved state did not complete the "
+                    f"period ({check.ending()}): the solution is not a gait", **base)
     error = float(np.max(np.abs(check.final_state - state0)))
     base["verification_error"] = error
     if error > settings.verify_tol:
@@ -649,20 +692,23 @@ def describe(problem: Problem, system: ShootingSystem, report: "_SolverReport",
         phases_gait = [s.phases for s in steps]
         why = (f"its phase sequence differs: {phases_sim} against {phases_gait}"
                if phases_sim != phases_gait else "it returns elsewhere")
-        return Gait(converged=False, reason=f"the independent simulation from the solved state misses "
-                    f"it by {error:.2e} after {period} steps ({why}); the shooting solution is not a "
-                    "physical gait", **base)
+        return Gait(converged=False, reason=solved + f"the independent simulation from the solved state misses "
+                    f"it by {error:.2e} after {period} steps ({why}): the solution is not a physical gait",
+                    **base)
     # Multipliers: exact Jacobian, with the flow direction at the start removed.
     f0 = model.functions(stance0)
     first = system.plan[0].phases[0]
     seg0 = model.phases(stance0).segments[first.phase]
     flow = np.array(f0.ode[first.kind](state0, model.body(stance0), seg0), dtype=float).ravel()
     try:
-        multipliers = reduced_multipliers(system.monodromy(z, p), flow)
+        monodromy = system.monodromy(z, p)
+        multipliers = reduced_multipliers(monodromy, flow)
     except np.linalg.LinAlgError:
+        base["status"] = "singular Jacobian at the solution"
         return Gait(converged=False, reason="the shooting Jacobian is singular at the solution (a "
                     "multiplier at +1, e.g. a fold, or a degenerate root)", **base)
-    base.update(floquet_multipliers=multipliers, cost_of_transport=cost_of_transport(problem, steps),
+    base.update(floquet_multipliers=multipliers, monodromy=monodromy, status=report.status,
+                cost_of_transport=cost_of_transport(problem, steps),
                 integration_error=_integration_error(problem, system, z))
     return Gait(converged=True, reason="", **base)
 
@@ -697,18 +743,101 @@ def _integration_error(problem: Problem, system: ShootingSystem, z) -> float:
     return worst
 
 
-def solve(problem: Problem, settings: OrbitSettings | None = None) -> Gait:
-    """The periodic gait of a problem (see the module docstring and `OrbitSettings`).
+def solve(problem: Problem, settings: OrbitSettings | None = None, progress=None) -> Gait:
+    """The gait the walker walks, or the gait asked for, with the judgement of the walk.
 
-    The initial guess is found automatically: for `GaitChoice.STABLE`, by
-    simulating from the default start until the walk repeats (the gait the
-    walker falls into; past a period doubling the period-K solve then finds the
-    nearby unstable gait from the settled steps); for `LONG` and `SHORT`, by
-    solving from every candidate pose of the default start and choosing among
-    the distinct gaits found.
+    By default the answer is the attractor of the walk from the default start
+    (`attractor`): the smallest-period stable gait the walk settles onto, solved by
+    shooting and verified; when the walk does not settle (aperiodic) or falls, the
+    gait of the natural period (1 step for identical legs, a 2-step stride for
+    different legs) if it exists, with `walked` False.  `settings.period` or a
+    `settings.gait` other than STABLE force a gait (`solve_period`); it is judged
+    against the walk all the same.  With `settings.attractor` None nothing is judged
+    and the gait of the period asked for (default: the natural one) is returned.
+    `progress(steps)` is called while the walk is simulated.
     """
     settings = settings or OrbitSettings()
     period = settings.period or default_period(problem)
+    check_period(problem, period)
+    forced = settings.period is not None or settings.gait is not GaitChoice.STABLE
+    if settings.attractor is None:
+        return solve_period(problem, period, settings)
+    if forced:
+        return judge(solve_period(problem, period, settings), problem, settings, progress)
+    # The common case: the natural-period gait from the walk's first steps, which the
+    # walk then approaches at the rate its multipliers predict.
+    walk = start_walk(problem, settings)
+    walk.extend(period)
+    first = solve_from_steps(problem, walk.steps, settings) if len(walk.steps) == period else None
+    attractor, found = find_attractor(walk, [first], lambda steps: solve_from_steps(problem, steps, settings),
+                                      settings.attractor, progress)
+    if found is not None:
+        natural = first if first is not None and first.converged and first.period != found.period else None
+        return replace(found, attractor=attractor, walked=True,
+                       natural_gait=None if natural is None else replace(natural, walked=False))
+    if first is None or not first.converged:
+        first = _natural_gait(problem, period, walk, settings)
+    if not first.converged and not walk.fell:   # say what the walk did, too
+        first = replace(first, reason=f"{first.reason}; {attractor.sentence()}")
+    return replace(first, attractor=attractor, walked=False)
+
+
+def start_walk(problem: Problem, settings: OrbitSettings) -> Walk:
+    """The walk from the documented default start (`default_state`), not yet simulated."""
+    return Walk(problem, default_state(problem, settings.simulation), problem.first_stance, settings.simulation)
+
+
+def judge(gait: Gait, problem: Problem | None = None, settings: OrbitSettings | None = None,
+          progress=None) -> Gait:
+    """`gait` with the judgement of the walk from the default start of `problem` (the
+    gait's own by default): the attractor, and whether `gait` is it (`walked`)."""
+    settings = settings or OrbitSettings()
+    problem = problem or gait.problem
+    attractor_settings = settings.attractor or AttractorSettings()
+    walk = start_walk(problem, settings)
+    attractor, found = find_attractor(walk, [gait], lambda steps: solve_from_steps(problem, steps, settings),
+                                      attractor_settings, progress)
+    # The attractor may be this gait solved again, from another point of its cycle, or
+    # this gait walked K / d times over: the same orbit either way.
+    walked = found is not None and gait.converged and (found is gait or same_orbit(found, gait, problem))
+    return replace(gait, attractor=attractor, walked=walked)
+
+
+def solve_from_steps(problem: Problem, steps, settings: OrbitSettings) -> Gait:
+    """The gait of period len(steps) solved from those simulated steps (the guess)."""
+    steps = list(steps)
+    if problem.model is ContactModel.PIVOTS:
+        stance = [leg.name for leg in problem.legs].index(steps[0].stance_leg)
+        return solve_pivot_gait(problem, len(steps), settings, start=(np.array(steps[0].state_start), stance))
+    return solve_from_guess(problem, guess_from_steps(problem, steps, settings), settings)
+
+
+def _natural_gait(problem: Problem, period: int, walk: Walk, settings: OrbitSettings) -> Gait:
+    """The natural-period gait when the walk's first steps did not give it: from the
+    walk's last steps, else from the candidate starts of `default_state`."""
+    if len(walk.steps) >= period:
+        gait = solve_from_steps(problem, walk.last_steps(period, problem.first_stance), settings)
+        if gait.converged:
+            return gait
+    if problem.model is ContactModel.ROLLING:
+        found = distinct_gaits(problem, period, settings, first_only=True)
+        if found:
+            return found[0]
+    why = (f"the walk from the default start {_fall_words(walk)}" if walk.fell
+           else "neither the walk's steps nor the candidate starts of the default state lead to a converged, "
+                "verified gait")
+    return Gait(problem=problem, converged=False, status="no gait found", reason=why,
+                residual=math.inf, method=settings.method.value, iterations=0, period=period)
+
+
+def _fall_words(walk: Walk) -> str:
+    """'falls in step 3 (the hip reached the slope)'."""
+    return f"falls in step {len(walk.steps) + 1} ({walk.outcome.value.removeprefix('fell: ')})"
+
+
+def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait:
+    """The gait of `period` steps, not judged against the walk (`settings.gait` chooses
+    among several: STABLE, the one simulation settles to; LONG or SHORT step period)."""
     check_period(problem, period)
     if problem.model is ContactModel.PIVOTS:
         return solve_pivot_gait(problem, period, settings)
@@ -736,8 +865,10 @@ def solve(problem: Problem, settings: OrbitSettings | None = None) -> Gait:
     return max(found, key=key) if settings.gait is GaitChoice.LONG else min(found, key=key)
 
 
-def distinct_gaits(problem: Problem, period: int, settings: OrbitSettings) -> list[Gait]:
-    """Distinct converged gaits reached from the candidate starts.
+def distinct_gaits(problem: Problem, period: int, settings: OrbitSettings,
+                   first_only: bool = False) -> list[Gait]:
+    """Distinct converged gaits reached from the candidate starts (the first only, with
+    `first_only`).
 
     From each candidate guess Newton is run on the shooting equations deflated
     by the gaits of the same structure found so far, so a second gait is found
@@ -753,6 +884,8 @@ def distinct_gaits(problem: Problem, period: int, settings: OrbitSettings) -> li
         gait = solve_from_guess(problem, guess, settings, deflate=deflate)
         if gait.converged and all(np.max(np.abs(gait.state0 - other.state0)) > 1e-6 for other in found):
             found.append(gait)
+            if first_only:
+                break
     return found
 
 
@@ -767,7 +900,7 @@ def solve_near(gait: Gait, problem: Problem, settings: OrbitSettings | None = No
     return solve_from_guess(problem, guess, settings)
 
 
-def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings) -> Gait:
+def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, start=None) -> Gait:
     """The periodic gait of the pivot model: Newton's method on its simulated return map.
 
     With pivots fixed on the shapes (`pivots`), the pivot model is an autonomous
@@ -780,15 +913,19 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings) -> 
     number of pivots crossed changes where a heel-strike contact passes a
     pivot); a solve that stalls on such a kink is reported as not converged.
     Floquet multipliers come from a central-difference Jacobian at the solution.
+    `start` = (post-impact state, stance leg index) starts Newton there instead.
     """
     started = time.perf_counter()
-    rolling = solve(problem.with_values({"model": "rolling"}), replace(settings, gait=GaitChoice.STABLE))
     base = dict(problem=problem, method="newton (simulated return map)", period=period)
-    if not rolling.converged:
-        return Gait(converged=False, status="no initial guess", residual=math.inf, iterations=0,
-                    reason="the rolling model, whose gait starts the pivot solve, has no gait: "
-                    + rolling.reason, **base)
-    y, stance0 = rolling.state0.copy(), rolling.stance0
+    if start is None:
+        rolling = solve_period(problem.with_values({"model": "rolling"}), period,
+                               replace(settings, gait=GaitChoice.STABLE))
+        if not rolling.converged:
+            return Gait(converged=False, status="no initial guess", residual=math.inf, iterations=0,
+                        reason="the rolling model, whose gait starts the pivot solve, has no gait: "
+                        + rolling.reason, **base)
+        start = (rolling.state0, rolling.stance0)
+    y, stance0 = np.array(start[0], dtype=float), int(start[1])
     sim = settings.simulation
 
     def return_map(state):
@@ -831,13 +968,17 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings) -> 
     for i in range(4):
         e = np.zeros(4)
         e[i] = hc
-        jac[:, i] = (return_map(y + e) - return_map(y - e)) / (2 * hc)
+        ahead, behind = return_map(y + e), return_map(y - e)
+        if ahead is None or behind is None:
+            return Gait(converged=False, reason="the walker falls from a state 1e-5 from the solved one: no "
+                        "multipliers", solve_time=time.perf_counter() - started, **base)
+        jac[:, i] = (ahead - behind) / (2 * hc)
     model = WalkerModel(problem)
     first_seg = _first_pivot_segment(problem, y, stance0, sim)
     flow = np.array(model.functions(stance0).ode[SegmentKind.PIVOT](y, model.body(stance0), first_seg),
                     dtype=float).ravel()
     multipliers = reduced_multipliers(jac, flow)
-    return Gait(converged=True, reason="", steps=run.steps, floquet_multipliers=multipliers,
+    return Gait(converged=True, reason="", steps=run.steps, floquet_multipliers=multipliers, monodromy=jac,
                 verification_error=residual, cost_of_transport=cost_of_transport(problem, run.steps),
                 solve_time=time.perf_counter() - started, **base)
 

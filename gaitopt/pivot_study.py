@@ -28,12 +28,16 @@ from pathlib import Path
 import numpy as np
 
 from . import shipped
-from .orbit import solve
+from .files import write_text
+from .orbit import OrbitSettings, solve
 from .pivots import a4_limit_functions, integrate_stance_pivots
 from .problem import Problem, from_dict, load, loads
 from .simulate import default_state, reference_step, simulate
 from .tables import read_csv, write_csv
 from .walker import WalkerModel
+
+# The study compares models on one gait each; which gait the walker falls into is not its question.
+GAIT = OrbitSettings(attractor=None)
 
 PROBLEMS = shipped.PROBLEMS
 
@@ -173,7 +177,7 @@ def a4_limit_against_leg_mass(ratios=(0.5, 0.1, 1e-2, 1e-3, 1e-4)) -> list[dict]
     rows = []
     for ratio in ratios:
         problem = base.with_values({"leg.mass": ratio * base.hip_mass})
-        rolling = solve(problem)
+        rolling = solve(problem, GAIT)
         period, angle = a4_limit_gait(problem, rolling.state0)
         rows.append({"leg_to_hip_mass": ratio, "rolling_step_period_s": rolling.steps[0].step_period,
                      "a4_limit_step_period_s": period,
@@ -184,14 +188,14 @@ def a4_limit_against_leg_mass(ratios=(0.5, 0.1, 1e-2, 1e-3, 1e-4)) -> list[dict]
 def walker_study(case: WalkerCase, impact: str, counts=WALKER_COUNTS) -> list[dict]:
     """Pivot-model gaits against e, beside the rolling gait of the same walker (and,
     for the thesis transition, beside its own e -> infinity limit)."""
-    rolling = solve(case.problem)
+    rolling = solve(case.problem, GAIT)
     reference = rolling.steps[0]
     limit = a4_limit_gait(case.problem, rolling.state0) if impact == "thesis" else None
     rows = []
     for count in counts:
         problem = case.problem.with_values({"model": "pivots", "pivots": count, "pivot_impact": impact})
         started = time.perf_counter()
-        gait = solve(problem)
+        gait = solve(problem, GAIT)
         seconds = time.perf_counter() - started
         row = {"case": case.name, "pivot_impact": impact, "pivots": count, "converged": gait.converged,
                "rolling_step_period_s": reference.step_period,
@@ -246,9 +250,9 @@ def cost_study(walker_rows: list[dict], targets=(1e-2, 1e-3, 1e-4, 1e-5)) -> lis
     started = time.perf_counter()
     run = simulate(problem, start, 2000, until_change=1e-9)
     settle = time.perf_counter() - started
-    solve(case.problem)
+    solve(case.problem, GAIT)
     started = time.perf_counter()
-    rolling = solve(case.problem)
+    rolling = solve(case.problem, GAIT)
     direct = time.perf_counter() - started
     started = time.perf_counter()
     simulate(case.problem, start, 1)
@@ -409,7 +413,7 @@ def write_report(out: Path) -> Path:
         **_a4_numbers(summary),
     )
     path = out / "REPORT.md"
-    path.write_text(text)
+    write_text(path, text)
     return path
 
 

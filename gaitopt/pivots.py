@@ -66,6 +66,7 @@ from .rk import rk_step
 from .simulate import (
     EVENT_BACKWARDS,
     EVENT_BOUNDARY,
+    EVENT_FAILED,
     EVENT_GUARD,
     EVENT_HIP,
     Outcome,
@@ -395,11 +396,12 @@ def simulate_pivots(problem: Problem, state, steps: int, stance: int | None,
         kind, x_end, duration, first, last, used = pivot_step(walker, x, t_limit, trajectory, t_total, index)
         x = x_end
         if kind != EVENT_GUARD:
-            outcome = {EVENT_HIP: Outcome.FELL_HIP, None: Outcome.NO_HEEL_STRIKE}.get(kind, Outcome.FELL_BACKWARDS)
+            outcome = {EVENT_HIP: Outcome.FELL_HIP, None: Outcome.NO_HEEL_STRIKE,
+                       EVENT_FAILED: Outcome.INTEGRATION_FAILED}.get(kind, Outcome.FELL_BACKWARDS)
             return result(outcome)
         loss, x = heel_strike_loss(model, stance, x_end, last)
         records.append(step_record(model, stance, x_start, x_end, [duration], first, last,
-                                   [f"{used} pivots"], impact_loss=loss))
+                                   [f"{used} pivots"], impact_loss=loss, x_after=x))
         t_total += duration
         stance = 1 - stance
         if settled(records, until_change, lag):

@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .files import atomic_path  # noqa: E402
 from .orbit import Gait  # noqa: E402
 from .simulate import simulate  # noqa: E402
 
@@ -45,18 +46,17 @@ def phase_plane(gait: Gait, path: str | Path) -> Path:
                  f"step period {gait.step_period:.4f} s", fontsize=10)
     ax.axhline(0, color="k", lw=0.5)
     ax.legend(fontsize=8)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _save(fig, path) -> Path:
+    """Write a figure atomically in the format its suffix names (PNG, PDF, SVG)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120, format=path.suffix.lstrip(".").lower() or "png")
+    finally:
+        plt.close(fig)
     return path
 
 
@@ -490,6 +490,26 @@ def sweep_figures(rows: list[dict], out) -> list[Path]:
     # Maps: each descriptor over the first two varied parameters, one point per row.
     params = [k for k in rows[0] if k.startswith("param.") and isinstance(rows[0][k], (int, float))
               and k != "param.person"]
+    if len(params) == 1:   # one varied parameter: the descriptors against it
+        descriptors = [d for d in ("step_period", "spectral_radius", "interleg_difference", "period_difference",
+                                   "basin_area") if any(r.get(d) is not None for r in rows)]
+        if descriptors:
+            fig, axes = plt.subplots(len(descriptors), 1, figsize=(6.4, 2.2 * len(descriptors) + 0.6),
+                                     sharex=True, constrained_layout=True, squeeze=False)
+            ok = sorted((r for r in rows if r.get("status") == "converged"), key=lambda r: r[params[0]])
+            failed = [r for r in rows if r.get("status") != "converged"]
+            for ax, descriptor in zip(axes[:, 0], descriptors):
+                points = [r for r in ok if r.get(descriptor) is not None]
+                ax.plot([r[params[0]] for r in points], [r[descriptor] for r in points], "o-", ms=3,
+                        label=descriptor.replace("_", " "))
+                if failed:
+                    ax.plot([r[params[0]] for r in failed], [np.nan] * len(failed), "x", color="k",
+                            label=f"no result ({len(failed)})")
+                ax.set_ylabel(descriptor.replace("_", " "))
+                ax.grid(True, lw=0.3)
+                ax.legend(fontsize=7)
+            axes[-1, 0].set_xlabel(params[0][6:])
+            written.append(_save(fig, out / f"descriptors_vs_{params[0][6:]}.png"))
     if len(params) >= 2:
         for descriptor in ("interleg_difference", "period_difference", "basin_area", "spectral_radius"):
             ok = [r for r in rows if r.get("status") == "converged" and r.get(descriptor) is not None]

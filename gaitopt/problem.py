@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .anthropometry import AnthropometryError, Segments, Walker, from_segments, interpolated
+from .anthropometry import AnthropometryError, Segments, Walker, from_segments, interpolated, plausibility
 from .feet import (
     FOOT_CLASSES,
     QUARTER_TURN,
@@ -162,7 +162,7 @@ LEG_KEYS: tuple[Key, ...] = (
     Key("mass", "kg", "Mass of the leg, a point mass at its centre of mass.", low=0, low_open=True),
     Key("length", "m", "Leg length, ankle to hip.", low=0, low_open=True),
     Key("com_from_ankle", "m", "Distance a from the ankle to the leg's centre of mass "
-        "(0 <= a <= length).", low=0),
+        "(0 <= a < length: a leg with its mass at the hip has no inertia to swing with).", low=0),
 )
 
 PERSON_KEYS: tuple[Key, ...] = (
@@ -275,6 +275,14 @@ class Problem:
     person: Walker | None = field(default=None, compare=False)
     source: str = ""
     raw: dict = field(default_factory=dict, compare=False, repr=False)
+    implausible: tuple[str, ...] = field(default=(), compare=False, repr=False)
+    """What about the [person] lies outside human ranges (`anthropometry.plausibility`)."""
+
+    def warnings(self) -> list[str]:
+        """One line for the user if the person is implausible (it still solves), else none."""
+        if not self.implausible:
+            return []
+        return [f"'{self.name}': outside human ranges: " + "; ".join(self.implausible)]
 
     @property
     def slope_deg(self) -> float:
@@ -304,6 +312,14 @@ class Problem:
             raw["legs"][leg]["foot"] = dict(table)
         return from_dict(raw, source=self.source)
 
+    def lumped(self) -> "Problem":
+        """The same walker as a lumped problem: hip mass and each leg's mass, centre of
+        mass and length as keys (a [person] problem resolved; others unchanged)."""
+        if "person" not in self.raw:
+            return self
+        raw, _, _ = _lumped_from_person(self.source, self.raw)
+        return from_dict(raw, source=self.source)
+
     def with_values(self, overrides: dict[str, Any]) -> "Problem":
         """A new problem with dotted keys set (validated like a file)."""
         raw = copy.deepcopy(self.raw)
@@ -326,7 +342,10 @@ def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dic
     except FileNotFoundError:
         raise ProblemError(source, f"no such {what}") from None
     except OSError as error:
-        raise ProblemError(source, f"cannot read the {what} ({error.strerror})") from None
+        raise ProblemError(source, f"cannot read the {what} ({error.strerror or error})") from None
+    except UnicodeDecodeError as error:
+        raise ProblemError(source, f"the {what} is not UTF-8 text (byte {error.object[error.start]:#04x} at "
+                           f"offset {error.start}); TOML files are UTF-8") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -503,16 +522,18 @@ def _check_foot_shape(source: str, prefix: str, foot: Foot, leg_length: float) -
 
 def _check_leg(source: str, prefix: str, name: str, table: Any) -> Leg:
     values = _check_table(source, prefix, table, LEG_KEYS, subtables=("foot",))
-    if values["com_from_ankle"] > values["length"]:
+    if values["com_from_ankle"] >= values["length"]:
         raise ProblemError(
-            source, f"key '{prefix}.com_from_ankle' = {values['com_from_ankle']!r}: must lie "
-            f"in [0, length] = [0, {values['length']:g}] (m)", f"{prefix}.com_from_ankle")
+            source, f"key '{prefix}.com_from_ankle' = {values['com_from_ankle']!r}: must lie in [0, length) = "
+            f"[0, {values['length']:g}) (m): with the leg's mass at the hip the swing leg has no inertia "
+            "about the hip and its motion is undetermined", f"{prefix}.com_from_ankle")
     foot = _check_foot(source, f"{prefix}.foot", table.get("foot"), values["length"])
     return Leg(name=name, foot=foot, **values)
 
 
-def _lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker]:
-    """The lumped problem dict of a file with a [person] table (see `anthropometry`)."""
+def _lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker, tuple[str, ...]]:
+    """The lumped problem dict of a file with a [person] table (see `anthropometry`), the
+    lumped walker, and what about the person is implausible."""
     values = _check_table(source, "person", raw["person"], PERSON_KEYS)
     if raw.get("hip_mass") is not None:
         raise ProblemError(source, "key 'hip_mass': derived from [person] (total mass minus both "
@@ -545,6 +566,7 @@ def _lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker]:
                 raise ProblemError(source, f"key 'person.{given[0]}': not with person.interpolate (the "
                                    "tabulated persons give the segments)", f"person.{given[0]}")
             walker = interpolated(values["total_mass"], bool(prosthesis))
+            implausible = []
         else:
             missing = [k for k in SEGMENT_KEYS if values[k] is None]
             if missing:
@@ -553,6 +575,7 @@ def _lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker]:
             segments = Segments(**{k: values[k] for k in ("total_mass",) + SEGMENT_KEYS})
             extra = next(iter(prosthesis.values()), {})
             walker = from_segments(segments, extra.get("prosthesis_mass"), extra.get("prosthesis_com_height"))
+            implausible = plausibility(segments, extra.get("prosthesis_mass"))
     except AnthropometryError as error:
         raise ProblemError(source, str(error), error.key) from None
     lumped = copy.deepcopy({k: v for k, v in raw.items() if k != "person"})
@@ -565,16 +588,16 @@ def _lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker]:
             lumped["leg"] = leg
         else:
             lumped["legs"][name] = leg
-    return lumped, walker
+    return lumped, walker, tuple(implausible)
 
 
 def from_dict(raw: dict, source: str = "") -> Problem:
     """Validate a problem given as a plain dict (the parsed TOML)."""
     raw = copy.deepcopy(raw)
     if "person" in raw:
-        lumped, walker = _lumped_from_person(source, raw)
+        lumped, walker, implausible = _lumped_from_person(source, raw)
         problem = from_dict(lumped, source)
-        return replace(problem, raw=raw, person=walker)
+        return replace(problem, raw=raw, person=walker, implausible=implausible)
     top = {k: v for k, v in raw.items() if k not in ("leg", "legs")}
     values = _check_table(source, "", top, TOP_KEYS)
     if values["hip_mass"] is None:

@@ -38,6 +38,7 @@ from dataclasses import asdict, dataclass, field
 import casadi as ca
 import numpy as np
 
+from . import interrupts
 from .feet import SEGMENT_SIZE
 from .problem import ContactModel, Problem
 from .feet import foot_geometry
@@ -53,6 +54,7 @@ from .walker import (
 )
 
 _NO_BOUNDARY = 10.0  # stands for "no further phase boundary" (|theta| < pi/2 always)
+_LEG_FLAT = math.pi / 2  # a stance leg at this angle from the slope normal lies on the slope
 
 
 @dataclass(frozen=True)
@@ -97,10 +99,20 @@ class Outcome(enum.Enum):
     FELL_BACKWARDS = "fell: the stance leg stopped and rolled backwards"
     NO_HEEL_STRIKE = "fell: no heel strike within the time limit"
     STOPPED = "stopped at the requested time"
+    INTEGRATION_FAILED = "failed: the integrator could not continue"
 
     @property
     def fell(self) -> bool:
         return self.name.startswith("FELL") or self is Outcome.NO_HEEL_STRIKE
+
+    @property
+    def failed(self) -> bool:
+        """A numerical failure, not a physical outcome: the run could not be continued."""
+        return self is Outcome.INTEGRATION_FAILED
+
+    @property
+    def ended_early(self) -> bool:
+        return self.fell or self.failed
 
 
 @dataclass(frozen=True)
@@ -137,6 +149,8 @@ class Step:
     state_end: tuple[float, ...]
     energy_end: float = math.nan
     heel_strike_loss: float = math.nan
+    state_after: tuple[float, ...] = ()
+    """The post-impact state after the heel strike that ends the step (the next step's start)."""
     phase_indices: tuple[int, ...] = field(default=(), repr=False)
     phase_states: tuple[tuple[float, ...], ...] = field(default=(), repr=False)
 
@@ -144,7 +158,7 @@ class Step:
         row = asdict(self)
         for name in ("phase_indices", "phase_states"):
             row.pop(name)
-        for name in ("phases", "phase_durations", "state_start", "state_end"):
+        for name in ("phases", "phase_durations", "state_start", "state_end", "state_after"):
             row[name] = list(row[name])
         return row
 
@@ -154,6 +168,25 @@ STEP_COLUMNS = ("stance_leg", "step_period", "interleg_angle", "contact_angle", 
                 "energy",
                 "hindfoot_length_used", "forefoot_length_used", "rollover_arc_used",
                 "interleg_length", "contact_start_x", "contact_end_x")
+
+
+def check_state(state) -> np.ndarray:
+    """A state the walker model can start from, as an array, or a ValueError saying why
+    not: four finite numbers, the stance leg within 90 deg of the slope normal (at 90
+    deg the hip is down on the slope) and the swing leg within 180 deg (any pose about
+    the hip, once)."""
+    x = np.asarray(state, dtype=float)
+    if x.shape != (4,):
+        raise ValueError(f"a state has 4 entries (theta_stance, theta_swing, omega_stance, omega_swing), "
+                         f"got {x.size}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"the state {list(x)} is not finite")
+    if abs(x[0]) >= _LEG_FLAT:
+        raise ValueError(f"the stance leg angle {x[0]:g} rad: at 90 deg or more from the slope normal the hip "
+                         "is down on the slope (allowed: |theta_stance| < pi/2)")
+    if abs(x[1]) > math.pi:
+        raise ValueError(f"the swing leg angle {x[1]:g} rad: allowed |theta_swing| <= pi")
+    return x
 
 
 @dataclass
@@ -184,10 +217,16 @@ class Simulation:
     final_state: np.ndarray
     final_stance: int
     trajectory: Trajectory | None = None
+    message: str = ""
+    """The integrator's reason when `outcome` is INTEGRATION_FAILED."""
 
     @property
     def fell(self) -> bool:
         return self.outcome.fell
+
+    def ending(self) -> str:
+        """How the run ended, in words ('fell: the hip reached the slope', ...)."""
+        return self.outcome.value + (f" ({self.message})" if self.message else "")
 
     def step_change(self, lag: int = 1) -> float:
         """Max-norm change of the post-impact state between the last steps `lag` apart."""
@@ -216,8 +255,10 @@ def _integrators(structures: tuple, settings: SimulationSettings) -> dict:
     body = ca.SX.sym("body", BODY_SIZE)
     seg = ca.SX.sym("seg", SEGMENT_SIZE)
     duration = ca.SX.sym("T")
+    # CVODES' own warnings go to the terminal; a failure is reported as an outcome instead.
     opts = {"abstol": settings.atol, "reltol": settings.rtol, "max_num_steps": 100000,
-            "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
+            "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional",
+            "disable_internal_warnings": True}
     n = settings.scan_points
     grid = [k / n for k in range(1, n + 1)]
     tools = {}
@@ -256,12 +297,14 @@ class _StepIntegrator:
 
     def flow(self, x0, phase, duration):
         """The state `duration` seconds after x0, within stance phase `phase`."""
+        interrupts.check()
         if duration <= 0:
             return np.array(x0, dtype=float)
         shot = self.tools[self.phases.kinds[phase]].shot
         return np.array(shot(x0=x0, p=self._p(phase, duration))["xf"], dtype=float).ravel()
 
     def scan(self, x0, phase, duration):
+        interrupts.check()
         scan = self.tools[self.phases.kinds[phase]].scan
         xs = np.array(scan(x0=x0, p=self._p(phase, duration))["xf"], dtype=float)
         return np.column_stack([x0, xs])
@@ -269,6 +312,15 @@ class _StepIntegrator:
     def theta_next(self, phase):
         bounds = self.phases.boundaries
         return bounds[phase] if phase < len(bounds) else _NO_BOUNDARY
+
+    def next_phase(self, phase, theta) -> int:
+        """The phase after `phase` at leg angle `theta`, past any empty one (a segment
+        of zero length ends where it begins: a foot with no hindfoot, say)."""
+        phase += 1
+        bounds = self.phases.boundaries
+        while phase < len(bounds) and bounds[phase] <= theta:
+            phase += 1
+        return phase
 
     def event_table(self, states, phase):
         tools = self.tools[self.phases.kinds[phase]]
@@ -320,20 +372,50 @@ def _crossed(which: int, v0: float, v1: float) -> bool:
 
 @dataclass
 class _PhaseEnd:
-    kind: int | None   # an EVENT_* index, or None when the time ran out
+    kind: int | None   # an EVENT_* index, EVENT_FAILED, or None when the time ran out
     time: float
     state: np.ndarray
+    message: str = ""
+
+
+EVENT_FAILED = -1  # the integrator stopped (CVODES' error in `_PhaseEnd.message`)
+
+
+def integrator_message(error: Exception) -> str:
+    """The integrator's own reason from a CasADi error, in one line ('CVODES returned
+    CV_TOO_MUCH_WORK')."""
+    import re
+
+    text = str(error)
+    found = re.search(r"returned \"?(CV_[A-Z_]+)", text)
+    if found:
+        return f"CVODES returned {found.group(1)}"
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    return lines[-1] if lines else type(error).__name__
 
 
 def _run_phase(integ: _StepIntegrator, x0, phase: int, t_left: float, stop_on_guard: bool,
                trajectory: Trajectory | None, t_offset: float, step_index: int) -> _PhaseEnd:
-    """Integrate one phase until its first event or until `t_left` has passed."""
+    """Integrate one phase until its first event or until `t_left` has passed; an
+    integrator failure ends it with EVENT_FAILED."""
+    try:
+        return _integrate_phase(integ, x0, phase, t_left, stop_on_guard, trajectory, t_offset, step_index)
+    except RuntimeError as error:  # CVODES could not continue (e.g. a state far outside the model's range)
+        if interrupts.is_interrupt(error):
+            raise KeyboardInterrupt from None
+        return _PhaseEnd(EVENT_FAILED, 0.0, np.array(x0, dtype=float), integrator_message(error))
+
+
+def _integrate_phase(integ: _StepIntegrator, x0, phase: int, t_left: float, stop_on_guard: bool,
+                     trajectory: Trajectory | None, t_offset: float, step_index: int) -> _PhaseEnd:
     settings = integ.settings
     h = settings.scan_interval * integ.tau
     n = settings.scan_points
     x = np.array(x0, dtype=float)
     t = 0.0
-    watched = [EVENT_BOUNDARY, EVENT_BACKWARDS, EVENT_HIP] + ([EVENT_GUARD] if stop_on_guard else [])
+    watched = [EVENT_BACKWARDS, EVENT_HIP] + ([EVENT_GUARD] if stop_on_guard else [])
+    if phase < len(integ.phases.boundaries):   # no boundary ahead of the last phase
+        watched.insert(0, EVENT_BOUNDARY)
     while True:
         chunk = min(n * h, t_left - t)
         if chunk <= 0:
@@ -342,7 +424,14 @@ def _run_phase(integ: _StepIntegrator, x0, phase: int, t_left: float, stop_on_gu
         table = integ.event_table(states, phase)
         dt = chunk / n
         found: _PhaseEnd | None = None
+        # A stance leg at 90 deg lies on the slope: the hip is down, even where a fast motion
+        # took the hip-height event through the slope and back between two samples.
+        flat = np.flatnonzero(np.abs(states[0, 1:]) >= _LEG_FLAT)
+        k_flat = int(flat[0]) if len(flat) else n
         for k in range(n):
+            if k == k_flat:   # when the leg reached 90 deg, by interpolation: earlier events still count
+                a, b = abs(states[0, k]), abs(states[0, k + 1])
+                found = _PhaseEnd(EVENT_HIP, (k + (_LEG_FLAT - a) / (b - a)) * dt, states[:, k + 1])
             for which in watched:
                 v0, v1 = table[which, 0, k], table[which, 0, k + 1]
                 if not _crossed(which, v0, v1):
@@ -385,7 +474,7 @@ def heel_strike_loss(model: WalkerModel, stance: int, x_end, last_segment) -> tu
 
 def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations, first_segment,
                 last_segment, phase_names, phase_indices=(), phase_states=(),
-                impact_loss: float = math.nan) -> Step:
+                impact_loss: float = math.nan, x_after=()) -> Step:
     """The descriptors of one step (see `Step`).
 
     `first_segment` and `last_segment` are the stance segments in contact at the
@@ -421,6 +510,7 @@ def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations
         energy=float(f.energy(x_start, body, seg_first)),
         energy_end=float(f.energy(x_end, body, seg_last)),
         heel_strike_loss=float(impact_loss),
+        state_after=tuple(float(v) for v in np.ravel(x_after)),
         hindfoot_length_used=float(max(0.0, split["hindfoot_end"] - x_start_c)),
         forefoot_length_used=float(max(0.0, x_end_c - split["forefoot_start"])),
         rollover_arc_used=float(arc_used),
@@ -450,8 +540,7 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
     model = WalkerModel(problem)
     stance = problem.first_stance if stance is None else stance
     x = np.array(default_state(problem) if state is None else state, dtype=float)
-    if x.shape != (4,):
-        raise ValueError(f"state must have 4 entries (theta_st, theta_sw, omega_st, omega_sw), got {x.shape}")
+    check_state(x)
     if problem.model is ContactModel.PIVOTS:
         from .pivots import simulate_pivots
 
@@ -460,8 +549,8 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
     records: list[Step] = []
     t_total = 0.0
 
-    def result(outcome):
-        return Simulation(problem, tuple(records), outcome, x, stance, trajectory)
+    def result(outcome, message=""):
+        return Simulation(problem, tuple(records), outcome, x, stance, trajectory, message)
 
     for index in range(steps):
         integ = _StepIntegrator(model, stance, settings)
@@ -479,17 +568,18 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
             x = end.state
             if end.kind != EVENT_BOUNDARY:
                 break
-            phase += 1
+            phase = integ.next_phase(phase, x[0])
             visited.append(phase)
             starts.append(x.copy())
         if end.kind != EVENT_GUARD:
             return result({EVENT_HIP: Outcome.FELL_HIP, EVENT_BACKWARDS: Outcome.FELL_BACKWARDS,
-                           None: Outcome.NO_HEEL_STRIKE}[end.kind])
+                           None: Outcome.NO_HEEL_STRIKE, EVENT_FAILED: Outcome.INTEGRATION_FAILED}[end.kind],
+                          end.message)
         segs = integ.phases.segments
         loss, x_plus = heel_strike_loss(model, stance, x, segs[phase])
         records.append(step_record(model, stance, starts[0], x, durations, segs[visited[0]],
                                    segs[visited[-1]], [integ.phases.names[k] for k in visited],
-                                   visited, starts, loss))
+                                   visited, starts, loss, x_plus))
         t_total += t_step
         x = x_plus
         stance = 1 - stance
@@ -526,10 +616,12 @@ def integrate_stance(problem: Problem, state, duration: float, stance: int | Non
         t += end.time
         x = end.state
         if end.kind == EVENT_BOUNDARY:
-            phase += 1
+            phase = integ.next_phase(phase, x[0])
             continue
         if end.kind is None:
             return trajectory, Outcome.STOPPED
+        if end.kind == EVENT_FAILED:
+            return trajectory, Outcome.INTEGRATION_FAILED
         outcome = Outcome.FELL_HIP if end.kind == EVENT_HIP else Outcome.FELL_BACKWARDS
         return trajectory, outcome
 
@@ -572,6 +664,8 @@ def default_state(problem: Problem, settings: SimulationSettings | None = None) 
             pre = np.array([alpha, -alpha, rate * rate_unit, rate * rate_unit])
             seg = phases.segments[phases.index(alpha)]
             post = np.array(functions.impact(pre, body, seg, swing)[0], dtype=float).ravel()
+            if not np.all(np.isfinite(post)):   # a pose the impact map cannot take (degenerate masses)
+                continue
             if fallback is None and alpha >= 0.3:
                 fallback = post
             run = simulate(problem, post, DEFAULT_TRIAL_STEPS, settings=settings)
@@ -579,6 +673,8 @@ def default_state(problem: Problem, settings: SimulationSettings | None = None) 
                 return run.final_state
             if run.outcome is Outcome.WALKED:
                 return simulate(problem, post, DEFAULT_TRIAL_STEPS + 1, settings=settings).final_state
+    if fallback is None:   # no candidate survived the impact map: a symmetric pose itself
+        fallback = np.array([-0.3, 0.3, 0.5 * rate_unit, 0.5 * rate_unit])
     return fallback
 
 
@@ -637,6 +733,6 @@ def reference_step(problem: Problem, state, stance: int | None = None, rtol: flo
         if len(sol.t_events[0]):
             t_total += sol.t_events[0][0]
             x = sol.y_events[0][0]
-            phase += 1
+            phase = integ.next_phase(phase, x[0])
             continue
         return None

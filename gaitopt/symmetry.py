@@ -45,22 +45,25 @@ import enum
 import functools
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
 from .anthropometry import PROSTHESIS_COM_FRACTION
-from .continuation import PALC, Branch, BranchPoint, Continuation, SpecialKind
+from .attractor import AttractorSettings
+from .continuation import PALC, Branch, BranchEnd, BranchPoint, Continuation, SpecialKind
 from .orbit import (
     Gait,
     GaitError,
+    NoGaitError,
     OrbitSettings,
     ShootingSystem,
     _SolverReport,
     _integration_error,
     describe,
     guess_from_steps,
+    judge,
     min_heel_strike_gap,
     parameter_names,
     parameter_vector,
@@ -359,7 +362,11 @@ class SymmetrySettings:
     tol: float = 1e-10
     """Equations and the symmetry must hold to this at the answer."""
     max_iter: int = 300
-    orbit: OrbitSettings = field(default_factory=lambda: OrbitSettings(period=2))
+    orbit: OrbitSettings = field(default_factory=lambda: OrbitSettings(period=2, attractor=None))
+    """The stride solves (the start gait and the re-described answers; not judged)."""
+    attractor: AttractorSettings | None = field(default_factory=AttractorSettings)
+    """How the answer is judged against the walk from the default start (is the
+    symmetric stride walkable?); None: not judged."""
 
     def __post_init__(self):
         if self.stability_margin is not None and not 0 <= self.stability_margin < 1:
@@ -390,13 +397,25 @@ class SymmetryResult:
     iterations: int = 0
     solve_time: float = math.nan
     at_bounds: tuple[str, ...] = ()
+    both: bool = False
+    """Both symmetries at once (`both_symmetries`); `target` is then the inter-leg one."""
+    optimal: bool = True
+    """False when the answer meets every constraint but Ipopt did not certify the
+    objective's optimum (it was found by the least-squares fallback)."""
+
+    @property
+    def walkable(self) -> bool | None:
+        """Is the answer's stride the gait the walker settles into from the default start?"""
+        return self.gait.walked if self.gait is not None else None
 
     def to_dict(self) -> dict:
         gait = self.gait
         return {
             "problem": self.problem.name, "source": self.problem.source,
-            "target": self.target.value, "objective": self.objective.value,
-            "converged": self.converged, "closest": self.closest, "status": self.status,
+            "target": "both" if self.both else self.target.value, "objective": self.objective.value,
+            "converged": self.converged, "optimal": self.optimal, "closest": self.closest,
+            "status": self.status, "walkable": self.walkable,
+            "attractor": gait.attractor.to_dict() if gait is not None and gait.attractor else None,
             "reason": self.reason, "parameters": self.parameters, "at_bounds": list(self.at_bounds),
             "constraint": self.constraint, "iterations": self.iterations, "solve_time_s": self.solve_time,
             "stable": bool(gait.stable) if gait else False,
@@ -483,7 +502,8 @@ class _SymmetryNLP:
         nlp = {"x": ca.vertcat(*x), "f": f, "g": ca.vertcat(*g)}
         # NaN trial points in Ipopt's line search are rejected and backtracked; CasADi's
         # warning about them is noise in a sweep's log.
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "show_eval_warnings": False,
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                "show_eval_warnings": False, "calc_lam_p": False, "calc_lam_x": False,
                 "ipopt.tol": settings.tol * 1e-1, "ipopt.constr_viol_tol": settings.tol * 1e-2,
                 "ipopt.max_iter": settings.max_iter, "ipopt.hessian_approximation": "limited-memory"}
         self.solver = ca.nlpsol("symmetry", "ipopt", nlp, opts)
@@ -502,7 +522,7 @@ class _SymmetryNLP:
 def _start_gait(problem: Problem, settings: SymmetrySettings) -> Gait:
     gait = solve(problem, settings.orbit)
     if not gait.converged:
-        raise GaitError(f"'{problem.name}': no stride gait to start the symmetry solve from: {gait.reason}")
+        raise NoGaitError(f"'{problem.name}': no stride gait to start the symmetry solve from: {gait.reason}")
     return gait
 
 
@@ -524,12 +544,11 @@ def both_symmetries(problem: Problem, vary=("prosthetic.foot.gain", "prosthetic.
                     start: Gait | None = None) -> SymmetryResult:
     """Inter-leg-angle and step-period symmetry at once (two equality constraints).
 
-    With two varied parameters the system is square.  If it has no solution in
-    the bounds, the result (converged False) is the inter-leg-symmetric gait of
-    least step-period asymmetry: how close the two symmetries come.
+    With two varied parameters the system is square (the objective has no freedom to
+    use); with more, `settings.objective` chooses among the solutions.  If it has no
+    solution in the bounds, the result (converged False) is the inter-leg-symmetric
+    gait of least step-period asymmetry: how close the two symmetries come.
     """
-    settings = settings or SymmetrySettings()
-    settings = SymmetrySettings(**{**settings.__dict__, "objective": Objective.OTHER})
     return _symmetrize(problem, SymmetryTarget.INTERLEG, vary, settings, bounds, start, both=True)
 
 
@@ -543,7 +562,9 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool) -> S
     result = _solve_remeshed(problem, gait0.system, gait0.z, v0, margin0, design, target, settings, started,
                              both=both)
     if result.converged:
-        return result
+        return _judged(replace(result, both=both), settings)
+    if _meets(result, settings, both):
+        return _judged(_accepted(result, design, both, f"Ipopt: {result.status}"), settings)
     bracket = None if both or len(design) != 1 else _bracketing_start(problem, design[0], target, settings, gait0)
     if bracket is not None:
         # A second start where the asymmetry is known to change sign nearby: the NLP from
@@ -553,19 +574,57 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool) -> S
         retry = _solve_remeshed(problem, gait1.system, gait1.z, np.array([value]),
                                 max(1 - gait1.spectral_radius, -0.5), design, target, settings, started)
         if retry.converged:
-            return retry
+            return _judged(retry, settings)
+        if _meets(retry, settings, both):
+            return _judged(_accepted(retry, design, both, f"Ipopt: {result.status}, restarted: {retry.status}"),
+                           settings)
     # No solution found: the least asymmetric gait within the bounds (for both
-    # symmetries: the first held, the other least).
-    closest = _solve_remeshed(problem, gait0.system, gait0.z, v0, margin0, design, target, settings, started,
+    # symmetries: the inter-leg one held, the step-period one least).
+    fallback = replace(settings, objective=Objective.OTHER) if both else settings
+    closest = _solve_remeshed(problem, gait0.system, gait0.z, v0, margin0, design, target, fallback, started,
                               least_squares=not both, closest=True)
+    closest = replace(closest, objective=settings.objective, both=both)
+    if _meets(closest, settings, both):
+        how = f"Ipopt: {result.status}, least-squares fallback: {closest.status}"
+        return _judged(_accepted(closest, design, both, how), settings)
     asym = closest.asymmetry
     what = (f"inter-leg and step-period symmetry together (closest: period asymmetry "
             f"{asym.period_difference:+.3e} s with inter-leg symmetry)" if both and asym else
             f"{target.value} symmetry (closest: asymmetry {closest.constraint:+.3e})")
     why = (f"no gait with {what} found within the bounds (Ipopt: {result.status}"
            f"{'; ' + result.reason if result.reason else ''})")
-    fields = {**closest.__dict__, "converged": False, "reason": why, "status": result.status}
-    return SymmetryResult(**fields)
+    return _judged(replace(closest, converged=False, reason=why, status=result.status), settings)
+
+
+def _accepted(result: SymmetryResult, design, both: bool, how: str) -> SymmetryResult:
+    """A result that meets every constraint though Ipopt did not say so (its status is
+    kept): the verified gait is the arbiter of admissibility (its heel strikes, phases
+    and durations are those an independent simulation reproduces).  It is optimal only
+    if the symmetries left no parameter free."""
+    free = len(design) > (2 if both else 1)
+    return replace(result, converged=True, closest=False, reason="", optimal=not free, both=both,
+                   status=f"{how}; the answer meets every constraint on verification")
+
+
+def _meets(result: SymmetryResult, settings: SymmetrySettings, both: bool) -> bool:
+    """Does a result's verified gait meet the symmetry (both, with `both`) and the
+    stability margin, independently of how the NLP ended?"""
+    gait, asym = result.gait, result.asymmetry
+    if gait is None or not gait.converged or asym is None:
+        return False
+    targets = (result.target, result.target.other) if both else (result.target,)
+    if any(abs(asym.difference(t)) > settings.tol for t in targets):
+        return False
+    margin = settings.stability_margin
+    return margin is None or gait.spectral_radius <= 1 - margin + 1e-8
+
+
+def _judged(result: SymmetryResult, settings: SymmetrySettings) -> SymmetryResult:
+    """The result with its stride judged against the walk from the default start."""
+    if settings.attractor is None or result.gait is None or not result.gait.converged:
+        return result
+    orbit = replace(settings.orbit, attractor=settings.attractor)
+    return replace(result, gait=judge(result.gait, settings=orbit))
 
 
 def _bracketing_start(problem: Problem, design: "DesignParameter", target: SymmetryTarget,
@@ -776,7 +835,8 @@ class Locus:
 
     @property
     def ends(self) -> list[str]:
-        return [b.special[-1].label if b.special else b.end for b in self.branches]
+        return [b.special[-1].label if b.special else (b.end.value if b.end else "interrupted")
+                for b in self.branches]
 
 
 class LocusContinuation(Continuation):
@@ -803,7 +863,7 @@ class LocusContinuation(Continuation):
                      f"{'lower' if name == 'free_low' else 'upper'} bound")
             self._accept(branch, point)
             self._special(branch, SpecialKind.INVALID, point.parameter, label, "stops", point)
-            branch.end = label
+            branch.end, branch.end_reason = BranchEnd.STOPPED, label
             return "stop"
         return super().handle(branch, curve, name, w_event, point, state, t_new)
 
@@ -820,7 +880,7 @@ def symmetry_locus(problem: Problem, target: SymmetryTarget, free: str = "prosth
     `both_ways`, back to the other end of the free parameter's bounds)."""
     from .continuation import continuation_parameter
 
-    orbit = orbit or OrbitSettings(period=2)
+    orbit = orbit or OrbitSettings(period=2, attractor=None)
     settings = settings or PALC(step=0.02, max_step=0.08, max_points=200, switch_branches=False)
     free_parameter = continuation_parameter(problem, _problem_key(problem, free))
     along_parameter = continuation_parameter(problem, _problem_key(problem, along))
@@ -832,7 +892,7 @@ def symmetry_locus(problem: Problem, target: SymmetryTarget, free: str = "prosth
     first = start_result or symmetrize(problem, target, (free,), SymmetrySettings(orbit=orbit),
                                        bounds={free: (lower, upper)})
     if not first.converged:
-        raise GaitError(f"no {target.value}-symmetric gait at {along} = {a0:g} to start the locus from: "
+        raise NoGaitError(f"no {target.value}-symmetric gait at {along} = {a0:g} to start the locus from: "
                         f"{first.reason}")
     gait = first.gait
     u0 = first.parameters[design_parameters(problem, (free,))[0].name]

@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .files import atomic_path
 
 # CasADi's Python API does not expose the version of the Ipopt it loads; Ipopt's own
 # banner does.  It is printed by the C library straight to file descriptor 1, so the
@@ -59,17 +60,14 @@ def write_csv(path, rows: list[dict], columns=None) -> Path:
     """Rows to `path` (temporary file, then renamed), with the version columns; the
     columns are `columns` (extra keys ignored) or every key in order of appearance."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     stamp = {f"{name}_version": value for name, value in versions().items()}
     if columns is None:
         columns = list(dict.fromkeys(k for row in rows for k in row))
     columns = list(columns) + [k for k in stamp if k not in columns]
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with tmp.open("w", newline="") as handle:
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         writer.writerows({**row, **stamp} for row in rows)
-    tmp.replace(path)
     return path
 
 

@@ -85,8 +85,8 @@ prosthesis_mass = 1.4
 
 @pytest.mark.parametrize("edit, fragment", [
     (("total_mass = 81.5", "total_mass = 25.0"), "the hip (upper body) mass would be zero or negative"),
-    (("thigh_com_height = 0.750", "thigh_com_height = 1.2"), "person.thigh_com_height = 1.2 m lies above the hip"),
-    (("prosthesis_mass = 1.4", "prosthesis_mass = 1.4\nprosthesis_com_height = 2.0"), "lies above the hip"),
+    (("thigh_com_height = 0.750", "thigh_com_height = 1.2"), "person.thigh_com_height = 1.2 m lies at or above the hip"),
+    (("prosthesis_mass = 1.4", "prosthesis_mass = 1.4\nprosthesis_com_height = 2.0"), "lies at or above the hip"),
     (("slope_deg = 2.0", "slope_deg = 2.0\nhip_mass = 50"), "key 'hip_mass': derived from [person]"),
     (("[legs.prosthetic]", "[legs.prosthetic]\nmass = 3"), "key 'legs.prosthetic.mass': derived from [person]"),
     (("foot_mass = 1.0\n", ""), "missing key 'person.foot_mass'"),
@@ -118,3 +118,34 @@ def test_describe_command(capsys, monkeypatch):
     assert main(["describe", "problems/amputee_mid.toml", "--set", "person.total_mass=20"]) == 2
     assert "would be zero or negative" in capsys.readouterr().err
     assert main(["describe", "problems/amputee_mid.toml", "--set", "legs.prosthetic.foot.gain=1.2"]) == 0
+
+
+def test_describe_says_what_each_total_mass_is(capsys):
+    assert main(["describe", "amputee_mid", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    problem = load(ROOT / "problems" / "amputee_mid.toml")
+    # the person's mass is the intact body; the walker carries the lighter prosthetic leg instead
+    assert out["person_total_mass"] == 81.5
+    legs = [leg.mass for leg in problem.legs]
+    assert out["walker_total_mass"] == pytest.approx(problem.hip_mass + sum(legs))
+    assert out["person_total_mass"] - out["walker_total_mass"] == pytest.approx(legs[0] - legs[1])
+    assert "intact person" in out["total_mass_meaning"] and out["warnings"] == []
+
+
+@pytest.mark.parametrize("edit, finding", [
+    (("leg_length = 0.946", "leg_length = 1.45"), "leg length 1.45 m (human: 0.5-1.3 m)"),
+    (("prosthesis_mass = 1.4", "prosthesis_mass = 6.0"), "heavier than the intact shank and foot it replaces (4.8 kg)"),
+    (("total_mass = 81.5", "total_mass = 300.0"), "total mass 300 kg (human: 20-250 kg)"),
+    (("thigh_mass = 9.8", "thigh_mass = 30.0"), "one leg's share of the body mass 0.427 (human: 0.1-0.25)"),
+])
+def test_an_implausible_person_still_solves_with_one_warning_line(edit, finding, tmp_path, capsys):
+    text = PERSON.replace(*edit) + '[legs.physiological.foot]\nkind = "point"\n[legs.prosthetic.foot]\nkind = "point"\n'
+    path = tmp_path / "person.toml"
+    path.write_text(text)
+    for argv in (["check", str(path)], ["describe", str(path)], ["solve", str(path), "--max-steps", "40"]):
+        code = main(argv)
+        err = capsys.readouterr().err
+        warnings = [line for line in err.splitlines() if line.startswith("gaitopt: warning:")]
+        assert len(warnings) == 1 and finding in warnings[0] and "outside human ranges" in warnings[0], argv
+        assert code in (0, 1) and "Traceback" not in err
+    assert load(path).warnings() and not load(ROOT / "problems" / "amputee_mid.toml").warnings()

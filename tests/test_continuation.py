@@ -24,12 +24,14 @@ import pytest
 import gaitopt.continuation as continuation
 from gaitopt.cli import main
 from gaitopt.continuation import (
+    BranchEnd,
     PALC,
     AlgebraicCurve,
     SpecialKind,
     continuation_parameter,
     continue_curve,
     continue_gait,
+    judge_branches,
     orbit_diagram,
 )
 from gaitopt.orbit import OrbitSettings, solve, solve_near
@@ -45,6 +47,19 @@ SIMPLEST = load(ROOT / "problems" / "simplest_walker.toml")
 def goswami_branch():
     """Goswami's walker in slope 4.0 -> 4.6 deg, switched once onto the period-2 branch."""
     return continue_gait(GOSWAMI, "slope_deg", 4.0, 4.6, PALC(max_period=2))
+
+
+def test_judged_points_are_those_the_walk_settles_onto(goswami_branch):
+    """Unstable points are never walked; the judged stable ones (two per stretch of
+    stable points) are, on both sides of the doubling: the period-1 gait before it and
+    the period-2 gait after it are the attractors of Goswami's walker there."""
+    judged = judge_branches(goswami_branch, per_stretch=2)
+    points = [p for b in goswami_branch.all_branches() for p in b.points]
+    assert all(p.gait.walked is False for p in points if not p.gait.stable)
+    walked = [p for p in points if p.gait.walked is not None and p.gait.stable]
+    assert len(walked) == judged == 4 and all(p.gait.walked for p in walked)
+    assert {p.gait.period for p in walked} == {1, 2}
+    assert all(p.gait.walked is None for p in points if p.gait.stable and p not in walked)
 
 
 def test_period_doubling_is_located_and_switched(goswami_branch):
@@ -84,7 +99,7 @@ def test_period_doubling_is_located_and_switched(goswami_branch):
     steps = child.points[1].gait.steps
     assert abs(steps[0].step_period - steps[1].step_period) > 1e-4
     assert child.points[1].gait.stable
-    assert goswami_branch.end == "range covered" and child.end == "range covered"
+    assert goswami_branch.end is BranchEnd.RANGE_COVERED and child.end is BranchEnd.RANGE_COVERED
 
 
 def test_fold_of_the_cycle_amplitude_normal_form():
@@ -120,7 +135,7 @@ def test_simplest_walker_loses_stability_where_garcia_found():
 ])
 def test_continuation_matches_point_solves(parameter, start, stop):
     branch = continue_gait(ROLLOVER, parameter, start, stop, PALC(switch_branches=False))
-    assert branch.end == "range covered"
+    assert branch.end is BranchEnd.RANGE_COVERED
     param = continuation_parameter(ROLLOVER, parameter)
     for point in branch.points[1::max(1, len(branch.points) // 3)]:
         cold = solve(param.problem_at(ROLLOVER, point.parameter))
@@ -214,7 +229,7 @@ def test_phase_changes_are_located_and_crossed():
     so its gait no longer changes (thesis Section 3.4.3.7, the effective
     roll-over shape)."""
     branch = continue_gait(ROLLOVER, "rollover_length", 0.16, 0.22, PALC(switch_branches=False))
-    assert branch.end == "range covered"
+    assert branch.end is BranchEnd.RANGE_COVERED
     changes = [s for s in branch.special if s.kind is SpecialKind.PHASE_CHANGE]
     assert len(changes) == 2 and "heel phase" in changes[0].label and "toe phase" in changes[1].label
     assert changes[0].parameter == changes[1].parameter
@@ -243,7 +258,7 @@ def test_friction_limit_stops_the_branch():
                                         curve.parameter, gait.system, 1.0, OrbitSettings()), w)["friction"]
     problem = GOSWAMI.with_values({"friction_coefficient": needed * 1.02})
     branch = continue_gait(problem, "slope_deg", 3.0, 4.0, PALC(switch_branches=False))
-    assert branch.end == SpecialKind.FRICTION.value
+    assert branch.end is BranchEnd.STOPPED and branch.special[-1].kind is SpecialKind.FRICTION
     stop = branch.special[-1]
     assert stop.kind is SpecialKind.FRICTION and "friction" in stop.label and stop.action == "stops"
     assert 3.0 < stop.parameter < 4.0
@@ -272,7 +287,7 @@ def test_a_discarded_event_is_not_found_again():
     branch = continuation.Branch("lambda", 1)
     runner.follow(branch, curve, np.array([0.0, 0.0]), 1.0)
     assert Dismissing.seen == 1
-    assert branch.end == "range covered" and branch.points[-1].parameter == pytest.approx(1.0)
+    assert branch.end is BranchEnd.RANGE_COVERED and branch.points[-1].parameter == pytest.approx(1.0)
 
 
 def test_fold_on_a_walker_branch():
@@ -291,4 +306,4 @@ def test_fold_on_a_walker_branch():
     assert fold.parameter == pytest.approx(0.7886, abs=1e-3)
     assert min(abs(m - 1) for m in fold.point.gait.floquet_multipliers) < 1e-3
     assert branch.points[-1].parameter < fold.parameter  # it came back
-    assert branch.end == SpecialKind.SWING_CONTACT.value
+    assert branch.end is BranchEnd.STOPPED and branch.special[-1].kind is SpecialKind.SWING_CONTACT

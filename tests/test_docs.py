@@ -437,6 +437,35 @@ def test_sweeps_page(tmp_path):
 
 
 # ---------------------------------------------------------------------------
+# attractor.md
+# ---------------------------------------------------------------------------
+
+def test_attractor_page():
+    """The approach test |d_W - M^W d_0| <= tau |d_0|, |d_W| < |d_0| and the recurrence
+    r_K = max |x_n - x_(n-K)| over the last K steps, written out and evaluated on the
+    walk of the Goswami walker from its default start against the code's."""
+    from gaitopt.attractor import AttractorSettings, Walk, approach
+    from gaitopt.simulate import SimulationSettings, default_state
+
+    problem = load("goswami")
+    gait = solve(problem)
+    walk = Walk(problem, default_state(problem), problem.first_stance, SimulationSettings())
+    walk.extend(6)
+    settings = AttractorSettings()
+    states = np.array(walk.states)
+    w, y, m = settings.window, gait.state0, gait.monodromy
+    d_0, d_w = states[-1 - w] - y, states[-1] - y
+    mismatch = np.max(np.abs(d_w - np.linalg.matrix_power(m, w) @ d_0)) / np.max(np.abs(d_0))
+    check = approach(gait, walk, settings)
+    assert check.mismatch == pytest.approx(mismatch, rel=1e-12)
+    assert check.ok is bool(mismatch <= settings.tracking_tol and np.max(np.abs(d_w)) < np.max(np.abs(d_0)))
+    assert check.ok and check.deviation == pytest.approx(np.max(np.abs(d_w)), rel=1e-12)
+    for k in (1, 2, 3):
+        page = max(np.max(np.abs(states[n] - states[n - k])) for n in range(len(states) - k, len(states)))
+        assert walk.recurrence(k) == pytest.approx(page, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------
 # The pages themselves
 # ---------------------------------------------------------------------------
 

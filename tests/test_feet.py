@@ -15,7 +15,6 @@ from scipy.integrate import quad
 from gaitopt.feet import (
     ArcFoot,
     ParabolaFoot,
-    SegmentKind,
     RolloverFoot,
     parabola_arc,
     parabola_tangent_at_arc,

@@ -10,7 +10,6 @@ from gaitopt.keel import (
     Part,
     assemble,
     full_stiffness,
-    keel_functions,
     nodal_load,
     section,
     solve_static,

@@ -96,7 +96,7 @@ def sorted_multipliers(values):
     (ROLLOVER, 2.0, True),
 ])
 def test_floquet_multipliers_match_finite_differences(problem, slope, stable):
-    gait = solve(problem.with_values({"slope_deg": slope}))
+    gait = solve(problem.with_values({"slope_deg": slope}), OrbitSettings(period=1))
     assert gait.converged
     assert gait.stable is stable
     exact = sorted_multipliers(gait.floquet_multipliers)
@@ -108,13 +108,15 @@ def test_floquet_multipliers_match_finite_differences(problem, slope, stable):
         assert min(v.real for v in exact if abs(v.imag) < 1e-12) < -1  # period doubling: through -1
 
 
-def test_unstable_gait_is_returned_past_the_period_doubling():
-    gait = solve(GOSWAMI.with_values({"slope_deg": 5.0}))
+def test_unstable_gait_is_returned_past_the_period_doubling_when_asked_for():
+    problem = GOSWAMI.with_values({"slope_deg": 5.0})
+    gait = solve(problem, OrbitSettings(period=1))
     assert gait.converged and not gait.stable
     assert gait.spectral_radius > 1
-    # the walker itself does not keep this gait: it settles into a period-2 walk
-    run = simulate(GOSWAMI.with_values({"slope_deg": 5.0}), steps=300)
+    # the walker itself does not keep this gait, and the judgement says so
+    run = simulate(problem, steps=300)
     assert run.step_change(lag=1) > 1e-3
+    assert gait.walked is False and gait.attractor.period == 4
 
 
 def test_simplest_walking_model_gaits():
@@ -220,7 +222,9 @@ def test_solve_command_failure_exits_1(capsys, monkeypatch):
     assert out["converged"] is False and out["reason"] and out["status"]
     assert main(["solve", "problems/goswami.toml", "--set", "slope_deg=0"]) == 1
     err = capsys.readouterr().err
-    assert "converged: false" in err and "reason" in err
+    # what the walker does, then one error line with the reason and the solver's real status
+    assert "the walker falls from the default start" in err
+    assert err.count("gaitopt: error:") == 1 and "no period-1 gait" in err and "(solver status: no gait found)" in err
 
 
 def test_solve_command_refuses_odd_period_for_different_legs(capsys, tmp_path):

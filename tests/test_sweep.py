@@ -189,26 +189,29 @@ def test_sweep_command_shows_progress_and_is_quiet_in_json(tmp_path, monkeypatch
     class Bar:
         made = []
 
-        def __init__(self):
-            self.total = self.n = None
+        def __init__(self, total, initial):
+            self.total, self.n = total, initial
             self.postfix = []
             Bar.made.append(self)
+
+        def update(self, count):
+            self.n += count
 
         def set_postfix_str(self, text):
             self.postfix.append(text)
 
-        def refresh(self):
-            pass
-
         def close(self):
             pass
 
-    monkeypatch.setattr(cli, "_progress", lambda enabled: Bar() if enabled else None)
+    from gaitopt.cli import batch
+
+    monkeypatch.setattr(batch, "progress_bar", lambda enabled, total, initial, unit: Bar(total, initial)
+                        if enabled else None)
     path = slope_sweep(tmp_path, count=4, batch_size=2)
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "a")]) == 0
     bar = Bar.made[-1]
-    assert bar.n == bar.total == 4 and "failed 0" in bar.postfix[-1] and "points/s" in bar.postfix[-1]
-    assert "s left" in bar.postfix[-1]
+    # points done of the total (tqdm adds the rate and the time left) and the failures so far
+    assert bar.n == bar.total == 4 and bar.postfix[-1] == "failed 0"
     capsys.readouterr()
     count = len(Bar.made)
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "b"), "--json"]) == 0

@@ -10,7 +10,6 @@ from gaitopt.orbit import OrbitSettings, guess_from_steps, solve, solve_from_gue
 from gaitopt.simulate import simulate
 from gaitopt.problem import from_dict, load
 from gaitopt.symmetry import (
-    Objective,
     SymmetrySettings,
     SymmetryTarget,
     asymmetry,
@@ -108,6 +107,12 @@ def test_symmetry_solve_holds_and_the_plain_solve_agrees(mid, mid_stride, target
     np.testing.assert_allclose(np.sort_complex(plain.floquet_multipliers),
                                np.sort_complex(result.gait.floquet_multipliers), atol=1e-6)
     assert abs(asymmetry(plain).difference(target)) < 1e-8
+    # Walkable: the answer's stride is the gait the walk from the default start settles
+    # onto, as the plain solve at that gain judges it; an unstable stride never is.
+    if result.gait.stable:
+        assert result.walkable is plain.walked is not None
+    else:
+        assert result.walkable is False and result.gait.attractor is not None
 
 
 def test_stability_margin_constraint_is_met_and_active(mid, mid_stride):
@@ -198,9 +203,28 @@ def test_symmetrize_command(capsys):
     (["--vary", "prosthetic.foot.toe"], "has keys gain"),
     (["--vary", "physiological.prosthesis_mass"], "only a prosthetic leg"),
     (["--bounds", "prosthetic.foot.gain=3"], "LOW:HIGH"),
-    (["--stability-margin", "1.5"], "must be in [0, 1)"),
+    (["--stability-margin", "1.5"], "argument --stability-margin: 1.5 must be < 1"),
 ])
 def test_symmetrize_bad_input(capsys, args, fragment):
     code = cli.main(["symmetrize", MID, "--target", "interleg"] + args)
     err = capsys.readouterr().err
     assert code == 2 and fragment in err and "Traceback" not in err
+
+
+def test_an_answer_ipopt_calls_infeasible_but_verification_accepts_is_an_answer():
+    """A person of the tutorial's population: Ipopt reports the symmetry NLP infeasible
+    (its swing-clearance constraints come from the start gait), yet its answer is
+    symmetric and passes the independent verification, which decides admissibility.
+    The plain solve at that gain agrees."""
+    from gaitopt.shipped import problem as shipped
+    from gaitopt.sweep import load_sweep
+
+    point = load_sweep(shipped("sweeps/tutorial")).points[7]
+    person = from_dict(point.raw, source="tutorial point 7")
+    result = symmetrize(person, SymmetryTarget.INTERLEG)
+    assert result.converged and result.optimal
+    assert "Infeasible_Problem_Detected" in result.status and "meets every constraint on verification" in result.status
+    gain = result.parameters["prosthetic.foot.gain"]
+    plain = solve(person.with_values({"legs.prosthetic.foot.gain": gain}), OrbitSettings(period=2, attractor=None))
+    assert abs(asymmetry(plain).interleg_difference) < 1e-9
+    np.testing.assert_allclose(plain.state0, result.gait.state0, atol=1e-9)

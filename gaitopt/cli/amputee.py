@@ -1,0 +1,103 @@
+"""Amputee studies: symmetrize (the prosthetic foot that makes the stride symmetric)."""
+
+from __future__ import annotations
+
+import sys
+
+from ..attractor import AttractorSettings
+from ..symmetry import Objective, SymmetrySettings, SymmetryTarget, both_symmetries, symmetrize
+from .common import Interrupted, UsageError, add_max_steps, add_problem, load_problem, number, print_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser("symmetrize", help="the prosthetic foot that makes an amputee's walk symmetric "
+                       "(one Ipopt NLP over the stride gait and the foot)")
+    add_problem(p)
+    p.add_argument("--target", choices=["interleg", "period", "both"], required=True,
+                   help="equal inter-leg angles, equal step periods, or both at once")
+    p.add_argument("--vary", default="prosthetic.foot.gain", metavar="KEYS",
+                   help="comma-separated prosthetic parameters: <leg>.foot.<key> (gain, forefoot_arc, "
+                        "hindfoot_arc, vertex_offset, ...) or <leg>.prosthesis_mass / "
+                        "prosthesis_com_height (default prosthetic.foot.gain)")
+    p.add_argument("--objective", choices=[o.value for o in Objective], default="nominal",
+                   help="with more parameters than symmetries: closest to the problem's foot "
+                        "(nominal), largest stability margin, fastest, or least asymmetry of the "
+                        "other kind (default nominal)")
+    p.add_argument("--stability-margin", dest="margin", type=number(0, 1, high_open=True), default=None,
+                   metavar="M", help="require spectral radius <= 1 - M (0 <= M < 1)")
+    p.add_argument("--bounds", action="append", metavar="KEY=LOW:HIGH",
+                   help="bounds of a varied parameter in SI units (repeatable; defaults in "
+                        "gaitopt.symmetry.DEFAULT_BOUNDS)")
+    add_max_steps(p, "judge whether the answer's stride is the gait the walker settles into")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.set_defaults(run=cmd_symmetrize)
+
+
+def parse_bounds(texts) -> dict:
+    bounds = {}
+    for text in texts or []:
+        key, sep, rest = text.partition("=")
+        low, sep2, high = rest.partition(":")
+        if not (sep and sep2):
+            raise UsageError(f"--bounds '{text}': expected KEY=LOW:HIGH")
+        try:
+            bounds[key.strip()] = (float(low), float(high))
+        except ValueError:
+            raise UsageError(f"--bounds '{text}': expected KEY=LOW:HIGH (SI units), e.g. "
+                             "prosthetic.foot.gain=0.5:4") from None
+        if not float(low) < float(high):
+            raise UsageError(f"--bounds '{text}': LOW must be below HIGH")
+    return bounds
+
+
+def cmd_symmetrize(args) -> int:
+    problem = load_problem(args)
+    if problem.identical_legs:
+        raise UsageError(f"{problem.source}: the two legs are identical; symmetrize needs an amputee "
+                         "problem (two different legs)")
+    vary = [v.strip() for v in args.vary.split(",") if v.strip()]
+    if not vary:
+        raise UsageError("--vary: name at least one prosthetic parameter")
+    both = args.target == "both"
+    settings = SymmetrySettings(objective=Objective(args.objective), stability_margin=args.margin,
+                                attractor=AttractorSettings(max_steps=args.max_steps))
+    bounds = parse_bounds(args.bounds)
+    try:
+        if both:
+            result = both_symmetries(problem, vary, settings, bounds)
+        else:
+            result = symmetrize(problem, SymmetryTarget(args.target), vary, settings, bounds)
+    except KeyboardInterrupt:
+        raise Interrupted("nothing was written (symmetrize writes its result only when it has it)") from None
+    if args.json:
+        print_json(result.to_dict())
+        return 0 if result.converged else 1
+    stream = sys.stdout if result.converged else sys.stderr
+    free = len(vary) > (2 if both else 1)
+    objective = args.objective if free else f"{args.objective} (no freedom left to use it)"
+    head = "symmetric gait found" if result.converged else "NO symmetric gait: " + result.reason
+    if result.converged and not result.optimal:
+        head += f" (the objective is not certified optimal: {result.status})"
+    print(f"{problem.name}: {args.target} symmetry, objective {objective}: {head}", file=stream)
+    print("parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in result.parameters.items())
+          + (f" (at bounds: {', '.join(result.at_bounds)})" if result.at_bounds else ""), file=stream)
+    gait, asym = result.gait, result.asymmetry
+    if asym is not None:
+        legs = asym.legs
+        print("inter-leg angle at the strike starting each stance (rad): "
+              + ", ".join(f"{leg} {asym.interleg_angle[leg]:.6f}" for leg in legs)
+              + f"; difference {asym.interleg_difference:+.3e}", file=stream)
+        print("step period (s): " + ", ".join(f"{leg} {asym.step_period[leg]:.6f}" for leg in legs)
+              + f"; difference {asym.period_difference:+.3e}", file=stream)
+        print("step length (m): " + ", ".join(f"{leg} {asym.step_length[leg]:.6f}" for leg in legs)
+              + f"; difference {asym.length_difference:+.3e}", file=stream)
+        stability = "stable" if gait.stable else "UNSTABLE"
+        multipliers = ", ".join(f"{v.real:.6f}{v.imag:+.6f}i" if v.imag else f"{v.real:.6f}"
+                                for v in gait.floquet_multipliers)
+        print(f"stride {stability}: spectral radius {gait.spectral_radius:.6f}; multipliers {multipliers}",
+              file=stream)
+        if gait.attractor is not None:
+            walkable = ("walkable: the walker settles into this stride" if gait.walked else
+                        f"NOT walkable: {gait.attractor.sentence(gait)}")
+            print(f"{walkable} (judged from the default start at these parameters)", file=stream)
+    return 0 if result.converged else 1

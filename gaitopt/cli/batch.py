@@ -1,0 +1,93 @@
+"""Batch work: sweep (a sweep file's points on Dask, resumable) and sweep-report."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..sweep import SchedulerError, load_sweep, read_dataset_files, run_sweep
+from ..tables import write_csv
+from .common import POSITIVE, Failure, Interrupted, UsageError, integer, output_folder, print_json, progress_bar
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="solve every point of a sweep file on Dask (resumable)")
+    p.add_argument("sweep", help="a sweep file (gaitopt.sweep docstring), or a shipped one's name")
+    p.add_argument("--out", required=True, metavar="DIR", help="the Parquet dataset (one file per batch)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler (Dask's configuration applies, TLS included); default: a "
+                        "local cluster on 127.0.0.1")
+    p.add_argument("--workers", type=integer(1), default=2, help="worker processes of the local cluster (default 2)")
+    p.add_argument("--connect-timeout", type=POSITIVE, default=10.0, metavar="S",
+                   help="give up on a scheduler that does not answer, or has no workers, within S seconds "
+                   "(default 10)")
+    p.add_argument("--retry-failed", action="store_true",
+                   help="also recompute the points whose rows failed in an earlier run")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON, no progress bar")
+    p.set_defaults(run=cmd_sweep)
+
+    p = sub.add_parser("sweep-report", help="the standard figures of a sweep's dataset")
+    p.add_argument("dir", help="the sweep's output directory")
+    p.add_argument("--out", default=None, help="where to write the figures (default: DIR)")
+    p.set_defaults(run=cmd_sweep_report)
+
+
+def cmd_sweep(args) -> int:
+    out = output_folder(args.out)
+    sweep = load_sweep(args.sweep)
+    bars = []
+
+    def progress(done, failed, total):
+        if not bars:   # the first call: the points already done, before any batch
+            bars.append(progress_bar(not args.json, total=total, initial=done, unit=" points"))
+        elif bars[0] is not None:
+            bars[0].update(done - bars[0].n)
+            bars[0].set_postfix_str(f"failed {failed}")
+
+    try:
+        report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers, progress=progress,
+                           retry_failed=args.retry_failed, connect_timeout=args.connect_timeout)
+    except SchedulerError as error:
+        raise Failure(str(error)) from None
+    except ValueError as error:   # an address Dask cannot parse
+        if args.scheduler:
+            raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
+        raise
+    except KeyboardInterrupt:
+        raise Interrupted(f"the finished batches are in {out}; run the same command again to compute the "
+                          "rest") from None
+    finally:
+        if bars and bars[0] is not None:
+            bars[0].close()
+    for path in report.set_aside:
+        print(f"gaitopt: warning: an unreadable batch file was set aside as {path}; its points were "
+              "computed again", file=sys.stderr)
+    summary = {"sweep": sweep.source, "out": str(out), **report.to_dict()}
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{sweep.name}: {report.total} points, {report.skipped} already in {out}, {report.computed} "
+              f"computed ({report.failed} failed) in {report.seconds:.1f} s")
+    if report.computed and report.failed == report.computed and report.skipped == 0:
+        raise Failure(f"{sweep.name}: every point failed (their reasons are in the 'reason' column of {out})")
+    return 0
+
+
+def cmd_sweep_report(args) -> int:
+    from ..plots import sweep_figures
+
+    folder = Path(args.dir)
+    if not folder.is_dir():
+        raise UsageError(f"{args.dir}: no such sweep folder")
+    target = output_folder(args.out or args.dir)
+    dataset = read_dataset_files(folder)
+    for path in dataset.corrupt:
+        print(f"gaitopt: warning: {path} is not a readable batch file (truncated or not Parquet): left out; "
+              "`gaitopt sweep` on the same folder recomputes its points", file=sys.stderr)
+    if not dataset.rows:
+        raise UsageError(f"{args.dir}: no finished batches (batch-*.parquet) to report on")
+    rows = sorted(dataset.rows, key=lambda r: r["key"])
+    print(f"wrote {write_csv(target / 'points.csv', rows)}")
+    for path in sweep_figures(rows, target):
+        print(f"wrote {path}")
+    return 0

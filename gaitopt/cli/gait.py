@@ -1,0 +1,333 @@
+"""Commands on one walker: check, describe, keys, simulate, solve, basin."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from ..attractor import AttractorKind, AttractorSettings
+from ..orbit import Gait, GaitChoice, OrbitSettings, SolveMethod, solve
+from ..problem import key_reference
+from ..simulate import STEP_COLUMNS, SimulationSettings, simulate
+from ..tables import write_csv
+from .common import (
+    POSITIVE,
+    STATE_CONVENTION,
+    Failure,
+    Interrupted,
+    UsageError,
+    add_max_steps,
+    add_problem,
+    figure_file,
+    integer,
+    load_problem,
+    output_file,
+    parse_state,
+    print_json,
+    progress_bar,
+    walk_progress,
+)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("check", help="validate a problem file")
+    add_problem(p)
+    p.set_defaults(run=cmd_check)
+
+    p = sub.add_parser("describe", help="the derived walker and the thesis' ratios mu, beta, nu, gamma")
+    add_problem(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(run=cmd_describe)
+
+    p = sub.add_parser("keys", help="list every problem-file key with unit, default and range")
+    p.set_defaults(run=cmd_keys)
+
+    p = sub.add_parser("simulate", help="simulate steps from a post-impact state")
+    add_problem(p)
+    p.add_argument("--steps", type=integer(1), default=10, help="number of steps (default 10)")
+    p.add_argument("--state", help="post-impact state theta_st,theta_sw,omega_st,omega_sw "
+                   "(rad, rad/s); default: the documented default start")
+    p.add_argument("--json", action="store_true", help="print the step table as JSON")
+    p.add_argument("--csv", metavar="FILE", help="also write the step table to FILE (.csv)")
+    p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser("solve", help="the gait the walker walks, solved directly (multiple shooting), "
+                       "and the judgement of the walk from the default start")
+    add_problem(p)
+    p.add_argument("--period", type=integer(1), default=None,
+                   help="force the gait of K steps (default: the gait the walker settles into)")
+    p.add_argument("--method", choices=[m.value for m in SolveMethod], default="auto",
+                   help="auto: Newton's method, Ipopt if it fails (default)")
+    p.add_argument("--gait", choices=[g.value for g in GaitChoice], default="stable",
+                   help="which gait of the period when there are several: the one simulation settles to "
+                   "(default), or the longest or shortest step period found")
+    add_max_steps(p, "find the gait the walker settles into before calling its walk aperiodic")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--plot", metavar="FILE", help="write the phase-plane figure (PNG, PDF or SVG by suffix)")
+    p.set_defaults(run=cmd_solve)
+
+    p = sub.add_parser("basin", help="the basin of attraction of a gait in a 2-D slice (thesis Fig 3.9)")
+    add_problem(p)
+    p.add_argument("--grid", type=integer(2), default=41, help="points along each axis (default 41)")
+    p.add_argument("--steps", type=integer(1), default=40, help="steps simulated at most per state (default 40)")
+    p.add_argument("--plane", default="stance_angle,stance_rate",
+                   help="the two varied coordinates of the post-impact state, the rest on the gait "
+                        "(default stance_angle,stance_rate)")
+    p.add_argument("--span", default="0.1,0.5", help="half-widths along the two axes (rad, rad/s; default 0.1,0.5)")
+    p.add_argument("--plot", metavar="FILE", help="write the basin figure (PNG, PDF or SVG)")
+    p.add_argument("--workers", type=integer(0), default=0,
+                   help="run the chunks on a local Dask cluster of N workers")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the chunks on this Dask scheduler")
+    p.add_argument("--connect-timeout", type=POSITIVE, default=10.0, metavar="S",
+                   help="give up on a scheduler that does not answer, or has no workers, within S seconds")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(run=cmd_basin)
+
+
+# ---------------------------------------------------------------------------
+
+def cmd_check(args) -> int:
+    problem = load_problem(args)
+    legs = ", ".join(f"{leg.name} ({leg.foot.kind.value} foot)" for leg in problem.legs)
+    print(f"{problem.source}: valid. {problem.name}: slope {problem.slope_deg:g} deg, "
+          f"hip mass {problem.hip_mass:g} kg, legs {legs}")
+    return 0
+
+
+def describe_problem(problem) -> dict:
+    """The derived walker, the thesis' ratios and both meanings of total mass."""
+    legs = {leg.name: {"mass": leg.mass, "com_from_ankle": leg.com_from_ankle, "length": leg.length,
+                       "foot": leg.foot.as_table()} for leg in problem.legs}
+    first, second = problem.legs
+    if problem.person is not None:
+        walker = problem.person
+        ratios = {"mass_ratio": walker.mass_ratio, "length_ratio": walker.length_ratio,
+                  "leg_mass_ratio": walker.leg_mass_ratio, "leg_length_ratio": walker.leg_length_ratio}
+    else:
+        ratios = {"mass_ratio": problem.hip_mass / first.mass,
+                  "length_ratio": (first.length - first.com_from_ankle) / first.com_from_ankle,
+                  "leg_mass_ratio": second.mass / first.mass,
+                  "leg_length_ratio": (second.length - second.com_from_ankle)
+                  / (first.length - first.com_from_ankle)}
+    person_total = problem.raw["person"]["total_mass"] if problem.person is not None else None
+    return {"problem": problem.name, "source": problem.source, "slope_deg": problem.slope_deg,
+            "gravity": problem.gravity, "hip_mass": problem.hip_mass,
+            "walker_total_mass": problem.total_mass, "person_total_mass": person_total,
+            "total_mass_meaning": TOTAL_MASS_MEANING, **ratios, "legs": legs,
+            "derived_from_person": problem.person is not None, "warnings": problem.warnings()}
+
+
+TOTAL_MASS_MEANING = ("person_total_mass is [person] total_mass: the whole intact person, from which the hip "
+                      "(upper-body) mass is total_mass - 2 x the physiological leg; walker_total_mass is what "
+                      "the walker carries, hip + both legs, less than the person's when a prosthetic leg is "
+                      "lighter than the leg it replaces")
+
+
+def cmd_describe(args) -> int:
+    problem = load_problem(args)
+    out = describe_problem(problem)
+    if args.json:
+        print_json(out)
+        return 0
+    print(f"{problem.name} ({problem.source})")
+    masses = " + ".join(f"{leg.name} leg {leg.mass:.4f}" for leg in problem.legs)
+    print(f"  walker total {problem.total_mass:.4f} kg = hip {problem.hip_mass:.4f} + {masses}; "
+          f"slope {problem.slope_deg:g} deg")
+    if problem.person is not None:
+        print(f"  person total_mass {out['person_total_mass']:g} kg: the intact person (hip = total_mass - 2 x "
+              "physiological leg); the walker carries less when its prosthetic leg is lighter")
+    print(f"  mass ratio mu = {out['mass_ratio']:.4f}, length ratio beta = {out['length_ratio']:.4f}, "
+          f"leg mass ratio nu = {out['leg_mass_ratio']:.4f}, leg length ratio gamma = "
+          f"{out['leg_length_ratio']:.4f}")
+    for leg in problem.legs:
+        print(f"  {leg.name}: mass {leg.mass:.4f} kg, centre of mass {leg.com_from_ankle:.6f} m from the "
+              f"ankle, length {leg.length:.4f} m, {leg.foot.kind.value} foot")
+    return 0
+
+
+def cmd_keys(args) -> int:
+    for path, key in key_reference():
+        default = "required" if key.required else f"default {key.default!r}"
+        unit = f" [{key.unit}]" if key.unit else ""
+        print(f"{path}{unit}: {key.doc} ({default}; {key.allowed()})")
+    return 0
+
+
+# ---------------------------------------------------------------------------
+
+def cmd_simulate(args) -> int:
+    csv_path = output_file(args.csv, "--csv", (".csv",))
+    parse_state(args.state)
+    problem = load_problem(args)
+    state = parse_state(args.state, problem)
+    steps, outcome, final_state, final_stance, message = [], None, state, None, ""
+    bar = progress_bar(not args.json, total=args.steps, unit=" steps")
+    interrupted = False
+    try:
+        # In chunks, so that an interrupted run keeps the steps it finished.
+        while len(steps) < args.steps:
+            run = simulate(problem, final_state, min(64, args.steps - len(steps)), stance=final_stance,
+                           settings=SimulationSettings())
+            steps += run.steps
+            outcome, final_state, final_stance, message = run.outcome, run.final_state, run.final_stance, run.message
+            if bar is not None:
+                bar.update(len(run.steps))
+            if run.outcome.ended_early:
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+    rows = [step.as_dict() for step in steps]
+    if csv_path and (steps or not interrupted):
+        write_csv(csv_path, rows, STEP_COLUMNS)
+    if interrupted and outcome is None:
+        raise Interrupted("no step was finished; nothing was written")
+    if args.json:
+        print_json({
+            "problem": problem.name, "source": problem.source,
+            "outcome": "interrupted" if interrupted else outcome.name.lower(),
+            "outcome_message": "interrupted" if interrupted else run.ending(),
+            "steps_taken": len(steps), "steps": rows,
+            "final_state": [float(v) for v in final_state],
+            "final_stance_leg": problem.legs[final_stance].name,
+            "state_convention": STATE_CONVENTION,
+        })
+    else:
+        ending = "interrupted" if interrupted else outcome.value + (f" ({message})" if message else "")
+        print(f"{problem.name}: {len(steps)} steps, {ending}")
+        print(f"{'step':>4} {'stance':>10} {'period s':>10} {'angle rad':>10} {'length m':>9} "
+              f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7}")
+        for i, step in enumerate(steps, 1):
+            print(f"{i:4d} {step.stance_leg:>10} {step.step_period:10.6f} {step.interleg_angle:10.6f} "
+                  f"{step.step_length:9.5f} {step.velocity:9.5f} {step.energy:11.5f} "
+                  f"{step.hindfoot_length_used:7.4f} {step.forefoot_length_used:7.4f}")
+        if len(steps) >= 2:
+            change = np.max(np.abs(np.array(steps[-1].state_end) - np.array(steps[-2].state_end)))
+            print(f"step-to-step change of the heel-strike state: {change:.3e}")
+    if interrupted:
+        kept = f"the {len(steps)} finished steps are printed above" + (f" and in {csv_path}" if csv_path else "")
+        raise Interrupted(kept)
+    if outcome.failed:
+        raise Failure(f"{problem.name}: the simulation failed in step {len(steps) + 1}: {outcome.value}"
+                      + (f" ({message})" if message else ""))
+    return 0
+
+
+# ---------------------------------------------------------------------------
+
+def _multipliers(gait: Gait) -> str:
+    return ", ".join(f"{v.real:.6f}{v.imag:+.6f}i" if v.imag else f"{v.real:.6f}" for v in gait.floquet_multipliers)
+
+
+def gait_headline(gait: Gait, judged: bool = True) -> str:
+    """'period-4 gait, stable (spectral radius 0.64): the walker walks it'."""
+    stability = "stable" if gait.stable else "UNSTABLE"
+    text = f"period-{gait.period} gait, {stability} (spectral radius {gait.spectral_radius:.6f})"
+    if not judged:
+        return text
+    if gait.walked is True:
+        text += ": the walker walks it"
+    elif gait.walked is False:
+        text += ": the walker does NOT walk it"
+    return text
+
+
+def cmd_solve(args) -> int:
+    plot = figure_file(args.plot)
+    problem = load_problem(args)
+    settings = OrbitSettings(period=args.period, method=SolveMethod(args.method), gait=GaitChoice(args.gait),
+                             attractor=AttractorSettings(max_steps=args.max_steps))
+    progress, close = walk_progress(not args.json)
+    try:
+        gait = solve(problem, settings, progress)
+    except KeyboardInterrupt:
+        raise Interrupted("nothing was written (solve writes its results only when it has them)") from None
+    finally:
+        close()
+    if plot and gait.converged:
+        from ..plots import phase_plane
+
+        phase_plane(gait, plot)
+    if args.json:
+        print_json({**gait.to_dict(), "state_convention": STATE_CONVENTION})
+        return 0 if gait.converged else 1
+    attractor = gait.attractor
+    if not gait.converged:
+        if attractor is not None:
+            print(f"{problem.name}: {attractor.sentence()}", file=sys.stderr)
+        raise Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
+    if attractor is not None:
+        print(f"{problem.name}: {attractor.sentence()}.")
+    if gait.natural_gait is not None:
+        print(f"(also a {gait_headline(gait.natural_gait, judged=False)}: the walk from the default start does "
+              "not fall into it)")
+    print(f"{gait_headline(gait)}; solved by {gait.method} in {gait.iterations} iterations, residual "
+          f"{gait.residual:.1e}, verified by simulation to {gait.verification_error:.1e}")
+    print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
+          f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7} {'arc m':>7}")
+    for i, step in enumerate(gait.steps, 1):
+        print(f"{i:4d} {step.stance_leg:>13} {step.step_period:10.6f} {step.interleg_angle:10.6f} "
+              f"{step.step_length:9.5f} {step.velocity:9.5f} {step.energy:11.5f} "
+              f"{step.hindfoot_length_used:7.4f} {step.forefoot_length_used:7.4f} "
+              f"{step.rollover_arc_used:7.4f}")
+    print(f"Floquet multipliers: {_multipliers(gait)}")
+    print(f"cost of transport: {gait.cost_of_transport:.6f} (sin(slope) = {np.sin(problem.slope):.6f})")
+    print("state0: " + ", ".join(f"{v:.9f}" for v in gait.state0)
+          + f"  (post-impact, {problem.legs[gait.stance0].name} stance)")
+    if attractor is not None:
+        detail = f"; {attractor.reason}" if attractor.kind is not AttractorKind.FALLS else ""
+        print(f"walk from the default start: {attractor.steps_simulated} steps simulated{detail}")
+    if plot:
+        print(f"phase plane written to {plot}")
+    return 0
+
+
+# ---------------------------------------------------------------------------
+
+def cmd_basin(args) -> int:
+    from ..basin import COORDINATES, BasinSettings, basin
+
+    plot = figure_file(args.plot)
+    plane = tuple(v.strip() for v in args.plane.split(","))
+    try:
+        span = tuple(float(v) for v in args.span.split(","))
+    except ValueError:
+        raise UsageError(f"--span {args.span!r}: two numbers, the half-widths along the plane's axes") from None
+    if len(plane) != 2 or any(p not in COORDINATES for p in plane) or len(span) != 2:
+        raise UsageError(f"--plane {args.plane!r} --span {args.span!r}: two of {', '.join(COORDINATES)} and two "
+                         "half-widths")
+    if not all(np.isfinite(span)) or min(span) <= 0:
+        raise UsageError(f"--span {args.span!r}: the half-widths must be finite and > 0")
+    if len(set(plane)) != 2:
+        raise UsageError(f"--plane {args.plane!r}: two different coordinates")
+    settings = BasinSettings(grid=args.grid, steps=args.steps, plane=plane, span=span)
+    problem = load_problem(args)
+    try:
+        gait = solve(problem)
+        if not gait.converged:
+            raise Failure(f"{problem.name}: no gait to draw the basin of: {gait.reason}")
+        if args.scheduler or args.workers:
+            from ..sweep import dask_client
+
+            with dask_client(args.scheduler, args.workers or 2, args.connect_timeout) as client:
+                result = basin(gait, settings, client)
+        else:
+            result = basin(gait, settings)
+    except KeyboardInterrupt:
+        raise Interrupted("nothing was written (the basin is written when it is complete)") from None
+    if plot:
+        from ..plots import basin_figure
+
+        basin_figure(result, plot)
+    summary = {"problem": problem.name, "plane": list(plane), "grid": args.grid, "steps": args.steps,
+               "gait_period": gait.period, "gait_walked": gait.walked,
+               "area": result.area, "counts": result.counts()}
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{problem.name}: basin of the {gait_headline(gait)}: area {result.area:.4f} of the "
+              f"{plane[0]}-{plane[1]} slice; " + ", ".join(f"{k} {v}" for k, v in result.counts().items()))
+    return 0

@@ -1,0 +1,102 @@
+"""The thesis' studies and the benchmarks: figures-ch3/4/5, pivot-study, bench; and the
+generated reference pages (reference)."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+from .common import Failure, Interrupted, output_folder, print_json, progress_bar
+
+
+def register(sub) -> None:
+    figure_sets = (("3", "the thesis' Chapter 3 figure set by continuation", "the mass-ratio diagram only"),
+                   ("4", "the thesis' Chapter 4 figure set (amputee symmetry)", "without the Fig 4.7 loci"),
+                   ("5", "the thesis' Chapter 5 figure set (roll-over shape and ground reaction forces from "
+                    "measured gait)", "the same (every part is quick)"))
+    for chapter, what, quick in figure_sets:
+        p = sub.add_parser(f"figures-ch{chapter}", help=what)
+        p.add_argument("--out", default=f"results/ch{chapter}", help=f"output folder (default results/ch{chapter})")
+        p.add_argument("--quick", action="store_true", help=quick)
+        p.set_defaults(run=cmd_figure_set, study=f"chapter{chapter}")
+
+    p = sub.add_parser("pivot-study", help="the pivot model's convergence studies (results/pivots)")
+    p.add_argument("study", choices=["disk", "walker", "cost", "report", "all"])
+    p.add_argument("--out", default="results/pivots", help="output folder (default results/pivots)")
+    p.add_argument("--quick", action="store_true", help="six pivot counts from 10 to 320 only")
+    p.set_defaults(run=cmd_pivot_study)
+
+    p = sub.add_parser("reference", help="write docs/reference (keys, commands, Python API) from the code")
+    p.add_argument("--check", action="store_true", help="only check that the committed pages are current")
+    p.set_defaults(run=cmd_reference)
+
+    p = sub.add_parser("bench", help="time gaitopt's methods against the obvious alternatives")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quick", action="store_true", help="fewer repetitions")
+    p.set_defaults(run=cmd_bench)
+
+
+def cmd_figure_set(args) -> int:
+    """Run a study module's `run_all` with a progress bar, then its `write_report`."""
+    out = output_folder(args.out)
+    study = importlib.import_module(f"gaitopt.{args.study}")
+    bar = progress_bar(True)
+    try:
+        for path in study.run_all(out, quick=args.quick, progress=(bar.set_postfix_str if bar else None)):
+            print(f"wrote {path}")
+        report = study.write_report(out)
+    except KeyboardInterrupt:
+        raise Interrupted(f"the files written so far (listed above) are in {out}") from None
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"wrote {report}")
+    return 0
+
+
+def cmd_pivot_study(args) -> int:
+    from .. import pivot_study
+
+    out = output_folder(args.out)
+    runs = {"disk": pivot_study.run_disk, "walker": pivot_study.run_walker, "cost": pivot_study.run_cost}
+    selected = list(runs) if args.study == "all" else [args.study] if args.study != "report" else []
+    try:
+        for name in selected:
+            for path in runs[name](out, quick=args.quick):
+                print(f"wrote {path}")
+        if args.study in ("all", "report"):
+            print(f"wrote {pivot_study.write_report(out)}")
+    except KeyboardInterrupt:
+        raise Interrupted(f"the files written so far (listed above) are in {out}") from None
+    return 0
+
+
+def cmd_reference(args) -> int:
+    from ..reference import DOCS, stale_pages, write_pages
+
+    if args.check:
+        stale = stale_pages(DOCS)
+        if stale:
+            raise Failure(f"docs/reference is out of date: {', '.join(stale)} (run `gaitopt reference`)")
+        return 0
+    for path in write_pages(DOCS):
+        print(f"wrote {path}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from ..bench import run_benchmarks
+
+    try:
+        report = run_benchmarks(quick=args.quick)
+    except KeyboardInterrupt:
+        raise Interrupted("nothing was written (bench prints its timings when all are done)") from None
+    if args.json:
+        print_json(report)
+        return 0
+    for case in report["timings"] + report["cases"]:
+        print(f"{case['name']}:")
+        print("    " + ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
+                                  for k, v in case.items() if k != "name"))
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,102 @@
+"""Output files: checked before any work, written atomically, nothing left behind.
+
+Every file gaitopt writes (tables, figures, foot tables, sweep batches) goes
+through `atomic_path`: the content is written to a temporary file in the target's
+own folder and renamed onto the target only when complete (atomic on POSIX), and
+the temporary file is removed if writing fails or is interrupted.  So a reader
+never sees half a file and a failed run leaves no `.tmp` behind.
+
+`check_output` runs before a computation: it refuses a path whose suffix the
+writer cannot produce, a path that is a folder, and a folder that cannot be
+written (tested by creating and removing a probe file there, since permission
+bits do not tell for every user or file system).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+"""Figure formats, chosen by the file's suffix (matplotlib's writers)."""
+
+
+class OutputError(ValueError):
+    """An output path that cannot be written; the message names it and says why."""
+
+
+def _existing_folder(path: Path) -> Path:
+    """The nearest existing ancestor of `path` (the folder a write would start in)."""
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    return folder
+
+
+def _probe(folder: Path, what: str) -> None:
+    if not folder.is_dir():
+        raise OutputError(f"{what}: '{folder}' is not a folder")
+    try:
+        handle, probe = tempfile.mkstemp(prefix=".gaitopt-probe-", dir=folder)
+    except OSError as error:
+        raise OutputError(f"{what}: cannot write in '{folder}' ({error.strerror or error})") from None
+    os.close(handle)
+    os.unlink(probe)
+
+
+def check_output(path, suffixes: tuple[str, ...] | None = None, what: str | None = None) -> Path:
+    """`path` as a Path if a file can be written there, else an OutputError naming it."""
+    path = Path(path)
+    what = what or str(path)
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        raise OutputError(f"{what}: the suffix '{path.suffix}' is not one gaitopt writes here; allowed: "
+                          + ", ".join(suffixes))
+    if path.is_dir():
+        raise OutputError(f"{what}: '{path}' is a folder, not a file")
+    _probe(_existing_folder(path), what)
+    return path
+
+
+def check_output_folder(path, what: str | None = None) -> Path:
+    """`path` as a Path if it is, or can be made, a folder gaitopt can write in."""
+    path = Path(path)
+    what = what or str(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{what}: '{path}' exists and is not a folder")
+    _probe(path if path.is_dir() else _existing_folder(path / "x"), what)
+    return path
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside `path` (same suffix); on success it is renamed onto
+    `path`, on any failure or interruption removed."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # Hidden, with the target's suffix last (writers that go by the suffix see the right one).
+    handle, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    os.close(handle)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())   # mkstemp's 0600 is not what the user's umask gives
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def write_text(path, text: str) -> Path:
+    """Write a text file atomically (`atomic_path`)."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return path

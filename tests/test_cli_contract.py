@@ -1,0 +1,343 @@
+"""The command's contract, one failure class per test: exit 0 success, 1 no solution or a
+numerical failure, 2 bad input, 130 interrupted; one line on stderr, never a traceback;
+outputs checked before any work and written atomically; interrupted runs keep what
+they finished and say where."""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gaitopt import cli
+from gaitopt.cli import main
+from gaitopt.continuation import Branch, BranchEnd
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def one_error_line(err: str) -> str:
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert "Traceback" not in err and len(lines) == 1, err
+    return lines[0]
+
+
+def interrupt_after(seconds: float) -> threading.Timer:
+    """Ctrl-C to this process after `seconds` (a terminal's SIGINT)."""
+    timer = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    return timer
+
+
+# ---------------------------------------------------------------------------
+# Outputs: checked before any work, written atomically
+# ---------------------------------------------------------------------------
+
+@pytest.fixture
+def no_solve(monkeypatch):
+    """Fail the test if a command starts computing."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("the computation started before the output was checked")
+    monkeypatch.setattr(cli.gait, "solve", refuse)
+    monkeypatch.setattr(cli.gait, "simulate", refuse)
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["solve", "goswami", "--plot", "{file}/x.png"], "--plot {file}/x.png: '{file}' is not a folder"),
+    (["solve", "goswami", "--plot", "{dir}/x.jpg"], "suffix '.jpg'"),
+    (["simulate", "goswami", "--csv", "{dir}"], "allowed: .csv"),
+    (["simulate", "goswami", "--csv", "{file}/steps.csv"], "is not a folder"),
+])
+def test_an_output_that_cannot_be_written_is_refused_before_any_work(argv, fragment, tmp_path, capsys, no_solve):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    fill = {"file": str(blocker), "dir": str(tmp_path)}
+    assert main([a.format(**fill) for a in argv]) == 2
+    assert fragment.format(**fill) in one_error_line(capsys.readouterr().err)
+
+
+def test_a_figure_that_fails_while_written_leaves_nothing_behind(tmp_path, capsys, monkeypatch):
+    import matplotlib.figure
+
+    def broken(self, path, **kwargs):
+        Path(path).write_bytes(b"half a figure")
+        raise OSError(28, "No space left on device", str(path))
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", broken)
+    assert main(["solve", "goswami", "--plot", str(tmp_path / "gait.png")]) == 1
+    assert "No space left on device" in one_error_line(capsys.readouterr().err)
+    assert list(tmp_path.iterdir()) == []        # no figure, no temporary file
+
+
+def test_a_table_is_written_whole_or_not_at_all(tmp_path):
+    from gaitopt.tables import write_csv
+
+    target = tmp_path / "rows.csv"
+    write_csv(target, [{"a": 1}])
+    with pytest.raises(TypeError):
+        write_csv(target, [{"a": 2}, None])      # fails half-way through the rows
+    assert target.read_text().splitlines()[1].startswith("1,")          # the old table stands
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rows.csv"]
+
+
+# ---------------------------------------------------------------------------
+# Bad input: one line, exit 2
+# ---------------------------------------------------------------------------
+
+def test_a_problem_file_that_is_not_utf8_is_one_line(tmp_path, capsys):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes('name = "caf\xe9"\nslope_deg = 3\n'.encode("latin-1"))
+    assert main(["check", str(path)]) == 2
+    assert "not UTF-8" in one_error_line(capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("state, fragment", [
+    ("nan,0,1,1", "must be finite"), ("0.1,-0.1,inf,1", "must be finite"),
+    ("1e300,0,1,1", "within +-pi/2"), ("0.1,-0.1,1e10,1e10", "pendulum rate"), ("1,2", "four numbers"),
+])
+def test_a_state_that_is_not_a_walker_state_is_refused(state, fragment, capsys):
+    assert main(["simulate", "goswami", "--state", state]) == 2
+    assert fragment in one_error_line(capsys.readouterr().err)
+
+
+def test_a_simulation_the_integrator_cannot_continue_exits_1_with_its_status(capsys, monkeypatch):
+    import importlib
+
+    simulation = importlib.import_module("gaitopt.simulate")   # `gaitopt.simulate` is also the function
+
+    def failing(*args, **kwargs):
+        raise RuntimeError('Error in Function::call for \'scan_pivot\'\n ... CVode returned "CV_TOO_MUCH_WORK".')
+    monkeypatch.setattr(simulation._StepIntegrator, "scan", failing)
+    # (an explicit start: the default start is memoised, and must not be found with a broken integrator)
+    assert main(["simulate", "goswami", "--steps", "2", "--state", "-0.27,0.27,1.09,0.38"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("gaitopt: error:") == 1 and "CVODES returned CV_TOO_MUCH_WORK" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("argv, option", [
+    (["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "4", "--step", "0"], "--step"),
+    (["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "4", "--max-points", "0"], "--max-points"),
+    (["solve", "goswami", "--period", "0"], "--period"),
+    (["solve", "goswami", "--max-steps", "-3"], "--max-steps"),
+    (["orbit-diagram", "goswami", "--param", "slope_deg", "--from", "3", "--to", "4", "--points", "1"], "--points"),
+    (["basin", "goswami", "--grid", "1"], "--grid"),
+    (["rollover", "trial.txt", "--mass", "0"], "--mass"),
+    (["sweep", "sweeps/tutorial", "--out", "x", "--workers", "0"], "--workers"),
+])
+def test_options_are_named_as_the_user_typed_them(argv, option, capsys):
+    assert main(argv) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert f"argument {option}" in line and "PALC" not in line and "Settings" not in line
+
+
+# ---------------------------------------------------------------------------
+# Ctrl-C: exit 130, one line saying what was kept and where
+# ---------------------------------------------------------------------------
+
+def test_ctrl_c_in_solve_says_nothing_was_written(capsys):
+    timer = interrupt_after(1.0)
+    try:       # an aperiodic walk of up to 5000 steps: far longer than a second
+        code = main(["solve", "goswami", "--set", "slope_deg=5.2", "--max-steps", "5000"])
+    finally:
+        timer.cancel()
+    assert code == 130
+    assert one_error_line(capsys.readouterr().err) == ("gaitopt: interrupted; nothing was written (solve writes "
+                                                       "its results only when it has them)")
+
+
+def test_ctrl_c_in_simulate_keeps_the_finished_steps(tmp_path, capsys):
+    table = tmp_path / "steps.csv"
+    timer = interrupt_after(2.0)
+    try:
+        code = main(["simulate", "goswami", "--steps", "100000", "--csv", str(table)])
+    finally:
+        timer.cancel()
+    assert code == 130
+    line = one_error_line(capsys.readouterr().err)
+    kept = int(line.split("the ")[1].split(" finished")[0])
+    assert kept > 0 and f"in {table}" in line
+    assert len(table.read_text().splitlines()) == kept + 1
+    assert [p.name for p in tmp_path.iterdir()] == ["steps.csv"]
+
+
+def test_ctrl_c_in_continue_without_an_output_does_not_claim_to_keep_points(capsys):
+    timer = interrupt_after(3.0)
+    try:
+        code = main(["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "5.1",
+                     "--max-period", "16"])
+    finally:
+        timer.cancel()
+    assert code == 130
+    captured = capsys.readouterr()
+    assert "branch 1: period 1" in captured.out        # what was computed, summarised
+    assert "their points were not saved (give --csv FILE or --json to keep them)" in one_error_line(captured.err)
+
+
+def test_ctrl_c_in_a_sweep_keeps_the_finished_batches_quietly(tmp_path):
+    """A terminal's Ctrl-C reaches the whole process group, Dask's workers included:
+    one line from gaitopt, nothing from the workers, the finished batches kept."""
+    sweep = tmp_path / "slopes.toml"
+    sweep.write_text(f'base = "{ROOT / "problems" / "goswami.toml"}"\ntask = "solve"\nbatch_size = 1\n'
+                     '[[vary]]\nkey = "slope_deg"\ngrid = [2.0, 4.0, 400]\n')
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "gaitopt", "sweep", str(sweep), "--out", str(out)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 180
+    while time.time() < deadline and len(list(out.glob("batch-*.parquet"))) < 2:
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130
+    assert one_error_line(err) == (f"gaitopt: interrupted; the finished batches are in {out}; run the same command "
+                                   "again to compute the rest")
+    from gaitopt.sweep import read_dataset
+
+    assert len(read_dataset(out)) >= 2
+
+
+# ---------------------------------------------------------------------------
+# Sweeps: schedulers, corrupt batches, failed points
+# ---------------------------------------------------------------------------
+
+def small_sweep(tmp_path, grid="[2.0, 3.0, 4]", options=""):
+    path = tmp_path / "small.toml"
+    path.write_text(f'base = "{ROOT / "problems" / "goswami.toml"}"\ntask = "solve"\nbatch_size = 2\n{options}\n'
+                    f'[[vary]]\nkey = "slope_deg"\ngrid = {grid}\n')
+    return path
+
+
+def test_a_scheduler_where_nothing_listens_fails_within_the_timeout(tmp_path, capsys):
+    with socket.socket() as probe:          # a port nobody listens on
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    started = time.perf_counter()
+    code = main(["sweep", str(small_sweep(tmp_path)), "--out", str(tmp_path / "out"),
+                 "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "1"])
+    assert code == 1 and time.perf_counter() - started < 30
+    assert f"the Dask scheduler at tcp://127.0.0.1:{port} does not answer" in one_error_line(capsys.readouterr().err)
+
+
+def test_a_scheduler_without_workers_fails_with_a_message(tmp_path, capsys):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None) as cluster:
+        code = main(["sweep", str(small_sweep(tmp_path)), "--out", str(tmp_path / "out"),
+                     "--scheduler", cluster.scheduler_address, "--connect-timeout", "1"])
+    assert code == 1
+    assert "has no workers (waited 1 s)" in one_error_line(capsys.readouterr().err)
+
+
+def test_a_truncated_batch_is_named_and_recomputed(tmp_path, capsys):
+    from gaitopt.sweep import read_dataset
+
+    sweep, out = small_sweep(tmp_path), tmp_path / "out"
+    assert main(["sweep", str(sweep), "--out", str(out), "--workers", "1"]) == 0
+    broken = sorted(out.glob("batch-*.parquet"))[0]
+    broken.write_bytes(broken.read_bytes()[:100])
+    capsys.readouterr()
+    assert main(["sweep-report", str(out), "--out", str(tmp_path / "report")]) == 0
+    assert f"{broken} is not a readable batch file" in capsys.readouterr().err
+    assert main(["sweep", str(sweep), "--out", str(out), "--workers", "1"]) == 0
+    captured = capsys.readouterr()
+    aside = broken.with_name(".corrupt-" + broken.name)
+    assert "2 computed" in captured.out and f"set aside as {aside}" in captured.err
+    assert len(read_dataset(out)) == 4
+
+
+def test_a_sweep_in_which_every_point_failed_exits_1(tmp_path, capsys):
+    # level ground: no passive gait, and the walk does not settle within 20 steps
+    sweep = small_sweep(tmp_path, "[0.0, 0.0001, 2]", "[task_options]\nmax_steps = 20")
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--workers", "1"]) == 1
+    assert "every point failed" in capsys.readouterr().err
+
+
+def test_retry_failed_recomputes_the_failed_points_and_keeps_one_row_each(tmp_path, monkeypatch):
+    from distributed import Client
+
+    from gaitopt import sweep as sweeps
+
+    sweep = sweeps.load_sweep(small_sweep(tmp_path))
+    out = tmp_path / "out"
+    real, unlucky = sweeps.run_point, {sweep.points[1].key, sweep.points[2].key}
+
+    def flaky(point, task, options):   # two points fail in the first run only
+        row = real(point, task, options)
+        return {**row, "status": "error", "reason": "worker lost"} if point.key in unlucky else row
+    with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
+        monkeypatch.setattr(sweeps, "run_point", flaky)
+        first = sweeps.run_sweep(sweep, out, client=client)
+        assert first.failed == 2
+        assert sweeps.run_sweep(sweep, out, client=client).computed == 0      # failed rows count as done...
+        monkeypatch.setattr(sweeps, "run_point", real)
+        again = sweeps.run_sweep(sweep, out, client=client, retry_failed=True)  # ...unless retried
+    assert again.computed == 2 and again.failed == 0
+    rows = sweeps.read_dataset(out)
+    assert len(rows) == 4 and all(r["status"] == "converged" for r in rows)
+    import pyarrow.parquet as pq
+
+    keys = [k for path in out.glob("batch-*.parquet") for k in pq.read_table(path).column("key").to_pylist()]
+    assert sorted(keys) == sorted(p.key for p in sweep.points)   # the old failed rows are gone from the files
+
+
+@pytest.mark.parametrize("table, fragment", [
+    ('distribution = "normal"\nmean = 3.0\nstd = 0.5\nlow = 4.0\nhigh = 2.0', "low = 4.0 must be below high = 2.0"),
+    ('distribution = "normal"\nmean = 3.0\nstd = 0.0', "std"),
+    ('distribution = "uniform"\nlow = 3.0\nhigh = 3.0', "must be below high"),
+    ('distribution = "normal"\nmean = 3.0\nstd = 0.1\nlow = 10.0\nhigh = 11.0', "standard deviations"),
+])
+def test_a_distribution_that_cannot_be_sampled_is_refused(tmp_path, capsys, table, fragment):
+    path = tmp_path / "bad.toml"
+    path.write_text(f'base = "{ROOT / "problems" / "goswami.toml"}"\ntask = "solve"\n'
+                    f'[[vary]]\nkey = "slope_deg"\ncount = 3\n{table}\n')
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert fragment in one_error_line(capsys.readouterr().err)
+
+
+def test_a_truncated_normal_has_no_samples_piled_at_its_bounds():
+    from gaitopt.sweep import _sample
+
+    values = _sample("s", "k", {"distribution": "normal", "mean": 80.0, "std": 12.0, "low": 70.0, "high": 90.0},
+                     20000, np.random.default_rng(0))
+    assert values.min() >= 70.0 and values.max() <= 90.0
+    assert np.mean(values == 70.0) == 0 and np.mean(values == 90.0) == 0
+    # the truncated normal's mean is the mean for a window symmetric about it
+    assert abs(values.mean() - 80.0) < 0.1
+
+
+# ---------------------------------------------------------------------------
+# Continuation and symmetrize: the whole answer, and what was asked
+# ---------------------------------------------------------------------------
+
+def test_a_failed_child_branch_does_not_fail_a_main_branch_that_covered_the_range(monkeypatch, capsys):
+    from gaitopt.continuation import BranchPoint
+    from gaitopt.orbit import OrbitSettings, solve
+    from gaitopt.problem import load
+
+    gait = solve(load("goswami"), OrbitSettings(attractor=None))
+    root = Branch("slope_deg", 1, points=[BranchPoint(3.0, gait, 0.0, {}), BranchPoint(4.0, gait, 1.0, {})],
+                  end=BranchEnd.RANGE_COVERED, end_reason="the end of the range")
+    child = Branch("slope_deg", 2, points=[BranchPoint(3.5, gait, 0.0, {})], end=BranchEnd.FAILURE,
+                   end_reason="the gait failed its verification without a detected event", name="1.1")
+    root.children.append(child)
+    monkeypatch.setattr(cli.branches, "continue_gait", lambda *args, **kwargs: root)
+    assert main(["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "4", "--judge", "0"]) == 0
+    captured = capsys.readouterr()
+    assert "branch 1: period 1, 2 points" in captured.out and "branch 1.1: period 2" in captured.out
+    assert "warning: branch 1.1 (period 2) ended in a failure" in one_error_line(captured.err)
+    root.end = BranchEnd.STEP_FLOOR                  # but a main branch that failed does
+    assert main(["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "4", "--judge", "0"]) == 1
+
+
+def test_symmetrize_both_says_what_was_asked(capsys):
+    code = main(["symmetrize", "amputee_mid", "--target", "both",
+                 "--vary", "prosthetic.foot.gain,prosthetic.foot.forefoot_arc", "--max-steps", "50", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code in (0, 1)
+    assert out["target"] == "both" and out["objective"] == "nominal"
+    assert "walkable" in out and "optimal" in out
