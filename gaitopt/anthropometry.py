@@ -29,6 +29,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+COM_LIMIT = 0.99
+"""A leg's centre of mass may lie at most this fraction of its length from the ankle:
+beyond it the swing leg's inertia about the hip, m (L - a)^2, is below 1e-4 m L^2 and its
+swing is too fast for the model's time scales (a simulation that would not finish).  The
+same rule for lumped legs (`problem`) and for persons' segments."""
+
 PROSTHESIS_COM_FRACTION = 0.7385
 """Prosthetic lower leg's centre-of-mass height over the calf's.  Table 4.1 prints
 the prosthetic lower and upper leg lengths and gamma of three persons; every
@@ -163,6 +169,12 @@ def from_segments(person: Segments, prosthesis_mass: float | None = None,
         mass = person.thigh_mass + prosthesis_mass
         com = (person.thigh_mass * person.thigh_com_height + prosthesis_mass * height) / mass
         prosthetic = (mass, com, person.leg_length)
+    for name, leg, key in (("physiological", physiological, "person.thigh_com_height"),
+                           ("prosthetic", prosthetic, "prosthesis_com_height")):
+        if leg is not None and leg[1] > COM_LIMIT * person.leg_length:
+            raise AnthropometryError(key, f"the {name} leg's centre of mass, {leg[1]:.4g} m, lies within 1 % of "
+                                     f"the leg length ({person.leg_length:g} m) from the hip: the swing leg would "
+                                     f"have almost no inertia about the hip (at most {COM_LIMIT:g} of the length)")
     return Walker(hip, physiological, prosthetic)
 
 

@@ -108,7 +108,9 @@ class Attractor:
         `other_than` (a gait it does not walk) a periodic attractor of the same period
         is called another one."""
         if other_than is not None and self.kind is AttractorKind.PERIODIC and self.period == other_than.period:
-            what = "stride" if self.period == 2 and self.natural_period == 2 else f"{self.period}-step gait"
+            what = {1: "period-1 gait"}.get(self.period, f"{self.period}-step gait")
+            if self.period == 2 and self.natural_period == 2:
+                what = "stride"
             return f"the walker settles into another {what}"
         if self.kind is AttractorKind.FALLS:
             return f"the walker falls from the default start: {self.reason}"
@@ -145,8 +147,8 @@ class Walk:
     stance leg; `steps` the simulated steps; `outcome` how the last extension ended.
     """
 
-    def __init__(self, problem: Problem, state, stance: int, settings: SimulationSettings):
-        self.problem, self.settings = problem, settings
+    def __init__(self, problem: Problem, state, stance: int, settings: SimulationSettings, note: str = ""):
+        self.problem, self.settings, self.note = problem, settings, note
         self.states = [np.array(state, dtype=float)]
         self.stances = [stance]
         self.steps: list[Step] = []
@@ -301,8 +303,8 @@ def find_attractor(walk: Walk, candidates, solve_period: Callable[[list[Step]], 
         done = len(walk.steps)
         if walk.fell:
             return Attractor(AttractorKind.FALLS, None, done, f"in step {done + 1} "
-                             f"({walk.ending.removeprefix('fell: ')})", natural,
-                             fell_at_step=done + 1), None
+                             f"({walk.ending.removeprefix('fell: ')})" + (f"; {walk.note}" if walk.note else ""),
+                             natural, fell_at_step=done + 1), None
         if walk.ended:
             return Attractor(AttractorKind.UNDETERMINED, None, done, f"the simulation of step {done + 1} "
                              f"{walk.ending}", natural), None

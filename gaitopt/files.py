@@ -41,26 +41,34 @@ def _probe(folder: Path, what: str) -> None:
     try:
         handle, probe = tempfile.mkstemp(prefix=".gaitopt-probe-", dir=folder)
     except OSError as error:
-        raise OutputError(f"{what}: cannot write in '{folder}' ({error.strerror or error})") from None
+        raise OutputError(f"{what}: cannot create files in '{folder}' ({error.strerror or error})") from None
     os.close(handle)
     os.unlink(probe)
 
 
 def check_output(path, suffixes: tuple[str, ...] | None = None, what: str | None = None) -> Path:
-    """`path` as a Path if a file can be written there, else an OutputError naming it."""
+    """`path` as a Path if a file can be written there (its folder exists and takes
+    files, the suffix is one the writer knows), else an OutputError naming it."""
     path = Path(path)
     what = what or str(path)
+    if path.is_dir():
+        raise OutputError(f"{what}: '{path}' is a folder, not a file")
     if suffixes is not None and path.suffix.lower() not in suffixes:
         raise OutputError(f"{what}: the suffix '{path.suffix}' is not one gaitopt writes here; allowed: "
                           + ", ".join(suffixes))
-    if path.is_dir():
-        raise OutputError(f"{what}: '{path}' is a folder, not a file")
-    _probe(_existing_folder(path), what)
+    folder = path.parent
+    if not folder.exists():
+        existing = _existing_folder(path)
+        if existing.is_dir():
+            raise OutputError(f"{what}: there is no folder '{folder}' (create it first)")
+        folder = existing
+    _probe(folder, what)
     return path
 
 
 def check_output_folder(path, what: str | None = None) -> Path:
-    """`path` as a Path if it is, or can be made, a folder gaitopt can write in."""
+    """`path` as a Path if it is, or can be made (with its missing parents), a folder
+    gaitopt can write in."""
     path = Path(path)
     what = what or str(path)
     if path.exists() and not path.is_dir():

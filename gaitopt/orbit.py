@@ -53,6 +53,7 @@ from .simulate import (
     SimulationSettings,
     Step,
     _StepIntegrator,
+    default_start,
     default_state,
     heel_strike_loss,
     simulate,
@@ -784,7 +785,8 @@ def solve(problem: Problem, settings: OrbitSettings | None = None, progress=None
 
 def start_walk(problem: Problem, settings: OrbitSettings) -> Walk:
     """The walk from the documented default start (`default_state`), not yet simulated."""
-    return Walk(problem, default_state(problem, settings.simulation), problem.first_stance, settings.simulation)
+    start = default_start(problem, settings.simulation)
+    return Walk(problem, start.state, problem.first_stance, settings.simulation, start.note)
 
 
 def judge(gait: Gait, problem: Problem | None = None, settings: OrbitSettings | None = None,
@@ -848,6 +850,12 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
         for tol in settings.settle_tols:
             guess, why = settled_guess(problem, period, tol, settings)
             if guess is None:
+                # The walk from the default start falls: the candidate starts may still reach
+                # the gait (as `solve` does for its natural period).
+                found = distinct_gaits(problem, period, settings, first_only=True) if problem.model is \
+                    ContactModel.ROLLING else []
+                if found:
+                    return found[0]
                 return Gait(problem=problem, converged=False, status="no initial guess", reason=why,
                             residual=math.inf, method=settings.method.value, iterations=0, period=period)
             gait = solve_from_guess(problem, guess, settings)

@@ -79,6 +79,7 @@ from .simulate import (
     heel_strike_loss,
     settled,
     step_record,
+    wrap_angle,
 )
 from .walker import BODY_SIZE, WalkerModel, kinematics, solve2, step_functions
 
@@ -400,10 +401,13 @@ def simulate_pivots(problem: Problem, state, steps: int, stance: int | None,
                        EVENT_FAILED: Outcome.INTEGRATION_FAILED}.get(kind, Outcome.FELL_BACKWARDS)
             return result(outcome)
         loss, x = heel_strike_loss(model, stance, x_end, last)
+        x[:2] = wrap_angle(x[:2])
         records.append(step_record(model, stance, x_start, x_end, [duration], first, last,
                                    [f"{used} pivots"], impact_loss=loss, x_after=x))
         t_total += duration
         stance = 1 - stance
+        if abs(x[0]) >= math.pi / 2:   # the heel strike landed on a leg that lies on the slope
+            return result(Outcome.FELL_HIP)
         if settled(records, until_change, lag):
             break
     return result(Outcome.WALKED)

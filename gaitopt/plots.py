@@ -173,13 +173,25 @@ def draw_branches(ax, root, descriptor: str, colour=None, label: str | None = No
     return colour
 
 
+UNITS = {"step_period": "s", "interleg_angle": "rad", "contact_angle": "rad", "step_length": "m",
+         "velocity": "m/s", "energy": "J", "spectral_radius": "", "basin_area": ""}
+"""Units of the descriptors drawn on axes (labels: the name and the unit)."""
+
+
+def axis_label(name: str) -> str:
+    """'step period (s)' for a descriptor or parameter key."""
+    unit = UNITS.get(name, "deg" if name.endswith("_deg") else "")
+    text = name.removesuffix("_deg").replace("_", " ")
+    return f"{text} ({unit})" if unit else text
+
+
 def branch_figure(root, parameter: str, path, descriptor: str = "step_period") -> Path:
     """A continuation's bifurcation diagram: every branch switched onto, stable parts
     solid, unstable dashed, special points marked (o period doubling, s fold)."""
     fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
     draw_branches(ax, root, descriptor, colour="k")
-    ax.set_xlabel(parameter)
-    ax.set_ylabel(descriptor.replace("_", " "))
+    ax.set_xlabel(axis_label(parameter))
+    ax.set_ylabel(axis_label(descriptor))
     ax.set_title("continuation: stable solid, unstable dashed, o period doubling", fontsize=10)
     return _save(fig, path)
 
@@ -189,8 +201,8 @@ def orbit_diagram_figure(rows: list[dict], parameter: str, path, descriptor: str
     fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
     walked = [r for r in rows if r.get("outcome") == "walked"]
     ax.plot([r[parameter] for r in walked], [r[descriptor] for r in walked], ".", ms=2, color="k")
-    ax.set_xlabel(parameter)
-    ax.set_ylabel(descriptor.replace("_", " "))
+    ax.set_xlabel(axis_label(parameter))
+    ax.set_ylabel(axis_label(descriptor))
     ax.set_title("orbit diagram (settled steps of simulated walks)", fontsize=10)
     return _save(fig, path)
 
@@ -505,10 +517,10 @@ def sweep_figures(rows: list[dict], out) -> list[Path]:
                 if failed:
                     ax.plot([r[params[0]] for r in failed], [np.nan] * len(failed), "x", color="k",
                             label=f"no result ({len(failed)})")
-                ax.set_ylabel(descriptor.replace("_", " "))
+                ax.set_ylabel(axis_label(descriptor))
                 ax.grid(True, lw=0.3)
                 ax.legend(fontsize=7)
-            axes[-1, 0].set_xlabel(params[0][6:])
+            axes[-1, 0].set_xlabel(axis_label(params[0][6:]))
             written.append(_save(fig, out / f"descriptors_vs_{params[0][6:]}.png"))
     if len(params) >= 2:
         for descriptor in ("interleg_difference", "period_difference", "basin_area", "spectral_radius"):

@@ -28,7 +28,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from .anthropometry import AnthropometryError, Segments, Walker, from_segments, interpolated, plausibility
+from .anthropometry import (
+    COM_LIMIT,
+    AnthropometryError,
+    Segments,
+    Walker,
+    from_segments,
+    interpolated,
+    plausibility,
+)
 from .feet import (
     FOOT_CLASSES,
     QUARTER_TURN,
@@ -162,7 +170,8 @@ LEG_KEYS: tuple[Key, ...] = (
     Key("mass", "kg", "Mass of the leg, a point mass at its centre of mass.", low=0, low_open=True),
     Key("length", "m", "Leg length, ankle to hip.", low=0, low_open=True),
     Key("com_from_ankle", "m", "Distance a from the ankle to the leg's centre of mass "
-        "(0 <= a < length: a leg with its mass at the hip has no inertia to swing with).", low=0),
+        f"(0 <= a <= {COM_LIMIT:g} length: a leg with its mass at the hip has no inertia to swing with, "
+        "and one with its mass within 1 % of the hip swings too fast for the model's time scales).", low=0),
 )
 
 PERSON_KEYS: tuple[Key, ...] = (
@@ -522,11 +531,13 @@ def _check_foot_shape(source: str, prefix: str, foot: Foot, leg_length: float) -
 
 def _check_leg(source: str, prefix: str, name: str, table: Any) -> Leg:
     values = _check_table(source, prefix, table, LEG_KEYS, subtables=("foot",))
-    if values["com_from_ankle"] >= values["length"]:
+    limit = COM_LIMIT * values["length"]
+    if values["com_from_ankle"] > limit:
         raise ProblemError(
-            source, f"key '{prefix}.com_from_ankle' = {values['com_from_ankle']!r}: must lie in [0, length) = "
-            f"[0, {values['length']:g}) (m): with the leg's mass at the hip the swing leg has no inertia "
-            "about the hip and its motion is undetermined", f"{prefix}.com_from_ankle")
+            source, f"key '{prefix}.com_from_ankle' = {values['com_from_ankle']!r}: must lie in [0, {COM_LIMIT:g} "
+            f"length] = [0, {limit:g}] (m): with the leg's mass at (or within 1 % of) the hip the swing leg has "
+            "(almost) no inertia about the hip and its motion is undetermined (or too fast to integrate)",
+            f"{prefix}.com_from_ankle")
     foot = _check_foot(source, f"{prefix}.foot", table.get("foot"), values["length"])
     return Leg(name=name, foot=foot, **values)
 

@@ -170,6 +170,11 @@ STEP_COLUMNS = ("stance_leg", "step_period", "interleg_angle", "contact_angle", 
                 "interleg_length", "contact_start_x", "contact_end_x")
 
 
+def wrap_angle(theta):
+    """Angles in (-pi, pi]: a leg turned once round the hip is in the same pose."""
+    return np.pi - np.mod(np.pi - np.asarray(theta, dtype=float), 2 * np.pi)
+
+
 def check_state(state) -> np.ndarray:
     """A state the walker model can start from, as an array, or a ValueError saying why
     not: four finite numbers, the stance leg within 90 deg of the slope normal (at 90
@@ -503,7 +508,7 @@ def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations
     return Step(
         stance_leg=leg.name,
         step_period=duration,
-        interleg_angle=float(x_end[0] - x_end[1]),
+        interleg_angle=float(wrap_angle(x_end[0] - x_end[1])),
         contact_angle=float(contact_angle),
         step_length=float(step_length),
         velocity=float(step_length / duration),
@@ -577,12 +582,15 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
                           end.message)
         segs = integ.phases.segments
         loss, x_plus = heel_strike_loss(model, stance, x, segs[phase])
+        x_plus[:2] = wrap_angle(x_plus[:2])   # a swing leg that went round the hip is the same pose
         records.append(step_record(model, stance, starts[0], x, durations, segs[visited[0]],
                                    segs[visited[-1]], [integ.phases.names[k] for k in visited],
                                    visited, starts, loss, x_plus))
         t_total += t_step
         x = x_plus
         stance = 1 - stance
+        if abs(x[0]) >= _LEG_FLAT:   # the heel strike landed on a leg that lies on the slope: the hip is down
+            return result(Outcome.FELL_HIP)
         if settled(records, until_change, lag):
             break
     return result(Outcome.WALKED)
@@ -634,7 +642,22 @@ DEFAULT_RATES = tuple(np.round(np.arange(0.25, 0.851, 0.05), 3))
 DEFAULT_TRIAL_STEPS = 12
 
 
-@functools.lru_cache(maxsize=256)
+@dataclass(frozen=True)
+class DefaultStart:
+    """The default start (`default_state`) and whether a candidate pose walked to it
+    (False: no candidate walks `DEFAULT_TRIAL_STEPS` steps, and the state is the first
+    candidate at half-angle 0.3 rad, from which the walker falls)."""
+
+    state: np.ndarray
+    walked: bool
+
+    @property
+    def note(self) -> str:
+        """What to tell a user about the start, if anything."""
+        return "" if self.walked else (f"no candidate pose of the default start walks {DEFAULT_TRIAL_STEPS} steps; "
+                                       "the start is the first candidate at half-angle 0.3 rad")
+
+
 def default_state(problem: Problem, settings: SimulationSettings | None = None) -> np.ndarray:
     """The documented default post-impact state: a deterministic search.
 
@@ -644,13 +667,20 @@ def default_state(problem: Problem, settings: SimulationSettings | None = None) 
     omega in `DEFAULT_RATES` x sqrt(g / L) (inner loop, increasing).  The first
     candidate from which the walker completes `DEFAULT_TRIAL_STEPS` steps is
     kept, and the default is the post-impact state after those steps, which lies
-    close to the gait the walker falls into.  If no candidate walks, the
-    middle candidate is returned (and a simulation from it reports its fall).
+    close to the gait the walker falls into.  If no candidate walks, the first
+    candidate at alpha = 0.3 rad is returned (and a simulation from it reports its
+    fall; `default_start` says which case it is).
     """
+    return default_start(problem, settings).state
+
+
+@functools.lru_cache(maxsize=256)
+def default_start(problem: Problem, settings: SimulationSettings | None = None) -> DefaultStart:
+    """`default_state` with whether a candidate walked (see `DefaultStart`)."""
     settings = settings or SimulationSettings()
     if problem.model is not ContactModel.ROLLING:
         # The pivot model starts where its rolling limit does.
-        return default_state(problem.with_values({"model": "rolling"}), settings)
+        return default_start(problem.with_values({"model": "rolling"}), settings)
     model = WalkerModel(problem)
     # The candidate pose is the end of a step on which the *other* leg was
     # stance, so that the walk begins on the problem's first stance leg.
@@ -670,12 +700,13 @@ def default_state(problem: Problem, settings: SimulationSettings | None = None) 
                 fallback = post
             run = simulate(problem, post, DEFAULT_TRIAL_STEPS, settings=settings)
             if run.outcome is Outcome.WALKED and run.final_stance == problem.first_stance:
-                return run.final_state
+                return DefaultStart(run.final_state, True)
             if run.outcome is Outcome.WALKED:
-                return simulate(problem, post, DEFAULT_TRIAL_STEPS + 1, settings=settings).final_state
+                return DefaultStart(simulate(problem, post, DEFAULT_TRIAL_STEPS + 1, settings=settings).final_state,
+                                    True)
     if fallback is None:   # no candidate survived the impact map: a symmetric pose itself
         fallback = np.array([-0.3, 0.3, 0.5 * rate_unit, 0.5 * rate_unit])
-    return fallback
+    return DefaultStart(fallback, False)
 
 
 def reference_step(problem: Problem, state, stance: int | None = None, rtol: float = 1e-12,

@@ -259,8 +259,10 @@ def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tu
         key = parts[-1]
         if len(parts) == 3:
             if key not in leg.foot.PARAMETERS:
+                keys = (f"has keys {', '.join(leg.foot.PARAMETERS)}" if leg.foot.PARAMETERS else
+                        "has no parameters to vary")
                 raise ProblemError(problem.source, f"--vary '{raw_name}': the {leg.name} foot "
-                                   f"({leg.foot.kind.value}) has keys {', '.join(leg.foot.PARAMETERS)}")
+                                   f"({leg.foot.kind.value}) {keys}")
             nominal = float(getattr(leg.foot, key))
         else:
             table = problem.raw.get("legs", {}).get(leg.name, {})
@@ -400,8 +402,9 @@ class SymmetryResult:
     both: bool = False
     """Both symmetries at once (`both_symmetries`); `target` is then the inter-leg one."""
     optimal: bool = True
-    """False when the answer meets every constraint but Ipopt did not certify the
-    objective's optimum (it was found by the least-squares fallback)."""
+    """Whether the objective's optimum is certified: False for an answer that meets every
+    constraint but with parameters left free that Ipopt did not optimise to the end, and
+    for no answer."""
 
     @property
     def walkable(self) -> bool | None:
@@ -591,9 +594,8 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool) -> S
     what = (f"inter-leg and step-period symmetry together (closest: period asymmetry "
             f"{asym.period_difference:+.3e} s with inter-leg symmetry)" if both and asym else
             f"{target.value} symmetry (closest: asymmetry {closest.constraint:+.3e})")
-    why = (f"no gait with {what} found within the bounds (Ipopt: {result.status}"
-           f"{'; ' + result.reason if result.reason else ''})")
-    return _judged(replace(closest, converged=False, reason=why, status=result.status), settings)
+    why = f"no gait with {what} found within the bounds (Ipopt: {result.status})"
+    return _judged(replace(closest, converged=False, optimal=False, reason=why, status=result.status), settings)
 
 
 def _accepted(result: SymmetryResult, design, both: bool, how: str) -> SymmetryResult:

@@ -52,8 +52,10 @@ def no_solve(monkeypatch):
 @pytest.mark.parametrize("argv, fragment", [
     (["solve", "goswami", "--plot", "{file}/x.png"], "--plot {file}/x.png: '{file}' is not a folder"),
     (["solve", "goswami", "--plot", "{dir}/x.jpg"], "suffix '.jpg'"),
-    (["simulate", "goswami", "--csv", "{dir}"], "allowed: .csv"),
+    (["simulate", "goswami", "--csv", "{dir}"], "'{dir}' is a folder, not a file"),
+    (["simulate", "goswami", "--csv", "{dir}/steps.txt"], "allowed: .csv"),
     (["simulate", "goswami", "--csv", "{file}/steps.csv"], "is not a folder"),
+    (["solve", "goswami", "--plot", "{dir}/missing/x.png"], "there is no folder '{dir}/missing' (create it first)"),
 ])
 def test_an_output_that_cannot_be_written_is_refused_before_any_work(argv, fragment, tmp_path, capsys, no_solve):
     blocker = tmp_path / "a_file"
@@ -129,6 +131,7 @@ def test_a_simulation_the_integrator_cannot_continue_exits_1_with_its_status(cap
     (["basin", "goswami", "--grid", "1"], "--grid"),
     (["rollover", "trial.txt", "--mass", "0"], "--mass"),
     (["sweep", "sweeps/tutorial", "--out", "x", "--workers", "0"], "--workers"),
+    (["solve", "goswami", "--period", "1000"], "--period"),
 ])
 def test_options_are_named_as_the_user_typed_them(argv, option, capsys):
     assert main(argv) == 2
@@ -334,10 +337,29 @@ def test_a_failed_child_branch_does_not_fail_a_main_branch_that_covered_the_rang
     assert main(["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "4", "--judge", "0"]) == 1
 
 
-def test_symmetrize_both_says_what_was_asked(capsys):
-    code = main(["symmetrize", "amputee_mid", "--target", "both",
-                 "--vary", "prosthetic.foot.gain,prosthetic.foot.forefoot_arc", "--max-steps", "50", "--json"])
-    out = json.loads(capsys.readouterr().out)
-    assert code in (0, 1)
+def test_symmetrize_both_says_what_was_asked_and_fails_in_one_line(capsys):
+    # with a 17 cm forefoot no foot of gain and forefoot arc makes both symmetries hold
+    argv = ["symmetrize", "amputee_mid", "--set", "legs.prosthetic.foot.forefoot_arc=0.17", "--target", "both",
+            "--vary", "prosthetic.foot.gain,prosthetic.foot.forefoot_arc", "--max-steps", "50"]
+    assert main(argv + ["--json"]) == 1
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
     assert out["target"] == "both" and out["objective"] == "nominal"
-    assert "walkable" in out and "optimal" in out
+    assert out["converged"] is False and out["optimal"] is False and out["closest"] is True
+    assert "no gait with both symmetries" in one_error_line(captured.err)
+    assert main(argv) == 1
+    captured = capsys.readouterr()
+    assert "NO symmetric gait; the closest found" in captured.out and "walkable" in captured.out
+    assert "no gait with both symmetries" in one_error_line(captured.err)
+
+
+def test_a_forced_period_that_repeats_the_attractor_says_so(capsys):
+    assert main(["solve", "goswami", "--period", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "period-2 gait, stable" in out and "(the 1-step gait it settles into, walked twice over)" in out
+
+
+def test_a_fallback_default_start_is_said_to_be_one(capsys):
+    assert main(["solve", "goswami", "--set", "slope_deg=6"]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "falls from the default start" in first and "no candidate pose of the default start walks 12 steps" in first

@@ -78,3 +78,21 @@ def test_a_person_whose_segment_sits_at_the_hip_is_refused_naming_that_key():
     with pytest.raises(ProblemError, match="person.thigh_com_height") as info:
         load("amputee_mid", {"person.thigh_com_height": 0.946})
     assert info.value.key == "person.thigh_com_height"
+
+
+def test_a_centre_of_mass_within_one_percent_of_the_hip_is_refused_and_at_one_percent_solves():
+    with pytest.raises(ProblemError, match="within 1 %"):
+        load("goswami", {"leg.com_from_ankle": 0.995})
+    gait = solve(load("goswami", {"leg.com_from_ankle": 0.99}), OrbitSettings(attractor=None))
+    # the model still integrates: a gait (violently unstable, spectral radius about 70), or the
+    # reason its verification failed, in a few seconds
+    assert gait.converged or "verification" in gait.status
+
+
+def test_a_swing_leg_sent_round_the_hip_is_the_same_pose():
+    from gaitopt.simulate import simulate
+
+    run = simulate(POINT, [-0.27, 0.27, 100.0, 100.0], 3)   # 100 rad/s: the swing leg spins
+    for step in run.steps:
+        assert abs(step.interleg_angle) <= np.pi and all(abs(v) <= np.pi for v in step.state_after[:2])
+    assert run.outcome.name != "INTEGRATION_FAILED"

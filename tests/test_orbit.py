@@ -218,13 +218,15 @@ def test_solve_command_json(capsys, monkeypatch):
 def test_solve_command_failure_exits_1(capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
     assert main(["solve", "problems/goswami.toml", "--set", "slope_deg=0", "--json"]) == 1
-    out = json.loads(capsys.readouterr().out)
-    assert out["converged"] is False and out["reason"] and out["status"]
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)      # strict JSON: no NaN or Infinity
+    assert out["converged"] is False and out["reason"] and out["status"] and out["residual"] is None
+    assert captured.err.count("\n") == 1 and captured.err.startswith("gaitopt: error:")
     assert main(["solve", "problems/goswami.toml", "--set", "slope_deg=0"]) == 1
     err = capsys.readouterr().err
-    # what the walker does, then one error line with the reason and the solver's real status
-    assert "the walker falls from the default start" in err
-    assert err.count("gaitopt: error:") == 1 and "no period-1 gait" in err and "(solver status: no gait found)" in err
+    # one line: what was asked, what the walk did, and the solver's real status
+    assert err.count("\n") == 1 and "no period-1 gait" in err and "the walk from the default start falls" in err
+    assert "(solver status: no gait found)" in err
 
 
 def test_solve_command_refuses_odd_period_for_different_legs(capsys, tmp_path):

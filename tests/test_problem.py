@@ -130,7 +130,7 @@ def error_of(text, overrides=None):
     (("mass = 5.0", "mass = 0.0"), "leg.mass", "> 0"),
     (("mass = 5.0", "mass = -5.0"), "leg.mass", "= -5.0"),
     (("mass = 5.0", "mass = true"), "leg.mass", "must be a number"),
-    (("com_from_ankle = 0.5", "com_from_ankle = 1.5"), "leg.com_from_ankle", "[0, 1)"),
+    (("com_from_ankle = 0.5", "com_from_ankle = 1.5"), "leg.com_from_ankle", "[0, 0.99 length] = [0, 0.99]"),
     (("com_from_ankle = 0.5", "com_from_ankle = -0.1"), "leg.com_from_ankle", ">= 0"),
     (("length = 1.0", "length = -1.0"), "leg.length", "> 0"),
     (("kind = \"point\"", "kind = \"wheel\""), "leg.foot.kind", '"point", "rollover"'),
@@ -206,7 +206,7 @@ def test_file_errors(tmp_path):
     (["simulate", "problems/goswami.toml", "--set", "slope_deg=50"], "'slope_deg' = 50"),
     (["simulate", "problems/goswami.toml", "--state", "1,2"], "expected four numbers"),
     (["simulate", "problems/goswami.toml", "--steps", "0"], "argument --steps: 0 must be >= 1"),
-    (["check", "problems/goswami.toml", "--set", "leg.com_from_ankle=2"], "[0, 1)"),
+    (["check", "problems/goswami.toml", "--set", "leg.com_from_ankle=2"], "[0, 0.99 length] = [0, 0.99]"),
 ])
 def test_cli_bad_input_exits_2_without_traceback(argv, fragment, capsys, monkeypatch):
     monkeypatch.chdir(ROOT)

@@ -111,8 +111,9 @@ def load_or_refuse(raw):
 
 
 # Found by this test (HYPOTHESIS_PROFILE=explore): a shooting root with the swing leg past
-# 90 deg, and one whose rates carry the stance leg through the slope between two samples
-# of the simulator's event scan.  Both must fail with a reason, not raise.
+# 90 deg; rates that carry the stance leg through the slope between two samples of the
+# simulator's event scan; a heel strike on a 43 deg slope onto a leg lying on the slope.
+# Each must fail with a reason, not raise.
 ARC_LEG = {"mass": 10.278890193389396, "length": 1.1985509394659655, "com_from_ankle": 0.37079771669629463}
 
 
@@ -124,6 +125,12 @@ ARC_LEG = {"mass": 10.278890193389396, "length": 1.1985509394659655, "com_from_a
 @example({"slope_deg": 0.0, "gravity": 1.0, "hip_mass": 33.66729386232526,
           "leg": {**ARC_LEG, "foot": {"kind": "arc", "radius": 1.8732485187966423, "hindfoot_arc": 1.0,
                                       "forefoot_arc": 1.0}}})
+@example({"slope_deg": 43.41330546560539, "gravity": 2.575213403906137, "hip_mass": 90.87796187477863,
+          "leg": {"mass": 17.12320268307321, "length": 0.9911778186579734, "com_from_ankle": 0.9344441838910957,
+                  "foot": {"kind": "rollover", "hindfoot_gain": 1.5, "forefoot_gain": 1.933674647746552,
+                           "hindfoot_length": 0.17868315627260967, "forefoot_length": 0.0,
+                           "midfoot_length": 0.04208465926228839, "midfoot_gain": 3.0, "midfoot_centre": 0.0,
+                           "midfoot_vertex_offset": 0.0}}})
 def test_a_drawn_problem_solves_or_fails_with_a_reason(raw):
     problem = load_or_refuse(raw)
     event("refused" if problem is None else "loaded")

@@ -5,8 +5,8 @@ from __future__ import annotations
 import sys
 
 from ..attractor import AttractorSettings
-from ..symmetry import Objective, SymmetrySettings, SymmetryTarget, both_symmetries, symmetrize
-from .common import Interrupted, UsageError, add_max_steps, add_problem, load_problem, number, print_json
+from ..symmetry import DEFAULT_BOUNDS, Objective, SymmetrySettings, SymmetryTarget, both_symmetries, symmetrize
+from .common import Failure, Interrupted, UsageError, add_max_steps, add_problem, load_problem, number, print_json
 
 
 def register(sub) -> None:
@@ -26,8 +26,9 @@ def register(sub) -> None:
     p.add_argument("--stability-margin", dest="margin", type=number(0, 1, high_open=True), default=None,
                    metavar="M", help="require spectral radius <= 1 - M (0 <= M < 1)")
     p.add_argument("--bounds", action="append", metavar="KEY=LOW:HIGH",
-                   help="bounds of a varied parameter in SI units (repeatable; defaults in "
-                        "gaitopt.symmetry.DEFAULT_BOUNDS)")
+                   help="bounds of a varied parameter in SI units (m, kg), e.g. prosthetic.foot.gain=0.5:4 "
+                        "(repeatable; defaults: " + ", ".join(f"{key} {low:g}:{high:g}" for key, (low, high)
+                                                             in DEFAULT_BOUNDS.items()) + ")")
     add_max_steps(p, "judge whether the answer's stride is the gait the walker settles into")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.set_defaults(run=cmd_symmetrize)
@@ -69,16 +70,29 @@ def cmd_symmetrize(args) -> int:
             result = symmetrize(problem, SymmetryTarget(args.target), vary, settings, bounds)
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (symmetrize writes its result only when it has it)") from None
+    asked = "both symmetries" if both else f"{args.target} symmetry"
+    failure = Failure(f"{problem.name}: no gait with {asked}: {result.reason}")
     if args.json:
         print_json(result.to_dict())
-        return 0 if result.converged else 1
-    stream = sys.stdout if result.converged else sys.stderr
+        if not result.converged:
+            raise failure
+        return 0
+    report(result, args, problem, vary, both)
+    if not result.converged:
+        raise failure
+    return 0
+
+
+def report(result, args, problem, vary, both: bool) -> None:
+    """The answer, or the closest gait found, on stdout."""
+    stream = sys.stdout
     free = len(vary) > (2 if both else 1)
     objective = args.objective if free else f"{args.objective} (no freedom left to use it)"
-    head = "symmetric gait found" if result.converged else "NO symmetric gait: " + result.reason
+    head = "symmetric gait found" if result.converged else "NO symmetric gait; the closest found"
     if result.converged and not result.optimal:
         head += f" (the objective is not certified optimal: {result.status})"
-    print(f"{problem.name}: {args.target} symmetry, objective {objective}: {head}", file=stream)
+    asked = "both symmetries" if both else f"{args.target} symmetry"
+    print(f"{problem.name}: {asked}, objective {objective}: {head}", file=stream)
     print("parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in result.parameters.items())
           + (f" (at bounds: {', '.join(result.at_bounds)})" if result.at_bounds else ""), file=stream)
     gait, asym = result.gait, result.asymmetry
@@ -100,4 +114,3 @@ def cmd_symmetrize(args) -> int:
             walkable = ("walkable: the walker settles into this stride" if gait.walked else
                         f"NOT walkable: {gait.attractor.sentence(gait)}")
             print(f"{walkable} (judged from the default start at these parameters)", file=stream)
-    return 0 if result.converged else 1

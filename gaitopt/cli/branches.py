@@ -11,6 +11,7 @@ from ..continuation import PALC, Branch, continue_gait, judge_branches, orbit_di
 from ..orbit import OrbitSettings
 from ..tables import write_csv
 from .common import (
+    MAX_PERIOD,
     Failure,
     Interrupted,
     UsageError,
@@ -47,10 +48,11 @@ def register(sub) -> None:
     p.add_argument("--from", dest="start", type=number(), required=True,
                    help="start value (the gait the walker walks there, or --period's)")
     p.add_argument("--to", dest="stop", type=number(), required=True, help="end value")
-    p.add_argument("--period", type=integer(1), default=None,
+    p.add_argument("--period", type=integer(1, MAX_PERIOD), default=None,
                    help="start on the gait of K steps (default: the gait the walker walks at --from)")
     p.add_argument("--no-switch", action="store_true", help="do not switch onto period-doubled branches")
-    p.add_argument("--max-period", type=integer(1), default=8, help="stop switching beyond this period (default 8)")
+    p.add_argument("--max-period", type=integer(1, MAX_PERIOD), default=8,
+                   help=f"stop switching beyond this period, up to {MAX_PERIOD} (default 8)")
     p.add_argument("--max-points", type=integer(1), default=500, help="points per branch (default 500)")
     p.add_argument("--step", type=number(1e-6, 1.0), default=0.01,
                    help="initial arclength step as a fraction of the range, 1e-6 to 1 (default 0.01)")
@@ -82,11 +84,13 @@ def register(sub) -> None:
 def _walked_summary(branch: Branch, parameter: str) -> str | None:
     """'walked at 3 of 3 judged stable points; not at ...' for a branch, or None."""
     judged = [p for p in branch.points if p.gait.stable and p.gait.walked is not None]
+    stable = sum(p.gait.stable for p in branch.points)
     if not judged:
-        stable = sum(p.gait.stable for p in branch.points)
         return f"{stable} stable points, none judged against the walk" if stable else None
     walked = [p for p in judged if p.gait.walked]
     text = f"the walker walks it at {len(walked)} of {len(judged)} judged stable points"
+    if len(judged) < stable:
+        text += f" (of {stable} stable; --judge all judges every one)"
     missed = [p for p in judged if not p.gait.walked]
     if missed:
         text += "; not at " + ", ".join(f"{parameter} = {p.parameter:.6g} ({p.gait.attractor.sentence()})"

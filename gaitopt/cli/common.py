@@ -38,8 +38,8 @@ class Interrupted(Exception):
 # Option types: argparse names the option as the user typed it in its message
 # ---------------------------------------------------------------------------
 
-def integer(minimum: int):
-    """An argparse type: an integer >= minimum."""
+def integer(minimum: int, maximum: int | None = None):
+    """An argparse type: an integer >= minimum (and <= maximum)."""
     def parse(text: str) -> int:
         try:
             value = int(text)
@@ -47,6 +47,8 @@ def integer(minimum: int):
             raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"{value} must be >= {minimum}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"{value} must be <= {maximum}")
         return value
     parse.__name__ = f"integer >= {minimum}"
     return parse
@@ -120,6 +122,10 @@ def output_folder(path: str, option: str = "--out") -> Path:
         raise UsageError(str(error)) from None
 
 
+MAX_PERIOD = 64
+"""--period: the longest gait a command solves (a K-step shooting system grows with K;
+the attractor search looks up to 32)."""
+
 MAX_RATE = 100.0
 """--state rates are refused beyond this many times the walker's pendulum rate sqrt(g / L)."""
 
@@ -149,13 +155,27 @@ def parse_state(text: str | None, problem: Problem | None = None):
     return values
 
 
+def strict(value):
+    """`value` with every non-finite number as null and numpy numbers as Python ones:
+    JSON that every reader accepts (NaN and Infinity are not JSON)."""
+    if isinstance(value, dict):
+        return {k: strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):   # numpy scalars
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def print_json(result: dict) -> None:
     """A result as one JSON object on stdout, with the versions that made it."""
     import json
 
     from ..tables import versions
 
-    print(json.dumps({**result, "versions": versions()}, indent=1, default=float))
+    print(json.dumps(strict({**result, "versions": versions()}), indent=1, allow_nan=False))
 
 
 def add_max_steps(parser, what: str) -> None:

@@ -12,6 +12,7 @@ from ..problem import key_reference
 from ..simulate import STEP_COLUMNS, SimulationSettings, simulate
 from ..tables import write_csv
 from .common import (
+    MAX_PERIOD,
     POSITIVE,
     STATE_CONVENTION,
     Failure,
@@ -55,8 +56,8 @@ def register(sub) -> None:
     p = sub.add_parser("solve", help="the gait the walker walks, solved directly (multiple shooting), "
                        "and the judgement of the walk from the default start")
     add_problem(p)
-    p.add_argument("--period", type=integer(1), default=None,
-                   help="force the gait of K steps (default: the gait the walker settles into)")
+    p.add_argument("--period", type=integer(1, MAX_PERIOD), default=None,
+                   help=f"force the gait of K steps, 1 to {MAX_PERIOD} (default: the gait the walker settles into)")
     p.add_argument("--method", choices=[m.value for m in SolveMethod], default="auto",
                    help="auto: Newton's method, Ipopt if it fails (default)")
     p.add_argument("--gait", choices=[g.value for g in GaitChoice], default="stable",
@@ -139,7 +140,7 @@ def cmd_describe(args) -> int:
               "physiological leg); the walker carries less when its prosthetic leg is lighter")
     print(f"  mass ratio mu = {out['mass_ratio']:.4f}, length ratio beta = {out['length_ratio']:.4f}, "
           f"leg mass ratio nu = {out['leg_mass_ratio']:.4f}, leg length ratio gamma = "
-          f"{out['leg_length_ratio']:.4f}")
+          f"{out['leg_length_ratio']:.4f} (hip-to-centre-of-mass distances, second leg over first)")
     for leg in problem.legs:
         print(f"  {leg.name}: mass {leg.mass:.4f} kg, centre of mass {leg.com_from_ankle:.6f} m from the "
               f"ankle, length {leg.length:.4f} m, {leg.foot.kind.value} foot")
@@ -198,15 +199,17 @@ def cmd_simulate(args) -> int:
     else:
         ending = "interrupted" if interrupted else outcome.value + (f" ({message})" if message else "")
         print(f"{problem.name}: {len(steps)} steps, {ending}")
-        print(f"{'step':>4} {'stance':>10} {'period s':>10} {'angle rad':>10} {'length m':>9} "
+        print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
               f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7}")
         for i, step in enumerate(steps, 1):
-            print(f"{i:4d} {step.stance_leg:>10} {step.step_period:10.6f} {step.interleg_angle:10.6f} "
+            print(f"{i:4d} {step.stance_leg:>13} {step.step_period:10.6f} {step.interleg_angle:10.6f} "
                   f"{step.step_length:9.5f} {step.velocity:9.5f} {step.energy:11.5f} "
                   f"{step.hindfoot_length_used:7.4f} {step.forefoot_length_used:7.4f}")
-        if len(steps) >= 2:
-            change = np.max(np.abs(np.array(steps[-1].state_end) - np.array(steps[-2].state_end)))
-            print(f"step-to-step change of the heel-strike state: {change:.3e}")
+        lag = 1 if problem.identical_legs else 2   # different legs repeat a stride, not a step
+        if len(steps) > lag:
+            change = np.max(np.abs(np.array(steps[-1].state_end) - np.array(steps[-1 - lag].state_end)))
+            what = "step-to-step" if lag == 1 else "stride-to-stride"
+            print(f"{what} change of the heel-strike state: {change:.3e}")
     if interrupted:
         kept = f"the {len(steps)} finished steps are printed above" + (f" and in {csv_path}" if csv_path else "")
         raise Interrupted(kept)
@@ -251,20 +254,26 @@ def cmd_solve(args) -> int:
         from ..plots import phase_plane
 
         phase_plane(gait, plot)
+    failure = Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
     if args.json:
         print_json({**gait.to_dict(), "state_convention": STATE_CONVENTION})
-        return 0 if gait.converged else 1
+        if not gait.converged:
+            raise failure
+        return 0
     attractor = gait.attractor
     if not gait.converged:
-        if attractor is not None:
-            print(f"{problem.name}: {attractor.sentence()}", file=sys.stderr)
-        raise Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
+        raise failure
     if attractor is not None:
-        print(f"{problem.name}: {attractor.sentence()}.")
+        print(f"{problem.name}: {attractor.sentence(None if gait.walked else gait)}.")
     if gait.natural_gait is not None:
         print(f"(also a {gait_headline(gait.natural_gait, judged=False)}: the walk from the default start does "
               "not fall into it)")
-    print(f"{gait_headline(gait)}; solved by {gait.method} in {gait.iterations} iterations, residual "
+    repeated = ""
+    if gait.walked and attractor is not None and attractor.period and attractor.period < gait.period:
+        times = gait.period // attractor.period
+        repeated = (f" (the {attractor.period}-step gait it settles into, walked "
+                    f"{'twice' if times == 2 else f'{times} times'} over)")
+    print(f"{gait_headline(gait)}{repeated}; solved by {gait.method} in {gait.iterations} iterations, residual "
           f"{gait.residual:.1e}, verified by simulation to {gait.verification_error:.1e}")
     print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
           f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7} {'arc m':>7}")
@@ -278,8 +287,11 @@ def cmd_solve(args) -> int:
     print("state0: " + ", ".join(f"{v:.9f}" for v in gait.state0)
           + f"  (post-impact, {problem.legs[gait.stance0].name} stance)")
     if attractor is not None:
-        detail = f"; {attractor.reason}" if attractor.kind is not AttractorKind.FALLS else ""
-        print(f"walk from the default start: {attractor.steps_simulated} steps simulated{detail}")
+        # The reason is about the gait the walk settles onto, which need not be the one above.
+        about = "" if gait.walked or attractor.kind is not AttractorKind.PERIODIC else \
+            f"the attractor, a {attractor.period}-step gait of spectral radius {attractor.rate:.3g}: "
+        detail = f"; {about}{attractor.reason}" if attractor.kind is not AttractorKind.FALLS else ""
+        print(f"walk from the default start: {attractor.steps_simulated} steps completed{detail}")
     if plot:
         print(f"phase plane written to {plot}")
     return 0
