@@ -158,9 +158,10 @@ def _is_number(value) -> bool:
 
 def _sample(source, key, spec, count, rng) -> np.ndarray:
     """`count` samples of a distribution table: uniform on [low, high], or normal of mean
-    and std truncated to [low, high] (each bound optional), drawn by the inverse of the
-    truncated distribution function so that no sample piles up at a bound."""
-    from scipy.special import ndtr, ndtri
+    and std truncated to [low, high] (each bound optional: scipy.stats.truncnorm), so that
+    no sample piles up at a bound."""
+    from scipy.special import ndtr
+    from scipy.stats import truncnorm
 
     if not isinstance(spec, dict) or spec.get("distribution") not in DISTRIBUTIONS:
         raise _error(source, key, f"{spec!r}: a table with distribution = one of {', '.join(DISTRIBUTIONS)}")
@@ -186,11 +187,11 @@ def _sample(source, key, spec, count, rng) -> np.ndarray:
         raise _error(source, f"{key}.mean", f"{mean!r}: a normal distribution needs a finite mean")
     if not (_is_number(std) and std > 0):
         raise _error(source, f"{key}.std", f"{std!r}: a normal distribution needs std > 0")
-    lo, hi = ndtr((low - mean) / std), ndtr((high - mean) / std)
-    if not hi - lo > 1e-9:
+    a, b = (low - mean) / std, (high - mean) / std
+    if not ndtr(b) - ndtr(a) > 1e-9:
         raise _error(source, key, f"[{low:g}, {high:g}] lies more than 6 standard deviations from the mean "
                      f"{mean:g}: almost no person of that distribution falls inside")
-    return mean + std * ndtri(rng.uniform(lo, hi, count))
+    return truncnorm(a, b, loc=mean, scale=std).rvs(count, random_state=rng)
 
 
 def _values(source, where, table, rng) -> list:
