@@ -126,7 +126,7 @@ def gamma_sweep(problem: Problem, label: str, low: float = 0.55, high: float = 1
         for point in branch.points:
             gammas.append((com_at_zero - point.parameter) / (com_at_zero - com_at_one))
             rows.append(gait_row(point.gait, case=label, branch=name, gamma=gammas[-1],
-                                 special="; ".join(point.labels), end=branch.end.value if branch.end else ""))
+                                 special="; ".join(point.labels), end=branch.ending))
         return gammas
 
     gamma0 = length_ratio(base)

@@ -315,6 +315,14 @@ class Branch:
     def __len__(self):
         return len(self.points)
 
+    @property
+    def ending(self) -> str:
+        """Why the branch ended, in a word or two: the special point that stopped it
+        ('premature swing-foot contact', ...), or the end itself ('range covered')."""
+        if self.end is BranchEnd.STOPPED and self.special:
+            return self.special[-1].kind.value
+        return self.end.value if self.end else "interrupted"
+
     def all_branches(self) -> list["Branch"]:
         out = [self]
         for child in self.children:

@@ -171,8 +171,11 @@ STEP_COLUMNS = ("stance_leg", "step_period", "interleg_angle", "contact_angle", 
 
 
 def wrap_angle(theta):
-    """Angles in (-pi, pi]: a leg turned once round the hip is in the same pose."""
-    return np.pi - np.mod(np.pi - np.asarray(theta, dtype=float), 2 * np.pi)
+    """Angles in (-pi, pi]: a leg turned once round the hip is in the same pose (angles
+    already there are returned untouched, to the last bit)."""
+    theta = np.asarray(theta, dtype=float)
+    wrapped = np.pi - np.mod(np.pi - theta, 2 * np.pi)
+    return np.where((theta > -np.pi) & (theta <= np.pi), theta, wrapped)
 
 
 def check_state(state) -> np.ndarray:
