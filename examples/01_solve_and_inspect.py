@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 import gaitopt
-from gaitopt.orbit import solve
-from gaitopt.plots import phase_plane
+from gaitopt.periodic.orbit import solve
+from gaitopt.plots.figures import phase_plane
 
 
 def main(argv=None):

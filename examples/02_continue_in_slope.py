@@ -16,8 +16,8 @@ import argparse
 from pathlib import Path
 
 import gaitopt
-from gaitopt.continuation import PALC, SpecialKind, continue_gait
-from gaitopt.plots import branch_figure
+from gaitopt.continuation.gaits import PALC, SpecialKind, continue_gait
+from gaitopt.plots.figures import branch_figure
 
 
 def main(argv=None):

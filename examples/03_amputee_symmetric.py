@@ -20,8 +20,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the file backend)
 
 import gaitopt  # noqa: E402
-from gaitopt.orbit import solve  # noqa: E402
-from gaitopt.symmetry import SymmetryTarget, asymmetry, symmetrize  # noqa: E402
+from gaitopt.amputee.symmetry import SymmetryTarget, asymmetry, symmetrize  # noqa: E402
+from gaitopt.periodic.orbit import solve  # noqa: E402
 
 
 def show(label, a):

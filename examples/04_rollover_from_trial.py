@@ -15,10 +15,10 @@ import argparse
 from pathlib import Path
 
 import gaitopt
-from gaitopt.orbit import solve
-from gaitopt.plots import rollover_figure
-from gaitopt.rollover_fit import FitKind, measure_rollover
-from gaitopt.shipped import TRIAL, TRIAL_MASS
+from gaitopt.model.shipped import TRIAL, TRIAL_MASS
+from gaitopt.periodic.orbit import solve
+from gaitopt.plots.figures import rollover_figure
+from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
 
 
 def main(argv=None):

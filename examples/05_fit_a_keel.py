@@ -16,11 +16,11 @@ deflection curves drawn against the target.
 import argparse
 from pathlib import Path
 
-from gaitopt.foot_fit import cases_from_measurement, design_foot
-from gaitopt.keel import load_keel
-from gaitopt.plots import deflection_figure
-from gaitopt.rollover_fit import measure_rollover
-from gaitopt.shipped import TRIAL, TRIAL_MASS, problem
+from gaitopt.model.shipped import TRIAL, TRIAL_MASS, problem
+from gaitopt.plots.figures import deflection_figure
+from gaitopt.prosthesis.foot_fit import cases_from_measurement, design_foot
+from gaitopt.prosthesis.keel import load_keel
+from gaitopt.prosthesis.rollover_fit import measure_rollover
 
 
 def main(argv=None):

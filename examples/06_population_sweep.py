@@ -17,8 +17,8 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from gaitopt.shipped import problem
-from gaitopt.sweep import dask_client, load_sweep, read_dataset, run_sweep
+from gaitopt.batch.sweeps import dask_client, load_sweep, read_dataset, run_sweep
+from gaitopt.model.shipped import problem
 
 
 def main(argv=None):

@@ -10,7 +10,7 @@ thesis Section 4.3 (a parabola of gain 1.5 m, 3 cm of arc behind and 14 cm ahead
 the ankle), the prosthetic foot identical to it.
 """
 
-from gaitopt.problem import Problem, loads
+from gaitopt.model.problem import Problem, loads
 
 THIGH, SHANK, FOOT = 0.100, 0.0465, 0.0145          # segment mass / body mass
 THIGH_COM, SHANK_COM = 0.433, 0.433                  # from the proximal joint / segment length

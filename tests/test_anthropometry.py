@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from gaitopt.cli import main
-from gaitopt.problem import ProblemError, load, loads
+from gaitopt.model.problem import ProblemError, load, loads
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -16,13 +16,12 @@ import math
 
 import numpy as np
 import pytest
-
-from gaitopt.attractor import AttractorKind, AttractorSettings, Walk, approach
-from gaitopt.orbit import OrbitSettings, solve
-from gaitopt.problem import load
-from gaitopt.simulate import SimulationSettings, Step, default_state, simulate
 from persons import winter_problem
 
+from gaitopt.hybrid.simulation import SimulationSettings, Step, default_state, simulate
+from gaitopt.model.problem import load
+from gaitopt.periodic.attractor import AttractorKind, AttractorSettings, Walk, approach
+from gaitopt.periodic.orbit import OrbitSettings, solve
 
 # ---------------------------------------------------------------------------
 # The approach criterion on linear maps
@@ -219,7 +218,7 @@ def test_a_gait_is_judged_by_its_orbit_not_by_where_its_cycle_starts():
     problem = load("goswami", {"slope_deg": 5.0134})
     gait = solve(problem, OrbitSettings(period=8, attractor=None))
     assert gait.stable
-    from gaitopt.orbit import judge, solve_from_steps
+    from gaitopt.periodic.orbit import judge, solve_from_steps
 
     settings = OrbitSettings(attractor=None)
     for shift in (0, 3, 5):

@@ -1,4 +1,4 @@
-"""Basins of attraction (gaitopt.basin): the batched simulation against the event-resolved
+"""Basins of attraction (gaitopt.periodic.basins): the batched simulation against the event-resolved
 one, the classification, Dask chunks, the command."""
 
 import json
@@ -7,10 +7,16 @@ import numpy as np
 import pytest
 
 from gaitopt import cli
-from gaitopt.basin import BasinSettings, Outcome, basin, gait_points, simulate_batch
-from gaitopt.orbit import OrbitSettings, solve
-from gaitopt.problem import load
-from gaitopt.simulate import simulate
+from gaitopt.hybrid.simulation import simulate
+from gaitopt.model.problem import load
+from gaitopt.periodic.basins import (
+    BasinOutcome,
+    BasinSettings,
+    basin,
+    gait_points,
+    simulate_batch,
+)
+from gaitopt.periodic.orbit import OrbitSettings, solve
 
 
 @pytest.mark.parametrize("name", ["goswami", "rollover_gain08"])
@@ -27,10 +33,10 @@ def test_batched_steps_agree_with_the_event_resolved_simulation(name):
         run = simulate(problem, state, 3, stance=gait.stance0)
         assert n == len(run.steps)
         if n == 3:
-            assert o in (Outcome.OTHER, Outcome.UNDECIDED)
+            assert o in (BasinOutcome.OTHER, BasinOutcome.UNDECIDED)
             assert np.max(np.abs(end - run.final_state)) < 1e-7
         else:
-            assert run.fell and o in (Outcome.FELL_BACKWARDS, Outcome.FELL_HIP)
+            assert run.fell and o in (BasinOutcome.FELL_BACKWARDS, BasinOutcome.FELL_HIP)
 
 
 def test_the_gait_is_in_its_basin_and_falls_are_classified():
@@ -39,8 +45,8 @@ def test_the_gait_is_in_its_basin_and_falls_are_classified():
     on_gait = gait_points(gait)
     states = np.array([gait.state0, gait.state0 * [1, 1, 0.4, 1]])
     outcome, _, steps, _ = simulate_batch(problem, states, gait.stance0, on_gait, BasinSettings())
-    assert outcome[0] == Outcome.CONVERGED and steps[0] == 1
-    assert outcome[1] == Outcome.FELL_BACKWARDS   # far too slow: it rolls back
+    assert outcome[0] == BasinOutcome.CONVERGED and steps[0] == 1
+    assert outcome[1] == BasinOutcome.FELL_BACKWARDS   # far too slow: it rolls back
 
 
 def test_past_the_period_doubling_the_walker_finds_the_period_two_attractor():
@@ -51,13 +57,13 @@ def test_past_the_period_doubling_the_walker_finds_the_period_two_attractor():
     gait = solve(problem, OrbitSettings(period=1))
     assert gait.converged and not gait.stable
     result = basin(gait, BasinSettings(grid=4, steps=150, span=(0.002, 0.01)))
-    assert np.all(result.outcome == Outcome.OTHER) and np.all(result.period == 2)
+    assert np.all(result.outcome == BasinOutcome.OTHER) and np.all(result.period == 2)
 
 
 def test_dask_chunks_give_the_serial_basin_bit_for_bit():
     from distributed import Client
 
-    from gaitopt.sweep import local_cluster
+    from gaitopt.batch.sweeps import local_cluster
 
     gait = solve(load("problems/goswami.toml"))
     settings = BasinSettings(grid=6, steps=15, chunk=9)
@@ -84,7 +90,7 @@ def test_basin_command(capsys, tmp_path):
 
 
 def test_basin_area_is_a_sweep_descriptor(tmp_path):
-    from gaitopt.sweep import load_sweep, run_batch
+    from gaitopt.batch.sweeps import load_sweep, run_batch
 
     path = tmp_path / "basins.toml"
     path.write_text('base = "problems/../problems/goswami.toml"\ntask = "basin"\n[task_options]\ngrid = 4\n'

@@ -1,11 +1,11 @@
-"""Chapter 3 studies (gaitopt.chapter3): the effective roll-over shape of Tables 3.1-3.2."""
+"""Chapter 3 studies (gaitopt.studies.chapter3): the effective roll-over shape of Tables 3.1-3.2."""
 
 import math
 
 import pytest
 
-from gaitopt import chapter3
-from gaitopt.orbit import solve
+from gaitopt.periodic.orbit import solve
+from gaitopt.studies import chapter3
 
 
 def _lengths(r_h, r_f, stretch=1.0):

@@ -1,4 +1,4 @@
-"""The thesis' Chapter 4 studies (gaitopt.chapter4): the lumped walker and gamma, the hip's
+"""The thesis' Chapter 4 studies (gaitopt.studies.chapter4): the lumped walker and gamma, the hip's
 path on a roll-over shape (Fig 4.3), the stride against gamma (Fig 4.6) and the 4-step
 walking of identical shapes."""
 
@@ -7,11 +7,11 @@ import copy
 import numpy as np
 import pytest
 
-from gaitopt import chapter4
-from gaitopt.continuation import SpecialKind
-from gaitopt.orbit import parameter_vector, solve
-from gaitopt.problem import from_dict
-from gaitopt.rollover_fit import fit_circle
+from gaitopt.continuation.gaits import SpecialKind
+from gaitopt.model.problem import from_dict
+from gaitopt.periodic.orbit import parameter_vector, solve
+from gaitopt.prosthesis.rollover_fit import fit_circle
+from gaitopt.studies import chapter4
 
 
 def test_lumped_walker_and_gamma_agree_with_the_person():

@@ -16,9 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gaitopt import cli
+from gaitopt.cli import branches as branch_commands
+from gaitopt.cli import gait as gait_commands
 from gaitopt.cli import main
-from gaitopt.continuation import Branch, BranchEnd
+from gaitopt.continuation.gaits import Branch, BranchEnd
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,8 +46,8 @@ def no_solve(monkeypatch):
     """Fail the test if a command starts computing."""
     def refuse(*args, **kwargs):
         raise AssertionError("the computation started before the output was checked")
-    monkeypatch.setattr(cli.gait, "solve", refuse)
-    monkeypatch.setattr(cli.gait, "simulate", refuse)
+    monkeypatch.setattr(gait_commands, "solve", refuse)
+    monkeypatch.setattr(gait_commands, "simulate", refuse)
 
 
 @pytest.mark.parametrize("argv, fragment", [
@@ -78,7 +79,7 @@ def test_a_figure_that_fails_while_written_leaves_nothing_behind(tmp_path, capsy
 
 
 def test_a_table_is_written_whole_or_not_at_all(tmp_path):
-    from gaitopt.tables import write_csv
+    from gaitopt.base.tables import write_csv
 
     target = tmp_path / "rows.csv"
     write_csv(target, [{"a": 1}])
@@ -111,11 +112,11 @@ def test_a_state_that_is_not_a_walker_state_is_refused(state, fragment, capsys):
 def test_a_simulation_the_integrator_cannot_continue_exits_1_with_its_status(capsys, monkeypatch):
     import importlib
 
-    simulation = importlib.import_module("gaitopt.simulate")   # `gaitopt.simulate` is also the function
+    simulation = importlib.import_module("gaitopt.hybrid.simulation")   # `gaitopt.simulate` is also the function
 
     def failing(*args, **kwargs):
         raise RuntimeError('Error in Function::call for \'scan_pivot\'\n ... CVode returned "CV_TOO_MUCH_WORK".')
-    monkeypatch.setattr(simulation._StepIntegrator, "scan", failing)
+    monkeypatch.setattr(simulation.StepIntegrator, "scan", failing)
     # (an explicit start: the default start is memoised, and must not be found with a broken integrator)
     assert main(["simulate", "goswami", "--steps", "2", "--state", "-0.27,0.27,1.09,0.38"]) == 1
     err = capsys.readouterr().err
@@ -199,7 +200,7 @@ def test_ctrl_c_in_a_sweep_keeps_the_finished_batches_quietly(tmp_path):
     assert process.returncode == 130
     assert one_error_line(err) == (f"gaitopt: interrupted; the finished batches are in {out}; run the same command "
                                    "again to compute the rest")
-    from gaitopt.sweep import read_dataset
+    from gaitopt.batch.sweeps import read_dataset
 
     assert len(read_dataset(out)) >= 2
 
@@ -237,7 +238,7 @@ def test_a_scheduler_without_workers_fails_with_a_message(tmp_path, capsys):
 
 
 def test_a_truncated_batch_is_named_and_recomputed(tmp_path, capsys):
-    from gaitopt.sweep import read_dataset
+    from gaitopt.batch.sweeps import read_dataset
 
     sweep, out = small_sweep(tmp_path), tmp_path / "out"
     assert main(["sweep", str(sweep), "--out", str(out), "--workers", "1"]) == 0
@@ -263,7 +264,7 @@ def test_a_sweep_in_which_every_point_failed_exits_1(tmp_path, capsys):
 def test_retry_failed_recomputes_the_failed_points_and_keeps_one_row_each(tmp_path, monkeypatch):
     from distributed import Client
 
-    from gaitopt import sweep as sweeps
+    from gaitopt.batch import sweeps as sweeps
 
     sweep = sweeps.load_sweep(small_sweep(tmp_path))
     out = tmp_path / "out"
@@ -303,9 +304,9 @@ def test_a_distribution_that_cannot_be_sampled_is_refused(tmp_path, capsys, tabl
 
 
 def test_a_truncated_normal_has_no_samples_piled_at_its_bounds():
-    from gaitopt.sweep import _sample
+    from gaitopt.batch.sweeps import sample_values
 
-    values = _sample("s", "k", {"distribution": "normal", "mean": 80.0, "std": 12.0, "low": 70.0, "high": 90.0},
+    values = sample_values("s", "k", {"distribution": "normal", "mean": 80.0, "std": 12.0, "low": 70.0, "high": 90.0},
                      20000, np.random.default_rng(0))
     assert values.min() >= 70.0 and values.max() <= 90.0
     assert np.mean(values == 70.0) == 0 and np.mean(values == 90.0) == 0
@@ -318,9 +319,9 @@ def test_a_truncated_normal_has_no_samples_piled_at_its_bounds():
 # ---------------------------------------------------------------------------
 
 def test_a_failed_child_branch_does_not_fail_a_main_branch_that_covered_the_range(monkeypatch, capsys):
-    from gaitopt.continuation import BranchPoint
-    from gaitopt.orbit import OrbitSettings, solve
-    from gaitopt.problem import load
+    from gaitopt.continuation.gaits import BranchPoint
+    from gaitopt.model.problem import load
+    from gaitopt.periodic.orbit import OrbitSettings, solve
 
     gait = solve(load("goswami"), OrbitSettings(attractor=None))
     root = Branch("slope_deg", 1, points=[BranchPoint(3.0, gait, 0.0, {}), BranchPoint(4.0, gait, 1.0, {})],
@@ -328,7 +329,7 @@ def test_a_failed_child_branch_does_not_fail_a_main_branch_that_covered_the_rang
     child = Branch("slope_deg", 2, points=[BranchPoint(3.5, gait, 0.0, {})], end=BranchEnd.FAILURE,
                    end_reason="the gait failed its verification without a detected event", name="1.1")
     root.children.append(child)
-    monkeypatch.setattr(cli.branches, "continue_gait", lambda *args, **kwargs: root)
+    monkeypatch.setattr(branch_commands, "continue_gait", lambda *args, **kwargs: root)
     assert main(["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "4", "--judge", "0"]) == 0
     captured = capsys.readouterr()
     assert "branch 1: period 1, 2 points" in captured.out and "branch 1.1: period 2" in captured.out

@@ -21,12 +21,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import gaitopt.continuation as continuation
+import gaitopt.continuation.gaits as continuation
 from gaitopt.cli import main
-from gaitopt.continuation import (
-    BranchEnd,
+from gaitopt.continuation.gaits import (
     PALC,
     AlgebraicCurve,
+    BranchEnd,
     SpecialKind,
     continuation_parameter,
     continue_curve,
@@ -34,8 +34,8 @@ from gaitopt.continuation import (
     judge_branches,
     orbit_diagram,
 )
-from gaitopt.orbit import OrbitSettings, solve, solve_near
-from gaitopt.problem import load
+from gaitopt.model.problem import load
+from gaitopt.periodic.orbit import OrbitSettings, solve, solve_near
 
 ROOT = Path(__file__).resolve().parent.parent
 GOSWAMI = load(ROOT / "problems" / "goswami.toml")
@@ -294,7 +294,7 @@ def test_fold_on_a_walker_branch():
     """Thesis feet with a 2 cm midfoot (gain 1), forefoot gain 0.5, 8 cm hindfoot: in
     the hindfoot gain the branch turns back near 0.789, where a Floquet multiplier
     passes +1, and on its way back the swing foot starts to reach the slope early."""
-    from gaitopt.chapter3 import DIAGRAMS, legend_problem
+    from gaitopt.studies.chapter3 import DIAGRAMS, legend_problem
 
     diagram = DIAGRAMS[4]
     assert diagram.parameter == "leg.foot.hindfoot_gain"

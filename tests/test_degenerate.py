@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from gaitopt.cli import main
-from gaitopt.orbit import OrbitSettings, solve
-from gaitopt.problem import ProblemError, load
+from gaitopt.model.problem import ProblemError, load
+from gaitopt.periodic.orbit import OrbitSettings, solve
 
 ROOT = Path(__file__).resolve().parent.parent
 POINT = load("goswami")
@@ -90,7 +90,7 @@ def test_a_centre_of_mass_within_one_percent_of_the_hip_is_refused_and_at_one_pe
 
 
 def test_a_swing_leg_sent_round_the_hip_is_the_same_pose():
-    from gaitopt.simulate import simulate
+    from gaitopt.hybrid.simulation import simulate
 
     run = simulate(POINT, [-0.27, 0.27, 100.0, 100.0], 3)   # 100 rad/s: the swing leg spins
     for step in run.steps:

@@ -18,16 +18,23 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from gaitopt import feet, keel, walker
-from gaitopt.continuation import floquet_tests, tangent
-from gaitopt.gait_data import Stance, Trial, TrialSettings, read_trial, rollover_shape
-from gaitopt.foot_fit import LoadCase, deflection_curve
-from gaitopt.orbit import parameter_vector, reduced_multipliers, solve
-from gaitopt.pivots import pivot_points
-from gaitopt.problem import load
-from gaitopt.simulate import integrate_stance, simulate
-from gaitopt.sweep import Task, load_sweep
-from gaitopt.symmetry import jury_margins
+from gaitopt.amputee.symmetry import jury_margins
+from gaitopt.batch.sweeps import Task, load_sweep
+from gaitopt.continuation.gaits import floquet_tests, tangent
+from gaitopt.hybrid.pivots import pivot_points
+from gaitopt.hybrid.simulation import integrate_stance, simulate
+from gaitopt.model import feet, walker
+from gaitopt.model.problem import load
+from gaitopt.periodic.orbit import parameter_vector, reduced_multipliers, solve
+from gaitopt.prosthesis import keel
+from gaitopt.prosthesis.foot_fit import LoadCase, deflection_curve
+from gaitopt.prosthesis.gait_data import (
+    Stance,
+    Trial,
+    TrialSettings,
+    read_trial,
+    rollover_shape,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
@@ -444,8 +451,8 @@ def test_attractor_page():
     """The approach test |d_W - M^W d_0| <= tau |d_0|, |d_W| < |d_0| and the recurrence
     r_K = max |x_n - x_(n-K)| over the last K steps, written out and evaluated on the
     walk of the Goswami walker from its default start against the code's."""
-    from gaitopt.attractor import AttractorSettings, Walk, approach
-    from gaitopt.simulate import SimulationSettings, default_state
+    from gaitopt.hybrid.simulation import SimulationSettings, default_state
+    from gaitopt.periodic.attractor import AttractorSettings, Walk, approach
 
     problem = load("goswami")
     gait = solve(problem)

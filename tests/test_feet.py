@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from gaitopt.feet import (
+from gaitopt.model.feet import (
     ArcFoot,
     ParabolaFoot,
     RolloverFoot,

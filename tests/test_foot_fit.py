@@ -1,4 +1,4 @@
-"""The keel stiffness fit (gaitopt.foot_fit): identifiability on synthetic deformed shapes,
+"""The keel stiffness fit (gaitopt.prosthesis.foot_fit): identifiability on synthetic deformed shapes,
 keel problem files, the materials catalogue and the thesis' design case studies."""
 
 import json
@@ -8,10 +8,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from gaitopt import chapter5, cli
-from gaitopt.problem import ProblemError
-
-from gaitopt.foot_fit import (
+from gaitopt import cli
+from gaitopt.model.problem import ProblemError
+from gaitopt.prosthesis.foot_fit import (
     FitSettings,
     LoadCase,
     StiffnessBand,
@@ -22,7 +21,15 @@ from gaitopt.foot_fit import (
     load_point,
     sole_weights,
 )
-from gaitopt.keel import Kinematics, Part, assemble, load_keel, load_materials, solve_static
+from gaitopt.prosthesis.keel import (
+    Kinematics,
+    Part,
+    assemble,
+    load_keel,
+    load_materials,
+    solve_static,
+)
+from gaitopt.studies import chapter5
 
 
 def test_keel(sole_thickness=None):
@@ -217,7 +224,7 @@ def test_corotational_fit_recovers_the_thickness_profile():
 def test_deflection_curve_stress_is_the_beam_formula():
     """A cantilever sole loaded at its tip: the largest extreme-fibre stress is at the clamp,
     sigma = M c / I = 6 P L / (b h^2) (element end moments are exact for end loads)."""
-    from gaitopt.foot_fit import deflection_curve
+    from gaitopt.prosthesis.foot_fit import deflection_curve
 
     length, force, b, h = 0.2, 300.0, 0.05, 0.006
     part = Part("sole", np.column_stack([np.linspace(0, length, 9), np.zeros(9)]), np.full(8, h), b, "carbon",

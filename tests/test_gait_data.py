@@ -8,10 +8,23 @@ import numpy as np
 import pytest
 
 from gaitopt import cli
-from gaitopt.gait_data import ShapeEnd, TrialError, TrialSettings, read_trial, stance_phases, trial_rollovers
-from gaitopt.orbit import solve
-from gaitopt.problem import load
-from gaitopt.rollover_fit import FitKind, _profile, fit_circle, fit_rollover, measure_rollover
+from gaitopt.model.problem import load
+from gaitopt.periodic.orbit import solve
+from gaitopt.prosthesis.gait_data import (
+    ShapeEnd,
+    TrialError,
+    TrialSettings,
+    read_trial,
+    stance_phases,
+    trial_rollovers,
+)
+from gaitopt.prosthesis.rollover_fit import (
+    FitKind,
+    fit_circle,
+    fit_rollover,
+    measure_rollover,
+    rollover_profile,
+)
 
 TRIAL = Path(__file__).parent / "data" / "csu-hmc-gait2d" / "rawdata.txt"
 MASS = 67.2  # kg, the data set's README
@@ -72,7 +85,7 @@ def test_fits_reproduce_a_shape_of_their_own_kind(kind, foot):
     """Points of a known shape, 9 cm below the ankle: the fit reproduces them (RMS below
     1e-9 m) and, for the parabola, its parameters (to 1e-7: least squares at 1e-14)."""
     x = np.linspace(-0.03, 0.19, 80)  # the rollover foot's S2 = -0.02, S3 = 0.04 inside
-    y = _profile(kind, foot, x) - 0.09
+    y = rollover_profile(kind, foot, x) - 0.09
     fit = fit_rollover(x, y, kind)
     assert fit.success and fit.rms < 1e-9 and fit.depth == pytest.approx(-0.09, abs=1e-7)
     if kind is FitKind.PARABOLA:

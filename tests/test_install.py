@@ -14,16 +14,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 CHECK = """
-import gaitopt, gaitopt.shipped as shipped
+import gaitopt, gaitopt.model.shipped as shipped
 from pathlib import Path
 target = Path({target!r})
 assert Path(gaitopt.__file__).is_relative_to(target), gaitopt.__file__
 assert shipped.PROBLEMS.is_relative_to(target) and shipped.TRIAL_DIR.is_relative_to(target)
 gait = gaitopt.solve(gaitopt.load("goswami"))
 assert gait.converged
-from gaitopt.keel import load_keel, load_materials
-from gaitopt.sweep import load_sweep
-from gaitopt.rollover_fit import measure_rollover
+from gaitopt.prosthesis.keel import load_keel, load_materials
+from gaitopt.batch.sweeps import load_sweep
+from gaitopt.prosthesis.rollover_fit import measure_rollover
 assert load_keel("feet/esar_1").keel.parts and load_materials()
 assert len(load_sweep("sweeps/tutorial").points) == 12
 assert measure_rollover(shipped.TRIAL, shipped.TRIAL_MASS).stances

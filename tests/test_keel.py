@@ -1,11 +1,11 @@
-"""The keel's planar frame elements (gaitopt.keel) against closed-form beam solutions."""
+"""The keel's planar frame elements (gaitopt.prosthesis.keel) against closed-form beam solutions."""
 
 import math
 
 import numpy as np
 import pytest
 
-from gaitopt.keel import (
+from gaitopt.prosthesis.keel import (
     Kinematics,
     Part,
     assemble,

@@ -23,7 +23,10 @@ import numpy as np
 import pytest
 
 from gaitopt.cli import main
-from gaitopt.orbit import (
+from gaitopt.hybrid.simulation import simulate
+from gaitopt.model.problem import from_dict, load
+from gaitopt.model.walker import WalkerModel
+from gaitopt.periodic.orbit import (
     GaitChoice,
     GaitError,
     Guess,
@@ -34,9 +37,6 @@ from gaitopt.orbit import (
     solve_from_guess,
     solve_near,
 )
-from gaitopt.problem import from_dict, load
-from gaitopt.simulate import simulate
-from gaitopt.walker import WalkerModel
 
 ROOT = Path(__file__).resolve().parent.parent
 GOSWAMI = load(ROOT / "problems" / "goswami.toml")
@@ -250,7 +250,7 @@ com_from_ankle = 0.6
 
 def test_bench_reports_comparisons(monkeypatch):
     """The benchmark's JSON shape (timings themselves are not asserted)."""
-    import gaitopt.bench as bench
+    import gaitopt.studies.bench as bench
 
     monkeypatch.setattr(bench, "_best", lambda fn, repeats: (fn(), 1.0)[1])
     report = bench.run_benchmarks(quick=True)

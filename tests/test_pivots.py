@@ -19,13 +19,19 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-import gaitopt.pivots as pivots
+import gaitopt.hybrid.pivots as pivots
 from gaitopt.cli import main
-from gaitopt.orbit import solve
-from gaitopt.pivot_study import a4_limit_gait, disk_problem, disk_study, envelope, fitted_order
-from gaitopt.problem import PivotImpact, load
-from gaitopt.simulate import SimulationSettings, simulate
-from gaitopt.walker import WalkerModel
+from gaitopt.hybrid.simulation import SimulationSettings, simulate
+from gaitopt.model.problem import PivotImpact, load
+from gaitopt.model.walker import WalkerModel
+from gaitopt.periodic.orbit import solve
+from gaitopt.studies.pivot_study import (
+    a4_limit_gait,
+    disk_problem,
+    disk_study,
+    envelope,
+    fitted_order,
+)
 
 ROOT = Path(__file__).resolve().parent.parent
 ROLLOVER = load(ROOT / "problems" / "rollover_gain08.toml")
@@ -165,13 +171,13 @@ def test_chunked_segments_equal_event_resolved_integration(monkeypatch):
             info[1, :] = 1.0  # residual too large: refuse
             return x_plus, info
 
-    original = pivots._PivotStance.__init__
+    original = pivots.PivotStance.__init__
 
     def init(self, *args, **kw):
         original(self, *args, **kw)
         self.chunk, self.segment = Refusing(self.chunk), Refusing(self.segment)
 
-    monkeypatch.setattr(pivots._PivotStance, "__init__", init)
+    monkeypatch.setattr(pivots.PivotStance, "__init__", init)
     slow = simulate(problem, start, 2)
     # Both locate the segment ends and the heel strike to ~1e-11 s (CVODES at
     # rtol 1e-12, restarted at each of the 40 pivots); at heel strike the swing

@@ -9,8 +9,8 @@ import pytest
 
 import gaitopt
 from gaitopt.cli import main
-from gaitopt.feet import ArcFoot, PointFoot, RolloverFoot
-from gaitopt.problem import ProblemError, load, loads, parse_override
+from gaitopt.model.feet import ArcFoot, PointFoot, RolloverFoot
+from gaitopt.model.problem import ProblemError, load, loads, parse_override
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))

@@ -21,11 +21,18 @@ import pytest
 from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
 
-from gaitopt.attractor import AttractorSettings
 from gaitopt.cli import main
-from gaitopt.orbit import OrbitSettings, solve
-from gaitopt.problem import FOOT_KEYS, LEG_KEYS, TOP_KEYS, FootKind, ProblemError, from_dict
-from gaitopt.simulate import simulate
+from gaitopt.hybrid.simulation import simulate
+from gaitopt.model.problem import (
+    FOOT_KEYS,
+    LEG_KEYS,
+    TOP_KEYS,
+    FootKind,
+    ProblemError,
+    from_dict,
+)
+from gaitopt.periodic.attractor import AttractorSettings
+from gaitopt.periodic.orbit import OrbitSettings, solve
 
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci")
 settings.register_profile("ci", derandomize=True, database=None, deadline=None,
@@ -240,8 +247,8 @@ MAIN_FOOT_KEY = {"rollover": "forefoot_gain", "parabola": "gain", "arc": "radius
 @settings(max_examples=4 * SCALE)
 @given(problems())
 def test_continuation_of_a_drawn_problem_gives_a_branch_or_says_why_not(raw):
-    from gaitopt.continuation import PALC, continue_gait
-    from gaitopt.orbit import NoGaitError
+    from gaitopt.continuation.gaits import PALC, continue_gait
+    from gaitopt.periodic.orbit import NoGaitError
 
     problem = load_or_refuse(raw)
     if problem is None:
@@ -262,8 +269,8 @@ def test_continuation_of_a_drawn_problem_gives_a_branch_or_says_why_not(raw):
 @settings(max_examples=4 * SCALE)
 @given(problems().filter(lambda raw: "legs" in raw and raw["legs"]["prosthetic"]["foot"]["kind"] != "point"))
 def test_symmetrize_on_a_drawn_amputee_gives_an_answer_or_says_why_not(raw):
-    from gaitopt.orbit import NoGaitError
-    from gaitopt.symmetry import SymmetrySettings, SymmetryTarget, symmetrize
+    from gaitopt.amputee.symmetry import SymmetrySettings, SymmetryTarget, symmetrize
+    from gaitopt.periodic.orbit import NoGaitError
 
     problem = load_or_refuse(raw)
     if problem is None or problem.identical_legs:

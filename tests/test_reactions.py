@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from gaitopt import chapter5
-from gaitopt.orbit import solve
-from gaitopt.problem import load
-from gaitopt.reactions import double_hump, step_reactions
-from gaitopt.walker import WalkerModel
+from gaitopt.model.problem import load
+from gaitopt.model.walker import WalkerModel
+from gaitopt.periodic.orbit import solve
+from gaitopt.prosthesis.reactions import double_hump, step_reactions
+from gaitopt.studies import chapter5
 
 
 @pytest.fixture(scope="module")

@@ -1,19 +1,19 @@
 """The committed reference pages are what the code generates (docs/reference)."""
 
-from gaitopt import cli
-from gaitopt.problem import key_reference
-from gaitopt.reference import DOCS, commands_page, keys_page, stale_pages
+from gaitopt.cli.app import build_parser
+from gaitopt.cli.reference import DOCS, commands_page, keys_page, stale_pages
+from gaitopt.model.problem import key_reference
 
 
 def test_committed_reference_pages_are_current():
-    assert stale_pages(DOCS) == [], "run `gaitopt reference` and commit docs/reference"
+    assert stale_pages(build_parser(), DOCS) == [], "run `gaitopt reference` and commit docs/reference"
 
 
 def test_pages_cover_every_key_and_command():
     keys = keys_page()
     assert all(f"`{path}`" in keys for path, _ in key_reference())
-    commands = commands_page()
-    parser = cli.build_parser()
+    parser = build_parser()
+    commands = commands_page(parser)
     names = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction").choices
     assert all(f"## `gaitopt {name}`" in commands for name in names)
 
@@ -22,14 +22,14 @@ def test_api_page_documents_every_public_name():
     """Every public class and function of the listed modules is on the page, with a docstring."""
     import importlib
 
-    from gaitopt.reference import API_MODULES, _members, api_page
+    from gaitopt.cli.reference import api_modules, api_page, public_members
 
     page = api_page()
     assert "(no docstring)" not in page
-    for name in API_MODULES:
+    for name in api_modules():
         module = importlib.import_module(f"gaitopt.{name}")
         assert f"## gaitopt.{name}" in page
-        for member, _ in _members(module):
+        for member, _ in public_members(module):
             assert f" {member}" in page, f"gaitopt.{name}.{member} missing from api.md"
 
 

@@ -3,7 +3,7 @@
 import casadi as ca
 import numpy as np
 
-from gaitopt.rk import ORDER, interval_map
+from gaitopt.hybrid.rk import ORDER, interval_map
 
 
 def test_observed_order_is_eight():

@@ -18,16 +18,16 @@ import pytest
 from scipy.integrate import quad
 
 from gaitopt.cli import main
-from gaitopt.problem import load, loads
-from gaitopt.simulate import (
+from gaitopt.hybrid.simulation import (
     Outcome,
     SimulationSettings,
-    _StepIntegrator,
+    StepIntegrator,
     integrate_stance,
     reference_step,
     simulate,
 )
-from gaitopt.walker import WalkerModel
+from gaitopt.model.problem import load, loads
+from gaitopt.model.walker import WalkerModel
 
 ROOT = Path(__file__).resolve().parent.parent
 GOSWAMI = load(ROOT / "problems" / "goswami.toml")
@@ -57,7 +57,7 @@ def foot_problem(kind):
     }
     raw = dict(ROLLOVER.raw)
     raw["leg"] = dict(raw["leg"], foot=feet[kind])
-    from gaitopt.problem import from_dict
+    from gaitopt.model.problem import from_dict
 
     return from_dict(raw, source=f"<{kind}>")
 
@@ -92,7 +92,7 @@ def test_no_slip_and_contact_advances_by_arc_length(kind):
     p = foot_problem(kind)
     model = WalkerModel(p)
     settings = SimulationSettings()
-    integ = _StepIntegrator(model, 0, settings)
+    integ = StepIntegrator(model, 0, settings)
     f, body, phases = integ.functions, integ.body, integ.phases
     geometry = p.legs[0].foot.geometry()
     values = p.legs[0].foot.values()
@@ -197,7 +197,7 @@ def test_unequal_legs_alternate_stance():
     raw = dict(p.raw)
     leg = raw.pop("leg")
     raw["legs"] = {"physiological": leg, "prosthetic": dict(leg, mass=4.0, com_from_ankle=0.6)}
-    from gaitopt.problem import from_dict
+    from gaitopt.model.problem import from_dict
 
     p = from_dict(raw)
     run = simulate(p, steps=30)

@@ -1,4 +1,4 @@
-"""Sweeps on Dask (gaitopt.sweep): sweep files, keys, resuming, serial equality, fault tolerance."""
+"""Sweeps on Dask (gaitopt.batch.sweeps): sweep files, keys, resuming, serial equality, fault tolerance."""
 
 import json
 import os
@@ -11,8 +11,7 @@ from pathlib import Path
 import pytest
 
 from gaitopt import cli
-from gaitopt.problem import ProblemError
-from gaitopt.sweep import (
+from gaitopt.batch.sweeps import (
     Task,
     load_sweep,
     local_cluster,
@@ -20,6 +19,7 @@ from gaitopt.sweep import (
     run_batch,
     run_sweep,
 )
+from gaitopt.model.problem import ProblemError
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -73,7 +73,7 @@ def test_population_samples_keep_the_base_proportions():
     base = load_sweep(ROOT / "problems" / "sweeps" / "population.toml")
     assert [p.key for p in sweep.points] == [p.key for p in base.points]   # seeded: reproducible
     mid = sweep.points[0].raw["person"]
-    from gaitopt.problem import load
+    from gaitopt.model.problem import load
 
     person = load(ROOT / "problems" / "amputee_mid.toml").raw["person"]
     for point in sweep.points[::50]:
@@ -170,7 +170,7 @@ def test_the_local_cluster_listens_on_loopback_only():
 
 
 def test_sweep_report_draws_the_population_figures(tmp_path):
-    from gaitopt.sweep import write_batch
+    from gaitopt.batch.sweeps import write_batch
 
     rows = [{"key": f"k{i}", "param.person": i, "param.person.total_mass": 60.0 + i, "param.person.leg_length": 0.9,
              "param.legs.prosthetic.prosthesis_mass": [1.0, 2.0][i % 2], "status": "converged" if i % 5 else "failed",

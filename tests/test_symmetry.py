@@ -2,14 +2,12 @@
 
 import json
 
+import casadi as ca
 import numpy as np
 import pytest
 
 from gaitopt import cli
-from gaitopt.orbit import OrbitSettings, guess_from_steps, solve, solve_from_guess
-from gaitopt.simulate import simulate
-from gaitopt.problem import from_dict, load
-from gaitopt.symmetry import (
+from gaitopt.amputee.symmetry import (
     SymmetrySettings,
     SymmetryTarget,
     asymmetry,
@@ -18,9 +16,15 @@ from gaitopt.symmetry import (
     symmetrize,
     symmetry_locus,
 )
-from gaitopt.continuation import PALC
-
-import casadi as ca
+from gaitopt.continuation.gaits import PALC
+from gaitopt.hybrid.simulation import simulate
+from gaitopt.model.problem import from_dict, load
+from gaitopt.periodic.orbit import (
+    OrbitSettings,
+    guess_from_steps,
+    solve,
+    solve_from_guess,
+)
 
 MID = "problems/amputee_mid.toml"
 
@@ -162,7 +166,7 @@ def test_a_stalled_nlp_is_restarted_next_to_the_sign_change():
     from the answer, and reports infeasibility. Plain stride solves at gains 2.0 and 2.5
     bracket the period symmetry (the asymmetry changes sign); the restart from the scan
     finds the symmetric gait inside that bracket, verified by simulation."""
-    from gaitopt.chapter4 import person_problem
+    from gaitopt.studies.chapter4 import person_problem
 
     problem = person_problem("large", 2.5).with_values({"legs.prosthetic.foot.forefoot_arc": 0.17})
     signs = [np.sign(asymmetry(solve(problem.with_values({"legs.prosthetic.foot.gain": g}),
@@ -216,8 +220,8 @@ def test_an_answer_ipopt_calls_infeasible_but_verification_accepts_is_an_answer(
     (its swing-clearance constraints come from the start gait), yet its answer is
     symmetric and passes the independent verification, which decides admissibility.
     The plain solve at that gain agrees."""
-    from gaitopt.shipped import problem as shipped
-    from gaitopt.sweep import load_sweep
+    from gaitopt.batch.sweeps import load_sweep
+    from gaitopt.model.shipped import problem as shipped
 
     point = load_sweep(shipped("sweeps/tutorial")).points[7]
     person = from_dict(point.raw, source="tutorial point 7")

@@ -1,4 +1,4 @@
-"""Result tables carry the versions that made them (gaitopt.tables)."""
+"""Result tables carry the versions that made them (gaitopt.base.tables)."""
 
 import csv
 import re
@@ -8,7 +8,7 @@ import casadi
 
 import gaitopt
 from gaitopt import cli
-from gaitopt.tables import ipopt_version, read_csv, write_csv
+from gaitopt.base.tables import ipopt_version, read_csv, write_csv
 
 
 def test_every_csv_row_carries_the_versions(tmp_path):
@@ -41,14 +41,14 @@ def test_the_simulate_command_csv_carries_them(tmp_path):
 def test_shipped_problems_are_found_by_name():
     """`gaitopt solve goswami` works from any folder: names resolve to the shipped files
     (the repository's folders here, package data after `pip install .`)."""
-    from gaitopt import shipped
-    from gaitopt.problem import load
+    from gaitopt.model import shipped
+    from gaitopt.model.problem import load
 
     assert shipped.problem("goswami").is_file() and shipped.problem("feet/esar_1").is_file()
     assert (shipped.TRIAL_DIR / "rawdata.txt").is_file() and (shipped.TRIAL_DIR / "LICENSE.txt").is_file()
     assert load("goswami").name == load(shipped.problem("goswami")).name
-    from gaitopt.keel import load_keel
-    from gaitopt.sweep import load_sweep
+    from gaitopt.batch.sweeps import load_sweep
+    from gaitopt.prosthesis.keel import load_keel
 
     assert load_keel("feet/esar_1").name == load_keel(shipped.problem("feet/esar_1")).name
     assert load_sweep("sweeps/tutorial").name == "tutorial"

@@ -22,10 +22,10 @@ import mpmath
 import numpy as np
 import pytest
 
-from gaitopt.feet import SegmentKind, segment_contact
-from gaitopt.problem import loads
-from gaitopt.simulate import integrate_stance, simulate
-from gaitopt.walker import WalkerModel
+from gaitopt.hybrid.simulation import integrate_stance, simulate
+from gaitopt.model.feet import SegmentKind, segment_contact
+from gaitopt.model.problem import loads
+from gaitopt.model.walker import WalkerModel
 
 WALKER = """
 slope_deg = {slope}
@@ -326,7 +326,7 @@ def lagrangian_of_positions(q, dq, body, seg):
     `walker.kinematics` (which contain S(theta) and c(theta) of the rolling
     contact), Q = sum m_i J_i^T g; no use of the rolling-velocity identity.
     """
-    from gaitopt.walker import gravity_vector, kinematics
+    from gaitopt.model.walker import gravity_vector, kinematics
 
     kin = kinematics(q, body, seg)
     grav = gravity_vector(body)
@@ -342,7 +342,7 @@ def lagrangian_of_positions(q, dq, body, seg):
 
 @pytest.mark.parametrize("kind", list(FEET))
 def test_compact_equations_equal_the_lagrangian_of_positions(kind):
-    from gaitopt.walker import equations_of_motion
+    from gaitopt.model.walker import equations_of_motion
 
     p = walker(FEET[kind], m_b=3.0, a_b=0.62, l_b=0.95)
     model = WalkerModel(p)

@@ -1,4 +1,4 @@
-"""The `gaitopt` command: one module per command group, each adding its own subcommands.
+"""The `gaitopt` command (the parser and the commands: `gaitopt.cli.app`).
 
 Exit status, for every command: 0 success; 1 no solution or a numerical failure
 (with the solver's status); 2 bad input or usage; 130 interrupted (with what was
@@ -8,103 +8,18 @@ GAITOPT_DEBUG=1 to see the traceback of an internal error).
 
 from __future__ import annotations
 
-import argparse
-import os
 import sys
-
-from .. import __version__, interrupts
-from ..anthropometry import AnthropometryError
-from ..files import OutputError
-from ..gait_data import TrialError
-from ..orbit import GaitError, NoGaitError
-from ..problem import ProblemError
-from . import amputee, batch, branches, gait, prosthesis, studies
-from .common import Failure, Interrupted, UsageError
-
-GROUPS = (gait, branches, amputee, prosthesis, batch, studies)
-"""The command groups, in the order `gaitopt --help` lists them."""
-
-BAD_INPUT = (ProblemError, UsageError, GaitError, TrialError, OutputError, AnthropometryError)
-
-
-class Parser(argparse.ArgumentParser):
-    """argparse with its usage errors in one line (exit 2)."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    parser = Parser(prog="gaitopt", description="Bipedal walking with rolling feet and unequal legs: the gait "
-                    "a walker settles into, its stability, and the prosthetic foot that makes it symmetric.")
-    parser.add_argument("--version", action="version", version=f"gaitopt {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
-    for group in GROUPS:
-        group.register(sub)
-    return parser
-
-
-def join_negative_values(argv: list[str]) -> list[str]:
-    """Let '--state -0.27,0.27,1.09,0.38' through: argparse would take the value for an option."""
-    joined, i = [], 0
-    while i < len(argv):
-        if argv[i] == "--state" and i + 1 < len(argv) and argv[i + 1].startswith("-"):
-            joined.append(f"--state={argv[i + 1]}")
-            i += 2
-        else:
-            joined.append(argv[i])
-            i += 1
-    return joined
-
-
-def _error(message: str) -> None:
-    """One line on stderr (a multi-line message, e.g. CasADi's, keeps its last line)."""
-    lines = [line.strip() for line in str(message).splitlines() if line.strip()]
-    print(f"gaitopt: error: {lines[-1] if len(lines) > 1 else (lines or [''])[0]}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    """Run the `gaitopt` command.  The commands (and CasADi, NumPy, ...) are imported
+    here rather than at the top so that Ctrl-C while they load is answered too."""
     try:
-        args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
-        with interrupts.deferred():
-            return args.run(args)
-    except SystemExit as stop:     # argparse: --help, --version (0) and usage errors (2)
-        return stop.code if isinstance(stop.code, int) else 2
-    except BAD_INPUT as error:
-        _error(str(error))
-        return 2
-    except (Failure, NoGaitError) as error:
-        _error(str(error))
-        return 1
-    except Interrupted as stop:
-        print(f"gaitopt: interrupted; {stop}", file=sys.stderr)
-        return 130
+        from gaitopt.cli.app import main as run
     except KeyboardInterrupt:
         print("gaitopt: interrupted; nothing was written", file=sys.stderr)
         return 130
-    except BrokenPipeError:        # the reader of our output went away (e.g. `| head`)
-        _quiet_stdout()
-        return 0
-    except OSError as error:
-        where = f"{error.filename}: " if error.filename else ""
-        _error(f"{where}{error.strerror or error}")
-        return 1
-    except Exception as error:     # a bug: still one line, unless a developer asks for more
-        if os.environ.get("GAITOPT_DEBUG"):
-            raise
-        _error(f"internal error, please report it: {type(error).__name__}: {error} "
-               "(GAITOPT_DEBUG=1 shows the traceback)")
-        return 1
-
-
-def _quiet_stdout() -> None:
-    """After a broken pipe, point stdout at /dev/null so that Python's exit flush is silent."""
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError):
-        pass
+    return run(argv)
 
 
 if __name__ == "__main__":

@@ -4,9 +4,25 @@ from __future__ import annotations
 
 import sys
 
-from ..attractor import AttractorSettings
-from ..symmetry import DEFAULT_BOUNDS, Objective, SymmetrySettings, SymmetryTarget, both_symmetries, symmetrize
-from .common import Failure, Interrupted, UsageError, add_max_steps, add_problem, load_problem, number, print_json
+from gaitopt.amputee.symmetry import (
+    DEFAULT_BOUNDS,
+    Objective,
+    SymmetrySettings,
+    SymmetryTarget,
+    both_symmetries,
+    symmetrize,
+)
+from gaitopt.cli.common import (
+    Failure,
+    Interrupted,
+    UsageError,
+    add_max_steps,
+    add_problem,
+    load_problem,
+    number,
+    print_json,
+)
+from gaitopt.periodic.attractor import AttractorSettings
 
 
 def register(sub) -> None:

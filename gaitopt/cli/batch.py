@@ -5,14 +5,28 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..sweep import SchedulerError, load_sweep, read_dataset_files, run_sweep
-from ..tables import write_csv
-from .common import POSITIVE, Failure, Interrupted, UsageError, integer, output_folder, print_json, progress_bar
+from gaitopt.base.tables import write_csv
+from gaitopt.batch.sweeps import (
+    SchedulerError,
+    load_sweep,
+    read_dataset_files,
+    run_sweep,
+)
+from gaitopt.cli.common import (
+    POSITIVE,
+    Failure,
+    Interrupted,
+    UsageError,
+    integer,
+    output_folder,
+    print_json,
+    progress_bar,
+)
 
 
 def register(sub) -> None:
     p = sub.add_parser("sweep", help="solve every point of a sweep file on Dask (resumable)")
-    p.add_argument("sweep", help="a sweep file (gaitopt.sweep docstring), or a shipped one's name")
+    p.add_argument("sweep", help="a sweep file (gaitopt.batch.sweeps docstring), or a shipped one's name")
     p.add_argument("--out", required=True, metavar="DIR", help="the Parquet dataset (one file per batch)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="a running Dask scheduler (Dask's configuration applies, TLS included); default: a "
@@ -74,7 +88,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_sweep_report(args) -> int:
-    from ..plots import sweep_figures
+    from gaitopt.plots.figures import sweep_figures
 
     folder = Path(args.dir)
     if not folder.is_dir():

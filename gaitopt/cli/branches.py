@@ -7,10 +7,8 @@ import sys
 
 import numpy as np
 
-from ..continuation import PALC, Branch, continue_gait, judge_branches, orbit_diagram_rows
-from ..orbit import OrbitSettings
-from ..tables import write_csv
-from .common import (
+from gaitopt.base.tables import write_csv
+from gaitopt.cli.common import (
     MAX_PERIOD,
     Failure,
     Interrupted,
@@ -24,6 +22,14 @@ from .common import (
     print_json,
     progress_bar,
 )
+from gaitopt.continuation.gaits import (
+    PALC,
+    Branch,
+    continue_gait,
+    judge_branches,
+    orbit_diagram_rows,
+)
+from gaitopt.periodic.orbit import OrbitSettings
 
 
 def judge_count(text: str) -> int | None:
@@ -154,7 +160,7 @@ def cmd_continue(args) -> int:
         if csv_path:
             print(f"points written to {csv_path}")
     if plot and root.points:
-        from ..plots import branch_figure
+        from gaitopt.plots.figures import branch_figure
 
         branch_figure(root, args.param, plot)
         if not args.json:
@@ -196,7 +202,7 @@ def cmd_orbit_diagram(args) -> int:
     if csv_path:
         write_csv(csv_path, rows)
     if plot:
-        from ..plots import orbit_diagram_figure
+        from gaitopt.plots.figures import orbit_diagram_figure
 
         orbit_diagram_figure(rows, args.param, plot)
     if args.json:

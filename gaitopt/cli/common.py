@@ -14,8 +14,13 @@ import math
 import sys
 from pathlib import Path
 
-from ..files import FIGURE_SUFFIXES, OutputError, check_output, check_output_folder
-from ..problem import Problem, load, parse_override
+from gaitopt.base.files import (
+    FIGURE_SUFFIXES,
+    OutputError,
+    check_output,
+    check_output_folder,
+)
+from gaitopt.model.problem import Problem, load, parse_override
 
 STATE_CONVENTION = ("post-impact state (theta_stance, theta_swing, omega_stance, omega_swing): "
                     "leg angles in rad from the slope normal, positive in the walking direction; "
@@ -173,14 +178,14 @@ def print_json(result: dict) -> None:
     """A result as one JSON object on stdout, with the versions that made it."""
     import json
 
-    from ..tables import versions
+    from gaitopt.base.tables import versions
 
     print(json.dumps(strict({**result, "versions": versions()}), indent=1, allow_nan=False))
 
 
 def add_max_steps(parser, what: str) -> None:
     """--max-steps: how far the walk from the default start is followed."""
-    from ..attractor import AttractorSettings
+    from gaitopt.periodic.attractor import AttractorSettings
 
     parser.add_argument("--max-steps", type=integer(1), default=AttractorSettings().max_steps, metavar="N",
                         help=f"simulate at most N steps from the default start to {what}")

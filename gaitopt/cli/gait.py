@@ -2,15 +2,10 @@
 
 from __future__ import annotations
 
-
 import numpy as np
 
-from ..attractor import AttractorKind, AttractorSettings
-from ..orbit import Gait, GaitChoice, OrbitSettings, SolveMethod, solve
-from ..problem import key_reference
-from ..simulate import STEP_COLUMNS, SimulationSettings, simulate
-from ..tables import write_csv
-from .common import (
+from gaitopt.base.tables import write_csv
+from gaitopt.cli.common import (
     MAX_PERIOD,
     POSITIVE,
     STATE_CONVENTION,
@@ -28,6 +23,10 @@ from .common import (
     progress_bar,
     walk_progress,
 )
+from gaitopt.hybrid.simulation import STEP_COLUMNS, SimulationSettings, simulate
+from gaitopt.model.problem import key_reference
+from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
+from gaitopt.periodic.orbit import Gait, GaitChoice, OrbitSettings, SolveMethod, solve
 
 
 def register(sub) -> None:
@@ -250,7 +249,7 @@ def cmd_solve(args) -> int:
     finally:
         close()
     if plot and gait.converged:
-        from ..plots import phase_plane
+        from gaitopt.plots.figures import phase_plane
 
         phase_plane(gait, plot)
     failure = Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
@@ -299,7 +298,7 @@ def cmd_solve(args) -> int:
 # ---------------------------------------------------------------------------
 
 def cmd_basin(args) -> int:
-    from ..basin import COORDINATES, BasinSettings, basin
+    from gaitopt.periodic.basins import COORDINATES, BasinSettings, basin
 
     plot = figure_file(args.plot)
     plane = tuple(v.strip() for v in args.plane.split(","))
@@ -321,7 +320,7 @@ def cmd_basin(args) -> int:
         if not gait.converged:
             raise Failure(f"{problem.name}: no gait to draw the basin of: {gait.reason}")
         if args.scheduler or args.workers:
-            from ..sweep import dask_client
+            from gaitopt.batch.sweeps import dask_client
 
             with dask_client(args.scheduler, args.workers or 2, args.connect_timeout) as client:
                 result = basin(gait, settings, client)
@@ -330,7 +329,7 @@ def cmd_basin(args) -> int:
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (the basin is written when it is complete)") from None
     if plot:
-        from ..plots import basin_figure
+        from gaitopt.plots.figures import basin_figure
 
         basin_figure(result, plot)
     summary = {"problem": problem.name, "plane": list(plane), "grid": args.grid, "steps": args.steps,

@@ -5,16 +5,26 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..gait_data import ShapeEnd
-from ..problem import load
-from .common import POSITIVE, Failure, Interrupted, UsageError, figure_file, integer, number, output_file, print_json
+from gaitopt.cli.common import (
+    POSITIVE,
+    Failure,
+    Interrupted,
+    UsageError,
+    figure_file,
+    integer,
+    number,
+    output_file,
+    print_json,
+)
+from gaitopt.model.problem import load
+from gaitopt.prosthesis.gait_data import ShapeEnd
 
 
 def register(sub) -> None:
     p = sub.add_parser("rollover", help="the roll-over shape of a measured walking trial and its fits "
                        "(thesis Section 5.2)")
     p.add_argument("trial", help="trial file: named columns of markers and force plate "
-                                 "(gaitopt.gait_data docstring)")
+                                 "(gaitopt.prosthesis.gait_data docstring)")
     p.add_argument("--mass", type=POSITIVE, required=True, metavar="KG", help="body mass (kg)")
     p.add_argument("--filter", type=POSITIVE, default=None, metavar="HZ",
                    help="low-pass cutoff of a zero-lag 4th-order Butterworth filter (default: none)")
@@ -50,9 +60,9 @@ def register(sub) -> None:
 
 
 def cmd_rollover(args) -> int:
-    from ..files import write_text
-    from ..gait_data import TrialSettings
-    from ..rollover_fit import FitKind, measure_rollover
+    from gaitopt.base.files import write_text
+    from gaitopt.prosthesis.gait_data import TrialSettings
+    from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
 
     plot = figure_file(args.plot)
     foot_table = output_file(args.foot_table, "--foot-table", (".toml",))
@@ -65,7 +75,7 @@ def cmd_rollover(args) -> int:
     if not measured.stances:
         raise Failure(f"{args.trial}: no complete stance phase with a roll-over shape")
     if plot:
-        from ..plots import rollover_figure
+        from gaitopt.plots.figures import rollover_figure
 
         rollover_figure(measured, plot)
     if foot_table:
@@ -94,11 +104,15 @@ def cmd_rollover(args) -> int:
 
 def cmd_fit_foot(args) -> int:
     """Fit a keel's stiffness profile to a roll-over shape under its ground reactions."""
-    from ..foot_fit import cases_from_gait, cases_from_measurement, design_foot
-    from ..keel import load_keel
-    from ..orbit import solve
-    from ..reactions import step_reactions
-    from ..rollover_fit import measure_rollover
+    from gaitopt.periodic.orbit import solve
+    from gaitopt.prosthesis.foot_fit import (
+        cases_from_gait,
+        cases_from_measurement,
+        design_foot,
+    )
+    from gaitopt.prosthesis.keel import load_keel
+    from gaitopt.prosthesis.reactions import step_reactions
+    from gaitopt.prosthesis.rollover_fit import measure_rollover
 
     foot = load_keel(args.problem)
     source = Path(args.rollover)

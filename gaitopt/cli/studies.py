@@ -6,7 +6,13 @@ from __future__ import annotations
 import importlib
 import sys
 
-from .common import Failure, Interrupted, output_folder, print_json, progress_bar
+from gaitopt.cli.common import (
+    Failure,
+    Interrupted,
+    output_folder,
+    print_json,
+    progress_bar,
+)
 
 
 def register(sub) -> None:
@@ -39,7 +45,7 @@ def register(sub) -> None:
 def cmd_figure_set(args) -> int:
     """Run a study module's `run_all` with a progress bar, then its `write_report`."""
     out = output_folder(args.out)
-    study = importlib.import_module(f"gaitopt.{args.study}")
+    study = importlib.import_module(f"gaitopt.studies.{args.study}")
     bar = progress_bar(True)
     try:
         for path in study.run_all(out, quick=args.quick, progress=(bar.set_postfix_str if bar else None)):
@@ -55,7 +61,7 @@ def cmd_figure_set(args) -> int:
 
 
 def cmd_pivot_study(args) -> int:
-    from .. import pivot_study
+    from gaitopt.studies import pivot_study
 
     out = output_folder(args.out)
     runs = {"disk": pivot_study.run_disk, "walker": pivot_study.run_walker, "cost": pivot_study.run_cost}
@@ -72,20 +78,20 @@ def cmd_pivot_study(args) -> int:
 
 
 def cmd_reference(args) -> int:
-    from ..reference import DOCS, stale_pages, write_pages
+    from gaitopt.cli.reference import DOCS, stale_pages, write_pages
 
     if args.check:
-        stale = stale_pages(DOCS)
+        stale = stale_pages(args.parser, DOCS)
         if stale:
             raise Failure(f"docs/reference is out of date: {', '.join(stale)} (run `gaitopt reference`)")
         return 0
-    for path in write_pages(DOCS):
+    for path in write_pages(args.parser, DOCS):
         print(f"wrote {path}")
     return 0
 
 
 def cmd_bench(args) -> int:
-    from ..bench import run_benchmarks
+    from gaitopt.studies.bench import run_benchmarks
 
     try:
         report = run_benchmarks(quick=args.quick)

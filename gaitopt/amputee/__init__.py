@@ -1,0 +1,1 @@
+"""The amputee studies: asymmetry, stability constraints, symmetrize and loci."""

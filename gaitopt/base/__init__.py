@@ -1,0 +1,1 @@
+"""Files, tables and interrupts: the plumbing every layer uses."""

@@ -1,0 +1,1 @@
+"""Batch work: sweeps of problems on Dask."""

@@ -1,0 +1,1 @@
+"""Continuation of gaits in a parameter: branches, special points, branch switching."""

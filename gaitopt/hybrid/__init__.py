@@ -1,0 +1,1 @@
+"""The hybrid dynamics: stance phases, events, heel strikes and simulations."""

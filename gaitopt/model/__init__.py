@@ -1,0 +1,1 @@
+"""The model: problem files, anthropometry, feet and the symbolic walker."""

@@ -1,0 +1,49 @@
+"""Files shipped with gaitopt, found by name: the problem files (`problems/`, with the
+feet, the materials catalogue and the sweeps) and the measured test trial.
+
+In a source checkout (or an editable install) they are the repository's folders; a
+regular `pip install .` installs them as package data beside the modules
+(`gaitopt/problems`, `gaitopt/trial`: the package-dir mapping in pyproject.toml).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1]
+"""The installed package folder (gaitopt/); its parent is the repository in a checkout."""
+
+
+def _folder(repo_relative: str, installed: str) -> Path:
+    in_repo = PACKAGE.parent / repo_relative
+    return in_repo if in_repo.is_dir() else PACKAGE / installed
+
+
+PROBLEMS = _folder("problems", "problems")
+"""The shipped problem files."""
+TRIAL_DIR = _folder("tests/data/csu-hmc-gait2d", "trial")
+"""The CSU human gait trial (Apache-2.0, its LICENSE.txt beside it)."""
+TRIAL = TRIAL_DIR / "rawdata.txt"
+"""The trial's data file (Moore et al. 2015, `gaitopt.prosthesis.gait_data` reads it)."""
+TRIAL_MASS = 67.2
+"""The trial subject's body mass (kg), from the data set's README."""
+
+
+def problem(name: str) -> Path:
+    """A shipped problem file by name, e.g. problem("goswami") or problem("feet/esar_1")."""
+    path = PROBLEMS / (name if name.endswith(".toml") else f"{name}.toml")
+    if not path.is_file():
+        raise FileNotFoundError(f"no shipped problem '{name}' in {PROBLEMS}")
+    return path
+
+
+def resolve(path) -> Path:
+    """`path` itself if it exists; else, for a relative name such as "goswami",
+    "feet/esar_1" or "sweeps/population", the shipped file of that name if there is
+    one; else `path` unchanged (its reader then reports it missing)."""
+    path = Path(path)
+    if not path.exists() and path.suffix in ("", ".toml") and not path.is_absolute():
+        candidate = PROBLEMS / path.with_suffix(".toml")
+        if candidate.is_file():
+            return candidate
+    return path

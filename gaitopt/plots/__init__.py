@@ -1,0 +1,1 @@
+"""Figures of gaits, branches, basins and sweeps."""

@@ -1,0 +1,1 @@
+"""The prosthetic foot: gait data, roll-over fits, ground reactions, keels and their stiffness fit."""

@@ -1,0 +1,450 @@
+"""A prosthetic foot's keel as a planar frame of beam elements (thesis Section 5.3).
+
+Each part (forefoot spring, heel spring, pylon, ...) is a chain of straight
+two-node elements along its centreline; parts are joined rigidly where their
+nodes coincide; the node at the top of the pylon is clamped (guideline 1: fixed
+at the top of the shank).  Nodes carry (u_x, u_y, phi): displacements and the
+rotation of the cross-section.
+
+Element: Euler-Bernoulli with axial stretching.  The keel's springs are slender
+(thickness / length below 1/10), so shear deformation changes deflections by
+order (h / L)^2 ~ 1e-2 at most, below what a roll-over shape is measured to; a
+Timoshenko element would add a shear modulus per material that the thesis' tables
+do not all give.  The element's strain energy is written in its local deformation
+measures, elongation e and the end rotations a, b relative to the chord,
+
+    U = EA / (2 L) e^2 + (2 EI / L) (a^2 + a b + b^2),
+
+which is the standard cubic-Hermite element (exact for end loads).  Two kinematics:
+
+* `Kinematics.LINEAR`: e, a, b linear in the displacements (small deflection);
+  U is quadratic, its Hessian the usual 6 x 6 stiffness matrix;
+* `Kinematics.COROTATIONAL`: e = l - L and the rotations measured from the
+  current chord (Crisfield 1991, ch. 7): exact rigid-body motions, large
+  deflections with small strains; validated against the elastica.
+
+Everything is CasADi expressions of the design (Young's modulus per part,
+thickness per element), so stiffness, equilibrium and stresses are
+differentiable for the stiffness fit (`foot_fit`).  Units SI.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from gaitopt.model import shipped
+from gaitopt.model.problem import ProblemError, read_toml
+
+DOF_PER_NODE = 3
+
+
+class Kinematics(enum.Enum):
+    LINEAR = "linear"
+    COROTATIONAL = "corotational"
+
+
+@dataclass(frozen=True)
+class Part:
+    """One part of a keel: a chain of elements through `points` (m), of rectangular
+    section `width` x thickness, thickness per element (or one value for all)."""
+
+    name: str
+    points: np.ndarray          # (n + 1, 2) node positions along the centreline
+    thickness: np.ndarray       # (n,) per element (m)
+    width: float
+    material: str
+    sole: bool = False          # does the sole (the contact with the ground) run along this part?
+    component: str = ""         # parts of one component share a fitted modulus (default: the name)
+
+    @property
+    def group(self) -> str:
+        return self.component or self.name
+
+
+@dataclass
+class Keel:
+    """The assembled frame: nodes, elements and which part each element belongs to."""
+
+    parts: tuple[Part, ...]
+    nodes: np.ndarray                        # (N, 2)
+    elements: np.ndarray                     # (M, 2) node indices
+    element_part: np.ndarray                 # (M,) part index
+    clamped: tuple[int, ...]                 # clamped nodes (all three dofs)
+    part_elements: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def dofs(self) -> int:
+        return DOF_PER_NODE * len(self.nodes)
+
+    @property
+    def free_dofs(self) -> np.ndarray:
+        fixed = {DOF_PER_NODE * n + k for n in self.clamped for k in range(DOF_PER_NODE)}
+        return np.array([d for d in range(self.dofs) if d not in fixed], dtype=int)
+
+    @property
+    def lengths(self) -> np.ndarray:
+        d = self.nodes[self.elements[:, 1]] - self.nodes[self.elements[:, 0]]
+        return np.hypot(d[:, 0], d[:, 1])
+
+    @property
+    def thickness(self) -> np.ndarray:
+        """The parts' element thicknesses, in element order."""
+        return np.concatenate([part.thickness for part in self.parts])
+
+    def sole_nodes(self) -> np.ndarray:
+        """Nodes of the sole parts, ordered heel to toe (by x)."""
+        nodes = sorted({int(n) for e, p in zip(self.elements, self.element_part)
+                        if self.parts[p].sole for n in e}, key=lambda n: self.nodes[n, 0])
+        return np.array(nodes, dtype=int)
+
+
+def assemble(parts, clamp, tol: float = 1e-9) -> Keel:
+    """Nodes merged where parts meet (within `tol` m); the node nearest `clamp` clamped."""
+    nodes: list[np.ndarray] = []
+
+    def node_index(point):
+        for i, other in enumerate(nodes):
+            if np.hypot(*(other - point)) < tol:
+                return i
+        nodes.append(np.array(point, dtype=float))
+        return len(nodes) - 1
+
+    elements, element_part, part_elements = [], [], []
+    for p, part in enumerate(parts):
+        ids = [node_index(point) for point in np.asarray(part.points, dtype=float)]
+        first = len(elements)
+        for a, b in zip(ids, ids[1:]):
+            elements.append((a, b))
+            element_part.append(p)
+        part_elements.append(np.arange(first, len(elements)))
+    nodes_array = np.array(nodes)
+    clamped = int(np.argmin(np.hypot(*(nodes_array - np.asarray(clamp, dtype=float)).T)))
+    return Keel(tuple(parts), nodes_array, np.array(elements, dtype=int), np.array(element_part, dtype=int),
+                (clamped,), part_elements)
+
+
+# ---------------------------------------------------------------------------
+# Energy, stiffness, equilibrium
+# ---------------------------------------------------------------------------
+
+def section(thickness, width):
+    """Area and second moment of a rectangular section b x h: A = b h, I = b h^3 / 12."""
+    return width * thickness, width * thickness**3 / 12
+
+
+def element_deformation(x1, x2, u1, u2, kinematics: Kinematics):
+    """Local deformation (elongation e, end rotations a, b from the chord) and the
+    initial length L of one element: x1, x2 initial node positions (numbers), u1, u2 =
+    (u_x, u_y, phi) of its nodes (expressions)."""
+    d0 = np.asarray(x2, dtype=float) - np.asarray(x1, dtype=float)
+    length = float(np.hypot(*d0))
+    t0 = d0 / length                      # initial chord direction
+    n0 = np.array([-t0[1], t0[0]])
+    du = ca.vertcat(u2[0] - u1[0], u2[1] - u1[1])
+    if kinematics is Kinematics.LINEAR:
+        elongation = ca.dot(ca.DM(t0), du)
+        chord_rotation = ca.dot(ca.DM(n0), du) / length
+    else:
+        d = ca.DM(d0) + du
+        elongation = ca.sqrt(ca.dot(d, d)) - length
+        # rotation of the chord from its initial direction, without wrapping
+        chord_rotation = ca.atan2(t0[0] * d[1] - t0[1] * d[0], t0[0] * d[0] + t0[1] * d[1])
+    return elongation, u1[2] - chord_rotation, u2[2] - chord_rotation, length
+
+
+def element_energy(x1, x2, u1, u2, modulus, area, inertia, kinematics: Kinematics):
+    """U of one element (module docstring)."""
+    e, a, b, length = element_deformation(x1, x2, u1, u2, kinematics)
+    return modulus * area / (2 * length) * e**2 + 2 * modulus * inertia / length * (a**2 + a * b + b**2)
+
+
+def element_forces(x1, x2, u1, u2, modulus, area, inertia, kinematics: Kinematics):
+    """Axial force N and the bending moments at both ends, M1 = EI (4a + 2b) / L and
+    M2 = EI (2a + 4b) / L (the derivatives of U)."""
+    e, a, b, length = element_deformation(x1, x2, u1, u2, kinematics)
+    return (modulus * area * e / length, modulus * inertia * (4 * a + 2 * b) / length,
+            modulus * inertia * (2 * a + 4 * b) / length)
+
+
+def strain_energy(keel: Keel, u, moduli, thickness, kinematics: Kinematics = Kinematics.LINEAR):
+    """Total strain energy: u the full dof vector, moduli per part, thickness per element."""
+    total = 0
+    for k, (i, j) in enumerate(keel.elements):
+        part = keel.parts[keel.element_part[k]]
+        area, inertia = section(thickness[k], part.width)
+        total += element_energy(keel.nodes[i], keel.nodes[j], u[3 * i:3 * i + 3], u[3 * j:3 * j + 3],
+                                moduli[keel.element_part[k]], area, inertia, kinematics)
+    return total
+
+
+@dataclass(frozen=True)
+class KeelFunctions:
+    """Compiled functions of a keel, inputs (u_free, moduli, thickness[, load])."""
+
+    energy: ca.Function       # (u_free, moduli, thickness) -> U
+    gradient: ca.Function     # -> dU/du_free: internal forces
+    stiffness: ca.Function    # -> d2U/du_free2: tangent stiffness
+    free: np.ndarray
+
+
+def keel_functions(keel: Keel, kinematics: Kinematics = Kinematics.LINEAR) -> KeelFunctions:
+    """The keel's compiled functions of (free displacements, moduli, thicknesses): strain
+    energy, its gradient (internal forces) and Hessian (tangent stiffness)."""
+    free = keel.free_dofs
+    u_free = ca.SX.sym("u", len(free))
+    u = ca.SX.zeros(keel.dofs)
+    for k, d in enumerate(free):
+        u[int(d)] = u_free[k]
+    moduli = ca.SX.sym("E", len(keel.parts))
+    thickness = ca.SX.sym("h", len(keel.elements))
+    energy = strain_energy(keel, u, moduli, thickness, kinematics)
+    gradient = ca.gradient(energy, u_free)
+    hessian = ca.jacobian(gradient, u_free)
+    args, names = [u_free, moduli, thickness], ["u", "E", "h"]
+    return KeelFunctions(ca.Function("energy", args, [energy], names, ["U"]),
+                         ca.Function("internal", args, [gradient], names, ["f"]),
+                         ca.Function("stiffness", args, [hessian], names, ["K"]), free)
+
+
+def full_stiffness(keel: Keel, moduli, thickness) -> np.ndarray:
+    """The unconstrained (no clamp) linear stiffness matrix, for checks."""
+    u = ca.SX.sym("u", keel.dofs)
+    energy = strain_energy(keel, u, moduli, thickness, Kinematics.LINEAR)
+    hessian = ca.hessian(energy, u)[0]
+    return np.array(ca.Function("K", [u], [hessian])(np.zeros(keel.dofs)), dtype=float)
+
+
+def nodal_load(keel: Keel, node: int, force) -> np.ndarray:
+    """A full-length load vector with `force` (F_x, F_y[, M]) at `node`."""
+    load = np.zeros(keel.dofs)
+    values = np.asarray(force, dtype=float)
+    load[3 * node:3 * node + len(values)] = values
+    return load
+
+
+def solve_static(keel: Keel, moduli, thickness, load, kinematics: Kinematics = Kinematics.LINEAR,
+                 functions: KeelFunctions | None = None, load_steps: int = 1, tol: float = 1e-10,
+                 max_iter: int = 50) -> np.ndarray:
+    """Equilibrium dU/du = load (free dofs): one linear solve, or Newton's method with
+    `load_steps` increments for the corotational kinematics.  Returns the full dof vector."""
+    functions = functions or keel_functions(keel, kinematics)
+    free = functions.free
+    f_ext = np.asarray(load, dtype=float)[free]
+    u = np.zeros(len(free))
+    scale = max(np.max(np.abs(f_ext)), 1e-300)
+    for step in range(1, load_steps + 1):
+        target = f_ext * step / load_steps
+        for _ in range(max_iter):
+            residual = np.array(functions.gradient(u, moduli, thickness), dtype=float).ravel() - target
+            if np.max(np.abs(residual)) < tol * scale:
+                break
+            k = np.array(functions.stiffness(u, moduli, thickness), dtype=float)
+            u -= np.linalg.solve(k, residual)
+            if kinematics is Kinematics.LINEAR:
+                break
+        else:
+            raise RuntimeError(f"keel equilibrium: Newton did not converge at load step {step}/{load_steps} "
+                               f"(residual {np.max(np.abs(residual)):.3e} N)")
+    full = np.zeros(keel.dofs)
+    full[free] = u
+    return full
+
+
+# ---------------------------------------------------------------------------
+# Materials and keel problem files
+# ---------------------------------------------------------------------------
+
+MATERIALS = shipped.PROBLEMS / "feet" / "materials.toml"
+
+
+@dataclass(frozen=True)
+class Material:
+    name: str
+    description: str
+    density: float                 # kg/m^3
+    youngs_modulus: float          # Pa
+    poisson_ratio: float
+    allowable_stress: float | None  # Pa; None: unknown
+    family: str = ""                # composite, metal, polymer, foam, wood: where a fit may snap to
+
+
+def load_materials(path=MATERIALS) -> dict[str, Material]:
+    """The materials catalogue (`problems/feet/materials.toml`, Tables 5.5-5.7)."""
+    path = Path(path)
+    raw = read_toml(path, "materials catalogue")
+    out = {}
+    for name, table in raw.items():
+        for key in ("density", "youngs_modulus", "poisson_ratio", "allowable_stress"):
+            if key not in table:
+                raise ProblemError(str(path), f"material '{name}': missing key '{key}'", f"{name}.{key}")
+        allowable = table["allowable_stress"]
+        if allowable != "unknown" and not (isinstance(allowable, (int, float)) and allowable > 0):
+            raise ProblemError(str(path), f"key '{name}.allowable_stress' = {allowable!r}: a stress > 0 Pa or "
+                               "\"unknown\"", f"{name}.allowable_stress")
+        for key in ("density", "youngs_modulus"):
+            if not (isinstance(table[key], (int, float)) and table[key] > 0):
+                raise ProblemError(str(path), f"key '{name}.{key}' = {table[key]!r}: must be a number > 0",
+                                   f"{name}.{key}")
+        out[name] = Material(name, table.get("description", name), float(table["density"]),
+                             float(table["youngs_modulus"]), float(table["poisson_ratio"]),
+                             None if allowable == "unknown" else float(allowable), str(table.get("family", "")))
+    return out
+
+
+PART_KEYS = {
+    "name": "the part's name (component of the foot)",
+    "material": "a key of the materials catalogue",
+    "centreline": "[[x, y], ...] control points in the shank frame (m), at least two",
+    "thickness": "m: one value, or one per control point (linear between them)",
+    "width": "m, the section's width (> 0)",
+    "elements": "elements along the centreline (integer >= 1, default 10)",
+    "sole": "true if the part's underside is the sole (default false)",
+    "component": "parts of one component share a fitted modulus (default: the name)",
+}
+KEEL_KEYS = {"name", "clamp", "materials", "parts", "fit"}
+FIT_KEYS = {
+    "vary_modulus": "components (or parts) whose Young's modulus is fitted, a list of names",
+    "vary_thickness": "parts whose element thicknesses are fitted, a list of names",
+    "smoothness": "weight of the thickness profile's second differences (>= 0, default 1)",
+    "thickness_bounds": "[low, high] in m (default [0.002, 0.03])",
+    "modulus_bounds": "[low, high] in Pa (default [1e6, 1e12], above every catalogue material)",
+    "kinematics": "\"linear\" (default) or \"corotational\" (large deflection)",
+}
+
+
+@dataclass(frozen=True)
+class KeelProblem:
+    """A foot from a problem file: its keel, the materials and the [fit] table (the target
+    roll-over shape and its loads come from a trial or a walker, `foot_fit`)."""
+
+    source: str
+    name: str
+    keel: Keel
+    materials: dict[str, Material]
+    fit: dict = field(default_factory=dict)   # the [fit] table (FIT_KEYS), checked
+
+    @property
+    def moduli(self) -> np.ndarray:
+        return np.array([self.materials[p.material].youngs_modulus for p in self.keel.parts])
+
+    @property
+    def mass(self) -> float:
+        """Mass of the modelled parts (kg): density x width x thickness x length."""
+        return mass(self.keel, self.materials, self.keel.thickness)
+
+
+def mass(keel: Keel, materials: dict[str, Material], thickness) -> float:
+    """Mass of the keel's parts (kg): density x width x thickness x length, element by element."""
+    lengths = keel.lengths
+    return float(sum(materials[keel.parts[p].material].density * keel.parts[p].width * thickness[e] * lengths[e]
+                     for e, p in enumerate(keel.element_part)))
+
+
+def _part(source, index, table, materials) -> Part:
+    where = f"parts[{index}]"
+    unknown = set(table) - set(PART_KEYS)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise ProblemError(source, f"unknown key '{where}.{key}'; allowed: {', '.join(PART_KEYS)}", f"{where}.{key}")
+    for key in ("name", "material", "centreline", "thickness", "width"):
+        if key not in table:
+            raise ProblemError(source, f"missing key '{where}.{key}': {PART_KEYS[key]}", f"{where}.{key}")
+    name = table["name"]
+    if table["material"] not in materials:
+        raise ProblemError(source, f"key '{where}.material' = {table['material']!r}: not in the catalogue; "
+                           f"known: {', '.join(sorted(materials))}", f"{where}.material")
+    points = np.asarray(table["centreline"], dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2:
+        raise ProblemError(source, f"key '{where}.centreline': {PART_KEYS['centreline']}", f"{where}.centreline")
+    elements = table.get("elements", 10)
+    if not (isinstance(elements, int) and elements >= 1):
+        raise ProblemError(source, f"key '{where}.elements' = {elements!r}: {PART_KEYS['elements']}",
+                           f"{where}.elements")
+    width = table["width"]
+    if not (isinstance(width, (int, float)) and width > 0):
+        raise ProblemError(source, f"key '{where}.width' = {width!r}: {PART_KEYS['width']}", f"{where}.width")
+    thickness = np.atleast_1d(np.asarray(table["thickness"], dtype=float))
+    if len(thickness) not in (1, len(points)) or np.any(thickness <= 0):
+        raise ProblemError(source, f"key '{where}.thickness' = {table['thickness']!r}: {PART_KEYS['thickness']}, "
+                           "all > 0", f"{where}.thickness")
+    # Each straight piece of the centreline gets elements in proportion to its length (at
+    # least one), so control points, where parts join, are nodes; thickness linear in arc length.
+    pieces = np.hypot(*np.diff(points, axis=0).T)
+    if np.any(pieces <= 0):
+        raise ProblemError(source, f"key '{where}.centreline': repeated control point", f"{where}.centreline")
+    arc = np.concatenate([[0.0], np.cumsum(pieces)])
+    counts = np.maximum(1, np.round(elements * pieces / arc[-1]).astype(int))
+    s = np.concatenate([np.linspace(arc[k], arc[k + 1], n + 1)[:-1] for k, n in enumerate(counts)] + [[arc[-1]]])
+    nodes = np.column_stack([np.interp(s, arc, points[:, 0]), np.interp(s, arc, points[:, 1])])
+    profile = thickness if len(thickness) > 1 else np.full(len(points), thickness[0])
+    values = np.interp((s[1:] + s[:-1]) / 2, arc, profile)
+    return Part(str(name), nodes, values, float(width), table["material"], bool(table.get("sole", False)),
+                str(table.get("component", "")))
+
+
+def load_keel(path, materials_path=None) -> KeelProblem:
+    """A keel problem file (`problems/feet/*.toml`; keys in `KEEL_KEYS` and `PART_KEYS`),
+    or a shipped one by name ("feet/esar_1")."""
+    path = shipped.resolve(path)
+    source = str(path)
+    raw = read_toml(path, "foot file", KEEL_KEYS)
+    for key in ("clamp", "parts"):
+        if key not in raw:
+            raise ProblemError(source, f"missing key '{key}'", key)
+    catalogue = materials_path or (path.parent / raw["materials"] if "materials" in raw else MATERIALS)
+    materials = load_materials(catalogue)
+    parts = [_part(source, i, table, materials) for i, table in enumerate(raw["parts"])]
+    if not any(part.sole for part in parts):
+        raise ProblemError(source, "no part has sole = true: the loads need a sole", "parts")
+    clamp = np.asarray(raw["clamp"], dtype=float)
+    keel = assemble(parts, clamp)
+    if np.hypot(*(keel.nodes[keel.clamped[0]] - clamp)) > 1e-9:
+        raise ProblemError(source, f"key 'clamp' = {raw['clamp']!r}: not a node of any part (the clamp is at "
+                           "the top of the pylon, guideline 1)", "clamp")
+    _check_connected(source, keel)
+    fit = raw.get("fit", {})
+    unknown = set(fit) - set(FIT_KEYS)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise ProblemError(source, f"unknown key 'fit.{key}'; allowed: {', '.join(FIT_KEYS)}", f"fit.{key}")
+    names = {part.name for part in parts} | {part.group for part in parts}
+    for key in ("vary_modulus", "vary_thickness"):
+        for name in fit.get(key, []):
+            if name not in names or (key == "vary_thickness" and name not in {p.name for p in parts}):
+                raise ProblemError(source, f"key 'fit.{key}' names {name!r}: not a "
+                                   f"{'part' if key == 'vary_thickness' else 'part or component'} of this foot "
+                                   f"({', '.join(sorted(names))})", f"fit.{key}")
+    if fit.get("kinematics", "linear") not in ("linear", "corotational"):
+        raise ProblemError(source, f"key 'fit.kinematics' = {fit['kinematics']!r}: {FIT_KEYS['kinematics']}",
+                           "fit.kinematics")
+    for key in ("thickness_bounds", "modulus_bounds"):
+        if key in fit:
+            bounds = fit[key]
+            if not (isinstance(bounds, list) and len(bounds) == 2 and 0 < bounds[0] < bounds[1]):
+                raise ProblemError(source, f"key 'fit.{key}' = {bounds!r}: {FIT_KEYS[key]}, 0 < low < high",
+                                   f"fit.{key}")
+    if not (isinstance(fit.get("smoothness", 1.0), (int, float)) and fit.get("smoothness", 1.0) >= 0):
+        raise ProblemError(source, f"key 'fit.smoothness' = {fit['smoothness']!r}: {FIT_KEYS['smoothness']}",
+                           "fit.smoothness")
+    return KeelProblem(source, raw.get("name", path.stem), keel, materials, fit)
+
+
+def _check_connected(source, keel: Keel) -> None:
+    reached, frontier = {keel.clamped[0]}, [keel.clamped[0]]
+    while frontier:
+        node = frontier.pop()
+        for a, b in keel.elements:
+            for x, y in ((a, b), (b, a)):
+                if x == node and y not in reached:
+                    reached.add(int(y))
+                    frontier.append(int(y))
+    if len(reached) < len(keel.nodes):
+        loose = sorted({keel.parts[keel.element_part[e]].name for e, (a, b) in enumerate(keel.elements)
+                        if a not in reached})
+        raise ProblemError(source, f"parts {', '.join(loose)} are not joined to the clamped part (parts join "
+                           "where their centrelines share a control point)", "parts")

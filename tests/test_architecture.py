@@ -1,0 +1,51 @@
+"""The layers of docs/architecture.md hold: import-linter's contracts (pyproject.toml),
+no private name imported from another module, no module over 500 lines."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "gaitopt"
+
+
+def python_files(*folders):
+    return sorted(p for folder in folders for p in (ROOT / folder).rglob("*.py"))
+
+
+def test_import_contracts_are_kept():
+    """Each layer imports only from the layers below it; the library never imports the studies."""
+    lint = Path(sys.executable).with_name("lint-imports")
+    done = subprocess.run([str(lint), "--no-cache"], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-2000:]
+    assert "broken" in done.stdout and "0 broken" in done.stdout
+
+
+def private_imports(path: Path, root: Path = ROOT) -> list[str]:
+    """`from X import _name` where X is another module (`__future__` and dunders aside)."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.ImportFrom) and node.module != "__future__":
+            found += [f"{path.relative_to(root)}:{node.lineno}: {alias.name} from {node.module or '.'}"
+                      for alias in node.names
+                      if alias.name.startswith("_") and not (alias.name.startswith("__") and alias.name.endswith("__"))]
+    return found
+
+
+def test_no_private_name_is_imported_across_modules():
+    found = [hit for path in python_files("gaitopt", "tests", "examples") for hit in private_imports(path)]
+    assert found == []
+
+
+def test_private_import_check_finds_one(tmp_path):
+    """The check above can fail: a module importing a private name is found."""
+    module = tmp_path / "m.py"
+    module.write_text("from gaitopt.periodic.orbit import _secret, solve\nfrom . import __version__\n")
+    assert [hit.split(": ")[1] for hit in private_imports(module, tmp_path)] == ["_secret from gaitopt.periodic.orbit"]
+
+
+def test_no_module_is_over_500_lines():
+    long = {str(p.relative_to(ROOT)): n for p in python_files("gaitopt")
+            if (n := len(p.read_text().splitlines())) > 500}
+    assert long == {}
