@@ -16,7 +16,7 @@ import numpy as np
 
 import gaitopt
 from gaitopt.periodic.orbit import solve
-from gaitopt.plots.figures import phase_plane
+from gaitopt.plots.gaits import phase_plane
 
 
 def main(argv=None):

@@ -16,8 +16,9 @@ import argparse
 from pathlib import Path
 
 import gaitopt
-from gaitopt.continuation.gaits import PALC, SpecialKind, continue_gait
-from gaitopt.plots.figures import branch_figure
+from gaitopt.continuation.branch import ContinuationSettings, SpecialKind
+from gaitopt.continuation.gaits import continue_gait
+from gaitopt.plots.branches import branch_figure
 
 
 def main(argv=None):
@@ -28,9 +29,9 @@ def main(argv=None):
 
     problem = gaitopt.load("goswami")
     if args.quick:
-        start, stop, settings = 4.2, 4.5, PALC(switch_branches=False)
+        start, stop, settings = 4.2, 4.5, ContinuationSettings(switch_branches=False)
     else:
-        start, stop, settings = 3.0, 5.1, PALC(max_period=8)
+        start, stop, settings = 3.0, 5.1, ContinuationSettings(max_period=8)
     root = continue_gait(problem, "slope_deg", start, stop, settings)
 
     for branch in root.all_branches():

@@ -20,7 +20,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the file backend)
 
 import gaitopt  # noqa: E402
-from gaitopt.amputee.symmetry import SymmetryTarget, asymmetry, symmetrize  # noqa: E402
+from gaitopt.amputee.asymmetry import SymmetryTarget, asymmetry  # noqa: E402
+from gaitopt.amputee.symmetrize import symmetrize  # noqa: E402
 from gaitopt.periodic.orbit import solve  # noqa: E402
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import gaitopt
 from gaitopt.model.shipped import TRIAL, TRIAL_MASS
 from gaitopt.periodic.orbit import solve
-from gaitopt.plots.figures import rollover_figure
+from gaitopt.plots.prosthesis import rollover_figure
 from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
 
 

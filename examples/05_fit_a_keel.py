@@ -17,7 +17,7 @@ import argparse
 from pathlib import Path
 
 from gaitopt.model.shipped import TRIAL, TRIAL_MASS, problem
-from gaitopt.plots.figures import deflection_figure
+from gaitopt.plots.prosthesis import deflection_figure
 from gaitopt.prosthesis.foot_fit import cases_from_measurement, design_foot
 from gaitopt.prosthesis.keel import load_keel
 from gaitopt.prosthesis.rollover_fit import measure_rollover

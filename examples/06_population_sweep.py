@@ -17,7 +17,9 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from gaitopt.batch.sweeps import dask_client, load_sweep, read_dataset, run_sweep
+from gaitopt.batch.dataset import read_dataset
+from gaitopt.batch.sweep_files import load_sweep
+from gaitopt.batch.sweeps import dask_client, run_sweep
 from gaitopt.model.shipped import problem
 
 

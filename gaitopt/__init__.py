@@ -27,7 +27,7 @@ _PUBLIC = {
     "gaitopt.periodic.orbit": ("Gait", "GaitChoice", "NoGaitError", "OrbitSettings", "SolveMethod", "solve",
                                "solve_near"),
     "gaitopt.periodic.basins": ("Basin", "BasinSettings", "basin"),
-    "gaitopt.continuation.gaits": ("Branch", "PALC", "continue_gait"),
+    "gaitopt.continuation.gaits": ("Branch", "ContinuationSettings", "continue_gait"),
     "gaitopt.amputee.symmetry": ("SymmetryResult", "SymmetrySettings", "SymmetryTarget", "symmetrize"),
     "gaitopt.prosthesis.rollover_fit": ("fit_rollover",),
     "gaitopt.prosthesis.foot_fit": ("FootDesign", "design_foot", "fit_stiffness"),

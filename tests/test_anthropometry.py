@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 from gaitopt.cli import main
-from gaitopt.model.problem import ProblemError, load, loads
+from gaitopt.model.keys import ProblemError
+from gaitopt.model.problem import load, loads
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -18,10 +18,12 @@ import numpy as np
 import pytest
 from persons import winter_problem
 
-from gaitopt.hybrid.simulation import SimulationSettings, Step, default_state, simulate
+from gaitopt.hybrid.simulation import default_state, simulate
+from gaitopt.hybrid.steps import SimulationSettings, Step
 from gaitopt.model.problem import load
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings, Walk, approach
-from gaitopt.periodic.orbit import OrbitSettings, solve
+from gaitopt.periodic.orbit import solve
+from gaitopt.periodic.settings import OrbitSettings
 
 # ---------------------------------------------------------------------------
 # The approach criterion on linear maps

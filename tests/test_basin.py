@@ -16,7 +16,8 @@ from gaitopt.periodic.basins import (
     gait_points,
     simulate_batch,
 )
-from gaitopt.periodic.orbit import OrbitSettings, solve
+from gaitopt.periodic.orbit import solve
+from gaitopt.periodic.settings import OrbitSettings
 
 
 @pytest.mark.parametrize("name", ["goswami", "rollover_gain08"])
@@ -90,7 +91,8 @@ def test_basin_command(capsys, tmp_path):
 
 
 def test_basin_area_is_a_sweep_descriptor(tmp_path):
-    from gaitopt.batch.sweeps import load_sweep, run_batch
+    from gaitopt.batch.sweep_files import load_sweep
+    from gaitopt.batch.tasks import run_batch
 
     path = tmp_path / "basins.toml"
     path.write_text('base = "problems/../problems/goswami.toml"\ntask = "basin"\n[task_options]\ngrid = 4\n'

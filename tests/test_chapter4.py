@@ -7,9 +7,10 @@ import copy
 import numpy as np
 import pytest
 
-from gaitopt.continuation.gaits import SpecialKind
+from gaitopt.continuation.branch import SpecialKind
 from gaitopt.model.problem import from_dict
-from gaitopt.periodic.orbit import parameter_vector, solve
+from gaitopt.periodic.orbit import solve
+from gaitopt.periodic.shooting import parameter_vector
 from gaitopt.prosthesis.rollover_fit import fit_circle
 from gaitopt.studies import chapter4
 
@@ -110,7 +111,7 @@ def test_gamma_sweep_points_are_the_direct_solves_at_their_gamma():
     problem = chapter4.person_problem("mid")
     rows = chapter4.gamma_sweep(problem, "identical", low=0.70, high=0.74)
     gammas = [row["gamma"] for row in rows]
-    # The range ends are located to PALC.locate_tol = 1e-8 in com_from_ankle, i.e. about
+    # The range ends are located to ContinuationSettings.locate_tol = 1e-8 in com_from_ankle, i.e. about
     # 1e-8 / b_physiological (b about 0.4 m) in gamma.
     assert min(gammas) == pytest.approx(0.70, abs=5e-8) and max(gammas) == pytest.approx(0.74, abs=5e-8)
     row = min(rows, key=lambda r: abs(r["gamma"] - 0.715))

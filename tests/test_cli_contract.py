@@ -19,7 +19,7 @@ import pytest
 from gaitopt.cli import branches as branch_commands
 from gaitopt.cli import gait as gait_commands
 from gaitopt.cli import main
-from gaitopt.continuation.gaits import Branch, BranchEnd
+from gaitopt.continuation.branch import Branch, BranchEnd
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -137,7 +137,7 @@ def test_a_simulation_the_integrator_cannot_continue_exits_1_with_its_status(cap
 def test_options_are_named_as_the_user_typed_them(argv, option, capsys):
     assert main(argv) == 2
     line = one_error_line(capsys.readouterr().err)
-    assert f"argument {option}" in line and "PALC" not in line and "Settings" not in line
+    assert f"argument {option}" in line and "ContinuationSettings" not in line and "Settings" not in line
 
 
 # ---------------------------------------------------------------------------
@@ -200,7 +200,7 @@ def test_ctrl_c_in_a_sweep_keeps_the_finished_batches_quietly(tmp_path):
     assert process.returncode == 130
     assert one_error_line(err) == (f"gaitopt: interrupted; the finished batches are in {out}; run the same command "
                                    "again to compute the rest")
-    from gaitopt.batch.sweeps import read_dataset
+    from gaitopt.batch.dataset import read_dataset
 
     assert len(read_dataset(out)) >= 2
 
@@ -238,7 +238,7 @@ def test_a_scheduler_without_workers_fails_with_a_message(tmp_path, capsys):
 
 
 def test_a_truncated_batch_is_named_and_recomputed(tmp_path, capsys):
-    from gaitopt.batch.sweeps import read_dataset
+    from gaitopt.batch.dataset import read_dataset
 
     sweep, out = small_sweep(tmp_path), tmp_path / "out"
     assert main(["sweep", str(sweep), "--out", str(out), "--workers", "1"]) == 0
@@ -264,24 +264,27 @@ def test_a_sweep_in_which_every_point_failed_exits_1(tmp_path, capsys):
 def test_retry_failed_recomputes_the_failed_points_and_keeps_one_row_each(tmp_path, monkeypatch):
     from distributed import Client
 
-    from gaitopt.batch import sweeps as sweeps
+    from gaitopt.batch import tasks
+    from gaitopt.batch.dataset import read_dataset
+    from gaitopt.batch.sweep_files import load_sweep
+    from gaitopt.batch.sweeps import run_sweep
 
-    sweep = sweeps.load_sweep(small_sweep(tmp_path))
+    sweep = load_sweep(small_sweep(tmp_path))
     out = tmp_path / "out"
-    real, unlucky = sweeps.run_point, {sweep.points[1].key, sweep.points[2].key}
+    real, unlucky = tasks.run_point, {sweep.points[1].key, sweep.points[2].key}
 
     def flaky(point, task, options):   # two points fail in the first run only
         row = real(point, task, options)
         return {**row, "status": "error", "reason": "worker lost"} if point.key in unlucky else row
     with Client(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None) as client:
-        monkeypatch.setattr(sweeps, "run_point", flaky)
-        first = sweeps.run_sweep(sweep, out, client=client)
+        monkeypatch.setattr(tasks, "run_point", flaky)
+        first = run_sweep(sweep, out, client=client)
         assert first.failed == 2
-        assert sweeps.run_sweep(sweep, out, client=client).computed == 0      # failed rows count as done...
-        monkeypatch.setattr(sweeps, "run_point", real)
-        again = sweeps.run_sweep(sweep, out, client=client, retry_failed=True)  # ...unless retried
+        assert run_sweep(sweep, out, client=client).computed == 0      # failed rows count as done...
+        monkeypatch.setattr(tasks, "run_point", real)
+        again = run_sweep(sweep, out, client=client, retry_failed=True)  # ...unless retried
     assert again.computed == 2 and again.failed == 0
-    rows = sweeps.read_dataset(out)
+    rows = read_dataset(out)
     assert len(rows) == 4 and all(r["status"] == "converged" for r in rows)
     import pyarrow.parquet as pq
 
@@ -304,7 +307,7 @@ def test_a_distribution_that_cannot_be_sampled_is_refused(tmp_path, capsys, tabl
 
 
 def test_a_truncated_normal_has_no_samples_piled_at_its_bounds():
-    from gaitopt.batch.sweeps import sample_values
+    from gaitopt.batch.sweep_files import sample_values
 
     values = sample_values("s", "k", {"distribution": "normal", "mean": 80.0, "std": 12.0, "low": 70.0, "high": 90.0},
                      20000, np.random.default_rng(0))
@@ -319,9 +322,10 @@ def test_a_truncated_normal_has_no_samples_piled_at_its_bounds():
 # ---------------------------------------------------------------------------
 
 def test_a_failed_child_branch_does_not_fail_a_main_branch_that_covered_the_range(monkeypatch, capsys):
-    from gaitopt.continuation.gaits import BranchPoint
+    from gaitopt.continuation.branch import BranchPoint
     from gaitopt.model.problem import load
-    from gaitopt.periodic.orbit import OrbitSettings, solve
+    from gaitopt.periodic.orbit import solve
+    from gaitopt.periodic.settings import OrbitSettings
 
     gait = solve(load("goswami"), OrbitSettings(attractor=None))
     root = Branch("slope_deg", 1, points=[BranchPoint(3.0, gait, 0.0, {}), BranchPoint(4.0, gait, 1.0, {})],

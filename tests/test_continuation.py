@@ -21,21 +21,28 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import gaitopt.continuation.gaits as continuation
 from gaitopt.cli import main
-from gaitopt.continuation.gaits import (
-    PALC,
-    AlgebraicCurve,
+from gaitopt.continuation.branch import (
+    Branch,
     BranchEnd,
+    ContinuationSettings,
+    SpecialAction,
     SpecialKind,
-    continuation_parameter,
-    continue_curve,
-    continue_gait,
-    judge_branches,
-    orbit_diagram,
 )
+from gaitopt.continuation.core import (
+    CONTINUE,
+    AlgebraicCurve,
+    ArclengthContinuation,
+    continue_curve,
+)
+from gaitopt.continuation.gait_curve import GaitCurve, physical_tests
+from gaitopt.continuation.gaits import continue_gait
+from gaitopt.continuation.judging import judge_branches
+from gaitopt.continuation.orbit_diagram import orbit_diagram
+from gaitopt.continuation.parameters import continuation_parameter
 from gaitopt.model.problem import load
-from gaitopt.periodic.orbit import OrbitSettings, solve, solve_near
+from gaitopt.periodic.orbit import solve, solve_near
+from gaitopt.periodic.settings import OrbitSettings
 
 ROOT = Path(__file__).resolve().parent.parent
 GOSWAMI = load(ROOT / "problems" / "goswami.toml")
@@ -46,7 +53,7 @@ SIMPLEST = load(ROOT / "problems" / "simplest_walker.toml")
 @pytest.fixture(scope="module")
 def goswami_branch():
     """Goswami's walker in slope 4.0 -> 4.6 deg, switched once onto the period-2 branch."""
-    return continue_gait(GOSWAMI, "slope_deg", 4.0, 4.6, PALC(max_period=2))
+    return continue_gait(GOSWAMI, "slope_deg", 4.0, 4.6, ContinuationSettings(max_period=2))
 
 
 def test_judged_points_are_those_the_walk_settles_onto(goswami_branch):
@@ -108,7 +115,7 @@ def test_fold_of_the_cycle_amplitude_normal_form():
     curve = AlgebraicCurve(lambda z, mu: np.array([mu + 2 * z[0] ** 2 - z[0] ** 4]),
                            lambda z, mu: np.array([[4 * z[0] - 4 * z[0] ** 3, 1.0]]), 1)
     r0 = math.sqrt(1 + math.sqrt(1 - 0.5))
-    branch = continue_curve(curve, [r0], -0.5, -2.0, PALC(step=0.05, max_step=0.1, max_points=12))
+    branch = continue_curve(curve, [r0], -0.5, -2.0, ContinuationSettings(step=0.05, max_step=0.1, max_points=12))
     folds = [s for s in branch.special if s.kind is SpecialKind.FOLD]
     assert folds, branch.special
     fold = folds[0]
@@ -121,7 +128,7 @@ def test_simplest_walker_loses_stability_where_garcia_found():
     """Garcia et al. (1998): the long-period gait is stable up to a slope of about
     0.0151 rad, where it period-doubles."""
     branch = continue_gait(SIMPLEST, "slope_deg", math.degrees(0.009), math.degrees(0.02),
-                           PALC(switch_branches=False))
+                           ContinuationSettings(switch_branches=False))
     doubling = [math.radians(s.parameter) for s in branch.special if s.kind is SpecialKind.PERIOD_DOUBLING]
     assert len(doubling) == 1 and doubling[0] == pytest.approx(0.0151, abs=2e-4)
     before = [p for p in branch.points if math.radians(p.parameter) < doubling[0]]
@@ -134,7 +141,7 @@ def test_simplest_walker_loses_stability_where_garcia_found():
     ("mass_ratio", 2.0, 2.4),
 ])
 def test_continuation_matches_point_solves(parameter, start, stop):
-    branch = continue_gait(ROLLOVER, parameter, start, stop, PALC(switch_branches=False))
+    branch = continue_gait(ROLLOVER, parameter, start, stop, ContinuationSettings(switch_branches=False))
     assert branch.end is BranchEnd.RANGE_COVERED
     param = continuation_parameter(ROLLOVER, parameter)
     for point in branch.points[1::max(1, len(branch.points) // 3)]:
@@ -194,7 +201,7 @@ def test_continue_command_writes_points_and_special_points(tmp_path, capsys, mon
 def test_interrupted_continuation_keeps_its_points(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
     seen = {"n": 0}
-    original = continuation.ArclengthContinuation._accept
+    original = ArclengthContinuation._accept
 
     def accept(self, branch, point):
         original(self, branch, point)
@@ -202,7 +209,7 @@ def test_interrupted_continuation_keeps_its_points(tmp_path, capsys, monkeypatch
         if seen["n"] == 6:
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(continuation.ArclengthContinuation, "_accept", accept)
+    monkeypatch.setattr(ArclengthContinuation, "_accept", accept)
     out = tmp_path / "partial.csv"
     assert main(["continue", "problems/goswami.toml", "--param", "slope_deg", "--from", "3", "--to", "4",
                  "--csv", str(out)]) == 130
@@ -228,7 +235,7 @@ def test_phase_changes_are_located_and_crossed():
     (the feet are symmetric); past it the walker does not use the extra length,
     so its gait no longer changes (thesis Section 3.4.3.7, the effective
     roll-over shape)."""
-    branch = continue_gait(ROLLOVER, "rollover_length", 0.16, 0.22, PALC(switch_branches=False))
+    branch = continue_gait(ROLLOVER, "rollover_length", 0.16, 0.22, ContinuationSettings(switch_branches=False))
     assert branch.end is BranchEnd.RANGE_COVERED
     changes = [s for s in branch.special if s.kind is SpecialKind.PHASE_CHANGE]
     assert len(changes) == 2 and "heel phase" in changes[0].label and "toe phase" in changes[1].label
@@ -249,18 +256,18 @@ def test_friction_limit_stops_the_branch():
     """With a friction coefficient just above what the gait needs at 3 deg, a
     steeper slope needs more friction: the branch stops where the largest
     |F_t / F_n| over the period reaches the coefficient."""
-    base = continuation.physical_tests
+    base = physical_tests
     gait = solve(GOSWAMI)
-    curve = continuation.GaitCurve(GOSWAMI, continuation_parameter(GOSWAMI, "slope_deg"), gait.system, 1.0,
+    curve = GaitCurve(GOSWAMI, continuation_parameter(GOSWAMI, "slope_deg"), gait.system, 1.0,
                                    OrbitSettings())
     w = np.concatenate([gait.z, [3.0]])
     needed = 1.0 - base(curve.__class__(GOSWAMI.with_values({"friction_coefficient": 1.0}),
                                         curve.parameter, gait.system, 1.0, OrbitSettings()), w)["friction"]
     problem = GOSWAMI.with_values({"friction_coefficient": needed * 1.02})
-    branch = continue_gait(problem, "slope_deg", 3.0, 4.0, PALC(switch_branches=False))
+    branch = continue_gait(problem, "slope_deg", 3.0, 4.0, ContinuationSettings(switch_branches=False))
     assert branch.end is BranchEnd.STOPPED and branch.special[-1].kind is SpecialKind.FRICTION
     stop = branch.special[-1]
-    assert stop.kind is SpecialKind.FRICTION and "friction" in stop.label and stop.action == "stops"
+    assert stop.kind is SpecialKind.FRICTION and "friction" in stop.label and stop.action is SpecialAction.STOPS
     assert 3.0 < stop.parameter < 4.0
     assert abs(stop.point.tests["friction"]) < 1e-6  # located where the margin is zero
 
@@ -271,7 +278,7 @@ def test_a_discarded_event_is_not_found_again():
     at the next step: the branch goes on to the end of its range."""
     curve = AlgebraicCurve(lambda z, lam: np.array([z[0] - lam]), lambda z, lam: np.array([[1.0, -1.0]]), 1)
 
-    class Dismissing(continuation.ArclengthContinuation):
+    class Dismissing(ArclengthContinuation):
         seen = 0
 
         def evaluate(self, curve, w, residual, arclength):
@@ -281,10 +288,10 @@ def test_a_discarded_event_is_not_found_again():
 
         def handle(self, branch, curve, name, w, point, state, t_new):
             Dismissing.seen += 1
-            return "continue"
+            return CONTINUE
 
-    runner = Dismissing(PALC(step=0.05, max_step=0.05, max_points=100), 1.0, 1.0)
-    branch = continuation.Branch("lambda", 1)
+    runner = Dismissing(ContinuationSettings(step=0.05, max_step=0.05, max_points=100), 1.0, 1.0)
+    branch = Branch("lambda", 1)
     runner.follow(branch, curve, np.array([0.0, 0.0]), 1.0)
     assert Dismissing.seen == 1
     assert branch.end is BranchEnd.RANGE_COVERED and branch.points[-1].parameter == pytest.approx(1.0)
@@ -299,7 +306,7 @@ def test_fold_on_a_walker_branch():
     diagram = DIAGRAMS[4]
     assert diagram.parameter == "leg.foot.hindfoot_gain"
     problem = legend_problem(diagram.legends[2])
-    branch = continue_gait(problem, diagram.parameter, 0.5, 0.9, PALC(switch_branches=False))
+    branch = continue_gait(problem, diagram.parameter, 0.5, 0.9, ContinuationSettings(switch_branches=False))
     folds = [s for s in branch.special if s.kind is SpecialKind.FOLD]
     assert len(folds) == 1
     fold = folds[0]

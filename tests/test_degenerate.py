@@ -13,8 +13,10 @@ import numpy as np
 import pytest
 
 from gaitopt.cli import main
-from gaitopt.model.problem import ProblemError, load
-from gaitopt.periodic.orbit import OrbitSettings, solve
+from gaitopt.model.keys import ProblemError
+from gaitopt.model.problem import load
+from gaitopt.periodic.orbit import solve
+from gaitopt.periodic.settings import OrbitSettings
 
 ROOT = Path(__file__).resolve().parent.parent
 POINT = load("goswami")

@@ -18,14 +18,16 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from gaitopt.amputee.symmetry import jury_margins
-from gaitopt.batch.sweeps import Task, load_sweep
-from gaitopt.continuation.gaits import floquet_tests, tangent
+from gaitopt.amputee.stability import jury_margins
+from gaitopt.batch.sweep_files import Task, load_sweep
+from gaitopt.continuation.core import tangent
+from gaitopt.continuation.gait_curve import floquet_tests
 from gaitopt.hybrid.pivots import pivot_points
 from gaitopt.hybrid.simulation import integrate_stance, simulate
-from gaitopt.model import feet, walker
+from gaitopt.model import shapes, walker
 from gaitopt.model.problem import load
-from gaitopt.periodic.orbit import parameter_vector, reduced_multipliers, solve
+from gaitopt.periodic.orbit import solve
+from gaitopt.periodic.shooting import parameter_vector, reduced_multipliers
 from gaitopt.prosthesis import keel
 from gaitopt.prosthesis.foot_fit import LoadCase, deflection_curve
 from gaitopt.prosthesis.gait_data import (
@@ -80,7 +82,7 @@ def test_walker_page():
     body = np.array([9.81, 0.04, 10.0, 5.0, 1.0, 0.45, 4.0, 0.95, 0.55])
     theta_st, theta_sw = 0.21, -0.17
     c_page, s_page = page_contact(seg, theta_st)
-    cx, cy, s = (float(v) for v in feet.segment_contact(ca.DM(seg), theta_st))
+    cx, cy, s = (float(v) for v in shapes.segment_contact(ca.DM(seg), theta_st))
     assert np.allclose([cx, cy, s], [*c_page, s_page], rtol=0, atol=1e-15)
 
     q, dq = ca.SX.sym("q", 2), ca.SX.sym("dq", 2)
@@ -159,7 +161,7 @@ def test_pivots_page():
     points, sigma = pivot_points(foot, count)
     geometry = foot.geometry()
     phases = foot.phases()
-    s1, s4 = phases.segments[0][feet.SEG_SIGMA0], phases.segments[-1][feet.SEG_SIGMA0]
+    s1, s4 = phases.segments[0][shapes.SEG_SIGMA0], phases.segments[-1][shapes.SEG_SIGMA0]
     assert np.allclose(sigma, s1 + np.arange(count) * (s4 - s1) / (count - 1), rtol=0, atol=1e-15)
     values = foot.values()
     on_shape = np.array(geometry.profile_values(values, points[:, 0])).ravel()
@@ -451,7 +453,8 @@ def test_attractor_page():
     """The approach test |d_W - M^W d_0| <= tau |d_0|, |d_W| < |d_0| and the recurrence
     r_K = max |x_n - x_(n-K)| over the last K steps, written out and evaluated on the
     walk of the Goswami walker from its default start against the code's."""
-    from gaitopt.hybrid.simulation import SimulationSettings, default_state
+    from gaitopt.hybrid.simulation import default_state
+    from gaitopt.hybrid.steps import SimulationSettings
     from gaitopt.periodic.attractor import AttractorSettings, Walk, approach
 
     problem = load("goswami")

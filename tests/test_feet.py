@@ -12,14 +12,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from gaitopt.model.feet import (
-    ArcFoot,
-    ParabolaFoot,
-    RolloverFoot,
-    parabola_arc,
-    parabola_tangent_at_arc,
-    segment_contact,
-)
+from gaitopt.model.feet import ArcFoot, ParabolaFoot, RolloverFoot
+from gaitopt.model.shapes import parabola_arc, parabola_tangent_at_arc, segment_contact
 
 ROLLOVER_MID = RolloverFoot(hindfoot_gain=0.5, midfoot_gain=1.0, forefoot_gain=0.81,
                             hindfoot_length=0.09, midfoot_length=0.02, forefoot_length=0.17,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gaitopt import cli
-from gaitopt.model.problem import ProblemError
+from gaitopt.model.keys import ProblemError
 from gaitopt.prosthesis.foot_fit import (
     FitSettings,
     LoadCase,

@@ -22,7 +22,7 @@ assert shipped.PROBLEMS.is_relative_to(target) and shipped.TRIAL_DIR.is_relative
 gait = gaitopt.solve(gaitopt.load("goswami"))
 assert gait.converged
 from gaitopt.prosthesis.keel import load_keel, load_materials
-from gaitopt.batch.sweeps import load_sweep
+from gaitopt.batch.sweep_files import load_sweep
 from gaitopt.prosthesis.rollover_fit import measure_rollover
 assert load_keel("feet/esar_1").keel.parts and load_materials()
 assert len(load_sweep("sweeps/tutorial").points) == 12

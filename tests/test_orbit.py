@@ -26,17 +26,10 @@ from gaitopt.cli import main
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.model.problem import from_dict, load
 from gaitopt.model.walker import WalkerModel
-from gaitopt.periodic.orbit import (
-    GaitChoice,
-    GaitError,
-    Guess,
-    OrbitSettings,
-    SolveMethod,
-    reduced_multipliers,
-    solve,
-    solve_from_guess,
-    solve_near,
-)
+from gaitopt.periodic.guesses import Guess
+from gaitopt.periodic.orbit import solve, solve_from_guess, solve_near
+from gaitopt.periodic.settings import GaitChoice, GaitError, OrbitSettings, SolveMethod
+from gaitopt.periodic.shooting import reduced_multipliers
 
 ROOT = Path(__file__).resolve().parent.parent
 GOSWAMI = load(ROOT / "problems" / "goswami.toml")

@@ -21,8 +21,10 @@ from scipy.integrate import quad
 
 import gaitopt.hybrid.pivots as pivots
 from gaitopt.cli import main
-from gaitopt.hybrid.simulation import SimulationSettings, simulate
-from gaitopt.model.problem import PivotImpact, load
+from gaitopt.hybrid.simulation import simulate
+from gaitopt.hybrid.steps import SimulationSettings
+from gaitopt.model.keys import PivotImpact
+from gaitopt.model.problem import load
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.orbit import solve
 from gaitopt.studies.pivot_study import (

@@ -10,7 +10,9 @@ import pytest
 import gaitopt
 from gaitopt.cli import main
 from gaitopt.model.feet import ArcFoot, PointFoot, RolloverFoot
-from gaitopt.model.problem import ProblemError, load, loads, parse_override
+from gaitopt.model.key_paths import parse_override
+from gaitopt.model.keys import ProblemError
+from gaitopt.model.problem import load, loads
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))

@@ -23,16 +23,12 @@ from hypothesis import strategies as st
 
 from gaitopt.cli import main
 from gaitopt.hybrid.simulation import simulate
-from gaitopt.model.problem import (
-    FOOT_KEYS,
-    LEG_KEYS,
-    TOP_KEYS,
-    FootKind,
-    ProblemError,
-    from_dict,
-)
+from gaitopt.model.keys import FOOT_KEYS, LEG_KEYS, TOP_KEYS, ProblemError
+from gaitopt.model.problem import from_dict
+from gaitopt.model.shapes import FootKind
 from gaitopt.periodic.attractor import AttractorSettings
-from gaitopt.periodic.orbit import OrbitSettings, solve
+from gaitopt.periodic.orbit import solve
+from gaitopt.periodic.settings import OrbitSettings
 
 PROFILE = os.environ.get("HYPOTHESIS_PROFILE", "ci")
 settings.register_profile("ci", derandomize=True, database=None, deadline=None,
@@ -247,8 +243,9 @@ MAIN_FOOT_KEY = {"rollover": "forefoot_gain", "parabola": "gain", "arc": "radius
 @settings(max_examples=4 * SCALE)
 @given(problems())
 def test_continuation_of_a_drawn_problem_gives_a_branch_or_says_why_not(raw):
-    from gaitopt.continuation.gaits import PALC, continue_gait
-    from gaitopt.periodic.orbit import NoGaitError
+    from gaitopt.continuation.branch import ContinuationSettings
+    from gaitopt.continuation.gaits import continue_gait
+    from gaitopt.periodic.settings import NoGaitError
 
     problem = load_or_refuse(raw)
     if problem is None:
@@ -258,7 +255,7 @@ def test_continuation_of_a_drawn_problem_gives_a_branch_or_says_why_not(raw):
     if stop <= start:
         return
     try:
-        root = continue_gait(problem, "slope_deg", start, stop, PALC(max_points=6, switch_branches=False), JUDGE)
+        root = continue_gait(problem, "slope_deg", start, stop, ContinuationSettings(max_points=6, switch_branches=False), JUDGE)
     except NoGaitError as error:
         assert "no gait at slope_deg" in str(error)
         return
@@ -269,8 +266,9 @@ def test_continuation_of_a_drawn_problem_gives_a_branch_or_says_why_not(raw):
 @settings(max_examples=4 * SCALE)
 @given(problems().filter(lambda raw: "legs" in raw and raw["legs"]["prosthetic"]["foot"]["kind"] != "point"))
 def test_symmetrize_on_a_drawn_amputee_gives_an_answer_or_says_why_not(raw):
-    from gaitopt.amputee.symmetry import SymmetrySettings, SymmetryTarget, symmetrize
-    from gaitopt.periodic.orbit import NoGaitError
+    from gaitopt.amputee.asymmetry import SymmetryTarget
+    from gaitopt.amputee.symmetrize import SymmetrySettings, symmetrize
+    from gaitopt.periodic.settings import NoGaitError
 
     problem = load_or_refuse(raw)
     if problem is None or problem.identical_legs:

@@ -2,7 +2,7 @@
 
 from gaitopt.cli.app import build_parser
 from gaitopt.cli.reference import DOCS, commands_page, keys_page, stale_pages
-from gaitopt.model.problem import key_reference
+from gaitopt.model.keys import key_reference
 
 
 def test_committed_reference_pages_are_current():

@@ -18,14 +18,10 @@ import pytest
 from scipy.integrate import quad
 
 from gaitopt.cli import main
-from gaitopt.hybrid.simulation import (
-    Outcome,
-    SimulationSettings,
-    StepIntegrator,
-    integrate_stance,
-    reference_step,
-    simulate,
-)
+from gaitopt.hybrid.integrator import StepIntegrator
+from gaitopt.hybrid.reference import reference_step
+from gaitopt.hybrid.simulation import integrate_stance, simulate
+from gaitopt.hybrid.steps import Outcome, SimulationSettings
 from gaitopt.model.problem import load, loads
 from gaitopt.model.walker import WalkerModel
 

@@ -11,15 +11,11 @@ from pathlib import Path
 import pytest
 
 from gaitopt import cli
-from gaitopt.batch.sweeps import (
-    Task,
-    load_sweep,
-    local_cluster,
-    read_dataset,
-    run_batch,
-    run_sweep,
-)
-from gaitopt.model.problem import ProblemError
+from gaitopt.batch.dataset import read_dataset
+from gaitopt.batch.sweep_files import Task, load_sweep
+from gaitopt.batch.sweeps import local_cluster, run_sweep
+from gaitopt.batch.tasks import run_batch
+from gaitopt.model.keys import ProblemError
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -170,7 +166,7 @@ def test_the_local_cluster_listens_on_loopback_only():
 
 
 def test_sweep_report_draws_the_population_figures(tmp_path):
-    from gaitopt.batch.sweeps import write_batch
+    from gaitopt.batch.dataset import write_batch
 
     rows = [{"key": f"k{i}", "param.person": i, "param.person.total_mass": 60.0 + i, "param.person.leg_length": 0.9,
              "param.legs.prosthetic.prosthesis_mass": [1.0, 2.0][i % 2], "status": "converged" if i % 5 else "failed",

@@ -7,24 +7,16 @@ import numpy as np
 import pytest
 
 from gaitopt import cli
-from gaitopt.amputee.symmetry import (
-    SymmetrySettings,
-    SymmetryTarget,
-    asymmetry,
-    both_symmetries,
-    jury_margins,
-    symmetrize,
-    symmetry_locus,
-)
-from gaitopt.continuation.gaits import PALC
+from gaitopt.amputee.asymmetry import SymmetryTarget, asymmetry
+from gaitopt.amputee.loci import symmetry_locus
+from gaitopt.amputee.stability import jury_margins
+from gaitopt.amputee.symmetrize import SymmetrySettings, both_symmetries, symmetrize
+from gaitopt.continuation.branch import ContinuationSettings
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.model.problem import from_dict, load
-from gaitopt.periodic.orbit import (
-    OrbitSettings,
-    guess_from_steps,
-    solve,
-    solve_from_guess,
-)
+from gaitopt.periodic.guesses import guess_from_steps
+from gaitopt.periodic.orbit import solve, solve_from_guess
+from gaitopt.periodic.settings import OrbitSettings
 
 MID = "problems/amputee_mid.toml"
 
@@ -181,7 +173,7 @@ def test_a_stalled_nlp_is_restarted_next_to_the_sign_change():
 def test_locus_point_matches_a_one_parameter_solve(mid, mid_stride):
     first = symmetrize(mid, SymmetryTarget.PERIOD, ("prosthetic.foot.gain",), start=mid_stride)
     locus = symmetry_locus(mid, SymmetryTarget.PERIOD, stop=0.2, both_ways=False, start_result=first,
-                           settings=PALC(step=0.05, max_step=0.1, max_points=4, switch_branches=False))
+                           settings=ContinuationSettings(step=0.05, max_step=0.1, max_points=4, switch_branches=False))
     point = locus.branches[0].points[-1]
     arc = point.parameter
     assert arc > 0.171
@@ -220,7 +212,7 @@ def test_an_answer_ipopt_calls_infeasible_but_verification_accepts_is_an_answer(
     (its swing-clearance constraints come from the start gait), yet its answer is
     symmetric and passes the independent verification, which decides admissibility.
     The plain solve at that gain agrees."""
-    from gaitopt.batch.sweeps import load_sweep
+    from gaitopt.batch.sweep_files import load_sweep
     from gaitopt.model.shipped import problem as shipped
 
     point = load_sweep(shipped("sweeps/tutorial")).points[7]

@@ -47,7 +47,7 @@ def test_shipped_problems_are_found_by_name():
     assert shipped.problem("goswami").is_file() and shipped.problem("feet/esar_1").is_file()
     assert (shipped.TRIAL_DIR / "rawdata.txt").is_file() and (shipped.TRIAL_DIR / "LICENSE.txt").is_file()
     assert load("goswami").name == load(shipped.problem("goswami")).name
-    from gaitopt.batch.sweeps import load_sweep
+    from gaitopt.batch.sweep_files import load_sweep
     from gaitopt.prosthesis.keel import load_keel
 
     assert load_keel("feet/esar_1").name == load_keel(shipped.problem("feet/esar_1")).name

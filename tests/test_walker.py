@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 
 from gaitopt.hybrid.simulation import integrate_stance, simulate
-from gaitopt.model.feet import SegmentKind, segment_contact
 from gaitopt.model.problem import loads
+from gaitopt.model.shapes import SegmentKind, segment_contact
 from gaitopt.model.walker import WalkerModel
 
 WALKER = """

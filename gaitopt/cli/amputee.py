@@ -4,14 +4,9 @@ from __future__ import annotations
 
 import sys
 
-from gaitopt.amputee.symmetry import (
-    DEFAULT_BOUNDS,
-    Objective,
-    SymmetrySettings,
-    SymmetryTarget,
-    both_symmetries,
-    symmetrize,
-)
+from gaitopt.amputee.asymmetry import Objective, SymmetryTarget
+from gaitopt.amputee.design import DEFAULT_BOUNDS
+from gaitopt.amputee.symmetrize import SymmetrySettings, both_symmetries, symmetrize
 from gaitopt.cli.common import (
     Failure,
     Interrupted,

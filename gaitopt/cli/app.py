@@ -19,8 +19,8 @@ from gaitopt.base.files import OutputError
 from gaitopt.cli import amputee, batch, branches, gait, prosthesis, studies
 from gaitopt.cli.common import Failure, Interrupted, UsageError
 from gaitopt.model.anthropometry import AnthropometryError
-from gaitopt.model.problem import ProblemError
-from gaitopt.periodic.orbit import GaitError, NoGaitError
+from gaitopt.model.keys import ProblemError
+from gaitopt.periodic.settings import GaitError, NoGaitError
 from gaitopt.prosthesis.gait_data import TrialError
 
 GROUPS = (gait, branches, amputee, prosthesis, batch, studies)

@@ -6,12 +6,9 @@ import sys
 from pathlib import Path
 
 from gaitopt.base.tables import write_csv
-from gaitopt.batch.sweeps import (
-    SchedulerError,
-    load_sweep,
-    read_dataset_files,
-    run_sweep,
-)
+from gaitopt.batch.dataset import read_dataset_files
+from gaitopt.batch.sweep_files import load_sweep
+from gaitopt.batch.sweeps import SchedulerError, run_sweep
 from gaitopt.cli.common import (
     POSITIVE,
     Failure,
@@ -88,7 +85,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_sweep_report(args) -> int:
-    from gaitopt.plots.figures import sweep_figures
+    from gaitopt.plots.sweeps import sweep_figures
 
     folder = Path(args.dir)
     if not folder.is_dir():

@@ -22,14 +22,11 @@ from gaitopt.cli.common import (
     print_json,
     progress_bar,
 )
-from gaitopt.continuation.gaits import (
-    PALC,
-    Branch,
-    continue_gait,
-    judge_branches,
-    orbit_diagram_rows,
-)
-from gaitopt.periodic.orbit import OrbitSettings
+from gaitopt.continuation.branch import Branch, ContinuationSettings
+from gaitopt.continuation.gaits import continue_gait
+from gaitopt.continuation.judging import judge_branches
+from gaitopt.continuation.orbit_diagram import orbit_diagram_rows
+from gaitopt.periodic.settings import OrbitSettings
 
 
 def judge_count(text: str) -> int | None:
@@ -110,7 +107,7 @@ def cmd_continue(args) -> int:
     if args.start == args.stop:
         raise UsageError(f"--from {args.start:g} --to {args.stop:g}: the range is empty")
     problem = load_problem(args)
-    settings = PALC(switch_branches=not args.no_switch, max_period=args.max_period, max_points=args.max_points,
+    settings = ContinuationSettings(switch_branches=not args.no_switch, max_period=args.max_period, max_points=args.max_points,
                     step=min(args.step, 0.05), max_step=max(args.step, 0.05))
     orbit = OrbitSettings(period=args.period)
     bar = progress_bar(not args.json, unit=" points")
@@ -153,14 +150,14 @@ def cmd_continue(args) -> int:
                   f"{b.points[0].parameter:.8g} to {b.points[-1].parameter:.8g}; ended: {ending}"
                   + (f" ({b.end_reason})" if b.end and b.end.failed else ""))
             for s in b.special:
-                print(f"    {s.kind.value} at {args.param} = {s.parameter:.10g}: {s.label} [{s.action}]")
+                print(f"    {s.kind.value} at {args.param} = {s.parameter:.10g}: {s.label} [{s.action_text}]")
             walked = _walked_summary(b, args.param)
             if walked:
                 print(f"    {walked}")
         if csv_path:
             print(f"points written to {csv_path}")
     if plot and root.points:
-        from gaitopt.plots.figures import branch_figure
+        from gaitopt.plots.branches import branch_figure
 
         branch_figure(root, args.param, plot)
         if not args.json:
@@ -202,7 +199,7 @@ def cmd_orbit_diagram(args) -> int:
     if csv_path:
         write_csv(csv_path, rows)
     if plot:
-        from gaitopt.plots.figures import orbit_diagram_figure
+        from gaitopt.plots.branches import orbit_diagram_figure
 
         orbit_diagram_figure(rows, args.param, plot)
     if args.json:

@@ -20,7 +20,8 @@ from gaitopt.base.files import (
     check_output,
     check_output_folder,
 )
-from gaitopt.model.problem import Problem, load, parse_override
+from gaitopt.model.key_paths import parse_override
+from gaitopt.model.problem import Problem, load
 
 STATE_CONVENTION = ("post-impact state (theta_stance, theta_swing, omega_stance, omega_swing): "
                     "leg angles in rad from the slope normal, positive in the walking direction; "

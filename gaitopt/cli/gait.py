@@ -23,10 +23,13 @@ from gaitopt.cli.common import (
     progress_bar,
     walk_progress,
 )
-from gaitopt.hybrid.simulation import STEP_COLUMNS, SimulationSettings, simulate
-from gaitopt.model.problem import key_reference
+from gaitopt.hybrid.simulation import simulate
+from gaitopt.hybrid.steps import STEP_COLUMNS, SimulationSettings
+from gaitopt.model.keys import key_reference
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
-from gaitopt.periodic.orbit import Gait, GaitChoice, OrbitSettings, SolveMethod, solve
+from gaitopt.periodic.gait import Gait
+from gaitopt.periodic.orbit import solve
+from gaitopt.periodic.settings import GaitChoice, OrbitSettings, SolveMethod
 
 
 def register(sub) -> None:
@@ -249,7 +252,7 @@ def cmd_solve(args) -> int:
     finally:
         close()
     if plot and gait.converged:
-        from gaitopt.plots.figures import phase_plane
+        from gaitopt.plots.gaits import phase_plane
 
         phase_plane(gait, plot)
     failure = Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
@@ -329,7 +332,7 @@ def cmd_basin(args) -> int:
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (the basin is written when it is complete)") from None
     if plot:
-        from gaitopt.plots.figures import basin_figure
+        from gaitopt.plots.gaits import basin_figure
 
         basin_figure(result, plot)
     summary = {"problem": problem.name, "plane": list(plane), "grid": args.grid, "steps": args.steps,

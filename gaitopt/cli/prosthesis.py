@@ -75,7 +75,7 @@ def cmd_rollover(args) -> int:
     if not measured.stances:
         raise Failure(f"{args.trial}: no complete stance phase with a roll-over shape")
     if plot:
-        from gaitopt.plots.figures import rollover_figure
+        from gaitopt.plots.prosthesis import rollover_figure
 
         rollover_figure(measured, plot)
     if foot_table:

@@ -25,8 +25,8 @@ def _cell(text) -> str:
 
 def keys_page() -> str:
     """Problem-file keys (problem.key_reference), foot-file keys (keel) and sweep-file keys."""
-    from gaitopt.batch.sweeps import SWEEP_KEYS, TASK_OPTIONS
-    from gaitopt.model.problem import key_reference
+    from gaitopt.batch.sweep_files import SWEEP_KEYS, TASK_OPTIONS
+    from gaitopt.model.keys import key_reference
     from gaitopt.prosthesis.keel import FIT_KEYS, KEEL_KEYS, PART_KEYS
 
     lines = [HEADER + "# Problem-file keys", "",

@@ -14,6 +14,10 @@ from gaitopt.cli.common import (
     progress_bar,
 )
 
+FIGURE_SETS = {"3": "gaitopt.studies.chapter3", "4": "gaitopt.studies.chapter4_report",
+               "5": "gaitopt.studies.chapter5"}
+"""The module of each chapter's figure set: its `run_all` and `write_report`."""
+
 
 def register(sub) -> None:
     figure_sets = (("3", "the thesis' Chapter 3 figure set by continuation", "the mass-ratio diagram only"),
@@ -24,7 +28,7 @@ def register(sub) -> None:
         p = sub.add_parser(f"figures-ch{chapter}", help=what)
         p.add_argument("--out", default=f"results/ch{chapter}", help=f"output folder (default results/ch{chapter})")
         p.add_argument("--quick", action="store_true", help=quick)
-        p.set_defaults(run=cmd_figure_set, study=f"chapter{chapter}")
+        p.set_defaults(run=cmd_figure_set, study=FIGURE_SETS[chapter])
 
     p = sub.add_parser("pivot-study", help="the pivot model's convergence studies (results/pivots)")
     p.add_argument("study", choices=["disk", "walker", "cost", "report", "all"])
@@ -45,7 +49,7 @@ def register(sub) -> None:
 def cmd_figure_set(args) -> int:
     """Run a study module's `run_all` with a progress bar, then its `write_report`."""
     out = output_folder(args.out)
-    study = importlib.import_module(f"gaitopt.studies.{args.study}")
+    study = importlib.import_module(args.study)
     bar = progress_bar(True)
     try:
         for path in study.run_all(out, quick=args.quick, progress=(bar.set_postfix_str if bar else None)):
@@ -61,7 +65,7 @@ def cmd_figure_set(args) -> int:
 
 
 def cmd_pivot_study(args) -> int:
-    from gaitopt.studies import pivot_study
+    from gaitopt.studies import pivot_report, pivot_study
 
     out = output_folder(args.out)
     runs = {"disk": pivot_study.run_disk, "walker": pivot_study.run_walker, "cost": pivot_study.run_cost}
@@ -71,7 +75,7 @@ def cmd_pivot_study(args) -> int:
             for path in runs[name](out, quick=args.quick):
                 print(f"wrote {path}")
         if args.study in ("all", "report"):
-            print(f"wrote {pivot_study.write_report(out)}")
+            print(f"wrote {pivot_report.write_report(out)}")
     except KeyboardInterrupt:
         raise Interrupted(f"the files written so far (listed above) are in {out}") from None
     return 0

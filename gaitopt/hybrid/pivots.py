@@ -51,26 +51,23 @@ import math
 import casadi as ca
 import numpy as np
 
+from gaitopt.hybrid.events import EVENT_FAILED
+from gaitopt.hybrid.integrator import StepIntegrator, run_phase
 from gaitopt.hybrid.rk import rk_step
-from gaitopt.hybrid.simulation import (
-    EVENT_BACKWARDS,
-    EVENT_BOUNDARY,
-    EVENT_FAILED,
-    EVENT_GUARD,
-    EVENT_HIP,
+from gaitopt.hybrid.steps import (
     Outcome,
     Simulation,
     SimulationSettings,
     Step,
-    StepIntegrator,
     Trajectory,
     heel_strike_loss,
-    run_phase,
     settled,
     step_record,
     wrap_angle,
 )
-from gaitopt.model.feet import (
+from gaitopt.model.keys import PivotImpact
+from gaitopt.model.problem import Problem
+from gaitopt.model.shapes import (
     SEG_GAIN,
     SEG_RADIUS,
     SEG_SIGMA0,
@@ -80,9 +77,12 @@ from gaitopt.model.feet import (
     parabola_tangent_at_arc,
     segment_contact,
 )
-from gaitopt.model.problem import PivotImpact, Problem
 from gaitopt.model.walker import (
     BODY_SIZE,
+    EVENT_BACKWARDS,
+    EVENT_BOUNDARY,
+    EVENT_GUARD,
+    EVENT_HIP,
     WalkerModel,
     kinematics,
     solve2,
@@ -475,7 +475,7 @@ def a4_limit_dynamics(x, body, seg, kind: SegmentKind):
 @functools.lru_cache(maxsize=None)
 def a4_limit_functions(stance_structure: tuple) -> dict:
     """SegmentKind -> (x, body, seg) -> dx/dt of `a4_limit_dynamics`."""
-    from gaitopt.model.feet import foot_geometry
+    from gaitopt.model.shapes import foot_geometry
 
     x = ca.SX.sym("x", 4)
     body = ca.SX.sym("body", BODY_SIZE)

@@ -69,7 +69,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from gaitopt.model.feet import (
+from gaitopt.model.problem import Problem
+from gaitopt.model.shapes import (
     SEGMENT_SIZE,
     FootGeometry,
     FootPhases,
@@ -77,7 +78,6 @@ from gaitopt.model.feet import (
     foot_geometry,
     segment_contact,
 )
-from gaitopt.model.problem import Problem
 
 # Layout of the body parameter vector, for the stance/swing role order of one step.
 BODY_NAMES = ("gravity", "slope", "hip_mass",

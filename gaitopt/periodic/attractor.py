@@ -38,7 +38,8 @@ from typing import Callable
 
 import numpy as np
 
-from gaitopt.hybrid.simulation import Outcome, SimulationSettings, Step, simulate
+from gaitopt.hybrid.simulation import simulate
+from gaitopt.hybrid.steps import Outcome, SimulationSettings, Step
 from gaitopt.model.problem import Problem
 
 

@@ -32,9 +32,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from gaitopt.hybrid.simulation import SimulationSettings
+from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.model.walker import WalkerModel
-from gaitopt.periodic.orbit import Gait
+from gaitopt.periodic.gait import Gait
 
 COORDINATES = ("stance_angle", "swing_angle", "stance_rate", "swing_rate")
 
@@ -107,7 +107,7 @@ def _rk4(ode, x, body, seg, h):
 @functools.lru_cache(maxsize=16)
 def _batch_functions(structures: tuple, n: int):
     """(step, events, impact) mapped over n states for one stance's foot structures."""
-    from gaitopt.model.feet import SegmentKind
+    from gaitopt.model.shapes import SegmentKind
     from gaitopt.model.walker import step_functions
 
     f = step_functions(*structures)

@@ -413,7 +413,7 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesig
     materials; then the thicknesses of `fit.vary_thickness` fitted with the snapped
     materials.  Stress limits wherever the catalogue knows the allowable stress.
     `check`: refuse a foot that breaks placement guidelines 2 or 3."""
-    from gaitopt.model.problem import ProblemError
+    from gaitopt.model.keys import ProblemError
 
     keel, materials, spec = problem.keel, problem.materials, problem.fit
     found = guidelines(keel, cases)

@@ -38,7 +38,8 @@ import casadi as ca
 import numpy as np
 
 from gaitopt.model import shipped
-from gaitopt.model.problem import ProblemError, read_toml
+from gaitopt.model.keys import ProblemError
+from gaitopt.model.problem import read_toml
 
 DOF_PER_NODE = 3
 

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitopt.hybrid.simulation import SimulationSettings, StepIntegrator
+from gaitopt.hybrid.integrator import StepIntegrator
+from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.model.walker import WalkerModel
 
 

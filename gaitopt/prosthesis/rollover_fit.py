@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitopt.model.feet import FootKind, foot_geometry, parabola_arc
+from gaitopt.model.shapes import FootKind, foot_geometry, parabola_arc
 
 
 def fit_circle(x, y) -> dict[str, float]:
@@ -84,6 +84,7 @@ class RolloverFit:
 
 
 def rollover_profile(kind: FitKind, foot: dict, x: np.ndarray) -> np.ndarray:
+    """The profile y(x) of a fitted foot of `kind` with values `foot` at the points `x` (m)."""
     geometry = foot_geometry(_structure(kind, foot))
     values = [foot[name] for name in _parameter_names(kind)]
     return np.asarray(geometry.profile_values(values, x), dtype=float).ravel()

@@ -10,14 +10,10 @@ import time
 
 import numpy as np
 
-from gaitopt.hybrid.simulation import (
-    SimulationSettings,
-    default_state,
-    integrators,
-    reference_step,
-    settled,
-    simulate,
-)
+from gaitopt.hybrid.integrator import integrators
+from gaitopt.hybrid.reference import reference_step
+from gaitopt.hybrid.simulation import default_state, simulate
+from gaitopt.hybrid.steps import SimulationSettings, settled
 from gaitopt.model import problem as problems
 from gaitopt.model import shipped
 from gaitopt.model.walker import step_functions
@@ -59,7 +55,8 @@ def bench_step(problem, repeats: int) -> dict:
 
 def bench_direct_solve(problem, repeats: int) -> dict:
     """The warm direct solve against simulating until the step-to-step change is below 1e-9."""
-    from gaitopt.periodic.orbit import OrbitSettings, solve
+    from gaitopt.periodic.orbit import solve
+    from gaitopt.periodic.settings import OrbitSettings
 
     settings = OrbitSettings()
     start = default_state(problem, settings.simulation)
@@ -101,10 +98,12 @@ def bench_continuation(problem, repeats: int, low: float = 3.0, high: float = 4.
     branches nor located bifurcations.  Up to 4.35 deg, just short of the period
     doubling at 4.39 deg, where the sweep's settling time grows without bound.
     """
-    from gaitopt.continuation.gaits import PALC, continuation_parameter, continue_gait
+    from gaitopt.continuation.branch import ContinuationSettings
+    from gaitopt.continuation.gaits import continue_gait
+    from gaitopt.continuation.parameters import continuation_parameter
 
     step = (high - low) / (points - 1) / (high - low)
-    settings = PALC(step=step, max_step=step, min_step=step / 64, switch_branches=False, max_points=points)
+    settings = ContinuationSettings(step=step, max_step=step, min_step=step / 64, switch_branches=False, max_points=points)
 
     def run_continuation():
         return continue_gait(problem, "slope_deg", low, high, settings)
@@ -132,7 +131,8 @@ def bench_continuation(problem, repeats: int, low: float = 3.0, high: float = 4.
 def bench_pivot_model(problem, repeats: int, pivots: int = 3000) -> dict:
     """The thesis' route (e = 3000 pivots, simulated until it settles) against the
     rolling model's direct solve."""
-    from gaitopt.periodic.orbit import OrbitSettings, solve
+    from gaitopt.periodic.orbit import solve
+    from gaitopt.periodic.settings import OrbitSettings
 
     pivot_problem = problem.with_values({"model": "pivots", "pivots": pivots})
     settings = OrbitSettings()
@@ -157,8 +157,9 @@ def bench_symmetry(repeats: int, tol: float = 1e-6, top: float = 1.5) -> dict:
     inter-leg-angle symmetric gait of this case is unstable (spectral radius 1.16):
     no simulation settles onto it, so only the direct solve is timed for it.
     """
-    from gaitopt.amputee.symmetry import SymmetryTarget, symmetrize
-    from gaitopt.periodic.orbit import OrbitSettings
+    from gaitopt.amputee.asymmetry import SymmetryTarget
+    from gaitopt.amputee.symmetrize import symmetrize
+    from gaitopt.periodic.settings import OrbitSettings
 
     problem = problems.load(PROBLEMS / "amputee_mid.toml", {"legs.prosthetic.foot.forefoot_arc": 0.17})
     settings = OrbitSettings(period=2)
@@ -217,7 +218,9 @@ def bench_locus(repeats: int, stop: float = 0.30, both_ways: bool = True) -> dic
     ways) by continuation of the constrained system, against the obvious alternative: a
     one-parameter symmetry solve at each of the same forefoot arcs, each started from
     the previous answer's gait (outwards from 17 cm on each side)."""
-    from gaitopt.amputee.symmetry import SymmetryTarget, symmetrize, symmetry_locus
+    from gaitopt.amputee.asymmetry import SymmetryTarget
+    from gaitopt.amputee.loci import symmetry_locus
+    from gaitopt.amputee.symmetrize import symmetrize
 
     problem = problems.load(PROBLEMS / "amputee_mid.toml", {"legs.prosthetic.foot.forefoot_arc": 0.17})
     target = SymmetryTarget.INTERLEG

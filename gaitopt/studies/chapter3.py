@@ -28,7 +28,9 @@ import numpy as np
 
 from gaitopt.base.files import write_text
 from gaitopt.base.tables import finite, markdown_table, read_csv, write_csv
-from gaitopt.continuation.gaits import PALC, continue_gait, orbit_diagram, point_row
+from gaitopt.continuation.branch import ContinuationSettings, point_row
+from gaitopt.continuation.gaits import continue_gait
+from gaitopt.continuation.orbit_diagram import orbit_diagram
 from gaitopt.model import shipped
 from gaitopt.model.problem import Problem, load
 from gaitopt.periodic.orbit import solve
@@ -113,7 +115,7 @@ def legend_problem(legend: Legend) -> Problem:
     return base_problem().with_foot(legend.foot)
 
 
-def run_diagram(diagram: Diagram, settings: PALC = PALC(max_period=4), progress=None) -> list[dict]:
+def run_diagram(diagram: Diagram, settings: ContinuationSettings = ContinuationSettings(max_period=4), progress=None) -> list[dict]:
     """Both directions from the base point, for every legend: rows of all branch points."""
     rows = []
     for legend in diagram.legends:
@@ -138,7 +140,7 @@ def run_diagram(diagram: Diagram, settings: PALC = PALC(max_period=4), progress=
 
 
 def phase_planes(out: Path) -> list[Path]:
-    from gaitopt.plots.figures import phase_plane_panels
+    from gaitopt.plots.gaits import phase_plane_panels
 
     panels, rows = [], []
     for title, cases in TABLE_33:
@@ -191,7 +193,7 @@ def effective_shape_tables() -> list[dict]:
 
 
 def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
-    from gaitopt.plots.figures import chapter3_figure
+    from gaitopt.studies.figures import chapter3_figure
 
     written = phase_planes(out)
     if not quick:

@@ -115,7 +115,7 @@ def _root_thinner(design, part_name) -> bool:
 
 
 def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
-    from gaitopt.plots.figures import deflection_figure, grf_figure, rollover_figure
+    from gaitopt.plots.prosthesis import deflection_figure, grf_figure, rollover_figure
 
     out = Path(out)
     measured = measured_trial()

@@ -1,0 +1,460 @@
+"""symmetrize: the prosthetic parameters that make an amputee's stride symmetric, by one
+NLP on the shooting system (docs/theory/symmetry.md).
+
+Thesis Chapter 4.  A walker with a physiological and a prosthetic leg walks a
+stride (K = 2 steps, one per stance leg).  Its asymmetry is measured per
+stance leg:
+
+* step period T(leg): the duration of the step on which `leg` is the stance leg;
+* inter-leg angle alpha(leg): the angle between the legs at the heel strike that
+  *starts* that leg's stance (the leg has just landed, leading): the thesis'
+  Fig 4.6 convention, alpha = theta_s^1 - theta_ns^1 from the initial angles of
+  the step (Section 4.4.3).  gaitopt's `Step.interleg_angle` is taken at the
+  heel strike that *ends* the step, so alpha(leg of step k + 1) is
+  `steps[k].interleg_angle`;
+* step length s(leg): the step on which `leg` is the stance leg.
+
+Differences are first leg minus second leg of the problem (physiological minus
+prosthetic in the shipped amputee problems), ratios second over first.
+
+`symmetrize` solves one Ipopt NLP whose unknowns are the stride's shooting
+unknowns z and the varied prosthetic parameters v:
+
+    min f(z, v)  s.t.  G(z, p(v)) = 0             (the periodic stride, `orbit`)
+                       c(z, p(v)) = 0             (the chosen symmetry)
+                       gaps >= min_gap, T_kj >= 0 (admissible heel strikes)
+                       v_lo <= v <= v_hi
+                       Jury(M(z, p(v)); 1 - margin) >= 0   (optional stability)
+
+where M is the exact monodromy matrix (`ShootingSystem.monodromy`, built
+symbolically).  Its eigenvalues are 0 (the flow direction) and the three
+Floquet multipliers, so the multipliers are the roots of
+lambda^3 - c1 lambda^2 + c2 lambda - c3 with c_i the sums of principal minors
+of M (from traces by Newton's identities), and "all |lambda| <= r" is the Jury
+criterion of the cubic scaled by r: four smooth inequalities, no eigenvalues
+in the NLP.  The stability objective maximises the margin m with r = 1 - m.
+
+`both_symmetries` solves the two symmetries at once in two parameters; the loci
+of symmetric gaits are in `loci` (docs/theory/symmetry.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import casadi as ca
+import numpy as np
+
+from gaitopt.amputee.asymmetry import (
+    Asymmetry,
+    Objective,
+    SymmetryTarget,
+    asymmetry,
+    speed_expression,
+    symmetry_expression,
+    symmetry_function,
+)
+from gaitopt.amputee.design import (
+    DesignParameter,
+    design_parameters,
+    parameter_expression,
+    problem_at,
+)
+from gaitopt.amputee.stability import jury_margins, monodromy_expression
+from gaitopt.base.options import with_options
+from gaitopt.model.keys import ProblemError
+from gaitopt.model.problem import Problem
+from gaitopt.periodic.attractor import AttractorSettings
+from gaitopt.periodic.gait import Gait, describe, integration_error
+from gaitopt.periodic.guesses import guess_from_steps
+from gaitopt.periodic.orbit import judge, solve, solve_near, system_for
+from gaitopt.periodic.settings import GaitError, NoGaitError, OrbitSettings
+from gaitopt.periodic.shooting import (
+    ShootingSystem,
+    SolverReport,
+    min_heel_strike_gap,
+    parameter_vector,
+)
+
+
+@dataclass(frozen=True)
+class SymmetrySettings:
+    """Options of `symmetrize`."""
+
+    objective: Objective = Objective.NOMINAL
+    stability_margin: float | None = None
+    """If set: require spectral radius <= 1 - margin (a constraint)."""
+    tol: float = 1e-10
+    """Equations and the symmetry must hold to this at the answer."""
+    max_iter: int = 300
+    orbit: OrbitSettings = field(default_factory=lambda: OrbitSettings(period=2, attractor=None))
+    """The stride solves (the start gait and the re-described answers; not judged)."""
+    attractor: AttractorSettings | None = field(default_factory=AttractorSettings)
+    """How the answer is judged against the walk from the default start (is the
+    symmetric stride walkable?); None: not judged."""
+
+    def __post_init__(self):
+        if self.stability_margin is not None and not 0 <= self.stability_margin < 1:
+            raise GaitError(f"stability_margin = {self.stability_margin}: must be in [0, 1)")
+
+
+@dataclass(frozen=True)
+class SymmetryResult:
+    """The answer of `symmetrize`.
+
+    `converged`: a verified gait at `parameters` meets the symmetry (to `tol`)
+    and every constraint.  Otherwise `closest` says whether `gait` and
+    `parameters` are the least-asymmetric gait found within the bounds (the
+    symmetric gait does not exist there, or was not found), and `reason` why.
+    """
+
+    problem: Problem
+    target: SymmetryTarget
+    objective: Objective
+    converged: bool
+    status: str
+    reason: str
+    parameters: dict
+    gait: Gait | None
+    asymmetry: Asymmetry | None
+    constraint: float
+    closest: bool = False
+    iterations: int = 0
+    solve_time: float = math.nan
+    at_bounds: tuple[str, ...] = ()
+    both: bool = False
+    """Both symmetries at once (`both_symmetries`); `target` is then the inter-leg one."""
+    optimal: bool = True
+    """Whether the objective's optimum is certified: False for an answer that meets every
+    constraint but with parameters left free that Ipopt did not optimise to the end, and
+    for no answer."""
+
+    @property
+    def walkable(self) -> bool | None:
+        """Is the answer's stride the gait the walker settles into from the default start?"""
+        return self.gait.walked if self.gait is not None else None
+
+    def to_dict(self) -> dict:
+        gait = self.gait
+        return {
+            "problem": self.problem.name, "source": self.problem.source,
+            "target": "both" if self.both else self.target.value, "objective": self.objective.value,
+            "converged": self.converged, "optimal": self.optimal, "closest": self.closest,
+            "status": self.status, "walkable": self.walkable,
+            "attractor": gait.attractor.to_dict() if gait is not None and gait.attractor else None,
+            "reason": self.reason, "parameters": self.parameters, "at_bounds": list(self.at_bounds),
+            "constraint": self.constraint, "iterations": self.iterations, "solve_time_s": self.solve_time,
+            "stable": bool(gait.stable) if gait else False,
+            "spectral_radius": gait.spectral_radius if gait and gait.converged else None,
+            "floquet_multipliers": ([[float(v.real), float(v.imag)] for v in gait.floquet_multipliers]
+                                    if gait else []),
+            "steps": [step.as_dict() for step in gait.steps] if gait else [],
+            "interleg_asymmetry": self.asymmetry.interleg_difference if self.asymmetry else None,
+            "period_asymmetry": self.asymmetry.period_difference if self.asymmetry else None,
+            "asymmetry": self.asymmetry.to_dict() if self.asymmetry else None,
+            "gait": gait.to_dict() if gait else None,
+        }
+
+
+class _SymmetryNLP:
+    """The NLP of `symmetrize` on one shooting system (built once, solved from any start)."""
+
+    def __init__(self, problem: Problem, system: ShootingSystem, design, target: SymmetryTarget,
+                 settings: SymmetrySettings, least_squares: bool, both: bool, z0, v0):
+        self.system, self.design = system, design
+        n_v = len(design)
+        z = system.z_symbol
+        v_scaled = ca.MX.sym("v", n_v)
+        scales = np.array([d.scale for d in design])
+        v = v_scaled * scales
+        p = parameter_expression(problem, design, v)
+
+        def of_v(expression):  # a system expression with p = p(v)
+            return ca.substitute([expression], [system.p_symbol], [p])[0]
+
+        equations = of_v(system.equations)
+        # Admissibility: heel strikes ahead, the planned phases, and the swing foot above
+        # the slope at the nodes where it is ahead of the stance foot in the start gait.
+        p0 = np.array(ca.DM(parameter_expression(problem, design, list(v0))), dtype=float).ravel()
+        clear = np.array(system.clearance_function(z0, p0), dtype=float)
+        min_gap = min_heel_strike_gap(problem, settings.orbit)
+        ahead = [i for i in range(clear.shape[1]) if clear[1, i] > 2 * min_gap]
+        heights = system.node_clearances[0, ahead].T if ahead else ca.MX(0, 1)
+        gaps = of_v(ca.vertcat(system.gaps, system.phase_margins, heights))
+        asym = of_v(symmetry_expression(system, target))
+        other = of_v(symmetry_expression(system, target.other))
+        nominal = np.array([d.nominal for d in design]) / scales
+        x = [z, v_scaled]
+        g = [equations, gaps]
+        n_gaps = system.gaps.size1()
+        n_margins = system.phase_margins.size1() + len(ahead)
+        lbg = [np.zeros(system.n_z), np.concatenate([np.full(n_gaps, min_gap), np.zeros(n_margins)])]
+        ubg = [np.zeros(system.n_z), np.full(n_gaps + n_margins, np.inf)]
+        margin_var = None
+        objective = settings.objective
+        if least_squares:
+            f = 1e2 * asym ** 2
+        else:
+            g.append(asym)
+            lbg.append([0.0])
+            ubg.append([0.0])
+            if both:
+                g.append(other)
+                lbg.append([0.0])
+                ubg.append([0.0])
+            if objective is Objective.NOMINAL:
+                f = ca.sumsqr(v_scaled - nominal)
+            elif objective is Objective.SPEED:
+                f = -of_v(speed_expression(system))
+            elif objective is Objective.OTHER:
+                f = 1e2 * other ** 2
+            else:
+                margin_var = ca.MX.sym("margin")
+                x.append(margin_var)
+                f = -margin_var
+        if margin_var is not None or settings.stability_margin is not None:
+            monodromy = of_v(monodromy_expression(system))
+            radius = 1 - (margin_var if margin_var is not None else settings.stability_margin)
+            g.append(jury_margins(monodromy, radius))
+            lbg.append(np.zeros(4))
+            ubg.append(np.full(4, np.inf))
+        self.has_margin = margin_var is not None
+        lb_v = np.array([d.lower for d in design]) / scales
+        ub_v = np.array([d.upper for d in design]) / scales
+        self.lbx = np.concatenate([system.lower_bounds(), lb_v] + ([[-1.0]] if self.has_margin else []))
+        self.ubx = np.concatenate([np.full(system.n_z, np.inf), ub_v] + ([[0.999]] if self.has_margin else []))
+        self.lbg, self.ubg = np.concatenate(lbg), np.concatenate(ubg)
+        self.scales = scales
+        nlp = {"x": ca.vertcat(*x), "f": f, "g": ca.vertcat(*g)}
+        # NaN trial points in Ipopt's line search are rejected and backtracked; CasADi's
+        # warning about them is noise in a sweep's log.
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                "show_eval_warnings": False, "calc_lam_p": False, "calc_lam_x": False,
+                "ipopt.tol": settings.tol * 1e-1, "ipopt.constr_viol_tol": settings.tol * 1e-2,
+                "ipopt.max_iter": settings.max_iter, "ipopt.hessian_approximation": "limited-memory"}
+        self.solver = ca.nlpsol("symmetry", "ipopt", nlp, opts)
+        self.asym = ca.Function("asym", [z, v_scaled], [asym])
+
+    def solve(self, z0, v0, margin0: float = 0.0):
+        x0 = np.concatenate([z0, np.asarray(v0) / self.scales] + ([[margin0]] if self.has_margin else []))
+        sol = self.solver(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+        stats = self.solver.stats()
+        x = np.array(sol["x"], dtype=float).ravel()
+        n_z = self.system.n_z
+        z, v = x[:n_z], x[n_z:n_z + len(self.design)] * self.scales
+        return z, v, stats
+
+
+def _start_gait(problem: Problem, settings: SymmetrySettings) -> Gait:
+    gait = solve(problem, settings.orbit)
+    if not gait.converged:
+        raise NoGaitError(f"'{problem.name}': no stride gait to start the symmetry solve from: {gait.reason}")
+    return gait
+
+
+def symmetrize(problem: Problem, target: SymmetryTarget, vary=("prosthetic.foot.gain",),
+               settings: SymmetrySettings | None = None, bounds: dict | None = None,
+               start: Gait | None = None, **options) -> SymmetryResult:
+    """The prosthetic parameters `vary` that make the stride symmetric in `target` (module doc).
+    Keyword `options` set fields of `settings` (`symmetrize(problem, target, tol=1e-10)`).
+
+    Starts from the stride gait of `problem` (or `start`); the answer is re-described
+    and verified at the returned parameters (independent simulation, multipliers).
+    If no symmetric gait is found, the result (converged False) is the least
+    asymmetric gait found within the bounds.
+    """
+    settings = with_options(settings or SymmetrySettings(), options, "symmetrize")
+    return _symmetrize(problem, target, vary, settings, bounds, start, both=False)
+
+
+def both_symmetries(problem: Problem, vary=("prosthetic.foot.gain", "prosthetic.foot.forefoot_arc"),
+                    settings: SymmetrySettings | None = None, bounds: dict | None = None,
+                    start: Gait | None = None) -> SymmetryResult:
+    """Inter-leg-angle and step-period symmetry at once (two equality constraints).
+
+    With two varied parameters the system is square (the objective has no freedom to
+    use); with more, `settings.objective` chooses among the solutions.  If it has no
+    solution in the bounds, the result (converged False) is the inter-leg-symmetric
+    gait of least step-period asymmetry: how close the two symmetries come.
+    """
+    return _symmetrize(problem, SymmetryTarget.INTERLEG, vary, settings, bounds, start, both=True)
+
+
+def _symmetrize(problem, target, vary, settings, bounds, start, both: bool) -> SymmetryResult:
+    settings = settings or SymmetrySettings()
+    started = time.perf_counter()
+    design = design_parameters(problem, vary, bounds)
+    gait0 = start or _start_gait(problem, settings)
+    v0 = np.array([d.nominal for d in design])
+    margin0 = max(1 - gait0.spectral_radius, -0.5)
+    result = _solve_remeshed(problem, gait0.system, gait0.z, v0, margin0, design, target, settings, started,
+                             both=both)
+    if result.converged:
+        return _judged(replace(result, both=both), settings)
+    if _meets(result, settings, both):
+        return _judged(_accepted(result, design, both, f"Ipopt: {result.status}"), settings)
+    bracket = None if both or len(design) != 1 else _bracketing_start(problem, design[0], target, settings, gait0)
+    if bracket is not None:
+        # A second start where the asymmetry is known to change sign nearby: the NLP from
+        # the nominal design can stall on admissibility constraints chosen from a gait far
+        # from the answer (swing-foot clearance at the nodes where that gait's foot is ahead).
+        value, gait1 = bracket
+        retry = _solve_remeshed(problem, gait1.system, gait1.z, np.array([value]),
+                                max(1 - gait1.spectral_radius, -0.5), design, target, settings, started)
+        if retry.converged:
+            return _judged(retry, settings)
+        if _meets(retry, settings, both):
+            return _judged(_accepted(retry, design, both, f"Ipopt: {result.status}, restarted: {retry.status}"),
+                           settings)
+    # No solution found: the least asymmetric gait within the bounds (for both
+    # symmetries: the inter-leg one held, the step-period one least).
+    fallback = replace(settings, objective=Objective.OTHER) if both else settings
+    closest = _solve_remeshed(problem, gait0.system, gait0.z, v0, margin0, design, target, fallback, started,
+                              least_squares=not both, closest=True)
+    closest = replace(closest, objective=settings.objective, both=both)
+    if _meets(closest, settings, both):
+        how = f"Ipopt: {result.status}, least-squares fallback: {closest.status}"
+        return _judged(_accepted(closest, design, both, how), settings)
+    asym = closest.asymmetry
+    what = (f"inter-leg and step-period symmetry together (closest: period asymmetry "
+            f"{asym.period_difference:+.3e} s with inter-leg symmetry)" if both and asym else
+            f"{target.value} symmetry (closest: asymmetry {closest.constraint:+.3e})")
+    why = f"no gait with {what} found within the bounds (Ipopt: {result.status})"
+    return _judged(replace(closest, converged=False, optimal=False, reason=why, status=result.status), settings)
+
+
+def _accepted(result: SymmetryResult, design, both: bool, how: str) -> SymmetryResult:
+    """A result that meets every constraint though Ipopt did not say so (its status is
+    kept): the verified gait is the arbiter of admissibility (its heel strikes, phases
+    and durations are those an independent simulation reproduces).  It is optimal only
+    if the symmetries left no parameter free."""
+    free = len(design) > (2 if both else 1)
+    return replace(result, converged=True, closest=False, reason="", optimal=not free, both=both,
+                   status=f"{how}; the answer meets every constraint on verification")
+
+
+def _meets(result: SymmetryResult, settings: SymmetrySettings, both: bool) -> bool:
+    """Does a result's verified gait meet the symmetry (both, with `both`) and the
+    stability margin, independently of how the NLP ended?"""
+    gait, asym = result.gait, result.asymmetry
+    if gait is None or not gait.converged or asym is None:
+        return False
+    targets = (result.target, result.target.other) if both else (result.target,)
+    if any(abs(asym.difference(t)) > settings.tol for t in targets):
+        return False
+    margin = settings.stability_margin
+    return margin is None or gait.spectral_radius <= 1 - margin + 1e-8
+
+
+def _judged(result: SymmetryResult, settings: SymmetrySettings) -> SymmetryResult:
+    """The result with its stride judged against the walk from the default start."""
+    if settings.attractor is None or result.gait is None or not result.gait.converged:
+        return result
+    orbit = replace(settings.orbit, attractor=settings.attractor)
+    return replace(result, gait=judge(result.gait, settings=orbit))
+
+
+def _bracketing_start(problem: Problem, design: "DesignParameter", target: SymmetryTarget,
+                      settings: SymmetrySettings, gait0: Gait, factor: float = 1.25, steps: int = 8):
+    """(value, gait) next to the sign change of the asymmetry nearest the nominal value of
+    one design parameter, or None: gaits at nominal x factor^k, k = 1 ... steps, in both
+    directions within the bounds (each warm-started from its neighbour), the thesis'
+    sweep used only to find a start for the NLP."""
+    try:
+        difference0 = asymmetry(gait0).difference(target)
+    except GaitError:   # a start gait without an even number of steps
+        return None
+    sign0 = np.sign(difference0)
+    nominal = design.nominal if design.nominal != 0 else design.scale
+    walks = []
+    for direction in (1, -1):
+        values = [nominal * factor ** (direction * k) for k in range(1, steps + 1)]
+        walks.append([v for v in values if design.lower <= v <= design.upper])
+    found = []   # (distance of the sign change from the nominal, value, gait)
+    for values in walks:
+        previous, previous_value = gait0, design.nominal
+        previous_difference = difference0
+        for value in values:
+            if found and abs(value - design.nominal) > found[0][0]:
+                break   # any sign change further on is further from the nominal than the one found
+            candidate = problem_at(problem, (design,), [value])
+            gait = solve_near(previous, candidate, settings.orbit)
+            if not gait.converged:
+                gait = solve(candidate, settings.orbit)
+            if not gait.converged:
+                break
+            difference = asymmetry(gait).difference(target)
+            if np.sign(difference) != sign0:
+                # the end of the bracket whose gait is closer to symmetric
+                closer = (value, gait) if abs(difference) <= abs(previous_difference) else (previous_value, previous)
+                found.append((abs(value - design.nominal), *closer))
+                break
+            previous, previous_value, previous_difference = gait, value, difference
+    if not found:
+        return None
+    _, value, gait = min(found, key=lambda item: item[0])
+    return value, gait
+
+
+# A gait whose shooting intervals integrate less accurately than this is re-meshed.
+REMESH_ERROR = 1e-10
+
+
+def _solve_remeshed(problem, system, z0, v0, margin0, design, target, settings, started,
+                    both: bool = False, least_squares: bool = False, closest: bool = False) -> SymmetryResult:
+    """Solve the NLP; where the answer's durations outgrow the shooting mesh of the
+    start, re-mesh from the answer and solve again (at most three times)."""
+    for _ in range(3):
+        nlp = _SymmetryNLP(problem, system, design, target, settings, least_squares, both, z0, v0)
+        z, v, stats = nlp.solve(z0, v0, margin0)
+        result = _result(problem, system, design, target, settings, z, v, stats, started, closest, both)
+        gait = result.gait
+        if gait is None or not gait.steps:
+            return result
+        error = gait.integration_error
+        if not math.isfinite(error):
+            error = integration_error(gait.problem, system, z)
+        if error <= REMESH_ERROR:
+            return result
+        guess = guess_from_steps(gait.problem, list(gait.steps), settings.orbit)
+        if guess.plan == system.plan:
+            return result
+        system = system_for(gait.problem, guess.plan, settings.orbit)
+        z0, v0 = guess.z, v
+    return result
+
+
+def _result(problem, system, design, target, settings, z, v, stats, started, closest: bool,
+            both: bool = False) -> SymmetryResult:
+    values = {d.name: float(x) for d, x in zip(design, v)}
+    at_bounds = tuple(d.name for d, x in zip(design, v)
+                      if min(abs(x - d.lower), abs(x - d.upper)) <= 1e-7 * max(1.0, abs(x)))
+    base = dict(problem=problem, target=target, objective=settings.objective, parameters=values,
+                iterations=int(stats["iter_count"]), status=str(stats["return_status"]), at_bounds=at_bounds)
+    try:
+        solved_problem = problem_at(problem, design, v)
+    except ProblemError as error:
+        return SymmetryResult(converged=False, reason=f"the answer is not a valid problem: {error.reason}",
+                              gait=None, asymmetry=None, constraint=math.nan, closest=closest,
+                              solve_time=time.perf_counter() - started, **base)
+    p = parameter_vector(solved_problem)
+    residual = float(np.max(np.abs(np.array(system.residual(z, p), dtype=float))))
+    report = SolverReport(z, residual < settings.orbit.tol * 10, str(stats["return_status"]), residual,
+                           int(stats["iter_count"]), "ipopt (symmetry)")
+    gait = describe(solved_problem, system, report, settings.orbit, time.perf_counter() - started)
+    asym = asymmetry(gait) if gait.converged else None
+    constraint = float(symmetry_function(system, target)(z, p))
+    reason = ""
+    ok = bool(stats["success"]) and gait.converged and abs(constraint) <= settings.tol
+    if both:
+        constraint = max(abs(constraint), abs(float(symmetry_function(system, target.other)(z, p))))
+        ok = ok and constraint <= settings.tol
+    if settings.stability_margin is not None and gait.converged:
+        ok = ok and gait.spectral_radius <= 1 - settings.stability_margin + 1e-8
+    if not ok:
+        reason = (gait.reason if not gait.converged else
+                  f"Ipopt: {stats['return_status']}; symmetry residual {constraint:.2e}")
+    return SymmetryResult(converged=ok, reason=reason, gait=gait, asymmetry=asym, constraint=constraint,
+                          closest=closest, solve_time=time.perf_counter() - started, **base)

@@ -1,0 +1,266 @@
+"""Sweep files (TOML): the base problem, the task and its options, sampled
+persons and varied keys, validated into a `Sweep` of resolved points, each
+keyed by the hash of its resolved problem and task (docs/theory/sweeps.md)."""
+
+from __future__ import annotations
+
+import copy
+import enum
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitopt.model.key_paths import set_dotted
+from gaitopt.model.keys import ProblemError
+from gaitopt.model.problem import from_dict, load, read_toml
+
+
+class Task(enum.Enum):
+    SOLVE = "solve"
+    SYMMETRIZE = "symmetrize"
+    CONTINUE = "continue"
+    BASIN = "basin"
+
+
+TASK_OPTIONS = {
+    Task.SOLVE: {"period": "force the gait of this many steps (default: the gait the walker settles into)",
+                 "max_steps": "steps simulated at most from the default start to find that gait (default 1000)"},
+    Task.SYMMETRIZE: {"target": "interleg or period (default interleg)",
+                      "vary": "prosthetic parameters (default [\"prosthetic.foot.gain\"])",
+                      "max_steps": "steps simulated at most to judge whether the answer is walked (default 1000)"},
+    Task.CONTINUE: {"parameter": "the continuation parameter", "start": "its first value", "stop": "its last value",
+                    "period": "steps in the period (default 1)"},
+    Task.BASIN: {"grid": "points per axis (default 21)", "steps": "steps per state (default 30)",
+                 "plane": "two coordinates (default [\"stance_angle\", \"stance_rate\"])",
+                 "span": "half-widths (default [0.1, 0.5])"},
+}
+
+
+SWEEP_KEYS = {"name", "base", "task", "seed", "batch_size", "set", "population", "vary", "task_options"}
+
+
+def _count(minimum):
+    return lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= minimum
+
+
+def _strings(v):
+    return isinstance(v, list) and v and all(isinstance(x, str) for x in v)
+
+
+# What each task option must be: (test, in words).
+OPTION_RULES = {
+    "period": (_count(1), "an integer >= 1"),
+    "max_steps": (_count(1), "an integer >= 1"),
+    "target": (lambda v: v in ("interleg", "period"), '"interleg" or "period"'),
+    "vary": (_strings, "a non-empty list of names"),
+    "parameter": (lambda v: isinstance(v, str) and v, "a parameter name"),
+    "start": (lambda v: _is_number(v), "a number"),
+    "stop": (lambda v: _is_number(v), "a number"),
+    "grid": (_count(2), "an integer >= 2"),
+    "steps": (_count(1), "an integer >= 1"),
+    "plane": (lambda v: _strings(v) and len(v) == 2 and len(set(v)) == 2, "two different coordinate names"),
+    "span": (lambda v: isinstance(v, list) and len(v) == 2 and all(_is_number(x) and x > 0 for x in v),
+             "two half-widths > 0"),
+}
+
+
+DISTRIBUTIONS = ("normal", "uniform")
+
+
+@dataclass(frozen=True)
+class Point:
+    """One point of a sweep: its varied values (for the table) and the resolved problem."""
+
+    key: str
+    values: dict
+    raw: dict
+
+
+@dataclass(frozen=True)
+class Sweep:
+    source: str
+    name: str
+    task: Task
+    options: dict
+    batch_size: int
+    points: tuple[Point, ...]
+    base_source: str
+
+    def batches(self, todo) -> list[list[Point]]:
+        todo = list(todo)
+        return [todo[i:i + self.batch_size] for i in range(0, len(todo), self.batch_size)]
+
+
+def _error(source, key, message):
+    return ProblemError(source, f"key '{key}': {message}", key)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def sample_values(source, key, spec, count, rng) -> np.ndarray:
+    """`count` samples of a distribution table: uniform on [low, high], or normal of mean
+    and std truncated to [low, high] (each bound optional: scipy.stats.truncnorm), so that
+    no sample piles up at a bound."""
+    from scipy.special import ndtr
+    from scipy.stats import truncnorm
+
+    if not isinstance(spec, dict) or spec.get("distribution") not in DISTRIBUTIONS:
+        raise _error(source, key, f"{spec!r}: a table with distribution = one of {', '.join(DISTRIBUTIONS)}")
+    allowed = {"distribution", "low", "high", "count"}
+    if spec["distribution"] == "normal":
+        allowed |= {"mean", "std"}
+    unknown = sorted(set(spec) - allowed - {"key"})
+    if unknown:
+        raise _error(source, f"{key}.{unknown[0]}", f"not a key of a {spec['distribution']} distribution; "
+                     f"allowed: {', '.join(sorted(allowed))}")
+    low, high = spec.get("low", -math.inf), spec.get("high", math.inf)
+    for name, bound in (("low", low), ("high", high)):
+        if name in spec and not _is_number(bound):
+            raise _error(source, f"{key}.{name}", f"{bound!r}: a finite number")
+    if not low < high:
+        raise _error(source, key, f"low = {low!r} must be below high = {high!r}")
+    if spec["distribution"] == "uniform":
+        if not (math.isfinite(low) and math.isfinite(high)):
+            raise _error(source, key, "a uniform distribution needs both low and high")
+        return rng.uniform(low, high, count)
+    mean, std = spec.get("mean"), spec.get("std")
+    if not _is_number(mean):
+        raise _error(source, f"{key}.mean", f"{mean!r}: a normal distribution needs a finite mean")
+    if not (_is_number(std) and std > 0):
+        raise _error(source, f"{key}.std", f"{std!r}: a normal distribution needs std > 0")
+    a, b = (low - mean) / std, (high - mean) / std
+    if not ndtr(b) - ndtr(a) > 1e-9:
+        raise _error(source, key, f"[{low:g}, {high:g}] lies more than 6 standard deviations from the mean "
+                     f"{mean:g}: almost no person of that distribution falls inside")
+    return truncnorm(a, b, loc=mean, scale=std).rvs(count, random_state=rng)
+
+
+def _values(source, where, table, rng) -> list:
+    if "values" in table:
+        if not isinstance(table["values"], list) or not table["values"]:
+            raise _error(source, f"{where}.values", "a non-empty list")
+        return list(table["values"])
+    if "grid" in table:
+        grid = table["grid"]
+        if not (isinstance(grid, list) and len(grid) == 3 and _is_number(grid[0]) and _is_number(grid[1])
+                and isinstance(grid[2], int) and not isinstance(grid[2], bool) and grid[2] >= 1):
+            raise _error(source, f"{where}.grid", f"{grid!r}: [start, stop, count], count an integer >= 1")
+        return [float(v) for v in np.linspace(grid[0], grid[1], grid[2])]
+    if "distribution" in table:
+        count = table.get("count")
+        if not (isinstance(count, int) and count >= 1):
+            raise _error(source, f"{where}.count", "a sampled parameter needs count, an integer >= 1")
+        return [float(v) for v in sample_values(source, where, table, count, rng)]
+    raise _error(source, where, "needs values, grid or distribution")
+
+
+def _person_sample(base_raw: dict, total_mass: float, leg_length: float) -> dict:
+    """The base person scaled: masses with the total mass, heights with the leg length."""
+    person = dict(base_raw["person"])
+    mass_scale = total_mass / person["total_mass"]
+    length_scale = leg_length / person["leg_length"]
+    for key in list(person):
+        if key.endswith("_mass"):
+            person[key] = person[key] * mass_scale
+        elif key.endswith("_height") or key == "leg_length":
+            person[key] = person[key] * length_scale
+    return person
+
+
+def point_key(raw: dict, task: Task, options: dict) -> str:
+    """sha256 of the resolved problem, the task and its options (canonical JSON)."""
+    text = json.dumps({"problem": raw, "task": task.value, "options": options}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def load_sweep(path) -> Sweep:
+    """Read and validate a sweep file (module docstring); every point's problem is
+    resolved and validated here, so a bad point is refused before anything runs.  A
+    shipped sweep is found by name ("sweeps/population")."""
+    from gaitopt.model.shipped import resolve
+
+    path = resolve(path)
+    source = str(path)
+    raw = read_toml(path, "sweep file", SWEEP_KEYS)
+    for key in ("base", "task"):
+        if key not in raw:
+            raise _error(source, key, "missing")
+    try:
+        task = Task(raw["task"])
+    except ValueError:
+        raise _error(source, "task", f"{raw['task']!r}: one of {', '.join(t.value for t in Task)}") from None
+    options = raw.get("task_options", {})
+    if not isinstance(options, dict):
+        raise _error(source, "task_options", "a table")
+    allowed = TASK_OPTIONS[task]
+    for key, value in options.items():
+        if key not in allowed:
+            raise _error(source, f"task_options.{key}", f"not an option of task {task.value}; allowed: "
+                         f"{', '.join(allowed)}")
+        test, words = OPTION_RULES[key]
+        if not test(value):
+            raise _error(source, f"task_options.{key}", f"{value!r}: must be {words}")
+    if task is Task.CONTINUE:
+        for key in ("parameter", "start", "stop"):
+            if key not in options:
+                raise _error(source, f"task_options.{key}", f"missing: {allowed[key]}")
+    batch_size = raw.get("batch_size", 10)
+    if not _count(1)(batch_size):
+        raise _error(source, "batch_size", f"{batch_size!r}: an integer >= 1")
+    seed = raw.get("seed", 0)
+    if not _count(0)(seed):
+        raise _error(source, "seed", f"{seed!r}: an integer >= 0")
+    for key, kind, words in (("base", str, "a problem file's path"), ("set", dict, "a table of dotted keys"),
+                             ("population", dict, "a table"), ("vary", list, "an array of tables ([[vary]])"),
+                             ("name", str, "a string")):
+        if key in raw and not isinstance(raw[key], kind):
+            raise _error(source, key, f"{raw[key]!r}: must be {words}")
+    if not all(isinstance(table, dict) for table in raw.get("vary", [])):
+        raise _error(source, "vary", "each [[vary]] entry must be a table")
+    rng = np.random.default_rng(seed)
+    base_path = (path.parent / raw["base"]).resolve()
+    base = load(base_path, raw.get("set", {}))
+    base_raw = base.raw
+    columns: list[tuple[str, list]] = []
+    population = raw.get("population")
+    if population is not None:
+        if base.person is None or "person" not in base_raw or base_raw["person"].get("interpolate"):
+            raise _error(source, "population", "needs a base problem with segment data in [person]")
+        unknown = sorted(set(population) - {"count", "total_mass", "leg_length"})
+        if unknown:
+            raise _error(source, f"population.{unknown[0]}", "unknown; allowed: count, total_mass, leg_length")
+        count = population.get("count")
+        if not (isinstance(count, int) and count >= 1):
+            raise _error(source, "population.count", f"{count!r}: an integer >= 1")
+        masses = sample_values(source, "population.total_mass", population.get("total_mass"), count, rng)
+        lengths = sample_values(source, "population.leg_length", population.get("leg_length"), count, rng)
+        people = [(float(m), float(l)) for m, l in zip(masses, lengths)]
+    else:
+        people = [None]
+    for i, table in enumerate(raw.get("vary", [])):
+        if "key" not in table:
+            raise _error(source, f"vary[{i}].key", "missing: the dotted problem key to vary")
+        columns.append((table["key"], _values(source, f"vary[{i}]", table, rng)))
+    points = []
+    for index, (person, combo) in enumerate(itertools.product(people, itertools.product(*[v for _, v in columns]))):
+        point_raw = copy.deepcopy(base_raw)
+        values = {}
+        if person is not None:
+            point_raw["person"] = _person_sample(base_raw, *person)
+            values.update({"person": index // max(1, math.prod(len(v) for _, v in columns)),
+                           "person.total_mass": person[0], "person.leg_length": person[1]})
+        for (key, _), value in zip(columns, combo):
+            set_dotted(point_raw, key, value, source)
+            values[key] = value
+        try:
+            from_dict(copy.deepcopy(point_raw), source=f"{source} point {index}")
+        except ProblemError as error:
+            raise ProblemError(source, f"point {index} ({values}): {error.reason}", error.key) from None
+        points.append(Point(point_key(point_raw, task, options), values, point_raw))
+    return Sweep(source, raw.get("name", path.stem), task, options, batch_size, tuple(points), str(base_path))

@@ -1,0 +1,352 @@
+"""The pseudo-arclength core, for any curve F(w) = 0 with w = (z, scaled lambda):
+tangent predictor, Newton corrector on the curve and the arclength condition
+(Keller 1977), step control, and location of the test functions' sign changes by
+regula falsi on the arclength (docs/theory/continuation.md).  Nothing here knows
+about gaits: `gaits.Continuation` adds them."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from gaitopt.base import interrupts
+from gaitopt.continuation.branch import (
+    MARGINS,
+    Branch,
+    BranchEnd,
+    BranchPoint,
+    ContinuationSettings,
+    SpecialAction,
+    SpecialKind,
+    SpecialPoint,
+    test_kind,
+)
+from gaitopt.model.keys import ProblemError
+
+
+class StepAction(enum.Enum):
+    """What the continuation does after an event (the answer of `handle`)."""
+
+    CONTINUE = "continue past the event"
+    STOP = "end the branch"
+    NEW_CURVE = "continue on a rebuilt curve"
+
+
+@dataclass(frozen=True)
+class NextStep:
+    """`handle`'s answer: the action, and for NEW_CURVE the rebuilt curve with the
+    located point on it (`w`) and the tangent there (`t`)."""
+
+    action: StepAction
+    curve: object | None = None
+    w: np.ndarray | None = None
+    t: np.ndarray | None = None
+
+
+CONTINUE = NextStep(StepAction.CONTINUE)
+
+
+STOP = NextStep(StepAction.STOP)
+
+
+def tangent(jac: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+    """Unit tangent of the curve with Jacobian `jac` (n x (n + 1)), oriented along `previous`."""
+    n = jac.shape[0]
+    if previous is None:
+        previous = np.zeros(n + 1)
+        previous[-1] = 1.0
+    system = np.vstack([jac, previous])
+    rhs = np.zeros(n + 1)
+    rhs[-1] = 1.0
+    t = np.linalg.solve(system, rhs)
+    t /= np.linalg.norm(t)
+    return t if np.dot(t, previous) >= 0 else -t
+
+
+def correct(curve, predicted: np.ndarray, direction: np.ndarray, tol: float,
+            max_iterations: int) -> tuple[np.ndarray | None, int, float]:
+    """Newton on [G(w); direction . (w - predicted)] = 0; (w or None, iterations, residual)."""
+    w = predicted.copy()
+    for iteration in range(1, max_iterations + 1):
+        interrupts.check()
+        g, jac = curve.terms(w)
+        residual = float(np.max(np.abs(g)))
+        if not np.isfinite(residual):
+            return None, iteration, residual
+        h = np.concatenate([g, [np.dot(direction, w - predicted)]])
+        try:
+            dw = np.linalg.solve(np.vstack([jac, direction]), -h)
+        except np.linalg.LinAlgError:
+            return None, iteration, residual
+        w = w + dw
+        if not curve.feasible(w):
+            return None, iteration, residual
+        if np.max(np.abs(dw)) < tol * 10 or residual < tol:
+            g, _ = curve.terms(w)
+            residual = float(np.max(np.abs(g)))
+            if residual < tol:
+                return w, iteration, residual
+    return None, max_iterations, residual
+
+
+class _LeftValidRange(Exception):
+    def __init__(self, value, reason):
+        super().__init__(reason)
+        self.value, self.reason = value, reason
+
+
+@dataclass
+class _State:
+    w: np.ndarray
+    t: np.ndarray
+    point: BranchPoint
+
+
+class ArclengthContinuation:
+    """The predictor-corrector loop, step control and event location, for any curve.
+
+    A curve has `n`, `terms(w)` -> (F, dF/dw), `value(w)` (the parameter),
+    `feasible(w)`.  Subclasses give `evaluate` (a point with its test functions)
+    and `handle` (what an event does).  The test "turning", the parameter
+    component of the unit tangent, is added to every point: its sign change is a
+    turning point (fold) of the curve.
+    """
+
+    def __init__(self, settings: ContinuationSettings, scale: float, target: float,
+                 on_point: Callable[[Branch, BranchPoint], None] | None = None):
+        self.settings, self.scale, self.target = settings, scale, target
+        self.on_point = on_point or (lambda branch, point: None)
+
+    # hooks
+    def evaluate(self, curve, w, residual, arclength) -> BranchPoint:
+        return BranchPoint(curve.value(w), None, arclength, {})
+
+    def handle(self, branch, curve, name, w, point, state, t_new):
+        kind = SpecialKind.FOLD if name == "turning" else test_kind(name)
+        self._accept(branch, point)
+        self._special(branch, kind, point.parameter, "the branch turns back (fold)" if name == "turning"
+                      else name, SpecialAction.CONTINUES, point)
+        return CONTINUE
+
+    def after_step(self, curve, w, point):
+        """A chance to rebuild the curve (e.g. remesh); returns (curve, w) or None."""
+        return None
+
+    # machinery
+    def _point(self, curve, w, residual, arclength, t):
+        try:
+            point = self.evaluate(curve, w, residual, arclength)
+        except ProblemError as error:
+            raise _LeftValidRange(curve.value(w), error.reason) from None
+        point.tests["turning"] = float(t[-1])
+        return point
+
+    def _correct_at(self, curve, state: _State, s):
+        w, iterations, residual = correct(curve, state.w + s * state.t, state.t, self.settings.tol,
+                                          self.settings.max_iterations)
+        if w is None:
+            return None
+        _, jac = curve.terms(w)
+        t = tangent(jac, state.t)
+        return w, t, self._point(curve, w, residual, state.point.arclength + s, t), iterations
+
+    def _locate(self, curve, state: _State, ds, name, a_value, b_value, target=None):
+        """Regula falsi (Illinois) on the arclength for test `name` (or the parameter
+        reaching `target`) between the state and +ds; returns (w, t, point)."""
+        lo, hi, f_lo, f_hi = 0.0, ds, a_value, b_value
+        # The answer is the trial closest to the zero on the far side of it, so that
+        # continuing from it does not meet the same sign change again.
+        best, after, side = None, None, 0
+        far = np.sign(b_value)
+        for _ in range(80):
+            s = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+            if not (min(lo, hi) < s < max(lo, hi)):
+                s = 0.5 * (lo + hi)
+            trial = self._correct_at(curve, state, s)
+            if trial is None:
+                trial = self._correct_at(curve, state, 0.5 * (lo + hi))
+                if trial is None:
+                    return best
+            w, t, point, _ = trial
+            value = point.parameter - target if target is not None else point.tests.get(name, np.nan)
+            best = (w, t, point)
+            if np.sign(value) == far or value == 0:
+                after = best
+            if not np.isfinite(value) or value == 0:
+                return after or best
+            if np.sign(value) == np.sign(f_lo):
+                lo, f_lo = s, value
+                if side == -1:
+                    f_hi /= 2
+                side = -1
+            else:
+                hi, f_hi = s, value
+                if side == 1:
+                    f_lo /= 2
+                side = 1
+            bracket = abs((state.w + hi * state.t)[-1] - (state.w + lo * state.t)[-1]) * self.scale
+            if (target is not None and abs(value) < self.settings.locate_tol) or \
+                    (target is None and bracket < self.settings.locate_tol):
+                return after or best
+        return after or best
+
+    def follow(self, branch: Branch, curve, w, direction: float, residual: float = 0.0):
+        try:
+            self._follow(branch, curve, w, direction, residual)
+        except _LeftValidRange as stop:
+            self._special(branch, SpecialKind.INVALID, stop.value, "the parameters leave the range "
+                          f"the problem allows: {stop.reason}", SpecialAction.STOPS,
+                          branch.points[-1] if branch.points else None)
+            branch.end, branch.end_reason = BranchEnd.INVALID, stop.reason
+
+    def _follow(self, branch: Branch, curve, w, direction: float, residual: float = 0.0):
+        settings = self.settings
+        _, jac = curve.terms(w)
+        hint = np.zeros(curve.n + 1)
+        hint[-1] = direction or 1.0
+        t = tangent(jac, hint)
+        state = _State(w, t, self._point(curve, w, residual, 0.0, t))
+        self._accept(branch, state.point)
+        ds = settings.step
+        rounds = 0
+        while len(branch.points) < settings.max_points:
+            rounds += 1
+            if rounds > 20 * settings.max_points:  # a safety net: never loop without progress
+                self._special(branch, SpecialKind.FAILURE, state.point.parameter, "the continuation "
+                              "made no progress", SpecialAction.STOPS, state.point)
+                branch.end, branch.end_reason = BranchEnd.FAILURE, "the continuation made no progress"
+                return
+            trial = self._correct_at(curve, state, ds)
+            if trial is None:
+                ds *= settings.shrink
+                if ds < settings.min_step:
+                    reason = (f"the step size fell below {settings.min_step:g}: the corrector does not "
+                              "converge beyond this point")
+                    self._special(branch, SpecialKind.STEP_FLOOR, state.point.parameter, reason, SpecialAction.STOPS,
+                                  state.point)
+                    branch.end, branch.end_reason = BranchEnd.STEP_FLOOR, reason
+                    return
+                continue
+            w_new, t_new, point, iterations = trial
+            events = self._sign_changes(state.point, point)
+            lam_old, lam_new = state.point.parameter, point.parameter
+            end = None
+            if (lam_new - self.target) * (lam_old - self.target) < 0 or lam_new == self.target:
+                end = self._locate(curve, state, ds, None, lam_old - self.target, lam_new - self.target,
+                                   target=self.target)
+                # Events in the same interval count only if they come before the end.
+                if end is not None:
+                    events = self._sign_changes(state.point, end[2])
+            if end is not None and not events:
+                self._accept(branch, end[2])
+                self._special(branch, SpecialKind.RANGE_END, self.target, f"the end of the range, "
+                              f"{branch.parameter} = {self.target:g}", SpecialAction.STOPS, branch.points[-1])
+                branch.end, branch.end_reason = BranchEnd.RANGE_COVERED, branch.special[-1].label
+                return
+            if events:
+                name, a_value, b_value = events[0]
+                located = self._locate(curve, state, ds, name, a_value, b_value)
+                if located is None:
+                    self._special(branch, SpecialKind.FAILURE, lam_new, f"could not locate the {name} "
+                                  "event", SpecialAction.STOPS, point)
+                    branch.end, branch.end_reason = BranchEnd.FAILURE, f"could not locate the {name} event"
+                    return
+                w_event, t_event, event_point = located
+                answer = self.handle(branch, curve, name, w_event, event_point, state, t_event)
+                if answer.action is StepAction.STOP:
+                    return
+                if answer.action is StepAction.NEW_CURVE:  # e.g. a new phase sequence
+                    curve, w_event, t_event = answer.curve, answer.w, answer.t
+                    ds = min(ds, settings.step)
+                    # Compare the next point with this one on the new curve: the test
+                    # functions are the new phase sequence's.
+                    fresh = self._point(curve, w_event, 0.0, event_point.arclength, t_event)
+                    state = _State(w_event, t_event, fresh)
+                    continue
+                # Continue from the located point, past the sign change (also when the
+                # event was discarded, e.g. a real reciprocal pair of multipliers).
+                state = _State(w_event, t_event, event_point)
+                continue
+            if not self.valid(branch, point):
+                return
+            rebuilt = self.after_step(curve, w_new, point)
+            if rebuilt is not None:  # new unknowns (remeshed): a fresh tangent, same direction
+                curve, w_new = rebuilt
+                _, jac = curve.terms(w_new)
+                hint = np.zeros(curve.n + 1)
+                hint[-1] = np.sign(t_new[-1]) or 1.0
+                t_new = tangent(jac, hint)
+            self._accept(branch, point)
+            state = _State(w_new, t_new, point)
+            if iterations <= settings.easy_iterations:
+                ds = min(ds * settings.grow, settings.max_step)
+            elif iterations >= settings.max_iterations - 1:
+                ds = max(ds * settings.shrink, settings.min_step)
+        branch.end, branch.end_reason = BranchEnd.MAX_POINTS, f"{settings.max_points} points"
+
+    def valid(self, branch, point) -> bool:
+        return True
+
+    def _sign_changes(self, previous: BranchPoint, point: BranchPoint) -> list:
+        """Tests whose sign changed.  Margins (structure and physical tests: valid
+        while positive) count only when they turn negative, also from a value
+        within rounding of zero, i.e. from the boundary itself."""
+        changes = []
+        for name, b in point.tests.items():
+            a = previous.tests.get(name)
+            if a is None or not np.isfinite(a) or not np.isfinite(b):
+                continue
+            if test_kind(name) in MARGINS:
+                if b < 0 and (a >= 0 or (a > -1e-8 and b < a)):
+                    changes.append((name, max(a, 1e-300) if a >= 0 else a, b))
+                continue
+            if a * b < 0 or (b == 0 and a != 0):
+                changes.append((name, a, b))
+        names = [c[0] for c in changes]
+        if "turning" in names and "fold" in names:
+            changes = [c for c in changes if c[0] != "fold"]  # one fold, located by the turn
+        order = {SpecialKind.SWING_CONTACT: 0, SpecialKind.LIFT_OFF: 0, SpecialKind.FRICTION: 0,
+                 SpecialKind.PHASE_CHANGE: 1}
+        changes.sort(key=lambda c: order.get(test_kind(c[0]), 2))
+        return changes
+
+    def _accept(self, branch: Branch, point: BranchPoint):
+        branch.points.append(point)
+        self.on_point(branch, point)
+
+    def _special(self, branch, kind, value, label, action, point, eigenvector=None):
+        special = SpecialPoint(kind, value, label, action, point, eigenvector)
+        branch.special.append(special)
+        if point is not None:
+            point.labels.append(f"{kind.value}: {label} ({action.value})")
+        return special
+
+
+class AlgebraicCurve:
+    """F(z, lambda) = 0 given as a CasADi-free pair of functions (tests, examples)."""
+
+    def __init__(self, residual, jacobian, n: int, scale: float = 1.0):
+        self.residual, self.jacobian, self.n, self.scale = residual, jacobian, n, scale
+
+    def value(self, w) -> float:
+        return float(w[-1] * self.scale)
+
+    def terms(self, w):
+        jac = np.array(self.jacobian(w[:-1], self.value(w)), dtype=float)
+        jac[:, -1] *= self.scale
+        return np.asarray(self.residual(w[:-1], self.value(w)), dtype=float), jac
+
+    def feasible(self, w) -> bool:
+        return True
+
+
+def continue_curve(curve, z0, lambda0: float, target: float, settings: ContinuationSettings = ContinuationSettings()) -> Branch:
+    """Continue a solution (z0, lambda0) of any `AlgebraicCurve`-like curve towards `target`."""
+    runner = ArclengthContinuation(settings, curve.scale, target)
+    branch = Branch("lambda", 1)
+    w0 = np.concatenate([np.asarray(z0, dtype=float), [lambda0 / curve.scale]])
+    runner.follow(branch, curve, w0, np.sign(target - lambda0))
+    return branch

@@ -1,0 +1,136 @@
+"""The gait as a curve for the continuation core: the shooting system's residual
+and Jacobian in (z, lambda), and the test functions evaluated at every point:
+Floquet (fold, period doubling, Neimark-Sacker), the phase structure, and the
+physical margins (lift-off, friction, swing-foot clearance)
+(docs/theory/continuation.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gaitopt.continuation.parameters import ContinuationParameter
+from gaitopt.hybrid.integrator import StepIntegrator
+from gaitopt.model.problem import Problem
+from gaitopt.model.walker import WalkerModel
+from gaitopt.periodic.gait import Gait, describe
+from gaitopt.periodic.settings import OrbitSettings
+from gaitopt.periodic.shooting import ShootingSystem, SolverReport, parameter_vector
+
+
+class GaitCurve:
+    """G(z, lambda) = 0 of one shooting system; lambda scaled by `scale` in w."""
+
+    def __init__(self, base: Problem, parameter: ContinuationParameter, system: ShootingSystem,
+                 scale: float, settings: OrbitSettings):
+        self.base, self.parameter, self.system = base, parameter, system
+        self.scale, self.settings = scale, settings
+        self.base_p = parameter_vector(base)
+        self.n = system.n_z
+
+    def value(self, w) -> float:
+        return float(w[-1] * self.scale)
+
+    def z(self, w) -> np.ndarray:
+        """The shooting unknowns of a point of the curve."""
+        return w[:-1]
+
+    def p(self, w) -> np.ndarray:
+        """The parameter vector of a point of the curve."""
+        return self.parameter.vector(self.base_p, self.value(w))[0]
+
+    def with_system(self, system: ShootingSystem, z, w):
+        """The same curve on another shooting system (re-planned or re-meshed), and the
+        point w with the shooting unknowns z of that system."""
+        return (GaitCurve(self.base, self.parameter, system, self.scale, self.settings),
+                np.concatenate([np.asarray(z, dtype=float), [w[-1]]]))
+
+    def terms(self, w):
+        p, dp = self.parameter.vector(self.base_p, self.value(w))
+        g, jac, g_lambda = self.system.continuation_terms(w[:-1], p, dp)
+        jac = np.array(jac, dtype=float)
+        return (np.array(g, dtype=float).ravel(),
+                np.column_stack([jac, np.array(g_lambda, dtype=float).ravel() * self.scale]))
+
+    def problem(self, w) -> Problem:
+        return self.parameter.problem_at(self.base, self.value(w))
+
+    def feasible(self, w) -> bool:
+        """Any point of the smooth system is admitted, negative phase durations
+        included: the structure tests see such points and locate where the
+        duration reached zero (a phase vanishing)."""
+        return bool(np.all(np.isfinite(w)))
+
+    def gait(self, w, residual) -> Gait:
+        report = SolverReport(np.array(w[:-1]), True, "converged", residual, 0, "continuation")
+        return describe(self.problem(w), self.system, report, self.settings, 0.0)
+
+
+def floquet_tests(gait: Gait) -> dict:
+    """The test functions of the multipliers mu_i: fold prod(mu_i - 1), period doubling
+    prod(mu_i + 1), Neimark-Sacker prod_{i<j}(mu_i mu_j - 1) (docs/theory/continuation.md)."""
+    mu = np.asarray(gait.floquet_multipliers)
+    pairs = [mu[i] * mu[j] - 1 for i in range(len(mu)) for j in range(i + 1, len(mu))]
+    return {"fold": float(np.prod(mu - 1).real), "period_doubling": float(np.prod(mu + 1).real),
+            "neimark_sacker": float(np.prod(pairs).real) if pairs else 1.0}
+
+
+def structure_tests(curve: GaitCurve, w) -> dict:
+    """Margins that vanish when a phase of a step vanishes or a new one appears."""
+    system, z = curve.system, curve.z(w)
+    problem = curve.problem(w)
+    model = WalkerModel(problem)
+    ends = np.array(system.step_ends(z, curve.p(w)), dtype=float)
+    tests = {}
+    for k, step in enumerate(system.plan):
+        phases = model.phases(step.stance)
+        bounds, count = phases.boundaries, phases.count
+        first, last = step.phases[0].phase, step.phases[-1].phase
+        theta_start = z[system.node_index[k][0][0]]
+        theta_end = ends[0, k]
+        if len(step.phases) > 1:
+            tests[f"{k}:first_vanishes"] = z[system.duration_index[k][0]]
+            tests[f"{k}:last_vanishes"] = z[system.duration_index[k][-1]]
+        if first > 0:
+            tests[f"{k}:previous_appears"] = theta_start - bounds[first - 1]
+        if last < count - 1:
+            tests[f"{k}:next_appears"] = bounds[last] - theta_end
+    return tests
+
+
+def physical_tests(curve: GaitCurve, w) -> dict:
+    """Least normal reaction, friction margin and swing-foot clearance over the period."""
+    system, z = curve.system, curve.z(w)
+    problem = curve.problem(w)
+    model = WalkerModel(problem)
+    sim = curve.settings.simulation
+    min_gap = sim.min_heel_strike_gap * min(leg.length for leg in problem.legs)
+    normal, ratio, clearance = np.inf, 0.0, np.inf
+    for k, step in enumerate(system.plan):
+        integ = StepIntegrator(model, step.stance, sim)
+        f, body, swing = integ.functions, integ.body, integ.swing_foot
+        heights, gaps = [], []
+        for j, phase in enumerate(step.phases):
+            start = z[system.node_index[k][j][0]:system.node_index[k][j][0] + 4]
+            duration = z[system.duration_index[k][j]]
+            seg = integ.phases.segments[phase.phase]
+            states = integ.scan(start, phase.phase, duration) if duration > 0 else start[:, None]
+            grf = np.array(f.ground_reaction.map(states.shape[1])(states, body, seg), dtype=float)
+            normal = min(normal, float(grf[1].min()))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = max(ratio, float(np.nanmax(np.abs(grf[0] / grf[1]))))
+            guard = np.array(f.guard.map(states.shape[1])(states, body, seg, swing), dtype=float)
+            heights += list(guard[0]) if not heights else list(guard[0][1:])
+            gaps += list(guard[1]) if not gaps else list(guard[1][1:])
+        heights, gaps = np.array(heights), np.array(gaps)
+        # The final descent onto the heel strike is expected; a dip before it is not.
+        i = len(heights) - 1
+        while i > 0 and heights[i - 1] >= heights[i]:
+            i -= 1
+        earlier = (gaps[:i] > min_gap)
+        if np.any(earlier):
+            clearance = min(clearance, float(heights[:i][earlier].min()))
+    tests = {"lift_off": normal / (problem.total_mass * problem.gravity),
+             "swing_contact": clearance if np.isfinite(clearance) else 1.0}
+    if problem.friction_coefficient is not None:
+        tests["friction"] = problem.friction_coefficient - ratio
+    return tests

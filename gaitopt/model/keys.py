@@ -1,0 +1,215 @@
+"""The one table of problem-file keys: each key's unit, default, range and
+meaning, declared once (`Key`); validation, `--set` overrides and the key
+reference (docs/reference/keys.md) all read these tables (docs/problem-files.md)."""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from gaitopt.model.anthropometry import (
+    COM_LIMIT,
+)
+from gaitopt.model.shapes import FootKind
+
+# The key that sets each end's extent, for messages about a shape that is too long.
+EXTENT_KEYS = {
+    FootKind.ROLLOVER: {"heel": "hindfoot_length", "toe": "forefoot_length"},
+    FootKind.PARABOLA: {"heel": "hindfoot_arc", "toe": "forefoot_arc"},
+    FootKind.ARC: {"heel": "hindfoot_arc", "toe": "forefoot_arc"},
+}
+
+
+class ProblemError(ValueError):
+    """A problem file, or an override of one, that cannot be accepted."""
+
+    def __init__(self, source: str, message: str, key: str | None = None):
+        self.source, self.key, self.reason = source, key, message
+        where = f"{source}: " if source else ""
+        super().__init__(f"{where}{message}")
+
+
+REQUIRED = object()
+
+
+class ContactModel(enum.Enum):
+    """How the stance foot meets the slope (problem key `model`)."""
+
+    ROLLING = "rolling"
+    PIVOTS = "pivots"
+
+
+class PivotImpact(enum.Enum):
+    """The impact at a new pivot of the pivot model (problem key `pivot_impact`)."""
+
+    RIGID = "rigid"    # impulse-momentum balance of the rigid walker
+    THESIS = "thesis"  # assumption A4: the swing leg keeps its angular velocity
+
+
+@dataclass(frozen=True)
+class Key:
+    """One problem-file key: its type, unit, default and allowed range."""
+
+    name: str
+    unit: str
+    doc: str
+    default: Any = REQUIRED
+    type: type = float
+    low: float | None = None
+    low_open: bool = False
+    high: float | None = None
+    high_open: bool = False
+    choices: tuple[str, ...] | None = None
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+    def allowed(self) -> str:
+        """What is allowed, in words (for messages and the key reference)."""
+        if self.choices:
+            return "one of " + ", ".join(f'"{c}"' for c in self.choices)
+        if self.type is str:
+            return "a string"
+        parts = []
+        if self.low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {self.low:g}")
+        if self.high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {self.high:g}")
+        what = "a number" if self.type is float else "an integer"
+        return what + (" " + " and ".join(parts) if parts else "")
+
+    def check(self, source: str, path: str, value: Any) -> Any:
+        """The value converted to this key's type, or a ProblemError."""
+        def fail():
+            raise ProblemError(source, f"key '{path}' = {value!r}: must be {self.allowed()}"
+                               + (f" ({self.unit})" if self.unit else ""), path)
+
+        if self.type is str:
+            if not isinstance(value, str) or (self.choices and value not in self.choices):
+                fail()
+            return value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            fail()
+        if self.type is int and not isinstance(value, int):
+            fail()
+        number = self.type(value)
+        if not math.isfinite(number):
+            fail()
+        if self.low is not None and (number < self.low or (self.low_open and number == self.low)):
+            fail()
+        if self.high is not None and (number > self.high or (self.high_open and number == self.high)):
+            fail()
+        return number
+
+
+TOP_KEYS: tuple[Key, ...] = (
+    Key("name", "", "Name shown in outputs.", default=None, type=str),
+    Key("gravity", "m/s^2", "Gravitational acceleration.", default=9.81, low=0, low_open=True),
+    Key("slope_deg", "deg", "Downhill slope of the walking surface.", low=0, high=45, high_open=True),
+    Key("hip_mass", "kg", "Point mass at the hip (upper body); derived instead when the file has a "
+        "[person] table.", default=None, low=0, low_open=True),
+    Key("first_stance", "", "Name of the leg that is stance in the first step "
+        "(default: the first leg in the file; 'left' for [leg]).", default=None, type=str),
+    Key("friction_coefficient", "", "Coefficient of static friction between foot and slope; when "
+        "given, continuation reports where the friction the gait needs exceeds it (default: not "
+        "checked).", default=None, low=0, low_open=True),
+    Key("model", "", "The contact model: exact rolling of the roll-over shapes, or the thesis' "
+        "discrete pivot points (Sections 3.2.2-3.3.5).", default="rolling", type=str,
+        choices=("rolling", "pivots")),
+    Key("pivots", "", "With model = \"pivots\": the number e of pivot points on each roll-over "
+        "shape, equally spaced in arc length from heel S1 to toe S4.", default=3000, type=int,
+        low=2, high=200000),
+    Key("pivot_impact", "", "With model = \"pivots\": the impact at each new pivot; \"rigid\": "
+        "the rigid-body impulse balance, \"thesis\": assumption A4, the swing leg keeps its "
+        "angular velocity.", default="rigid", type=str, choices=("rigid", "thesis")),
+)
+
+
+LEG_KEYS: tuple[Key, ...] = (
+    Key("mass", "kg", "Mass of the leg, a point mass at its centre of mass.", low=0, low_open=True),
+    Key("length", "m", "Leg length, ankle to hip.", low=0, low_open=True),
+    Key("com_from_ankle", "m", "Distance a from the ankle to the leg's centre of mass "
+        f"(0 <= a <= {COM_LIMIT:g} length: a leg with its mass at the hip has no inertia to swing with, "
+        "and one with its mass within 1 % of the hip swings too fast for the model's time scales).", low=0),
+)
+
+
+PERSON_KEYS: tuple[Key, ...] = (
+    Key("interpolate", "", "Instead of segment data: interpolate the tabulated persons of thesis "
+        "Table 4.1 at total_mass (in the derived ratios, as the thesis does for Table 5.3).",
+        default=None, type=str, choices=("table_4_1",)),
+    Key("total_mass", "kg", "The person's total mass.", low=0, low_open=True),
+    Key("leg_length", "m", "Leg length, floor (ankle) to hip.", default=None, low=0, low_open=True),
+    Key("thigh_mass", "kg", "Thigh mass.", default=None, low=0, low_open=True),
+    Key("thigh_com_height", "m", "Height of the thigh's centre of mass above the floor.", default=None, low=0),
+    Key("calf_mass", "kg", "Calf (shank) mass.", default=None, low=0, low_open=True),
+    Key("calf_com_height", "m", "Height of the calf's centre of mass above the floor.", default=None, low=0),
+    Key("foot_mass", "kg", "Foot mass.", default=None, low=0, low_open=True),
+    Key("foot_com_height", "m", "Height of the foot's centre of mass above the floor.", default=None, low=0),
+)
+
+
+SEGMENT_KEYS = ("leg_length", "thigh_mass", "thigh_com_height", "calf_mass", "calf_com_height",
+                "foot_mass", "foot_com_height")
+
+
+PROSTHESIS_KEYS: tuple[Key, ...] = (
+    Key("prosthesis_mass", "kg", "With [person]: this leg is the thigh plus a prosthetic lower leg of "
+        "this mass.", default=None, low=0, low_open=True),
+    Key("prosthesis_com_height", "m", "Height of the prosthetic lower leg's centre of mass (default: "
+        "0.7385 x the calf's, the rule behind thesis Table 4.1).", default=None, low=0),
+)
+
+
+FOOT_KIND_KEY = Key("kind", "", "Roll-over shape family.", default="point", type=str,
+                    choices=tuple(k.value for k in FootKind))
+
+
+FOOT_KEYS: dict[FootKind, tuple[Key, ...]] = {
+    FootKind.POINT: (),
+    FootKind.ROLLOVER: (
+        Key("hindfoot_gain", "m", "Gain r_h of the hindfoot parabola (vertex radius r_h/2).",
+            low=0, low_open=True),
+        Key("midfoot_gain", "m", "Gain r_m of the midfoot parabola; 0 exactly when "
+            "midfoot_length = 0.", default=0.0, low=0),
+        Key("forefoot_gain", "m", "Gain r_f of the forefoot parabola.", low=0, low_open=True),
+        Key("hindfoot_length", "m", "Horizontal extent L_h of the hindfoot, S1 to S2.", low=0),
+        Key("midfoot_length", "m", "Horizontal extent L_m of the midfoot, S2 to S3.",
+            default=0.0, low=0),
+        Key("forefoot_length", "m", "Horizontal extent L_f of the forefoot, S3 to S4.", low=0),
+        Key("midfoot_vertex_offset", "m", "Horizontal position h of the midfoot parabola's "
+            "vertex (eq 3.2); 0 when there is no midfoot.", default=0.0),
+        Key("midfoot_centre", "m", "Horizontal position of the midfoot's centre relative to "
+            "the ankle, so S2 = c - L_m/2 and S3 = c + L_m/2; |c| <= L_m/2 keeps the ankle "
+            "on the midfoot as eq 3.2 requires.", default=0.0),
+    ),
+    FootKind.PARABOLA: (
+        Key("gain", "m", "Gain r of the parabola (x - h)^2/r - h^2/r (eq 4.20).",
+            low=0, low_open=True),
+        Key("vertex_offset", "m", "Horizontal position h of the vertex relative to the "
+            "ankle (eq 4.20).", default=0.0),
+        Key("hindfoot_arc", "m", "Arc length Arc_h of the shape behind the ankle.", low=0),
+        Key("forefoot_arc", "m", "Arc length Arc_f of the shape ahead of the ankle.", low=0),
+    ),
+    FootKind.ARC: (
+        Key("radius", "m", "Radius R of the arc; its centre is on the leg axis at height R "
+            "above the ankle.", low=0, low_open=True),
+        Key("hindfoot_arc", "m", "Arc length behind the ankle (< pi R / 2).", low=0),
+        Key("forefoot_arc", "m", "Arc length ahead of the ankle (< pi R / 2).", low=0),
+    ),
+}
+
+
+def key_reference() -> list[tuple[str, Key]]:
+    """Every key with its full dotted path pattern, in documentation order."""
+    rows = [(k.name, k) for k in TOP_KEYS]
+    rows += [(f"person.{k.name}", k) for k in PERSON_KEYS]
+    rows += [(f"leg.{k.name}", k) for k in LEG_KEYS]
+    rows += [(f"legs.<name>.{k.name}  (with [person])", k) for k in PROSTHESIS_KEYS]
+    rows.append(("leg.foot.kind", FOOT_KIND_KEY))
+    for kind, keys in FOOT_KEYS.items():
+        rows += [(f"leg.foot.{k.name}  (kind = \"{kind.value}\")", k) for k in keys]
+    return rows

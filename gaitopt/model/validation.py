@@ -1,0 +1,180 @@
+"""Validation of a problem file's tables against the key tables: each value's
+type and range, the feet's shapes against the leg, and the lumped legs derived
+from a [person] table (docs/problem-files.md)."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+from gaitopt.model.anthropometry import (
+    AnthropometryError,
+    Segments,
+    Walker,
+    from_segments,
+    interpolated,
+    plausibility,
+)
+from gaitopt.model.feet import (
+    FOOT_CLASSES,
+    ArcFoot,
+    Foot,
+    PointFoot,
+    RolloverFoot,
+    end_heights,
+    steepest_tangent,
+)
+from gaitopt.model.key_paths import suggest
+from gaitopt.model.keys import (
+    EXTENT_KEYS,
+    FOOT_KEYS,
+    FOOT_KIND_KEY,
+    PERSON_KEYS,
+    PROSTHESIS_KEYS,
+    SEGMENT_KEYS,
+    Key,
+    ProblemError,
+)
+from gaitopt.model.shapes import QUARTER_TURN, FootKind
+
+
+def check_table(source: str, prefix: str, table: Any, keys: tuple[Key, ...],
+                 subtables: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Validate one table against its keys; returns the converted values."""
+    if not isinstance(table, dict):
+        raise ProblemError(source, f"'{prefix}' must be a table", prefix)
+    names = {k.name for k in keys}
+    for name in table:
+        if name not in names and name not in subtables:
+            where = f"{prefix}.{name}" if prefix else name
+            allowed = sorted(names | set(subtables))
+            raise ProblemError(source, f"unknown key '{where}'{suggest(name, allowed)}; "
+                               f"allowed here: {', '.join(allowed)}", where)
+    values = {}
+    for key in keys:
+        where = f"{prefix}.{key.name}" if prefix else key.name
+        if key.name in table:
+            values[key.name] = key.check(source, where, table[key.name])
+        elif key.required:
+            raise ProblemError(source, f"missing key '{where}': {key.doc} "
+                               f"Must be {key.allowed()}" + (f" ({key.unit})" if key.unit else ""),
+                               where)
+        else:
+            values[key.name] = key.default
+    return values
+
+
+def check_foot(source: str, prefix: str, table: Any, leg_length: float) -> Foot:
+    """A foot table validated against its kind's keys (none: a point foot), its shape checked against the leg."""
+    if table is None:
+        return PointFoot()
+    if not isinstance(table, dict):
+        raise ProblemError(source, f"'{prefix}' must be a table", prefix)
+    kind_value = FOOT_KIND_KEY.check(source, f"{prefix}.kind", table.get("kind", "point"))
+    kind = FootKind(kind_value)
+    keys = (FOOT_KIND_KEY,) + FOOT_KEYS[kind]
+    values = check_table(source, prefix, table, keys)
+    values.pop("kind")
+    foot = FOOT_CLASSES[kind](**values)
+    check_foot_shape(source, prefix, foot, leg_length)
+    return foot
+
+
+def check_foot_shape(source: str, prefix: str, foot: Foot, leg_length: float) -> None:
+    """Cross-key checks: a shape that the walker's geometry can carry."""
+    if isinstance(foot, RolloverFoot):
+        if foot.midfoot_length == 0:
+            for name in ("midfoot_gain", "midfoot_vertex_offset", "midfoot_centre"):
+                if getattr(foot, name) != 0:
+                    raise ProblemError(
+                        source, f"key '{prefix}.{name}' = {getattr(foot, name)!r}: must be 0 when "
+                        f"{prefix}.midfoot_length = 0 (without a midfoot the hindfoot and forefoot "
+                        "meet with zero slope under the ankle)", f"{prefix}.{name}")
+        else:
+            if foot.midfoot_gain <= 0:
+                raise ProblemError(source, f"key '{prefix}.midfoot_gain' = {foot.midfoot_gain!r}: "
+                                   f"must be > 0 when {prefix}.midfoot_length > 0 (m)",
+                                   f"{prefix}.midfoot_gain")
+            if abs(foot.midfoot_centre) > foot.midfoot_length / 2:
+                raise ProblemError(
+                    source, f"key '{prefix}.midfoot_centre' = {foot.midfoot_centre!r}: must lie "
+                    f"within +-midfoot_length/2 = +-{foot.midfoot_length / 2:g} m, so that the "
+                    "ankle is on the midfoot (eq 3.2)", f"{prefix}.midfoot_centre")
+    if isinstance(foot, ArcFoot):
+        for name in ("hindfoot_arc", "forefoot_arc"):
+            arc = getattr(foot, name)
+            if arc >= QUARTER_TURN * foot.radius:
+                raise ProblemError(
+                    source, f"key '{prefix}.{name}' = {arc!r}: the arc must be shorter than a "
+                    f"quarter circle, pi R / 2 = {QUARTER_TURN * foot.radius:.6g} m", f"{prefix}.{name}")
+    for end, height in end_heights(foot).items():
+        if height >= leg_length:
+            key = EXTENT_KEYS[foot.kind][end]
+            where = f"{prefix}.{key}"
+            raise ProblemError(
+                source, f"key '{where}' = {getattr(foot, key)!r}: the roll-over shape's {end} end "
+                f"rises {height:.4g} m above the ankle, past the hip (leg length {leg_length:g} m); "
+                f"allowed: a {key} that keeps the shape below the hip", where)
+    if steepest_tangent(foot) >= QUARTER_TURN - 1e-6:
+        raise ProblemError(source, f"the roll-over shape of '{prefix}' turns vertical at its end; "
+                           "allowed: tangent angles below 90 deg", prefix)
+
+
+def lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker, tuple[str, ...]]:
+    """The lumped problem dict of a file with a [person] table (see `anthropometry`), the
+    lumped walker, and what about the person is implausible."""
+    values = check_table(source, "person", raw["person"], PERSON_KEYS)
+    if raw.get("hip_mass") is not None:
+        raise ProblemError(source, "key 'hip_mass': derived from [person] (total mass minus both "
+                           "physiological legs); remove it", "hip_mass")
+    layout = "leg" if "leg" in raw else "legs"
+    tables = {"leg": raw["leg"]} if layout == "leg" else raw.get("legs", {})
+    if not isinstance(tables, dict):
+        raise ProblemError(source, f"'{layout}' must be a table", layout)
+    prosthesis = {}
+    for name, table in tables.items():
+        prefix = "leg" if layout == "leg" else f"legs.{name}"
+        if not isinstance(table, dict):
+            raise ProblemError(source, f"'{prefix}' must be a table", prefix)
+        for key in ("mass", "length", "com_from_ankle"):
+            if key in table:
+                raise ProblemError(source, f"key '{prefix}.{key}': derived from [person]; remove it",
+                                   f"{prefix}.{key}")
+        extra = check_table(source, prefix, table, PROSTHESIS_KEYS, subtables=("foot",))
+        if extra["prosthesis_mass"] is not None:
+            prosthesis[name] = extra
+        elif extra["prosthesis_com_height"] is not None:
+            raise ProblemError(source, f"key '{prefix}.prosthesis_com_height' needs "
+                               f"'{prefix}.prosthesis_mass'", f"{prefix}.prosthesis_com_height")
+    if len(prosthesis) > 1:
+        raise ProblemError(source, "only one leg can be prosthetic (has prosthesis_mass)", "legs")
+    given = [k for k in SEGMENT_KEYS if values[k] is not None]
+    try:
+        if values["interpolate"]:
+            if given:
+                raise ProblemError(source, f"key 'person.{given[0]}': not with person.interpolate (the "
+                                   "tabulated persons give the segments)", f"person.{given[0]}")
+            walker = interpolated(values["total_mass"], bool(prosthesis))
+            implausible = []
+        else:
+            missing = [k for k in SEGMENT_KEYS if values[k] is None]
+            if missing:
+                raise ProblemError(source, f"missing key 'person.{missing[0]}': segment data (or "
+                                   "person.interpolate = \"table_4_1\") is needed", f"person.{missing[0]}")
+            segments = Segments(**{k: values[k] for k in ("total_mass",) + SEGMENT_KEYS})
+            extra = next(iter(prosthesis.values()), {})
+            walker = from_segments(segments, extra.get("prosthesis_mass"), extra.get("prosthesis_com_height"))
+            implausible = plausibility(segments, extra.get("prosthesis_mass"))
+    except AnthropometryError as error:
+        raise ProblemError(source, str(error), error.key) from None
+    lumped = copy.deepcopy({k: v for k, v in raw.items() if k != "person"})
+    lumped["hip_mass"] = walker.hip_mass
+    for name, table in tables.items():
+        mass, com, length = walker.prosthetic if name in prosthesis else walker.physiological
+        leg = {k: v for k, v in table.items() if k not in ("prosthesis_mass", "prosthesis_com_height")}
+        leg.update(mass=mass, com_from_ankle=com, length=length)
+        if layout == "leg":
+            lumped["leg"] = leg
+        else:
+            lumped["legs"][name] = leg
+    return lumped, walker, tuple(implausible)

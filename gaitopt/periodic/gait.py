@@ -1,0 +1,212 @@
+"""The result of a gait solve (`Gait`): the steps with their descriptors, the
+Floquet multipliers, the verification by an independent simulation, and the
+judgement of the walk (docs/theory/periodic-gaits.md, docs/theory/floquet.md)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gaitopt.hybrid.simulation import simulate
+from gaitopt.hybrid.steps import Step, heel_strike_loss, step_record
+from gaitopt.model.problem import Problem
+from gaitopt.model.walker import WalkerModel
+from gaitopt.periodic.attractor import (
+    Attractor,
+)
+from gaitopt.periodic.settings import OrbitSettings
+from gaitopt.periodic.shooting import (
+    ShootingSystem,
+    SolverReport,
+    cached_interval_map,
+    parameter_vector,
+    reduced_multipliers,
+)
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A periodic gait, or the report of a solve that did not find one.
+
+    `converged` is true only for a gait that solved the shooting equations to
+    `residual` < tol and passed the independent simulation check.  Never use
+    the other fields of an unconverged result as a gait.
+    """
+
+    problem: Problem
+    converged: bool
+    status: str
+    reason: str
+    residual: float
+    method: str
+    iterations: int
+    period: int
+    steps: tuple[Step, ...] = ()
+    floquet_multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    state0: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    stance0: int = 0
+    verification_error: float = math.nan
+    integration_error: float = math.nan
+    cost_of_transport: float = math.nan
+    solve_time: float = math.nan
+    monodromy: np.ndarray | None = field(default=None, repr=False)
+    """The exact Jacobian of the K-step return map at `state0` (4 x 4)."""
+    attractor: Attractor | None = None
+    """What the walker does from the default start (None: not judged)."""
+    walked: bool | None = None
+    """Whether this gait is the attractor: the walk from the default start settles onto
+    it (None: not judged)."""
+    natural_gait: "Gait | None" = field(default=None, repr=False)
+    """When the walker settles into a gait of another period: the gait of the natural
+    period (1 step, or a 2-step stride), if it exists; stable or not, it is not walked
+    from the default start (a coexisting gait, or the one that period-doubled)."""
+    z: np.ndarray | None = field(default=None, repr=False)
+    system: ShootingSystem | None = field(default=None, repr=False)
+
+    @property
+    def spectral_radius(self) -> float:
+        m = self.floquet_multipliers
+        return float(np.max(np.abs(m))) if len(m) else math.nan
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.converged and self.spectral_radius < 1)
+
+    @property
+    def stride_period(self) -> float:
+        """Duration of the whole period (s)."""
+        return float(sum(step.step_period for step in self.steps))
+
+    @property
+    def step_period(self) -> float:
+        """Mean step period over the period (s); per step in `steps`."""
+        return self.stride_period / len(self.steps) if self.steps else math.nan
+
+    def to_dict(self) -> dict:
+        return {
+            "problem": self.problem.name,
+            "source": self.problem.source,
+            "converged": self.converged,
+            "status": self.status,
+            "reason": self.reason,
+            "residual": self.residual,
+            "method": self.method,
+            "iterations": self.iterations,
+            "period": self.period,
+            "steps": [step.as_dict() for step in self.steps],
+            "floquet_multipliers": [[float(v.real), float(v.imag)] for v in self.floquet_multipliers],
+            "spectral_radius": self.spectral_radius if self.converged else None,
+            "stable": self.stable,
+            "state0": [float(v) for v in self.state0],
+            "stance0": self.problem.legs[self.stance0].name,
+            "cost_of_transport": self.cost_of_transport,
+            "verification_error": self.verification_error,
+            "integration_error": self.integration_error,
+            "solve_time_s": self.solve_time,
+            "walked": self.walked,
+            "attractor": self.attractor.to_dict() if self.attractor is not None else None,
+            "natural_gait": self.natural_gait.summary() if self.natural_gait is not None else None,
+        }
+
+    def summary(self) -> dict:
+        """The gait in a few numbers: period, convergence, stability, step period."""
+        return {"period": self.period, "converged": self.converged, "stable": self.stable,
+                "spectral_radius": self.spectral_radius if self.converged else None,
+                "step_period": self.step_period if self.converged else None, "walked": self.walked}
+
+
+def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
+             settings: OrbitSettings, solve_time: float) -> Gait:
+    """Gait descriptors, multipliers and the verification of a solver's answer."""
+    period = len(system.plan)
+    stance0 = system.plan[0].stance
+    base = dict(problem=problem, status=report.status, residual=report.residual, method=report.method,
+                iterations=report.iterations, period=period, stance0=stance0, solve_time=solve_time)
+    if not report.success:
+        return Gait(converged=False, reason=f"the shooting equations did not converge ({report.status}; "
+                    f"residual {report.residual:.2e})", **base)
+    model = WalkerModel(problem)
+    z, p = report.z, parameter_vector(problem)
+    x_ends = np.array(system.step_ends(z, p), dtype=float)
+    steps = []
+    for k, step in enumerate(system.plan):
+        starts = [z[system.node_index[k][j][0]:system.node_index[k][j][0] + 4] for j in range(len(step.phases))]
+        durations = [z[system.duration_index[k][j]] for j in range(len(step.phases))]
+        visited = [phase.phase for phase in step.phases]
+        phases = model.phases(step.stance)
+        loss, x_after = heel_strike_loss(model, step.stance, x_ends[:, k], phases.segments[visited[-1]])
+        steps.append(step_record(model, step.stance, starts[0], x_ends[:, k], durations,
+                                 phases.segments[visited[0]], phases.segments[visited[-1]],
+                                 [phases.names[i] for i in visited], visited, starts, loss, x_after))
+    state0 = z[:4].copy()
+    base.update(steps=tuple(steps), state0=state0, z=z, system=system)
+    # The shooting equations are solved; what fails from here is the gait, not the solver.
+    solved = f"the shooting equations are solved ({report.method}, residual {report.residual:.1e}), but "
+    base["status"] = "verification failed"
+    try:
+        check = simulate(problem, state0, period, stance=stance0, settings=settings.simulation)
+    except ValueError as error:   # a root outside the walker's states (e.g. the hip below the ankle)
+        return Gait(converged=False, verification_error=math.inf,
+                    reason=solved + f"its first state is not a walker's: {error}", **base)
+    if len(check.steps) < period:
+        return Gait(converged=False, verification_error=math.inf,
+                    reason=solved + f"the independent simulation from the solved state did not complete the "
+                    f"period ({check.ending()}): the solution is not a gait", **base)
+    error = float(np.max(np.abs(check.final_state - state0)))
+    base["verification_error"] = error
+    if error > settings.verify_tol:
+        phases_sim = [s.phases for s in check.steps]
+        phases_gait = [s.phases for s in steps]
+        why = (f"its phase sequence differs: {phases_sim} against {phases_gait}"
+               if phases_sim != phases_gait else "it returns elsewhere")
+        return Gait(converged=False, reason=solved + f"the independent simulation from the solved state misses "
+                    f"it by {error:.2e} after {period} steps ({why}): the solution is not a physical gait",
+                    **base)
+    # Multipliers: exact Jacobian, with the flow direction at the start removed.
+    f0 = model.functions(stance0)
+    first = system.plan[0].phases[0]
+    seg0 = model.phases(stance0).segments[first.phase]
+    flow = np.array(f0.ode[first.kind](state0, model.body(stance0), seg0), dtype=float).ravel()
+    try:
+        monodromy = system.monodromy(z, p)
+        multipliers = reduced_multipliers(monodromy, flow)
+    except np.linalg.LinAlgError:
+        base["status"] = "singular Jacobian at the solution"
+        return Gait(converged=False, reason="the shooting Jacobian is singular at the solution (a "
+                    "multiplier at +1, e.g. a fold, or a degenerate root)", **base)
+    base.update(floquet_multipliers=multipliers, monodromy=monodromy, status=report.status,
+                cost_of_transport=cost_of_transport(problem, steps),
+                integration_error=integration_error(problem, system, z))
+    return Gait(converged=True, reason="", **base)
+
+
+def cost_of_transport(problem: Problem, steps) -> float:
+    """Energy dissipated over the steps (heel strikes, and pivot transitions in the
+    pivot model) per unit weight and distance travelled along the slope."""
+    dissipated = sum(s.energy - s.energy_end + s.heel_strike_loss for s in steps)
+    distance = sum(s.step_length for s in steps)
+    return dissipated / (problem.total_mass * problem.gravity * distance)
+
+
+def integration_error(problem: Problem, system: ShootingSystem, z) -> float:
+    """Error estimate of the shooting intervals' Runge-Kutta maps (step doubling).
+
+    For an 8th-order method |Phi_m - Phi_2m| (256 / 255) estimates the error of
+    Phi_m; the largest over all intervals of the solved gait is returned.
+    """
+    model = WalkerModel(problem)
+    worst = 0.0
+    for k, step in enumerate(system.plan):
+        body = model.body(step.stance)
+        for j, phase in enumerate(step.phases):
+            tau = z[system.duration_index[k][j]] / phase.intervals
+            seg = model.phases(step.stance).segments[phase.phase]
+            coarse = cached_interval_map(system.structures[step.stance], phase.kind, phase.rk_steps)
+            fine = cached_interval_map(system.structures[step.stance], phase.kind, 2 * phase.rk_steps)
+            for start in system.node_index[k][j]:
+                x = z[start:start + 4]
+                difference = np.array(coarse(x, body, seg, tau) - fine(x, body, seg, tau), dtype=float)
+                worst = max(worst, float(np.max(np.abs(difference))) * 256 / 255)
+    return worst

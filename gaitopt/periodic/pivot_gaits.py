@@ -1,0 +1,107 @@
+"""Periodic gaits of the thesis' pivot model (`model = "pivots"`): a fixed point
+of the step map found by Newton on simulated steps, its multipliers from a
+finite-difference Jacobian (docs/theory/pivots.md)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from gaitopt.hybrid.simulation import simulate
+from gaitopt.model.problem import Problem
+from gaitopt.model.shapes import SegmentKind
+from gaitopt.model.walker import WalkerModel
+from gaitopt.periodic.gait import Gait, cost_of_transport
+from gaitopt.periodic.settings import OrbitSettings
+from gaitopt.periodic.shooting import reduced_multipliers
+
+
+def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, start) -> Gait:
+    """The periodic gait of the pivot model: Newton's method on its simulated return map.
+
+    With pivots fixed on the shapes (`pivots`), the pivot model is an autonomous
+    hybrid system and its gaits are exact periodic orbits; but a step crosses
+    thousands of pivots, so instead of multiple shooting over every pivot
+    segment, the fixed point of the K-step return map P is found by Newton's
+    method with a forward-difference Jacobian of P (each column one simulated
+    period), started from the rolling model's gait (its e -> infinity limit for
+    the rigid transition).  The map is continuous but only piecewise smooth (the
+    number of pivots crossed changes where a heel-strike contact passes a
+    pivot); a solve that stalls on such a kink is reported as not converged.
+    Floquet multipliers come from a central-difference Jacobian at the solution.
+    `start`: the rolling model's gait, or (post-impact state, stance leg index) to
+    start Newton there instead.
+    """
+    started = time.perf_counter()
+    base = dict(problem=problem, method="newton (simulated return map)", period=period)
+    if isinstance(start, Gait):
+        if not start.converged:
+            return Gait(converged=False, status="no initial guess", residual=math.inf, iterations=0,
+                        reason="the rolling model, whose gait starts the pivot solve, has no gait: "
+                        + start.reason, **base)
+        start = (start.state0, start.stance0)
+    y, stance0 = np.array(start[0], dtype=float), int(start[1])
+    sim = settings.simulation
+
+    def return_map(state):
+        run = simulate(problem, state, period, stance=stance0, settings=sim)
+        return run.final_state if len(run.steps) == period else None
+
+    h = 1e-7
+    tol = max(settings.tol, 1e-10)  # the simulated map is accurate to about 1e-11
+    residual, iteration, status = math.inf, 0, "maximum iterations reached"
+    for iteration in range(settings.max_iter):
+        p_y = return_map(y)
+        if p_y is None:
+            status = "the walker fell during the iteration"
+            break
+        r = p_y - y
+        residual = float(np.max(np.abs(r)))
+        if residual < tol:
+            status = "converged"
+            break
+        jac = np.zeros((4, 4))
+        for i in range(4):
+            e = np.zeros(4)
+            e[i] = h
+            p_e = return_map(y + e)
+            if p_e is None:
+                break
+            jac[:, i] = (p_e - p_y) / h
+        try:
+            y = y - np.linalg.solve(jac - np.eye(4), r)
+        except np.linalg.LinAlgError:
+            status = "singular Jacobian"
+            break
+    base.update(status=status, residual=residual, iterations=iteration, stance0=stance0, state0=y)
+    if status != "converged":
+        return Gait(converged=False, reason=f"Newton on the return map did not converge ({status}; "
+                    f"residual {residual:.2e})", solve_time=time.perf_counter() - started, **base)
+    run = simulate(problem, y, period, stance=stance0, settings=sim)
+    jac = np.zeros((4, 4))
+    hc = 1e-5
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = hc
+        ahead, behind = return_map(y + e), return_map(y - e)
+        if ahead is None or behind is None:
+            return Gait(converged=False, reason="the walker falls from a state 1e-5 from the solved one: no "
+                        "multipliers", solve_time=time.perf_counter() - started, **base)
+        jac[:, i] = (ahead - behind) / (2 * hc)
+    model = WalkerModel(problem)
+    first_seg = _first_pivot_segment(problem, y, stance0, sim)
+    flow = np.array(model.functions(stance0).ode[SegmentKind.PIVOT](y, model.body(stance0), first_seg),
+                    dtype=float).ravel()
+    multipliers = reduced_multipliers(jac, flow)
+    return Gait(converged=True, reason="", steps=run.steps, floquet_multipliers=multipliers, monodromy=jac,
+                verification_error=residual, cost_of_transport=cost_of_transport(problem, run.steps),
+                solve_time=time.perf_counter() - started, **base)
+
+
+def _first_pivot_segment(problem: Problem, state, stance: int, settings) -> np.ndarray:
+    from gaitopt.hybrid.pivots import PivotStance
+
+    walker = PivotStance(WalkerModel(problem), stance, settings)
+    return walker.first_pivot(np.asarray(state, dtype=float))[0]

@@ -1,0 +1,345 @@
+"""The multiple-shooting system of a periodic gait: unknowns, equations, Newton and
+Ipopt solves, Floquet multipliers (docs/theory/periodic-gaits.md, docs/theory/floquet.md).
+
+A gait of K steps is the root of the multiple-shooting equations
+(`ShootingSystem`).  Unknowns, for every step k and every phase j of its
+stance (heel pivot, rolling segments, toe pivot; `feet`): the states at the
+starts of the phase's shooting intervals and the phase duration T_kj.
+Equations:
+
+* continuity: the interval map (8th-order fixed-step Runge-Kutta, `rk`) carries
+  each node onto the next;
+* phase ends fixed by the geometry: at the end of every phase but the last of a
+  step the stance angle equals the phase's boundary angle atan(f'(S_i));
+* heel strike: the swing foot's height above the slope (the guard) is zero at
+  the end of the step's last phase;
+* impact and swap: the impact map of the end state of step k is the first node
+  of step k + 1, and that of the last step is the first node of step 0.
+
+These are as many equations as unknowns.  They are solved by Newton's method
+(the fast path) or by Ipopt, which also takes the inequalities that keep the
+gait physical (durations >= 0, the swing foot ahead of the stance contact at
+heel strike) and, in later studies, objectives.  The phase sequence of every
+step is fixed by the initial guess, which comes from simulation
+(`initial_guess`); a solution is accepted only after an independent
+event-resolved simulation from its first state returns to it after K steps.
+
+Floquet multipliers are those of the K-step return map on the post-impact
+section, from the exact Jacobian of the shooting equations (`monodromy`):
+eliminating all unknowns but the first state y by the implicit function theorem
+includes the sensitivities of the phase durations, i.e. the corrections for
+the event times.  The map of R^4 has one structural multiplier 0, whose
+eigenvector is the flow direction at y (a start moved along its own trajectory
+reaches the same heel strike); it is left out, and the three multipliers of the
+map on the quotient R^4 / span(f(y)) are reported.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from gaitopt.base import interrupts
+from gaitopt.hybrid.rk import interval_map
+from gaitopt.model.problem import Problem
+from gaitopt.model.shapes import SegmentKind
+from gaitopt.model.walker import BODY_SIZE, WalkerModel, step_functions, swap_roles
+from gaitopt.periodic.settings import OrbitSettings
+
+
+@dataclass(frozen=True)
+class PhasePlan:
+    phase: int       # index into the stance foot's phases
+    kind: SegmentKind
+    intervals: int   # shooting intervals in the phase
+    rk_steps: int    # Runge-Kutta steps per interval
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    stance: int
+    phases: tuple[PhasePlan, ...]
+
+
+def parameter_vector(problem: Problem) -> np.ndarray:
+    """The physical parameters, in the order of `parameter_names`."""
+    model = WalkerModel(problem)
+    return np.concatenate([model.body(0), model.foot(0), model.foot(1)])
+
+
+def parameter_names(problem: Problem) -> tuple[str, ...]:
+    """Names of the entries of `parameter_vector` (problem keys; slope in rad)."""
+    legs = problem.legs
+    names = ["gravity", "slope", "hip_mass"]
+    for leg in legs:
+        names += [f"{leg.name}.mass", f"{leg.name}.length", f"{leg.name}.com_from_ankle"]
+    for leg in legs:
+        names += [f"{leg.name}.foot.{key}" for key in leg.foot.PARAMETERS]
+    return tuple(names)
+
+
+class ShootingSystem:
+    """The multiple-shooting equations of one gait structure, compiled once.
+
+    Unknowns z, in order: for every step, every phase: the interval start
+    states (4 each), then the phase duration.  Parameters p: `parameter_vector`.
+    Built for the foot structures of both legs and a plan per step; solving
+    again with other parameter values or another start reuses everything.
+    """
+
+    def __init__(self, structures: tuple[tuple, tuple], foot_sizes: tuple[int, int],
+                 plan: tuple[StepPlan, ...]):
+        self.plan, self.structures = plan, structures
+        n_p = BODY_SIZE + foot_sizes[0] + foot_sizes[1]
+        p = ca.MX.sym("p", n_p)
+        self.n_params = n_p
+        feet = (p[BODY_SIZE:BODY_SIZE + foot_sizes[0]], p[BODY_SIZE + foot_sizes[0]:])
+        body0 = p[:BODY_SIZE]
+
+        # Layout of z.
+        self.node_index: list[list[list[int]]] = []    # [step][phase][interval] -> start column
+        self.duration_index: list[list[int]] = []      # [step][phase] -> column
+        n_z = 0
+        for step in plan:
+            nodes, durations = [], []
+            for phase in step.phases:
+                nodes.append([n_z + 4 * i for i in range(phase.intervals)])
+                n_z += 4 * phase.intervals
+                durations.append(n_z)
+                n_z += 1
+            self.node_index.append(nodes)
+            self.duration_index.append(durations)
+        self.n_z = n_z
+        z = ca.MX.sym("z", n_z)
+
+        def node(k, j, i):
+            start = self.node_index[k][j][i]
+            return z[start:start + 4]
+
+        equations, gaps, step_ends, descriptors, margins, clearances = [], [], [], [], [], []
+        for k, step in enumerate(plan):
+            s = step.stance
+            f = step_functions(structures[s], structures[1 - s])
+            body = body0 if s == 0 else swap_roles(body0)
+            stance_foot, swing_foot = feet[s], feet[1 - s]
+            bounds, segs = f.stance_phases(stance_foot)
+            # The step's contact stays in its planned phases: it starts after the
+            # previous phase's end and strikes before the next phase would begin.
+            first_phase, last_phase = step.phases[0].phase, step.phases[-1].phase
+            if first_phase > 0:
+                margins.append(node(k, 0, 0)[0] - bounds[first_phase - 1])
+            for j, phase in enumerate(step.phases):
+                seg = segs[phase.phase, :].T
+                phi = cached_interval_map(structures[s], phase.kind, phase.rk_steps)
+                tau = z[self.duration_index[k][j]] / phase.intervals
+                for i in range(phase.intervals):
+                    if i > 0 or j > 0:  # swing-foot height and gap at the interior nodes
+                        clearances.append(f.guard(node(k, j, i), body, seg, swing_foot)[:2])
+                    x_end = phi(node(k, j, i), body, seg, tau)
+                    if i + 1 < phase.intervals:
+                        equations.append(node(k, j, i + 1) - x_end)
+                    elif j + 1 < len(step.phases):
+                        equations.append(node(k, j + 1, 0) - x_end)
+                        equations.append(x_end[0] - bounds[phase.phase])
+                    else:
+                        guard = f.guard(x_end, body, seg, swing_foot)
+                        equations.append(guard[0])
+                        gaps.append(guard[1])
+                        x_plus = f.impact(x_end, body, seg, swing_foot)[0]
+                        k_next = (k + 1) % len(plan)
+                        equations.append(x_plus - node(k_next, 0, 0))
+                        step_ends.append(x_end)
+                        if last_phase < segs.size1() - 1:
+                            margins.append(bounds[last_phase] - x_end[0])
+                        # Step period, inter-leg angle at the heel strike ending the step,
+                        # step length (contact advance plus the gap between the feet).
+                        first = segs[step.phases[0].phase, :].T
+                        advance = (f.contact(x_end, body, seg)[0]
+                                   - f.contact(node(k, 0, 0), body, first)[0])
+                        durations = [z[d] for d in self.duration_index[k]]
+                        descriptors.append(ca.vertcat(sum(durations), x_end[0] - x_end[1],
+                                                      advance + guard[1]))
+        residual = ca.vertcat(*equations)
+        if residual.size1() != n_z:
+            raise RuntimeError(f"shooting system is not square: {residual.size1()} equations, {n_z} unknowns")
+        # Expanded to SX: evaluated by CasADi's virtual machine without MX overhead.
+        self.residual = ca.Function("shooting", [z, p], [residual], ["z", "p"], ["G"]).expand()
+        self.residual_jacobian = ca.Function("shooting_jacobian", [z, p],
+                                             [residual, ca.jacobian(residual, z)], ["z", "p"],
+                                             ["G", "J"]).expand()
+        self.step_ends = ca.Function("step_ends", [z, p], [ca.horzcat(*step_ends)], ["z", "p"], ["x_end"])
+        # For continuation: the residual, its Jacobian and its derivative along a
+        # direction dp of the parameters, in one call.
+        dp = ca.MX.sym("dp", n_p)
+        self.continuation_terms = ca.Function(
+            "shooting_continuation", [z, p, dp],
+            [residual, ca.jacobian(residual, z), ca.jtimes(residual, p, dp)],
+            ["z", "p", "dp"], ["G", "J", "G_p_dp"]).expand()
+        self.gaps = ca.vertcat(*gaps)
+        # Admissibility of the phase plan (>= 0): see `structure_tests` in continuation.
+        self.phase_margins = ca.vertcat(*margins)
+        # Swing-foot height above the slope and gap ahead of the stance contact at the
+        # interior shooting nodes (rows); scuffing with the feet together is ignored
+        # (assumption A1), a contact ahead of the stance foot is a premature heel strike.
+        self.node_clearances = ca.horzcat(*clearances)
+        self.clearance_function = ca.Function("clearances", [z, p], [self.node_clearances])
+        # Rows: step period, inter-leg angle, step length; one column per step.
+        self.descriptor_expressions = ca.horzcat(*descriptors)
+        self.descriptors = ca.Function("descriptors", [z, p], [self.descriptor_expressions], ["z", "p"],
+                                       ["D"])
+        # The symbols and equations, for NLPs built on this system (the symmetry solve).
+        self.z_symbol, self.p_symbol, self.equations = z, p, residual
+        # The closure (impact of the last step onto the first node) is the last 4 rows.
+        self.closure_rows = np.arange(n_z - 4, n_z)
+        self.start_columns = np.arange(4)
+
+    @functools.cached_property
+    def _ipopt(self):
+        nlp = {"x": self.z_symbol, "p": self.p_symbol, "f": 0, "g": ca.vertcat(self.equations, self.gaps)}
+        # NaN trial points are rejected by Ipopt's line search; CasADi's warnings about
+        # them would only flood the user's terminal.
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                "show_eval_warnings": False, "calc_lam_p": False, "calc_lam_x": False,
+                "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-12,
+                "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": 200}
+        return ca.nlpsol("gait", "ipopt", nlp, opts)
+
+    def lower_bounds(self) -> np.ndarray:
+        lbz = np.full(self.n_z, -np.inf)
+        for durations in self.duration_index:
+            lbz[durations] = 0.0
+        return lbz
+
+    def evaluate(self, z, p) -> tuple[np.ndarray, np.ndarray]:
+        g, jac = self.residual_jacobian(z, p)
+        return np.array(g, dtype=float).ravel(), np.array(jac, dtype=float)
+
+    def newton(self, z0, p, tol: float, max_iter: int, deflate=()) -> "SolverReport":
+        """Newton's method with backtracking on the max-norm of the residual.
+
+        With `deflate` (known roots of this system), Newton is applied to the
+        deflated residual m(z) G(z), m(z) = prod_i (1 / |z - z_i|^2 + 1)
+        (Farrell, Birkisson and Funke 2015), which keeps it from converging to
+        those roots again; convergence is still judged on G itself.
+        """
+        z = np.array(z0, dtype=float)
+        lbz = self.lower_bounds()
+        known = [np.asarray(root, dtype=float) for root in deflate]
+
+        def deflated(z, g, jac=None):
+            factor, grad = 1.0, np.zeros_like(z)
+            for root in known:
+                d2 = float(np.dot(z - root, z - root))
+                if d2 == 0:
+                    return np.full_like(g, np.inf), None
+                term = 1 / d2 + 1
+                factor *= term
+                grad += (-2 * (z - root) / d2**2) / term
+            if jac is None:
+                return factor * g, None
+            return factor * g, factor * (jac + np.outer(g, grad))
+
+        g, jac = self.evaluate(z, p)
+        r = np.max(np.abs(g))
+        for iteration in range(max_iter):
+            interrupts.check()
+            if r < tol:
+                return SolverReport(z, True, "converged", r, iteration, "newton")
+            h, jac_h = deflated(z, g, jac)
+            if jac_h is None or not np.all(np.isfinite(h)):
+                return SolverReport(z, False, "started on a deflated root", r, iteration, "newton")
+            try:
+                dz = np.linalg.solve(jac_h, -h)
+            except np.linalg.LinAlgError:
+                return SolverReport(z, False, "singular Jacobian", r, iteration, "newton")
+            merit = np.max(np.abs(h))
+            alpha = 1.0
+            while True:
+                trial = z + alpha * dz
+                if np.all(trial >= lbz):
+                    g_trial = np.array(self.residual(trial, p), dtype=float).ravel()
+                    h_trial, _ = deflated(trial, g_trial)
+                    merit_trial = np.max(np.abs(h_trial))
+                    if np.isfinite(merit_trial) and (merit_trial < (1 - 1e-4 * alpha) * merit
+                                                     or np.max(np.abs(g_trial)) < tol):
+                        break
+                alpha /= 2
+                if alpha < 1e-6:
+                    return SolverReport(z, False, "line search failed (no decrease of the residual)",
+                                         r, iteration, "newton")
+            z = trial
+            g, jac = self.evaluate(z, p)
+            r = np.max(np.abs(g))
+        ok = r < tol
+        return SolverReport(z, ok, "converged" if ok else "maximum iterations reached", r, max_iter, "newton")
+
+    def ipopt(self, z0, p, tol: float, min_gap: float) -> "SolverReport":
+        """Ipopt on G = 0 with every heel strike at least `min_gap` (m) ahead of the stance
+        contact (`min_heel_strike_gap`)."""
+        n_eq = self.n_z
+        n_gap = self.gaps.size1()
+        lbg = np.concatenate([np.zeros(n_eq), np.full(n_gap, min_gap)])
+        ubg = np.concatenate([np.zeros(n_eq), np.full(n_gap, np.inf)])
+        solver = self._ipopt
+        sol = solver(x0=z0, p=p, lbx=self.lower_bounds(), ubx=np.inf, lbg=lbg, ubg=ubg)
+        stats = solver.stats()
+        z = np.array(sol["x"], dtype=float).ravel()
+        r = float(np.max(np.abs(np.array(self.residual(z, p), dtype=float))))
+        return SolverReport(z, bool(stats["success"]) and r < tol, str(stats["return_status"]), r,
+                             int(stats["iter_count"]), "ipopt")
+
+    def monodromy(self, z, p) -> np.ndarray:
+        """The exact Jacobian of the K-step return map at the first node (4 x 4)."""
+        _, jac = self.evaluate(z, p)
+        open_rows = np.setdiff1d(np.arange(self.n_z), self.closure_rows)
+        rest = np.setdiff1d(np.arange(self.n_z), self.start_columns)
+        dz_dy = -np.linalg.solve(jac[np.ix_(open_rows, rest)], jac[np.ix_(open_rows, self.start_columns)])
+        close = jac[self.closure_rows]
+        return close[:, self.start_columns] + np.eye(4) + close[:, rest] @ dz_dy
+
+
+@dataclass
+class SolverReport:
+    z: np.ndarray
+    success: bool
+    status: str
+    residual: float
+    iterations: int
+    method: str
+
+
+@functools.lru_cache(maxsize=None)
+def cached_interval_map(structure: tuple, kind: SegmentKind, steps: int) -> ca.Function:
+    """The (cached) interval map of a stance foot structure's segment kind."""
+    functions = step_functions(structure, structure)
+    return interval_map(functions.ode[kind], steps, f"phi_{kind.value}_{steps}")
+
+
+@functools.lru_cache(maxsize=64)
+def shooting_system(structures, foot_sizes, plan) -> ShootingSystem:
+    """The (cached) shooting system of a gait structure: keyed by structure and plan
+    only, every number (body, feet, leg lengths) is a parameter, so one system serves
+    every walker of that structure (a population sweep builds it once per worker)."""
+    return ShootingSystem(structures, foot_sizes, plan)
+
+
+def min_heel_strike_gap(problem: Problem, settings: "OrbitSettings") -> float:
+    """How far (m) a heel strike must land ahead of the stance contact (assumption A1)."""
+    return settings.simulation.min_heel_strike_gap * min(leg.length for leg in problem.legs)
+
+
+def reduced_multipliers(monodromy: np.ndarray, flow: np.ndarray) -> np.ndarray:
+    """Eigenvalues of the return map on R^4 / span(flow): the structural 0 removed.
+
+    In a basis (flow, E) with E completing it, the map is block triangular with
+    a zero first column (the flow direction maps to 0); the multipliers are the
+    eigenvalues of the trailing 3 x 3 block.  Sorted by decreasing modulus.
+    """
+    basis, _ = np.linalg.qr(np.column_stack([flow, np.eye(4)]))
+    change = np.column_stack([flow / np.linalg.norm(flow), basis[:, 1:4]])
+    block = np.linalg.solve(change, monodromy @ change)[1:, 1:]
+    values = np.linalg.eigvals(block)
+    return values[np.argsort(-np.abs(values), kind="stable")]
