@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 import gaitopt
-from gaitopt.periodic.orbit import solve
 from gaitopt.plots.gaits import phase_plane
 
 
@@ -28,7 +27,7 @@ def main(argv=None):
     # 1. load a problem: a shipped name, or the path of any problem file
     problem = gaitopt.load("goswami")
     # 2-3. pick a method (the default: Newton's method on the shooting equations) and solve
-    gait = solve(problem)
+    gait = gaitopt.solve(problem)
     if not gait.converged:
         raise SystemExit(f"no gait: {gait.status}, residual {gait.residual:.1e}: {gait.reason}")
 

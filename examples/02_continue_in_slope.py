@@ -16,8 +16,6 @@ import argparse
 from pathlib import Path
 
 import gaitopt
-from gaitopt.continuation.branch import ContinuationSettings, SpecialKind
-from gaitopt.continuation.gaits import continue_gait
 from gaitopt.plots.branches import branch_figure
 
 
@@ -29,17 +27,17 @@ def main(argv=None):
 
     problem = gaitopt.load("goswami")
     if args.quick:
-        start, stop, settings = 4.2, 4.5, ContinuationSettings(switch_branches=False)
+        start, stop, settings = 4.2, 4.5, gaitopt.ContinuationSettings(switch_branches=False)
     else:
-        start, stop, settings = 3.0, 5.1, ContinuationSettings(max_period=8)
-    root = continue_gait(problem, "slope_deg", start, stop, settings)
+        start, stop, settings = 3.0, 5.1, gaitopt.ContinuationSettings(max_period=8)
+    root = gaitopt.continue_gait(problem, "slope_deg", start, stop, settings)
 
     for branch in root.all_branches():
         ending = branch.end.value if branch.end else "interrupted"
         print(f"branch {branch.name}: period {branch.period}, {len(branch)} points, slope "
               f"{branch.points[0].parameter:.4f} to {branch.points[-1].parameter:.4f} deg ({ending})")
     doublings = sorted(s.parameter for b in root.all_branches() for s in b.special
-                       if s.kind is SpecialKind.PERIOD_DOUBLING)
+                       if s.kind is gaitopt.SpecialKind.PERIOD_DOUBLING)
     for k, slope in enumerate(doublings, 1):
         print(f"period_doubling_{k}_slope_deg = {slope:.5f}")
     if len(doublings) >= 3:

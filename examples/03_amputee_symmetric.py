@@ -20,9 +20,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the file backend)
 
 import gaitopt  # noqa: E402
-from gaitopt.amputee.asymmetry import SymmetryTarget, asymmetry  # noqa: E402
-from gaitopt.amputee.symmetrize import symmetrize  # noqa: E402
-from gaitopt.periodic.orbit import solve  # noqa: E402
 
 
 def show(label, a):
@@ -42,13 +39,14 @@ def main(argv=None):
     problem = gaitopt.load("amputee_mid", {"legs.prosthetic.foot.forefoot_arc": 0.17})
     print(f"legs: {', '.join(f'{leg.name} {leg.mass:.2f} kg, COM {leg.com_from_ankle:.4f} m' for leg in problem.legs)}"
           f"; hip {problem.hip_mass:.2f} kg")
-    stride = solve(problem)
+    stride = gaitopt.solve(problem)
     if not stride.converged:
         raise SystemExit(f"no stride: {stride.reason}")
-    before = asymmetry(stride)
+    before = gaitopt.asymmetry(stride)
     show("nominal prosthetic foot (gain 1.5 m)", before)
 
-    results = {target: symmetrize(problem, target, vary=("prosthetic.foot.gain",)) for target in SymmetryTarget}
+    results = {target: gaitopt.symmetrize(problem, target, vary=("prosthetic.foot.gain",))
+               for target in gaitopt.SymmetryTarget}
     for target, result in results.items():
         if not result.converged:
             raise SystemExit(f"no {target.value}-symmetric gait: {result.status}: {result.reason}")

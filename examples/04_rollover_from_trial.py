@@ -16,7 +16,6 @@ from pathlib import Path
 
 import gaitopt
 from gaitopt.model.shipped import TRIAL, TRIAL_MASS
-from gaitopt.periodic.orbit import solve
 from gaitopt.plots.prosthesis import rollover_figure
 from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
 
@@ -39,7 +38,7 @@ def main(argv=None):
 
     parabola = measured.fit(FitKind.PARABOLA)
     walker = gaitopt.load("able_72kg").with_foot(parabola.foot)
-    gait = solve(walker)
+    gait = gaitopt.solve(walker)
     if not gait.converged:
         raise SystemExit(f"the measured foot does not walk: {gait.reason}")
     print(f"on the measured foot: step period {gait.step_period:.4f} s, inter-leg angle "

@@ -17,8 +17,8 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+import gaitopt
 from gaitopt.batch.dataset import read_dataset
-from gaitopt.batch.sweep_files import load_sweep
 from gaitopt.batch.sweeps import dask_client, run_sweep
 from gaitopt.model.shipped import problem
 
@@ -29,7 +29,7 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true", help="the first four points only")
     args = parser.parse_args(argv)
 
-    sweep = load_sweep(problem("sweeps/tutorial"))
+    sweep = gaitopt.load_sweep(problem("sweeps/tutorial"))
     if args.quick:
         sweep = dataclasses.replace(sweep, points=sweep.points[:4])
     out = Path(args.out) / "06_population"

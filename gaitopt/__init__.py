@@ -20,22 +20,30 @@ import importlib
 
 __version__ = "0.1.0"
 
-_PUBLIC = {
-    "gaitopt.model.problem": ("Problem", "ProblemError", "load", "loads"),
-    "gaitopt.hybrid.simulation": ("Simulation", "SimulationSettings", "Outcome", "default_state", "simulate"),
+PUBLIC = {
+    "gaitopt.model.problem": ("Problem", "load", "loads"),
+    "gaitopt.model.keys": ("ProblemError",),
+    "gaitopt.hybrid.steps": ("Outcome", "Simulation", "SimulationSettings", "Step"),
+    "gaitopt.hybrid.simulation": ("default_state", "simulate"),
+    "gaitopt.periodic.settings": ("GaitChoice", "GaitError", "NoGaitError", "OrbitSettings", "SolveMethod"),
+    "gaitopt.periodic.gait": ("Gait",),
+    "gaitopt.periodic.orbit": ("solve", "solve_near"),
     "gaitopt.periodic.attractor": ("Attractor", "AttractorKind", "AttractorSettings"),
-    "gaitopt.periodic.orbit": ("Gait", "GaitChoice", "NoGaitError", "OrbitSettings", "SolveMethod", "solve",
-                               "solve_near"),
     "gaitopt.periodic.basins": ("Basin", "BasinSettings", "basin"),
-    "gaitopt.continuation.gaits": ("Branch", "ContinuationSettings", "continue_gait"),
-    "gaitopt.amputee.symmetry": ("SymmetryResult", "SymmetrySettings", "SymmetryTarget", "symmetrize"),
+    "gaitopt.continuation.branch": ("Branch", "BranchEnd", "ContinuationSettings", "SpecialKind"),
+    "gaitopt.continuation.gaits": ("continue_gait",),
+    "gaitopt.amputee.asymmetry": ("Asymmetry", "SymmetryTarget", "asymmetry"),
+    "gaitopt.amputee.symmetrize": ("SymmetryResult", "SymmetrySettings", "symmetrize"),
     "gaitopt.prosthesis.rollover_fit": ("fit_rollover",),
     "gaitopt.prosthesis.foot_fit": ("FootDesign", "design_foot", "fit_stiffness"),
-    "gaitopt.batch.sweeps": ("Sweep", "SweepReport", "load_sweep", "run_sweep"),
+    "gaitopt.batch.sweep_files": ("Sweep", "load_sweep"),
+    "gaitopt.batch.sweeps": ("SweepReport", "run_sweep"),
 }
-_WHERE = {name: module for module, names in _PUBLIC.items() for name in names}
+"""Each public name and the module that defines it (tests/test_architecture.py checks
+that each is defined there)."""
+_WHERE = {name: module for module, names in PUBLIC.items() for name in names}
 
-__all__ = sorted(_WHERE) + ["__version__"]
+__all__ = sorted(_WHERE) + ["PUBLIC", "__version__"]
 
 
 def __getattr__(name: str):

@@ -49,3 +49,36 @@ def test_no_module_is_over_500_lines():
     long = {str(p.relative_to(ROOT)): n for p in python_files("gaitopt")
             if (n := len(p.read_text().splitlines())) > 500}
     assert long == {}
+
+
+def test_public_api_names_are_defined_where_listed():
+    """`import gaitopt` gives each public name from the module that defines it (not
+    from one that merely imports it), and nothing is loaded before it is used."""
+    import importlib
+
+    import gaitopt
+
+    for module, names in gaitopt.PUBLIC.items():
+        for name in names:
+            value = getattr(importlib.import_module(module), name)
+            assert getattr(value, "__module__", module) == module, f"{name} is defined in {value.__module__}"
+            assert getattr(gaitopt, name) is value
+    assert sorted(set(gaitopt.__all__) - {"PUBLIC", "__version__"}) == sorted(n for ns in gaitopt.PUBLIC.values() for n in ns)
+
+
+def test_import_gaitopt_loads_no_numerics():
+    """`import gaitopt` (and the command's entry) load neither CasADi nor NumPy: the
+    command answers Ctrl-C and --version at once."""
+    code = "import sys, gaitopt, gaitopt.cli; print(any(m in sys.modules for m in ('casadi', 'numpy')))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "False"
+
+
+def test_no_two_classes_share_a_name():
+    """A name means one thing: no two public classes of the package are called alike."""
+    where: dict[str, list[str]] = {}
+    for path in python_files("gaitopt"):
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+                where.setdefault(node.name, []).append(str(path.relative_to(ROOT)))
+    assert {name: paths for name, paths in where.items() if len(paths) > 1} == {}

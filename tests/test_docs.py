@@ -376,14 +376,14 @@ def test_keel_page():
     length = float(np.hypot(*(x2 - x1)))
     modulus, (area, inertia) = 70e9, keel.section(0.004, 0.05)
     u = ca.SX.sym("u", 6)
-    for kinematics in keel.Kinematics:
+    for kinematics in keel.BeamKinematics:
         energy = keel.element_energy(x1, x2, u[:3], u[3:], modulus, area, inertia, kinematics)
         deformation = keel.element_deformation(x1, x2, u[:3], u[3:], kinematics)
         sample = RNG.normal(scale=1e-3, size=6)
         e, a, b = (float(ca.Function("d", [u], [v])(sample)) for v in deformation[:3])
         page = modulus * area / (2 * length) * e**2 + 2 * modulus * inertia / length * (a**2 + a * b + b**2)
         assert float(ca.Function("U", [u], [energy])(sample)) == pytest.approx(page, rel=1e-14)
-    energy = keel.element_energy(x1, x2, u[:3], u[3:], modulus, area, inertia, keel.Kinematics.LINEAR)
+    energy = keel.element_energy(x1, x2, u[:3], u[3:], modulus, area, inertia, keel.BeamKinematics.LINEAR)
     hessian = np.array(ca.Function("H", [u], [ca.hessian(energy, u)[0]])(np.zeros(6)))
     c, s = (x2 - x1) / length
     rotation = np.kron(np.eye(2), np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]]))
@@ -393,9 +393,9 @@ def test_keel_page():
     sample = RNG.normal(scale=1e-3, size=6)
     normal, m1, m2 = (float(ca.Function("f", [u], [v])(sample))
                       for v in keel.element_forces(x1, x2, u[:3], u[3:], modulus, area, inertia,
-                                                   keel.Kinematics.LINEAR))
+                                                   keel.BeamKinematics.LINEAR))
     e, a, b = (float(ca.Function("d", [u], [v])(sample))
-               for v in keel.element_deformation(x1, x2, u[:3], u[3:], keel.Kinematics.LINEAR)[:3])
+               for v in keel.element_deformation(x1, x2, u[:3], u[3:], keel.BeamKinematics.LINEAR)[:3])
     assert normal == pytest.approx(modulus * area * e / length, rel=1e-14)
     assert m1 == pytest.approx(modulus * inertia * (4 * a + 2 * b) / length, rel=1e-14)
     assert m2 == pytest.approx(modulus * inertia * (2 * a + 4 * b) / length, rel=1e-14)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
+from gaitopt.model.key_paths import KeyPath
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.shooting import (
@@ -51,9 +52,12 @@ def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tu
     legs = {leg.name: leg for leg in problem.legs}
     out = []
     for raw_name in names:
-        name = raw_name[5:] if raw_name.startswith("legs.") else raw_name
-        parts = name.split(".")
-        leg = legs.get(parts[0])
+        try:
+            parts = KeyPath.leg_relative(raw_name)
+        except ValueError:
+            parts = ()
+        name = ".".join(parts)
+        leg = legs.get(parts[0]) if parts else None
         if leg is None or len(parts) not in (2, 3) or (len(parts) == 3 and parts[1] != "foot"):
             raise ProblemError(problem.source, f"--vary '{raw_name}': name a leg's foot key "
                                f"(<leg>.foot.<key>) or <leg>.prosthesis_mass / prosthesis_com_height; "
@@ -124,7 +128,7 @@ def problem_at(problem: Problem, design: tuple[DesignParameter, ...], values) ->
 
 def getattr_dotted(problem: Problem, name: str) -> float:
     """A leg's foot or prosthesis value by its --vary name, e.g. "prosthetic.foot.gain"."""
-    parts = (name[5:] if name.startswith("legs.") else name).split(".")
+    parts = KeyPath.leg_relative(name)
     leg = next(l for l in problem.legs if l.name == parts[0])
     if parts[1] == "foot":
         return float(getattr(leg.foot, parts[2]))
@@ -132,6 +136,6 @@ def getattr_dotted(problem: Problem, name: str) -> float:
 
 
 def problem_key(problem: Problem, name: str) -> str:
-    """The problem-file key of a --vary name: `legs.<leg>...` for a problem with [legs], `leg....` for one with identical legs."""
-    name = name[5:] if name.startswith("legs.") else name
-    return f"legs.{name}" if "legs" in problem.raw else f"leg.{name.split('.', 1)[1]}"
+    """The problem-file key of a --vary name: `legs.<leg>...` for a problem with [legs],
+    `leg....` for one with identical legs."""
+    return str(KeyPath.of_leg(problem.raw, name))

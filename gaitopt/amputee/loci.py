@@ -14,9 +14,9 @@ import numpy as np
 from gaitopt.amputee.asymmetry import SymmetryTarget, asymmetry, symmetry_expression
 from gaitopt.amputee.design import (
     DEFAULT_BOUNDS,
-    problem_key,
     design_parameters,
     getattr_dotted,
+    problem_key,
 )
 from gaitopt.amputee.symmetrize import SymmetryResult, SymmetrySettings, symmetrize
 from gaitopt.continuation.branch import (

@@ -163,6 +163,8 @@ class _SymmetryNLP:
 
     def __init__(self, problem: Problem, system: ShootingSystem, design, target: SymmetryTarget,
                  settings: SymmetrySettings, least_squares: bool, both: bool, z0, v0):
+        # Long by design: one NLP (unknowns, constraints, objective) built in the order of the module
+        # docstring; its parts share the symbols.
         self.system, self.design = system, design
         n_v = len(design)
         z = system.z_symbol

@@ -1,4 +1,5 @@
-"""Output files: checked before any work, written atomically, nothing left behind.
+"""Output files: checked before any work, written atomically, nothing left behind
+(docs/architecture.md).
 
 Every file gaitopt writes (tables, figures, foot tables, sweep batches) goes
 through `atomic_path`: the content is written to a temporary file in the target's

@@ -1,4 +1,4 @@
-"""Ctrl-C at safe points.
+"""Ctrl-C at safe points (docs/architecture.md).
 
 A Ctrl-C that lands inside a CasADi evaluation (a CVODES right-hand side, say) is
 turned by CasADi into a failure of that evaluation, printed by it and raised as a

@@ -1,5 +1,6 @@
 """Keyword options on top of a settings dataclass: what lets a user write
-`gaitopt.solve(problem, period=4)` instead of building the settings object."""
+`gaitopt.solve(problem, period=4)` instead of building the settings object
+(docs/architecture.md)."""
 
 from __future__ import annotations
 

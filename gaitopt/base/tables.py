@@ -1,4 +1,5 @@
-"""Result tables: CSV written atomically, with the versions that made them.
+"""Result tables: CSV written atomically, with the versions that made them
+(docs/problem-files.md).
 
 Every CSV gaitopt writes carries the versions of gaitopt, CasADi and Ipopt in columns
 of every row (`gaitopt_version`, `casadi_version`, `ipopt_version`), as every JSON

@@ -1,6 +1,11 @@
 """The sweep's results on disk: a Parquet dataset of one file per finished
 batch, written atomically; reading it back, the keys already done, and corrupt
-files set aside (docs/theory/sweeps.md)."""
+files set aside (docs/theory/sweeps.md).
+
+The files are read one by one rather than as one `pyarrow.dataset`: a truncated
+batch must be named and set aside while the others are read, and a retried point's
+newer row must win over its older one, which a dataset read as one table does not
+say."""
 
 from __future__ import annotations
 

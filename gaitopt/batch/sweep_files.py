@@ -195,21 +195,7 @@ def load_sweep(path) -> Sweep:
         task = Task(raw["task"])
     except ValueError:
         raise _error(source, "task", f"{raw['task']!r}: one of {', '.join(t.value for t in Task)}") from None
-    options = raw.get("task_options", {})
-    if not isinstance(options, dict):
-        raise _error(source, "task_options", "a table")
-    allowed = TASK_OPTIONS[task]
-    for key, value in options.items():
-        if key not in allowed:
-            raise _error(source, f"task_options.{key}", f"not an option of task {task.value}; allowed: "
-                         f"{', '.join(allowed)}")
-        test, words = OPTION_RULES[key]
-        if not test(value):
-            raise _error(source, f"task_options.{key}", f"{value!r}: must be {words}")
-    if task is Task.CONTINUE:
-        for key in ("parameter", "start", "stop"):
-            if key not in options:
-                raise _error(source, f"task_options.{key}", f"missing: {allowed[key]}")
+    options = _task_options(source, raw, task)
     batch_size = raw.get("batch_size", 10)
     if not _count(1)(batch_size):
         raise _error(source, "batch_size", f"{batch_size!r}: an integer >= 1")
@@ -226,27 +212,60 @@ def load_sweep(path) -> Sweep:
     rng = np.random.default_rng(seed)
     base_path = (path.parent / raw["base"]).resolve()
     base = load(base_path, raw.get("set", {}))
-    base_raw = base.raw
-    columns: list[tuple[str, list]] = []
-    population = raw.get("population")
-    if population is not None:
-        if base.person is None or "person" not in base_raw or base_raw["person"].get("interpolate"):
-            raise _error(source, "population", "needs a base problem with segment data in [person]")
-        unknown = sorted(set(population) - {"count", "total_mass", "leg_length"})
-        if unknown:
-            raise _error(source, f"population.{unknown[0]}", "unknown; allowed: count, total_mass, leg_length")
-        count = population.get("count")
-        if not (isinstance(count, int) and count >= 1):
-            raise _error(source, "population.count", f"{count!r}: an integer >= 1")
-        masses = sample_values(source, "population.total_mass", population.get("total_mass"), count, rng)
-        lengths = sample_values(source, "population.leg_length", population.get("leg_length"), count, rng)
-        people = [(float(m), float(l)) for m, l in zip(masses, lengths)]
-    else:
-        people = [None]
+    people = _people(source, raw.get("population"), base, rng)
+    columns = [(table["key"], _values(source, f"vary[{i}]", table, rng)) for i, table in _vary_tables(source, raw)]
+    points = _points(source, base.raw, people, columns, task, options)
+    return Sweep(source, raw.get("name", path.stem), task, options, batch_size, tuple(points), str(base_path))
+
+
+def _task_options(source, raw: dict, task: Task) -> dict:
+    """The [task_options] table, each option checked against its rule."""
+    options = raw.get("task_options", {})
+    if not isinstance(options, dict):
+        raise _error(source, "task_options", "a table")
+    allowed = TASK_OPTIONS[task]
+    for key, value in options.items():
+        if key not in allowed:
+            raise _error(source, f"task_options.{key}", f"not an option of task {task.value}; allowed: "
+                         f"{', '.join(allowed)}")
+        test, words = OPTION_RULES[key]
+        if not test(value):
+            raise _error(source, f"task_options.{key}", f"{value!r}: must be {words}")
+    if task is Task.CONTINUE:
+        for key in ("parameter", "start", "stop"):
+            if key not in options:
+                raise _error(source, f"task_options.{key}", f"missing: {allowed[key]}")
+    return options
+
+
+def _people(source, population: dict | None, base, rng) -> list:
+    """The sampled persons (total mass, leg length) of [population], or [None] for the
+    base person alone."""
+    if population is None:
+        return [None]
+    if base.person is None or "person" not in base.raw or base.raw["person"].get("interpolate"):
+        raise _error(source, "population", "needs a base problem with segment data in [person]")
+    unknown = sorted(set(population) - {"count", "total_mass", "leg_length"})
+    if unknown:
+        raise _error(source, f"population.{unknown[0]}", "unknown; allowed: count, total_mass, leg_length")
+    count = population.get("count")
+    if not (isinstance(count, int) and count >= 1):
+        raise _error(source, "population.count", f"{count!r}: an integer >= 1")
+    masses = sample_values(source, "population.total_mass", population.get("total_mass"), count, rng)
+    lengths = sample_values(source, "population.leg_length", population.get("leg_length"), count, rng)
+    return [(float(m), float(length)) for m, length in zip(masses, lengths)]
+
+
+def _vary_tables(source, raw: dict):
     for i, table in enumerate(raw.get("vary", [])):
         if "key" not in table:
             raise _error(source, f"vary[{i}].key", "missing: the dotted problem key to vary")
-        columns.append((table["key"], _values(source, f"vary[{i}]", table, rng)))
+        yield i, table
+
+
+def _points(source, base_raw: dict, people: list, columns: list, task: Task, options: dict) -> list[Point]:
+    """Every person with every combination of the varied values, each problem resolved
+    and validated."""
     points = []
     for index, (person, combo) in enumerate(itertools.product(people, itertools.product(*[v for _, v in columns]))):
         point_raw = copy.deepcopy(base_raw)
@@ -263,4 +282,4 @@ def load_sweep(path) -> Sweep:
         except ProblemError as error:
             raise ProblemError(source, f"point {index} ({values}): {error.reason}", error.key) from None
         points.append(Point(point_key(point_raw, task, options), values, point_raw))
-    return Sweep(source, raw.get("name", path.stem), task, options, batch_size, tuple(points), str(base_path))
+    return points

@@ -1,4 +1,5 @@
-"""Amputee studies: symmetrize (the prosthetic foot that makes the stride symmetric)."""
+"""Amputee studies: symmetrize (the prosthetic foot that makes the stride symmetric)
+(docs/reference/commands.md)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """The `gaitopt` command's parser and its one exit-status contract; one module per
-command group (gait, branches, amputee, ...), each adding its own subcommands.
+command group (gait, branches, amputee, ...), each adding its own subcommands
+(docs/reference/commands.md).
 
 Exit status, for every command: 0 success; 1 no solution or a numerical failure
 (with the solver's status); 2 bad input or usage; 130 interrupted (with what was
@@ -48,10 +49,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def join_negative_values(argv: list[str]) -> list[str]:
-    """Let '--state -0.27,0.27,1.09,0.38' through: argparse would take the value for an option."""
+    """Let '--state -0.27,0.27,1.09,0.38' through: argparse would take the value for an
+    option (four separate numbers, '--state -0.27 0.27 1.09 0.38', need no help)."""
     joined, i = [], 0
     while i < len(argv):
-        if argv[i] == "--state" and i + 1 < len(argv) and argv[i + 1].startswith("-"):
+        if argv[i] == "--state" and i + 1 < len(argv) and argv[i + 1].startswith("-") and "," in argv[i + 1]:
             joined.append(f"--state={argv[i + 1]}")
             i += 2
         else:

@@ -1,4 +1,5 @@
-"""Batch work: sweep (a sweep file's points on Dask, resumable) and sweep-report."""
+"""Batch work: sweep (a sweep file's points on Dask, resumable) and sweep-report
+(docs/reference/commands.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Commands over a parameter: continue (pseudo-arclength continuation) and orbit-diagram."""
+"""Commands over a parameter: continue (pseudo-arclength continuation) and orbit-
+diagram (docs/reference/commands.md)."""
 
 from __future__ import annotations
 
@@ -107,53 +108,14 @@ def cmd_continue(args) -> int:
     if args.start == args.stop:
         raise UsageError(f"--from {args.start:g} --to {args.stop:g}: the range is empty")
     problem = load_problem(args)
-    settings = ContinuationSettings(switch_branches=not args.no_switch, max_period=args.max_period, max_points=args.max_points,
-                    step=min(args.step, 0.05), max_step=max(args.step, 0.05))
-    orbit = OrbitSettings(period=args.period)
-    bar = progress_bar(not args.json, unit=" points")
-    holder: dict = {}
-
-    def on_point(branch, point):
-        holder.setdefault("root", branch)
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix_str(f"branch {branch.name}, period {branch.period}, {args.param} = {point.parameter:.6g}")
-
-    interrupted, root = False, None
-    try:
-        root = continue_gait(problem, args.param, args.start, args.stop, settings, orbit, on_point)
-        if args.judge != 0:
-            if bar is not None:
-                bar.set_postfix_str("judging stable points against the walk")
-
-            def judged(done, total):
-                if bar is not None:
-                    bar.set_postfix_str(f"judging stable points against the walk: {done}/{total}")
-            judge_branches(root, args.judge, OrbitSettings(), judged)
-    except KeyboardInterrupt:
-        interrupted = True
-        root = root or holder.get("root")
-    finally:
-        if bar is not None:
-            bar.close()
-    if root is None:
-        raise Interrupted("before the first point: nothing was computed or written")
+    root, interrupted = _follow_branches(problem, args)
     if csv_path:
         write_csv(csv_path, root.to_rows())
     if args.json:
         print_json({"parameter": args.param, "from": args.start, "to": args.stop, "interrupted": interrupted,
                     "branches": root.summary(), "points": root.to_rows()})
     else:
-        for b in root.all_branches():
-            ending = b.end.value if b.end else "interrupted"
-            print(f"branch {b.name}: period {b.period}, {len(b.points)} points, {args.param} from "
-                  f"{b.points[0].parameter:.8g} to {b.points[-1].parameter:.8g}; ended: {ending}"
-                  + (f" ({b.end_reason})" if b.end and b.end.failed else ""))
-            for s in b.special:
-                print(f"    {s.kind.value} at {args.param} = {s.parameter:.10g}: {s.label} [{s.action_text}]")
-            walked = _walked_summary(b, args.param)
-            if walked:
-                print(f"    {walked}")
+        _print_branches(root, args.param)
         if csv_path:
             print(f"points written to {csv_path}")
     if plot and root.points:
@@ -175,6 +137,60 @@ def cmd_continue(args) -> int:
         raise Failure(f"{problem.name}: the main branch ended in a {root.end.value} at {args.param} = "
                       f"{root.points[-1].parameter:.8g}: {root.end_reason}")
     return 0
+
+
+def _follow_branches(problem, args):
+    """The branches from the command's options, with a progress bar, and whether Ctrl-C
+    cut them short (the branches so far are kept)."""
+    settings = ContinuationSettings(switch_branches=not args.no_switch, max_period=args.max_period,
+                                    max_points=args.max_points, step=min(args.step, 0.05),
+                                    max_step=max(args.step, 0.05))
+    bar = progress_bar(not args.json, unit=" points")
+    holder: dict = {}
+
+    def on_point(branch, point):
+        holder.setdefault("root", branch)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"branch {branch.name}, period {branch.period}, {args.param} = {point.parameter:.6g}")
+
+    def judged(done, total):
+        if bar is not None:
+            bar.set_postfix_str(f"judging stable points against the walk: {done}/{total}")
+
+    interrupted, root = False, None
+    try:
+        root = continue_gait(problem, args.param, args.start, args.stop, settings, OrbitSettings(period=args.period),
+                             on_point)
+        if args.judge != 0:
+            if bar is not None:
+                bar.set_postfix_str("judging stable points against the walk")
+            judge_branches(root, args.judge, OrbitSettings(), judged)
+    except KeyboardInterrupt:
+        interrupted = True
+        root = root or holder.get("root")
+    finally:
+        if bar is not None:
+            bar.close()
+    if root is None:
+        raise Interrupted("before the first point: nothing was computed or written")
+    return root, interrupted
+
+
+def _print_branches(root, parameter: str) -> None:
+    for b in root.all_branches():
+        ending = b.end.value if b.end else "interrupted"
+        if not b.points:    # switched onto, then interrupted before its first point
+            print(f"branch {b.name}: period {b.period}, no points; ended: {ending}")
+            continue
+        print(f"branch {b.name}: period {b.period}, {len(b.points)} points, {parameter} from "
+              f"{b.points[0].parameter:.8g} to {b.points[-1].parameter:.8g}; ended: {ending}"
+              + (f" ({b.end_reason})" if b.end and b.end.failed else ""))
+        for s in b.special:
+            print(f"    {s.kind.value} at {parameter} = {s.parameter:.10g}: {s.label} [{s.action_text}]")
+        walked = _walked_summary(b, parameter)
+        if walked:
+            print(f"    {walked}")
 
 
 def cmd_orbit_diagram(args) -> int:

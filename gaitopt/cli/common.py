@@ -1,5 +1,5 @@
 """What every command shares: the exit-status contract, option types, checked outputs,
-problem loading with its warnings, progress bars.
+problem loading with its warnings, progress bars (docs/reference/commands.md).
 
 Exit status: 0 success; 1 no solution or a numerical failure (`Failure`, with the
 solver's status); 2 bad input or usage (`UsageError` and the library's input
@@ -136,11 +136,12 @@ MAX_RATE = 100.0
 """--state rates are refused beyond this many times the walker's pendulum rate sqrt(g / L)."""
 
 
-def parse_state(text: str | None, problem: Problem | None = None):
-    """--state: four finite numbers, the leg angles within +-pi/2 and (with `problem`)
-    the rates within `MAX_RATE` pendulum rates."""
-    if text is None:
+def parse_state(given: list[str] | str | None, problem: Problem | None = None):
+    """--state: four finite numbers (four arguments, or one with commas), the leg angles
+    within +-pi/2 and (with `problem`) the rates within `MAX_RATE` pendulum rates."""
+    if given is None:
         return None
+    text = ",".join(given) if isinstance(given, list) else given
     try:
         values = [float(v) for v in text.replace(" ", "").split(",")]
     except ValueError:

@@ -1,4 +1,5 @@
-"""Commands on one walker: check, describe, keys, simulate, solve, basin."""
+"""Commands on one walker: check, describe, keys, simulate, solve, basin
+(docs/reference/commands.md)."""
 
 from __future__ import annotations
 
@@ -48,8 +49,9 @@ def register(sub) -> None:
     p = sub.add_parser("simulate", help="simulate steps from a post-impact state")
     add_problem(p)
     p.add_argument("--steps", type=integer(1), default=10, help="number of steps (default 10)")
-    p.add_argument("--state", help="post-impact state theta_st,theta_sw,omega_st,omega_sw "
-                   "(rad, rad/s); default: the documented default start")
+    p.add_argument("--state", nargs="+", metavar="X", help="post-impact state: four numbers theta_st theta_sw "
+                   "omega_st omega_sw (rad, rad/s), or the same joined by commas; default: the documented "
+                   "default start")
     p.add_argument("--json", action="store_true", help="print the step table as JSON")
     p.add_argument("--csv", metavar="FILE", help="also write the step table to FILE (.csv)")
     p.set_defaults(run=cmd_simulate)

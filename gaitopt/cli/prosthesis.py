@@ -1,4 +1,5 @@
-"""The prosthetic foot: rollover (roll-over shapes from measured gait) and fit-foot (the keel)."""
+"""The prosthetic foot: rollover (roll-over shapes from measured gait) and fit-foot
+(the keel) (docs/reference/commands.md)."""
 
 from __future__ import annotations
 

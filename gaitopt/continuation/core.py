@@ -203,6 +203,8 @@ class ArclengthContinuation:
             branch.end, branch.end_reason = BranchEnd.INVALID, stop.reason
 
     def _follow(self, branch: Branch, curve, w, direction: float, residual: float = 0.0):
+        # Long by design: the predictor-corrector loop of the module docstring on one page, so that
+        # step control, range end and events read in order.
         settings = self.settings
         _, jac = curve.terms(w)
         hint = np.zeros(curve.n + 1)
@@ -343,7 +345,8 @@ class AlgebraicCurve:
         return True
 
 
-def continue_curve(curve, z0, lambda0: float, target: float, settings: ContinuationSettings = ContinuationSettings()) -> Branch:
+def continue_curve(curve, z0, lambda0: float, target: float,
+                   settings: ContinuationSettings = ContinuationSettings()) -> Branch:
     """Continue a solution (z0, lambda0) of any `AlgebraicCurve`-like curve towards `target`."""
     runner = ArclengthContinuation(settings, curve.scale, target)
     branch = Branch("lambda", 1)

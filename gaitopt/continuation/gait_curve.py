@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaitopt.continuation.parameters import ContinuationParameter
+from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.hybrid.integrator import StepIntegrator
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import WalkerModel
@@ -103,7 +104,7 @@ def physical_tests(curve: GaitCurve, w) -> dict:
     problem = curve.problem(w)
     model = WalkerModel(problem)
     sim = curve.settings.simulation
-    min_gap = sim.min_heel_strike_gap * min(leg.length for leg in problem.legs)
+    min_gap = min_heel_strike_gap(problem, sim)
     normal, ratio, clearance = np.inf, 0.0, np.inf
     for k, step in enumerate(system.plan):
         integ = StepIntegrator(model, step.stance, sim)

@@ -1,4 +1,5 @@
-"""Pseudo-arclength continuation of periodic gaits, special points and branch switching.
+"""Pseudo-arclength continuation of periodic gaits, special points and branch switching
+(docs/theory/continuation.md).
 
 A branch is followed in (z, lambda): z the shooting unknowns of `orbit`,
 lambda one scalar parameter (`ContinuationParameter`).  Each step predicts
@@ -89,7 +90,8 @@ class Continuation(ArclengthContinuation):
     """Follows one gait branch (and, with switching, the branches it doubles into)."""
 
     def __init__(self, base: Problem, parameter: ContinuationParameter, start: Gait,
-                 target: float, settings: ContinuationSettings = ContinuationSettings(), orbit: OrbitSettings = OrbitSettings(),
+                 target: float, settings: ContinuationSettings = ContinuationSettings(),
+                 orbit: OrbitSettings = OrbitSettings(),
                  on_point: Callable[[Branch, BranchPoint], None] | None = None):
         self.base, self.parameter, self.start, self.orbit = base, parameter, start, orbit
         self.start_value = parameter.value(start.problem)

@@ -1,4 +1,5 @@
-"""Which branch points the walker walks: the walk from each judged point's default start (docs/theory/attractor.md)."""
+"""Which branch points the walker walks: the walk from each judged point's default
+start (docs/theory/attractor.md)."""
 
 from __future__ import annotations
 

@@ -20,12 +20,20 @@ NO_BOUNDARY = 10.0  # stands for "no further phase boundary" (|theta| < pi/2 alw
 LEG_FLAT = math.pi / 2  # a stance leg at this angle from the slope normal lies on the slope
 
 
-def crossed(which: int, v0: float, v1: float) -> bool:
-    """Did event `which` occur between two scan points?"""
+def crossed(which: int, v0, v1):
+    """Did event `which` occur between two scan points (elementwise for arrays: the
+    batched walks of `batch_walk` use the same test)?  The phase boundary is crossed
+    upwards; the stance rate, the hip height and the guard downwards."""
     if which == EVENT_BOUNDARY:
-        return v0 < 0 <= v1
-    # the stance rate, the hip height and the guard: crossings downwards
-    return v0 > 0 >= v1
+        return (v0 < 0) & (v1 >= 0)
+    return (v0 > 0) & (v1 <= 0)
+
+
+def min_heel_strike_gap(walker, settings) -> float:
+    """How far (m) a heel strike must land ahead of the stance contact (assumption A1):
+    `settings.min_heel_strike_gap` (a `SimulationSettings`) lengths of the shorter leg
+    of `walker` (a problem or its model)."""
+    return settings.min_heel_strike_gap * min(leg.length for leg in walker.legs)
 
 
 @dataclass

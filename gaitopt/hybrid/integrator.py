@@ -21,6 +21,7 @@ from gaitopt.hybrid.events import (
     PhaseEnd,
     crossed,
     integrator_message,
+    min_heel_strike_gap,
 )
 from gaitopt.hybrid.steps import SimulationSettings, Trajectory
 from gaitopt.model.shapes import SEGMENT_SIZE, foot_geometry
@@ -83,6 +84,7 @@ class StepIntegrator:
         self.swing_foot = model.foot(1 - stance)
         self.phases = model.phases(stance)
         self.leg_length = min(leg.length for leg in model.legs)
+        self.min_gap = min_heel_strike_gap(model, settings)
         self.tau = model.time_scale
 
     def with_phases(self, phases) -> "StepIntegrator":
@@ -135,7 +137,7 @@ class StepIntegrator:
 
     def armed(self, x, phase):
         gap = float(self.functions.guard(x, self.body, self.phases.segments[phase], self.swing_foot)[1])
-        return gap > self.settings.min_heel_strike_gap * self.leg_length
+        return gap > self.min_gap
 
     def locate(self, x_left, phase, which, h, v_left, v_right):
         """Time in [0, h] after x_left where event `which` is zero (Newton + bisection)."""

@@ -83,6 +83,9 @@ from gaitopt.model.walker import (
     EVENT_BOUNDARY,
     EVENT_GUARD,
     EVENT_HIP,
+    HIP_MASS,
+    STANCE_MASS,
+    SWING_MASS,
     WalkerModel,
     kinematics,
     solve2,
@@ -155,7 +158,7 @@ def _transition_expressions(x, body, seg_a, seg_b, impact: PivotImpact):
     q, dq = x[:2], x[2:]
     kin_a = kinematics(q, body, seg_a)
     kin_b = kinematics(q, body, seg_b)
-    masses = (body[2], body[3], body[6])
+    masses = (body[HIP_MASS], body[STANCE_MASS], body[SWING_MASS])
     points_a = (kin_a.hip, kin_a.stance_com, kin_a.swing_com)
     points_b = (kin_b.hip, kin_b.stance_com, kin_b.swing_com)
     v_minus = [ca.jacobian(p, q) @ dq for p in points_a]
@@ -280,7 +283,7 @@ class PivotStance:
         self.segment = segment_map(model.structures(stance), problem.pivot_impact, rk_steps)
         self.chunk = chunk_map(model.structures(stance), problem.pivot_impact, rk_steps)
         self.transition = transition_function(problem.pivot_impact)
-        self.min_gap = settings.min_heel_strike_gap * self.integ.leg_length
+        self.min_gap = self.integ.min_gap
 
     def first_pivot(self, x) -> tuple[np.ndarray, int]:
         """The smooth shape's contact at heel strike (eq 3.7-3.8) and the next fixed pivot."""
@@ -316,6 +319,8 @@ def pivot_step(stance: PivotStance, x, t_limit, trajectory=None, t_offset=0.0, i
     chunk map, and any segment it cannot take (the stance stopping, a heel
     strike inside the segment) is integrated by CVODES with event location.
     """
+    # Long by design: one step across the pivots, phase by phase, as the thesis' Section 3.3 describes
+    # it.
     integ = stance.integ
     body, swing = integ.body, integ.swing_foot
     first, nxt = stance.first_pivot(x)
@@ -463,7 +468,7 @@ def a4_limit_dynamics(x, body, seg, kind: SegmentKind):
     f_piv = ca.substitute(dynamics(x, body, pivot, SegmentKind.PIVOT), pivot, at_contact)
     kin = kinematics(q, body, pivot)
     contact = kin.stance_ankle + pivot[0] * _ex(q[0]) + pivot[1] * _ey(q[0])
-    masses = (body[2], body[3], body[6])
+    masses = (body[HIP_MASS], body[STANCE_MASS], body[SWING_MASS])
     points = (kin.hip, kin.stance_com, kin.swing_com)
     jacobians = [ca.jacobian(p, q) for p in points]
     a = sum(m * _cross(p - contact, j[:, 0]) for m, p, j in zip(masses, points, jacobians))

@@ -1,10 +1,10 @@
-"""Fixed-step explicit Runge-Kutta of order 8 as CasADi functions (shooting intervals).
+"""Fixed-step explicit Runge-Kutta of order 8 as CasADi functions (shooting intervals)
+(docs/theory/periodic-gaits.md).
 
 The multiple-shooting equations of `orbit` integrate each interval with a fixed
 number of steps of the 12-stage, 8th-order Dormand-Prince method (the
 propagating formula of DOP853, Hairer, Norsett and Wanner, "Solving Ordinary
-Differential Equations I", 1993).  The coefficients are taken from scipy, which
-ships them for its DOP853 solver, rather than retyped.  A fixed step keeps the
+Differential Equations I", 1993; the coefficients in `dop853`).  A fixed step keeps the
 interval map a smooth function of its start state, duration and parameters, so
 CasADi differentiates it exactly: the sensitivities used by Newton's method,
 Ipopt and the Floquet multipliers are the exact derivatives of the discrete
@@ -18,12 +18,14 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-from scipy.integrate._ivp import dop853_coefficients as _dop853
 
-STAGES = _dop853.N_STAGES
-A = np.asarray(_dop853.A[:STAGES, :STAGES], dtype=float)
-B = np.asarray(_dop853.B[:STAGES], dtype=float)
-C = np.asarray(_dop853.C[:STAGES], dtype=float)
+from gaitopt.hybrid import dop853
+
+STAGES = dop853.STAGES
+A = np.zeros((STAGES, STAGES))
+A[tuple(np.array(list(dop853.A)).T)] = list(dop853.A.values())
+B = np.array(dop853.B)
+C = np.array(dop853.C)
 ORDER = 8
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import tomllib
+from dataclasses import dataclass
 from typing import Any
 
 from gaitopt.model.keys import (
@@ -60,18 +61,79 @@ def known_paths(raw: dict) -> list[str]:
     return sorted(set(paths))
 
 
+@dataclass(frozen=True)
+class KeyPath:
+    """A dotted problem-file key, parsed once: "slope_deg", "person.total_mass",
+    "leg.foot.gain" (identical legs) or "legs.prosthetic.foot.gain".  A leg's key may
+    also be named from the leg, as `--vary` does ("prosthetic.foot.gain"):
+    `KeyPath.of_leg` turns that into the file's key for the problem's layout."""
+
+    parts: tuple[str, ...]
+
+    @classmethod
+    def parse(cls, text: str) -> KeyPath:
+        parts = tuple(str(text).strip().split("."))
+        if not all(parts):
+            raise ValueError(f"'{text}': not a dotted key (names joined by dots)")
+        return cls(parts)
+
+    @classmethod
+    def of_leg(cls, raw: dict, name: str) -> KeyPath:
+        """The file's key of a leg's key named from the leg ("prosthetic.foot.gain",
+        "legs.prosthetic.foot.gain" alike): under [legs.<name>], or under [leg] for a
+        file with identical legs."""
+        inner = cls.leg_relative(name)
+        return cls(("legs",) + inner) if "legs" in raw else cls(("leg",) + inner[1:])
+
+    @classmethod
+    def leg_relative(cls, name: str) -> tuple[str, ...]:
+        """(leg, key, ...) of a key named from its leg: "prosthetic.foot.gain" or
+        "legs.prosthetic.foot.gain" give ("prosthetic", "foot", "gain")."""
+        return cls.parse(name[5:] if name.startswith("legs.") else name).parts
+
+    def __str__(self) -> str:
+        return ".".join(self.parts)
+
+    @property
+    def leg(self) -> str | None:
+        """The leg the key belongs to: its name under [legs], "leg" under [leg], None for
+        a top-level or [person] key."""
+        if self.parts[0] == "legs" and len(self.parts) >= 3:
+            return self.parts[1]
+        if self.parts[0] == "leg" and len(self.parts) >= 2:
+            return "leg"
+        return None
+
+    @property
+    def in_leg(self) -> str | None:
+        """The key within its leg ("foot.gain", "prosthesis_mass"), None outside a leg."""
+        if self.leg is None:
+            return None
+        return ".".join(self.parts[2:] if self.parts[0] == "legs" else self.parts[1:])
+
+    def set(self, raw: dict, value: Any, source: str) -> None:
+        """Set this key of a problem file's `raw` tables to `value` (the problem's
+        validation then checks the value; an unknown key is a `ProblemError` naming
+        `source`, with the closest known key)."""
+        path = str(self)
+        known = known_paths(raw)
+        if path not in known:
+            raise ProblemError(source, f"unknown key '{path}'{suggest(path, known)}", path)
+        node = raw
+        for part in self.parts[:-1]:
+            child = node.get(part)
+            if child is None:
+                child = node[part] = {}
+            if not isinstance(child, dict):
+                raise ProblemError(source, f"key '{path}': '{part}' is not a table", path)
+            node = child
+        node[self.parts[-1]] = value
+
+
 def set_dotted(raw: dict, path: str, value: Any, source: str) -> None:
-    """Set the dotted key `path` of a problem file's `raw` tables to `value`, validated by its key (a `ProblemError` naming `source` for an unknown key or a bad value)."""
-    known = known_paths(raw)
-    if path not in known:
-        raise ProblemError(source, f"unknown key '{path}'{suggest(path, known)}", path)
-    parts = path.split(".")
-    node = raw
-    for part in parts[:-1]:
-        child = node.get(part)
-        if child is None:
-            child = node[part] = {}
-        if not isinstance(child, dict):
-            raise ProblemError(source, f"key '{path}': '{part}' is not a table", path)
-        node = child
-    node[parts[-1]] = value
+    """Set the dotted key `path` of a problem file's `raw` tables to `value` (`KeyPath.set`)."""
+    try:
+        key = KeyPath.parse(path)
+    except ValueError:
+        raise ProblemError(source, f"unknown key '{path}'", path) from None
+    key.set(raw, value, source)

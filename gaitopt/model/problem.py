@@ -1,4 +1,4 @@
-"""Problem files: TOML in, validated frozen dataclasses out.
+"""Problem files: TOML in, validated frozen dataclasses out (docs/problem-files.md).
 
 A problem file describes one walker on one slope.  Every key, with its unit,
 default and allowed range, is declared once in the tables below (`TOP_KEYS`,

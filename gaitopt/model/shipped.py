@@ -1,5 +1,6 @@
 """Files shipped with gaitopt, found by name: the problem files (`problems/`, with the
-feet, the materials catalogue and the sweeps) and the measured test trial.
+feet, the materials catalogue and the sweeps) and the measured test trial
+(docs/problem-files.md).
 
 In a source checkout (or an editable install) they are the repository's folders; a
 regular `pip install .` installs them as package data beside the modules

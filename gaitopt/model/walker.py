@@ -84,6 +84,9 @@ BODY_NAMES = ("gravity", "slope", "hip_mass",
               "stance_mass", "stance_length", "stance_com",
               "swing_mass", "swing_length", "swing_com")
 BODY_SIZE = len(BODY_NAMES)
+GRAVITY, SLOPE, HIP_MASS, STANCE_MASS, STANCE_LENGTH, STANCE_COM, SWING_MASS, SWING_LENGTH, SWING_COM = range(BODY_SIZE)
+"""Indices of the body vector's entries, named as `BODY_NAMES` (`*_COM`: the centre of
+mass' distance from the ankle)."""
 STATE_NAMES = ("theta_stance", "theta_swing", "omega_stance", "omega_swing")
 
 # Rows of the event matrix of `StepFunctions.events`.
@@ -116,7 +119,8 @@ def solve2(m, rhs):
 
 def swap_roles(body):
     """The body vector with stance and swing legs exchanged."""
-    return ca.vertcat(body[0], body[1], body[2], body[6], body[7], body[8], body[3], body[4], body[5])
+    roles = (GRAVITY, SLOPE, HIP_MASS, SWING_MASS, SWING_LENGTH, SWING_COM, STANCE_MASS, STANCE_LENGTH, STANCE_COM)
+    return ca.vertcat(*[body[i] for i in roles])
 
 
 def select_segment(theta, bounds, segs):
@@ -143,7 +147,7 @@ class Kinematics:
 def kinematics(q, body, seg) -> Kinematics:
     """Positions for stance angle q[0], swing angle q[1] on stance segment `seg`."""
     th_st, th_sw = q[0], q[1]
-    l_st, a_st, l_sw, a_sw = body[4], body[5], body[7], body[8]
+    l_st, a_st, l_sw, a_sw = body[STANCE_LENGTH], body[STANCE_COM], body[SWING_LENGTH], body[SWING_COM]
     cx, cy, arc = segment_contact(seg, th_st)
     ankle = ca.vertcat(arc, 0) - cx * e_x(th_st) - cy * e_y(th_st)
     hip = ankle + l_st * e_y(th_st)
@@ -160,12 +164,12 @@ def kinematics(q, body, seg) -> Kinematics:
 
 def _masses(body):
     """(mass, which kinematic point) for the three point masses."""
-    return ((body[2], "hip"), (body[3], "stance_com"), (body[6], "swing_com"))
+    return ((body[HIP_MASS], "hip"), (body[STANCE_MASS], "stance_com"), (body[SWING_MASS], "swing_com"))
 
 
 def gravity_vector(body):
     """G = g (sin phi, -cos phi) in the slope frame (X downhill, Y along the normal)."""
-    return body[0] * ca.vertcat(ca.sin(body[1]), -ca.cos(body[1]))
+    return body[GRAVITY] * ca.vertcat(ca.sin(body[SLOPE]), -ca.cos(body[SLOPE]))
 
 
 def _perp(r):
@@ -180,8 +184,8 @@ def equations_of_motion(q, dq, body, seg, kind: SegmentKind = SegmentKind.GENERA
     segment (`feet.segment_contact`).
     """
     th_st, th_sw = q[0], q[1]
-    m_h, m_st, l_st, a_st = body[2], body[3], body[4], body[5]
-    m_sw, b_sw = body[6], body[7] - body[8]
+    m_h, m_st, l_st, a_st = body[HIP_MASS], body[STANCE_MASS], body[STANCE_LENGTH], body[STANCE_COM]
+    m_sw, b_sw = body[SWING_MASS], body[SWING_LENGTH] - body[SWING_COM]
     cx, cy, _ = segment_contact(seg, th_st, kind)
     rel = th_st - th_sw
     m11 = (m_h + m_sw) * (cx**2 + (l_st - cy) ** 2) + m_st * (cx**2 + (a_st - cy) ** 2)
@@ -251,6 +255,8 @@ class StepFunctions:
 
 def build_step_functions(stance: FootGeometry, swing: FootGeometry) -> StepFunctions:
     """Derive and compile the model for one ordered pair of foot structures."""
+    # Long by design: one symbolic model: every function of a step built from the same symbols, in the
+    # order of docs/theory/walker.md.
     x = ca.SX.sym("x", 4)
     q, dq = x[:2], x[2:]
     body = ca.SX.sym("body", BODY_SIZE)
@@ -278,7 +284,7 @@ def build_step_functions(stance: FootGeometry, swing: FootGeometry) -> StepFunct
     # d/dt of the COM velocity along the flow, q'' from the equations of motion.
     com_acc = ca.jacobian(com_vel, x) @ rhs
     reaction = total * (com_acc - gravity_vector(body))
-    phi = body[1]
+    phi = body[SLOPE]
     horizontal = ca.vertcat(ca.cos(phi), ca.sin(phi))
     vertical = ca.vertcat(-ca.sin(phi), ca.cos(phi))
     grf = ca.vertcat(reaction[0], reaction[1], ca.dot(reaction, horizontal), ca.dot(reaction, vertical))
@@ -296,8 +302,8 @@ def build_step_functions(stance: FootGeometry, swing: FootGeometry) -> StepFunct
     # Pre-impact velocities of hip, leg A (old stance), leg B (old swing).
     v_hip, v_a, v_b = vels
     # After the swap leg B is the stance leg and leg A the swing leg.
-    pairs = ((body[2], kin_plus.hip, v_hip), (body[6], kin_plus.stance_com, v_b),
-             (body[3], kin_plus.swing_com, v_a))
+    pairs = ((body[HIP_MASS], kin_plus.hip, v_hip), (body[SWING_MASS], kin_plus.stance_com, v_b),
+             (body[STANCE_MASS], kin_plus.swing_com, v_a))
     m_plus = ca.SX.zeros(2, 2)
     momentum = ca.SX.zeros(2, 1)
     for mass, point, velocity in pairs:

@@ -1,1 +1,2 @@
-"""Periodic gaits: the shooting system, Newton and Ipopt solves, Floquet multipliers, attractors and basins."""
+"""Periodic gaits: the shooting system, Newton and Ipopt solves, Floquet multipliers,
+attractors and basins."""

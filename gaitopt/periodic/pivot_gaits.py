@@ -34,6 +34,8 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
     `start`: the rolling model's gait, or (post-impact state, stance leg index) to
     start Newton there instead.
     """
+    # Long by design: Newton's method on the simulated return map with its stall tests, as one
+    # algorithm (scipy.optimize.root has no forward-difference Newton with this stopping rule).
     started = time.perf_counter()
     base = dict(problem=problem, method="newton (simulated return map)", period=period)
     if isinstance(start, Gait):

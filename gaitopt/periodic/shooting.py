@@ -37,12 +37,13 @@ map on the quotient R^4 / span(f(y)) are reported.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
 from gaitopt.base import interrupts
+from gaitopt.hybrid import events
 from gaitopt.hybrid.rk import interval_map
 from gaitopt.model.problem import Problem
 from gaitopt.model.shapes import SegmentKind
@@ -81,6 +82,34 @@ def parameter_names(problem: Problem) -> tuple[str, ...]:
     return tuple(names)
 
 
+def unknown_layout(plan: tuple[StepPlan, ...]) -> tuple[list[list[list[int]]], list[list[int]], int]:
+    """The columns of the unknowns z: per step, per phase, the start column of each
+    shooting interval's node and the column of the phase duration; and their count."""
+    node_index, duration_index, n_z = [], [], 0
+    for step in plan:
+        nodes, durations = [], []
+        for phase in step.phases:
+            nodes.append([n_z + 4 * i for i in range(phase.intervals)])
+            n_z += 4 * phase.intervals
+            durations.append(n_z)
+            n_z += 1
+        node_index.append(nodes)
+        duration_index.append(durations)
+    return node_index, duration_index, n_z
+
+
+@dataclass
+class ShootingTerms:
+    """The expressions a shooting system collects step by step."""
+
+    equations: list = field(default_factory=list)
+    gaps: list = field(default_factory=list)
+    step_ends: list = field(default_factory=list)
+    descriptors: list = field(default_factory=list)
+    margins: list = field(default_factory=list)
+    clearances: list = field(default_factory=list)
+
+
 class ShootingSystem:
     """The multiple-shooting equations of one gait structure, compiled once.
 
@@ -97,103 +126,95 @@ class ShootingSystem:
         p = ca.MX.sym("p", n_p)
         self.n_params = n_p
         feet = (p[BODY_SIZE:BODY_SIZE + foot_sizes[0]], p[BODY_SIZE + foot_sizes[0]:])
-        body0 = p[:BODY_SIZE]
-
-        # Layout of z.
-        self.node_index: list[list[list[int]]] = []    # [step][phase][interval] -> start column
-        self.duration_index: list[list[int]] = []      # [step][phase] -> column
-        n_z = 0
-        for step in plan:
-            nodes, durations = [], []
-            for phase in step.phases:
-                nodes.append([n_z + 4 * i for i in range(phase.intervals)])
-                n_z += 4 * phase.intervals
-                durations.append(n_z)
-                n_z += 1
-            self.node_index.append(nodes)
-            self.duration_index.append(durations)
-        self.n_z = n_z
-        z = ca.MX.sym("z", n_z)
-
-        def node(k, j, i):
-            start = self.node_index[k][j][i]
-            return z[start:start + 4]
-
-        equations, gaps, step_ends, descriptors, margins, clearances = [], [], [], [], [], []
+        self.node_index, self.duration_index, self.n_z = unknown_layout(plan)
+        z = ca.MX.sym("z", self.n_z)
+        terms = ShootingTerms()
         for k, step in enumerate(plan):
-            s = step.stance
-            f = step_functions(structures[s], structures[1 - s])
-            body = body0 if s == 0 else swap_roles(body0)
-            stance_foot, swing_foot = feet[s], feet[1 - s]
-            bounds, segs = f.stance_phases(stance_foot)
-            # The step's contact stays in its planned phases: it starts after the
-            # previous phase's end and strikes before the next phase would begin.
-            first_phase, last_phase = step.phases[0].phase, step.phases[-1].phase
-            if first_phase > 0:
-                margins.append(node(k, 0, 0)[0] - bounds[first_phase - 1])
-            for j, phase in enumerate(step.phases):
-                seg = segs[phase.phase, :].T
-                phi = cached_interval_map(structures[s], phase.kind, phase.rk_steps)
-                tau = z[self.duration_index[k][j]] / phase.intervals
-                for i in range(phase.intervals):
-                    if i > 0 or j > 0:  # swing-foot height and gap at the interior nodes
-                        clearances.append(f.guard(node(k, j, i), body, seg, swing_foot)[:2])
-                    x_end = phi(node(k, j, i), body, seg, tau)
-                    if i + 1 < phase.intervals:
-                        equations.append(node(k, j, i + 1) - x_end)
-                    elif j + 1 < len(step.phases):
-                        equations.append(node(k, j + 1, 0) - x_end)
-                        equations.append(x_end[0] - bounds[phase.phase])
-                    else:
-                        guard = f.guard(x_end, body, seg, swing_foot)
-                        equations.append(guard[0])
-                        gaps.append(guard[1])
-                        x_plus = f.impact(x_end, body, seg, swing_foot)[0]
-                        k_next = (k + 1) % len(plan)
-                        equations.append(x_plus - node(k_next, 0, 0))
-                        step_ends.append(x_end)
-                        if last_phase < segs.size1() - 1:
-                            margins.append(bounds[last_phase] - x_end[0])
-                        # Step period, inter-leg angle at the heel strike ending the step,
-                        # step length (contact advance plus the gap between the feet).
-                        first = segs[step.phases[0].phase, :].T
-                        advance = (f.contact(x_end, body, seg)[0]
-                                   - f.contact(node(k, 0, 0), body, first)[0])
-                        durations = [z[d] for d in self.duration_index[k]]
-                        descriptors.append(ca.vertcat(sum(durations), x_end[0] - x_end[1],
-                                                      advance + guard[1]))
-        residual = ca.vertcat(*equations)
-        if residual.size1() != n_z:
-            raise RuntimeError(f"shooting system is not square: {residual.size1()} equations, {n_z} unknowns")
+            self._add_step(terms, k, step, z, feet, p[:BODY_SIZE])
+        residual = ca.vertcat(*terms.equations)
+        if residual.size1() != self.n_z:
+            raise RuntimeError(f"shooting system is not square: {residual.size1()} equations, {self.n_z} unknowns")
+        self._compile(z, p, residual, terms)
+
+    def _node(self, z, k, j, i):
+        """The state at the start of interval i of phase j of step k."""
+        start = self.node_index[k][j][i]
+        return z[start:start + 4]
+
+    def _add_step(self, terms: "ShootingTerms", k: int, step: StepPlan, z, feet, body0) -> None:
+        """The equations of step k (continuity, phase ends, heel strike, impact onto the
+        next step's first node) and its gaps, margins, clearances and descriptors."""
+        node = functools.partial(self._node, z)
+        s = step.stance
+        f = step_functions(self.structures[s], self.structures[1 - s])
+        body = body0 if s == 0 else swap_roles(body0)
+        swing_foot = feet[1 - s]
+        bounds, segs = f.stance_phases(feet[s])
+        # The step's contact stays in its planned phases: it starts after the
+        # previous phase's end and strikes before the next phase would begin.
+        first_phase, last_phase = step.phases[0].phase, step.phases[-1].phase
+        if first_phase > 0:
+            terms.margins.append(node(k, 0, 0)[0] - bounds[first_phase - 1])
+        for j, phase in enumerate(step.phases):
+            seg = segs[phase.phase, :].T
+            phi = cached_interval_map(self.structures[s], phase.kind, phase.rk_steps)
+            tau = z[self.duration_index[k][j]] / phase.intervals
+            for i in range(phase.intervals):
+                if i > 0 or j > 0:  # swing-foot height and gap at the interior nodes
+                    terms.clearances.append(f.guard(node(k, j, i), body, seg, swing_foot)[:2])
+                x_end = phi(node(k, j, i), body, seg, tau)
+                if i + 1 < phase.intervals:
+                    terms.equations.append(node(k, j, i + 1) - x_end)
+                elif j + 1 < len(step.phases):
+                    terms.equations.append(node(k, j + 1, 0) - x_end)
+                    terms.equations.append(x_end[0] - bounds[phase.phase])
+                else:
+                    guard = f.guard(x_end, body, seg, swing_foot)
+                    terms.equations.append(guard[0])
+                    terms.gaps.append(guard[1])
+                    x_plus = f.impact(x_end, body, seg, swing_foot)[0]
+                    terms.equations.append(x_plus - node((k + 1) % len(self.plan), 0, 0))
+                    terms.step_ends.append(x_end)
+                    if last_phase < segs.size1() - 1:
+                        terms.margins.append(bounds[last_phase] - x_end[0])
+                    # Step period, inter-leg angle at the heel strike ending the step,
+                    # step length (contact advance plus the gap between the feet).
+                    first = segs[step.phases[0].phase, :].T
+                    advance = f.contact(x_end, body, seg)[0] - f.contact(node(k, 0, 0), body, first)[0]
+                    durations = [z[d] for d in self.duration_index[k]]
+                    terms.descriptors.append(ca.vertcat(sum(durations), x_end[0] - x_end[1], advance + guard[1]))
+
+    def _compile(self, z, p, residual, terms: "ShootingTerms") -> None:
+        """The CasADi functions of the system, from its symbols and terms."""
         # Expanded to SX: evaluated by CasADi's virtual machine without MX overhead.
         self.residual = ca.Function("shooting", [z, p], [residual], ["z", "p"], ["G"]).expand()
         self.residual_jacobian = ca.Function("shooting_jacobian", [z, p],
                                              [residual, ca.jacobian(residual, z)], ["z", "p"],
                                              ["G", "J"]).expand()
-        self.step_ends = ca.Function("step_ends", [z, p], [ca.horzcat(*step_ends)], ["z", "p"], ["x_end"])
+        self.step_ends = ca.Function("step_ends", [z, p], [ca.horzcat(*terms.step_ends)], ["z", "p"], ["x_end"])
         # For continuation: the residual, its Jacobian and its derivative along a
         # direction dp of the parameters, in one call.
-        dp = ca.MX.sym("dp", n_p)
+        dp = ca.MX.sym("dp", self.n_params)
         self.continuation_terms = ca.Function(
             "shooting_continuation", [z, p, dp],
             [residual, ca.jacobian(residual, z), ca.jtimes(residual, p, dp)],
             ["z", "p", "dp"], ["G", "J", "G_p_dp"]).expand()
-        self.gaps = ca.vertcat(*gaps)
+        self.gaps = ca.vertcat(*terms.gaps)
         # Admissibility of the phase plan (>= 0): see `structure_tests` in continuation.
-        self.phase_margins = ca.vertcat(*margins)
+        self.phase_margins = ca.vertcat(*terms.margins)
         # Swing-foot height above the slope and gap ahead of the stance contact at the
         # interior shooting nodes (rows); scuffing with the feet together is ignored
         # (assumption A1), a contact ahead of the stance foot is a premature heel strike.
-        self.node_clearances = ca.horzcat(*clearances)
+        self.node_clearances = ca.horzcat(*terms.clearances)
         self.clearance_function = ca.Function("clearances", [z, p], [self.node_clearances])
         # Rows: step period, inter-leg angle, step length; one column per step.
-        self.descriptor_expressions = ca.horzcat(*descriptors)
+        self.descriptor_expressions = ca.horzcat(*terms.descriptors)
         self.descriptors = ca.Function("descriptors", [z, p], [self.descriptor_expressions], ["z", "p"],
                                        ["D"])
         # The symbols and equations, for NLPs built on this system (the symmetry solve).
         self.z_symbol, self.p_symbol, self.equations = z, p, residual
         # The closure (impact of the last step onto the first node) is the last 4 rows.
-        self.closure_rows = np.arange(n_z - 4, n_z)
+        self.closure_rows = np.arange(self.n_z - 4, self.n_z)
         self.start_columns = np.arange(4)
 
     @functools.cached_property
@@ -327,8 +348,9 @@ def shooting_system(structures, foot_sizes, plan) -> ShootingSystem:
 
 
 def min_heel_strike_gap(problem: Problem, settings: "OrbitSettings") -> float:
-    """How far (m) a heel strike must land ahead of the stance contact (assumption A1)."""
-    return settings.simulation.min_heel_strike_gap * min(leg.length for leg in problem.legs)
+    """How far (m) a heel strike must land ahead of the stance contact (assumption A1),
+    for the simulation settings of `settings` (`events.min_heel_strike_gap`)."""
+    return events.min_heel_strike_gap(problem, settings.simulation)
 
 
 def reduced_multipliers(monodromy: np.ndarray, flow: np.ndarray) -> np.ndarray:

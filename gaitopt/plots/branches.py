@@ -1,5 +1,6 @@
-"""Figures of continuation branches and brute-force orbit diagrams: a
-descriptor against the parameter, stable solid and unstable dashed."""
+"""Figures of continuation branches and brute-force orbit diagrams: a descriptor
+against the parameter, stable solid and unstable dashed
+(docs/theory/continuation.md)."""
 
 from __future__ import annotations
 

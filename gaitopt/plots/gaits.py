@@ -72,7 +72,7 @@ def basin_figure(result, path) -> Path:
     marked."""
     from matplotlib.colors import ListedColormap
 
-    from gaitopt.periodic.basins import BasinOutcome
+    from gaitopt.hybrid.batch_walk import BasinOutcome
 
     colours = ["tab:green", "tab:blue", "0.85", "0.65", "0.45", "tab:orange"]
     fig, ax = new_figure(figsize=(6.2, 5), constrained_layout=True)

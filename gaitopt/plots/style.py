@@ -1,6 +1,6 @@
 """What every figure shares: new figures outside pyplot (no backend forced on
 the user), atomic saving in the format the suffix names, and axis labels with
-units."""
+units (docs/architecture.md)."""
 
 from __future__ import annotations
 

@@ -1,1 +1,2 @@
-"""The prosthetic foot: gait data, roll-over fits, ground reactions, keels and their stiffness fit."""
+"""The prosthetic foot: gait data, roll-over fits, ground reactions, keels and their
+stiffness fit."""

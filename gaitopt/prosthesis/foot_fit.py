@@ -35,8 +35,8 @@ import casadi as ca
 import numpy as np
 
 from gaitopt.prosthesis.keel import (
+    BeamKinematics,
     Keel,
-    Kinematics,
     element_forces,
     keel_functions,
     mass,
@@ -73,7 +73,7 @@ class FitSettings:
     thickness_bounds: tuple[float, float] = (2e-3, 0.03)
     smoothness: float = 1.0
     """Weight of the thickness profile's second differences (per mm^2, against mm^2 of mismatch)."""
-    kinematics: Kinematics = Kinematics.LINEAR
+    kinematics: BeamKinematics = BeamKinematics.LINEAR
     allowable: dict = field(default_factory=dict)
     """Allowable stress per component (Pa); one not listed is not stress-constrained."""
     bands: tuple[StiffnessBand, ...] = ()
@@ -159,6 +159,8 @@ def fit_stiffness(keel: Keel, cases: list[LoadCase], moduli, settings: FitSettin
     """The NLP of the module docstring, from `moduli` (per part) and `thickness` (per
     element, default the parts' own) as the start and the fixed values; `functions`:
     the keel's compiled functions for `settings.kinematics`, if already built."""
+    # Long by design: one NLP (equilibrium per load case, stresses, bands, objective) built in the
+    # order of the module docstring; its parts share the symbols.
     functions = functions or keel_functions(keel, settings.kinematics)
     free = functions.free
     names = [part.name for part in keel.parts]
@@ -328,7 +330,7 @@ def guidelines(keel: Keel, cases: list[LoadCase]) -> Guidelines:
 
 
 def deflection_curve(keel: Keel, cases: list[LoadCase], moduli, thickness,
-                     kinematics: Kinematics = Kinematics.LINEAR,
+                     kinematics: BeamKinematics = BeamKinematics.LINEAR,
                      functions=None) -> tuple[np.ndarray, dict[str, float]]:
     """The deformed load point of every case for a given design (the thesis' 'deflection
     curve', Figs 5.17-5.21), by a forward solve per case, and the largest extreme-fibre
@@ -339,7 +341,7 @@ def deflection_curve(keel: Keel, cases: list[LoadCase], moduli, thickness,
     points, stress = [], {part.name: 0.0 for part in keel.parts}
     for case in cases:
         u = solve_static(keel, moduli, thickness, case_load(keel, case), kinematics, functions,
-                         load_steps=1 if kinematics is Kinematics.LINEAR else 5)
+                         load_steps=1 if kinematics is BeamKinematics.LINEAR else 5)
         points.append(np.array(load_point(keel, case, ca.DM(u)), dtype=float).ravel())
         for e, (i, j) in enumerate(keel.elements):
             part = keel.parts[keel.element_part[e]]
@@ -419,7 +421,7 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesig
     found = guidelines(keel, cases)
     if check and found.problems():
         raise ProblemError(problem.source, "; ".join(found.problems()), "clamp")
-    kinematics = Kinematics(spec.get("kinematics", "linear"))
+    kinematics = BeamKinematics(spec.get("kinematics", "linear"))
     allowable = {}
     for part in keel.parts:
         limit = materials[part.material].allowable_stress

@@ -17,9 +17,9 @@ measures, elongation e and the end rotations a, b relative to the chord,
 
 which is the standard cubic-Hermite element (exact for end loads).  Two kinematics:
 
-* `Kinematics.LINEAR`: e, a, b linear in the displacements (small deflection);
+* `BeamKinematics.LINEAR`: e, a, b linear in the displacements (small deflection);
   U is quadratic, its Hessian the usual 6 x 6 stiffness matrix;
-* `Kinematics.COROTATIONAL`: e = l - L and the rotations measured from the
+* `BeamKinematics.COROTATIONAL`: e = l - L and the rotations measured from the
   current chord (Crisfield 1991, ch. 7): exact rigid-body motions, large
   deflections with small strains; validated against the elastica.
 
@@ -44,7 +44,7 @@ from gaitopt.model.problem import read_toml
 DOF_PER_NODE = 3
 
 
-class Kinematics(enum.Enum):
+class BeamKinematics(enum.Enum):
     LINEAR = "linear"
     COROTATIONAL = "corotational"
 
@@ -138,7 +138,7 @@ def section(thickness, width):
     return width * thickness, width * thickness**3 / 12
 
 
-def element_deformation(x1, x2, u1, u2, kinematics: Kinematics):
+def element_deformation(x1, x2, u1, u2, kinematics: BeamKinematics):
     """Local deformation (elongation e, end rotations a, b from the chord) and the
     initial length L of one element: x1, x2 initial node positions (numbers), u1, u2 =
     (u_x, u_y, phi) of its nodes (expressions)."""
@@ -147,7 +147,7 @@ def element_deformation(x1, x2, u1, u2, kinematics: Kinematics):
     t0 = d0 / length                      # initial chord direction
     n0 = np.array([-t0[1], t0[0]])
     du = ca.vertcat(u2[0] - u1[0], u2[1] - u1[1])
-    if kinematics is Kinematics.LINEAR:
+    if kinematics is BeamKinematics.LINEAR:
         elongation = ca.dot(ca.DM(t0), du)
         chord_rotation = ca.dot(ca.DM(n0), du) / length
     else:
@@ -158,13 +158,13 @@ def element_deformation(x1, x2, u1, u2, kinematics: Kinematics):
     return elongation, u1[2] - chord_rotation, u2[2] - chord_rotation, length
 
 
-def element_energy(x1, x2, u1, u2, modulus, area, inertia, kinematics: Kinematics):
+def element_energy(x1, x2, u1, u2, modulus, area, inertia, kinematics: BeamKinematics):
     """U of one element (module docstring)."""
     e, a, b, length = element_deformation(x1, x2, u1, u2, kinematics)
     return modulus * area / (2 * length) * e**2 + 2 * modulus * inertia / length * (a**2 + a * b + b**2)
 
 
-def element_forces(x1, x2, u1, u2, modulus, area, inertia, kinematics: Kinematics):
+def element_forces(x1, x2, u1, u2, modulus, area, inertia, kinematics: BeamKinematics):
     """Axial force N and the bending moments at both ends, M1 = EI (4a + 2b) / L and
     M2 = EI (2a + 4b) / L (the derivatives of U)."""
     e, a, b, length = element_deformation(x1, x2, u1, u2, kinematics)
@@ -172,7 +172,7 @@ def element_forces(x1, x2, u1, u2, modulus, area, inertia, kinematics: Kinematic
             modulus * inertia * (2 * a + 4 * b) / length)
 
 
-def strain_energy(keel: Keel, u, moduli, thickness, kinematics: Kinematics = Kinematics.LINEAR):
+def strain_energy(keel: Keel, u, moduli, thickness, kinematics: BeamKinematics = BeamKinematics.LINEAR):
     """Total strain energy: u the full dof vector, moduli per part, thickness per element."""
     total = 0
     for k, (i, j) in enumerate(keel.elements):
@@ -193,7 +193,7 @@ class KeelFunctions:
     free: np.ndarray
 
 
-def keel_functions(keel: Keel, kinematics: Kinematics = Kinematics.LINEAR) -> KeelFunctions:
+def keel_functions(keel: Keel, kinematics: BeamKinematics = BeamKinematics.LINEAR) -> KeelFunctions:
     """The keel's compiled functions of (free displacements, moduli, thicknesses): strain
     energy, its gradient (internal forces) and Hessian (tangent stiffness)."""
     free = keel.free_dofs
@@ -215,7 +215,7 @@ def keel_functions(keel: Keel, kinematics: Kinematics = Kinematics.LINEAR) -> Ke
 def full_stiffness(keel: Keel, moduli, thickness) -> np.ndarray:
     """The unconstrained (no clamp) linear stiffness matrix, for checks."""
     u = ca.SX.sym("u", keel.dofs)
-    energy = strain_energy(keel, u, moduli, thickness, Kinematics.LINEAR)
+    energy = strain_energy(keel, u, moduli, thickness, BeamKinematics.LINEAR)
     hessian = ca.hessian(energy, u)[0]
     return np.array(ca.Function("K", [u], [hessian])(np.zeros(keel.dofs)), dtype=float)
 
@@ -228,7 +228,7 @@ def nodal_load(keel: Keel, node: int, force) -> np.ndarray:
     return load
 
 
-def solve_static(keel: Keel, moduli, thickness, load, kinematics: Kinematics = Kinematics.LINEAR,
+def solve_static(keel: Keel, moduli, thickness, load, kinematics: BeamKinematics = BeamKinematics.LINEAR,
                  functions: KeelFunctions | None = None, load_steps: int = 1, tol: float = 1e-10,
                  max_iter: int = 50) -> np.ndarray:
     """Equilibrium dU/du = load (free dofs): one linear solve, or Newton's method with
@@ -246,7 +246,7 @@ def solve_static(keel: Keel, moduli, thickness, load, kinematics: Kinematics = K
                 break
             k = np.array(functions.stiffness(u, moduli, thickness), dtype=float)
             u -= np.linalg.solve(k, residual)
-            if kinematics is Kinematics.LINEAR:
+            if kinematics is BeamKinematics.LINEAR:
                 break
         else:
             raise RuntimeError(f"keel equilibrium: Newton did not converge at load step {step}/{load_steps} "

@@ -1,4 +1,5 @@
-"""Side-by-side timings (`gaitopt bench`): our method against the obvious alternative.
+"""Side-by-side timings (`gaitopt bench`): our method against the obvious alternative
+(docs/verification.md).
 
 Each case is measured in this process after a warm-up run, as the best of
 several repetitions, and reported with the ratio of the two.

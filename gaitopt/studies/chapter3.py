@@ -304,6 +304,7 @@ def _trend_rows(tables) -> list[dict]:
 
 def write_report(out: Path) -> Path:
 
+    # Long by design: fills one report template from the figure set's tables, in the report's order.
     tables = {d.parameter: read_csv(out / f"{d.parameter.replace('leg.foot.', '')}.csv")
               for d in DIAGRAMS if (out / f"{d.parameter.replace('leg.foot.', '')}.csv").exists()}
 

@@ -31,6 +31,7 @@ from gaitopt.studies.chapter4 import (
 
 
 def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
+    # Long by design: runs the figure set study by study, in the order of the report.
     from gaitopt.plots.gaits import phase_plane_panels
     from gaitopt.studies.figures import gamma_figure, loci_figure, trajectory_figure
 
@@ -110,6 +111,7 @@ def _fmt(value, digits=3) -> str:
 
 def write_report(out: Path) -> Path:
     """REPORT.md from the CSV tables of `run_all`: our numbers beside the thesis'."""
+    # Long by design: fills one report template from the figure set's tables, in the report's order.
     out = Path(out)
     summary = {r["quantity"]: r for r in read_csv(out / "summary.csv")}
     sweeps = read_csv(out / "fig4_6_gamma.csv")

@@ -171,7 +171,7 @@ Between pivots the walker is gaitopt's model with the contact point held fixed
 
 Checked against the printed equations:
 
-* **eq 3.19-3.21** (A4): correct. Written out in a test (`tests/test_pivots.py`)
+* **eq 3.19-3.21** (A4): correct. Written out in a test (`tests/hybrid/test_pivots.py`)
   they give our `thesis` transition to rounding: H12 = 0 holds because, with the
   swing rate kept, the swing leg's own rotation term m c^2 - m c l cos(...) is the
   same before and after the transition and cancels.

@@ -44,7 +44,7 @@ from gaitopt.model.problem import load
 from gaitopt.periodic.orbit import solve, solve_near
 from gaitopt.periodic.settings import OrbitSettings
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 GOSWAMI = load(ROOT / "problems" / "goswami.toml")
 ROLLOVER = load(ROOT / "problems" / "rollover_gain08.toml")
 SIMPLEST = load(ROOT / "problems" / "simplest_walker.toml")
@@ -252,12 +252,12 @@ def test_phase_changes_are_located_and_crossed():
     assert cold.steps[0].step_period == pytest.approx(periods[-1], abs=1e-9)
 
 
-def test_friction_limit_stops_the_branch():
+def test_friction_limit_stops_the_branch(goswami_gait):
     """With a friction coefficient just above what the gait needs at 3 deg, a
     steeper slope needs more friction: the branch stops where the largest
     |F_t / F_n| over the period reaches the coefficient."""
     base = physical_tests
-    gait = solve(GOSWAMI)
+    gait = goswami_gait
     curve = GaitCurve(GOSWAMI, continuation_parameter(GOSWAMI, "slope_deg"), gait.system, 1.0,
                                    OrbitSettings())
     w = np.concatenate([gait.z, [3.0]])

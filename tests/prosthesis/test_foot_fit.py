@@ -22,7 +22,7 @@ from gaitopt.prosthesis.foot_fit import (
     sole_weights,
 )
 from gaitopt.prosthesis.keel import (
-    Kinematics,
+    BeamKinematics,
     Part,
     assemble,
     load_keel,
@@ -210,12 +210,12 @@ def test_corotational_fit_recovers_the_thickness_profile():
     cases = []
     for x, fx in zip(np.linspace(-0.05, 0.20, 21), np.linspace(-100, 120, 21)):
         case = LoadCase(float(x), (float(fx), 700.0), (0.0, 0.0))
-        u = solve_static(truth, MODULI, truth.thickness, case_load(truth, case), Kinematics.COROTATIONAL,
+        u = solve_static(truth, MODULI, truth.thickness, case_load(truth, case), BeamKinematics.COROTATIONAL,
                          load_steps=5)
         cases.append(LoadCase(case.x, case.force, tuple(np.array(load_point(truth, case, ca.DM(u))).ravel())))
     start = test_keel(np.full(10, 0.0065))
     fit = fit_stiffness(start, cases, MODULI, FitSettings(vary_thickness=("sole",), smoothness=0.0, tol=1e-12,
-                                                          kinematics=Kinematics.COROTATIONAL))
+                                                          kinematics=BeamKinematics.COROTATIONAL))
     assert fit.converged, fit.status
     np.testing.assert_allclose(fit.thickness[truth.part_elements[1]], truth.thickness[truth.part_elements[1]],
                                rtol=1e-6)

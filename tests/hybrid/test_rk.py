@@ -22,3 +22,18 @@ def test_observed_order_is_eight():
     order = -np.polyfit(np.log(steps), np.log(errors), 1)[0]
     assert abs(order - ORDER) < 0.5, (order, errors)
     assert errors[-1] < 1e-9
+
+
+def test_coefficients_are_scipys_dop853():
+    """The vendored coefficients are, to the last bit, those of scipy's DOP853 solver
+    (its private module, read here only to check ours)."""
+    from scipy.integrate._ivp import dop853_coefficients as scipy_dop853
+
+    from gaitopt.hybrid import rk
+
+    stages = scipy_dop853.N_STAGES
+    assert rk.STAGES == stages
+    assert np.array_equal(rk.A, scipy_dop853.A[:stages, :stages])
+    assert np.array_equal(rk.B, scipy_dop853.B[:stages]) and np.array_equal(rk.C, scipy_dop853.C[:stages])
+    # Consistency of the tableau: row sums are the nodes, the weights sum to one.
+    assert np.allclose(rk.A.sum(axis=1), rk.C, atol=1e-15) and abs(rk.B.sum() - 1) < 1e-15

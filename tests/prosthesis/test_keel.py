@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gaitopt.prosthesis.keel import (
-    Kinematics,
+    BeamKinematics,
     Part,
     assemble,
     full_stiffness,
@@ -87,7 +87,7 @@ def test_corotational_energy_vanishes_under_a_large_rigid_rotation():
     x = keel.nodes
     moved = x @ np.array([[c, s], [-s, c]])
     u = np.column_stack([moved - x, np.full(len(x), angle)]).ravel()
-    for kinematics, small in ((Kinematics.COROTATIONAL, True), (Kinematics.LINEAR, False)):
+    for kinematics, small in ((BeamKinematics.COROTATIONAL, True), (BeamKinematics.LINEAR, False)):
         energy = float(strain_energy(keel, u, [E], keel.thickness, kinematics))
         assert (abs(energy) < 1e-12) == small, (kinematics, energy)
 
@@ -130,7 +130,7 @@ def test_large_deflection_against_the_elastica(alpha):
         keel = straight(length, n)
         tip = len(keel.nodes) - 1
         u = solve_static(keel, [E], keel.thickness, nodal_load(keel, tip, (0.0, -load)),
-                         Kinematics.COROTATIONAL, load_steps=10)
+                         BeamKinematics.COROTATIONAL, load_steps=10)
         tips.append(np.array([u[3 * tip], u[3 * tip + 1]]) / length)
         errors.append(np.hypot(*(tips[-1] - exact)))
     rates = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))

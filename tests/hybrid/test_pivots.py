@@ -35,7 +35,7 @@ from gaitopt.studies.pivot_study import (
     fitted_order,
 )
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 ROLLOVER = load(ROOT / "problems" / "rollover_gain08.toml")
 
 # From results/pivots (walker study, thesis walker, rigid transition): the
@@ -155,10 +155,10 @@ def test_thesis_transition_equals_eq_3_20():
     assert x_plus[2] == pytest.approx(h11 * w_s, rel=1e-12)
 
 
-def test_chunked_segments_equal_event_resolved_integration(monkeypatch):
+def test_chunked_segments_equal_event_resolved_integration(monkeypatch, rollover_gait):
     """The compiled chunk map against CVODES with event location, segment by segment."""
     problem = pivoted(ROLLOVER, 40)
-    start = solve(ROLLOVER).state0
+    start = rollover_gait.state0
     fast = simulate(problem, start, 2)
 
     class Refusing:
@@ -206,8 +206,8 @@ def test_rolling_disk_converges_at_first_order():
     assert disk_problem(10).legs[0].foot.radius == 10.0
 
 
-def test_walker_rigid_transition_tends_to_exact_rolling():
-    rolling = solve(ROLLOVER).steps[0]
+def test_walker_rigid_transition_tends_to_exact_rolling(rollover_gait):
+    rolling = rollover_gait.steps[0]
     counts = np.array([10, 20, 40, 80, 160])
     period_errors, angle_errors = [], []
     for count in counts:
@@ -223,17 +223,17 @@ def test_walker_rigid_transition_tends_to_exact_rolling():
         assert 0.7 <= fitted_order(counts[idx], errors[idx]) <= 1.3
 
 
-def test_thesis_value_of_e_against_exact_rolling():
+def test_thesis_value_of_e_against_exact_rolling(rollover_gait):
     """e = 3000 (the thesis' choice) agrees with exact rolling to the predicted C / e."""
-    rolling = solve(ROLLOVER).steps[0]
+    rolling = rollover_gait.steps[0]
     gait = solve(pivoted(ROLLOVER, 3000))
     assert gait.converged
     assert abs(gait.steps[0].step_period - rolling.step_period) <= C_PERIOD_RIGID / 3000
     assert abs(gait.steps[0].interleg_angle - rolling.interleg_angle) <= C_ANGLE_RIGID / 3000
 
 
-def test_thesis_transition_tends_to_its_own_limit_not_to_rolling():
-    rolling = solve(ROLLOVER)
+def test_thesis_transition_tends_to_its_own_limit_not_to_rolling(rollover_gait):
+    rolling = rollover_gait
     limit_period, _ = a4_limit_gait(ROLLOVER, rolling.state0)
     errors = []
     for count in (40, 160):

@@ -208,9 +208,9 @@ def test_a_forced_period_is_judged_against_the_walk():
     assert eight.stable and eight.walked is True
 
 
-def test_the_common_case_is_decided_after_a_few_steps():
+def test_the_common_case_is_decided_after_a_few_steps(goswami_gait):
     # the natural gait is stable and the default start approaches it: no long walk
-    gait = solve(load("goswami"))
+    gait = goswami_gait
     assert gait.attractor.period == 1 and gait.walked and gait.attractor.steps_simulated <= 8
 
 

@@ -17,7 +17,7 @@ from gaitopt.batch.sweeps import local_cluster, run_sweep
 from gaitopt.batch.tasks import run_batch
 from gaitopt.model.keys import ProblemError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def slope_sweep(tmp_path, count=6, batch_size=2, name="slopes.toml", base="goswami.toml", extra=""):

@@ -21,7 +21,7 @@ from gaitopt.cli import gait as gait_commands
 from gaitopt.cli import main
 from gaitopt.continuation.branch import Branch, BranchEnd
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def one_error_line(err: str) -> str:
@@ -368,3 +368,44 @@ def test_a_fallback_default_start_is_said_to_be_one(capsys):
     assert main(["solve", "goswami", "--set", "slope_deg=6"]) == 0
     first = capsys.readouterr().out.splitlines()[0]
     assert "falls from the default start" in first and "no candidate pose of the default start walks 12 steps" in first
+
+
+def test_state_as_four_numbers_or_one_with_commas(capsys, goswami_gait):
+    """`--state` takes the four numbers as four arguments (negative ones included) or
+    joined by commas; both simulate the same step, and three numbers are refused."""
+    numbers = [f"{v:.12g}" for v in goswami_gait.state0]
+    assert main(["simulate", "goswami", "--steps", "1", "--json", "--state", *numbers]) == 0
+    separate = json.loads(capsys.readouterr().out)
+    assert main(["simulate", "goswami", "--steps", "1", "--json", "--state", ",".join(numbers)]) == 0
+    assert json.loads(capsys.readouterr().out) == separate
+    assert separate["steps"][0]["step_period"] == pytest.approx(goswami_gait.step_period, rel=1e-9)
+    assert main(["simulate", "goswami", "--state", *numbers[:3]]) == 2
+    assert "expected four numbers, got 3" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("delay", [0.15, 0.5, 1.0])
+def test_ctrl_c_while_the_command_starts_is_one_line(delay):
+    """Ctrl-C at any moment after the command has started (while CasADi and NumPy load,
+    or during the solve) exits 130 with one line, never a traceback.  The interpreter's
+    own start-up (before gaitopt's code runs) is the only moment Python itself answers."""
+    process = subprocess.Popen([sys.executable, "-c", "import gaitopt.cli, sys; sys.exit(gaitopt.cli.main())",
+                                "solve", "goswami", "--period", "16"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert one_error_line(err).startswith("gaitopt: interrupted")
+
+
+def test_a_child_branch_without_points_is_reported_as_such(monkeypatch, capsys, goswami_gait):
+    """Ctrl-C can land just after a period doubling was switched onto and before the
+    new branch's first point: the summary says so instead of failing."""
+    from gaitopt.continuation.branch import BranchPoint
+
+    root = Branch("slope_deg", 1, points=[BranchPoint(3.0, goswami_gait, 0.0, {})], end=BranchEnd.RANGE_COVERED,
+                  end_reason="the end of the range")
+    root.children.append(Branch("slope_deg", 2, name="1.1"))
+    monkeypatch.setattr(branch_commands, "continue_gait", lambda *args, **kwargs: root)
+    assert main(["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "4", "--judge", "0"]) == 0
+    assert "branch 1.1: period 2, no points; ended: interrupted" in capsys.readouterr().out

@@ -15,7 +15,7 @@ from gaitopt.cli import main
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import load, loads
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 # Table 4.1: person -> printed derived values (lengths in cm as printed)
 TABLE_4_1 = {

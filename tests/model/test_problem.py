@@ -14,7 +14,7 @@ from gaitopt.model.key_paths import parse_override
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import load, loads
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
 
 GOSWAMI = """

@@ -25,7 +25,7 @@ from gaitopt.hybrid.steps import Outcome, SimulationSettings
 from gaitopt.model.problem import load, loads
 from gaitopt.model.walker import WalkerModel
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 GOSWAMI = load(ROOT / "problems" / "goswami.toml")
 ROLLOVER = load(ROOT / "problems" / "rollover_gain08.toml")
 

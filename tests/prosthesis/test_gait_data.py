@@ -26,7 +26,7 @@ from gaitopt.prosthesis.rollover_fit import (
     rollover_profile,
 )
 
-TRIAL = Path(__file__).parent / "data" / "csu-hmc-gait2d" / "rawdata.txt"
+TRIAL = Path(__file__).resolve().parents[1] / "data" / "csu-hmc-gait2d" / "rawdata.txt"
 MASS = 67.2  # kg, the data set's README
 
 

@@ -31,7 +31,7 @@ from gaitopt.periodic.orbit import solve, solve_from_guess, solve_near
 from gaitopt.periodic.settings import GaitChoice, GaitError, OrbitSettings, SolveMethod
 from gaitopt.periodic.shooting import reduced_multipliers
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 GOSWAMI = load(ROOT / "problems" / "goswami.toml")
 ROLLOVER = load(ROOT / "problems" / "rollover_gain08.toml")
 SIMPLEST = load(ROOT / "problems" / "simplest_walker.toml")
@@ -46,8 +46,8 @@ def unequal(problem):
     return from_dict(raw, source="<unequal>")
 
 
-def test_goswami_gait_equals_the_settled_simulation():
-    gait = solve(GOSWAMI)
+def test_goswami_gait_equals_the_settled_simulation(goswami_gait):
+    gait = goswami_gait
     assert gait.converged and gait.period == 1
     run = simulate(GOSWAMI, steps=200)
     assert run.step_change() < 1e-10
@@ -163,8 +163,8 @@ def test_both_methods_find_the_same_gait():
     assert np.max(np.abs(newton.state0 - ipopt.state0)) < 1e-10
 
 
-def test_warm_resolve_reuses_the_shooting_system():
-    gait = solve(GOSWAMI)
+def test_warm_resolve_reuses_the_shooting_system(goswami_gait):
+    gait = goswami_gait
     steeper = GOSWAMI.with_values({"slope_deg": 3.2})
     warm = solve_near(gait, steeper)
     cold = solve(steeper)
@@ -172,9 +172,9 @@ def test_warm_resolve_reuses_the_shooting_system():
     assert np.max(np.abs(warm.state0 - cold.state0)) < 1e-9
 
 
-def test_a_root_that_is_not_a_gait_is_not_reported_as_one():
+def test_a_root_that_is_not_a_gait_is_not_reported_as_one(goswami_gait):
     """Standing still (legs vertical) solves the shooting equations but is no walk."""
-    gait = solve(GOSWAMI)
+    gait = goswami_gait
     standing = gait.z.copy()
     standing[:4] = [-GOSWAMI.slope, -GOSWAMI.slope, 0.0, 0.0]
     standing[4:-1] = np.tile([-GOSWAMI.slope, -GOSWAMI.slope, 0.0, 0.0], (len(standing[4:-1]) // 4))

@@ -7,15 +7,10 @@ import numpy as np
 import pytest
 
 from gaitopt import cli
+from gaitopt.hybrid.batch_walk import BasinOutcome, simulate_batch
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.model.problem import load
-from gaitopt.periodic.basins import (
-    BasinOutcome,
-    BasinSettings,
-    basin,
-    gait_points,
-    simulate_batch,
-)
+from gaitopt.periodic.basins import BasinSettings, basin, gait_points
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import OrbitSettings
 
@@ -97,7 +92,7 @@ def test_basin_area_is_a_sweep_descriptor(tmp_path):
     path = tmp_path / "basins.toml"
     path.write_text('base = "problems/../problems/goswami.toml"\ntask = "basin"\n[task_options]\ngrid = 4\n'
                     'steps = 10\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0, 3.5]\n'.replace(
-                        "problems/../problems", str((__import__("pathlib").Path(__file__).parent.parent
+                        "problems/../problems", str((__import__("pathlib").Path(__file__).resolve().parents[2]
                                                      / "problems").resolve())))
     sweep = load_sweep(path)
     rows = run_batch(list(sweep.points), sweep.task, sweep.options)

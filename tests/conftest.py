@@ -1,0 +1,36 @@
+"""Fixtures shared by the tests of every layer: the shipped problems the tests use
+most, loaded once, and their gaits, solved once per session (each test that reads
+one checks its own facts about it)."""
+
+import pytest
+
+from gaitopt.model.problem import load
+from gaitopt.periodic.orbit import solve
+
+
+@pytest.fixture(scope="session")
+def goswami():
+    """Goswami et al.'s compass gait walker (point feet, 3 deg)."""
+    return load("goswami")
+
+
+@pytest.fixture(scope="session")
+def rollover():
+    """The compass gait walker on roll-over feet of gain 0.8 (problems/rollover_gain08.toml)."""
+    return load("rollover_gain08")
+
+
+@pytest.fixture(scope="session")
+def goswami_gait(goswami):
+    """The gait the Goswami walker walks (period 1, stable)."""
+    gait = solve(goswami)
+    assert gait.converged, gait.reason
+    return gait
+
+
+@pytest.fixture(scope="session")
+def rollover_gait(rollover):
+    """The gait the walker on roll-over feet walks."""
+    gait = solve(rollover)
+    assert gait.converged, gait.reason
+    return gait
