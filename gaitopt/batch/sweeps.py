@@ -46,7 +46,7 @@ keyed by structure, never by numbers (`walker.step_functions`,
 `integrator.integrators`), so every later batch on that worker reuses them, and a
 batch that moves to another worker builds the model there once.  The shooting
 systems derived from it are cached per structure and mesh plan (the phases a gait
-visits and power-of-two Runge-Kutta step counts, `orbit.shooting_system`), so a
+visits and power-of-two Runge-Kutta step counts, `shooting.shooting_system`), so a
 population reuses a few dozen of them rather than building one per point.
 """
 

@@ -205,29 +205,36 @@ def default_start(problem: Problem, settings: SimulationSettings | None = None) 
     if problem.model is not ContactModel.ROLLING:
         # The pivot model starts where its rolling limit does.
         return default_start(problem.with_values({"model": "rolling"}), settings)
+    fallback = None
+    for alpha, post in candidate_poses(problem):
+        if not np.all(np.isfinite(post)):   # a pose the impact map cannot take (degenerate masses)
+            continue
+        if fallback is None and alpha >= 0.3:
+            fallback = post
+        run = simulate(problem, post, DEFAULT_TRIAL_STEPS, settings=settings)
+        if run.outcome is Outcome.WALKED and run.final_stance == problem.first_stance:
+            return DefaultStart(run.final_state, True)
+        if run.outcome is Outcome.WALKED:
+            return DefaultStart(simulate(problem, post, DEFAULT_TRIAL_STEPS + 1, settings=settings).final_state,
+                                True)
+    if fallback is None:   # no candidate survived the impact map: a symmetric pose itself
+        rate_unit = 1 / WalkerModel(problem).time_scale
+        fallback = np.array([-0.3, 0.3, 0.5 * rate_unit, 0.5 * rate_unit])
+    return DefaultStart(fallback, False)
+
+
+def candidate_poses(problem: Problem):
+    """The candidate heel-strike poses of the default start, in their order: (alpha,
+    post-impact state) for alpha in `DEFAULT_HALF_ANGLES` (outer loop) and each rate of
+    `DEFAULT_RATES` (inner loop).  A pose is the end of a step on which the *other*
+    leg was stance, so that the walk begins on the problem's first stance leg."""
     model = WalkerModel(problem)
-    # The candidate pose is the end of a step on which the *other* leg was
-    # stance, so that the walk begins on the problem's first stance leg.
     before = 1 - problem.first_stance
     functions = model.functions(before)
     body, phases, swing = model.body(before), model.phases(before), model.foot(problem.first_stance)
     rate_unit = 1 / model.time_scale
-    fallback = None
     for alpha in DEFAULT_HALF_ANGLES:
         for rate in DEFAULT_RATES:
             pre = np.array([alpha, -alpha, rate * rate_unit, rate * rate_unit])
             seg = phases.segments[phases.index(alpha)]
-            post = np.array(functions.impact(pre, body, seg, swing)[0], dtype=float).ravel()
-            if not np.all(np.isfinite(post)):   # a pose the impact map cannot take (degenerate masses)
-                continue
-            if fallback is None and alpha >= 0.3:
-                fallback = post
-            run = simulate(problem, post, DEFAULT_TRIAL_STEPS, settings=settings)
-            if run.outcome is Outcome.WALKED and run.final_stance == problem.first_stance:
-                return DefaultStart(run.final_state, True)
-            if run.outcome is Outcome.WALKED:
-                return DefaultStart(simulate(problem, post, DEFAULT_TRIAL_STEPS + 1, settings=settings).final_state,
-                                    True)
-    if fallback is None:   # no candidate survived the impact map: a symmetric pose itself
-        fallback = np.array([-0.3, 0.3, 0.5 * rate_unit, 0.5 * rate_unit])
-    return DefaultStart(fallback, False)
+            yield alpha, np.array(functions.impact(pre, body, seg, swing)[0], dtype=float).ravel()

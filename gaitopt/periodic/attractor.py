@@ -7,7 +7,7 @@ attracts the default start, or the walker falls), and the gait of the natural
 period (1 step for identical legs, a 2-step stride for different legs) can be
 unstable while the walker settles into a period-doubled gait.  So the answer to
 "what does the body walk" is found by walking: the walk from the default start
-(`simulate.default_state`) is simulated, extended on demand, and judged.
+(`hybrid.simulation.default_state`) is simulated, extended on demand, and judged.
 
 * **periodic, period K**: a stable K-step gait, solved by multiple shooting, that
   the walk *approaches at the rate its multipliers predict*.  Over a window of W

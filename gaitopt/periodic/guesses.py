@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gaitopt.hybrid.integrator import StepIntegrator
-from gaitopt.hybrid.simulation import default_state, simulate
+from gaitopt.hybrid.simulation import candidate_poses, default_state, simulate
 from gaitopt.hybrid.steps import Step
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import WalkerModel
@@ -85,18 +85,9 @@ def settled_guess(problem: Problem, period: int, settle_tol: float,
 
 def candidate_runs(problem: Problem, period: int, settings: OrbitSettings) -> list[list[Step]]:
     """One simulated period from each candidate pose of `default_state` that completes it."""
-    from gaitopt.hybrid.simulation import DEFAULT_HALF_ANGLES, DEFAULT_RATES
-    model = WalkerModel(problem)
-    before = 1 - problem.first_stance
-    functions = model.functions(before)
-    body, phases, swing = model.body(before), model.phases(before), model.foot(problem.first_stance)
     runs = []
-    for alpha in DEFAULT_HALF_ANGLES:
-        for rate in DEFAULT_RATES:
-            pre = np.array([alpha, -alpha, rate / model.time_scale, rate / model.time_scale])
-            seg = phases.segments[phases.index(alpha)]
-            post = np.array(functions.impact(pre, body, seg, swing)[0], dtype=float).ravel()
-            run = simulate(problem, post, period, settings=settings.simulation)
-            if len(run.steps) == period:
-                runs.append(list(run.steps))
+    for _, post in candidate_poses(problem):
+        run = simulate(problem, post, period, settings=settings.simulation)
+        if len(run.steps) == period:
+            runs.append(list(run.steps))
     return runs
