@@ -30,7 +30,7 @@ PUBLIC = {
     "gaitopt.periodic.orbit": ("solve", "solve_near"),
     "gaitopt.periodic.attractor": ("Attractor", "AttractorKind", "AttractorSettings"),
     "gaitopt.periodic.basins": ("Basin", "BasinSettings", "basin"),
-    "gaitopt.continuation.branch": ("Branch", "BranchEnd", "ContinuationSettings", "SpecialKind"),
+    "gaitopt.continuation.branch": ("Branch", "BranchEnd", "ContinuationSettings", "SpecialAction", "SpecialKind"),
     "gaitopt.continuation.gaits": ("continue_gait",),
     "gaitopt.amputee.asymmetry": ("Asymmetry", "SymmetryTarget", "asymmetry"),
     "gaitopt.amputee.symmetrize": ("SymmetryResult", "SymmetrySettings", "symmetrize"),

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
-from gaitopt.model.key_paths import KeyPath
+from gaitopt.model.key_paths import KeyPath, suggest
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.shooting import (
@@ -58,6 +58,9 @@ def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tu
             parts = ()
         name = ".".join(parts)
         leg = legs.get(parts[0]) if parts else None
+        if parts and leg is None and len(parts) in (2, 3):
+            raise ProblemError(problem.source, f"--vary '{raw_name}': no leg '{parts[0]}'; legs are "
+                               f"{', '.join(legs)}")
         if leg is None or len(parts) not in (2, 3) or (len(parts) == 3 and parts[1] != "foot"):
             raise ProblemError(problem.source, f"--vary '{raw_name}': name a leg's foot key "
                                f"(<leg>.foot.<key>) or <leg>.prosthesis_mass / prosthesis_com_height; "
@@ -72,6 +75,11 @@ def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tu
             nominal = float(getattr(leg.foot, key))
         else:
             table = problem.raw.get("legs", {}).get(leg.name, {})
+            if key not in ("prosthesis_mass", "prosthesis_com_height") and "prosthesis_mass" in table:
+                raise ProblemError(problem.source, f"--vary '{raw_name}': '{key}' cannot be varied; a leg's "
+                                   f"varied keys are its foot's and prosthesis_mass, prosthesis_com_height"
+                                   + suggest(f"{leg.name}.{key}", [f"{leg.name}.prosthesis_mass",
+                                                                  f"{leg.name}.prosthesis_com_height"]))
             if key not in ("prosthesis_mass", "prosthesis_com_height") or "prosthesis_mass" not in table:
                 raise ProblemError(problem.source, f"--vary '{raw_name}': only a prosthetic leg of a "
                                    "[person] problem has prosthesis_mass and prosthesis_com_height")

@@ -83,7 +83,10 @@ def cmd_symmetrize(args) -> int:
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (symmetrize writes its result only when it has it)") from None
     asked = "both symmetries" if both else f"{args.target} symmetry"
-    failure = Failure(f"{problem.name}: no gait with {asked}: {result.reason}")
+    # The result's reason may itself begin "no gait with ...": say it once.
+    reason = result.reason.removeprefix("no gait with ")
+    why = f"no gait with {reason}" if reason.startswith(asked) else f"no gait with {asked}: {reason}"
+    failure = Failure(f"{problem.name}: {why}")
     if args.json:
         print_json(result.to_dict())
         if not result.converged:

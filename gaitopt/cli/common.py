@@ -141,12 +141,12 @@ def parse_state(given: list[str] | str | None, problem: Problem | None = None):
     within +-pi/2 and (with `problem`) the rates within `MAX_RATE` pendulum rates."""
     if given is None:
         return None
-    text = ",".join(given) if isinstance(given, list) else given
+    text = " ".join(given) if isinstance(given, list) else given     # as typed, for the messages
     try:
-        values = [float(v) for v in text.replace(" ", "").split(",")]
+        values = [float(v) for v in ",".join(text.split()).split(",")]
     except ValueError:
-        raise UsageError(f"--state '{text}': expected four numbers separated by commas "
-                         "(theta_stance,theta_swing,omega_stance,omega_swing)") from None
+        raise UsageError(f"--state '{text}': expected four numbers theta_stance theta_swing omega_stance "
+                         "omega_swing (separated by spaces or commas)") from None
     if len(values) != 4:
         raise UsageError(f"--state '{text}': expected four numbers, got {len(values)}")
     if not all(math.isfinite(v) for v in values):

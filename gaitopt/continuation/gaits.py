@@ -367,6 +367,9 @@ def continue_gait(problem: Problem, parameter: str, start: float, stop: float,
     walk only by `judge_branches`.  Keyword `options` set fields of `settings`
     (`continue_gait(problem, "slope_deg", 0.5, 3.0, max_step=0.02)`).
     """
+    if not isinstance(settings, ContinuationSettings):
+        raise TypeError(f"continue_gait: settings must be a ContinuationSettings, not {settings!r}; options "
+                        "are keywords, e.g. continue_gait(problem, 'slope_deg', 3.0, 4.0, max_period=2)")
     settings = with_options(settings, options, "continue_gait")
     param = continuation_parameter(problem, parameter)
     first = param.problem_at(problem, start)

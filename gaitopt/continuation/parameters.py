@@ -162,10 +162,23 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
         raise ProblemError(problem.source, f"--param '{name}': not a continuation parameter; use a numeric "
                            "problem key (slope_deg, hip_mass, gravity, a leg or foot key) or "
                            + ", ".join(DERIVED))
+    leg_names = [leg.name for leg in legs]
+    if key.leg != "leg" and identical:
+        raise ProblemError(problem.source, f"--param '{name}': this problem's legs are identical ([leg]): "
+                           f"name the key 'leg.{key.in_leg}'")
+    if key.leg != "leg" and key.leg not in leg_names:
+        raise ProblemError(problem.source, f"--param '{name}': no leg '{key.leg}'; legs are {', '.join(leg_names)}")
+    if key.leg == "leg" and not identical:
+        raise ProblemError(problem.source, f"--param '{name}': this problem's legs differ: name the leg, "
+                           + " or ".join(f"'legs.{n}.{key.in_leg}'" for n in leg_names))
     entries = []
     rest = key.in_leg
-    for leg_name in ([leg.name for leg in legs] if key.leg == "leg" else [key.leg]):
+    for leg_name in (leg_names if key.leg == "leg" else [key.leg]):
         column = f"{leg_name}.{rest}"
+        leg = legs[leg_names.index(leg_name)]
+        if column not in names and rest.startswith("foot.") and not leg.foot.PARAMETERS:
+            raise ProblemError(problem.source, f"--param '{name}': the {leg_name} foot is a "
+                               f"{leg.foot.kind.value} foot, which has no parameters to continue")
         if column not in names:
             raise ProblemError(problem.source, f"--param '{name}': '{rest}' is not a numeric key of this "
                                f"problem's legs (numeric keys: {', '.join(n.split('.', 1)[1] for n in names if n.startswith(leg_name + '.'))})")

@@ -87,6 +87,9 @@ def solve(problem: Problem, settings: OrbitSettings | None = None, progress=None
     `progress(steps)` is called while the walk is simulated.  Keyword `options` set
     fields of `settings` (`solve(problem, period=4)`, `method=SolveMethod.NEWTON`).
     """
+    if settings is not None and not isinstance(settings, OrbitSettings):
+        raise TypeError(f"solve(problem, settings): settings must be an OrbitSettings, not {settings!r}; "
+                        "options are keywords, e.g. solve(problem, period=2)")
     settings = with_options(settings or OrbitSettings(), options, "solve")
     period = settings.period or default_period(problem)
     check_period(problem, period)

@@ -198,6 +198,8 @@ def test_symmetrize_command(capsys):
 @pytest.mark.parametrize("args, fragment", [
     (["--vary", "prosthetic.foot.toe"], "has keys gain"),
     (["--vary", "physiological.prosthesis_mass"], "only a prosthetic leg"),
+    (["--vary", "prosthetic.mass"], "did you mean 'prosthetic.prosthesis_mass'?"),
+    (["--vary", "left.foot.gain"], "no leg 'left'; legs are physiological, prosthetic"),
     (["--bounds", "prosthetic.foot.gain=3"], "LOW:HIGH"),
     (["--stability-margin", "1.5"], "argument --stability-margin: 1.5 must be < 1"),
 ])

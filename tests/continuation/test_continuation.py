@@ -222,7 +222,11 @@ def test_bad_continuation_parameter_exits_2(capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
     assert main(["continue", "problems/goswami.toml", "--param", "leg.foot.gain", "--from", "1",
                  "--to", "2"]) == 2
+    assert "is a point foot, which has no parameters to continue" in capsys.readouterr().err
+    assert main(["continue", "problems/goswami.toml", "--param", "leg.mas", "--from", "1", "--to", "2"]) == 2
     assert "not a numeric key" in capsys.readouterr().err
+    assert main(["continue", "amputee_mid", "--param", "legs.x.mass", "--from", "1", "--to", "2"]) == 2
+    assert "no leg 'x'; legs are physiological, prosthetic" in capsys.readouterr().err
     assert main(["continue", "problems/goswami.toml", "--param", "shoe_size", "--from", "1",
                  "--to", "2"]) == 2
     assert "mass_ratio" in capsys.readouterr().err
