@@ -213,3 +213,9 @@ def walk_progress(enabled: bool = True):
         bar.n = steps
         bar.refresh()
     return update, bar.close
+
+
+def counted(n: int, noun: str) -> str:
+    """'1 step', '3 steps'."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+

@@ -15,6 +15,7 @@ from gaitopt.cli.common import (
     UsageError,
     add_max_steps,
     add_problem,
+    counted,
     figure_file,
     integer,
     load_problem,
@@ -201,7 +202,7 @@ def cmd_simulate(args) -> int:
         })
     else:
         ending = "interrupted" if interrupted else outcome.value + (f" ({message})" if message else "")
-        print(f"{problem.name}: {len(steps)} steps, {ending}")
+        print(f"{problem.name}: {counted(len(steps), 'step')}, {ending}")
         print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
               f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7}")
         for i, step in enumerate(steps, 1):
@@ -214,7 +215,9 @@ def cmd_simulate(args) -> int:
             what = "step-to-step" if lag == 1 else "stride-to-stride"
             print(f"{what} change of the heel-strike state: {change:.3e}")
     if interrupted:
-        kept = f"the {len(steps)} finished steps are printed above" + (f" and in {csv_path}" if csv_path else "")
+        verb = "is" if len(steps) == 1 else "are"
+        kept = (f"the {counted(len(steps), 'finished step')} {verb} printed above"
+                + (f" and in {csv_path}" if csv_path else ""))
         raise Interrupted(kept)
     if outcome.failed:
         raise Failure(f"{problem.name}: the simulation failed in step {len(steps) + 1}: {outcome.value}"
@@ -294,7 +297,7 @@ def cmd_solve(args) -> int:
         about = "" if gait.walked or attractor.kind is not AttractorKind.PERIODIC else \
             f"the attractor, a {attractor.period}-step gait of spectral radius {attractor.rate:.3g}: "
         detail = f"; {about}{attractor.reason}" if attractor.kind is not AttractorKind.FALLS else ""
-        print(f"walk from the default start: {attractor.steps_simulated} steps completed{detail}")
+        print(f"walk from the default start: {counted(attractor.steps_simulated, 'step')} completed{detail}")
     if plot:
         print(f"phase plane written to {plot}")
     return 0
