@@ -82,3 +82,14 @@ def test_no_two_classes_share_a_name():
             if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
                 where.setdefault(node.name, []).append(str(path.relative_to(ROOT)))
     assert {name: paths for name, paths in where.items() if len(paths) > 1} == {}
+
+
+def test_every_module_imports():
+    """Each module of the package loads on its own (an import of a name a module no
+    longer has fails here, whichever test would have met it first)."""
+    code = ("import importlib, pkgutil, gaitopt\n"
+            "for m in pkgutil.walk_packages(gaitopt.__path__, 'gaitopt.'):\n"
+            "    if m.name != 'gaitopt.__main__':\n"
+            "        importlib.import_module(m.name)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]

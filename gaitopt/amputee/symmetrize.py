@@ -64,6 +64,7 @@ from gaitopt.amputee.design import (
 )
 from gaitopt.amputee.stability import jury_margins, monodromy_expression
 from gaitopt.base.options import with_options
+from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.attractor import AttractorSettings
@@ -74,7 +75,6 @@ from gaitopt.periodic.settings import GaitError, NoGaitError, OrbitSettings
 from gaitopt.periodic.shooting import (
     ShootingSystem,
     SolverReport,
-    min_heel_strike_gap,
     parameter_vector,
 )
 
@@ -181,7 +181,7 @@ class _SymmetryNLP:
         # the slope at the nodes where it is ahead of the stance foot in the start gait.
         p0 = np.array(ca.DM(parameter_expression(problem, design, list(v0))), dtype=float).ravel()
         clear = np.array(system.clearance_function(z0, p0), dtype=float)
-        min_gap = min_heel_strike_gap(problem, settings.orbit)
+        min_gap = min_heel_strike_gap(problem, settings.orbit.simulation)
         ahead = [i for i in range(clear.shape[1]) if clear[1, i] > 2 * min_gap]
         heights = system.node_clearances[0, ahead].T if ahead else ca.MX(0, 1)
         gaps = of_v(ca.vertcat(system.gaps, system.phase_margins, heights))

@@ -66,6 +66,15 @@ def tangent(jac: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
     return t if np.dot(t, previous) >= 0 else -t
 
 
+def parameter_tangent(curve, w, direction: float) -> np.ndarray:
+    """The unit tangent of `curve` at w whose parameter component has the sign of
+    `direction` (forwards when it is 0)."""
+    _, jac = curve.terms(w)
+    hint = np.zeros(curve.n + 1)
+    hint[-1] = direction or 1.0
+    return tangent(jac, hint)
+
+
 def correct(curve, predicted: np.ndarray, direction: np.ndarray, tol: float,
             max_iterations: int) -> tuple[np.ndarray | None, int, float]:
     """Newton on [G(w); direction . (w - predicted)] = 0; (w or None, iterations, residual)."""
@@ -206,10 +215,7 @@ class ArclengthContinuation:
         # Long by design: the predictor-corrector loop of the module docstring on one page, so that
         # step control, range end and events read in order.
         settings = self.settings
-        _, jac = curve.terms(w)
-        hint = np.zeros(curve.n + 1)
-        hint[-1] = direction or 1.0
-        t = tangent(jac, hint)
+        t = parameter_tangent(curve, w, direction)
         state = _State(w, t, self._point(curve, w, residual, 0.0, t))
         self._accept(branch, state.point)
         ds = settings.step
@@ -277,10 +283,7 @@ class ArclengthContinuation:
             rebuilt = self.after_step(curve, w_new, point)
             if rebuilt is not None:  # new unknowns (remeshed): a fresh tangent, same direction
                 curve, w_new = rebuilt
-                _, jac = curve.terms(w_new)
-                hint = np.zeros(curve.n + 1)
-                hint[-1] = np.sign(t_new[-1]) or 1.0
-                t_new = tangent(jac, hint)
+                t_new = parameter_tangent(curve, w_new, np.sign(t_new[-1]))
             self._accept(branch, point)
             state = _State(w_new, t_new, point)
             if iterations <= settings.easy_iterations:

@@ -83,7 +83,6 @@ class StepIntegrator:
         self.body = model.body(stance)
         self.swing_foot = model.foot(1 - stance)
         self.phases = model.phases(stance)
-        self.leg_length = min(leg.length for leg in model.legs)
         self.min_gap = min_heel_strike_gap(model, settings)
         self.tau = model.time_scale
 

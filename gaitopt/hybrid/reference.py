@@ -37,7 +37,7 @@ def reference_step(problem: Problem, state, stance: int | None = None, rtol: flo
     x = np.array(state, dtype=float)
     phase = integ.phases.index(x[0])
     t_total, t_limit = 0.0, settings.max_step_time * integ.tau
-    min_gap = settings.min_heel_strike_gap * integ.leg_length
+    min_gap = integ.min_gap
     while True:
         seg = integ.phases.segments[phase]
         bounds = integ.phases.boundaries

@@ -12,6 +12,7 @@ from dataclasses import replace
 import numpy as np
 
 from gaitopt.base.options import with_options
+from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.hybrid.simulation import default_start
 from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem
@@ -42,7 +43,6 @@ from gaitopt.periodic.settings import (
 from gaitopt.periodic.shooting import (
     ShootingSystem,
     StepPlan,
-    min_heel_strike_gap,
     parameter_vector,
     shooting_system,
 )
@@ -61,7 +61,7 @@ def solve_from_guess(problem: Problem, guess: Guess, settings: OrbitSettings, de
         report = system.newton(guess.z, p, settings.tol, settings.max_iter, deflate)
     if settings.method is SolveMethod.IPOPT or (settings.method is SolveMethod.AUTO and not report.success
                                                 and not deflate):
-        report = system.ipopt(guess.z, p, settings.tol, min_heel_strike_gap(problem, settings))
+        report = system.ipopt(guess.z, p, settings.tol, min_heel_strike_gap(problem, settings.simulation))
     return describe(problem, system, report, settings, time.perf_counter() - started)
 
 

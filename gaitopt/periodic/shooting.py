@@ -43,12 +43,10 @@ import casadi as ca
 import numpy as np
 
 from gaitopt.base import interrupts
-from gaitopt.hybrid import events
 from gaitopt.hybrid.rk import interval_map
 from gaitopt.model.problem import Problem
 from gaitopt.model.shapes import SegmentKind
 from gaitopt.model.walker import BODY_SIZE, WalkerModel, step_functions, swap_roles
-from gaitopt.periodic.settings import OrbitSettings
 
 
 @dataclass(frozen=True)
@@ -345,12 +343,6 @@ def shooting_system(structures, foot_sizes, plan) -> ShootingSystem:
     only, every number (body, feet, leg lengths) is a parameter, so one system serves
     every walker of that structure (a population sweep builds it once per worker)."""
     return ShootingSystem(structures, foot_sizes, plan)
-
-
-def min_heel_strike_gap(problem: Problem, settings: "OrbitSettings") -> float:
-    """How far (m) a heel strike must land ahead of the stance contact (assumption A1),
-    for the simulation settings of `settings` (`events.min_heel_strike_gap`)."""
-    return events.min_heel_strike_gap(problem, settings.simulation)
 
 
 def reduced_multipliers(monodromy: np.ndarray, flow: np.ndarray) -> np.ndarray:
