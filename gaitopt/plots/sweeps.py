@@ -100,9 +100,9 @@ def map_figures(rows: list[dict], params: list[str], out: Path) -> list[Path]:
         failed = [r for r in rows if r.get("status") != "converged"]
         ax.plot([r[params[0]] for r in failed], [r[params[1]] for r in failed], "x", color="k", ms=4,
                 label=f"no result ({len(failed)})")
-        fig.colorbar(points, ax=ax, label=descriptor.replace("_", " "))
-        ax.set_xlabel(params[0][6:])
-        ax.set_ylabel(params[1][6:])
+        fig.colorbar(points, ax=ax, label=axis_label(descriptor))
+        ax.set_xlabel(axis_label(params[0][6:]))
+        ax.set_ylabel(axis_label(params[1][6:]))
         ax.legend(fontsize=7)
         ax.grid(True, lw=0.3)
         written.append(save_figure(fig, out / f"map_{descriptor}.png"))
