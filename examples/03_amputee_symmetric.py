@@ -21,6 +21,33 @@ import matplotlib.pyplot as plt  # noqa: E402  (after choosing the file backend)
 
 import gaitopt  # noqa: E402
 
+# A person of our own from body height and mass: every segment from Winter (2009) Table 4.1,
+# the legs with their moments of inertia (docs/theory/anthropometry.md).
+OWN_PERSON = """
+name = "1.85 m, 85 kg transtibial amputee"
+slope_deg = 2.0
+first_stance = "physiological"
+
+[person]
+height = 1.85     # m
+mass = 85.0       # kg; table = "winter2009" by default, or "deleva1996" with sex = "female" | "male"
+
+[legs.physiological.foot]
+kind = "parabola"
+gain = 1.5
+hindfoot_arc = 0.03
+forefoot_arc = 0.14
+
+[legs.prosthetic]
+prosthesis_mass = 1.4
+
+[legs.prosthetic.foot]
+kind = "parabola"
+gain = 1.5
+hindfoot_arc = 0.03
+forefoot_arc = 0.14
+"""
+
 
 def show(label, a):
     legs = a.legs
@@ -45,16 +72,26 @@ def main(argv=None):
     before = gaitopt.asymmetry(stride)
     show("nominal prosthetic foot (gain 1.5 m)", before)
 
-    results = {target: gaitopt.symmetrize(problem, target, vary=("prosthetic.foot.gain",))
+    results = {target: gaitopt.symmetrize(problem, target, vary=("legs.prosthetic.foot.gain",))
                for target in gaitopt.SymmetryTarget}
     for target, result in results.items():
         if not result.converged:
             raise SystemExit(f"no {target.value}-symmetric gait: {result.status}: {result.reason}")
-        gain = result.parameters["prosthetic.foot.gain"]
+        gain = result.parameters["legs.prosthetic.foot.gain"]
         print(f"{target.value}_symmetric_gain_m = {gain:.5f}")
         show(f"  {target.value}-symmetric foot", result.asymmetry)
         instead = "" if result.walkable else f" (at that gain {result.gait.attractor.sentence(result.gait)})"
         print(f"  walkable: {result.walkable}{instead}")
+
+    own = gaitopt.loads(OWN_PERSON)
+    for leg in own.legs:
+        print(f"own person, {leg.name} leg: {leg.mass:.3f} kg, COM {leg.com_from_ankle:.4f} m, length "
+              f"{leg.length:.4f} m, inertia {leg.inertia:.4f} kg m^2")
+    print(f"own_person_physiological_inertia = {own.legs[0].inertia:.5f}")
+    own_gait = gaitopt.solve(own)
+    if own_gait.converged:
+        print(f"own person's gait: period {own_gait.period} steps, spectral radius {own_gait.spectral_radius:.3f}, "
+              f"{'stable' if own_gait.stable else 'unstable'}; {own_gait.attractor.sentence(own_gait)}")
 
     legs = before.legs
     fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True)

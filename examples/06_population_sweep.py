@@ -45,12 +45,12 @@ def main(argv=None):
     for point in sweep.points:
         row = rows[point.key]
         person = point.raw["person"]
-        gain = row.get("optimal.prosthetic.foot.gain")
-        print(f"  {person['total_mass']:5.1f} kg, leg {person['leg_length']:.3f} m, prosthesis "
+        gain = row.get("optimal.legs.prosthetic.foot.gain")
+        print(f"  {person['mass']:5.1f} kg, leg {person['leg_length']:.3f} m, prosthesis "
               f"{point.values['legs.prosthetic.prosthesis_mass']:.1f} kg: {row['status']}, gain {gain:.4f} m, "
               f"stable {row.get('stable')}, walked {row.get('walked')}")
     first = rows[sweep.points[0].key]
-    print(f"first_point_gain_m = {first['optimal.prosthetic.foot.gain']:.5f}")
+    print(f"first_point_gain_m = {first['optimal.legs.prosthetic.foot.gain']:.5f}")
 
 
 if __name__ == "__main__":

@@ -33,7 +33,7 @@ slope_deg = {slope_deg}
 {'first_stance = "physiological"' if prosthesis_mass else ''}
 
 [person]
-total_mass = {mass}
+mass = {mass}
 leg_length = {hip:.6f}
 thigh_mass = {THIGH * mass:.6f}
 thigh_com_height = {hip - THIGH_COM * (hip - knee):.6f}

@@ -65,21 +65,22 @@ def page_contact(seg, theta):
 
 
 def page_mass_matrix(theta_st, theta_sw, body, c):
-    """walker.md: M11, M12, M22 of the compact rolling form."""
+    """walker.md: M11, M12, M22 of the compact rolling form, each leg's inertia I on its diagonal."""
     m_h, m_st, l_st, a_st, m_sw, b_sw = body[2], body[3], body[4], body[5], body[6], body[7] - body[8]
+    i_st, i_sw = body[9], body[10]
     r_h = -c[0] * e_x(theta_st) + (l_st - c[1]) * e_y(theta_st)
     r_s = -c[0] * e_x(theta_st) + (a_st - c[1]) * e_y(theta_st)
     rel = theta_st - theta_sw
-    m11 = (m_h + m_sw) * r_h @ r_h + m_st * r_s @ r_s
+    m11 = (m_h + m_sw) * r_h @ r_h + m_st * r_s @ r_s + i_st
     m12 = -m_sw * b_sw * ((l_st - c[1]) * np.cos(rel) + c[0] * np.sin(rel))
-    return np.array([[m11, m12], [m12, m_sw * b_sw**2]])
+    return np.array([[m11, m12], [m12, m_sw * b_sw**2 + i_sw]])
 
 
 def test_walker_page():
     """Contact formula, the rolling ankle A(theta) (its material contact point at rest)
     and the mass matrix, on a general segment (parabola plus circle)."""
     seg = np.array([0.02, -0.06, 0.9, 0.05, 0.013])
-    body = np.array([9.81, 0.04, 10.0, 5.0, 1.0, 0.45, 4.0, 0.95, 0.55])
+    body = np.array([9.81, 0.04, 10.0, 5.0, 1.0, 0.45, 4.0, 0.95, 0.55, 0.3, 0.12])
     theta_st, theta_sw = 0.21, -0.17
     c_page, s_page = page_contact(seg, theta_st)
     cx, cy, s = (float(v) for v in shapes.segment_contact(ca.DM(seg), theta_st))
@@ -111,9 +112,11 @@ def test_walker_page():
 # ---------------------------------------------------------------------------
 
 def test_impact_page():
-    """M+ dq+ = sum_i m_i J_i+^T v_i-, with J_i+ differenced from the post-impact positions,
-    at the heel strike of a simulated step of the mid amputee (unequal legs, parabola feet)."""
-    problem = load("amputee_mid")
+    """M+ dq+ = sum_i m_i J_i+^T v_i- plus each leg's spin, with J_i+ differenced from the
+    post-impact positions, at the heel strike of a simulated step of the mid amputee
+    (unequal legs, parabola feet) whose legs have rotational inertia."""
+    problem = load("amputee_mid").lumped().with_values({"legs.physiological.inertia": 0.9,
+                                                        "legs.prosthetic.inertia": 0.4})
     run = simulate(problem, None, 1)
     step = run.steps[0]
     model = walker.WalkerModel(problem)
@@ -143,10 +146,53 @@ def test_impact_page():
         ahead, behind = positions(x_plus[:2] + dq), positions(x_plus[:2] - dq)
         for i in range(3):
             jac[i][:, j] = (ahead[i] - behind[i]) / (2 * h)
-    m_plus = sum(m * J.T @ J for m, J in zip(masses, jac))
-    momentum = sum(m * J.T @ v for m, J, v in zip(masses, jac, v_minus))
+    # leg B (old swing, inertia body[10]) turns at dq+[0] after and dq-[1] before; leg A the other way
+    m_plus = sum(m * J.T @ J for m, J in zip(masses, jac)) + np.diag([body[10], body[9]])
+    momentum = sum(m * J.T @ v for m, J, v in zip(masses, jac, v_minus)) + np.array(
+        [body[10] * x_minus[3], body[9] * x_minus[2]])
+    assert body[9] > 0 and body[10] > 0
     # central differences: relative error ~ h^2 (1e-12) plus rounding / h (1e-10)
     assert np.allclose(m_plus @ x_plus[2:], momentum, rtol=1e-8, atol=1e-8 * np.abs(momentum).max())
+
+
+# ---------------------------------------------------------------------------
+# anthropometry.md
+# ---------------------------------------------------------------------------
+
+def test_anthropometry_page():
+    """The page's tables are the code's (segment_tables), row by row, and its lumping
+    formulas (m, a, I by the parallel-axis theorem) are what a person's legs get."""
+    from gaitopt.model.segment_tables import DE_LEVA_1996, WINTER_2009, Sex
+
+    text = (DOCS / "theory" / "anthropometry.md").read_text()
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in text.splitlines()
+            if line.startswith("| ") and re.search(r"\| 0\.\d", line)]
+    winter = [r for r in rows if len(r) == 6]
+    leva = [r for r in rows if len(r) == 7]
+    assert len(winter) == 3 and len(leva) == 6
+    for row, segment in zip(winter, ("thigh", "calf", "foot")):
+        code = WINTER_2009.rows[segment]
+        page = [float(row[2]), float(row[3].split()[0]), float(row[4]), float(row[5])]
+        assert page == [code.mass, code.length, code.com_from_proximal, code.radius_of_gyration]
+    stature = {"female": 1.735, "male": 1.741}
+    for row, segment in zip(leva, ("thigh", "calf", "foot") * 2):
+        code = DE_LEVA_1996[Sex(row[2])].rows[segment]
+        assert float(row[3]) / 1000 / stature[row[2]] == pytest.approx(code.length, rel=1e-12)
+        assert [float(row[4]), float(row[5]), float(row[6])] == [code.mass, code.com_from_proximal,
+                                                                 code.radius_of_gyration]
+    # m = sum m_i, a = sum m_i h_i / m, I = sum (m_i k_i^2 + m_i (h_i - a)^2), for a 1.8 m, 80 kg person
+    from gaitopt.model.problem import loads
+
+    person = loads('slope_deg = 2\n[person]\nheight = 1.8\nmass = 80.0\n[leg.foot]\nkind = "point"\n')
+    segments = person.person.segments
+    parts = [(getattr(segments, f"{n}_mass"), getattr(segments, f"{n}_com_height"),
+              getattr(segments, f"{n}_radius_of_gyration")) for n in ("thigh", "calf", "foot")]
+    m = sum(p[0] for p in parts)
+    a = sum(p[0] * p[1] for p in parts) / m
+    inertia = sum(p[0] * p[2] ** 2 + p[0] * (p[1] - a) ** 2 for p in parts)
+    leg = person.legs[0]
+    assert (leg.mass, leg.com_from_ankle, leg.inertia) == pytest.approx((m, a, inertia), rel=1e-14)
+    assert person.hip_mass == pytest.approx(80.0 - 2 * m, rel=1e-14)
 
 
 # ---------------------------------------------------------------------------
@@ -426,14 +472,14 @@ def test_sweeps_page(tmp_path):
     (tmp_path / "s.toml").write_text(
         f'name = "s"\nbase = "{base.as_posix()}"\ntask = "solve"\nseed = 3\n'
         '[population]\ncount = 4\n'
-        'total_mass = {distribution = "uniform", low = 60.0, high = 100.0}\n'
-        'leg_length = {distribution = "uniform", low = 0.85, high = 1.0}\n')
+        '"person.mass" = {distribution = "uniform", low = 60.0, high = 100.0}\n'
+        '"person.leg_length" = {distribution = "uniform", low = 0.85, high = 1.0}\n')
     sweep = load_sweep(tmp_path / "s.toml")
     person = load(base).raw["person"]
     assert len(sweep.points) == 4
     for point in sweep.points:
         sampled = point.raw["person"]
-        mass_scale = sampled["total_mass"] / person["total_mass"]
+        mass_scale = sampled["mass"] / person["mass"]
         length_scale = sampled["leg_length"] / person["leg_length"]
         for key, value in person.items():
             if key.endswith("_mass"):

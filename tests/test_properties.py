@@ -275,7 +275,7 @@ def test_symmetrize_on_a_drawn_amputee_gives_an_answer_or_says_why_not(raw):
         return
     key = MAIN_FOOT_KEY[raw["legs"]["prosthetic"]["foot"]["kind"]]
     nominal = raw["legs"]["prosthetic"]["foot"][key]
-    name = f"prosthetic.foot.{key}"
+    name = f"legs.prosthetic.foot.{key}"
     try:
         result = symmetrize(problem, SymmetryTarget.PERIOD, (name,),
                             SymmetrySettings(max_iter=60, attractor=AttractorSettings(max_steps=40)),

@@ -9,7 +9,11 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
+from gaitopt.model.anthropometry import (
+    PROSTHESIS_COM_FRACTION,
+    lower_leg_radius_of_gyration,
+    prosthetic_leg,
+)
 from gaitopt.model.key_paths import KeyPath, suggest
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import Problem
@@ -27,6 +31,7 @@ DEFAULT_BOUNDS = {
     "radius": (0.05, 2.0),
     "prosthesis_mass": (0.3, 6.0),
     "prosthesis_com_height": (0.05, 0.6),
+    "prosthesis_radius_of_gyration": (0.0, 0.3),
 }
 
 
@@ -34,8 +39,9 @@ DEFAULT_BOUNDS = {
 class DesignParameter:
     """A varied parameter: its problem key, value in the problem, bounds and scale (SI)."""
 
-    name: str          # as in --vary, e.g. "prosthetic.foot.gain"
-    problem_key: str   # dotted problem-file key, e.g. "legs.prosthetic.foot.gain"
+    name: str          # the problem-file key, e.g. "legs.prosthetic.foot.gain"
+    leg: str           # the leg it belongs to, e.g. "prosthetic"
+    in_leg: str        # the key within the leg, e.g. "foot.gain" or "prosthesis_mass"
     nominal: float
     lower: float
     upper: float
@@ -44,68 +50,102 @@ class DesignParameter:
     def scale(self) -> float:
         return max(abs(self.nominal), 0.01)
 
+    @property
+    def is_foot(self) -> bool:
+        return self.in_leg.startswith("foot.")
+
+    @property
+    def key(self) -> str:
+        """The key's last part ("gain", "prosthesis_mass")."""
+        return self.in_leg.rsplit(".", 1)[-1]
+
+
+def full_key(problem: Problem, name: str) -> KeyPath:
+    """The leg key `name` as a problem file writes it, or a ProblemError naming the full
+    key when `name` is a short form (one key namespace: a file's key is the key everywhere)."""
+    try:
+        key = KeyPath.parse(name)
+    except ValueError:
+        raise ProblemError(problem.source, f"'{name}': not a dotted problem key") from None
+    if key.leg is not None:
+        return key
+    legs = [leg.name for leg in problem.legs]
+    if "legs" in problem.raw:
+        full = f"legs.{name}" if key.parts[0] in legs else None
+        pattern = " or ".join(f"'legs.{n}.<key>'" for n in legs)
+    else:
+        full = f"leg.{name}" if key.parts[0] not in legs else "leg." + ".".join(key.parts[1:])
+        pattern = "'leg.<key>'"
+    hint = f" (did you mean '{full}'?)" if full else ""
+    raise ProblemError(problem.source, f"'{name}': not a full problem key{hint}; name a leg's key as the "
+                       f"problem file does, {pattern}")
+
 
 def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tuple[DesignParameter, ...]:
-    """Validate the --vary names against a problem: a prosthetic-side foot key, or
-    the prosthesis' mass / centre-of-mass height of a [person] problem."""
+    """Validate the --vary keys against a problem: a leg's foot key, or the prosthesis'
+    mass, centre-of-mass height or radius of gyration of a [person] problem."""
     bounds = bounds or {}
     legs = {leg.name: leg for leg in problem.legs}
     out = []
     for raw_name in names:
-        try:
-            parts = KeyPath.leg_relative(raw_name)
-        except ValueError:
-            parts = ()
-        name = ".".join(parts)
-        leg = legs.get(parts[0]) if parts else None
-        if parts and leg is None and len(parts) in (2, 3):
-            raise ProblemError(problem.source, f"--vary '{raw_name}': no leg '{parts[0]}'; legs are "
+        key = full_key(problem, raw_name)
+        leg_name = key.leg if key.leg != "leg" else problem.legs[0].name
+        leg = legs.get(leg_name)
+        if leg is None:
+            raise ProblemError(problem.source, f"--vary '{raw_name}': no leg '{leg_name}'; legs are "
                                f"{', '.join(legs)}")
-        if leg is None or len(parts) not in (2, 3) or (len(parts) == 3 and parts[1] != "foot"):
-            raise ProblemError(problem.source, f"--vary '{raw_name}': name a leg's foot key "
-                               f"(<leg>.foot.<key>) or <leg>.prosthesis_mass / prosthesis_com_height; "
-                               f"legs are {', '.join(legs)}")
-        key = parts[-1]
-        if len(parts) == 3:
-            if key not in leg.foot.PARAMETERS:
+        parts = key.in_leg.split(".")
+        if len(parts) == 2 and parts[0] == "foot":
+            if parts[1] not in leg.foot.PARAMETERS:
                 keys = (f"has keys {', '.join(leg.foot.PARAMETERS)}" if leg.foot.PARAMETERS else
                         "has no parameters to vary")
                 raise ProblemError(problem.source, f"--vary '{raw_name}': the {leg.name} foot "
                                    f"({leg.foot.kind.value}) {keys}")
-            nominal = float(getattr(leg.foot, key))
+            nominal = float(getattr(leg.foot, parts[1]))
+        elif len(parts) == 1 and parts[0] in PROSTHESIS_VARIED and _is_prosthetic(problem, leg.name):
+            if parts[0] == "prosthesis_radius_of_gyration" and not problem.person.segments.has_inertia:
+                raise ProblemError(problem.source, f"--vary '{raw_name}': this person's legs are point masses "
+                                   "(no radii of gyration in [person])")
+            nominal = _prosthesis(problem, leg.name)[parts[0]]
         else:
-            table = problem.raw.get("legs", {}).get(leg.name, {})
-            if key not in ("prosthesis_mass", "prosthesis_com_height") and "prosthesis_mass" in table:
-                raise ProblemError(problem.source, f"--vary '{raw_name}': '{key}' cannot be varied; a leg's "
-                                   f"varied keys are its foot's and prosthesis_mass, prosthesis_com_height"
-                                   + suggest(f"{leg.name}.{key}", [f"{leg.name}.prosthesis_mass",
-                                                                  f"{leg.name}.prosthesis_com_height"]))
-            if key not in ("prosthesis_mass", "prosthesis_com_height") or "prosthesis_mass" not in table:
-                raise ProblemError(problem.source, f"--vary '{raw_name}': only a prosthetic leg of a "
-                                   "[person] problem has prosthesis_mass and prosthesis_com_height")
-            nominal = _prosthesis(problem, leg.name)[key]
-        lower, upper = bounds.get(raw_name, bounds.get(name, DEFAULT_BOUNDS.get(key, (-math.inf, math.inf))))
+            allowed = [f"{key.parts[0]}.{leg.name}.{k}" for k in PROSTHESIS_VARIED] if _is_prosthetic(
+                problem, leg.name) else []
+            raise ProblemError(problem.source, f"--vary '{raw_name}': cannot be varied; a leg's varied keys "
+                               "are its foot's and, for the prosthetic leg of a [person] problem, "
+                               + ", ".join(PROSTHESIS_VARIED) + suggest(str(key), allowed))
+        lower, upper = bounds.get(raw_name, DEFAULT_BOUNDS.get(parts[-1], (-math.inf, math.inf)))
         if not lower < upper:
             raise ProblemError(problem.source, f"bounds of '{raw_name}': {lower} .. {upper} is empty")
-        out.append(DesignParameter(name, problem_key(problem, name), nominal, float(lower), float(upper)))
+        out.append(DesignParameter(str(key), leg.name, key.in_leg, nominal, float(lower), float(upper)))
     if len({p.name for p in out}) != len(out):
         raise ProblemError(problem.source, "--vary names a parameter twice")
+    for name in bounds:
+        if name not in {p.name for p in out}:
+            raise ProblemError(problem.source, f"bounds of '{name}': not a varied parameter"
+                               f"{suggest(name, [p.name for p in out])}; varied: {', '.join(p.name for p in out)}")
     return tuple(out)
 
 
+PROSTHESIS_VARIED = ("prosthesis_mass", "prosthesis_com_height", "prosthesis_radius_of_gyration")
+
+
+def _is_prosthetic(problem: Problem, leg: str) -> bool:
+    return "prosthesis_mass" in problem.raw.get("legs", {}).get(leg, {})
+
+
 def _prosthesis(problem: Problem, leg: str) -> dict:
-    """The prosthesis' mass and centre-of-mass height, and the thigh's mass and moment."""
+    """The prosthesis' mass, centre-of-mass height and radius of gyration as the problem has them."""
     table = problem.raw["legs"][leg]
-    person = problem.raw["person"]
-    mass = float(table["prosthesis_mass"])
+    segments = problem.person.segments
+    if segments is None:
+        raise ProblemError(problem.source, "varying the prosthesis needs segment data or height in [person]")
     height = table.get("prosthesis_com_height")
-    if height is None:
-        if "calf_com_height" not in person:
-            raise ProblemError(problem.source, "varying the prosthesis needs segment data in [person]")
-        height = PROSTHESIS_COM_FRACTION * float(person["calf_com_height"])
-    lumped = next(l for l in problem.legs if l.name == leg)
-    return {"prosthesis_mass": mass, "prosthesis_com_height": float(height),
-            "thigh_mass": lumped.mass - mass, "thigh_moment": lumped.mass * lumped.com_from_ankle - mass * height}
+    radius = table.get("prosthesis_radius_of_gyration")
+    return {"prosthesis_mass": float(table["prosthesis_mass"]),
+            "prosthesis_com_height": float(PROSTHESIS_COM_FRACTION * segments.calf_com_height
+                                           if height is None else height),
+            "prosthesis_radius_of_gyration": float((lower_leg_radius_of_gyration(segments) or 0.0)
+                                                   if radius is None else radius)}
 
 
 def parameter_expression(problem: Problem, design: tuple[DesignParameter, ...], v):
@@ -115,35 +155,26 @@ def parameter_expression(problem: Problem, design: tuple[DesignParameter, ...], 
     entries = [base[i] for i in range(len(base))]
     prosthesis = {}
     for i, d in enumerate(design):
-        if d.name.split(".")[1] == "foot":
-            entries[names.index(d.name)] = v[i]
+        if d.is_foot:
+            entries[names.index(f"{d.leg}.{d.in_leg}")] = v[i]
         else:
-            prosthesis.setdefault(d.name.split(".")[0], {})[d.name.split(".")[1]] = v[i]
+            prosthesis.setdefault(d.leg, {})[d.key] = v[i]
     for leg, values in prosthesis.items():
-        known = _prosthesis(problem, leg)
-        m_p = values.get("prosthesis_mass", known["prosthesis_mass"])
-        h_p = values.get("prosthesis_com_height", known["prosthesis_com_height"])
-        mass = known["thigh_mass"] + m_p
+        known = {**_prosthesis(problem, leg), **values}
+        mass, com, inertia = prosthetic_leg(problem.person.segments, known["prosthesis_mass"],
+                                            known["prosthesis_com_height"], known["prosthesis_radius_of_gyration"])
         entries[names.index(f"{leg}.mass")] = mass
-        entries[names.index(f"{leg}.com_from_ankle")] = (known["thigh_moment"] + m_p * h_p) / mass
+        entries[names.index(f"{leg}.com_from_ankle")] = com
+        entries[names.index(f"{leg}.inertia")] = inertia
     return ca.vertcat(*entries)
 
 
 def problem_at(problem: Problem, design: tuple[DesignParameter, ...], values) -> Problem:
     """The problem with the design parameters set to `values` (validated)."""
-    return problem.with_values({d.problem_key: float(x) for d, x in zip(design, values)})
+    return problem.with_values({d.name: float(x) for d, x in zip(design, values)})
 
 
-def getattr_dotted(problem: Problem, name: str) -> float:
-    """A leg's foot or prosthesis value by its --vary name, e.g. "prosthetic.foot.gain"."""
-    parts = KeyPath.leg_relative(name)
-    leg = next(l for l in problem.legs if l.name == parts[0])
-    if parts[1] == "foot":
-        return float(getattr(leg.foot, parts[2]))
-    return _prosthesis(problem, leg.name)[parts[1]]
-
-
-def problem_key(problem: Problem, name: str) -> str:
-    """The problem-file key of a --vary name: `legs.<leg>...` for a problem with [legs],
-    `leg....` for one with identical legs."""
-    return str(KeyPath.of_leg(problem.raw, name))
+def design_value(problem: Problem, name: str) -> float:
+    """A leg's foot or prosthesis value by its key, e.g. "legs.prosthetic.foot.gain"."""
+    d = design_parameters(problem, (name,))[0]
+    return d.nominal

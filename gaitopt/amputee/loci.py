@@ -15,8 +15,8 @@ from gaitopt.amputee.asymmetry import SymmetryTarget, asymmetry, symmetry_expres
 from gaitopt.amputee.design import (
     DEFAULT_BOUNDS,
     design_parameters,
-    getattr_dotted,
-    problem_key,
+    design_value,
+    full_key,
 )
 from gaitopt.amputee.symmetrize import SymmetryResult, SymmetrySettings, symmetrize
 from gaitopt.continuation.branch import (
@@ -128,7 +128,7 @@ class Locus:
                 gait = point.gait
                 asym = asymmetry(gait) if gait.converged else None
                 rows.append({"target": self.target.value, "side": side, self.along: point.parameter,
-                             self.free: float(getattr_dotted(gait.problem, self.free)),
+                             self.free: float(design_value(gait.problem, self.free)),
                              "stable": gait.stable, "spectral_radius": gait.spectral_radius,
                              "interleg_difference": asym.interleg_difference if asym else math.nan,
                              "period_difference": asym.period_difference if asym else math.nan,
@@ -172,8 +172,8 @@ class LocusContinuation(Continuation):
         return super().handle(branch, curve, name, w_event, point, state, t_new)
 
 
-def symmetry_locus(problem: Problem, target: SymmetryTarget, free: str = "prosthetic.foot.gain",
-                   along: str = "prosthetic.foot.forefoot_arc", start: float | None = None,
+def symmetry_locus(problem: Problem, target: SymmetryTarget, free: str = "legs.prosthetic.foot.gain",
+                   along: str = "legs.prosthetic.foot.forefoot_arc", start: float | None = None,
                    stop: float = 0.30, both_ways: bool = True, bounds: tuple[float, float] | None = None,
                    settings: ContinuationSettings | None = None, orbit: OrbitSettings | None = None,
                    start_result: SymmetryResult | None = None) -> Locus:
@@ -186,8 +186,8 @@ def symmetry_locus(problem: Problem, target: SymmetryTarget, free: str = "prosth
 
     orbit = orbit or OrbitSettings(period=2, attractor=None)
     settings = settings or ContinuationSettings(step=0.02, max_step=0.08, max_points=200, switch_branches=False)
-    free_parameter = continuation_parameter(problem, problem_key(problem, free))
-    along_parameter = continuation_parameter(problem, problem_key(problem, along))
+    free_parameter = continuation_parameter(problem, str(full_key(problem, free)))
+    along_parameter = continuation_parameter(problem, str(full_key(problem, along)))
     if start is not None:
         problem = problem.with_values(along_parameter.overrides(problem, start))
     a0 = along_parameter.value(problem)

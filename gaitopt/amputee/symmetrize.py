@@ -256,7 +256,7 @@ def _start_gait(problem: Problem, settings: SymmetrySettings) -> Gait:
     return gait
 
 
-def symmetrize(problem: Problem, target: SymmetryTarget, vary=("prosthetic.foot.gain",),
+def symmetrize(problem: Problem, target: SymmetryTarget, vary=("legs.prosthetic.foot.gain",),
                settings: SymmetrySettings | None = None, bounds: dict | None = None,
                start: Gait | None = None, **options) -> SymmetryResult:
     """The prosthetic parameters `vary` that make the stride symmetric in `target` (module doc).
@@ -271,7 +271,7 @@ def symmetrize(problem: Problem, target: SymmetryTarget, vary=("prosthetic.foot.
     return _symmetrize(problem, target, vary, settings, bounds, start, both=False)
 
 
-def both_symmetries(problem: Problem, vary=("prosthetic.foot.gain", "prosthetic.foot.forefoot_arc"),
+def both_symmetries(problem: Problem, vary=("legs.prosthetic.foot.gain", "legs.prosthetic.foot.forefoot_arc"),
                     settings: SymmetrySettings | None = None, bounds: dict | None = None,
                     start: Gait | None = None) -> SymmetryResult:
     """Inter-leg-angle and step-period symmetry at once (two equality constraints).

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitopt.model.key_paths import set_dotted
+from gaitopt.model.key_paths import set_dotted, suggest
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import from_dict, load, read_toml
 
@@ -30,7 +30,7 @@ TASK_OPTIONS = {
     Task.SOLVE: {"period": "force the gait of this many steps (default: the gait the walker settles into)",
                  "max_steps": "steps simulated at most from the default start to find that gait (default 1000)"},
     Task.SYMMETRIZE: {"target": "interleg or period (default interleg)",
-                      "vary": "prosthetic parameters (default [\"prosthetic.foot.gain\"])",
+                      "vary": "prosthetic parameters (default [\"legs.prosthetic.foot.gain\"])",
                       "max_steps": "steps simulated at most to judge whether the answer is walked (default 1000)"},
     Task.CONTINUE: {"parameter": "the continuation parameter", "start": "its first value", "stop": "its last value",
                     "period": "steps in the period (default 1)"},
@@ -160,16 +160,26 @@ def _values(source, where, table, rng) -> list:
     raise _error(source, where, "needs values, grid or distribution")
 
 
-def _person_sample(base_raw: dict, total_mass: float, leg_length: float) -> dict:
-    """The base person scaled: masses with the total mass, heights with the leg length."""
+POPULATION_KEYS = {"segments": ("person.mass", "person.leg_length"), "height": ("person.mass", "person.height")}
+"""The person keys [population] samples, by the base person's route: segment data
+(masses scale with person.mass, heights with person.leg_length) or height and a table."""
+
+
+def _person_sample(base_raw: dict, sample: dict) -> dict:
+    """The base person with the sampled keys: set directly for a person from height and
+    mass; for segment data, masses scaled with the body mass and heights with the leg length."""
     person = dict(base_raw["person"])
-    mass_scale = total_mass / person["total_mass"]
-    length_scale = leg_length / person["leg_length"]
+    if "height" in person:
+        person.update({key.split(".", 1)[1]: value for key, value in sample.items()})
+        return person
+    mass_scale = sample.get("person.mass", person["mass"]) / person["mass"]
+    length_scale = sample.get("person.leg_length", person["leg_length"]) / person["leg_length"]
     for key in list(person):
         if key.endswith("_mass"):
             person[key] = person[key] * mass_scale
-        elif key.endswith("_height") or key == "leg_length":
+        elif key.endswith(("_height", "_radius_of_gyration")) or key == "leg_length":
             person[key] = person[key] * length_scale
+    person["mass"] = sample.get("person.mass", person["mass"])
     return person
 
 
@@ -239,21 +249,24 @@ def _task_options(source, raw: dict, task: Task) -> dict:
 
 
 def _people(source, population: dict | None, base, rng) -> list:
-    """The sampled persons (total mass, leg length) of [population], or [None] for the
-    base person alone."""
+    """The sampled persons ({person key: value}) of [population], or [None] for the base
+    person alone."""
     if population is None:
         return [None]
     if base.person is None or "person" not in base.raw or base.raw["person"].get("interpolate"):
-        raise _error(source, "population", "needs a base problem with segment data in [person]")
-    unknown = sorted(set(population) - {"count", "total_mass", "leg_length"})
-    if unknown:
-        raise _error(source, f"population.{unknown[0]}", "unknown; allowed: count, total_mass, leg_length")
+        raise _error(source, "population", "needs a base problem with segment data or height in [person]")
+    allowed = POPULATION_KEYS["height" if "height" in base.raw["person"] else "segments"]
+    for key in sorted(set(population) - {"count"}):
+        if key not in allowed:
+            hint = suggest(key if "." in key else f"person.{key}", allowed)
+            raise _error(source, f"population.{key}", f"unknown{hint}; allowed for this base person: count, "
+                         + ", ".join(f'"{k}"' for k in allowed))
     count = population.get("count")
     if not (isinstance(count, int) and count >= 1):
         raise _error(source, "population.count", f"{count!r}: an integer >= 1")
-    masses = sample_values(source, "population.total_mass", population.get("total_mass"), count, rng)
-    lengths = sample_values(source, "population.leg_length", population.get("leg_length"), count, rng)
-    return [(float(m), float(length)) for m, length in zip(masses, lengths)]
+    sampled = {key: sample_values(source, f"population.{key}", population[key], count, rng)
+               for key in allowed if key in population}
+    return [{key: float(values[i]) for key, values in sampled.items()} for i in range(count)]
 
 
 def _vary_tables(source, raw: dict):
@@ -271,9 +284,8 @@ def _points(source, base_raw: dict, people: list, columns: list, task: Task, opt
         point_raw = copy.deepcopy(base_raw)
         values = {}
         if person is not None:
-            point_raw["person"] = _person_sample(base_raw, *person)
-            values.update({"person": index // max(1, math.prod(len(v) for _, v in columns)),
-                           "person.total_mass": person[0], "person.leg_length": person[1]})
+            point_raw["person"] = _person_sample(base_raw, person)
+            values.update({"person": index // max(1, math.prod(len(v) for _, v in columns)), **person})
         for (key, _), value in zip(columns, combo):
             set_dotted(point_raw, key, value, source)
             values[key] = value

@@ -13,8 +13,8 @@ A sweep file (TOML) names a base problem and what varies:
 
     [population]                        # optional: sampled persons
     count = 200
-    total_mass = {distribution = "normal", mean = 80.0, std = 12.0, low = 55.0, high = 110.0}
-    leg_length = {distribution = "uniform", low = 0.85, high = 1.0}
+    "person.mass" = {distribution = "normal", mean = 80.0, std = 12.0, low = 55.0, high = 110.0}
+    "person.leg_length" = {distribution = "uniform", low = 0.85, high = 1.0}
 
     [[vary]]                            # each: values, grid [start, stop, count], or a distribution
     key = "legs.prosthetic.prosthesis_mass"

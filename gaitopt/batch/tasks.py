@@ -56,7 +56,7 @@ def _symmetrize_row(problem: Problem, options: dict) -> dict:
     from gaitopt.amputee.symmetrize import SymmetrySettings, symmetrize
     from gaitopt.periodic.attractor import AttractorSettings
 
-    vary = tuple(options.get("vary", ("prosthetic.foot.gain",)))
+    vary = tuple(options.get("vary", ("legs.prosthetic.foot.gain",)))
     settings = SymmetrySettings(attractor=AttractorSettings(max_steps=options.get("max_steps", 1000)))
     result = symmetrize(problem, SymmetryTarget(options.get("target", "interleg")), vary, settings)
     row = {"status": "converged" if result.converged else "failed", "reason": result.reason,

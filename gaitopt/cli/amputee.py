@@ -27,10 +27,11 @@ def register(sub) -> None:
     add_problem(p)
     p.add_argument("--target", choices=["interleg", "period", "both"], required=True,
                    help="equal inter-leg angles, equal step periods, or both at once")
-    p.add_argument("--vary", default="prosthetic.foot.gain", metavar="KEYS",
-                   help="comma-separated prosthetic parameters: <leg>.foot.<key> (gain, forefoot_arc, "
-                        "hindfoot_arc, vertex_offset, ...) or <leg>.prosthesis_mass / "
-                        "prosthesis_com_height (default prosthetic.foot.gain)")
+    p.add_argument("--vary", default="legs.prosthetic.foot.gain", metavar="KEYS",
+                   help="comma-separated prosthetic parameters, named as the problem file names them: "
+                        "legs.<leg>.foot.<key> (gain, forefoot_arc, hindfoot_arc, vertex_offset, ...) or "
+                        "legs.<leg>.prosthesis_mass / prosthesis_com_height / prosthesis_radius_of_gyration "
+                        "(default legs.prosthetic.foot.gain)")
     p.add_argument("--objective", choices=[o.value for o in Objective], default="nominal",
                    help="with more parameters than symmetries: closest to the problem's foot "
                         "(nominal), largest stability margin, fastest, or least asymmetry of the "
@@ -38,7 +39,7 @@ def register(sub) -> None:
     p.add_argument("--stability-margin", dest="margin", type=number(0, 1, high_open=True), default=None,
                    metavar="M", help="require spectral radius <= 1 - M (0 <= M < 1)")
     p.add_argument("--bounds", action="append", metavar="KEY=LOW:HIGH",
-                   help="bounds of a varied parameter in SI units (m, kg), e.g. prosthetic.foot.gain=0.5:4 "
+                   help="bounds of a varied parameter in SI units (m, kg), e.g. legs.prosthetic.foot.gain=0.5:4 "
                         "(repeatable; defaults: " + ", ".join(f"{key} {low:g}:{high:g}" for key, (low, high)
                                                              in DEFAULT_BOUNDS.items()) + ")")
     add_max_steps(p, "judge whether the answer's stride is the gait the walker settles into")
@@ -57,7 +58,7 @@ def parse_bounds(texts) -> dict:
             bounds[key.strip()] = (float(low), float(high))
         except ValueError:
             raise UsageError(f"--bounds '{text}': expected KEY=LOW:HIGH (SI units), e.g. "
-                             "prosthetic.foot.gain=0.5:4") from None
+                             "legs.prosthetic.foot.gain=0.5:4") from None
         if not float(low) < float(high):
             raise UsageError(f"--bounds '{text}': LOW must be below HIGH")
     return bounds

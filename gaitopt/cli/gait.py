@@ -101,9 +101,10 @@ def cmd_check(args) -> int:
 
 
 def describe_problem(problem) -> dict:
-    """The derived walker, the thesis' ratios and both meanings of total mass."""
+    """The derived walker, the thesis' ratios, both meanings of total mass and, for a
+    [person], every derived number with its unit and source."""
     legs = {leg.name: {"mass": leg.mass, "com_from_ankle": leg.com_from_ankle, "length": leg.length,
-                       "foot": leg.foot.as_table()} for leg in problem.legs}
+                       "inertia": leg.inertia, "foot": leg.foot.as_table()} for leg in problem.legs}
     first, second = problem.legs
     if problem.person is not None:
         walker = problem.person
@@ -115,16 +116,44 @@ def describe_problem(problem) -> dict:
                   "leg_mass_ratio": second.mass / first.mass,
                   "leg_length_ratio": (second.length - second.com_from_ankle)
                   / (first.length - first.com_from_ankle)}
-    person_total = problem.raw["person"]["total_mass"] if problem.person is not None else None
+    person_mass = problem.raw["person"]["mass"] if problem.person is not None else None
     return {"problem": problem.name, "source": problem.source, "slope_deg": problem.slope_deg,
             "gravity": problem.gravity, "hip_mass": problem.hip_mass,
-            "walker_total_mass": problem.total_mass, "person_total_mass": person_total,
+            "walker_total_mass": problem.total_mass, "person_mass": person_mass,
             "total_mass_meaning": TOTAL_MASS_MEANING, **ratios, "legs": legs,
-            "derived_from_person": problem.person is not None, "warnings": problem.warnings()}
+            "derived_from_person": problem.person is not None, "derived": derived_quantities(problem),
+            "warnings": problem.warnings()}
 
 
-TOTAL_MASS_MEANING = ("person_total_mass is [person] total_mass: the whole intact person, from which the hip "
-                      "(upper-body) mass is total_mass - 2 x the physiological leg; walker_total_mass is what "
+def derived_quantities(problem) -> list[dict]:
+    """Each number gaitopt derived from [person]: key, value, unit and source."""
+    if problem.person is None:
+        return []
+    rows = [{"key": d.key, "value": d.value, "unit": d.unit, "source": d.source} for d in problem.person.derived]
+    route = problem.raw["person"]
+    how = ("thesis Table 4.1 interpolated in the ratios at person.mass (thesis Section 5.3)"
+           if route.get("interpolate") else "the segments lumped (docs/theory/anthropometry.md)")
+    rows.append({"key": "hip_mass", "value": problem.hip_mass, "unit": "kg",
+                 "source": f"person.mass less both physiological legs; {how}"})
+    spin = ("parallel-axis theorem over the segments' own inertias and offsets" if problem.person.segments is not None
+            and problem.person.segments.has_inertia else "0: point-mass segments (no radii of gyration)")
+    prefix = "leg" if "leg" in problem.raw else "legs.{}"
+    for leg in problem.legs:
+        where = prefix.format(leg.name)
+        if where == "leg" and leg is problem.legs[1]:
+            break
+        kind = "thigh with the prosthetic lower leg" if "prosthesis_mass" in problem.raw.get("legs", {}).get(
+            leg.name, {}) else "thigh, calf and foot"
+        for key, unit, what in (("mass", "kg", f"sum of the {kind}"),
+                                ("com_from_ankle", "m", f"their common centre of mass; {how}"),
+                                ("length", "m", "person.leg_length"),
+                                ("inertia", "kg m^2", f"about the leg's centre of mass: {spin}")):
+            rows.append({"key": f"{where}.{key}", "value": getattr(leg, key), "unit": unit, "source": what})
+    return rows
+
+
+TOTAL_MASS_MEANING = ("person_mass is [person] mass: the whole intact person, from which the hip "
+                      "(upper-body) mass is person.mass - 2 x the physiological leg; walker_total_mass is what "
                       "the walker carries, hip + both legs, less than the person's when a prosthetic leg is "
                       "lighter than the leg it replaces")
 
@@ -140,14 +169,18 @@ def cmd_describe(args) -> int:
     print(f"  walker total {problem.total_mass:.4f} kg = hip {problem.hip_mass:.4f} + {masses}; "
           f"slope {problem.slope_deg:g} deg")
     if problem.person is not None:
-        print(f"  person total_mass {out['person_total_mass']:g} kg: the intact person (hip = total_mass - 2 x "
+        print(f"  person mass {out['person_mass']:g} kg: the intact person (hip = person.mass - 2 x "
               "physiological leg); the walker carries less when its prosthetic leg is lighter")
     print(f"  mass ratio mu = {out['mass_ratio']:.4f}, length ratio beta = {out['length_ratio']:.4f}, "
           f"leg mass ratio nu = {out['leg_mass_ratio']:.4f}, leg length ratio gamma = "
           f"{out['leg_length_ratio']:.4f} (hip-to-centre-of-mass distances, second leg over first)")
     for leg in problem.legs:
         print(f"  {leg.name}: mass {leg.mass:.4f} kg, centre of mass {leg.com_from_ankle:.6f} m from the "
-              f"ankle, length {leg.length:.4f} m, {leg.foot.kind.value} foot")
+              f"ankle, length {leg.length:.4f} m, inertia {leg.inertia:.5f} kg m^2 about its centre of mass, "
+              f"{leg.foot.kind.value} foot")
+    for row in out["derived"]:
+        if row["key"].startswith("person."):
+            print(f"  {row['key']} = {row['value']:.6g} {row['unit']}: {row['source']}")
     return 0
 
 

@@ -25,7 +25,7 @@ def _cell(text) -> str:
 
 def keys_page() -> str:
     """Problem-file keys (problem.key_reference), foot-file keys (keel) and sweep-file keys."""
-    from gaitopt.batch.sweep_files import SWEEP_KEYS, TASK_OPTIONS
+    from gaitopt.batch.sweep_files import POPULATION_KEYS, SWEEP_KEYS, TASK_OPTIONS
     from gaitopt.model.keys import key_reference
     from gaitopt.prosthesis.keel import FIT_KEYS, KEEL_KEYS, PART_KEYS
 
@@ -44,7 +44,10 @@ def keys_page() -> str:
     lines += ["", "| `[fit]` key | meaning |", "|---|---|"]
     lines += [f"| `{k}` | {_cell(v)} |" for k, v in FIT_KEYS.items()]
     lines += ["", "# Sweep-file keys (`problems/sweeps/*.toml`)", "",
-              f"Top level: {', '.join(f'`{k}`' for k in sorted(SWEEP_KEYS))} (see `gaitopt/sweep.py`).", "",
+              f"Top level: {', '.join(f'`{k}`' for k in sorted(SWEEP_KEYS))} (see `gaitopt/batch/sweep_files.py`).",
+              "", "`[population]`: `count` and distributions of full person keys, by the base person's route: "
+              + "; ".join(f"{route} {', '.join(f'`{k}`' for k in keys)}" for route, keys in POPULATION_KEYS.items())
+              + ".", "",
               "| task | option | meaning |", "|---|---|---|"]
     for task, options in TASK_OPTIONS.items():
         lines += [f"| `{task.value}` | `{k}` | {_cell(v)} |" for k, v in options.items()]

@@ -5,11 +5,15 @@ several keys, as one typed object that reads and sets it (docs/theory/continuati
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from gaitopt.model.key_paths import KeyPath
+from gaitopt.model.anthropometry import (
+    PROSTHESIS_COM_FRACTION,
+    lower_leg_radius_of_gyration,
+)
+from gaitopt.model.key_paths import KeyPath, suggest_key
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.shooting import parameter_names, parameter_vector
@@ -78,8 +82,54 @@ class LengthRatio:
         return float(p[self.length] / p[self.index] - 1)
 
 
-Entry = Direct | Degrees | Multiple | LengthRatio
+@dataclass(frozen=True, eq=False)
+class Rederived:
+    """Any other numeric key (a person's mass or height, segment data, a prosthesis'
+    mass, a radius of gyration): the walker re-derived from the problem file at each
+    value, every entry of p it moves set, dp/dvalue by central differences (exact up to
+    rounding for the linear and quadratic maps of masses, lengths and inertias)."""
+
+    key: str
+    base: Problem
+
+    def problem_at(self, value: float) -> Problem:
+        return self.base.with_values({self.key: float(value)})
+
+    def vector(self, p, value: float) -> tuple[np.ndarray, np.ndarray]:
+        p0 = parameter_vector(self.base)
+        step = 1e-4 * max(abs(value), 1e-2)
+        at, up, down = (parameter_vector(self.problem_at(v)) for v in (value, value + step, value - step))
+        return np.asarray(p, dtype=float) + (at - p0), (up - down) / (2 * step)
+
+    def value_of(self, problem: Problem) -> float:
+        return key_value(problem, self.key)
+
+
+Entry = Direct | Degrees | Multiple | LengthRatio | Rederived
 """How a continuation parameter sets one entry of the parameter vector."""
+
+
+def key_value(problem: Problem, key: str) -> float:
+    """A numeric key's value in a problem: as the file gives it, or the default it
+    derives (a prosthesis' centre-of-mass height or radius of gyration)."""
+    path = KeyPath.parse(key)
+    node = problem.raw
+    for part in path.parts:
+        node = node.get(part) if isinstance(node, dict) else None
+    if isinstance(node, (int, float)) and not isinstance(node, bool):
+        return float(node)
+    leg = next((leg for leg in problem.legs if path.leg in (leg.name, "leg")), None)
+    if leg is not None and path.in_leg in ("inertia", "radius_of_gyration") and problem.person is None:
+        return leg.inertia if path.in_leg == "inertia" else (leg.inertia / leg.mass) ** 0.5
+    segments = problem.person.segments if problem.person is not None else None
+    if segments is not None and path.in_leg == "prosthesis_com_height":
+        return PROSTHESIS_COM_FRACTION * segments.calf_com_height
+    if segments is not None and path.in_leg == "prosthesis_radius_of_gyration" and segments.has_inertia:
+        return lower_leg_radius_of_gyration(segments)
+    if path.parts[0] == "person" and "height" in problem.raw.get("person", {}):
+        raise ProblemError(problem.source, f"'{key}': derived from person.height and person.table; vary "
+                           "person.height or person.mass")
+    raise ProblemError(problem.source, f"'{key}': this problem has no numeric value of it")
 
 
 @dataclass(frozen=True)
@@ -94,6 +144,9 @@ class ContinuationParameter:
     description: str
     keys: tuple[str, ...]
     entries: tuple[Entry, ...]
+    lumped: bool = False
+    """Set on the lumped equivalent of a [person] problem (the ratios: hip mass and centre
+    of mass as keys)."""
 
     def overrides(self, base: Problem, value: float) -> dict:
         p = parameter_vector(base)
@@ -104,10 +157,14 @@ class ContinuationParameter:
         return out
 
     def problem_at(self, base: Problem, value: float) -> Problem:
-        return base.with_values(self.overrides(base, value))
+        if isinstance(self.entries[0], Rederived):
+            return base.with_values({self.name: float(value)})
+        return (base.lumped() if self.lumped else base).with_values(self.overrides(base, value))
 
     def vector(self, base_p: np.ndarray, value: float) -> tuple[np.ndarray, np.ndarray]:
         """(p(value), dp/dvalue)."""
+        if isinstance(self.entries[0], Rederived):
+            return self.entries[0].vector(base_p, value)
         p, dp = base_p.copy(), np.zeros_like(base_p)
         for entry in self.entries:
             p[entry.index], dp[entry.index] = entry.entry(base_p, value)
@@ -115,7 +172,36 @@ class ContinuationParameter:
 
     def value(self, problem: Problem) -> float:
         """The parameter's value in a problem."""
+        if isinstance(self.entries[0], Rederived):
+            return self.entries[0].value_of(problem)
         return self.entries[0].value_of(parameter_vector(problem))
+
+
+REDERIVED_IN_LEG = ("prosthesis_mass", "prosthesis_com_height", "prosthesis_radius_of_gyration",
+                    "radius_of_gyration")
+
+
+def _rederived(problem: Problem, name: str) -> ContinuationParameter | None:
+    """A parameter through which the walker is re-derived (`Rederived`), checked at its
+    value in the problem; None for a key of the parameter vector itself."""
+    try:
+        key = KeyPath.parse(name)
+    except ValueError:
+        return None
+    in_leg = key.in_leg
+    if key.parts[0] != "person" and in_leg not in REDERIVED_IN_LEG and not (
+            problem.person is not None and in_leg == "inertia"):
+        return None
+    if problem.person is not None and in_leg in ("mass", "length", "com_from_ankle", "inertia"):
+        raise ProblemError(problem.source, f"--param '{name}': derived from [person]; continue a person.* "
+                           "key, the prosthesis' keys or mass_ratio / length_ratio")
+    entry = Rederived(name, problem)
+    try:
+        entry.problem_at(entry.value_of(problem))
+    except ProblemError as error:
+        reason = error.reason if error.reason.startswith(f"'{name}'") else f"'{name}': {error.reason}"
+        raise ProblemError(problem.source, f"--param {reason}") from None
+    return ContinuationParameter(name, name, (name,), (entry,))
 
 
 def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter:
@@ -123,10 +209,17 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
     names = parameter_names(problem)
     legs = problem.legs
     identical = "leg" in problem.raw
+    person = problem.person is not None
 
     if name == "mass_ratio":
         return ContinuationParameter(name, DERIVED[name], ("hip_mass",),
-                                     (Multiple(names.index("hip_mass"), names.index(legs[0].name + ".mass")),))
+                                     (Multiple(names.index("hip_mass"), names.index(legs[0].name + ".mass")),),
+                                     lumped=person)
+    if name == "length_ratio" and person:
+        return replace(continuation_parameter(problem.lumped(), name), lumped=True)
+    rederived = _rederived(problem, name)
+    if rederived is not None:
+        return rederived
     if name == "length_ratio":
         keys, entries = [], []
         for leg_key, leg in ((("leg" if identical else f"legs.{leg.name}"), leg) for leg in legs):
@@ -159,7 +252,8 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
     except ValueError:
         key = None
     if key is None or key.leg is None:
-        raise ProblemError(problem.source, f"--param '{name}': not a continuation parameter; use a numeric "
+        raise ProblemError(problem.source, f"--param '{name}': not a continuation parameter"
+                           f"{suggest_key(name, problem.raw, DERIVED)}; use a numeric "
                            "problem key (slope_deg, hip_mass, gravity, a leg or foot key) or "
                            + ", ".join(DERIVED))
     leg_names = [leg.name for leg in legs]

@@ -84,7 +84,9 @@ from gaitopt.model.walker import (
     EVENT_GUARD,
     EVENT_HIP,
     HIP_MASS,
+    STANCE_INERTIA,
     STANCE_MASS,
+    SWING_INERTIA,
     SWING_MASS,
     WalkerModel,
     kinematics,
@@ -159,13 +161,15 @@ def _transition_expressions(x, body, seg_a, seg_b, impact: PivotImpact):
     kin_a = kinematics(q, body, seg_a)
     kin_b = kinematics(q, body, seg_b)
     masses = (body[HIP_MASS], body[STANCE_MASS], body[SWING_MASS])
+    # The legs' moments of inertia about their centres of mass; each leg turns at its angle's rate.
+    spins = ca.vertcat(body[STANCE_INERTIA], body[SWING_INERTIA])
     points_a = (kin_a.hip, kin_a.stance_com, kin_a.swing_com)
     points_b = (kin_b.hip, kin_b.stance_com, kin_b.swing_com)
     v_minus = [ca.jacobian(p, q) @ dq for p in points_a]
     jac_b = [ca.jacobian(p, q) for p in points_b]
     if impact is PivotImpact.RIGID:
-        m_b = sum((m * j.T @ j for m, j in zip(masses, jac_b)), ca.SX.zeros(2, 2))
-        momentum = sum((m * j.T @ v for m, j, v in zip(masses, jac_b, v_minus)), ca.SX.zeros(2, 1))
+        m_b = sum((m * j.T @ j for m, j in zip(masses, jac_b)), ca.SX.zeros(2, 2)) + ca.diag(spins)
+        momentum = sum((m * j.T @ v for m, j, v in zip(masses, jac_b, v_minus)), ca.SX.zeros(2, 1)) + spins * dq
         dq_plus = solve2(m_b, momentum)
     else:
         # A4: the swing rate is kept; the whole walker's angular momentum about b is conserved.
@@ -174,9 +178,10 @@ def _transition_expressions(x, body, seg_a, seg_b, impact: PivotImpact):
         def about_b(velocities):
             return sum((m * _cross(p - contact_b, v) for m, p, v in zip(masses, points_b, velocities)), 0)
 
-        before = about_b(v_minus)
-        per_stance = about_b([j[:, 0] for j in jac_b])
-        per_swing = about_b([j[:, 1] for j in jac_b])
+        # about_b is counter-clockwise and the leg angles grow clockwise: a leg's spin is -I dtheta/dt.
+        before = about_b(v_minus) - ca.dot(spins, dq)
+        per_stance = about_b([j[:, 0] for j in jac_b]) - spins[0]
+        per_swing = about_b([j[:, 1] for j in jac_b]) - spins[1]
         dq_plus = ca.vertcat((before - per_swing * dq[1]) / per_stance, dq[1])
     return ca.vertcat(q, dq_plus)
 
@@ -471,8 +476,9 @@ def a4_limit_dynamics(x, body, seg, kind: SegmentKind):
     masses = (body[HIP_MASS], body[STANCE_MASS], body[SWING_MASS])
     points = (kin.hip, kin.stance_com, kin.swing_com)
     jacobians = [ca.jacobian(p, q) for p in points]
-    a = sum(m * _cross(p - contact, j[:, 0]) for m, p, j in zip(masses, points, jacobians))
-    b = sum(m * _cross(p - contact, j[:, 1]) for m, p, j in zip(masses, points, jacobians))
+    # Counter-clockwise moments; the leg angles grow clockwise, so each leg's spin is -I dtheta/dt.
+    a = sum(m * _cross(p - contact, j[:, 0]) for m, p, j in zip(masses, points, jacobians)) - body[STANCE_INERTIA]
+    b = sum(m * _cross(p - contact, j[:, 1]) for m, p, j in zip(masses, points, jacobians)) - body[SWING_INERTIA]
     a, b = ca.substitute(a, pivot, at_contact), ca.substitute(b, pivot, at_contact)
     return ca.vertcat(x[2:], f_roll[2] + b / a * (f_roll[3] - f_piv[3]), f_piv[3])
 

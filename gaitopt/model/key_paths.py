@@ -14,6 +14,7 @@ from gaitopt.model.keys import (
     LEG_KEYS,
     PERSON_KEYS,
     PROSTHESIS_KEYS,
+    RENAMED,
     TOP_KEYS,
     ProblemError,
 )
@@ -40,6 +41,18 @@ def suggest(name: str, candidates) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
+def suggest_key(name: str, raw: dict, extra=()) -> str:
+    """' (did you mean ...?)' for a key of this file: the full key that a short form
+    ends with ("prosthesis_mass" -> "legs.prosthetic.prosthesis_mass"), else the closest."""
+    known = known_paths(raw) + list(extra)
+    endings = [path for path in known if path.endswith("." + name)]
+    if len(endings) == 1:
+        return f" (did you mean '{endings[0]}'?)"
+    if endings:
+        return " (did you mean " + " or ".join(f"'{path}'" for path in endings) + "?)"
+    return suggest(name, known)
+
+
 def known_paths(raw: dict) -> list[str]:
     """All dotted keys that this file's layout allows, for suggestions."""
     paths = [k.name for k in TOP_KEYS]
@@ -63,10 +76,9 @@ def known_paths(raw: dict) -> list[str]:
 
 @dataclass(frozen=True)
 class KeyPath:
-    """A dotted problem-file key, parsed once: "slope_deg", "person.total_mass",
-    "leg.foot.gain" (identical legs) or "legs.prosthetic.foot.gain".  A leg's key may
-    also be named from the leg, as `--vary` does ("prosthetic.foot.gain"):
-    `KeyPath.of_leg` turns that into the file's key for the problem's layout."""
+    """A dotted problem-file key, parsed once: "slope_deg", "person.mass",
+    "leg.foot.gain" (identical legs) or "legs.prosthetic.foot.gain": the one spelling of
+    a key in files, --set, --vary, --param, sweeps, results and messages."""
 
     parts: tuple[str, ...]
 
@@ -76,20 +88,6 @@ class KeyPath:
         if not all(parts):
             raise ValueError(f"'{text}': not a dotted key (names joined by dots)")
         return cls(parts)
-
-    @classmethod
-    def of_leg(cls, raw: dict, name: str) -> KeyPath:
-        """The file's key of a leg's key named from the leg ("prosthetic.foot.gain",
-        "legs.prosthetic.foot.gain" alike): under [legs.<name>], or under [leg] for a
-        file with identical legs."""
-        inner = cls.leg_relative(name)
-        return cls(("legs",) + inner) if "legs" in raw else cls(("leg",) + inner[1:])
-
-    @classmethod
-    def leg_relative(cls, name: str) -> tuple[str, ...]:
-        """(leg, key, ...) of a key named from its leg: "prosthetic.foot.gain" or
-        "legs.prosthetic.foot.gain" give ("prosthetic", "foot", "gain")."""
-        return cls.parse(name[5:] if name.startswith("legs.") else name).parts
 
     def __str__(self) -> str:
         return ".".join(self.parts)
@@ -116,9 +114,10 @@ class KeyPath:
         validation then checks the value; an unknown key is a `ProblemError` naming
         `source`, with the closest known key)."""
         path = str(self)
-        known = known_paths(raw)
-        if path not in known:
-            raise ProblemError(source, f"unknown key '{path}'{suggest(path, known)}", path)
+        if path in RENAMED:
+            raise ProblemError(source, f"key '{path}': renamed; write '{RENAMED[path]}'", path)
+        if path not in known_paths(raw):
+            raise ProblemError(source, f"unknown key '{path}'{suggest_key(path, raw)}", path)
         node = raw
         for part in self.parts[:-1]:
             child = node.get(part)

@@ -134,14 +134,25 @@ LEG_KEYS: tuple[Key, ...] = (
     Key("com_from_ankle", "m", "Distance a from the ankle to the leg's centre of mass "
         f"(0 <= a <= {COM_LIMIT:g} length: a leg with its mass at the hip has no inertia to swing with, "
         "and one with its mass within 1 % of the hip swings too fast for the model's time scales).", low=0),
+    Key("inertia", "kg m^2", "Moment of inertia of the leg (foot included) about its centre of mass, "
+        "for rotation in the plane of walking; 0 is the thesis' point-mass leg.", default=0.0, low=0),
+    Key("radius_of_gyration", "m", "Instead of inertia: the radius of gyration k about the leg's "
+        "centre of mass (inertia = mass k^2).", default=None, low=0),
 )
 
 
 PERSON_KEYS: tuple[Key, ...] = (
+    Key("mass", "kg", "The person's body mass (the whole intact person; the hip mass is it less both "
+        "physiological legs).", low=0, low_open=True),
+    Key("height", "m", "Body height: with it, every segment value comes from the published table "
+        "person.table (docs/theory/anthropometry.md); no segment keys then.", default=None, low=0, low_open=True),
+    Key("table", "", "With person.height: the segment table, Winter (2009) Table 4.1 or de Leva (1996) "
+        "Table 4 (default \"winter2009\").", default=None, type=str, choices=("winter2009", "deleva1996")),
+    Key("sex", "", "With table = \"deleva1996\": the sample, \"female\" or \"male\" (Winter's table has "
+        "one).", default=None, type=str, choices=("female", "male")),
     Key("interpolate", "", "Instead of segment data: interpolate the tabulated persons of thesis "
-        "Table 4.1 at total_mass (in the derived ratios, as the thesis does for Table 5.3).",
+        "Table 4.1 at person.mass (in the derived ratios, as the thesis does for Table 5.3).",
         default=None, type=str, choices=("table_4_1",)),
-    Key("total_mass", "kg", "The person's total mass.", low=0, low_open=True),
     Key("leg_length", "m", "Leg length, floor (ankle) to hip.", default=None, low=0, low_open=True),
     Key("thigh_mass", "kg", "Thigh mass.", default=None, low=0, low_open=True),
     Key("thigh_com_height", "m", "Height of the thigh's centre of mass above the floor.", default=None, low=0),
@@ -149,11 +160,22 @@ PERSON_KEYS: tuple[Key, ...] = (
     Key("calf_com_height", "m", "Height of the calf's centre of mass above the floor.", default=None, low=0),
     Key("foot_mass", "kg", "Foot mass.", default=None, low=0, low_open=True),
     Key("foot_com_height", "m", "Height of the foot's centre of mass above the floor.", default=None, low=0),
+    Key("thigh_radius_of_gyration", "m", "Radius of gyration of the thigh about its centre of mass "
+        "(rotation in the plane of walking).  With all three radii each leg's moment of inertia follows by "
+        "the parallel-axis theorem; without them the legs are the thesis' point masses.", default=None, low=0),
+    Key("calf_radius_of_gyration", "m", "Radius of gyration of the calf about its centre of mass.",
+        default=None, low=0),
+    Key("foot_radius_of_gyration", "m", "Radius of gyration of the foot about its centre of mass.",
+        default=None, low=0),
 )
 
 
 SEGMENT_KEYS = ("leg_length", "thigh_mass", "thigh_com_height", "calf_mass", "calf_com_height",
                 "foot_mass", "foot_com_height")
+RADIUS_KEYS = ("thigh_radius_of_gyration", "calf_radius_of_gyration", "foot_radius_of_gyration")
+
+RENAMED = {"person.total_mass": "person.mass"}
+"""Keys of earlier versions, refused with their new name."""
 
 
 PROSTHESIS_KEYS: tuple[Key, ...] = (
@@ -161,6 +183,9 @@ PROSTHESIS_KEYS: tuple[Key, ...] = (
         "this mass.", default=None, low=0, low_open=True),
     Key("prosthesis_com_height", "m", "Height of the prosthetic lower leg's centre of mass (default: "
         "0.7385 x the calf's, the rule behind thesis Table 4.1).", default=None, low=0),
+    Key("prosthesis_radius_of_gyration", "m", "Radius of gyration of the prosthetic lower leg about its "
+        "centre of mass (default: the intact calf and foot's about theirs; needs the person's radii).",
+        default=None, low=0),
 )
 
 

@@ -44,18 +44,20 @@ from gaitopt.model.validation import check_foot, check_table, lumped_from_person
 
 @dataclass(frozen=True)
 class Leg:
-    """One leg: a rigid link from ankle to hip with a point mass on it."""
+    """One leg: a rigid link from ankle to hip, its mass at its centre of mass with a
+    moment of inertia about it (0: the thesis' point-mass leg)."""
 
     name: str
     mass: float
     length: float
     com_from_ankle: float
     foot: Foot
+    inertia: float = 0.0
+    """Moment of inertia about the leg's centre of mass, kg m^2."""
 
     def same_body(self, other: "Leg") -> bool:
         """Equal in everything but the name."""
-        return (self.mass, self.length, self.com_from_ankle, self.foot) == (
-            other.mass, other.length, other.com_from_ankle, other.foot)
+        return replace(self, name=other.name) == other
 
 
 @dataclass(frozen=True)
@@ -188,6 +190,12 @@ def check_leg(source: str, prefix: str, name: str, table: Any) -> Leg:
             f"length] = [0, {limit:g}] (m): with the leg's mass at (or within 1 % of) the hip the swing leg has "
             "(almost) no inertia about the hip and its motion is undetermined (or too fast to integrate)",
             f"{prefix}.com_from_ankle")
+    radius = values.pop("radius_of_gyration")
+    if radius is not None:
+        if "inertia" in table:
+            raise ProblemError(source, f"key '{prefix}.radius_of_gyration': give either it or "
+                               f"'{prefix}.inertia', not both", f"{prefix}.radius_of_gyration")
+        values["inertia"] = values["mass"] * radius**2
     foot = check_foot(source, f"{prefix}.foot", table.get("foot"), values["length"])
     return Leg(name=name, foot=foot, **values)
 
@@ -213,7 +221,7 @@ def from_dict(raw: dict, source: str = "") -> Problem:
                            "[legs.<name>] tables", "leg")
     if has_leg:
         leg = check_leg(source, "leg", "left", raw["leg"])
-        legs = (leg, Leg("right", leg.mass, leg.length, leg.com_from_ankle, leg.foot))
+        legs = (leg, replace(leg, name="right"))
     else:
         tables = raw["legs"]
         if not isinstance(tables, dict) or len(tables) != 2:

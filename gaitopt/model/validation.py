@@ -31,10 +31,13 @@ from gaitopt.model.keys import (
     FOOT_KIND_KEY,
     PERSON_KEYS,
     PROSTHESIS_KEYS,
+    RADIUS_KEYS,
+    RENAMED,
     SEGMENT_KEYS,
     Key,
     ProblemError,
 )
+from gaitopt.model.segment_tables import Sex, segment_table, segments_from_height
 from gaitopt.model.shapes import QUARTER_TURN, FootKind
 
 
@@ -120,12 +123,64 @@ def check_foot_shape(source: str, prefix: str, foot: Foot, leg_length: float) ->
                            "allowed: tangent angles below 90 deg", prefix)
 
 
+def person_walker(source: str, values: dict, prosthesis: dict | None) -> tuple[Walker, list[str]]:
+    """The lumped walker of a validated [person] table by its route (height and a table,
+    thesis Table 4.1 interpolated, or segment data) and what about it is implausible."""
+    given = [k for k in SEGMENT_KEYS + RADIUS_KEYS if values[k] is not None]
+    route = "height" if values["height"] is not None else "interpolate" if values["interpolate"] else "segments"
+    if route != "height":
+        for key in ("table", "sex"):
+            if values[key] is not None:
+                raise ProblemError(source, f"key 'person.{key}': only with person.height (the segment table "
+                                   "route)", f"person.{key}")
+    if route != "segments" and given:
+        why = ("derived from person.height and person.table" if route == "height"
+               else "not with person.interpolate (the tabulated persons give the segments)")
+        raise ProblemError(source, f"key 'person.{given[0]}': {why}; remove it", f"person.{given[0]}")
+    if route == "height" and values["interpolate"]:
+        raise ProblemError(source, "key 'person.interpolate': not with person.height", "person.interpolate")
+    extra = prosthesis or {}
+    try:
+        if route == "interpolate":
+            return interpolated(values["mass"], prosthesis is not None), []
+        derived: tuple = ()
+        if route == "height":
+            try:
+                sex = Sex(values["sex"]) if values["sex"] else None
+                table = segment_table(values["table"] or "winter2009", sex)
+            except ValueError as error:
+                raise ProblemError(source, str(error), "person.sex") from None
+            found = segments_from_height(values["height"], values["mass"], table)
+            values = dict(values, **{k: d.value for k, d in found.items()})
+            derived = tuple(found.values())
+        missing = [k for k in SEGMENT_KEYS if values[k] is None]
+        if missing:
+            raise ProblemError(source, f"missing key 'person.{missing[0]}': segment data, person.height (with "
+                               "a segment table) or person.interpolate = \"table_4_1\" is needed",
+                               f"person.{missing[0]}")
+        radii = [values[k] is not None for k in RADIUS_KEYS]
+        if any(radii) and not all(radii):
+            key = RADIUS_KEYS[radii.index(False)]
+            raise ProblemError(source, f"missing key 'person.{key}': give all three radii of gyration or none "
+                               "(none: point-mass legs)", f"person.{key}")
+        segments = Segments(**{k: values[k] for k in ("mass",) + SEGMENT_KEYS + RADIUS_KEYS})
+        walker = from_segments(segments, extra.get("prosthesis_mass"), extra.get("prosthesis_com_height"),
+                               extra.get("prosthesis_radius_of_gyration"), derived)
+        return walker, plausibility(segments, extra.get("prosthesis_mass"))
+    except AnthropometryError as error:
+        raise ProblemError(source, str(error), error.key) from None
+
+
 def lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker, tuple[str, ...]]:
     """The lumped problem dict of a file with a [person] table (see `anthropometry`), the
     lumped walker, and what about the person is implausible."""
-    values = check_table(source, "person", raw["person"], PERSON_KEYS)
+    person = raw["person"]
+    for old, new in RENAMED.items():
+        if isinstance(person, dict) and old.split(".")[1] in person:
+            raise ProblemError(source, f"key '{old}': renamed; write '{new}'", old)
+    values = check_table(source, "person", person, PERSON_KEYS)
     if raw.get("hip_mass") is not None:
-        raise ProblemError(source, "key 'hip_mass': derived from [person] (total mass minus both "
+        raise ProblemError(source, "key 'hip_mass': derived from [person] (body mass minus both "
                            "physiological legs); remove it", "hip_mass")
     layout = "leg" if "leg" in raw else "legs"
     tables = {"leg": raw["leg"]} if layout == "leg" else raw.get("legs", {})
@@ -136,43 +191,26 @@ def lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker, tuple[str,
         prefix = "leg" if layout == "leg" else f"legs.{name}"
         if not isinstance(table, dict):
             raise ProblemError(source, f"'{prefix}' must be a table", prefix)
-        for key in ("mass", "length", "com_from_ankle"):
+        for key in ("mass", "length", "com_from_ankle", "inertia", "radius_of_gyration"):
             if key in table:
                 raise ProblemError(source, f"key '{prefix}.{key}': derived from [person]; remove it",
                                    f"{prefix}.{key}")
         extra = check_table(source, prefix, table, PROSTHESIS_KEYS, subtables=("foot",))
         if extra["prosthesis_mass"] is not None:
             prosthesis[name] = extra
-        elif extra["prosthesis_com_height"] is not None:
-            raise ProblemError(source, f"key '{prefix}.prosthesis_com_height' needs "
-                               f"'{prefix}.prosthesis_mass'", f"{prefix}.prosthesis_com_height")
+        else:
+            for key in ("prosthesis_com_height", "prosthesis_radius_of_gyration"):
+                if extra[key] is not None:
+                    raise ProblemError(source, f"key '{prefix}.{key}' needs '{prefix}.prosthesis_mass'",
+                                       f"{prefix}.{key}")
     if len(prosthesis) > 1:
         raise ProblemError(source, "only one leg can be prosthetic (has prosthesis_mass)", "legs")
-    given = [k for k in SEGMENT_KEYS if values[k] is not None]
-    try:
-        if values["interpolate"]:
-            if given:
-                raise ProblemError(source, f"key 'person.{given[0]}': not with person.interpolate (the "
-                                   "tabulated persons give the segments)", f"person.{given[0]}")
-            walker = interpolated(values["total_mass"], bool(prosthesis))
-            implausible = []
-        else:
-            missing = [k for k in SEGMENT_KEYS if values[k] is None]
-            if missing:
-                raise ProblemError(source, f"missing key 'person.{missing[0]}': segment data (or "
-                                   "person.interpolate = \"table_4_1\") is needed", f"person.{missing[0]}")
-            segments = Segments(**{k: values[k] for k in ("total_mass",) + SEGMENT_KEYS})
-            extra = next(iter(prosthesis.values()), {})
-            walker = from_segments(segments, extra.get("prosthesis_mass"), extra.get("prosthesis_com_height"))
-            implausible = plausibility(segments, extra.get("prosthesis_mass"))
-    except AnthropometryError as error:
-        raise ProblemError(source, str(error), error.key) from None
+    walker, implausible = person_walker(source, values, next(iter(prosthesis.values()), None))
     lumped = copy.deepcopy({k: v for k, v in raw.items() if k != "person"})
     lumped["hip_mass"] = walker.hip_mass
     for name, table in tables.items():
-        mass, com, length = walker.prosthetic if name in prosthesis else walker.physiological
-        leg = {k: v for k, v in table.items() if k not in ("prosthesis_mass", "prosthesis_com_height")}
-        leg.update(mass=mass, com_from_ankle=com, length=length)
+        leg = {k: v for k, v in table.items() if k not in [key.name for key in PROSTHESIS_KEYS]}
+        leg.update((walker.prosthetic if name in prosthesis else walker.physiological).keys())
         if layout == "leg":
             lumped["leg"] = leg
         else:

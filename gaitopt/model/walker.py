@@ -37,9 +37,12 @@ dp/dtheta_st = R(p - C), R(r) = (r_y, -r_x).  With r measured from the contact
 in the shank frame, r_H = -c + L_st e_y, r_S = -c + a_st e_y, this gives the
 mass matrix
 
-    M11 = (m_H + m_sw) |r_H|^2 + m_st |r_S|^2,
+    M11 = (m_H + m_sw) |r_H|^2 + m_st |r_S|^2 + I_st,
     M12 = -m_sw b_sw ((L_st - c_y) cos(theta_st - theta_sw) + c_x sin(theta_st - theta_sw)),
-    M22 = m_sw b_sw^2,                       b_sw = L_sw - a_sw,
+    M22 = m_sw b_sw^2 + I_sw,                b_sw = L_sw - a_sw,
+
+with I_st, I_sw the legs' moments of inertia about their centres of mass (0 for the
+thesis' point-mass legs; each leg, foot included, turns at the rate of its angle),
 
 and, by virtual work, the generalised gravity forces
 Q1 = G . ((m_H + m_sw) R(r_H) + m_st R(r_S)), Q2 = -m_sw b_sw G . e_x(theta_sw).
@@ -52,12 +55,13 @@ Heel strike: inelastic, no slip, at the swing foot's lowest point; the old
 stance foot leaves the ground.  The impulse-momentum balance in extended
 coordinates, projected onto the velocities allowed after impact, reads
 
-    M+(q) dq+ = sum_i m_i J_i+^T v_i-,
+    M+(q) dq+ = sum_i m_i J_i+^T v_i- + sum_k I_k E_k+^T omega_k-,
 
 (the impulse at the new contact does no virtual work on those velocities), with
 J_i+ the post-impact partial velocities of mass i and v_i- its velocity before
-impact.  This is the null-space form of the bordered system: it never mixes the
-hip-mass-sized and leg-mass-sized blocks, and its 2 x 2 solve keeps full
+impact, E_k+ the row picking leg k's angle rate after impact and omega_k- its rate
+before (each leg's angular momentum about its own centre of mass).  This is the
+null-space form of the bordered system: it never mixes the hip-mass-sized and leg-mass-sized blocks, and its 2 x 2 solve keeps full
 relative accuracy for leg masses down to 1e-9 of the hip mass.
 """
 
@@ -82,11 +86,14 @@ from gaitopt.model.shapes import (
 # Layout of the body parameter vector, for the stance/swing role order of one step.
 BODY_NAMES = ("gravity", "slope", "hip_mass",
               "stance_mass", "stance_length", "stance_com",
-              "swing_mass", "swing_length", "swing_com")
+              "swing_mass", "swing_length", "swing_com",
+              "stance_inertia", "swing_inertia")
 BODY_SIZE = len(BODY_NAMES)
-GRAVITY, SLOPE, HIP_MASS, STANCE_MASS, STANCE_LENGTH, STANCE_COM, SWING_MASS, SWING_LENGTH, SWING_COM = range(BODY_SIZE)
+(GRAVITY, SLOPE, HIP_MASS, STANCE_MASS, STANCE_LENGTH, STANCE_COM, SWING_MASS, SWING_LENGTH, SWING_COM,
+ STANCE_INERTIA, SWING_INERTIA) = range(BODY_SIZE)
 """Indices of the body vector's entries, named as `BODY_NAMES` (`*_COM`: the centre of
-mass' distance from the ankle)."""
+mass' distance from the ankle; `*_INERTIA`: the leg's moment of inertia about its centre
+of mass, kg m^2)."""
 STATE_NAMES = ("theta_stance", "theta_swing", "omega_stance", "omega_swing")
 
 # Rows of the event matrix of `StepFunctions.events`.
@@ -119,7 +126,8 @@ def solve2(m, rhs):
 
 def swap_roles(body):
     """The body vector with stance and swing legs exchanged."""
-    roles = (GRAVITY, SLOPE, HIP_MASS, SWING_MASS, SWING_LENGTH, SWING_COM, STANCE_MASS, STANCE_LENGTH, STANCE_COM)
+    roles = (GRAVITY, SLOPE, HIP_MASS, SWING_MASS, SWING_LENGTH, SWING_COM, STANCE_MASS, STANCE_LENGTH, STANCE_COM,
+             SWING_INERTIA, STANCE_INERTIA)
     return ca.vertcat(*[body[i] for i in roles])
 
 
@@ -188,9 +196,9 @@ def equations_of_motion(q, dq, body, seg, kind: SegmentKind = SegmentKind.GENERA
     m_sw, b_sw = body[SWING_MASS], body[SWING_LENGTH] - body[SWING_COM]
     cx, cy, _ = segment_contact(seg, th_st, kind)
     rel = th_st - th_sw
-    m11 = (m_h + m_sw) * (cx**2 + (l_st - cy) ** 2) + m_st * (cx**2 + (a_st - cy) ** 2)
+    m11 = (m_h + m_sw) * (cx**2 + (l_st - cy) ** 2) + m_st * (cx**2 + (a_st - cy) ** 2) + body[STANCE_INERTIA]
     m12 = -m_sw * b_sw * ((l_st - cy) * ca.cos(rel) + cx * ca.sin(rel))
-    mass_matrix = ca.blockcat([[m11, m12], [m12, m_sw * b_sw**2]])
+    mass_matrix = ca.blockcat([[m11, m12], [m12, m_sw * b_sw**2 + body[SWING_INERTIA]]])
     r_hip = -cx * e_x(th_st) + (l_st - cy) * e_y(th_st)
     r_com = -cx * e_x(th_st) + (a_st - cy) * e_y(th_st)
     grav = gravity_vector(body)
@@ -216,7 +224,8 @@ def mechanical_energy(q, dq, body, seg):
         pos = getattr(kin, point)
         vel = ca.jacobian(pos, q) @ dq
         energy += 0.5 * mass * ca.dot(vel, vel) - mass * ca.dot(grav, pos)
-    return energy
+    # Each leg turns at its own angle's rate (the foot is rigid with the leg).
+    return energy + 0.5 * (body[STANCE_INERTIA] * dq[0] ** 2 + body[SWING_INERTIA] * dq[1] ** 2)
 
 
 def swing_foot_contact(q, body, seg_st, swing: FootGeometry, swing_params):
@@ -234,7 +243,7 @@ def swing_foot_contact(q, body, seg_st, swing: FootGeometry, swing_params):
 class StepFunctions:
     """Compiled CasADi functions of one step's structure (stance foot, swing foot).
 
-    Inputs, named throughout: x (4 state), body (9, `BODY_NAMES`), seg (5, the
+    Inputs, named throughout: x (4 state), body (11, `BODY_NAMES`), seg (5, the
     stance segment), swing_foot (the swing foot's parameter vector); the time
     scale T of the integrators.
     """
@@ -310,6 +319,10 @@ def build_step_functions(stance: FootGeometry, swing: FootGeometry) -> StepFunct
         jac = ca.jacobian(point, q_plus)
         m_plus += mass * jac.T @ jac
         momentum += mass * jac.T @ velocity
+    # Each leg's spin about its centre of mass: leg B (inertia SWING_INERTIA) turned at
+    # dq[1] before and turns at dq+[0] after; leg A the other way round.
+    m_plus += ca.diag(ca.vertcat(body[SWING_INERTIA], body[STANCE_INERTIA]))
+    momentum += ca.vertcat(body[SWING_INERTIA] * dq[1], body[STANCE_INERTIA] * dq[0])
     swapped = ca.vertcat(q[1], q[0])
     m_plus = ca.substitute(m_plus, q_plus, swapped)
     momentum = ca.substitute(momentum, q_plus, swapped)
@@ -377,7 +390,8 @@ class WalkerModel:
         st, sw = p.legs[stance], p.legs[1 - stance]
         return np.array([p.gravity, p.slope, p.hip_mass,
                          st.mass, st.length, st.com_from_ankle,
-                         sw.mass, sw.length, sw.com_from_ankle], dtype=float)
+                         sw.mass, sw.length, sw.com_from_ankle,
+                         st.inertia, sw.inertia], dtype=float)
 
     def foot(self, leg: int) -> np.ndarray:
         return self.legs[leg].foot.values()

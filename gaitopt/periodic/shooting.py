@@ -75,6 +75,7 @@ def parameter_names(problem: Problem) -> tuple[str, ...]:
     names = ["gravity", "slope", "hip_mass"]
     for leg in legs:
         names += [f"{leg.name}.mass", f"{leg.name}.length", f"{leg.name}.com_from_ankle"]
+    names += [f"{leg.name}.inertia" for leg in legs]
     for leg in legs:
         names += [f"{leg.name}.foot.{key}" for key in leg.foot.PARAMETERS]
     return tuple(names)

@@ -31,7 +31,7 @@ def save_figure(fig, path) -> Path:
 
 UNITS = {"step_period": "s", "interleg_angle": "rad", "contact_angle": "rad", "step_length": "m",
          "velocity": "m/s", "energy": "J", "spectral_radius": "", "basin_area": "",
-         "interleg_difference": "rad", "period_difference": "s", "person.total_mass": "kg",
+         "interleg_difference": "rad", "period_difference": "s", "person.mass": "kg",
          "person.leg_length": "m", "legs.prosthetic.prosthesis_mass": "kg"}
 """Units of the descriptors drawn on axes (labels: the name and the unit)."""
 

@@ -19,7 +19,7 @@ def sweep_figures(rows: list[dict], out) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    if any(GAIN in r for r in rows) and any("param.person.total_mass" in r for r in rows):
+    if any(GAIN in r for r in rows) and any("param.person.mass" in r for r in rows):
         written.append(optimal_gain_figure(rows, out / "optimal_gain_population.png"))
     # Maps: each descriptor over the first two varied parameters, one point per row.
     params = [k for k in rows[0] if k.startswith("param.") and isinstance(rows[0][k], (int, float))
@@ -31,7 +31,7 @@ def sweep_figures(rows: list[dict], out) -> list[Path]:
     return written
 
 
-GAIN = "optimal.prosthetic.foot.gain"
+GAIN = "optimal.legs.prosthetic.foot.gain"
 
 
 def optimal_gain_figure(rows: list[dict], path) -> Path:
@@ -40,7 +40,7 @@ def optimal_gain_figure(rows: list[dict], path) -> Path:
     fig, axes = new_figure(1, 2, figsize=(11, 4.2), constrained_layout=True)
     masses = sorted({r.get("param.legs.prosthetic.prosthesis_mass") for r in rows}, key=lambda v: (v is None, v))
     colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
-    for ax, x_key, x_label, scale in ((axes[0], "param.person.total_mass", "body mass (kg)", 1.0),
+    for ax, x_key, x_label, scale in ((axes[0], "param.person.mass", "body mass (kg)", 1.0),
                                       (axes[1], "param.person.leg_length", "leg length (cm)", 100.0)):
         for colour, mass in zip(colours, masses):
             part = [r for r in rows if r.get("param.legs.prosthetic.prosthesis_mass") == mass]

@@ -208,7 +208,7 @@ def bench_symmetry(repeats: int, tol: float = 1e-6, top: float = 1.5) -> dict:
     return {"name": "step-period symmetry of the mid amputee (gain free, forefoot arc 17 cm): one NLP "
                     f"against bisection on simulated strides to {tol:g} in the gain",
             "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
-            "gain_direct": result.parameters["prosthetic.foot.gain"], "gain_baseline": gain,
+            "gain_direct": result.parameters["legs.prosthetic.foot.gain"], "gain_baseline": gain,
             "inter_leg_symmetry_direct_s": direct_interleg,
             "inter_leg_symmetric_gait_spectral_radius": interleg.gait.spectral_radius}
 
@@ -230,7 +230,7 @@ def bench_locus(repeats: int, stop: float = 0.30, both_ways: bool = True) -> dic
     direct = _best(lambda: symmetry_locus(problem, target, stop=stop, both_ways=both_ways, start_result=first),
                    repeats)
     rows = locus.rows()
-    sides = [sorted((r for r in rows if r["side"] == side), key=lambda r: abs(r["prosthetic.foot.forefoot_arc"] - 0.17))
+    sides = [sorted((r for r in rows if r["side"] == side), key=lambda r: abs(r["legs.prosthetic.foot.forefoot_arc"] - 0.17))
              for side in sorted({r["side"] for r in rows})]
 
     def one_by_one():
@@ -238,17 +238,17 @@ def bench_locus(repeats: int, stop: float = 0.30, both_ways: bool = True) -> dic
         for side in sides:
             start = first.gait
             for row in side:
-                arc = row["prosthetic.foot.forefoot_arc"]
+                arc = row["legs.prosthetic.foot.forefoot_arc"]
                 result = symmetrize(problem.with_values({"legs.prosthetic.foot.forefoot_arc": arc}), target,
                                     start=start)
                 if result.converged:
                     start = result.gait
-                    differences.append(abs(result.parameters["prosthetic.foot.gain"] - row["prosthetic.foot.gain"]))
+                    differences.append(abs(result.parameters["legs.prosthetic.foot.gain"] - row["legs.prosthetic.foot.gain"]))
         return differences
 
     differences = one_by_one()
     baseline = _best(one_by_one, max(1, repeats // 3))
-    arcs = [r["prosthetic.foot.forefoot_arc"] * 100 for r in rows]
+    arcs = [r["legs.prosthetic.foot.forefoot_arc"] * 100 for r in rows]
     return {"name": f"a Fig 4.7 locus ({len(rows)} points, mid person, inter-leg symmetry, forefoot arc "
                     f"{min(arcs):.1f}-{max(arcs):.1f} cm) by continuation against one symmetry solve per point",
             "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct, "points": len(rows),

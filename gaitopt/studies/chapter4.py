@@ -162,7 +162,7 @@ def crossing(rows: list[dict], column: str, x: str = "gamma", max_gap: float = 0
 def optimal_gains(problem: Problem, start=None) -> dict:
     """The prosthetic gains giving each symmetry (thesis: 2.27 and 1.1 at forefoot arc 17 cm)."""
     start = start or solve(problem, STRIDE)
-    return {target: symmetrize(problem, target, ("prosthetic.foot.gain",), start=start)
+    return {target: symmetrize(problem, target, ("legs.prosthetic.foot.gain",), start=start)
             for target in SymmetryTarget}
 
 
@@ -193,7 +193,7 @@ def locus_value(rows, person, gain, target, column, at_column, at) -> float | No
     """Interpolate `column` along a locus at `at_column` = at (first crossing)."""
     part = [r for r in rows if r.get("person") == person and r.get("physiological_gain") == gain
             and r.get("target") == target and at_column in r]
-    part.sort(key=lambda r: r["prosthetic.foot.forefoot_arc"])
+    part.sort(key=lambda r: r["legs.prosthetic.foot.forefoot_arc"])
     for a, b in zip(part, part[1:]):
         if (a[at_column] - at) * (b[at_column] - at) <= 0 and a[at_column] != b[at_column]:
             t = (at - a[at_column]) / (b[at_column] - a[at_column])
@@ -208,9 +208,9 @@ def limit_cycle_gaits(problem: Problem, gain: float = 1.2) -> dict:
     gaits = {"identical shapes": solve(problem, STRIDE)}
     start = solve(at, STRIDE)
     for target in (SymmetryTarget.PERIOD, SymmetryTarget.INTERLEG):
-        result = symmetrize(at, target, ("prosthetic.foot.forefoot_arc",), start=start)
+        result = symmetrize(at, target, ("legs.prosthetic.foot.forefoot_arc",), start=start)
         gaits[f"optimised for {'step period' if target is SymmetryTarget.PERIOD else 'inter-leg angle'} "
-              f"(forefoot arc {result.parameters['prosthetic.foot.forefoot_arc'] * 100:.1f} cm)"] = result.gait
+              f"(forefoot arc {result.parameters['legs.prosthetic.foot.forefoot_arc'] * 100:.1f} cm)"] = result.gait
     return gaits
 
 

@@ -28,6 +28,7 @@ from gaitopt.studies.chapter4 import (
     person_problem,
     trajectory_study,
 )
+from gaitopt.studies.inertia import inertia_rows
 
 
 def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
@@ -45,13 +46,13 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     for target, result in gains.items():
         if result.converged:
             shaped = mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17,
-                                      "legs.prosthetic.foot.gain": result.parameters["prosthetic.foot.gain"]})
+                                      "legs.prosthetic.foot.gain": result.parameters["legs.prosthetic.foot.gain"]})
             sweeps += gamma_sweep(shaped, f"optimised for {target.value} (gain "
-                                          f"{result.parameters['prosthetic.foot.gain']:.3f}, arc 17 cm)")
+                                          f"{result.parameters['legs.prosthetic.foot.gain']:.3f}, arc 17 cm)")
     written.append(write_csv(out / "fig4_6_gamma.csv", sweeps))
     written.append(gamma_figure(sweeps, length_ratio(lumped(mid)), out / "fig4_6_gamma.png"))
     summary = [{"quantity": f"optimal gain at forefoot arc 17 cm, {t.value} symmetry",
-                "value": r.parameters["prosthetic.foot.gain"] if r.converged else math.nan,
+                "value": r.parameters["legs.prosthetic.foot.gain"] if r.converged else math.nan,
                 "converged": r.converged, "spectral_radius": r.gait.spectral_radius if r.gait else math.nan}
                for t, r in gains.items()]
     both = both_symmetries(mid17, start=stride17)
@@ -59,13 +60,13 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
                                 "with inter-leg symmetry (s)",
                     "value": both.asymmetry.period_difference if both.asymmetry else math.nan,
                     "converged": both.converged, "spectral_radius": both.gait.spectral_radius if both.gait else math.nan})
-    mass = both_symmetries(mid17, ("prosthetic.foot.gain", "prosthetic.prosthesis_mass"), start=stride17)
+    mass = both_symmetries(mid17, ("legs.prosthetic.foot.gain", "legs.prosthetic.prosthesis_mass"), start=stride17)
     summary.append({"quantity": "both symmetries with (gain, prosthesis mass): prosthesis mass (kg)",
-                    "value": mass.parameters["prosthetic.prosthesis_mass"] if mass.converged else math.nan,
+                    "value": mass.parameters["legs.prosthetic.prosthesis_mass"] if mass.converged else math.nan,
                     "converged": mass.converged,
                     "spectral_radius": mass.gait.spectral_radius if mass.gait else math.nan})
     summary.append({"quantity": "both symmetries with (gain, prosthesis mass): gain (m)",
-                    "value": mass.parameters["prosthetic.foot.gain"] if mass.converged else math.nan,
+                    "value": mass.parameters["legs.prosthetic.foot.gain"] if mass.converged else math.nan,
                     "converged": mass.converged, "spectral_radius": math.nan})
     for person in PERSONS:
         stride = solve(person_problem(person), STRIDE)
@@ -96,11 +97,28 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     gaits = limit_cycle_gaits(mid)
     written.append(phase_plane_panels([(label, [(label, gait)]) for label, gait in gaits.items()],
                                       out / "fig4_8_limit_cycles.png"))
+    written.append(write_csv(out / "inertia.csv", inertia_rows()))
     if not quick:
         rows = loci(progress)
         written.append(write_csv(out / "fig4_7_loci.csv", rows))
         written.append(loci_figure(rows, PERSONS, PHYSIOLOGICAL_GAINS, out / "fig4_7_loci.png"))
     return written
+
+
+def inertia_lines(rows: list[dict]) -> list[str]:
+    """The report's statement of how much the legs' rotational inertia moves the mid person."""
+    point, spun = rows
+    return [f"* Legs with rotational inertia (`inertia.csv`, docs/theory/anthropometry.md): the thesis' legs are "
+            f"point masses.  Giving the mid person's segments Winter's (2009) radii of gyration (legs of "
+            f"{_fmt(spun['inertia_physiological'])} and {_fmt(spun['inertia_prosthetic'])} kg m^2 about their "
+            f"centres of mass) moves the stride at 2 deg with the 17 cm forefoot arc from spectral radius "
+            f"{_fmt(point['spectral_radius'])} to {_fmt(spun['spectral_radius'])} (stable: {point['stable']} -> "
+            f"{spun['stable']}), the inter-leg angle difference from {_fmt(point['interleg_difference'])} to "
+            f"{_fmt(spun['interleg_difference'])} rad, the step-period difference from "
+            f"{_fmt(point['period_difference'])} to {_fmt(spun['period_difference'])} s, and the symmetric "
+            f"prosthetic gains from {_fmt(point['interleg_symmetric_gain'])} (inter-leg) and "
+            f"{_fmt(point['period_symmetric_gain'])} m (period) to {_fmt(spun['interleg_symmetric_gain'])} and "
+            f"{_fmt(spun['period_symmetric_gain'])} m.  The thesis' conclusions are those of its point-mass model."]
 
 
 def _fmt(value, digits=3) -> str:
@@ -127,13 +145,13 @@ def write_report(out: Path) -> Path:
     loci_rows = read_csv(loci_path) if loci_path.exists() else []
 
     def arc_at_gain(target, person="mid", gain=1.5, at=1.2):
-        value = locus_value(loci_rows, person, gain, target, "prosthetic.foot.forefoot_arc",
-                            "prosthetic.foot.gain", at)
+        value = locus_value(loci_rows, person, gain, target, "legs.prosthetic.foot.forefoot_arc",
+                            "legs.prosthetic.foot.gain", at)
         return None if value is None else value * 100
 
     def gain_at_arc(target, arc, person="mid", gain=1.5):
-        return locus_value(loci_rows, person, gain, target, "prosthetic.foot.gain",
-                           "prosthetic.foot.forefoot_arc", arc)
+        return locus_value(loci_rows, person, gain, target, "legs.prosthetic.foot.gain",
+                           "legs.prosthetic.foot.forefoot_arc", arc)
 
     lines = ["# Chapter 4 reproduced: amputee walking and the symmetric prosthetic roll-over shape", "",
              "Generated by `make figures-ch4` (`gaitopt figures-ch4`); every number below is read from the CSV "
@@ -247,6 +265,7 @@ def write_report(out: Path) -> Path:
               "Childress' virtual leg); its radius is close to the vertex formula L^2 / (L - r / 2) "
               "(`vertex_path_radius`, tested).  The realistic step, with heel and toe pivots and three "
               "masses, departs from a circle by millimetres.",
+              *inertia_lines(read_csv(out / "inertia.csv")),
               "* Differences from the thesis have candidate causes we cannot separate from the text: its A4 "
               "pivot transition (a different continuous limit, results/pivots), the vertex offset h it does not "
               "print, and how its inter-leg angles were paired with stance legs.", ""]

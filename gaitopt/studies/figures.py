@@ -201,13 +201,13 @@ def loci_figure(rows: list[dict], persons, gains, path) -> Path:
             ax = axes[i, j]
             for target, style in (("interleg", "-"), ("period", "--")):
                 part = [r for r in rows if r.get("person") == person and float(r.get("physiological_gain", -1)) == gain
-                        and r.get("target") == target and "prosthetic.foot.forefoot_arc" in r
-                        and r.get("prosthetic.foot.forefoot_arc") not in ("", None)]
-                part.sort(key=lambda r: float(r["prosthetic.foot.forefoot_arc"]))
+                        and r.get("target") == target and "legs.prosthetic.foot.forefoot_arc" in r
+                        and r.get("legs.prosthetic.foot.forefoot_arc") not in ("", None)]
+                part.sort(key=lambda r: float(r["legs.prosthetic.foot.forefoot_arc"]))
                 if not part:
                     continue
-                arc = np.array([float(r["prosthetic.foot.forefoot_arc"]) * 100 for r in part])
-                g = np.array([float(r["prosthetic.foot.gain"]) for r in part])
+                arc = np.array([float(r["legs.prosthetic.foot.forefoot_arc"]) * 100 for r in part])
+                g = np.array([float(r["legs.prosthetic.foot.gain"]) for r in part])
                 stable = np.array([str(r["stable"]) in ("True", "1", "1.0") for r in part])
                 ax.plot(arc, g, style, color="k", lw=1.2, label=f"{target} symmetry")
                 ax.plot(arc[stable], g[stable], ".", color="tab:blue", ms=3)

@@ -83,11 +83,11 @@ def test_interleg_angle_convention_is_the_strike_that_starts_the_stance(mid_stri
 
 @pytest.mark.parametrize("target", list(SymmetryTarget))
 def test_symmetry_solve_holds_and_the_plain_solve_agrees(mid, mid_stride, target):
-    result = symmetrize(mid, target, ("prosthetic.foot.gain",), start=mid_stride)
+    result = symmetrize(mid, target, ("legs.prosthetic.foot.gain",), start=mid_stride)
     assert result.converged, result.reason
     assert abs(result.constraint) < 1e-9
     assert abs(result.asymmetry.difference(target)) < 1e-9
-    gain = result.parameters["prosthetic.foot.gain"]
+    gain = result.parameters["legs.prosthetic.foot.gain"]
     problem = mid.with_values({"legs.prosthetic.foot.gain": gain})
     settings = OrbitSettings(period=2)
     if result.gait.stable:
@@ -112,7 +112,7 @@ def test_symmetry_solve_holds_and_the_plain_solve_agrees(mid, mid_stride, target
 
 
 def test_stability_margin_constraint_is_met_and_active(mid, mid_stride):
-    vary = ("prosthetic.foot.gain", "prosthetic.foot.forefoot_arc")
+    vary = ("legs.prosthetic.foot.gain", "legs.prosthetic.foot.forefoot_arc")
     free = symmetrize(mid, SymmetryTarget.INTERLEG, vary, start=mid_stride)
     assert free.converged and free.gait.spectral_radius > 0.5  # so the constraint below binds
     bound = symmetrize(mid, SymmetryTarget.INTERLEG, vary, SymmetrySettings(stability_margin=0.5),
@@ -147,7 +147,7 @@ def test_both_symmetries_cannot_hold_with_gain_and_forefoot_arc(mid, mid_stride)
     assert not shape.converged and shape.closest
     assert abs(shape.asymmetry.interleg_difference) < 1e-9
     assert abs(shape.asymmetry.period_difference) > 0.01
-    mass = both_symmetries(mid, ("prosthetic.foot.gain", "prosthetic.prosthesis_mass"), start=mid_stride)
+    mass = both_symmetries(mid, ("legs.prosthetic.foot.gain", "legs.prosthetic.prosthesis_mass"), start=mid_stride)
     assert mass.converged, mass.reason
     assert abs(mass.asymmetry.interleg_difference) < 1e-9 and abs(mass.asymmetry.period_difference) < 1e-9
 
@@ -166,12 +166,12 @@ def test_a_stalled_nlp_is_restarted_next_to_the_sign_change():
     assert signs[0] != signs[1]
     result = symmetrize(problem, SymmetryTarget.PERIOD)
     assert result.converged, result.reason
-    assert 2.0 < result.parameters["prosthetic.foot.gain"] < 2.5
+    assert 2.0 < result.parameters["legs.prosthetic.foot.gain"] < 2.5
     assert abs(result.asymmetry.period_difference) < 1e-10 and result.gait.verification_error < 1e-8
 
 
 def test_locus_point_matches_a_one_parameter_solve(mid, mid_stride):
-    first = symmetrize(mid, SymmetryTarget.PERIOD, ("prosthetic.foot.gain",), start=mid_stride)
+    first = symmetrize(mid, SymmetryTarget.PERIOD, ("legs.prosthetic.foot.gain",), start=mid_stride)
     locus = symmetry_locus(mid, SymmetryTarget.PERIOD, stop=0.2, both_ways=False, start_result=first,
                            settings=ContinuationSettings(step=0.05, max_step=0.1, max_points=4, switch_branches=False))
     point = locus.branches[0].points[-1]
@@ -180,7 +180,7 @@ def test_locus_point_matches_a_one_parameter_solve(mid, mid_stride):
     gain = point.gait.problem.legs[1].foot.gain
     again = symmetrize(mid.with_values({"legs.prosthetic.foot.forefoot_arc": arc}), SymmetryTarget.PERIOD)
     assert again.converged
-    assert again.parameters["prosthetic.foot.gain"] == pytest.approx(gain, abs=1e-8)
+    assert again.parameters["legs.prosthetic.foot.gain"] == pytest.approx(gain, abs=1e-8)
 
 
 def test_symmetrize_command(capsys):
@@ -190,17 +190,20 @@ def test_symmetrize_command(capsys):
     for key in ("parameters", "steps", "stable", "floquet_multipliers", "interleg_asymmetry",
                 "period_asymmetry"):
         assert key in out
-    assert set(out["parameters"]) == {"prosthetic.foot.gain"}
+    assert set(out["parameters"]) == {"legs.prosthetic.foot.gain"}
     assert [s["stance_leg"] for s in out["steps"]] == ["physiological", "prosthetic"]
     assert abs(out["period_asymmetry"]) < 1e-9
 
 
 @pytest.mark.parametrize("args, fragment", [
-    (["--vary", "prosthetic.foot.toe"], "has keys gain"),
-    (["--vary", "physiological.prosthesis_mass"], "only a prosthetic leg"),
-    (["--vary", "prosthetic.mass"], "did you mean 'prosthetic.prosthesis_mass'?"),
-    (["--vary", "left.foot.gain"], "no leg 'left'; legs are physiological, prosthetic"),
-    (["--bounds", "prosthetic.foot.gain=3"], "LOW:HIGH"),
+    (["--vary", "legs.prosthetic.foot.toe"], "has keys gain"),
+    (["--vary", "legs.physiological.prosthesis_mass"], "for the prosthetic leg of a [person] problem"),
+    (["--vary", "legs.prosthetic.mass"], "did you mean 'legs.prosthetic.prosthesis_mass'?"),
+    # one key namespace: the short form is refused, naming the full key
+    (["--vary", "prosthetic.foot.gain"], "not a full problem key (did you mean 'legs.prosthetic.foot.gain'?)"),
+    (["--vary", "left.foot.gain"], "name a leg's key as the problem file does, 'legs.physiological.<key>'"),
+    (["--vary", "legs.left.foot.gain"], "no leg 'left'; legs are physiological, prosthetic"),
+    (["--bounds", "legs.prosthetic.foot.gain=3"], "LOW:HIGH"),
     (["--stability-margin", "1.5"], "argument --stability-margin: 1.5 must be < 1"),
 ])
 def test_symmetrize_bad_input(capsys, args, fragment):
@@ -222,7 +225,7 @@ def test_an_answer_ipopt_calls_infeasible_but_verification_accepts_is_an_answer(
     result = symmetrize(person, SymmetryTarget.INTERLEG)
     assert result.converged and result.optimal
     assert "Infeasible_Problem_Detected" in result.status and "meets every constraint on verification" in result.status
-    gain = result.parameters["prosthetic.foot.gain"]
+    gain = result.parameters["legs.prosthetic.foot.gain"]
     plain = solve(person.with_values({"legs.prosthetic.foot.gain": gain}), OrbitSettings(period=2, attractor=None))
     assert abs(asymmetry(plain).interleg_difference) < 1e-9
     np.testing.assert_allclose(plain.state0, result.gait.state0, atol=1e-9)

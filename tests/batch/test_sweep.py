@@ -74,11 +74,11 @@ def test_population_samples_keep_the_base_proportions():
     person = load(ROOT / "problems" / "amputee_mid.toml").raw["person"]
     for point in sweep.points[::50]:
         sample = point.raw["person"]
-        assert 60.0 <= sample["total_mass"] <= 105.0 and 0.84 <= sample["leg_length"] <= 1.02
-        assert sample["thigh_mass"] / sample["total_mass"] == pytest.approx(person["thigh_mass"] / person["total_mass"])
+        assert 60.0 <= sample["mass"] <= 105.0 and 0.84 <= sample["leg_length"] <= 1.02
+        assert sample["thigh_mass"] / sample["mass"] == pytest.approx(person["thigh_mass"] / person["mass"])
         assert sample["calf_com_height"] / sample["leg_length"] == pytest.approx(
             person["calf_com_height"] / person["leg_length"])
-    assert mid["total_mass"] != person["total_mass"]
+    assert mid["mass"] != person["mass"]
 
 
 def test_local_cluster_gives_the_serial_numbers_bit_for_bit(tmp_path):
@@ -168,9 +168,9 @@ def test_the_local_cluster_listens_on_loopback_only():
 def test_sweep_report_draws_the_population_figures(tmp_path):
     from gaitopt.batch.dataset import write_batch
 
-    rows = [{"key": f"k{i}", "param.person": i, "param.person.total_mass": 60.0 + i, "param.person.leg_length": 0.9,
+    rows = [{"key": f"k{i}", "param.person": i, "param.person.mass": 60.0 + i, "param.person.leg_length": 0.9,
              "param.legs.prosthetic.prosthesis_mass": [1.0, 2.0][i % 2], "status": "converged" if i % 5 else "failed",
-             "reason": "", "residual": 0.0, "optimal.prosthetic.foot.gain": 1.0 + 0.01 * i, "stable": i % 3 == 0,
+             "reason": "", "residual": 0.0, "optimal.legs.prosthetic.foot.gain": 1.0 + 0.01 * i, "stable": i % 3 == 0,
              "spectral_radius": 0.9, "interleg_difference": 0.0} for i in range(20)]
     write_batch(tmp_path / "data", rows)
     assert cli.main(["sweep-report", str(tmp_path / "data"), "--out", str(tmp_path / "figures")]) == 0

@@ -345,7 +345,7 @@ def test_a_failed_child_branch_does_not_fail_a_main_branch_that_covered_the_rang
 def test_symmetrize_both_says_what_was_asked_and_fails_in_one_line(capsys):
     # with a 17 cm forefoot no foot of gain and forefoot arc makes both symmetries hold
     argv = ["symmetrize", "amputee_mid", "--set", "legs.prosthetic.foot.forefoot_arc=0.17", "--target", "both",
-            "--vary", "prosthetic.foot.gain,prosthetic.foot.forefoot_arc", "--max-steps", "50"]
+            "--vary", "legs.prosthetic.foot.gain,legs.prosthetic.foot.forefoot_arc", "--max-steps", "50"]
     assert main(argv + ["--json"]) == 1
     captured = capsys.readouterr()
     out = json.loads(captured.out)

@@ -50,7 +50,7 @@ def test_table_4_1_derived_values(person):
     # the lumped walker itself: m_H = total - 2 (thigh + calf + foot), prosthetic = thigh + 1.4 kg
     raw = problem.raw["person"]
     leg = raw["thigh_mass"] + raw["calf_mass"] + raw["foot_mass"]
-    assert problem.hip_mass == pytest.approx(raw["total_mass"] - 2 * leg)
+    assert problem.hip_mass == pytest.approx(raw["mass"] - 2 * leg)
     assert physiological.mass == pytest.approx(leg)
     assert prosthetic.mass == pytest.approx(raw["thigh_mass"] + 1.4)
     assert physiological.length == prosthetic.length == raw["leg_length"]
@@ -59,7 +59,7 @@ def test_table_4_1_derived_values(person):
 def test_table_5_3_is_interpolated_not_typed_in():
     problem = load(ROOT / "problems" / "able_72kg.toml")
     walker = problem.person
-    assert "mass_ratio" not in problem.raw["person"] and problem.raw["person"]["total_mass"] == 72.0
+    assert "mass_ratio" not in problem.raw["person"] and problem.raw["person"]["mass"] == 72.0
     assert printed(walker.mass_ratio, 4) == 3.5168
     assert printed(walker.length_ratio, 4) == 0.6041
     assert printed(problem.legs[0].length, 4) == 0.9136
@@ -70,7 +70,7 @@ def test_table_5_3_is_interpolated_not_typed_in():
 PERSON = """
 slope_deg = 2.0
 [person]
-total_mass = 81.5
+mass = 81.5
 leg_length = 0.946
 thigh_mass = 9.8
 thigh_com_height = 0.750
@@ -85,7 +85,7 @@ prosthesis_mass = 1.4
 
 
 @pytest.mark.parametrize("edit, fragment", [
-    (("total_mass = 81.5", "total_mass = 25.0"), "the hip (upper body) mass would be zero or negative"),
+    (("mass = 81.5", "mass = 25.0"), "the hip (upper body) mass would be zero or negative"),
     (("thigh_com_height = 0.750", "thigh_com_height = 1.2"), "person.thigh_com_height = 1.2 m lies at or above the hip"),
     (("prosthesis_mass = 1.4", "prosthesis_mass = 1.4\nprosthesis_com_height = 2.0"), "lies at or above the hip"),
     (("slope_deg = 2.0", "slope_deg = 2.0\nhip_mass = 50"), "key 'hip_mass': derived from [person]"),
@@ -102,7 +102,7 @@ def test_bad_anthropometry(edit, fragment):
 
 
 def test_interpolation_outside_the_table_is_refused():
-    text = "slope_deg = 2.0\n[person]\ninterpolate = \"table_4_1\"\ntotal_mass = 120.0\n[leg]\n"
+    text = "slope_deg = 2.0\n[person]\ninterpolate = \"table_4_1\"\nmass = 120.0\n[leg]\n"
     with pytest.raises(ProblemError, match="outside the tabulated persons of Table 4.1"):
         loads(text)
 
@@ -116,7 +116,7 @@ def test_describe_command(capsys, monkeypatch):
     for leg in ("physiological", "prosthetic"):
         assert {"mass", "com_from_ankle", "length"} <= set(out["legs"][leg])
     assert round(out["mass_ratio"], 4) == 3.5822 and round(out["leg_length_ratio"], 4) == 0.7309
-    assert main(["describe", "problems/amputee_mid.toml", "--set", "person.total_mass=20"]) == 2
+    assert main(["describe", "problems/amputee_mid.toml", "--set", "person.mass=20"]) == 2
     assert "would be zero or negative" in capsys.readouterr().err
     assert main(["describe", "problems/amputee_mid.toml", "--set", "legs.prosthetic.foot.gain=1.2"]) == 0
 
@@ -126,17 +126,17 @@ def test_describe_says_what_each_total_mass_is(capsys):
     out = json.loads(capsys.readouterr().out)
     problem = load(ROOT / "problems" / "amputee_mid.toml")
     # the person's mass is the intact body; the walker carries the lighter prosthetic leg instead
-    assert out["person_total_mass"] == 81.5
+    assert out["person_mass"] == 81.5
     legs = [leg.mass for leg in problem.legs]
     assert out["walker_total_mass"] == pytest.approx(problem.hip_mass + sum(legs))
-    assert out["person_total_mass"] - out["walker_total_mass"] == pytest.approx(legs[0] - legs[1])
+    assert out["person_mass"] - out["walker_total_mass"] == pytest.approx(legs[0] - legs[1])
     assert "intact person" in out["total_mass_meaning"] and out["warnings"] == []
 
 
 @pytest.mark.parametrize("edit, finding", [
     (("leg_length = 0.946", "leg_length = 1.45"), "leg length 1.45 m (human: 0.5-1.3 m)"),
     (("prosthesis_mass = 1.4", "prosthesis_mass = 6.0"), "heavier than the intact shank and foot it replaces (4.8 kg)"),
-    (("total_mass = 81.5", "total_mass = 300.0"), "total mass 300 kg (human: 20-250 kg)"),
+    (("mass = 81.5", "mass = 300.0"), "body mass 300 kg (human: 20-250 kg)"),
     (("thigh_mass = 9.8", "thigh_mass = 30.0"), "one leg's share of the body mass 0.427 (human: 0.1-0.25)"),
 ])
 def test_an_implausible_person_still_solves_with_one_warning_line(edit, finding, tmp_path, capsys):

@@ -35,12 +35,14 @@ gravity = {gravity}
 mass = {m_a}
 length = {l_a}
 com_from_ankle = {a_a}
+inertia = {i_a}
 [legs.a.foot]
 {foot_a}
 [legs.b]
 mass = {m_b}
 length = {l_b}
 com_from_ankle = {a_b}
+inertia = {i_b}
 [legs.b.foot]
 {foot_b}
 """
@@ -55,7 +57,7 @@ FEET = {"point": POINT, "rollover": ROLLOVER, "parabola": PARABOLA, "arc": ARC}
 
 def walker(foot_a=POINT, foot_b=None, **kw):
     values = dict(slope=3.0, hip_mass=10.0, gravity=9.81, m_a=5.0, l_a=1.0, a_a=0.5,
-                  m_b=5.0, l_b=1.0, a_b=0.5, foot_a=foot_a, foot_b=foot_b or foot_a)
+                  m_b=5.0, l_b=1.0, a_b=0.5, i_a=0.0, i_b=0.0, foot_a=foot_a, foot_b=foot_b or foot_a)
     values.update(kw)
     return loads(WALKER.format(**values))
 
@@ -91,10 +93,11 @@ def test_point_feet_match_goswami_equations():
 
 
 @pytest.mark.parametrize("kind", list(FEET))
-@pytest.mark.parametrize("legs", ["equal", "unequal"])
+@pytest.mark.parametrize("legs", ["equal", "unequal", "with inertia"])
 def test_energy_is_constant_in_single_support(kind, legs):
     """Over a whole stance rolled from heel pivot to toe pivot, all phases crossed."""
-    unequal = dict(m_b=3.0, a_b=0.62, l_b=0.95) if legs == "unequal" else {}
+    unequal = {"equal": {}, "unequal": dict(m_b=3.0, a_b=0.62, l_b=0.95),
+               "with inertia": dict(m_b=3.0, a_b=0.62, l_b=0.95, i_a=0.35, i_b=0.12)}[legs]
     p = walker(FEET[kind], **unequal)
     model = WalkerModel(p)
     f, body, phases = model.functions(0), model.body(0), model.phases(0)
@@ -114,11 +117,14 @@ def heel_strike_cases():
     for kind in FEET:
         yield kind, "equal", {}
         yield kind, "unequal", dict(m_b=3.5, a_b=0.65)
+        yield kind, "with inertia", dict(m_b=3.5, a_b=0.65, i_a=0.3, i_b=0.1)
 
 
 @pytest.mark.parametrize("kind, legs, unequal", list(heel_strike_cases()))
 def test_impact_conserves_angular_momenta(kind, legs, unequal):
-    """At a real heel strike of a simulated step."""
+    """At a real heel strike of a simulated step: the whole walker's about the new contact
+    and the old stance leg's about the hip, each leg's spin about its centre of mass
+    included (-I dtheta/dt: the leg angles grow clockwise)."""
     p = walker(FEET[kind], slope=2.0, **unequal)
     model = WalkerModel(p)
     run = simulate(p, None, 2)
@@ -144,16 +150,22 @@ def test_impact_conserves_angular_momenta(kind, legs, unequal):
     hip, com_a, com_b = points[:, 1], points[:, 2], points[:, 3]
     masses = [body[2], body[3], body[6]]
     positions = [hip, com_a, com_b]
+    inertia_a, inertia_b = body[9], body[10]
+    rates_minus = (x_minus[2], x_minus[3])                       # legs A, B before
+    rates_plus = (float(x_plus[3]), float(x_plus[2]))            # leg A swings, leg B stands after
 
-    def about_contact(v):
-        return sum(m * cross(r - contact, v[:, i]) for i, (m, r) in enumerate(zip(masses, positions)))
+    def about_contact(v, rates):
+        return (sum(m * cross(r - contact, v[:, i]) for i, (m, r) in enumerate(zip(masses, positions)))
+                - inertia_a * rates[0] - inertia_b * rates[1])
 
     scale = sum(m * np.linalg.norm(r - contact) * np.linalg.norm(v_minus[:, i])
                 for i, (m, r) in enumerate(zip(masses, positions)))
-    assert about_contact(v_plus) == pytest.approx(about_contact(v_minus), abs=1e-13 * scale)
-    leg_a = masses[1] * cross(com_a - hip, v_minus[:, 1])
-    leg_a_plus = masses[1] * cross(com_a - hip, v_plus[:, 1])
-    scale_a = masses[1] * np.linalg.norm(com_a - hip) * (np.linalg.norm(v_minus[:, 1]) + np.linalg.norm(v_minus[:, 0]))
+    scale += (inertia_a + inertia_b) * np.max(np.abs(rates_minus))
+    assert about_contact(v_plus, rates_plus) == pytest.approx(about_contact(v_minus, rates_minus), abs=1e-13 * scale)
+    leg_a = masses[1] * cross(com_a - hip, v_minus[:, 1]) - inertia_a * rates_minus[0]
+    leg_a_plus = masses[1] * cross(com_a - hip, v_plus[:, 1]) - inertia_a * rates_plus[0]
+    scale_a = (masses[1] * np.linalg.norm(com_a - hip) * (np.linalg.norm(v_minus[:, 1]) + np.linalg.norm(v_minus[:, 0]))
+               + inertia_a * abs(rates_minus[0]))
     assert leg_a_plus == pytest.approx(leg_a, abs=1e-13 * scale_a)
     # The new stance foot's material contact point is at rest after impact.
     c_star = np.array(segment_contact(ca.DM(np.array(seg_plus).ravel()), float(x_plus[0]))[:2], dtype=float).ravel()
@@ -271,9 +283,11 @@ def test_rolling_disk_ground_reaction_is_weight_normal():
 
 
 @pytest.mark.parametrize("kind", ["point", "rollover"])
-def test_ground_reaction_is_total_mass_times_com_acceleration(kind):
-    """F = m_tot (a_com - g), with a_com checked by differencing the COM velocity along the flow."""
-    p = walker(FEET[kind])
+@pytest.mark.parametrize("inertia", [0.0, 0.2])
+def test_ground_reaction_is_total_mass_times_com_acceleration(kind, inertia):
+    """F = m_tot (a_com - g), with a_com checked by differencing the COM velocity along the
+    flow (legs' spin changes the flow, not the linear momentum)."""
+    p = walker(FEET[kind], i_a=inertia, i_b=inertia / 2)
     model = WalkerModel(p)
     f, body, phases = model.functions(0), model.body(0), model.phases(0)
     x = np.array([0.05, -0.1, 1.2, -0.7])
@@ -324,7 +338,8 @@ def lagrangian_of_positions(q, dq, body, seg):
 
     M = sum m_i J_i^T J_i with J_i = d p_i / d q of the positions in
     `walker.kinematics` (which contain S(theta) and c(theta) of the rolling
-    contact), Q = sum m_i J_i^T g; no use of the rolling-velocity identity.
+    contact), Q = sum m_i J_i^T g; no use of the rolling-velocity identity.  Each leg's
+    spin about its centre of mass adds I_k (d angle_k / dt)^2 / 2 to the kinetic energy.
     """
     from gaitopt.model.walker import gravity_vector, kinematics
 
@@ -335,6 +350,7 @@ def lagrangian_of_positions(q, dq, body, seg):
         jac = ca.jacobian(point, q)
         mass_matrix += mass * jac.T @ jac
         force += mass * jac.T @ grav
+    mass_matrix += ca.diag(ca.vertcat(body[9], body[10]))
     momentum = mass_matrix @ dq
     bias = ca.jacobian(momentum, q) @ dq - 0.5 * ca.gradient(ca.dot(dq, momentum), q)
     return mass_matrix, bias, force
@@ -344,9 +360,9 @@ def lagrangian_of_positions(q, dq, body, seg):
 def test_compact_equations_equal_the_lagrangian_of_positions(kind):
     from gaitopt.model.walker import equations_of_motion
 
-    p = walker(FEET[kind], m_b=3.0, a_b=0.62, l_b=0.95)
+    p = walker(FEET[kind], m_b=3.0, a_b=0.62, l_b=0.95, i_a=0.21, i_b=0.08)
     model = WalkerModel(p)
-    x, body, seg = ca.SX.sym("x", 4), ca.SX.sym("body", 9), ca.SX.sym("seg", 5)
+    x, body, seg = ca.SX.sym("x", 4), ca.SX.sym("body", 11), ca.SX.sym("seg", 5)
     compact = ca.Function("compact", [x, body, seg], list(equations_of_motion(x[:2], x[2:], body, seg)))
     reference = ca.Function("reference", [x, body, seg], list(lagrangian_of_positions(x[:2], x[2:], body, seg)))
     phases = model.phases(0)
