@@ -8,7 +8,7 @@ NLP finds the prosthetic foot's gain that makes the inter-leg angles equal
 
     python examples/03_amputee_symmetric.py [--out DIR] [--quick]
 
---quick changes nothing here (about two seconds).
+--quick changes nothing here (about ten seconds).
 """
 
 import argparse

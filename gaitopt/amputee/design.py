@@ -14,8 +14,8 @@ from gaitopt.model.anthropometry import (
     lower_leg_radius_of_gyration,
     prosthetic_leg,
 )
-from gaitopt.model.key_paths import KeyPath, suggest
-from gaitopt.model.keys import ProblemError
+from gaitopt.model.key_paths import KeyPath, known_paths, suggest, suggest_key
+from gaitopt.model.keys import FOOT_KEYS, PROSTHESIS_KEYS, Key, ProblemError
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.shooting import (
     parameter_names,
@@ -70,15 +70,12 @@ def full_key(problem: Problem, name: str) -> KeyPath:
     if key.leg is not None:
         return key
     legs = [leg.name for leg in problem.legs]
-    if "legs" in problem.raw:
-        full = f"legs.{name}" if key.parts[0] in legs else None
-        pattern = " or ".join(f"'legs.{n}.<key>'" for n in legs)
-    else:
-        full = f"leg.{name}" if key.parts[0] not in legs else "leg." + ".".join(key.parts[1:])
-        pattern = "'leg.<key>'"
-    hint = f" (did you mean '{full}'?)" if full else ""
-    raise ProblemError(problem.source, f"'{name}': not a full problem key{hint}; name a leg's key as the "
-                       f"problem file does, {pattern}")
+    pattern = " or ".join(f"'legs.{n}.<key>'" for n in legs) if "legs" in problem.raw else "'leg.<key>'"
+    if name in known_paths(problem.raw):
+        raise ProblemError(problem.source, f"'{name}': not a leg's key; the varied keys are a leg's foot keys "
+                           f"and the prosthesis' ({pattern})")
+    raise ProblemError(problem.source, f"'{name}': not a full problem key{suggest_key(name, problem.raw)}; name a "
+                       f"leg's key as the problem file does, {pattern}")
 
 
 def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tuple[DesignParameter, ...]:
@@ -116,14 +113,28 @@ def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tu
         lower, upper = bounds.get(raw_name, DEFAULT_BOUNDS.get(parts[-1], (-math.inf, math.inf)))
         if not lower < upper:
             raise ProblemError(problem.source, f"bounds of '{raw_name}': {lower} .. {upper} is empty")
+        rule = _key_rule(leg, parts)
+        for bound in (lower, upper):
+            if math.isfinite(bound) and not rule.admits(bound):
+                raise ProblemError(problem.source, f"bounds of '{raw_name}': {bound:g} is outside the key's range; "
+                                   f"it must be {rule.allowed()}" + (f" ({rule.unit})" if rule.unit else ""))
         out.append(DesignParameter(str(key), leg.name, key.in_leg, nominal, float(lower), float(upper)))
     if len({p.name for p in out}) != len(out):
         raise ProblemError(problem.source, "--vary names a parameter twice")
     for name in bounds:
         if name not in {p.name for p in out}:
-            raise ProblemError(problem.source, f"bounds of '{name}': not a varied parameter"
-                               f"{suggest(name, [p.name for p in out])}; varied: {', '.join(p.name for p in out)}")
+            varied = [p.name for p in out]
+            close = [v for v in varied if v.endswith("." + name)]
+            hint = f" (did you mean '{close[0]}'?)" if close else suggest(name, varied)
+            raise ProblemError(problem.source, f"bounds of '{name}': not a varied parameter{hint}; "
+                               f"varied: {', '.join(varied)}")
     return tuple(out)
+
+
+def _key_rule(leg, parts) -> Key:
+    """The key table entry of a varied leg key (its unit and range)."""
+    keys = FOOT_KEYS[leg.foot.kind] if parts[0] == "foot" else PROSTHESIS_KEYS
+    return next(k for k in keys if k.name == parts[-1])
 
 
 PROSTHESIS_VARIED = ("prosthesis_mass", "prosthesis_com_height", "prosthesis_radius_of_gyration")

@@ -33,7 +33,7 @@ TASK_OPTIONS = {
                       "vary": "prosthetic parameters (default [\"legs.prosthetic.foot.gain\"])",
                       "max_steps": "steps simulated at most to judge whether the answer is walked (default 1000)"},
     Task.CONTINUE: {"parameter": "the continuation parameter", "start": "its first value", "stop": "its last value",
-                    "period": "steps in the period (default 1)"},
+                    "period": "steps in the period (default: the gait the walker walks at start)"},
     Task.BASIN: {"grid": "points per axis (default 21)", "steps": "steps per state (default 30)",
                  "plane": "two coordinates (default [\"stance_angle\", \"stance_rate\"])",
                  "span": "half-widths (default [0.1, 0.5])"},
@@ -222,6 +222,7 @@ def load_sweep(path) -> Sweep:
     rng = np.random.default_rng(seed)
     base_path = (path.parent / raw["base"]).resolve()
     base = load(base_path, raw.get("set", {}))
+    _check_task_keys(source, base, task, options)
     people = _people(source, raw.get("population"), base, rng)
     columns = [(table["key"], _values(source, f"vary[{i}]", table, rng)) for i, table in _vary_tables(source, raw)]
     points = _points(source, base.raw, people, columns, task, options)
@@ -246,6 +247,22 @@ def _task_options(source, raw: dict, task: Task) -> dict:
             if key not in options:
                 raise _error(source, f"task_options.{key}", f"missing: {allowed[key]}")
     return options
+
+
+def _check_task_keys(source, base, task: Task, options: dict) -> None:
+    """The task's problem keys (symmetrize's `vary`, continue's `parameter`) checked against
+    the base problem now, so that a short form or a misspelt key is refused before any point runs."""
+    from gaitopt.amputee.design import design_parameters
+    from gaitopt.continuation.parameters import continuation_parameter
+
+    try:
+        if task is Task.SYMMETRIZE:
+            design_parameters(base, tuple(options.get("vary", ("legs.prosthetic.foot.gain",))))
+        elif task is Task.CONTINUE:
+            continuation_parameter(base, options["parameter"])
+    except ProblemError as error:
+        key = "task_options.vary" if task is Task.SYMMETRIZE else "task_options.parameter"
+        raise _error(source, key, error.reason) from None
 
 
 def _people(source, population: dict | None, base, rng) -> list:

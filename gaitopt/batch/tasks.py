@@ -74,7 +74,7 @@ def _continue_row(problem: Problem, options: dict) -> dict:
     from gaitopt.periodic.settings import OrbitSettings
 
     branch = continue_gait(problem, options["parameter"], float(options["start"]), float(options["stop"]),
-                           ContinuationSettings(switch_branches=False), OrbitSettings(period=options.get("period", 1)))
+                           ContinuationSettings(switch_branches=False), OrbitSettings(period=options.get("period")))
     values = [p.parameter for p in branch.points]
     return {"status": "failed" if branch.end is None or branch.end.failed else "converged",
             "reason": branch.end_reason, "residual": 0.0, "branch_points": len(values),

@@ -27,6 +27,8 @@ from gaitopt.continuation.branch import Branch, ContinuationSettings
 from gaitopt.continuation.gaits import continue_gait
 from gaitopt.continuation.judging import judge_branches
 from gaitopt.continuation.orbit_diagram import orbit_diagram_rows
+from gaitopt.continuation.parameters import continuation_parameter
+from gaitopt.model.keys import ProblemError
 from gaitopt.periodic.settings import OrbitSettings
 
 
@@ -47,8 +49,9 @@ def register(sub) -> None:
     p = sub.add_parser("continue", help="follow a gait in a parameter (pseudo-arclength continuation)")
     add_problem(p)
     p.add_argument("--param", required=True, metavar="KEY",
-                   help="a numeric problem key (slope_deg, hip_mass, leg.foot.forefoot_gain, ...) or "
-                   "mass_ratio, length_ratio, rollover_length")
+                   help="any numeric problem key, named as the file names it (slope_deg, leg.inertia, "
+                   "legs.prosthetic.foot.gain, legs.prosthetic.prosthesis_mass, person.mass, person.height, ...; "
+                   "the walker is re-derived at each point) or mass_ratio, length_ratio, rollover_length")
     p.add_argument("--from", dest="start", type=number(), required=True,
                    help="start value (the gait the walker walks there, or --period's)")
     p.add_argument("--to", dest="stop", type=number(), required=True, help="end value")
@@ -102,12 +105,23 @@ def _walked_summary(branch: Branch, parameter: str) -> str | None:
     return text
 
 
+def check_range(problem, name: str, ends: dict) -> None:
+    """Both ends of the range are values the problem file can take (checked before any work)."""
+    parameter = continuation_parameter(problem, name)
+    for option, value in ends.items():
+        try:
+            parameter.problem_at(problem, value)
+        except ProblemError as error:
+            raise UsageError(f"{option} {value:g}: {error.reason}") from None
+
+
 def cmd_continue(args) -> int:
     csv_path = output_file(args.csv, "--csv", (".csv",))
     plot = figure_file(args.plot)
     if args.start == args.stop:
         raise UsageError(f"--from {args.start:g} --to {args.stop:g}: the range is empty")
     problem = load_problem(args)
+    check_range(problem, args.param, {"--from": args.start, "--to": args.stop})
     root, interrupted = _follow_branches(problem, args)
     if csv_path:
         write_csv(csv_path, root.to_rows())

@@ -27,6 +27,10 @@ from gaitopt.cli.common import (
 )
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import STEP_COLUMNS, SimulationSettings
+from gaitopt.model.anthropometry import (
+    PROSTHESIS_COM_FRACTION,
+    lower_leg_radius_of_gyration,
+)
 from gaitopt.model.keys import key_reference
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
 from gaitopt.periodic.gait import Gait
@@ -126,29 +130,46 @@ def describe_problem(problem) -> dict:
 
 
 def derived_quantities(problem) -> list[dict]:
-    """Each number gaitopt derived from [person]: key, value, unit and source."""
-    if problem.person is None:
-        return []
-    rows = [{"key": d.key, "value": d.value, "unit": d.unit, "source": d.source} for d in problem.person.derived]
-    route = problem.raw["person"]
-    how = ("thesis Table 4.1 interpolated in the ratios at person.mass (thesis Section 5.3)"
-           if route.get("interpolate") else "the segments lumped (docs/theory/anthropometry.md)")
-    rows.append({"key": "hip_mass", "value": problem.hip_mass, "unit": "kg",
-                 "source": f"person.mass less both physiological legs; {how}"})
-    spin = ("parallel-axis theorem over the segments' own inertias and offsets" if problem.person.segments is not None
-            and problem.person.segments.has_inertia else "0: point-mass segments (no radii of gyration)")
+    """Each number gaitopt derived rather than read from the file: key, value, unit and source."""
+    def row(key, value, unit, source):
+        return {"key": key, "value": float(value), "unit": unit, "source": source}
+
     prefix = "leg" if "leg" in problem.raw else "legs.{}"
-    for leg in problem.legs:
-        where = prefix.format(leg.name)
-        if where == "leg" and leg is problem.legs[1]:
-            break
-        kind = "thigh with the prosthetic lower leg" if "prosthesis_mass" in problem.raw.get("legs", {}).get(
-            leg.name, {}) else "thigh, calf and foot"
-        for key, unit, what in (("mass", "kg", f"sum of the {kind}"),
+    legs = problem.legs[:1] if "leg" in problem.raw else problem.legs
+    tables = {leg.name: (problem.raw["leg"] if "leg" in problem.raw else problem.raw["legs"][leg.name]) for leg in legs}
+    if problem.person is None:
+        return [row(f"{prefix.format(leg.name)}.inertia", leg.inertia, "kg m^2", "mass x radius_of_gyration^2")
+                for leg in legs if "radius_of_gyration" in tables[leg.name]]
+    walker, person = problem.person, problem.raw["person"]
+    rows = [row(d.key, d.value, d.unit, d.source) for d in walker.derived]
+    interpolated = bool(person.get("interpolate"))
+    how = ("thesis Table 4.1's persons interpolated at person.mass in mu, beta, nu, gamma and the leg length "
+           "(thesis Section 5.3)" if interpolated else "lumped from the segments (docs/theory/anthropometry.md)")
+    if interpolated:
+        rows.append(row("person.leg_length", problem.legs[0].length, "m", how))
+    rows.append(row("hip_mass", problem.hip_mass, "kg", f"person.mass less both physiological legs; {how}"))
+    segments = walker.segments
+    spin = ("parallel-axis theorem over the segments' own inertias and offsets" if segments is not None
+            and segments.has_inertia else "0: the thesis' point-mass legs (no radii of gyration)")
+    for leg in legs:
+        where, table = prefix.format(leg.name), tables[leg.name]
+        prosthetic = "prosthesis_mass" in table
+        if prosthetic and segments is not None:
+            defaults = {"prosthesis_com_height": (PROSTHESIS_COM_FRACTION * segments.calf_com_height, "m",
+                                                  f"{PROSTHESIS_COM_FRACTION:g} x person.calf_com_height (the rule "
+                                                  "behind thesis Table 4.1)")}
+            if segments.has_inertia:
+                defaults["prosthesis_radius_of_gyration"] = (
+                    lower_leg_radius_of_gyration(segments), "m", "the intact calf and foot's about their common "
+                    "centre of mass (parallel-axis theorem)")
+            rows += [row(f"{where}.{key}", value, unit, source) for key, (value, unit, source) in defaults.items()
+                     if key not in table]
+        kind = "the thigh with the prosthetic lower leg" if prosthetic else "thigh, calf and foot"
+        for key, unit, what in (("mass", "kg", f"{kind}; {how}"),
                                 ("com_from_ankle", "m", f"their common centre of mass; {how}"),
                                 ("length", "m", "person.leg_length"),
                                 ("inertia", "kg m^2", f"about the leg's centre of mass: {spin}")):
-            rows.append({"key": f"{where}.{key}", "value": getattr(leg, key), "unit": unit, "source": what})
+            rows.append(row(f"{where}.{key}", getattr(leg, key), unit, what))
     return rows
 
 
@@ -178,9 +199,10 @@ def cmd_describe(args) -> int:
         print(f"  {leg.name}: mass {leg.mass:.4f} kg, centre of mass {leg.com_from_ankle:.6f} m from the "
               f"ankle, length {leg.length:.4f} m, inertia {leg.inertia:.5f} kg m^2 about its centre of mass, "
               f"{leg.foot.kind.value} foot")
+    if out["derived"]:
+        print("  derived (key = value unit: source):")
     for row in out["derived"]:
-        if row["key"].startswith("person."):
-            print(f"  {row['key']} = {row['value']:.6g} {row['unit']}: {row['source']}")
+        print(f"    {row['key']} = {row['value']:.6g} {row['unit']}: {row['source']}")
     return 0
 
 

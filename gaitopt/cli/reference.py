@@ -31,7 +31,7 @@ def keys_page() -> str:
 
     lines = [HEADER + "# Problem-file keys", "",
              "Every key of a walker's problem file (TOML), with its unit, default and allowed range, from "
-             "the one table in `gaitopt/problem.py` (`gaitopt keys` prints the same).", "",
+             "the one table in `gaitopt/model/keys.py` (`gaitopt keys` prints the same).", "",
              "| key | unit | meaning | default | allowed |", "|---|---|---|---|---|"]
     for path, key in key_reference():
         default = "required" if key.required else repr(key.default)
@@ -47,7 +47,10 @@ def keys_page() -> str:
               f"Top level: {', '.join(f'`{k}`' for k in sorted(SWEEP_KEYS))} (see `gaitopt/batch/sweep_files.py`).",
               "", "`[population]`: `count` and distributions of full person keys, by the base person's route: "
               + "; ".join(f"{route} {', '.join(f'`{k}`' for k in keys)}" for route, keys in POPULATION_KEYS.items())
-              + ".", "",
+              + ". A sampled person keeps the base's proportions: on a segment-data base every segment mass "
+              "scales with `person.mass` and every height and radius with `person.leg_length` (unlike `--set "
+              "person.mass` or a `[[vary]]` of it, which change the body mass alone, i.e. the hip mass); on a "
+              "height base the table derives the segments from the sampled height and mass.", "",
               "| task | option | meaning |", "|---|---|---|"]
     for task, options in TASK_OPTIONS.items():
         lines += [f"| `{task.value}` | `{k}` | {_cell(v)} |" for k, v in options.items()]

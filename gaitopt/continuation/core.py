@@ -128,6 +128,7 @@ class ArclengthContinuation:
                  on_point: Callable[[Branch, BranchPoint], None] | None = None):
         self.settings, self.scale, self.target = settings, scale, target
         self.on_point = on_point or (lambda branch, point: None)
+        self._refused = None  # why the last trial's parameters were refused, if they were
 
     # hooks
     def evaluate(self, curve, w, residual, arclength) -> BranchPoint:
@@ -154,11 +155,18 @@ class ArclengthContinuation:
         return point
 
     def _correct_at(self, curve, state: _State, s):
-        w, iterations, residual = correct(curve, state.w + s * state.t, state.t, self.settings.tol,
-                                          self.settings.max_iterations)
-        if w is None:
+        # A re-derived walker refuses values its problem file cannot take (a mass below 0): such a
+        # trial fails like a corrector that does not converge, and the step shrinks towards the edge.
+        try:
+            w, iterations, residual = correct(curve, state.w + s * state.t, state.t, self.settings.tol,
+                                              self.settings.max_iterations)
+            if w is None:
+                return None
+            _, jac = curve.terms(w)
+        except ProblemError as error:
+            self._refused = error.reason
             return None
-        _, jac = curve.terms(w)
+        self._refused = None
         t = tangent(jac, state.t)
         return w, t, self._point(curve, w, residual, state.point.arclength + s, t), iterations
 
@@ -230,6 +238,8 @@ class ArclengthContinuation:
             trial = self._correct_at(curve, state, ds)
             if trial is None:
                 ds *= settings.shrink
+                if ds < settings.min_step and self._refused:
+                    raise _LeftValidRange(state.point.parameter, self._refused)
                 if ds < settings.min_step:
                     reason = (f"the step size fell below {settings.min_step:g}: the corrector does not "
                               "converge beyond this point")

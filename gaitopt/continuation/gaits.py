@@ -199,6 +199,9 @@ class Continuation(ArclengthContinuation):
         elif kind is SpecialKind.FOLD and name == "turning":
             label = "the branch turns back: a fold of periodic gaits (a multiplier at +1)"
         elif kind is SpecialKind.FOLD:
+            if any(sp.kind is SpecialKind.FOLD and abs(sp.parameter - value) <= self.settings.locate_tol * max(
+                    1.0, abs(value)) for sp in branch.special):
+                return CONTINUE  # the fold already located by the turn: its multiplier's test, not a second point
             label = "a multiplier through +1 without a turn of the branch (a branch point)"
         else:
             label = "a multiplier through -1: period doubling"

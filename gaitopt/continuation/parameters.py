@@ -14,14 +14,14 @@ from gaitopt.model.anthropometry import (
     lower_leg_radius_of_gyration,
 )
 from gaitopt.model.key_paths import KeyPath, suggest_key
-from gaitopt.model.keys import ProblemError
+from gaitopt.model.keys import PERSON_KEYS, RENAMED, ProblemError
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.shooting import parameter_names, parameter_vector
 
 DERIVED = {
     "mass_ratio": "mu = m_H / m: the hip mass changes, the leg masses stay",
-    "length_ratio": "beta = b / a: the centre of mass moves along the leg, the leg length stays "
-                    "(a = L / (1 + beta))",
+    "length_ratio": "beta = b / a of the first leg: its centre of mass moves along it, the leg length stays "
+                    "(a = L / (1 + beta)); the second leg's distance b from the hip keeps the legs' ratio gamma",
     "rollover_length": "the horizontal hindfoot and forefoot lengths of three-parabola feet, together",
 }
 
@@ -105,7 +105,23 @@ class Rederived:
         return key_value(problem, self.key)
 
 
-Entry = Direct | Degrees | Multiple | LengthRatio | Rederived
+@dataclass(frozen=True)
+class UpperFollows:
+    """The second leg's centre of mass as the first leg's length ratio beta changes: its
+    distance from the hip b2 = gamma b1 keeps the legs' ratio gamma (Table 4.1's), so
+    p[index] = p[length] - gamma p[lead_length] beta / (1 + beta)."""
+
+    index: int
+    length: int
+    lead_length: int
+    gamma: float
+
+    def entry(self, p, value: float) -> tuple[float, float]:
+        b1 = p[self.lead_length] * value / (1 + value)
+        return p[self.length] - self.gamma * b1, -self.gamma * p[self.lead_length] / (1 + value) ** 2
+
+
+Entry = Direct | Degrees | Multiple | LengthRatio | UpperFollows | Rederived
 """How a continuation parameter sets one entry of the parameter vector."""
 
 
@@ -188,13 +204,20 @@ def _rederived(problem: Problem, name: str) -> ContinuationParameter | None:
         key = KeyPath.parse(name)
     except ValueError:
         return None
+    if name in RENAMED:
+        raise ProblemError(problem.source, f"--param '{name}': renamed; write '{RENAMED[name]}'")
     in_leg = key.in_leg
-    if key.parts[0] != "person" and in_leg not in REDERIVED_IN_LEG and not (
-            problem.person is not None and in_leg == "inertia"):
-        return None
-    if problem.person is not None and in_leg in ("mass", "length", "com_from_ankle", "inertia"):
+    if key.leg not in (None, "leg") and key.leg not in [leg.name for leg in problem.legs]:
+        return None  # no such leg: named by the general route below
+    person_key = next((k for k in PERSON_KEYS if key.parts[0] == "person" and key.parts[1:] == (k.name,)), None)
+    if person_key is not None and person_key.type is not float:
+        raise ProblemError(problem.source, f"--param '{name}': not a number ({person_key.allowed()})")
+    if problem.person is not None and (in_leg in ("mass", "length", "com_from_ankle", "inertia")
+                                       or name == "hip_mass"):
         raise ProblemError(problem.source, f"--param '{name}': derived from [person]; continue a person.* "
                            "key, the prosthesis' keys or mass_ratio / length_ratio")
+    if key.parts[0] != "person" and in_leg not in REDERIVED_IN_LEG:
+        return None
     entry = Rederived(name, problem)
     try:
         entry.problem_at(entry.value_of(problem))
@@ -221,17 +244,19 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
     if rederived is not None:
         return rederived
     if name == "length_ratio":
-        keys, entries = [], []
-        for leg_key, leg in ((("leg" if identical else f"legs.{leg.name}"), leg) for leg in legs):
-            if leg_key in keys and identical:
-                continue
-            keys.append(f"{leg_key}.com_from_ankle" if identical else f"legs.{leg.name}.com_from_ankle")
-            entries.append(LengthRatio(names.index(f"{leg.name}.com_from_ankle"), names.index(f"{leg.name}.length")))
+        first, second = legs
+        entries = [LengthRatio(names.index(f"{first.name}.com_from_ankle"), names.index(f"{first.name}.length"))]
         if identical:
-            entries.append(LengthRatio(names.index(f"{legs[1].name}.com_from_ankle"),
-                                       names.index(f"{legs[1].name}.length")))
-            keys = keys[:1] * 2
-        return ContinuationParameter(name, DERIVED[name], tuple(keys), tuple(entries))
+            entries.append(LengthRatio(names.index(f"{second.name}.com_from_ankle"),
+                                       names.index(f"{second.name}.length")))
+        else:
+            gamma = (second.length - second.com_from_ankle) / (first.length - first.com_from_ankle)
+            entries.append(UpperFollows(names.index(f"{second.name}.com_from_ankle"),
+                                        names.index(f"{second.name}.length"), names.index(f"{first.name}.length"),
+                                        gamma))
+        keys = (("leg.com_from_ankle",) * 2 if identical
+                else tuple(f"legs.{leg.name}.com_from_ankle" for leg in legs))
+        return ContinuationParameter(name, DERIVED[name], keys, tuple(entries))
     if name == "rollover_length":
         keys, entries = [], []
         for leg in legs:

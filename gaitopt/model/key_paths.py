@@ -41,6 +41,10 @@ def suggest(name: str, candidates) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
+ALTERNATIVES = {"inertia": ("radius_of_gyration",), "radius_of_gyration": ("inertia",)}
+"""A leg's keys that exclude each other (a lumped leg's inertia, or its radius of gyration)."""
+
+
 def suggest_key(name: str, raw: dict, extra=()) -> str:
     """' (did you mean ...?)' for a key of this file: the full key that a short form
     ends with ("prosthesis_mass" -> "legs.prosthetic.prosthesis_mass"), else the closest."""
@@ -63,9 +67,13 @@ def known_paths(raw: dict) -> list[str]:
         prefixes = ["leg"]
     if isinstance(raw.get("person"), dict):
         paths += [f"person.{k.name}" for k in PERSON_KEYS]
+    tables = raw["legs"] if isinstance(raw.get("legs"), dict) else {}
+    prosthetic = [f"legs.{n}" for n, t in tables.items() if isinstance(t, dict) and "prosthesis_mass" in t]
     for prefix in prefixes:
         if isinstance(raw.get("person"), dict):
-            paths += [f"{prefix}.{k.name}" for k in PROSTHESIS_KEYS]
+            # a prosthesis is one of two named legs (the one that has it, if one has), never [leg]
+            if prefix != "leg" and (not prosthetic or prefix in prosthetic):
+                paths += [f"{prefix}.{k.name}" for k in PROSTHESIS_KEYS]
         else:
             paths += [f"{prefix}.{k.name}" for k in LEG_KEYS]
         paths.append(f"{prefix}.foot.kind")
@@ -117,6 +125,11 @@ class KeyPath:
         if path in RENAMED:
             raise ProblemError(source, f"key '{path}': renamed; write '{RENAMED[path]}'", path)
         if path not in known_paths(raw):
+            legs = raw["legs"] if isinstance(raw.get("legs"), dict) else {"leg": None}
+            if (isinstance(raw.get("person"), dict) and self.in_leg in {k.name for k in LEG_KEYS}
+                    and self.leg in legs):
+                raise ProblemError(source, f"key '{path}': derived from [person]; set person.* keys or the "
+                                   "prosthesis' keys instead", path)
             raise ProblemError(source, f"unknown key '{path}'{suggest_key(path, raw)}", path)
         node = raw
         for part in self.parts[:-1]:
@@ -127,6 +140,9 @@ class KeyPath:
                 raise ProblemError(source, f"key '{path}': '{part}' is not a table", path)
             node = child
         node[self.parts[-1]] = value
+        # Keys that say the same thing two ways: setting one replaces the other.
+        for alternative in ALTERNATIVES.get(self.parts[-1], ()):
+            node.pop(alternative, None)
 
 
 def set_dotted(raw: dict, path: str, value: Any, source: str) -> None:

@@ -81,6 +81,12 @@ class Key:
         what = "a number" if self.type is float else "an integer"
         return what + (" " + " and ".join(parts) if parts else "")
 
+    def admits(self, value: float) -> bool:
+        """Whether a number lies in this key's range."""
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            return False
+        return not (self.high is not None and (value > self.high or (self.high_open and value == self.high)))
+
     def check(self, source: str, path: str, value: Any) -> Any:
         """The value converted to this key's type, or a ProblemError."""
         def fail():
@@ -96,11 +102,7 @@ class Key:
         if self.type is int and not isinstance(value, int):
             fail()
         number = self.type(value)
-        if not math.isfinite(number):
-            fail()
-        if self.low is not None and (number < self.low or (self.low_open and number == self.low)):
-            fail()
-        if self.high is not None and (number > self.high or (self.high_open and number == self.high)):
+        if not math.isfinite(number) or not self.admits(number):
             fail()
         return number
 
@@ -147,7 +149,7 @@ PERSON_KEYS: tuple[Key, ...] = (
     Key("height", "m", "Body height: with it, every segment value comes from the published table "
         "person.table (docs/theory/anthropometry.md); no segment keys then.", default=None, low=0, low_open=True),
     Key("table", "", "With person.height: the segment table, Winter (2009) Table 4.1 or de Leva (1996) "
-        "Table 4 (default \"winter2009\").", default=None, type=str, choices=("winter2009", "deleva1996")),
+        "Table 4.", default="winter2009", type=str, choices=("winter2009", "deleva1996")),
     Key("sex", "", "With table = \"deleva1996\": the sample, \"female\" or \"male\" (Winter's table has "
         "one).", default=None, type=str, choices=("female", "male")),
     Key("interpolate", "", "Instead of segment data: interpolate the tabulated persons of thesis "

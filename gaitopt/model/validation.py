@@ -51,7 +51,8 @@ def check_table(source: str, prefix: str, table: Any, keys: tuple[Key, ...],
         if name not in names and name not in subtables:
             where = f"{prefix}.{name}" if prefix else name
             allowed = sorted(names | set(subtables))
-            raise ProblemError(source, f"unknown key '{where}'{suggest(name, allowed)}; "
+            full = [f"{prefix}.{a}" if prefix else a for a in allowed]
+            raise ProblemError(source, f"unknown key '{where}'{suggest(where, full)}; "
                                f"allowed here: {', '.join(allowed)}", where)
     values = {}
     for key in keys:
@@ -123,14 +124,15 @@ def check_foot_shape(source: str, prefix: str, foot: Foot, leg_length: float) ->
                            "allowed: tangent angles below 90 deg", prefix)
 
 
-def person_walker(source: str, values: dict, prosthesis: dict | None) -> tuple[Walker, list[str]]:
-    """The lumped walker of a validated [person] table by its route (height and a table,
-    thesis Table 4.1 interpolated, or segment data) and what about it is implausible."""
+def person_walker(source: str, values: dict, prosthesis: dict | None, written=()) -> tuple[Walker, list[str]]:
+    """The lumped walker of a validated [person] table (`written`: the keys the file gives)
+    by its route (height and a table, thesis Table 4.1 interpolated, or segment data) and
+    what about it is implausible."""
     given = [k for k in SEGMENT_KEYS + RADIUS_KEYS if values[k] is not None]
     route = "height" if values["height"] is not None else "interpolate" if values["interpolate"] else "segments"
     if route != "height":
         for key in ("table", "sex"):
-            if values[key] is not None:
+            if key in written:
                 raise ProblemError(source, f"key 'person.{key}': only with person.height (the segment table "
                                    "route)", f"person.{key}")
     if route != "segments" and given:
@@ -147,7 +149,7 @@ def person_walker(source: str, values: dict, prosthesis: dict | None) -> tuple[W
         if route == "height":
             try:
                 sex = Sex(values["sex"]) if values["sex"] else None
-                table = segment_table(values["table"] or "winter2009", sex)
+                table = segment_table(values["table"], sex)
             except ValueError as error:
                 raise ProblemError(source, str(error), "person.sex") from None
             found = segments_from_height(values["height"], values["mass"], table)
@@ -169,6 +171,9 @@ def person_walker(source: str, values: dict, prosthesis: dict | None) -> tuple[W
         return walker, plausibility(segments, extra.get("prosthesis_mass"))
     except AnthropometryError as error:
         raise ProblemError(source, str(error), error.key) from None
+    except ArithmeticError:
+        raise ProblemError(source, "the [person] values are too large to compute with (overflow); allowed: "
+                           "values of a physical person", "person") from None
 
 
 def lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker, tuple[str, ...]]:
@@ -203,9 +208,18 @@ def lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker, tuple[str,
                 if extra[key] is not None:
                     raise ProblemError(source, f"key '{prefix}.{key}' needs '{prefix}.prosthesis_mass'",
                                        f"{prefix}.{key}")
+    if prosthesis and layout == "leg":
+        raise ProblemError(source, "key 'leg.prosthesis_mass': [leg] is both legs; an amputee has two leg tables, "
+                           "[legs.physiological] and [legs.prosthetic] (with prosthesis_mass)", "leg.prosthesis_mass")
     if len(prosthesis) > 1:
         raise ProblemError(source, "only one leg can be prosthetic (has prosthesis_mass)", "legs")
-    walker, implausible = person_walker(source, values, next(iter(prosthesis.values()), None))
+    try:
+        walker, implausible = person_walker(source, values, next(iter(prosthesis.values()), None), set(person))
+    except ProblemError as error:
+        if not (error.key or "").startswith("prosthesis"):
+            raise
+        full = f"legs.{next(iter(prosthesis))}.{error.key}"   # the prosthesis' key as the file writes it
+        raise ProblemError(source, error.reason.replace(error.key, full, 1), full) from None
     lumped = copy.deepcopy({k: v for k, v in raw.items() if k != "person"})
     lumped["hip_mass"] = walker.hip_mass
     for name, table in tables.items():

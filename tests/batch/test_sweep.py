@@ -40,10 +40,19 @@ def _without_timing(rows):
     ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\ndistribution = "cauchy"\ncount = 3\n',
      "key 'vary[0]'"),
     ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [2.0, -99.0]\n', "point 1"),
+    # one key namespace: short forms are refused with the full key, before any point runs
+    ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "mass"\nvalues = [2.0]\n', "did you mean 'leg.mass'?"),
+    ('base = "{mid}"\ntask = "symmetrize"\n[task_options]\nvary = ["prosthetic.foot.gain"]\n',
+     "did you mean 'legs.prosthetic.foot.gain'?"),
+    ('base = "{goswami}"\ntask = "continue"\n[task_options]\nparameter = "inertia"\nstart = 0\nstop = 1\n',
+     "did you mean 'leg.inertia'?"),
+    ('base = "{mid}"\ntask = "solve"\n[population]\ncount = 2\n'
+     'mass = {{distribution = "uniform", low = 60.0, high = 90.0}}\n', "did you mean 'person.mass'?"),
 ])
 def test_bad_sweep_files_are_refused_by_name(tmp_path, capsys, text, fragment):
     path = tmp_path / "bad.toml"
-    path.write_text(text.replace("{goswami}", str(ROOT / "problems" / "goswami.toml")))
+    path.write_text(text.replace("{goswami}", str(ROOT / "problems" / "goswami.toml"))
+                    .replace("{mid}", str(ROOT / "problems" / "amputee_mid.toml")).replace("{{", "{").replace("}}", "}"))
     with pytest.raises(ProblemError, match=fragment.replace("[", r"\[").replace("]", r"\]")):
         load_sweep(path)
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2

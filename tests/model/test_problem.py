@@ -125,7 +125,7 @@ def error_of(text, overrides=None):
 
 @pytest.mark.parametrize("edit, key, fragment", [
     (("hip_mass = 10.0", ""), "hip_mass", "missing key 'hip_mass'"),
-    (("mass = 5.0", "mas = 5.0"), "leg.mas", "did you mean 'mass'"),
+    (("mass = 5.0", "mas = 5.0"), "leg.mas", "did you mean 'leg.mass'"),
     (("slope_deg = 3.0", "slope_deg = \"steep\""), "slope_deg", "must be a number >= 0 and < 45"),
     (("slope_deg = 3.0", "slope_deg = 45.0"), "slope_deg", "< 45"),
     (("slope_deg = 3.0", "slope_deg = -1.0"), "slope_deg", ">= 0"),

@@ -1,0 +1,47 @@
+"""The symmetry solve's symbolic parameter vector p(v) equals the walker re-derived from
+the problem file at v (the validated route every other command takes), for foot keys and
+for the prosthesis' mass, centre-of-mass height and radius of gyration, whose inertia
+enters through the parallel-axis theorem."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gaitopt.amputee.design import design_parameters, parameter_expression, problem_at
+from gaitopt.model.keys import ProblemError
+from gaitopt.model.problem import loads
+from gaitopt.periodic.shooting import parameter_vector
+
+FOOT = 'kind = "parabola"\ngain = 1.5\nhindfoot_arc = 0.03\nforefoot_arc = 0.14\n'
+TALL = (f'slope_deg = 2.0\nfirst_stance = "physiological"\n[person]\nheight = 1.85\nmass = 85.0\n'
+        f'[legs.physiological.foot]\n{FOOT}[legs.prosthetic]\nprosthesis_mass = 1.4\n[legs.prosthetic.foot]\n{FOOT}')
+VARIED = ("legs.prosthetic.foot.gain", "legs.prosthetic.prosthesis_mass", "legs.prosthetic.prosthesis_com_height",
+          "legs.prosthetic.prosthesis_radius_of_gyration")
+
+
+@given(st.floats(0.5, 4.0), st.floats(0.5, 4.0), st.floats(0.1, 0.5), st.floats(0.0, 0.25))
+@settings(max_examples=25, deadline=None)
+def test_symbolic_parameters_equal_the_rederived_walker(gain, mass, height, radius):
+    problem = loads(TALL)
+    design = design_parameters(problem, VARIED)
+    values = (gain, mass, height, radius)
+    symbolic = np.array(parameter_expression(problem, design, list(values)), dtype=float).ravel()
+    rederived = parameter_vector(problem_at(problem, design, values))
+    np.testing.assert_allclose(symbolic, rederived, rtol=1e-13, atol=1e-15)
+
+
+def test_nominal_values_are_the_problem_s():
+    problem = loads(TALL)
+    design = design_parameters(problem, VARIED)
+    nominal = [d.nominal for d in design]
+    assert np.array_equal(np.array(parameter_expression(problem, design, nominal), dtype=float).ravel(),
+                          parameter_vector(problem))
+
+
+def test_short_forms_are_refused_with_the_full_key():
+    problem = loads(TALL)
+    with pytest.raises(ProblemError, match="did you mean 'legs.prosthetic.prosthesis_mass'"):
+        design_parameters(problem, ("prosthetic.prosthesis_mass",))
+    with pytest.raises(ProblemError, match="did you mean 'legs.prosthetic.foot.gain'"):
+        design_parameters(problem, ("legs.prosthetic.foot.gain",), {"prosthetic.foot.gain": (1.0, 2.0)})
