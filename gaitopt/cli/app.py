@@ -69,8 +69,8 @@ def _error(message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
     try:
+        parser = build_parser()
         args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
         with interrupts.deferred():
             return args.run(args)

@@ -41,6 +41,10 @@ from gaitopt.model.keys import (
 )
 from gaitopt.model.validation import check_foot, check_table, lumped_from_person
 
+MASS_RANGE = (1e-100, 1e100)
+"""The walker's total mass (kg) for which its mass matrix (products of two masses) stays
+in floating-point range; the equations are the same at any scale inside it."""
+
 
 @dataclass(frozen=True)
 class Leg:
@@ -229,6 +233,11 @@ def from_dict(raw: dict, source: str = "") -> Problem:
             raise ProblemError(source, f"'legs' has {count} leg tables: exactly two "
                                "[legs.<name>] tables are needed", "legs")
         legs = tuple(check_leg(source, f"legs.{name}", name, table) for name, table in tables.items())
+    total = values["hip_mass"] + legs[0].mass + legs[1].mass
+    if not MASS_RANGE[0] <= total <= MASS_RANGE[1]:
+        raise ProblemError(source, f"the walker's total mass {total:g} kg lies outside {MASS_RANGE[0]:g} to "
+                           f"{MASS_RANGE[1]:g} kg: its equations of motion (products of masses) would under- or "
+                           "overflow in floating point", "hip_mass")
     names = [leg.name for leg in legs]
     first = values["first_stance"]
     if first is None:

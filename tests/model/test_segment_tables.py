@@ -147,3 +147,14 @@ def test_a_winter_person_by_height_equals_the_same_person_by_segments():
     assert by_height.hip_mass == pytest.approx(by_segments.hip_mass, rel=1e-6)
     assert by_segments.legs[0].inertia == 0 and by_height.legs[0].inertia > 0
     assert WINTER_2009.hip_height == pytest.approx(0.530, abs=1e-12)
+
+
+@pytest.mark.parametrize("text", [
+    person("height = 1.8\nmass = 1e-300"),
+    "slope_deg = 3\nhip_mass = 1e-300\n[leg]\nmass = 1e-300\nlength = 1\ncom_from_ankle = 0.5\n",
+    "slope_deg = 3\nhip_mass = 1e200\n[leg]\nmass = 1\nlength = 1\ncom_from_ankle = 0.5\n",
+])
+def test_masses_the_floating_point_equations_cannot_carry_are_one_line(text):
+    """Products of masses in the mass matrix under- or overflow outside 1e-100 .. 1e100 kg."""
+    with pytest.raises(ProblemError, match="would under- or overflow"):
+        loads(text)
