@@ -164,7 +164,8 @@ PERSON_KEYS: tuple[Key, ...] = (
     Key("foot_com_height", "m", "Height of the foot's centre of mass above the floor.", default=None, low=0),
     Key("thigh_radius_of_gyration", "m", "Radius of gyration of the thigh about its centre of mass "
         "(rotation in the plane of walking).  With all three radii each leg's moment of inertia follows by "
-        "the parallel-axis theorem; without them the legs are the thesis' point masses.", default=None, low=0),
+        "the parallel-axis theorem (all three 0: point-mass segments at their heights, whose spread still "
+        "gives the leg inertia); without them the legs are the thesis' point masses.", default=None, low=0),
     Key("calf_radius_of_gyration", "m", "Radius of gyration of the calf about its centre of mass.",
         default=None, low=0),
     Key("foot_radius_of_gyration", "m", "Radius of gyration of the foot about its centre of mass.",
