@@ -51,3 +51,13 @@ foot_com_height = {ankle / 2:.6f}
 def winter_problem(mass: float, height: float, slope_deg: float, prosthesis_mass: float | None = None) -> Problem:
     return loads(winter_person(mass, height, slope_deg, prosthesis_mass),
                  source=f"winter_{mass:g}kg_{height:g}m.toml")
+
+
+def person_text(lines: str, prosthesis: str = "") -> str:
+    """A problem file of a [person] given by `lines` on a 2 deg slope with the feet above:
+    identical legs, or (with `prosthesis`, the prosthetic leg table's lines) an amputee."""
+    text = f"slope_deg = 2.0\n[person]\n{lines}\n"
+    if not prosthesis:
+        return text + "[leg.foot]\n" + FOOT_TABLE
+    return (text + "[legs.physiological.foot]\n" + FOOT_TABLE + f"[legs.prosthetic]\n{prosthesis}\n"
+            "[legs.prosthetic.foot]\n" + FOOT_TABLE)

@@ -9,11 +9,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from gaitopt.model.anthropometry import (
-    PROSTHESIS_COM_FRACTION,
-    lower_leg_radius_of_gyration,
-    prosthetic_leg,
-)
+from gaitopt.model.anthropometry import prosthetic_leg
 from gaitopt.model.key_paths import KeyPath, known_paths, suggest, suggest_key
 from gaitopt.model.keys import FOOT_KEYS, PROSTHESIS_KEYS, Key, ProblemError
 from gaitopt.model.problem import Problem
@@ -146,17 +142,9 @@ def _is_prosthetic(problem: Problem, leg: str) -> bool:
 
 def _prosthesis(problem: Problem, leg: str) -> dict:
     """The prosthesis' mass, centre-of-mass height and radius of gyration as the problem has them."""
-    table = problem.raw["legs"][leg]
-    segments = problem.person.segments
-    if segments is None:
+    if problem.person.prosthesis is None:
         raise ProblemError(problem.source, "varying the prosthesis needs segment data or height in [person]")
-    height = table.get("prosthesis_com_height")
-    radius = table.get("prosthesis_radius_of_gyration")
-    return {"prosthesis_mass": float(table["prosthesis_mass"]),
-            "prosthesis_com_height": float(PROSTHESIS_COM_FRACTION * segments.calf_com_height
-                                           if height is None else height),
-            "prosthesis_radius_of_gyration": float((lower_leg_radius_of_gyration(segments) or 0.0)
-                                                   if radius is None else radius)}
+    return problem.person.prosthesis.keys()
 
 
 def parameter_expression(problem: Problem, design: tuple[DesignParameter, ...], v):

@@ -27,10 +27,7 @@ from gaitopt.cli.common import (
 )
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import STEP_COLUMNS, SimulationSettings
-from gaitopt.model.anthropometry import (
-    PROSTHESIS_COM_FRACTION,
-    lower_leg_radius_of_gyration,
-)
+from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
 from gaitopt.model.keys import key_reference
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
 from gaitopt.periodic.gait import Gait
@@ -154,15 +151,14 @@ def derived_quantities(problem) -> list[dict]:
     for leg in legs:
         where, table = prefix.format(leg.name), tables[leg.name]
         prosthetic = "prosthesis_mass" in table
-        if prosthetic and segments is not None:
-            defaults = {"prosthesis_com_height": (PROSTHESIS_COM_FRACTION * segments.calf_com_height, "m",
-                                                  f"{PROSTHESIS_COM_FRACTION:g} x person.calf_com_height (the rule "
-                                                  "behind thesis Table 4.1)")}
+        if prosthetic and walker.prosthesis is not None:
+            defaults = {"prosthesis_com_height": ("m", f"{PROSTHESIS_COM_FRACTION:g} x person.calf_com_height "
+                                                       "(the rule behind thesis Table 4.1)")}
             if segments.has_inertia:
-                defaults["prosthesis_radius_of_gyration"] = (
-                    lower_leg_radius_of_gyration(segments), "m", "the intact calf and foot's about their common "
-                    "centre of mass (parallel-axis theorem)")
-            rows += [row(f"{where}.{key}", value, unit, source) for key, (value, unit, source) in defaults.items()
+                defaults["prosthesis_radius_of_gyration"] = ("m", "the intact calf and foot's about their common "
+                                                             "centre of mass (parallel-axis theorem)")
+            values = walker.prosthesis.keys()
+            rows += [row(f"{where}.{key}", values[key], unit, source) for key, (unit, source) in defaults.items()
                      if key not in table]
         kind = "the thigh with the prosthetic lower leg" if prosthetic else "thigh, calf and foot"
         for key, unit, what in (("mass", "kg", f"{kind}; {how}"),

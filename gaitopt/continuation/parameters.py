@@ -4,15 +4,12 @@ several keys, as one typed object that reads and sets it (docs/theory/continuati
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from gaitopt.model.anthropometry import (
-    PROSTHESIS_COM_FRACTION,
-    lower_leg_radius_of_gyration,
-)
 from gaitopt.model.key_paths import KeyPath, suggest_key
 from gaitopt.model.keys import PERSON_KEYS, RENAMED, ProblemError
 from gaitopt.model.problem import Problem
@@ -95,11 +92,20 @@ class Rederived:
     def problem_at(self, value: float) -> Problem:
         return self.base.with_values({self.key: float(value)})
 
+    @functools.cached_property
+    def base_vector(self) -> np.ndarray:
+        return parameter_vector(self.base)
+
     def vector(self, p, value: float) -> tuple[np.ndarray, np.ndarray]:
-        p0 = parameter_vector(self.base)
+        change, dp = self._change(float(value))
+        return np.asarray(p, dtype=float) + change, dp.copy()
+
+    @functools.lru_cache(maxsize=4)  # noqa: B019  (one parameter per continuation; the corrector asks again)
+    def _change(self, value: float) -> tuple[np.ndarray, np.ndarray]:
+        """(p(value) - p(base), dp/dvalue): three validated re-derivations, once per value."""
         step = 1e-4 * max(abs(value), 1e-2)
         at, up, down = (parameter_vector(self.problem_at(v)) for v in (value, value + step, value - step))
-        return np.asarray(p, dtype=float) + (at - p0), (up - down) / (2 * step)
+        return at - self.base_vector, (up - down) / (2 * step)
 
     def value_of(self, problem: Problem) -> float:
         return key_value(problem, self.key)
@@ -137,11 +143,9 @@ def key_value(problem: Problem, key: str) -> float:
     leg = next((leg for leg in problem.legs if path.leg in (leg.name, "leg")), None)
     if leg is not None and path.in_leg in ("inertia", "radius_of_gyration") and problem.person is None:
         return leg.inertia if path.in_leg == "inertia" else (leg.inertia / leg.mass) ** 0.5
-    segments = problem.person.segments if problem.person is not None else None
-    if segments is not None and path.in_leg == "prosthesis_com_height":
-        return PROSTHESIS_COM_FRACTION * segments.calf_com_height
-    if segments is not None and path.in_leg == "prosthesis_radius_of_gyration" and segments.has_inertia:
-        return lower_leg_radius_of_gyration(segments)
+    prosthesis = problem.person.prosthesis if problem.person is not None else None
+    if prosthesis is not None and path.in_leg in prosthesis.keys():
+        return prosthesis.keys()[path.in_leg]
     if path.parts[0] == "person" and "height" in problem.raw.get("person", {}):
         raise ProblemError(problem.source, f"'{key}': derived from person.height and person.table; vary "
                            "person.height or person.mass")

@@ -121,6 +121,20 @@ class LumpedLeg:
 
 
 @dataclass(frozen=True)
+class Prosthesis:
+    """The prosthetic lower leg as lumped: given or defaulted (SI)."""
+
+    mass: float
+    com_height: float
+    radius_of_gyration: float   # 0 for a point-mass person
+
+    def keys(self) -> dict:
+        """By the problem keys' names (prosthesis_mass, ...)."""
+        return {"prosthesis_mass": self.mass, "prosthesis_com_height": self.com_height,
+                "prosthesis_radius_of_gyration": self.radius_of_gyration}
+
+
+@dataclass(frozen=True)
 class Walker:
     """The lumped walker of a person: hip mass and each kind of leg, and every number
     derived on the way with its source (`segment_tables.Derived`)."""
@@ -131,6 +145,8 @@ class Walker:
     derived: tuple = ()
     segments: Segments | None = None
     """The segment data lumped (None for thesis Table 4.1 interpolated)."""
+    prosthesis: Prosthesis | None = None
+    """The prosthetic lower leg's values, defaults filled in (None without one, or interpolated)."""
 
     @property
     def mass_ratio(self) -> float:
@@ -213,9 +229,12 @@ def prosthetic_leg(person: Segments, prosthesis_mass, prosthesis_com_height, pro
 
 def from_segments(person: Segments, prosthesis_mass: float | None = None,
                   prosthesis_com_height: float | None = None,
-                  prosthesis_radius_of_gyration: float | None = None, derived: tuple = ()) -> Walker:
+                  prosthesis_radius_of_gyration: float | None = None, derived: tuple = (),
+                  prosthesis_leg: str = "") -> Walker:
     """The thesis' lumping (module docstring), with each leg's moment of inertia about its
-    centre of mass by the parallel-axis theorem when the segments have radii of gyration."""
+    centre of mass by the parallel-axis theorem when the segments have radii of gyration.
+    `prosthesis_leg` ("legs.prosthetic.") is the prosthesis keys' prefix in messages."""
+    com_key, radius_key = f"{prosthesis_leg}prosthesis_com_height", f"{prosthesis_leg}prosthesis_radius_of_gyration"
     for name in ("thigh", "calf", "foot"):
         height = getattr(person, f"{name}_com_height")
         if height >= person.leg_length:
@@ -230,28 +249,29 @@ def from_segments(person: Segments, prosthesis_mass: float | None = None,
     hip = person.mass - 2 * person.leg_mass
     mass, com, inertia = lump(person.parts(), person.has_inertia)
     physiological = LumpedLeg(mass, com, person.leg_length, inertia)
-    prosthetic = None
+    prosthetic = prosthesis = None
     if prosthesis_mass is not None:
         height = (PROSTHESIS_COM_FRACTION * person.calf_com_height if prosthesis_com_height is None
                   else prosthesis_com_height)
         if height >= person.leg_length:
-            raise AnthropometryError("prosthesis_com_height", f"prosthesis_com_height = {height!r} m lies "
+            raise AnthropometryError(com_key, f"{com_key} = {height!r} m lies "
                                      f"at or above the hip (leg length {person.leg_length:g} m); allowed: below it")
         if prosthesis_radius_of_gyration is not None and not person.has_inertia:
-            raise AnthropometryError("prosthesis_radius_of_gyration", "prosthesis_radius_of_gyration needs the "
+            raise AnthropometryError(radius_key, f"{radius_key} needs the "
                                      "person's radii of gyration (the legs are point masses without them)")
         radius = (lower_leg_radius_of_gyration(person) if prosthesis_radius_of_gyration is None
                   else prosthesis_radius_of_gyration)
         mass, com, inertia = prosthetic_leg(person, prosthesis_mass, height, radius)
         prosthetic = LumpedLeg(mass, com, person.leg_length, inertia)
+        prosthesis = Prosthesis(prosthesis_mass, height, 0.0 if radius is None else radius)
     for name, leg, key in (("physiological", physiological, "person.thigh_com_height"),
-                           ("prosthetic", prosthetic, "prosthesis_com_height")):
+                           ("prosthetic", prosthetic, com_key)):
         if leg is not None and leg.com_from_ankle > COM_LIMIT * person.leg_length:
             raise AnthropometryError(key, f"the {name} leg's centre of mass, {leg.com_from_ankle:.4g} m, lies "
                                      f"within 1 % of the leg length ({person.leg_length:g} m) from the hip: the "
                                      f"swing leg would have almost no inertia about the hip (at most {COM_LIMIT:g} "
                                      "of the length)")
-    return Walker(hip, physiological, prosthetic, derived, person)
+    return Walker(hip, physiological, prosthetic, derived, person, prosthesis)
 
 
 def interpolated(mass: float, prosthetic: bool) -> Walker:

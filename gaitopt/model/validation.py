@@ -124,10 +124,11 @@ def check_foot_shape(source: str, prefix: str, foot: Foot, leg_length: float) ->
                            "allowed: tangent angles below 90 deg", prefix)
 
 
-def person_walker(source: str, values: dict, prosthesis: dict | None, written=()) -> tuple[Walker, list[str]]:
-    """The lumped walker of a validated [person] table (`written`: the keys the file gives)
-    by its route (height and a table, thesis Table 4.1 interpolated, or segment data) and
-    what about it is implausible."""
+def person_walker(source: str, values: dict, prosthesis: dict | None, written=(),
+                  prosthesis_leg: str = "") -> tuple[Walker, list[str]]:
+    """The lumped walker of a validated [person] table (`written`: the keys the file gives;
+    `prosthesis_leg`: the prosthetic leg's key prefix) by its route (height and a table,
+    thesis Table 4.1 interpolated, or segment data) and what about it is implausible."""
     given = [k for k in SEGMENT_KEYS + RADIUS_KEYS if values[k] is not None]
     route = "height" if values["height"] is not None else "interpolate" if values["interpolate"] else "segments"
     if route != "height":
@@ -167,7 +168,7 @@ def person_walker(source: str, values: dict, prosthesis: dict | None, written=()
                                "(none: point-mass legs)", f"person.{key}")
         segments = Segments(**{k: values[k] for k in ("mass",) + SEGMENT_KEYS + RADIUS_KEYS})
         walker = from_segments(segments, extra.get("prosthesis_mass"), extra.get("prosthesis_com_height"),
-                               extra.get("prosthesis_radius_of_gyration"), derived)
+                               extra.get("prosthesis_radius_of_gyration"), derived, prosthesis_leg)
         return walker, plausibility(segments, extra.get("prosthesis_mass"))
     except AnthropometryError as error:
         raise ProblemError(source, str(error), error.key) from None
@@ -213,13 +214,8 @@ def lumped_from_person(source: str, raw: dict) -> tuple[dict, Walker, tuple[str,
                            "[legs.physiological] and [legs.prosthetic] (with prosthesis_mass)", "leg.prosthesis_mass")
     if len(prosthesis) > 1:
         raise ProblemError(source, "only one leg can be prosthetic (has prosthesis_mass)", "legs")
-    try:
-        walker, implausible = person_walker(source, values, next(iter(prosthesis.values()), None), set(person))
-    except ProblemError as error:
-        if not (error.key or "").startswith("prosthesis"):
-            raise
-        full = f"legs.{next(iter(prosthesis))}.{error.key}"   # the prosthesis' key as the file writes it
-        raise ProblemError(source, error.reason.replace(error.key, full, 1), full) from None
+    walker, implausible = person_walker(source, values, next(iter(prosthesis.values()), None), set(person),
+                                        "".join(f"legs.{name}." for name in prosthesis))
     lumped = copy.deepcopy({k: v for k, v in raw.items() if k != "person"})
     lumped["hip_mass"] = walker.hip_mass
     for name, table in tables.items():

@@ -7,15 +7,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from persons import person_text
 
 from gaitopt.amputee.design import design_parameters, parameter_expression, problem_at
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import loads
 from gaitopt.periodic.shooting import parameter_vector
 
-FOOT = 'kind = "parabola"\ngain = 1.5\nhindfoot_arc = 0.03\nforefoot_arc = 0.14\n'
-TALL = (f'slope_deg = 2.0\nfirst_stance = "physiological"\n[person]\nheight = 1.85\nmass = 85.0\n'
-        f'[legs.physiological.foot]\n{FOOT}[legs.prosthetic]\nprosthesis_mass = 1.4\n[legs.prosthetic.foot]\n{FOOT}')
+TALL = person_text("height = 1.85\nmass = 85.0", "prosthesis_mass = 1.4")
 VARIED = ("legs.prosthetic.foot.gain", "legs.prosthetic.prosthesis_mass", "legs.prosthetic.prosthesis_com_height",
           "legs.prosthetic.prosthesis_radius_of_gyration")
 

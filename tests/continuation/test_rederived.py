@@ -6,6 +6,7 @@ the parameter derivative dp/dvalue, by central differences, is exact for these m
 
 import numpy as np
 import pytest
+from persons import person_text
 
 from gaitopt.continuation.branch import ContinuationSettings
 from gaitopt.continuation.gaits import continue_gait
@@ -17,10 +18,7 @@ from gaitopt.periodic.settings import OrbitSettings
 from gaitopt.periodic.shooting import parameter_names, parameter_vector
 
 STRIDE = OrbitSettings(period=2, attractor=None)
-FOOT = 'kind = "parabola"\ngain = 1.5\nhindfoot_arc = 0.03\nforefoot_arc = 0.14\n'
-TALL = loads(f'slope_deg = 2.0\nfirst_stance = "physiological"\n[person]\nheight = 1.8\nmass = 80.0\n'
-             f'[legs.physiological.foot]\n{FOOT}[legs.prosthetic]\nprosthesis_mass = 1.4\n'
-             f'[legs.prosthetic.foot]\n{FOOT}', source="tall.toml")
+TALL = loads(person_text("height = 1.8\nmass = 80.0", "prosthesis_mass = 1.4"), source="tall.toml")
 MID = load("amputee_mid")
 
 

@@ -13,6 +13,7 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from persons import person_text
 
 from gaitopt.cli import main
 from gaitopt.model.anthropometry import lump
@@ -20,23 +21,13 @@ from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import loads
 from gaitopt.model.segment_tables import DE_LEVA_1996, WINTER_2009, Sex
 
-FOOT = 'kind = "parabola"\ngain = 1.5\nhindfoot_arc = 0.03\nforefoot_arc = 0.14\n'
-
-
-def person(lines: str, prosthesis: str = "") -> str:
-    text = f"slope_deg = 2.0\n[person]\n{lines}\n"
-    if not prosthesis:
-        return text + "[leg.foot]\n" + FOOT
-    return (text + "[legs.physiological.foot]\n" + FOOT + f"[legs.prosthetic]\n{prosthesis}\n"
-            "[legs.prosthetic.foot]\n" + FOOT)
-
 
 def test_winter_lumping_matches_its_own_total_leg_row():
     """Our lumping of thigh + leg + foot against Winter's tabulated total leg: the same
     mass fraction; centre of mass 0.435 vs 0.447 and radius 0.332 vs 0.326 of the
     0.491 H length (Winter's row stops at the malleolus; ours includes the foot)."""
     height, mass = 1.0, 1.0
-    p = loads(person(f"height = {height}\nmass = {mass}"))
+    p = loads(person_text(f"height = {height}\nmass = {mass}"))
     leg = p.legs[0]
     assert leg.mass == pytest.approx(0.161 * mass, rel=1e-12)
     length = (0.530 - 0.039) * height
@@ -50,7 +41,7 @@ def test_winter_lumping_matches_its_own_total_leg_row():
 @pytest.mark.parametrize("sex", list(Sex))
 def test_de_leva_person(sex):
     table = DE_LEVA_1996[sex]
-    p = loads(person(f'height = 1.7\nmass = 70.0\ntable = "deleva1996"\nsex = "{sex.value}"'))
+    p = loads(person_text(f'height = 1.7\nmass = 70.0\ntable = "deleva1996"\nsex = "{sex.value}"'))
     fractions = sum(row.mass for row in table.rows.values())
     assert p.legs[0].mass == pytest.approx(fractions * 70.0, rel=1e-12)
     assert p.hip_mass == pytest.approx(70.0 * (1 - 2 * fractions), rel=1e-12)
@@ -75,17 +66,17 @@ def test_lump_is_the_parallel_axis_theorem(parts):
 def test_prosthesis_keys_and_defaults():
     """The prosthetic leg: thigh + prosthesis; its radius defaults to the intact calf
     and foot's, so a prosthesis of the intact mass and height is the intact leg."""
-    base = loads(person("height = 1.8\nmass = 80.0"))
+    base = loads(person_text("height = 1.8\nmass = 80.0"))
     calf, foot = 0.0465 * 80.0, 0.0145 * 80.0
     heights = [r for r in (0.285 - 0.433 * 0.246, 0.039 / 2)]
     com = (calf * heights[0] + foot * heights[1]) / (calf + foot) * 1.8
-    same = loads(person("height = 1.8\nmass = 80.0", f"prosthesis_mass = {calf + foot}\n"
+    same = loads(person_text("height = 1.8\nmass = 80.0", f"prosthesis_mass = {calf + foot}\n"
                         f"prosthesis_com_height = {com}"))
     intact, prosthetic = same.legs
     assert prosthetic.mass == pytest.approx(base.legs[0].mass, rel=1e-12)
     assert prosthetic.com_from_ankle == pytest.approx(base.legs[0].com_from_ankle, rel=1e-12)
     assert prosthetic.inertia == pytest.approx(base.legs[0].inertia, rel=1e-12)
-    point = loads(person("height = 1.8\nmass = 80.0", "prosthesis_mass = 1.4\nprosthesis_radius_of_gyration = 0"))
+    point = loads(person_text("height = 1.8\nmass = 80.0", "prosthesis_mass = 1.4\nprosthesis_radius_of_gyration = 0"))
     assert point.legs[1].inertia < same.legs[1].inertia
 
 
@@ -99,17 +90,17 @@ def test_prosthesis_keys_and_defaults():
 ])
 def test_bad_person(lines, prosthesis, fragment):
     with pytest.raises(ProblemError, match=None) as error:
-        loads(person(lines, prosthesis))
+        loads(person_text(lines, prosthesis))
     assert fragment in str(error.value)
 
 
 def test_segment_route_radii_all_or_none():
     segments = ("mass = 81.5\nleg_length = 0.946\nthigh_mass = 9.8\nthigh_com_height = 0.750\ncalf_mass = 3.8\n"
                 "calf_com_height = 0.330\nfoot_mass = 1.0\nfoot_com_height = 0.028\n")
-    assert loads(person(segments)).legs[0].inertia == 0.0          # the thesis' point-mass legs
+    assert loads(person_text(segments)).legs[0].inertia == 0.0          # the thesis' point-mass legs
     with pytest.raises(ProblemError, match="give all three radii"):
-        loads(person(segments + "thigh_radius_of_gyration = 0.08\n"))
-    spun = loads(person(segments + "thigh_radius_of_gyration = 0.08\ncalf_radius_of_gyration = 0.07\n"
+        loads(person_text(segments + "thigh_radius_of_gyration = 0.08\n"))
+    spun = loads(person_text(segments + "thigh_radius_of_gyration = 0.08\ncalf_radius_of_gyration = 0.07\n"
                                    "foot_radius_of_gyration = 0.06\n"))
     expected = lump([(9.8, 0.750, 9.8 * 0.08**2), (3.8, 0.330, 3.8 * 0.07**2), (1.0, 0.028, 1.0 * 0.06**2)])[2]
     assert spun.legs[0].inertia == pytest.approx(expected, rel=1e-14)
@@ -117,7 +108,7 @@ def test_segment_route_radii_all_or_none():
 
 def test_describe_json_lists_every_derived_number_with_unit_and_source(tmp_path, capsys):
     path = tmp_path / "p.toml"
-    path.write_text(person("height = 1.85\nmass = 85.0", "prosthesis_mass = 1.4"))
+    path.write_text(person_text("height = 1.85\nmass = 85.0", "prosthesis_mass = 1.4"))
     assert main(["describe", str(path), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     derived = {row["key"]: row for row in out["derived"]}
@@ -140,7 +131,7 @@ def test_a_winter_person_by_height_equals_the_same_person_by_segments():
     writes them by hand from Winter's fractions, without radii): same masses and centres."""
     from persons import winter_problem
 
-    by_height = loads(person("height = 1.75\nmass = 72.0"))
+    by_height = loads(person_text("height = 1.75\nmass = 72.0"))
     by_segments = winter_problem(72.0, 1.75, 2.0)
     for a, b in zip(by_height.legs, by_segments.legs):
         assert (a.mass, a.com_from_ankle, a.length) == pytest.approx((b.mass, b.com_from_ankle, b.length), rel=1e-6)
@@ -150,7 +141,7 @@ def test_a_winter_person_by_height_equals_the_same_person_by_segments():
 
 
 @pytest.mark.parametrize("text", [
-    person("height = 1.8\nmass = 1e-300"),
+    person_text("height = 1.8\nmass = 1e-300"),
     "slope_deg = 3\nhip_mass = 1e-300\n[leg]\nmass = 1e-300\nlength = 1\ncom_from_ankle = 0.5\n",
     "slope_deg = 3\nhip_mass = 1e200\n[leg]\nmass = 1\nlength = 1\ncom_from_ankle = 0.5\n",
 ])
