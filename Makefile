@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test gait bench clean examples figures-ch3 figures-ch4 figures-ch5 sweeps pivots pivots-disk pivots-walker pivots-cost
+.PHONY: install test gait bench clean examples figures-ch3 figures-ch4 figures-ch5 sweeps pivots pivots-disk pivots-walker pivots-cost animation
 
 install: $(STAMP)
 
@@ -16,6 +16,13 @@ $(STAMP): pyproject.toml
 
 test: install
 	$(BIN)/python -m pytest -q
+
+# The walker walking, for the README and tutorial 1 (results/animations/): the mid amputee's
+# stride on its roll-over feet as a small GIF, and its phase plane beside the walker's snapshot
+animation: install
+	@mkdir -p results/animations
+	$(BIN)/gaitopt animate problems/amputee_mid.toml --steps 4 --fps 15 --dpi 90 --out results/animations/amputee_mid.gif
+	$(BIN)/gaitopt solve problems/amputee_mid.toml --plot results/animations/amputee_mid_snapshot.png
 
 # Solve the periodic gait of every shipped problem: results/gait/<name>.json and .png
 gait: install

@@ -47,7 +47,8 @@ def main(argv=None):
     run = gaitopt.simulate(problem, gait.state0, steps=1)
     print(f"simulated_return_error = {np.max(np.abs(run.final_state - gait.state0)):.1e}")
 
-    figure = phase_plane(gait, Path(args.out) / "01_phase_plane.png")
+    figure = Path(args.out) / "01_phase_plane.png"
+    phase_plane(gait, figure)
     print(f"figure: {figure}")
 
 

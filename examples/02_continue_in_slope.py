@@ -47,7 +47,8 @@ def main(argv=None):
     print(f"at {root.points[-1].parameter:.2f} deg the period-1 gait is "
           f"{'stable' if last.stable else 'unstable'} (spectral radius {last.spectral_radius:.4f})")
 
-    figure = branch_figure(root, "slope_deg", Path(args.out) / "02_bifurcation_diagram.png")
+    figure = Path(args.out) / "02_bifurcation_diagram.png"
+    branch_figure(root, "slope_deg", figure)
     print(f"figure: {figure}")
 
 

@@ -14,12 +14,8 @@ NLP finds the prosthetic foot's gain that makes the inter-leg angles equal
 import argparse
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402  (after choosing the file backend)
-
-import gaitopt  # noqa: E402
+import gaitopt
+from gaitopt.plots.asymmetry import asymmetry_figure
 
 # A person of our own from body height and mass: every segment from Winter (2009) Table 4.1,
 # the legs with their moments of inertia (docs/theory/anthropometry.md).
@@ -93,20 +89,9 @@ def main(argv=None):
         print(f"own person's gait: period {own_gait.period} steps, spectral radius {own_gait.spectral_radius:.3f}, "
               f"{'stable' if own_gait.stable else 'unstable'}; {own_gait.attractor.sentence(own_gait)}")
 
-    legs = before.legs
-    fig, (left, right) = plt.subplots(1, 2, figsize=(9, 3.6), constrained_layout=True)
     cases = [("nominal", before)] + [(f"{t.value}\nsymmetric", r.asymmetry) for t, r in results.items()]
-    for ax, quantity, unit in ((left, "interleg_angle", "rad"), (right, "step_period", "s")):
-        for k, leg in enumerate(legs):
-            ax.bar([i + 0.38 * k for i in range(len(cases))], [getattr(a, quantity)[leg] for _, a in cases],
-                   0.38, label=leg, color=("0.3", "0.75")[k])
-        ax.set_xticks([i + 0.19 for i in range(len(cases))], [name for name, _ in cases])
-        ax.set_ylabel(f"{quantity.replace('_', ' ')} ({unit})")
-        ax.set_ylim(min(getattr(a, quantity)[leg] for _, a in cases for leg in legs) * 0.97, None)
-    left.legend(fontsize=8)
     path = Path(args.out) / "03_symmetry.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    asymmetry_figure(cases, path)
     print(f"figure: {path}")
 
 

@@ -45,7 +45,8 @@ def main(argv=None):
           f"{gait.steps[0].interleg_angle:.4f} rad, spectral radius {gait.spectral_radius:.3f}")
     print("as a problem file's foot table:\n" + parabola.toml("leg.foot"))
 
-    figure = rollover_figure(measured, Path(args.out) / "04_rollover.png")
+    figure = Path(args.out) / "04_rollover.png"
+    rollover_figure(measured, figure)
     print(f"figure: {figure}")
 
 

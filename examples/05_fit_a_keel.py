@@ -16,9 +16,10 @@ deflection curves drawn against the target.
 import argparse
 from pathlib import Path
 
+import gaitopt
 from gaitopt.model.shipped import TRIAL, TRIAL_MASS, problem
 from gaitopt.plots.prosthesis import deflection_figure
-from gaitopt.prosthesis.foot_fit import cases_from_measurement, design_foot
+from gaitopt.prosthesis.foot_fit import cases_from_measurement
 from gaitopt.prosthesis.keel import load_keel
 from gaitopt.prosthesis.rollover_fit import measure_rollover
 
@@ -34,7 +35,7 @@ def main(argv=None):
     cases = cases_from_measurement(measured.stances[0])
     print(f"{foot.name}: {len(foot.keel.elements)} elements, {len(cases)} load cases (every 0.01 s of stance)")
 
-    design = design_foot(foot, cases)
+    design = gaitopt.design_foot(foot, cases)
     for stage in design.stages:
         print(f"  {stage.name}: RMS {stage.rms * 1000:.2f} mm, mass {stage.mass:.3f} kg ({stage.status}); "
               + ", ".join(f"{part} {material}" for part, material in stage.materials.items()))
@@ -46,7 +47,8 @@ def main(argv=None):
     print(f"guidelines: pylon {g.pylon_offset * 100:+.1f} cm from the zero-slope point, sole "
           f"{g.sole_length * 100:.1f} cm for a {g.rollover_length * 100:.1f} cm roll-over shape")
 
-    figure = deflection_figure({design.name: design}, Path(args.out) / "05_deflection.png")
+    figure = Path(args.out) / "05_deflection.png"
+    deflection_figure({design.name: design}, figure)
     print(f"figure: {figure}")
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import gaitopt
 from gaitopt.batch.dataset import read_dataset
-from gaitopt.batch.sweeps import dask_client, run_sweep
+from gaitopt.batch.sweeps import dask_client
 from gaitopt.model.shipped import problem
 
 
@@ -36,7 +36,7 @@ def main(argv=None):
     print(f"{sweep.name}: {len(sweep.points)} points, task {sweep.task.value}, batches of {sweep.batch_size}")
 
     with dask_client(workers=2) as client:
-        report = run_sweep(sweep, out, client=client,
+        report = gaitopt.run_sweep(sweep, out, client=client,
                            progress=lambda done, failed, total: print(f"  {done}/{total} done, {failed} failed"))
     print(f"computed {report.computed}, already there {report.skipped}, failed {report.failed}, "
           f"{report.seconds:.1f} s")

@@ -32,12 +32,15 @@ PUBLIC = {
     "gaitopt.periodic.basins": ("Basin", "BasinSettings", "basin"),
     "gaitopt.continuation.branch": ("Branch", "BranchEnd", "ContinuationSettings", "SpecialAction", "SpecialKind"),
     "gaitopt.continuation.gaits": ("continue_gait",),
+    "gaitopt.continuation.saved": ("SavedResultError", "load_result"),
     "gaitopt.amputee.asymmetry": ("Asymmetry", "SymmetryTarget", "asymmetry"),
     "gaitopt.amputee.symmetrize": ("SymmetryResult", "SymmetrySettings", "symmetrize"),
     "gaitopt.prosthesis.rollover_fit": ("fit_rollover",),
     "gaitopt.prosthesis.foot_fit": ("FootDesign", "design_foot", "fit_stiffness"),
     "gaitopt.batch.sweep_files": ("Sweep", "load_sweep"),
     "gaitopt.batch.sweeps": ("SweepReport", "run_sweep"),
+    "gaitopt.plots.walker": ("WalkGeometry", "snapshot"),
+    "gaitopt.plots.animation": ("animate",),
 }
 """Each public name and the module that defines it (tests/test_architecture.py checks
 that each is defined there)."""

@@ -258,45 +258,50 @@ def _start_gait(problem: Problem, settings: SymmetrySettings) -> Gait:
 
 def symmetrize(problem: Problem, target: SymmetryTarget, vary=("legs.prosthetic.foot.gain",),
                settings: SymmetrySettings | None = None, bounds: dict | None = None,
-               start: Gait | None = None, **options) -> SymmetryResult:
+               start: Gait | None = None, progress=None, **options) -> SymmetryResult:
     """The prosthetic parameters `vary` that make the stride symmetric in `target` (module doc).
     Keyword `options` set fields of `settings` (`symmetrize(problem, target, tol=1e-10)`).
 
     Starts from the stride gait of `problem` (or `start`); the answer is re-described
     and verified at the returned parameters (independent simulation, multipliers).
     If no symmetric gait is found, the result (converged False) is the least
-    asymmetric gait found within the bounds.
+    asymmetric gait found within the bounds.  `progress(what)` is called after each
+    solve (the start stride, each NLP, the judgement of the walk).
     """
     settings = with_options(settings or SymmetrySettings(), options, "symmetrize")
-    return _symmetrize(problem, target, vary, settings, bounds, start, both=False)
+    return _symmetrize(problem, target, vary, settings, bounds, start, both=False, progress=progress)
 
 
 def both_symmetries(problem: Problem, vary=("legs.prosthetic.foot.gain", "legs.prosthetic.foot.forefoot_arc"),
                     settings: SymmetrySettings | None = None, bounds: dict | None = None,
-                    start: Gait | None = None) -> SymmetryResult:
+                    start: Gait | None = None, progress=None) -> SymmetryResult:
     """Inter-leg-angle and step-period symmetry at once (two equality constraints).
 
     With two varied parameters the system is square (the objective has no freedom to
     use); with more, `settings.objective` chooses among the solutions.  If it has no
     solution in the bounds, the result (converged False) is the inter-leg-symmetric
-    gait of least step-period asymmetry: how close the two symmetries come.
+    gait of least step-period asymmetry: how close the two symmetries come.  `progress`:
+    as `symmetrize`'s.
     """
-    return _symmetrize(problem, SymmetryTarget.INTERLEG, vary, settings, bounds, start, both=True)
+    return _symmetrize(problem, SymmetryTarget.INTERLEG, vary, settings, bounds, start, both=True,
+                       progress=progress)
 
 
-def _symmetrize(problem, target, vary, settings, bounds, start, both: bool) -> SymmetryResult:
+def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, progress=None) -> SymmetryResult:
     settings = settings or SymmetrySettings()
     started = time.perf_counter()
     design = design_parameters(problem, vary, bounds)
     gait0 = start or _start_gait(problem, settings)
+    tell = progress or (lambda what: None)
+    tell("the start stride")
     v0 = np.array([d.nominal for d in design])
     margin0 = max(1 - gait0.spectral_radius, -0.5)
     result = _solve_remeshed(problem, gait0.system, gait0.z, v0, margin0, design, target, settings, started,
-                             both=both)
+                             both=both, progress=tell)
     if result.converged:
-        return _judged(replace(result, both=both), settings)
+        return _judged(replace(result, both=both), settings, tell)
     if _meets(result, settings, both):
-        return _judged(_accepted(result, design, both, f"Ipopt: {result.status}"), settings)
+        return _judged(_accepted(result, design, both, f"Ipopt: {result.status}"), settings, tell)
     bracket = None if both or len(design) != 1 else _bracketing_start(problem, design[0], target, settings, gait0)
     if bracket is not None:
         # A second start where the asymmetry is known to change sign nearby: the NLP from
@@ -304,27 +309,44 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool) -> S
         # from the answer (swing-foot clearance at the nodes where that gait's foot is ahead).
         value, gait1 = bracket
         retry = _solve_remeshed(problem, gait1.system, gait1.z, np.array([value]),
-                                max(1 - gait1.spectral_radius, -0.5), design, target, settings, started)
+                                max(1 - gait1.spectral_radius, -0.5), design, target, settings, started, progress=tell)
         if retry.converged:
-            return _judged(retry, settings)
+            return _judged(retry, settings, tell)
         if _meets(retry, settings, both):
             return _judged(_accepted(retry, design, both, f"Ipopt: {result.status}, restarted: {retry.status}"),
-                           settings)
+                           settings, tell)
     # No solution found: the least asymmetric gait within the bounds (for both
     # symmetries: the inter-leg one held, the step-period one least).
     fallback = replace(settings, objective=Objective.OTHER) if both else settings
     closest = _solve_remeshed(problem, gait0.system, gait0.z, v0, margin0, design, target, fallback, started,
-                              least_squares=not both, closest=True)
+                              least_squares=not both, closest=True, progress=tell)
     closest = replace(closest, objective=settings.objective, both=both)
     if _meets(closest, settings, both):
         how = f"Ipopt: {result.status}, least-squares fallback: {closest.status}"
-        return _judged(_accepted(closest, design, both, how), settings)
+        return _judged(_accepted(closest, design, both, how), settings, tell)
     asym = closest.asymmetry
-    what = (f"inter-leg and step-period symmetry together (closest: period asymmetry "
-            f"{asym.period_difference:+.3e} s with inter-leg symmetry)" if both and asym else
-            f"{target.value} symmetry (closest: asymmetry {closest.constraint:+.3e})")
-    why = f"no gait with {what} found within the bounds (Ipopt: {result.status})"
-    return _judged(replace(closest, converged=False, optimal=False, reason=why, status=result.status), settings)
+    at = ", ".join(f"{name.rsplit('.', 1)[-1]} {value:.4g}" for name, value in closest.parameters.items())
+    if both:
+        what = "both symmetries (equal inter-leg angles and equal step periods)"
+        near = (f"period asymmetry {asym.period_difference:+.3e} s with equal inter-leg angles" if asym else
+                closest.reason or "no gait")
+    else:
+        what = f"{target.value} symmetry"
+        near = f"asymmetry {closest.constraint:+.3e}"
+    why = (f"no gait with {what} found from the problem's foot (Ipopt: {result.status}: "
+           f"{IPOPT_MEANING.get(result.status, 'it stopped without an answer')}); the closest found "
+           f"({closest.status}): {near}, at {at}")
+    return _judged(replace(closest, converged=False, optimal=False, reason=why, status=result.status), settings, tell)
+
+
+IPOPT_MEANING = {
+    "Infeasible_Problem_Detected": "it converged to a point of locally least constraint violation, so no "
+                                   "such gait lies near its path; a local verdict, not a proof that none exists",
+    "Maximum_Iterations_Exceeded": "it reached its iteration limit",
+    "Restoration_Failed": "its restoration phase found no feasible point near the start",
+    "Converged_To_Local_Infeasibility": "it converged to a point of locally least constraint violation",
+}
+"""What an Ipopt status that ends without an answer says, for the user's message."""
 
 
 def _accepted(result: SymmetryResult, design, both: bool, how: str) -> SymmetryResult:
@@ -350,10 +372,12 @@ def _meets(result: SymmetryResult, settings: SymmetrySettings, both: bool) -> bo
     return margin is None or gait.spectral_radius <= 1 - margin + 1e-8
 
 
-def _judged(result: SymmetryResult, settings: SymmetrySettings) -> SymmetryResult:
+def _judged(result: SymmetryResult, settings: SymmetrySettings, progress=None) -> SymmetryResult:
     """The result with its stride judged against the walk from the default start."""
     if settings.attractor is None or result.gait is None or not result.gait.converged:
         return result
+    if progress is not None:
+        progress("judging the walk")
     orbit = replace(settings.orbit, attractor=settings.attractor)
     return replace(result, gait=judge(result.gait, settings=orbit))
 
@@ -405,12 +429,15 @@ REMESH_ERROR = 1e-10
 
 
 def _solve_remeshed(problem, system, z0, v0, margin0, design, target, settings, started,
-                    both: bool = False, least_squares: bool = False, closest: bool = False) -> SymmetryResult:
+                    both: bool = False, least_squares: bool = False, closest: bool = False,
+                    progress=None) -> SymmetryResult:
     """Solve the NLP; where the answer's durations outgrow the shooting mesh of the
     start, re-mesh from the answer and solve again (at most three times)."""
     for _ in range(3):
         nlp = _SymmetryNLP(problem, system, design, target, settings, least_squares, both, z0, v0)
         z, v, stats = nlp.solve(z0, v0, margin0)
+        if progress is not None:
+            progress(f"{'closest gait' if closest else 'symmetry'} NLP: {stats['return_status']}")
         result = _result(problem, system, design, target, settings, z, v, stats, started, closest, both)
         gait = result.gait
         if gait is None or not gait.steps:

@@ -1,16 +1,18 @@
-"""Result tables: CSV written atomically, with the versions that made them
-(docs/problem-files.md).
+"""Result tables and saved results: CSV and JSON written atomically, with the
+versions that made them (docs/problem-files.md).
 
 Every CSV gaitopt writes carries the versions of gaitopt, CasADi and Ipopt in columns
 of every row (`gaitopt_version`, `casadi_version`, `ipopt_version`), as every JSON
 result carries them under "versions", so that a number can be traced to the code
-that produced it.
+that produced it.  A row that brings its own versions (a sweep's row, computed
+earlier) keeps them.
 """
 
 from __future__ import annotations
 
 import csv
 import functools
+import json
 import math
 import re
 import subprocess
@@ -68,7 +70,32 @@ def write_csv(path, rows: list[dict], columns=None) -> Path:
     with atomic_path(path) as tmp, tmp.open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
-        writer.writerows({**row, **stamp} for row in rows)
+        writer.writerows({**stamp, **row} for row in rows)
+    return path
+
+
+def json_ready(value):
+    """`value` with numpy numbers as Python ones and every non-finite number as null:
+    JSON that every reader accepts (NaN and Infinity are not JSON)."""
+    if isinstance(value, dict):
+        return {k: json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):   # numpy scalars
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_json(path, data: dict) -> Path:
+    """`data` as one JSON object in `path` (temporary file, then renamed), with the
+    versions under "versions" unless it has them."""
+    path = Path(path)
+    text = json.dumps(json_ready({**data, "versions": data.get("versions") or versions()}), indent=1,
+                      allow_nan=False)
+    with atomic_path(path) as tmp:
+        tmp.write_text(text + "\n")
     return path
 
 

@@ -10,6 +10,7 @@ say."""
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -93,3 +94,23 @@ def set_aside(paths) -> list[Path]:
         os.replace(path, target)
         moved.append(target)
     return moved
+
+
+def export_rows(rows) -> list[dict]:
+    """A sweep's rows as a table for users (`gaitopt sweep-export`): ordered by point key,
+    the multipliers' JSON lists as columns multiplier_<i>_re and multiplier_<i>_im (as in
+    a branch's table); each row keeps the versions that computed it."""
+    out = []
+    for row in sorted(rows, key=lambda r: r["key"]):
+        row = dict(row)
+        parts = {part: row.pop(f"multipliers_{part}", None) for part in ("re", "im")}
+        expanded = {}
+        for part, text in parts.items():
+            for i, value in enumerate(json.loads(text) if text else [], 1):
+                expanded[f"multiplier_{i}_{part}"] = value
+        count = len(expanded) // 2
+        ordered = {f"multiplier_{i}_{part}": expanded.get(f"multiplier_{i}_{part}")
+                   for i in range(1, count + 1) for part in ("re", "im")}
+        versions = {k: row.pop(k) for k in list(row) if k.endswith("_version")}
+        out.append({**row, **ordered, **versions})
+    return out

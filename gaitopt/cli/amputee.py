@@ -14,9 +14,11 @@ from gaitopt.cli.common import (
     UsageError,
     add_max_steps,
     add_problem,
+    add_quiet,
     load_problem,
     number,
     print_json,
+    task_progress,
 )
 from gaitopt.periodic.attractor import AttractorSettings
 
@@ -44,6 +46,7 @@ def register(sub) -> None:
                                                              in DEFAULT_BOUNDS.items()) + ")")
     add_max_steps(p, "judge whether the answer's stride is the gait the walker settles into")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    add_quiet(p)
     p.set_defaults(run=cmd_symmetrize)
 
 
@@ -76,13 +79,16 @@ def cmd_symmetrize(args) -> int:
     settings = SymmetrySettings(objective=Objective(args.objective), stability_margin=args.margin,
                                 attractor=AttractorSettings(max_steps=args.max_steps))
     bounds = parse_bounds(args.bounds)
+    progress, close = task_progress(not args.quiet, unit=" solves", desc="symmetrize")
     try:
         if both:
-            result = both_symmetries(problem, vary, settings, bounds)
+            result = both_symmetries(problem, vary, settings, bounds, progress=progress)
         else:
-            result = symmetrize(problem, SymmetryTarget(args.target), vary, settings, bounds)
+            result = symmetrize(problem, SymmetryTarget(args.target), vary, settings, bounds, progress=progress)
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (symmetrize writes its result only when it has it)") from None
+    finally:
+        close()
     asked = "both symmetries" if both else f"{args.target} symmetry"
     # The result's reason may itself begin "no gait with ...": say it once.
     reason = result.reason.removeprefix("no gait with ")

@@ -17,14 +17,14 @@ import sys
 from gaitopt import __version__
 from gaitopt.base import interrupts
 from gaitopt.base.files import OutputError
-from gaitopt.cli import amputee, batch, branches, gait, prosthesis, studies
+from gaitopt.cli import amputee, animate, batch, branches, gait, prosthesis, studies
 from gaitopt.cli.common import Failure, Interrupted, UsageError
 from gaitopt.model.anthropometry import AnthropometryError
 from gaitopt.model.keys import ProblemError
 from gaitopt.periodic.settings import GaitError, NoGaitError
 from gaitopt.prosthesis.gait_data import TrialError
 
-GROUPS = (gait, branches, amputee, prosthesis, batch, studies)
+GROUPS = (gait, animate, branches, amputee, prosthesis, batch, studies)
 """The command groups, in the order `gaitopt --help` lists them."""
 
 BAD_INPUT = (ProblemError, UsageError, GaitError, TrialError, OutputError, AnthropometryError)

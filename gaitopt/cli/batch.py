@@ -1,5 +1,5 @@
-"""Batch work: sweep (a sweep file's points on Dask, resumable) and sweep-report
-(docs/reference/commands.md)."""
+"""Batch work: sweep (a sweep file's points on Dask, resumable), sweep-report and
+sweep-export (docs/reference/commands.md)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from gaitopt.base.tables import write_csv
-from gaitopt.batch.dataset import read_dataset_files
+from gaitopt.batch.dataset import export_rows, read_dataset_files
 from gaitopt.batch.sweep_files import load_sweep
 from gaitopt.batch.sweeps import SchedulerError, run_sweep
 from gaitopt.cli.common import (
@@ -16,6 +16,7 @@ from gaitopt.cli.common import (
     Interrupted,
     UsageError,
     integer,
+    output_file,
     output_folder,
     print_json,
     progress_bar,
@@ -42,6 +43,12 @@ def register(sub) -> None:
     p.add_argument("dir", help="the sweep's output directory")
     p.add_argument("--out", default=None, help="where to write the figures (default: DIR)")
     p.set_defaults(run=cmd_sweep_report)
+
+    p = sub.add_parser("sweep-export", help="a sweep's dataset as one CSV table, one row per point")
+    p.add_argument("dataset", help="the sweep's output directory (its batch-*.parquet files)")
+    p.add_argument("--csv", required=True, metavar="FILE",
+                   help="the table to write (.csv; columns and units: docs/problem-files.md)")
+    p.set_defaults(run=cmd_sweep_export)
 
 
 def cmd_sweep(args) -> int:
@@ -88,18 +95,34 @@ def cmd_sweep(args) -> int:
 def cmd_sweep_report(args) -> int:
     from gaitopt.plots.sweeps import sweep_figures
 
-    folder = Path(args.dir)
-    if not folder.is_dir():
-        raise UsageError(f"{args.dir}: no such sweep folder")
+    rows = _read_sweep(args.dir)
     target = output_folder(args.out or args.dir)
-    dataset = read_dataset_files(folder)
-    for path in dataset.corrupt:
-        print(f"gaitopt: warning: {path} is not a readable batch file (truncated or not Parquet): left out; "
-              "`gaitopt sweep` on the same folder recomputes its points", file=sys.stderr)
-    if not dataset.rows:
-        raise UsageError(f"{args.dir}: no finished batches (batch-*.parquet) to report on")
-    rows = sorted(dataset.rows, key=lambda r: r["key"])
+    rows = sorted(rows, key=lambda r: r["key"])
     print(f"wrote {write_csv(target / 'points.csv', rows)}")
     for path in sweep_figures(rows, target):
         print(f"wrote {path}")
+    return 0
+
+
+def _read_sweep(folder: str):
+    """The readable rows of a sweep folder, the unreadable batch files warned about."""
+    path = Path(folder)
+    if not path.is_dir():
+        raise UsageError(f"{folder}: no such sweep folder")
+    dataset = read_dataset_files(path)
+    for bad in dataset.corrupt:
+        print(f"gaitopt: warning: {bad} is not a readable batch file (truncated or not Parquet): left out; "
+              "`gaitopt sweep` on the same folder recomputes its points", file=sys.stderr)
+    if not dataset.rows:
+        raise UsageError(f"{folder}: no finished batches (batch-*.parquet) in it")
+    return dataset.rows
+
+
+def cmd_sweep_export(args) -> int:
+    target = output_file(args.csv, "--csv", (".csv",))
+    rows = export_rows(_read_sweep(args.dataset))
+    columns = list(dict.fromkeys(k for row in rows for k in row))
+    write_csv(target, rows, [c for c in columns if not c.endswith("_version")])
+    failed = sum(r.get("status") != "converged" for r in rows)
+    print(f"{len(rows)} points ({failed} failed) written to {target}")
     return 0

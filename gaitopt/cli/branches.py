@@ -1,9 +1,11 @@
-"""Commands over a parameter: continue (pseudo-arclength continuation) and orbit-
-diagram (docs/reference/commands.md)."""
+"""Commands over a parameter: continue (pseudo-arclength continuation, also from a
+saved gait or a labelled point of a saved branch) and orbit-diagram
+(docs/reference/commands.md)."""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 import numpy as np
@@ -15,6 +17,7 @@ from gaitopt.cli.common import (
     Interrupted,
     UsageError,
     add_problem,
+    add_quiet,
     figure_file,
     integer,
     load_problem,
@@ -28,7 +31,14 @@ from gaitopt.continuation.gaits import continue_gait
 from gaitopt.continuation.judging import judge_branches
 from gaitopt.continuation.orbit_diagram import orbit_diagram_rows
 from gaitopt.continuation.parameters import continuation_parameter
+from gaitopt.continuation.saved import (
+    continue_from,
+    load_result,
+    problem_difference,
+    restart,
+)
 from gaitopt.model.keys import ProblemError
+from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.settings import OrbitSettings
 
 
@@ -47,14 +57,30 @@ def judge_count(text: str) -> int | None:
 
 def register(sub) -> None:
     p = sub.add_parser("continue", help="follow a gait in a parameter (pseudo-arclength continuation)")
-    add_problem(p)
-    p.add_argument("--param", required=True, metavar="KEY",
+    p.add_argument("problem", nargs="?", default=None,
+                   help="problem file (TOML), or a shipped problem's name (e.g. goswami); with --restart, "
+                   "taken from the saved branch")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a problem key, e.g. slope_deg=4 or leg.foot.gain=1.2 (repeatable)")
+    p.add_argument("--param", metavar="KEY",
                    help="any numeric problem key, named as the file names it (slope_deg, leg.inertia, "
                    "legs.prosthetic.foot.gain, legs.prosthetic.prosthesis_mass, person.mass, person.height, ...; "
-                   "the walker is re-derived at each point) or mass_ratio, length_ratio, rollover_length")
-    p.add_argument("--from", dest="start", type=number(), required=True,
-                   help="start value (the gait the walker walks there, or --period's)")
+                   "the walker is re-derived at each point) or mass_ratio, length_ratio, rollover_length "
+                   "(with --restart: the saved branch's by default)")
+    p.add_argument("--from", dest="start", type=number(), default=None,
+                   help="start value (the gait the walker walks there, or --period's; with --start: the saved "
+                   "gait's value, which it must equal if given)")
     p.add_argument("--to", dest="stop", type=number(), required=True, help="end value")
+    saved = p.add_mutually_exclusive_group()
+    saved.add_argument("--start", dest="start_gait", metavar="GAIT.json",
+                       help="start from this saved gait (solve --json, Gait.save) instead of solving; it must be "
+                       "a gait of PROBLEM at --from")
+    saved.add_argument("--restart", metavar="BRANCH.json",
+                       help="restart from a point of this saved branch (continue --json, Branch.save), named by "
+                       "--point")
+    p.add_argument("--point", metavar="LABEL",
+                   help="with --restart: a special point's label (PD1, F1, NS1, EP1, ...: at a period doubling "
+                   "the period-doubled branch is followed) or BRANCH:INDEX (1:12, the index from 0)")
     p.add_argument("--period", type=integer(1, MAX_PERIOD), default=None,
                    help="start on the gait of K steps (default: the gait the walker walks at --from)")
     p.add_argument("--no-switch", action="store_true", help="do not switch onto period-doubled branches")
@@ -67,9 +93,11 @@ def register(sub) -> None:
                    help="stable points per stretch of stable points judged against the walk from their "
                    "default start (its ends and evenly spaced ones; 0: none; default 3)")
     output = p.add_mutually_exclusive_group()
-    output.add_argument("--json", action="store_true", help="print the branches as JSON")
-    output.add_argument("--csv", metavar="FILE", help="write every point to FILE (.csv)")
-    p.add_argument("--plot", metavar="FILE", help="write the bifurcation diagram (step period; PNG, PDF or SVG)")
+    output.add_argument("--json", action="store_true",
+                        help="print the branches as JSON: the saved form that --restart reads")
+    output.add_argument("--csv", metavar="FILE", help="write FILE (.csv): one row per point and step, with state0 "
+                        "and the versions (columns and units: docs/problem-files.md)")
+    p.add_argument("--plot", metavar="FILE", help="write the bifurcation diagram (step period; PNG (300 dpi), PDF or SVG by the file's suffix)")
     p.set_defaults(run=cmd_continue)
 
     p = sub.add_parser("orbit-diagram", help="brute-force bifurcation diagram by simulation")
@@ -81,8 +109,10 @@ def register(sub) -> None:
     p.add_argument("--transient", type=integer(0), default=200, help="steps discarded at each value (default 200)")
     p.add_argument("--record", type=integer(1), default=16, help="steps recorded at each value (default 16)")
     p.add_argument("--csv", metavar="FILE", help="write the rows to FILE (.csv)")
-    p.add_argument("--plot", metavar="FILE", help="write the diagram (PNG, PDF or SVG)")
+    p.add_argument("--plot", metavar="FILE", help="write the diagram (PNG (300 dpi), PDF or SVG by the file's suffix); the rows are then "
+                   "not printed (--csv or --json keeps them)")
     p.add_argument("--json", action="store_true")
+    add_quiet(p)
     p.set_defaults(run=cmd_orbit_diagram)
 
 
@@ -118,16 +148,15 @@ def check_range(problem, name: str, ends: dict) -> None:
 def cmd_continue(args) -> int:
     csv_path = output_file(args.csv, "--csv", (".csv",))
     plot = figure_file(args.plot)
+    problem, start = _continue_inputs(args)
     if args.start == args.stop:
         raise UsageError(f"--from {args.start:g} --to {args.stop:g}: the range is empty")
-    problem = load_problem(args)
     check_range(problem, args.param, {"--from": args.start, "--to": args.stop})
-    root, interrupted = _follow_branches(problem, args)
+    root, interrupted = _follow_branches(problem, args, start)
     if csv_path:
-        write_csv(csv_path, root.to_rows())
+        root.to_long_csv(csv_path)
     if args.json:
-        print_json({"parameter": args.param, "from": args.start, "to": args.stop, "interrupted": interrupted,
-                    "branches": root.summary(), "points": root.to_rows()})
+        print_json({**root.to_dict(), "from": args.start, "to": args.stop, "interrupted": interrupted})
     else:
         _print_branches(root, args.param)
         if csv_path:
@@ -153,7 +182,75 @@ def cmd_continue(args) -> int:
     return 0
 
 
-def _follow_branches(problem, args):
+def _continue_inputs(args):
+    """The problem and the start of `continue` (None: solve at --from; a Gait; or
+    (saved branch, point)), with --param and --from filled in from a saved file."""
+    if args.point is not None and args.restart is None:
+        raise UsageError("--point names a point of a saved branch: give --restart BRANCH.json too")
+    if args.restart is not None:
+        if args.point is None:
+            raise UsageError("--restart: name the point to restart from with --point (PD1, F1, ... or BRANCH:INDEX)")
+        if args.set and args.problem is None:
+            raise UsageError("--set changes PROBLEM: with --restart alone the problem is the saved branch's")
+        if args.period is not None:
+            raise UsageError("--period: a restart goes on with the period of its point (doubled at a PD)")
+        saved = load_result(args.restart)
+        if not isinstance(saved, Branch):
+            raise UsageError(f"--restart {args.restart}: a saved gait, not a branch (start from it with --start)")
+        if not saved.points:
+            raise UsageError(f"--restart {args.restart}: the saved branch has no points")
+        _, point, _ = saved.point_at(args.point)
+        base = saved.points[0].gait.problem
+        if args.problem is not None:
+            _same_problem(load_problem(args), base, saved.parameter, args.restart)
+        if args.param is None:
+            args.param = saved.parameter
+        if args.start is not None:
+            raise UsageError("--restart starts at its --point: leave out --from")
+        problem = base if args.param == saved.parameter else point.gait.problem
+        args.start = continuation_parameter(problem, args.param).value(point.gait.problem)
+        return problem, (saved, args.point)
+    if args.problem is None:
+        raise UsageError("the problem is missing: give PROBLEM (or --restart BRANCH.json)")
+    if args.param is None:
+        raise UsageError("--param KEY is required")
+    problem = load_problem(args)
+    if args.start_gait is None:
+        if args.start is None:
+            raise UsageError("--from is required (or --start GAIT.json, or --restart BRANCH.json --point LABEL)")
+        return problem, None
+    return problem, _saved_start(args, problem)
+
+
+def _saved_start(args, problem) -> Gait:
+    """The saved gait of --start, checked to be a gait of PROBLEM at --from."""
+    gait = load_result(args.start_gait)
+    if not isinstance(gait, Gait):
+        raise UsageError(f"--start {args.start_gait}: a saved branch, not a gait (restart from one of its points "
+                         "with --restart and --point)")
+    parameter = continuation_parameter(problem, args.param)
+    value = parameter.value(gait.problem)
+    if args.start is not None and not math.isclose(value, args.start, rel_tol=1e-9, abs_tol=1e-12):
+        raise UsageError(f"--start {args.start_gait}: the gait is at {args.param} = {value:.10g}, not --from "
+                         f"{args.start:g}")
+    _same_problem(problem, gait.problem, args.param, args.start_gait)
+    if args.period is not None and args.period != gait.period:
+        raise UsageError(f"--start {args.start_gait}: a period-{gait.period} gait, not --period {args.period}")
+    args.start = value
+    return gait
+
+
+def _same_problem(given, saved, key: str, path: str) -> None:
+    """Refuse a saved result of another problem than PROBLEM (the continued key aside)."""
+    parameter = continuation_parameter(given, key)
+    value = parameter.value(saved)
+    difference = problem_difference(saved, parameter.problem_at(given, value))
+    if difference:
+        raise UsageError(f"{path}: saved for another problem than {given.source or given.name}, beyond {key} "
+                         f"({difference}, saved against given)")
+
+
+def _follow_branches(problem, args, start=None):
     """The branches from the command's options, with a progress bar, and whether Ctrl-C
     cut them short (the branches so far are kept)."""
     settings = ContinuationSettings(switch_branches=not args.no_switch, max_period=args.max_period,
@@ -174,8 +271,14 @@ def _follow_branches(problem, args):
 
     interrupted, root = False, None
     try:
-        root = continue_gait(problem, args.param, args.start, args.stop, settings, OrbitSettings(period=args.period),
-                             on_point)
+        if isinstance(start, Gait):
+            root = continue_from(start, args.param, args.stop, settings, on_point=on_point, base=problem)
+        elif start is not None:
+            root = restart(start[0], start[1], args.stop, args.param, settings, on_point=on_point)
+        else:
+            root = continue_gait(problem, args.param, args.start, args.stop, settings,
+                                 OrbitSettings(period=args.period), on_point)
+            root.settings = settings
         if args.judge != 0:
             if bar is not None:
                 bar.set_postfix_str("judging stable points against the walk")
@@ -192,6 +295,7 @@ def _follow_branches(problem, args):
 
 
 def _print_branches(root, parameter: str) -> None:
+    root.tags()   # PD1, F1, ...: the names --restart --point takes
     for b in root.all_branches():
         ending = b.end.value if b.end else "interrupted"
         if not b.points:    # switched onto, then interrupted before its first point
@@ -201,7 +305,7 @@ def _print_branches(root, parameter: str) -> None:
               f"{b.points[0].parameter:.8g} to {b.points[-1].parameter:.8g}; ended: {ending}"
               + (f" ({b.end_reason})" if b.end and b.end.failed else ""))
         for s in b.special:
-            print(f"    {s.kind.value} at {parameter} = {s.parameter:.10g}: {s.label} [{s.action_text}]")
+            print(f"    {s.tag} {s.kind.value} at {parameter} = {s.parameter:.10g}: {s.label} [{s.action_text}]")
         walked = _walked_summary(b, parameter)
         if walked:
             print(f"    {walked}")
@@ -213,7 +317,7 @@ def cmd_orbit_diagram(args) -> int:
     problem = load_problem(args)
     values = np.linspace(args.start, args.stop, args.points)
     rows, interrupted = [], False
-    bar = progress_bar(not args.json, total=len(values), unit=" values")
+    bar = progress_bar(not (args.json or args.quiet), total=len(values), unit=" values")
     try:
         for value_rows in orbit_diagram_rows(problem, args.param, values, args.transient, args.record):
             rows += value_rows
@@ -234,9 +338,13 @@ def cmd_orbit_diagram(args) -> int:
         orbit_diagram_figure(rows, args.param, plot)
     if args.json:
         print_json({"parameter": args.param, "interrupted": interrupted, "rows": rows})
-    elif not csv_path:
+    elif not (csv_path or plot):
         for row in rows:
             print(", ".join(f"{k} = {v}" for k, v in row.items()))
+    else:   # the rows went into the files: say only what was written
+        for path, what in ((csv_path, f"{len(rows)} rows"), (plot, "the orbit diagram")):
+            if path:
+                print(f"wrote {path}: {what}")
     if interrupted:
         done = len({row[args.param] for row in rows})
         where = " and ".join(str(p) for p in (csv_path, plot) if p) or "the output above"

@@ -193,14 +193,39 @@ def add_max_steps(parser, what: str) -> None:
                         help=f"simulate at most N steps from the default start to {what}")
 
 
+BAR_DELAY = 1.0
+"""Seconds of work before a progress bar appears: a quick command shows none."""
+
+
+def add_quiet(parser) -> None:
+    """--quiet: no progress bar (bars are drawn on stderr, and only when it is a terminal)."""
+    parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr (a bar is drawn "
+                        "only when stderr is a terminal)")
+
+
 def progress_bar(enabled: bool = True, **options):
-    """A tqdm bar on a terminal (shown only if the work lasts over a second); None when
+    """A tqdm bar on a terminal (shown only if the work lasts over `BAR_DELAY`); None when
     stderr is not a terminal or `enabled` is false."""
     if not (enabled and sys.stderr.isatty()):
         return None
     from tqdm import tqdm
 
-    return tqdm(file=sys.stderr, dynamic_ncols=True, delay=1.0, **options)
+    return tqdm(file=sys.stderr, dynamic_ncols=True, delay=BAR_DELAY, **options)
+
+
+def task_progress(enabled: bool = True, total: int | None = None, unit: str = " parts", desc: str | None = None):
+    """(callback(what=None), close()): a bar that advances by one per call of the callback
+    and shows `what` (the part just done); the callback is None when no bar is drawn, so
+    that a library function's `progress=None` costs nothing."""
+    bar = progress_bar(enabled, total=total, unit=unit, desc=desc)
+    if bar is None:
+        return None, (lambda: None)
+
+    def update(what: str | None = None) -> None:
+        if what:
+            bar.set_postfix_str(str(what), refresh=False)
+        bar.update(1)
+    return update, bar.close
 
 
 def walk_progress(enabled: bool = True):

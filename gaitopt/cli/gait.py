@@ -15,6 +15,7 @@ from gaitopt.cli.common import (
     UsageError,
     add_max_steps,
     add_problem,
+    add_quiet,
     counted,
     figure_file,
     integer,
@@ -28,7 +29,7 @@ from gaitopt.cli.common import (
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import STEP_COLUMNS, SimulationSettings
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
-from gaitopt.model.keys import key_reference
+from gaitopt.model.keys import ContactModel, key_reference
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.orbit import solve
@@ -69,8 +70,10 @@ def register(sub) -> None:
                    help="which gait of the period when there are several: the one simulation settles to "
                    "(default), or the longest or shortest step period found")
     add_max_steps(p, "find the gait the walker settles into before calling its walk aperiodic")
-    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
-    p.add_argument("--plot", metavar="FILE", help="write the phase-plane figure (PNG, PDF or SVG by suffix)")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object: the saved gait "
+                   "(gaitopt.load_result, continue --start read it)")
+    p.add_argument("--plot", metavar="FILE", help="write the phase plane and, beside it, the walker at heel "
+                   "strike, mid-stance and toe-off (PNG (300 dpi), PDF or SVG by the file's suffix)")
     p.set_defaults(run=cmd_solve)
 
     p = sub.add_parser("basin", help="the basin of attraction of a gait in a 2-D slice (thesis Fig 3.9)")
@@ -81,13 +84,14 @@ def register(sub) -> None:
                    help="the two varied coordinates of the post-impact state, the rest on the gait "
                         "(default stance_angle,stance_rate)")
     p.add_argument("--span", default="0.1,0.5", help="half-widths along the two axes (rad, rad/s; default 0.1,0.5)")
-    p.add_argument("--plot", metavar="FILE", help="write the basin figure (PNG, PDF or SVG)")
+    p.add_argument("--plot", metavar="FILE", help="write the basin figure (PNG (300 dpi), PDF or SVG by the file's suffix)")
     p.add_argument("--workers", type=integer(0), default=0,
                    help="run the chunks on a local Dask cluster of N workers")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the chunks on this Dask scheduler")
     p.add_argument("--connect-timeout", type=POSITIVE, default=10.0, metavar="S",
                    help="give up on a scheduler that does not answer, or has no workers, within S seconds")
     p.add_argument("--json", action="store_true")
+    add_quiet(p)
     p.set_defaults(run=cmd_basin)
 
 
@@ -309,8 +313,17 @@ def cmd_solve(args) -> int:
         close()
     if plot and gait.converged:
         from gaitopt.plots.gaits import phase_plane
+        from gaitopt.plots.style import new_figure, save_figure
+        from gaitopt.plots.walker import snapshot
 
-        phase_plane(gait, plot)
+        # The walker is drawn on its rolling contact points; a pivot-model gait gets the phase plane alone.
+        drawn = problem.model is not ContactModel.PIVOTS
+        fig, axes = new_figure(1, 1 + drawn, figsize=(6.4 * (1 + drawn), 4.8), constrained_layout=True,
+                               squeeze=False)
+        phase_plane(gait, ax=axes[0, 0])
+        if drawn:
+            snapshot(gait, ax=axes[0, 1])
+        save_figure(fig, plot)
     failure = Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
     if args.json:
         print_json({**gait.to_dict(), "state_convention": STATE_CONVENTION})
@@ -350,7 +363,8 @@ def cmd_solve(args) -> int:
         detail = f"; {about}{attractor.reason}" if attractor.kind is not AttractorKind.FALLS else ""
         print(f"walk from the default start: {counted(attractor.steps_simulated, 'step')} completed{detail}")
     if plot:
-        print(f"phase plane written to {plot}")
+        drawn = "" if problem.model is ContactModel.PIVOTS else " and the walker's snapshot"
+        print(f"phase plane{drawn} written to {plot}")
     return 0
 
 
@@ -374,6 +388,12 @@ def cmd_basin(args) -> int:
         raise UsageError(f"--plane {args.plane!r}: two different coordinates")
     settings = BasinSettings(grid=args.grid, steps=args.steps, plane=plane, span=span)
     problem = load_problem(args)
+    bar = progress_bar(not (args.json or args.quiet), total=args.grid * args.grid, unit=" states",
+                       desc="basin")
+
+    def progress(done: int, total: int) -> None:   # chunks done -> states simulated
+        bar.n = min(done * settings.chunk, bar.total)
+        bar.refresh()
     try:
         gait = solve(problem)
         if not gait.converged:
@@ -382,11 +402,14 @@ def cmd_basin(args) -> int:
             from gaitopt.batch.sweeps import dask_client
 
             with dask_client(args.scheduler, args.workers or 2, args.connect_timeout) as client:
-                result = basin(gait, settings, client)
+                result = basin(gait, settings, client, progress if bar else None)
         else:
-            result = basin(gait, settings)
+            result = basin(gait, settings, progress=progress if bar else None)
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (the basin is written when it is complete)") from None
+    finally:
+        if bar is not None:
+            bar.close()
     if plot:
         from gaitopt.plots.gaits import basin_figure
 

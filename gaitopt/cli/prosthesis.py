@@ -4,18 +4,23 @@
 from __future__ import annotations
 
 import sys
+import tomllib
 from pathlib import Path
+
+import numpy as np
 
 from gaitopt.cli.common import (
     POSITIVE,
     Failure,
     Interrupted,
     UsageError,
+    add_quiet,
     figure_file,
     integer,
     number,
     output_file,
     print_json,
+    task_progress,
 )
 from gaitopt.model.problem import load
 from gaitopt.prosthesis.gait_data import ShapeEnd
@@ -36,13 +41,20 @@ def register(sub) -> None:
                    "peak of the vertical force, about opposite heel contact)")
     p.add_argument("--plate-height", type=number(), default=0.0, metavar="M",
                    help="height of the force plate's surface in the marker frame (m, default 0)")
-    p.add_argument("--plot", metavar="FILE", help="write the shape, the fits and the forces to FILE (PNG, PDF "
-                   "or SVG)")
+    p.add_argument("--plot", metavar="FILE", help="write the shape, the fits and the forces to FILE "
+                   "(PNG (300 dpi), PDF or SVG by the file's suffix)")
     p.add_argument("--foot-table", metavar="FILE", help="write the --kind fit as a problem file's foot table "
                    "(.toml)")
     p.add_argument("--kind", choices=["arc", "parabola", "rollover"], default="parabola",
                    help="the fit written by --foot-table (default parabola)")
     p.add_argument("--table", default="leg.foot", help="the table name written (default leg.foot)")
+    p.add_argument("--problem", metavar="FILE", help="write a walker problem file (.toml) whose feet are the "
+                   "--kind fit, for `gaitopt solve FILE`")
+    p.add_argument("--walker", metavar="PROBLEM", default=None,
+                   help="the walker of --problem (a problem file or a shipped name; default: the trial's subject, "
+                        "a person of --mass interpolated in thesis Table 4.1 with identical legs on a 2 deg slope)")
+    p.add_argument("--leg", metavar="NAME", default=None,
+                   help="with a --walker of two different legs, the leg whose foot is the fit")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.set_defaults(run=cmd_rollover)
 
@@ -56,17 +68,47 @@ def register(sub) -> None:
     p.add_argument("--stance", type=integer(0), default=0, help="which complete stance of the trial (default 0)")
     p.add_argument("--no-guidelines", action="store_true",
                    help="fit even if the pylon or the sole length break guidelines 2 and 3")
+    p.add_argument("--out", metavar="FILE", help="write the final design as a foot file (.toml) that fit-foot "
+                   "and load_keel read: the same geometry, its catalogue materials and element thicknesses")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    add_quiet(p)
     p.set_defaults(run=cmd_fit_foot)
+
+
+SUBJECT_SLOPE_DEG = 2.0
+"""The slope of the default --walker: the thesis' Table 5.3 able walker's (problems/able_72kg.toml)."""
+
+
+def rollover_walker(args) -> tuple[dict, str | None, str]:
+    """The tables of the --problem walker, the leg whose foot is replaced (None: both) and
+    what the walker is, from --walker, --leg and --mass; refused before any work."""
+    if args.walker is None:
+        if args.leg is not None:
+            raise UsageError("--leg: the default walker has identical legs; give --walker with two legs")
+        raw = {"name": f"Walker on the roll-over shape of {Path(args.trial).name}", "slope_deg": SUBJECT_SLOPE_DEG,
+               "person": {"interpolate": "table_4_1", "mass": args.mass}, "leg": {}}
+        return raw, None, f"a {args.mass:g} kg person of thesis Table 4.1 (interpolated)"
+    walker = load(args.walker)
+    raw = walker.raw
+    legs = list(raw.get("legs", {}))
+    if "leg" in raw and args.leg is not None:
+        raise UsageError(f"--leg {args.leg}: {args.walker} has identical legs ([leg]); give no --leg")
+    if legs and args.leg not in legs:
+        raise UsageError(f"--leg: {args.walker} has two legs ({', '.join(legs)}); name the one whose foot is the fit")
+    return raw, args.leg, f"{walker.name} ({walker.source})"
 
 
 def cmd_rollover(args) -> int:
     from gaitopt.base.files import write_text
+    from gaitopt.model.problem import from_dict
+    from gaitopt.prosthesis.foot_file import walker_toml
     from gaitopt.prosthesis.gait_data import TrialSettings
     from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
 
     plot = figure_file(args.plot)
     foot_table = output_file(args.foot_table, "--foot-table", (".toml",))
+    problem_file = output_file(args.problem, "--problem", (".toml",))
+    walker = rollover_walker(args) if problem_file else None
     settings = TrialSettings(filter_cutoff=args.filter, min_load=args.min_load,
                              shape_end=ShapeEnd(args.shape_end), plate_height=args.plate_height)
     try:
@@ -75,14 +117,25 @@ def cmd_rollover(args) -> int:
         raise Interrupted("nothing was written") from None
     if not measured.stances:
         raise Failure(f"{args.trial}: no complete stance phase with a roll-over shape")
+    written = []
     if plot:
         from gaitopt.plots.prosthesis import rollover_figure
 
         rollover_figure(measured, plot)
+        written.append((plot, "the roll-over shapes, the fits and the forces"))
+    fit = measured.fit(FitKind(args.kind))
     if foot_table:
-        write_text(foot_table, measured.fit(FitKind(args.kind)).toml(args.table))
+        write_text(foot_table, fit.toml(args.table))
+        written.append((foot_table, f"the {args.kind} fit as a [{args.table}] table"))
+    if problem_file:
+        raw, leg, who = walker
+        text = walker_toml(raw, fit.foot, leg, f"{who}, on the {args.kind} fit to the roll-over shape of "
+                           f"{args.trial}\n(RMS {fit.rms * 1e3:.2f} mm); written by gaitopt rollover.")
+        from_dict(tomllib.loads(text), source=str(problem_file))   # the file must load: refused here, not later
+        write_text(problem_file, text)
+        written.append((problem_file, f"a walker on the {args.kind} fit (gaitopt solve {problem_file})"))
     if args.json:
-        print_json(measured.to_dict())
+        print_json({**measured.to_dict(), "written": [str(path) for path, _ in written]})
         return 0
     print(f"{measured.source}: {len(measured.stances)} complete stance phases, body mass {args.mass:g} kg")
     for r in measured.stances:
@@ -92,61 +145,108 @@ def cmd_rollover(args) -> int:
               f"{r.force[:, 1].max() / r.body_weight:.2f} body weights")
     print(f"effective radius (best circle, centre free): {measured.effective_radius * 100:.2f} cm, "
           f"RMS {measured.circle['rms'] * 1000:.2f} mm")
-    for fit in measured.fits:
-        values = ", ".join(f"{k} = {v:.4g}" for k, v in fit.foot.items() if k != "kind")
-        state = "" if fit.success else f" (NOT converged: {fit.message})"
-        print(f"  {fit.kind.value}: {values}; depth {fit.depth * 100:.2f} cm, RMS {fit.rms * 1000:.2f} mm, "
-              f"effective radius {fit.effective_radius * 100:.1f} cm{state}")
-    for path, what in ((plot, "figure"), (foot_table, "foot table")):
-        if path:
-            print(f"{what} written to {path}")
+    for each in measured.fits:
+        values = ", ".join(f"{k} = {v:.4g}" for k, v in each.foot.items() if k != "kind")
+        state = "" if each.success else f" (NOT converged: {each.message})"
+        print(f"  {each.kind.value}: {values}; depth {each.depth * 100:.2f} cm, RMS {each.rms * 1000:.2f} mm, "
+              f"effective radius {each.effective_radius * 100:.1f} cm{state}")
+    for path, what in written:
+        print(f"wrote {path}: {what}")
     return 0
 
 
 def cmd_fit_foot(args) -> int:
     """Fit a keel's stiffness profile to a roll-over shape under its ground reactions."""
+    from gaitopt.base import interrupts
+    from gaitopt.base.files import write_text
     from gaitopt.periodic.orbit import solve
+    from gaitopt.prosthesis.foot_file import fitted_foot_toml
     from gaitopt.prosthesis.foot_fit import (
         cases_from_gait,
         cases_from_measurement,
         design_foot,
+        design_stage_count,
+        guidelines,
     )
     from gaitopt.prosthesis.keel import load_keel
     from gaitopt.prosthesis.reactions import step_reactions
     from gaitopt.prosthesis.rollover_fit import measure_rollover
 
+    out = output_file(args.out, "--out", (".toml",))
     foot = load_keel(args.problem)
     source = Path(args.rollover)
+    walker = source.suffix == ".toml"   # a walker: its gait's roll-over points and ground reactions
+    if not walker and args.mass is None:
+        raise UsageError("--mass KG is needed with a measured trial")
+    bar, close = task_progress(not args.quiet, design_stage_count(foot) + 1, " stages", "fit-foot")
+
+    def progress(what: str) -> None:   # after each stage: the bar, and a Ctrl-C taken here
+        interrupts.check()
+        if bar:
+            bar(what)
     try:
-        if source.suffix == ".toml":   # a walker: its gait's roll-over points and ground reactions
+        if walker:
             gait = solve(load(source))
             if not gait.converged:
                 raise Failure(f"no gait of {source} to take the loads from: {gait.reason}")
             cases = cases_from_gait(step_reactions(gait), foot.keel)
         else:                          # a measured trial
-            if args.mass is None:
-                raise UsageError("--mass KG is needed with a measured trial")
             measured = measure_rollover(source, args.mass)
             if args.stance >= len(measured.stances):
                 raise UsageError(f"--stance {args.stance}: the trial has {len(measured.stances)} complete "
                                  f"stance phases (0 to {len(measured.stances) - 1})")
             cases = cases_from_measurement(measured.stances[args.stance])
-        design = design_foot(foot, cases, check=not args.no_guidelines)
+        progress("load cases")
+        broken = guidelines(foot.keel, cases).problems()
+        if broken and not args.no_guidelines:
+            raise UsageError(f"{foot.source}: " + "; ".join(broken) + " (--no-guidelines fits it anyway)")
+        design = design_foot(foot, cases, check=False, progress=progress)
+        interrupts.check()             # the last moment at which nothing is written
     except KeyboardInterrupt:
         raise Interrupted("nothing was written") from None
+    finally:
+        close()
+    failed = [s for s in design.stages if s.status not in ("forward solve", "Solve_Succeeded")]
+    if out and not failed:
+        write_text(out, fitted_foot_toml(foot, design))
     if args.json:
         print_json(design.to_dict())
     else:
-        g = design.guidelines
-        print(f"{design.name}: {len(cases)} load cases; pylon {g.pylon_offset * 100:+.1f} cm from the zero-slope "
-              f"point, sole {g.sole_length * 100:.1f} cm, roll-over shape {g.rollover_length * 100:.1f} cm")
-        for stage in design.stages:
-            print(f"  {stage.name}: RMS {stage.rms * 1000:.2f} mm, mass {stage.mass:.3f} kg ({stage.status}); "
-                  + ", ".join(f"{k}: {v}" for k, v in stage.materials.items()))
-    failed = [s for s in design.stages if s.status not in ("forward solve", "Solve_Succeeded")]
+        report_design(foot, design, len(cases), out if not failed else None)
     for stage in failed[1:]:
         print(f"gaitopt: the {stage.name} fit did not converge ({stage.status}): its design is not an answer",
               file=sys.stderr)
     if failed:
-        raise Failure(f"the {failed[0].name} fit did not converge ({failed[0].status}): its design is not an answer")
+        kept = f"; {out} was not written" if out else ""
+        raise Failure(f"the {failed[0].name} fit did not converge ({failed[0].status}): its design is not an "
+                      f"answer{kept}")
     return 0
+
+
+def report_design(foot, design, cases: int, out) -> None:
+    """Each stage: its fit, and per part its material, Young's modulus (GPa) and thickness
+    (mm: every element's where the stage fitted them); fitted values at a bound flagged."""
+    g = design.guidelines
+    print(f"{design.name}: {cases} load cases; pylon {g.pylon_offset * 1e3:+.1f} mm from the zero-slope "
+          f"point, sole {g.sole_length * 100:.1f} cm, roll-over shape {g.rollover_length * 100:.1f} cm")
+    keel = foot.keel
+    initial = design.stages[0]
+    width = max(len(part.name) for part in keel.parts)
+    for stage in design.stages:
+        print(f"  {stage.name}: RMS {stage.rms * 1e3:.2f} mm, mass {stage.mass:.3f} kg ({stage.status})")
+        for k, part in enumerate(keel.parts):
+            material = stage.materials[part.name]
+            material = "fitted" if material.startswith("fitted") else material
+            h = stage.thickness[keel.part_elements[k]] * 1e3
+            fitted = not np.allclose(h, initial.thickness[keel.part_elements[k]] * 1e3, rtol=0, atol=1e-9)
+            if fitted:
+                thickness = "thickness fitted " + " ".join(f"{v:.2f}" for v in h) + " mm"
+            elif np.ptp(h) > 1e-9:
+                thickness = f"thickness {h[0]:.2f} to {h[-1]:.2f} mm"
+            else:
+                thickness = f"thickness {h[0]:.2f} mm"
+            print(f"    {part.name:<{width}}  {stage.moduli[k] / 1e9:7.3g} GPa  {material}; {thickness}")
+        for hit in stage.at_bounds:
+            print(f"    AT A BOUND: {hit.describe()}")
+    if out:
+        print(f"foot written to {out}")

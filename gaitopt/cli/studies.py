@@ -9,9 +9,10 @@ import sys
 from gaitopt.cli.common import (
     Failure,
     Interrupted,
+    add_quiet,
     output_folder,
     print_json,
-    progress_bar,
+    task_progress,
 )
 
 FIGURE_SETS = {"3": "gaitopt.studies.chapter3", "4": "gaitopt.studies.chapter4_report",
@@ -26,14 +27,18 @@ def register(sub) -> None:
                     "measured gait)", "the same (every part is quick)"))
     for chapter, what, quick in figure_sets:
         p = sub.add_parser(f"figures-ch{chapter}", help=what)
-        p.add_argument("--out", default=f"results/ch{chapter}", help=f"output folder (default results/ch{chapter})")
+        p.add_argument("--out", required=True, metavar="FOLDER",
+                       help=f"output folder (`make figures-ch{chapter}` writes results/ch{chapter})")
         p.add_argument("--quick", action="store_true", help=quick)
+        add_quiet(p)
         p.set_defaults(run=cmd_figure_set, study=FIGURE_SETS[chapter])
 
     p = sub.add_parser("pivot-study", help="the pivot model's convergence studies (results/pivots)")
     p.add_argument("study", choices=["disk", "walker", "cost", "report", "all"])
-    p.add_argument("--out", default="results/pivots", help="output folder (default results/pivots)")
+    p.add_argument("--out", required=True, metavar="FOLDER", help="output folder (`make pivots` writes "
+                   "results/pivots)")
     p.add_argument("--quick", action="store_true", help="six pivot counts from 10 to 320 only")
+    add_quiet(p)
     p.set_defaults(run=cmd_pivot_study)
 
     p = sub.add_parser("reference", help="write docs/reference (keys, commands, Python API) from the code")
@@ -50,16 +55,15 @@ def cmd_figure_set(args) -> int:
     """Run a study module's `run_all` with a progress bar, then its `write_report`."""
     out = output_folder(args.out)
     study = importlib.import_module(args.study)
-    bar = progress_bar(True)
+    progress, close = task_progress(not args.quiet, unit=" parts", desc=args.command)
     try:
-        for path in study.run_all(out, quick=args.quick, progress=(bar.set_postfix_str if bar else None)):
+        for path in study.run_all(out, quick=args.quick, progress=progress):
             print(f"wrote {path}")
         report = study.write_report(out)
     except KeyboardInterrupt:
         raise Interrupted(f"the files written so far (listed above) are in {out}") from None
     finally:
-        if bar is not None:
-            bar.close()
+        close()
     print(f"wrote {report}")
     return 0
 
@@ -70,14 +74,22 @@ def cmd_pivot_study(args) -> int:
     out = output_folder(args.out)
     runs = {"disk": pivot_study.run_disk, "walker": pivot_study.run_walker, "cost": pivot_study.run_cost}
     selected = list(runs) if args.study == "all" else [args.study] if args.study != "report" else []
+    progress, close = task_progress(not args.quiet, unit=" parts", desc="pivot-study")
     try:
         for name in selected:
-            for path in runs[name](out, quick=args.quick):
+            # the walker study reports its cases; the disk and cost studies are one part each
+            paths = (runs[name](out, quick=args.quick, progress=progress) if name == "walker"
+                     else runs[name](out, quick=args.quick))
+            if progress and name != "walker":
+                progress(name)
+            for path in paths:
                 print(f"wrote {path}")
         if args.study in ("all", "report"):
             print(f"wrote {pivot_report.write_report(out)}")
     except KeyboardInterrupt:
         raise Interrupted(f"the files written so far (listed above) are in {out}") from None
+    finally:
+        close()
     return 0
 
 

@@ -1,6 +1,7 @@
 """Branches and their points: the continuation's settings, the special points
-found on a branch (kind, location, what the continuation did) and why a branch
-ended, as enums with their data (docs/theory/continuation.md)."""
+found on a branch (kind, location, what the continuation did, its tag PD1, F1, ...)
+and why a branch ended, as enums with their data; the branch's tables (one row per
+point and step) and saved form (docs/theory/continuation.md, docs/problem-files.md)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitopt.periodic.gait import Gait
+from gaitopt.base.plain import to_plain
+from gaitopt.periodic.gait import SAVED_FORMAT, Gait, problem_definition
 from gaitopt.periodic.settings import GaitError
 
 
@@ -57,6 +59,17 @@ class SpecialKind(enum.Enum):
     FAILURE = "failure"
     PERIOD_LIMIT = "period limit"
     INVALID = "invalid parameters"
+
+    @property
+    def tag_prefix(self) -> str:
+        """The letters of a special point's tag (PD1, F1, NS1, ...; AUTO's EP for the end)."""
+        return TAG_PREFIXES[self]
+
+
+TAG_PREFIXES = {SpecialKind.FOLD: "F", SpecialKind.PERIOD_DOUBLING: "PD", SpecialKind.NEIMARK_SACKER: "NS",
+                SpecialKind.PHASE_CHANGE: "PC", SpecialKind.LIFT_OFF: "LO", SpecialKind.FRICTION: "FR",
+                SpecialKind.SWING_CONTACT: "SC", SpecialKind.RANGE_END: "EP", SpecialKind.STEP_FLOOR: "SF",
+                SpecialKind.FAILURE: "MX", SpecialKind.PERIOD_LIMIT: "PL", SpecialKind.INVALID: "IV"}
 
 
 class BranchEnd(enum.Enum):
@@ -113,6 +126,9 @@ class SpecialPoint:
     eigenvector: np.ndarray | None = None
     child: Branch | None = None
     """SWITCHED: the period-doubled branch switched onto."""
+    tag: str = ""
+    """PD1, F1, NS1, ...: the kind's letters and its count over the branches, in the
+    order of `Branch.all_branches` (set by `Branch.tags` of the first branch)."""
 
     @property
     def action_text(self) -> str:
@@ -135,6 +151,8 @@ class Branch:
     end_reason: str = ""
     """In words, why the branch ended (the label of the special point that ended it)."""
     name: str = "1"
+    settings: ContinuationSettings | None = None
+    """The settings it was continued with (None: not recorded)."""
 
     def __iter__(self):
         return iter(self.points)
@@ -156,7 +174,42 @@ class Branch:
             out += child.all_branches()
         return out
 
+    def tags(self) -> dict[str, SpecialPoint]:
+        """The special points of this branch and those switched onto, by tag: PD1,
+        F1, NS1, ... counted per kind in the order of `all_branches` (each point's
+        `tag` is set here)."""
+        found, counts = {}, {}
+        for branch in self.all_branches():
+            for special in branch.special:
+                prefix = special.kind.tag_prefix
+                counts[prefix] = counts.get(prefix, 0) + 1
+                special.tag = f"{prefix}{counts[prefix]}"
+                found[special.tag] = special
+        return found
+
+    def point_at(self, spec: str) -> tuple["Branch", BranchPoint, SpecialPoint | None]:
+        """The point named `spec`: a special point's tag (PD1, F1; any case), or
+        BRANCH:INDEX (`1.1:12`, the index from 0 as the tables' `point` column), or an
+        INDEX on this branch.  GaitError lists the tags there are."""
+        tags = self.tags()
+        special = tags.get(spec.strip().upper())
+        if special is not None:
+            for branch in self.all_branches():
+                if special in branch.special and special.point is not None:
+                    return branch, special.point, special
+            raise GaitError(f"--point {spec}: the special point has no branch point to start from")
+        name, _, index = spec.strip().rpartition(":")
+        branches = {b.name: b for b in self.all_branches()}
+        branch = branches.get(name or self.name)
+        if branch is not None and index.isdigit() and int(index) < len(branch.points):
+            return branch, branch.points[int(index)], None
+        listed = ", ".join(tags) if tags else "none"
+        raise GaitError(f"--point {spec}: no such point; the special points are {listed}, and any point is "
+                        f"BRANCH:INDEX (branches {', '.join(branches)}; index from 0)")
+
     def to_rows(self) -> list[dict]:
+        """One row per point, every step's descriptors in columns (the studies' wide
+        tables; `long_rows` is the table for users)."""
         rows = []
         for branch in self.all_branches():
             rows += [point_row(branch, point) for point in branch.points]
@@ -167,12 +220,67 @@ class Branch:
 
         return write_csv(path, self.to_rows())
 
+    def long_rows(self) -> list[dict]:
+        """One row per point and step (`LONG_COLUMNS`, units in docs/problem-files.md)."""
+        self.tags()
+        rows = []
+        for branch in self.all_branches():
+            for index, point in enumerate(branch.points):
+                rows += long_rows(branch, index, point)
+        return rows
+
+    def to_long_csv(self, path) -> Path:
+        from gaitopt.base.tables import write_csv
+
+        return write_csv(path, self.long_rows(), LONG_COLUMNS + multiplier_columns(self))
+
+    def to_dict(self) -> dict:
+        """The branches as plain data: their saved form (docs/problem-files.md, "Saved
+        results"): the problem at the first point, the continued key, the settings, and
+        per branch its points (parameter value, arclength, the gait with its state0,
+        phase plan and shooting unknowns z, stability and multipliers), special points
+        with their tags and the branches switched onto (`tree`); `branches` and `points`
+        summarise them as before."""
+        from gaitopt.base.tables import versions
+
+        first = self.points[0].gait if self.points else None
+        return {"kind": "branch", "format": SAVED_FORMAT, "versions": versions(), "parameter": self.parameter,
+                "problem": first.problem.name if first else None,
+                "source": first.problem.source if first else None,
+                "branches": self.summary(), "points": self.to_rows(),
+                "problem_definition": problem_definition(first.problem) if first else None,
+                "settings": to_plain(self.settings) if self.settings is not None else None,
+                "orbit_settings": to_plain(first.settings) if first and first.settings else None,
+                "tree": self._tree()}
+
+    def _tree(self) -> dict:
+        index = {id(p): i for i, p in enumerate(self.points)}
+        return {"name": self.name, "period": self.period, "end": self.end.value if self.end else None,
+                "end_reason": self.end_reason,
+                "points": [{"parameter": p.parameter, "arclength": p.arclength, "labels": list(p.labels),
+                            "tests": dict(p.tests), "gait": p.gait.to_dict(standalone=False)}
+                           for p in self.points],
+                "special": [{"tag": s.tag, "kind": s.kind.value, "parameter": s.parameter, "label": s.label,
+                             "action": s.action.value,
+                             "point": index.get(id(s.point)) if s.point is not None else None,
+                             "eigenvector": s.eigenvector.tolist() if s.eigenvector is not None else None,
+                             "child": s.child.name if s.child is not None else None}
+                            for s in self.special],
+                "children": [child._tree() for child in self.children]}
+
+    def save(self, path) -> Path:
+        """Write the saved form (`to_dict`) to `path` as JSON, atomically."""
+        from gaitopt.base.tables import write_json
+
+        return write_json(path, self.to_dict())
+
     def summary(self) -> list[dict]:
+        self.tags()
         return [{"branch": b.name, "period": b.period, "points": len(b.points),
                  "from": b.points[0].parameter if b.points else None,
                  "to": b.points[-1].parameter if b.points else None,
                  "end": b.end.value if b.end else "interrupted", "end_reason": b.end_reason,
-                 "special": [{"kind": s.kind.value, "parameter": s.parameter, "label": s.label,
+                 "special": [{"tag": s.tag, "kind": s.kind.value, "parameter": s.parameter, "label": s.label,
                               "action": s.action_text} for s in b.special]}
                 for b in self.all_branches()]
 
@@ -197,6 +305,40 @@ def point_row(branch: Branch, point: BranchPoint) -> dict:
             row[f"{name}_{k}"] = getattr(step, name)
     row["special"] = "; ".join(point.labels)
     return row
+
+
+STATE_COLUMNS = ("state0_theta_stance", "state0_theta_swing", "state0_omega_stance", "state0_omega_swing")
+"""The point's first post-impact state (rad, rad/s), as `Gait.state0`."""
+
+
+LONG_COLUMNS = ["branch", "period", "point", "parameter", "parameter_value", "arclength", "step",
+                *STEP_FIELDS, "stable", "spectral_radius", "cost_of_transport", "walked", "attractor",
+                "special", "special_description", *STATE_COLUMNS]
+"""The columns of `Branch.long_rows` before the multipliers' (docs/problem-files.md
+lists each with its unit)."""
+
+
+def multiplier_columns(branch: Branch) -> list[str]:
+    """multiplier_1_re, multiplier_1_im, ... for the most multipliers a point has."""
+    count = max((len(p.gait.floquet_multipliers) for b in branch.all_branches() for p in b.points), default=0)
+    return [f"multiplier_{i}_{part}" for i in range(1, count + 1) for part in ("re", "im")]
+
+
+def long_rows(branch: Branch, index: int, point: BranchPoint) -> list[dict]:
+    """The rows of one point: one per step, the point's values repeated on each."""
+    gait = point.gait
+    here = [s for s in branch.special if s.point is point]
+    shared = {"branch": branch.name, "period": gait.period, "point": index, "parameter": branch.parameter,
+              "parameter_value": point.parameter, "arclength": point.arclength, "stable": gait.stable,
+              "spectral_radius": gait.spectral_radius, "cost_of_transport": gait.cost_of_transport,
+              "walked": gait.walked, "attractor": _attractor_cell(gait),
+              "special": "; ".join(s.tag for s in here), "special_description": "; ".join(point.labels),
+              **dict(zip(STATE_COLUMNS, (float(v) for v in gait.state0)))}
+    for i, value in enumerate(gait.floquet_multipliers, 1):
+        shared[f"multiplier_{i}_re"] = float(value.real)
+        shared[f"multiplier_{i}_im"] = float(value.imag)
+    return [{**shared, "step": k, **{name: getattr(step, name) for name in STEP_FIELDS}}
+            for k, step in enumerate(gait.steps)]
 
 
 def _attractor_cell(gait: Gait) -> str | None:

@@ -87,9 +87,10 @@ def gait_points(gait: Gait) -> list[tuple[int, np.ndarray]]:
             for leg in (legs or (names.index(step.stance_leg),))]
 
 
-def basin(gait: Gait, settings: BasinSettings = BasinSettings(), client=None) -> Basin:
+def basin(gait: Gait, settings: BasinSettings = BasinSettings(), client=None, progress=None) -> Basin:
     """The basin of attraction of a converged gait in a 2-D slice (module docstring);
-    chunks of the grid run on `client` (a Dask client) if given, else here."""
+    chunks of the grid run on `client` (a Dask client) if given, else here.
+    `progress(done, total)` is called as each chunk of the grid is done."""
     if not gait.converged:
         raise ValueError(f"no basin of an unconverged gait: {gait.reason}")
     centre = np.array(gait.state0, dtype=float)
@@ -102,10 +103,19 @@ def basin(gait: Gait, settings: BasinSettings = BasinSettings(), client=None) ->
     gait_states = gait_points(gait)
     chunks = [states[k:k + settings.chunk] for k in range(0, len(states), settings.chunk)]
     if client is None:
-        results = [simulate_batch(gait.problem, c, gait.stance0, gait_states, settings) for c in chunks]
+        results = []
+        for chunk in chunks:
+            results.append(simulate_batch(gait.problem, chunk, gait.stance0, gait_states, settings))
+            if progress is not None:
+                progress(len(results), len(chunks))
     else:
         futures = [client.submit(simulate_batch, gait.problem, c, gait.stance0, gait_states, settings, pure=False,
                                  retries=3) for c in chunks]
+        if progress is not None:
+            from distributed import as_completed
+
+            for done, _ in enumerate(as_completed(futures), 1):
+                progress(done, len(chunks))
         results = client.gather(futures)
     outcome = np.concatenate([r[0] for r in results]).reshape(settings.grid, settings.grid)
     period = np.concatenate([r[1] for r in results]).reshape(settings.grid, settings.grid)

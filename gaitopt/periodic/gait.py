@@ -1,14 +1,17 @@
 """The result of a gait solve (`Gait`): the steps with their descriptors, the
 Floquet multipliers, the verification by an independent simulation, and the
-judgement of the walk (docs/theory/periodic-gaits.md, docs/theory/floquet.md)."""
+judgement of the walk (docs/theory/periodic-gaits.md, docs/theory/floquet.md); its
+saved form (`Gait.to_dict`, `Gait.save`; read back by `gaitopt.load_result`)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from gaitopt.base.plain import to_plain
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import Step, heel_strike_loss, step_record
 from gaitopt.model.problem import Problem
@@ -20,10 +23,15 @@ from gaitopt.periodic.settings import OrbitSettings
 from gaitopt.periodic.shooting import (
     ShootingSystem,
     SolverReport,
+    StepPlan,
     cached_interval_map,
     parameter_vector,
     reduced_multipliers,
 )
+
+SAVED_FORMAT = 1
+"""The version of the saved form of gaits and branches (`Gait.to_dict`, `Branch.to_dict`);
+`load_result` refuses any other."""
 
 
 @dataclass(frozen=True)
@@ -64,6 +72,11 @@ class Gait:
     from the default start (a coexisting gait, or the one that period-doubled)."""
     z: np.ndarray | None = field(default=None, repr=False)
     system: ShootingSystem | None = field(default=None, repr=False)
+    plan: tuple[StepPlan, ...] | None = field(default=None, repr=False)
+    """The phase plan of the shooting unknowns `z` (kept also when `system` is not: a
+    branch point loaded as data)."""
+    settings: OrbitSettings | None = field(default=None, repr=False)
+    """The settings of the solve (grid, tolerances, simulation) that described the gait."""
 
     @property
     def spectral_radius(self) -> float:
@@ -84,8 +97,16 @@ class Gait:
         """Mean step period over the period (s); per step in `steps`."""
         return self.stride_period / len(self.steps) if self.steps else math.nan
 
-    def to_dict(self) -> dict:
-        return {
+    def to_dict(self, standalone: bool = True) -> dict:
+        """The gait as plain data: its saved form (docs/problem-files.md, "Saved results").
+
+        Besides the descriptors: the problem file's table (`problem_definition`), the
+        solve's `settings`, the phase `plan` and the shooting unknowns `z` (every
+        interval's start state and every phase's duration), enough for
+        `gaitopt.load_result` to rebuild and verify it.  Without `standalone` (a branch's
+        point) the kind, versions, problem and settings are left to the branch.
+        """
+        data = {
             "problem": self.problem.name,
             "source": self.problem.source,
             "converged": self.converged,
@@ -108,7 +129,23 @@ class Gait:
             "walked": self.walked,
             "attractor": self.attractor.to_dict() if self.attractor is not None else None,
             "natural_gait": self.natural_gait.summary() if self.natural_gait is not None else None,
+            "monodromy": self.monodromy.tolist() if self.monodromy is not None else None,
+            "plan": to_plain(self.plan) if self.plan is not None else None,
+            "z": [float(v) for v in self.z] if self.z is not None else None,
         }
+        if not standalone:
+            return data
+        from gaitopt.base.tables import versions
+
+        return {"kind": "gait", "format": SAVED_FORMAT, "versions": versions(), **data,
+                "problem_definition": problem_definition(self.problem),
+                "settings": to_plain(self.settings) if self.settings is not None else None}
+
+    def save(self, path) -> Path:
+        """Write the saved form (`to_dict`) to `path` as JSON, atomically."""
+        from gaitopt.base.tables import write_json
+
+        return write_json(path, self.to_dict())
 
     def summary(self) -> dict:
         """The gait in a few numbers: period, convergence, stability, step period."""
@@ -117,13 +154,20 @@ class Gait:
                 "step_period": self.step_period if self.converged else None, "walked": self.walked}
 
 
+def problem_definition(problem: Problem) -> dict:
+    """What rebuilds `problem` without its file: its name, where it came from, and the
+    problem file's table as validated (overrides applied)."""
+    return {"name": problem.name, "source": problem.source, "raw": problem.raw}
+
+
 def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
              settings: OrbitSettings, solve_time: float) -> Gait:
     """Gait descriptors, multipliers and the verification of a solver's answer."""
     period = len(system.plan)
     stance0 = system.plan[0].stance
     base = dict(problem=problem, status=report.status, residual=report.residual, method=report.method,
-                iterations=report.iterations, period=period, stance0=stance0, solve_time=solve_time)
+                iterations=report.iterations, period=period, stance0=stance0, solve_time=solve_time,
+                settings=settings)
     if not report.success:
         return Gait(converged=False, reason=f"the shooting equations did not converge ({report.status}; "
                     f"residual {report.residual:.2e})", **base)
@@ -141,7 +185,7 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
                                  phases.segments[visited[0]], phases.segments[visited[-1]],
                                  [phases.names[i] for i in visited], visited, starts, loss, x_after))
     state0 = z[:4].copy()
-    base.update(steps=tuple(steps), state0=state0, z=z, system=system)
+    base.update(steps=tuple(steps), state0=state0, z=z, system=system, plan=system.plan)
     # The shooting equations are solved; what fails from here is the gait, not the solver.
     solved = f"the shooting equations are solved ({report.method}, residual {report.residual:.1e}), but "
     base["status"] = "verification failed"

@@ -1,14 +1,29 @@
 """Figures of continuation branches and brute-force orbit diagrams: a descriptor
-against the parameter, stable solid and unstable dashed
-(docs/theory/continuation.md)."""
+against the parameter, stable solid and unstable dashed, special points marked and
+annotated with their parameter value (docs/theory/continuation.md)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
+from matplotlib.figure import Figure
 
-from gaitopt.plots.style import axis_label, new_figure, save_figure
+from gaitopt.plots.style import (
+    CYCLE,
+    LEG_COLOURS,
+    SPECIAL_MARKERS,
+    STABLE,
+    TITLE_SIZE,
+    UNSTABLE,
+    axis_label,
+    explained_by,
+    figure_and_axes,
+    finish,
+    one_entry_per_label,
+    proxy,
+    saved,
+    special_marker,
+    stability_handles,
+)
 
 
 def _branch_curves(branch, descriptor: str, step: int):
@@ -19,54 +34,119 @@ def _branch_curves(branch, descriptor: str, step: int):
     return xs, ys, stable
 
 
-def draw_branches(ax, root, descriptor: str, colour=None, label: str | None = None):
-    """Stable parts solid, unstable dashed; special points marked; every step of a
-    period-K branch drawn (K curves)."""
-    first = True
+def draw_stability(ax, xs, ys, stable, colour, label: str | None = None) -> None:
+    """One curve: its stable parts solid, its unstable parts dashed, in one colour; the
+    label on the first part drawn (the legend's proxies explain solid and dashed)."""
+    xs, ys, stable = np.asarray(xs, float), np.asarray(ys, float), np.asarray(stable, bool)
+    for mask, style in ((stable, STABLE), (~stable, UNSTABLE)):
+        if not mask.any():
+            continue
+        # widen each part by one point so that solid and dashed parts meet
+        shown = mask | np.r_[mask[1:], False] | np.r_[False, mask[:-1]]
+        line, = ax.plot(xs, np.where(shown, ys, np.nan), color=colour, label=label, **style)
+        explained_by(line, "stable" if style is STABLE else "unstable")
+        label = None
+
+
+ALL_STEPS_FROM = 8
+"""Branches of this period or longer are one legend entry (their steps in one colour)."""
+
+
+def _step_curve_label(branch, step: int) -> str:
+    """'period 1'; per leg on a period-2 branch ('period 2, prosthetic stance'), per step on
+    a period-4 one, one entry for longer ones."""
+    if branch.period == 1:
+        return "period 1"
+    if branch.period >= ALL_STEPS_FROM:
+        return f"period {branch.period}, all steps"
+    point = next((p for p in branch.points if p.gait.steps), None)
+    leg = point.gait.steps[step].stance_leg if point else "?"
+    if branch.period == 2:
+        return f"period 2, {leg} stance"
+    return f"period {branch.period}, step {step + 1} ({leg} stance)"
+
+
+def _curve_colour(colours: dict, text: str, period: int) -> str:
+    """Black for period 1, the leg's colour on period 2 (physiological / prosthetic), grey
+    for long periods, otherwise the next colour of the cycle."""
+    if text not in colours:
+        leg = text.split(", ")[-1].removesuffix(" stance")
+        if period == 1:
+            colours[text] = "k"
+        elif period >= ALL_STEPS_FROM:
+            colours[text] = "0.5"
+        else:
+            colours[text] = LEG_COLOURS.get(leg, CYCLE[sum(c != "k" for c in colours.values()) % len(CYCLE)])
+    return colours[text]
+
+
+def draw_branches(ax, root, descriptor: str, parameter: str | None = None, colour=None,
+                  label: str | None = None, annotate: bool = True) -> set:
+    """Every branch of `root` into `ax`: stable parts solid, unstable dashed, every step of
+    a period-K branch drawn (K curves, labelled per leg or step), period doubling, fold and
+    Neimark-Sacker points marked and (with `annotate`) labelled with their parameter value.
+    `colour` draws every curve in one colour, labelled `label` (to overlay several roots).
+    Returns the special-point kinds drawn (for the legend's proxies, `stability_handles`)."""
+    kinds: set = set()
+    colours: dict[str, str] = {}
+    labelled = False
     for branch in root.all_branches():
         if not branch.points:
             continue
         for step in range(branch.period):
             xs, ys, stable = _branch_curves(branch, descriptor, step)
-            for mask, style in ((stable, "-"), (~stable, "--")):
-                if not mask.any():
-                    continue
-                # widen each part by one point so that solid and dashed parts meet
-                shown = mask | np.r_[mask[1:], False] | np.r_[False, mask[:-1]]
-                line, = ax.plot(xs, np.where(shown, ys, np.nan), style, color=colour,
-                                lw=1.6 if style == "-" else 1.0,
-                                label=label if first and style == "-" else None)
-                colour = line.get_color()
-                first = False
+            text = _step_curve_label(branch, step)
+            if colour is not None:
+                curve_colour, text = colour, (label if not labelled else None)
+                labelled = True
+            else:
+                curve_colour = _curve_colour(colours, text, branch.period)
+            draw_stability(ax, xs, ys, stable, curve_colour, text)
         for special in branch.special:
-            if special.point is None or special.kind.name in ("RANGE_END", "PERIOD_LIMIT"):
+            if special.kind not in SPECIAL_MARKERS or special.point is None:
                 continue
             point = special.point
             if point.gait is None or not point.gait.steps:
                 continue
-            value = getattr(point.gait.steps[0], descriptor)
-            marker = {"PERIOD_DOUBLING": "o", "FOLD": "s", "NEIMARK_SACKER": "D"}.get(special.kind.name, "x")
-            ax.plot([special.parameter], [value], marker, color="k", mfc="none", ms=6)
-    return colour
+            special_marker(ax, special.kind, special.parameter, getattr(point.gait.steps[0], descriptor),
+                           parameter, annotate)
+            kinds.add(special.kind)
+    one_entry_per_label(ax)
+    return kinds
 
 
-def branch_figure(root, parameter: str, path, descriptor: str = "step_period") -> Path:
+
+def branch_figure(root, parameter: str, path=None, descriptor: str = "step_period", *, ax=None) -> Figure:
     """A continuation's bifurcation diagram: every branch switched onto, stable parts
-    solid, unstable dashed, special points marked (o period doubling, s fold)."""
-    fig, ax = new_figure(figsize=(6.4, 4.6), constrained_layout=True)
-    draw_branches(ax, root, descriptor, colour="k")
+    solid, unstable dashed, special points marked and labelled (PD period doubling, F
+    fold, NS Neimark-Sacker, with the parameter value).  Draws into `ax` if given;
+    returns the figure, written to `path` (PNG, PDF or SVG by its suffix) if given."""
+    created = ax is None
+    fig, ax = figure_and_axes(ax, figsize=(6.4, 4.6))
+    kinds = draw_branches(ax, root, descriptor, parameter)
     ax.set_xlabel(axis_label(parameter))
     ax.set_ylabel(axis_label(descriptor))
-    ax.set_title("continuation: stable solid, unstable dashed, o period doubling", fontsize=10)
-    return save_figure(fig, path)
+    first = next((p.gait for p in root.points if p.gait is not None), None)
+    ax.set_title((f"{first.problem.name}: " if first is not None else "") + "continuation", fontsize=TITLE_SIZE)
+    extra = [proxy(h) for h in stability_handles(kinds)]
+    crowded = len(ax.get_legend_handles_labels()[0]) + len(extra) > 8
+    if crowded and created:     # room for the legend beside the axes
+        fig.set_figwidth(fig.get_figwidth() + 3.2)
+    # a long legend beside the axes, not over the curves
+    finish(ax, extra=extra, **({"loc": "upper left", "bbox_to_anchor": (1.02, 1.0)} if crowded else {"loc": "best"}))
+    return saved(fig, path)
 
 
-def orbit_diagram_figure(rows: list[dict], parameter: str, path, descriptor: str = "step_period") -> Path:
-    """Brute-force orbit diagram: the settled steps at each parameter value."""
-    fig, ax = new_figure(figsize=(6.4, 4.6), constrained_layout=True)
+def orbit_diagram_figure(rows: list[dict], parameter: str, path=None, descriptor: str = "step_period", *,
+                         ax=None) -> Figure:
+    """Brute-force orbit diagram: the settled steps of simulated walks at each parameter
+    value.  Draws into `ax` if given; returns the figure, written to `path` if given."""
+    fig, ax = figure_and_axes(ax, figsize=(6.4, 4.6))
     walked = [r for r in rows if r.get("outcome") == "walked"]
-    ax.plot([r[parameter] for r in walked], [r[descriptor] for r in walked], ".", ms=2, color="k")
+    ax.plot([r[parameter] for r in walked], [r[descriptor] for r in walked], ".", ms=2, color="k",
+            label=f"settled steps ({len(walked)} of {len(rows)} walks walked)" if rows else None)
     ax.set_xlabel(axis_label(parameter))
     ax.set_ylabel(axis_label(descriptor))
-    ax.set_title("orbit diagram (settled steps of simulated walks)", fontsize=10)
-    return save_figure(fig, path)
+    ax.set_title("orbit diagram (settled steps of simulated walks)", fontsize=TITLE_SIZE)
+    finish(ax)
+    return saved(fig, path)

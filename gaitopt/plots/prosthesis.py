@@ -4,26 +4,39 @@ gait's ground reaction forces, and keel deflections against their targets
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
+from matplotlib.figure import Figure
 
-from gaitopt.plots.style import new_figure, save_figure
+from gaitopt.plots.style import (
+    TITLE_SIZE,
+    axis_label,
+    explained_by,
+    finish,
+    grid_shape,
+    new_figure,
+    saved,
+)
 
 
-def rollover_figure(measured, path) -> Path:
+def rollover_figure(measured, path=None, *, axes=None) -> Figure:
     """A measured roll-over shape in the shank frame with the fitted shapes (left) and
-    the ground reaction force per body weight against normalised stance time (right)."""
+    the ground reaction force per body weight against normalised stance time (right).
+    Draws into `axes` (two axes) if given; returns the figure, written to `path` if given."""
     from gaitopt.prosthesis.rollover_fit import rollover_profile
 
-    fig, (left, right) = new_figure(1, 2, figsize=(10.5, 4.2), constrained_layout=True)
-    for k, r in enumerate(measured.stances):
-        left.plot(r.x * 100, r.y * 100, ".", color="0.7", ms=3, label="stance samples" if k == 0 else None)
-        left.plot(r.shape_x * 100, r.shape_y * 100, ".", color="k", ms=4, label="roll-over shape" if k == 0 else None)
-        right.plot(r.stance_time, r.force[:, 1] / r.body_weight, "-", color="k", lw=1.2,
-                   label="vertical" if k == 0 else None)
-        right.plot(r.stance_time, r.force[:, 0] / r.body_weight, "--", color="k", lw=1.2,
-                   label="horizontal" if k == 0 else None)
+    if axes is None:
+        fig, (left, right) = new_figure(1, 2, figsize=(10.5, 4.2), constrained_layout=True)
+    else:
+        (left, right), fig = axes, axes[0].figure
+    for k, r in enumerate(measured.stances):   # every stance, one legend entry per kind
+        for ax, x, y, style, label in (
+                (left, r.x * 100, r.y * 100, {"ls": "none", "marker": ".", "color": "0.7", "ms": 3}, "stance samples"),
+                (left, r.shape_x * 100, r.shape_y * 100, {"ls": "none", "marker": ".", "color": "k", "ms": 4},
+                 "roll-over shape"),
+                (right, r.stance_time, r.force[:, 1] / r.body_weight, {"ls": "-", "color": "k", "lw": 1.2}, "vertical"),
+                (right, r.stance_time, r.force[:, 0] / r.body_weight, {"ls": "--", "color": "k", "lw": 1.2},
+                 "horizontal")):
+            explained_by(ax.plot(x, y, label=label if k == 0 else None, **style)[0], label)
     x_all = np.concatenate([r.shape_x for r in measured.stances])
     x = np.linspace(x_all.min(), x_all.max(), 200)
     for fit, style in zip(measured.fits, ("-", "--", ":")):
@@ -31,23 +44,26 @@ def rollover_figure(measured, path) -> Path:
             continue
         left.plot(x * 100, (rollover_profile(fit.kind, fit.foot, x) + fit.depth) * 100, style, lw=1.5,
                   label=f"{fit.kind.value} fit (RMS {fit.rms * 1000:.1f} mm)")
-    left.set_xlabel("x, shank frame (cm)")
-    left.set_ylabel("y, shank frame (cm)")
-    left.set_title(f"roll-over shape; effective radius {measured.effective_radius * 100:.1f} cm", fontsize=9)
+    left.set_xlabel(axis_label("shank_x"))
+    left.set_ylabel(axis_label("shank_y"))
+    left.set_title(f"roll-over shape; effective radius {measured.effective_radius * 100:.1f} cm", fontsize=TITLE_SIZE)
     left.set_aspect("equal", adjustable="datalim")
-    right.set_xlabel("normalised stance time")
-    right.set_ylabel("ground reaction force (body weights)")
-    right.set_title("measured ground reaction force", fontsize=9)
+    right.set_xlabel(axis_label("stance_time"))
+    right.set_ylabel(axis_label("force_per_weight"))
+    right.set_title("measured ground reaction force", fontsize=TITLE_SIZE)
     for ax in (left, right):
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7)
-    return save_figure(fig, path)
+        finish(ax)
+    return saved(fig, path)
 
 
-def grf_figure(rows: list[dict], path) -> Path:
+def grf_figure(rows: list[dict], path=None, *, axes=None) -> Figure:
     """Thesis Fig 5.7: vertical (top) and horizontal (bottom) ground reaction per body weight
-    against normalised stance time, measured (grey) and from the passive model."""
-    fig, (top, bottom) = new_figure(2, 1, figsize=(6.5, 7), sharex=True, constrained_layout=True)
+    against normalised stance time, measured (grey) and from the passive model.  Draws into
+    `axes` (two axes) if given; returns the figure, written to `path` if given."""
+    if axes is None:
+        fig, (top, bottom) = new_figure(2, 1, figsize=(6.5, 7), sharex=True, constrained_layout=True)
+    else:
+        (top, bottom), fig = axes, axes[0].figure
     sources = list(dict.fromkeys(r["source"] for r in rows))
     styles = iter(("-", "--", ":", "-."))
     for source in sources:
@@ -55,34 +71,39 @@ def grf_figure(rows: list[dict], path) -> Path:
         t = np.array([float(r["stance_time"]) for r in part])
         measured = str(source).startswith("measured")
         kwargs = {"color": "0.6", "lw": 1.2} if measured else {"color": "k", "lw": 1.8, "ls": next(styles)}
-        label = source if not measured or source == sources[0] else None
-        if measured:
-            label = "measured (CSU trial)" if source == sources[0] else None
-        top.plot(t, [float(r["vertical"]) for r in part], label=label, **kwargs)
-        bottom.plot(t, [float(r["horizontal"]) for r in part], label=label, **kwargs)
+        first_measured = next((s for s in sources if str(s).startswith("measured")), None)
+        label = source if not measured else ("measured (CSU trial)" if source == first_measured else None)
+        for ax, key in ((top, "vertical"), (bottom, "horizontal")):
+            explained_by(ax.plot(t, [float(r[key]) for r in part], label=label, **kwargs)[0],
+                         "measured (CSU trial)" if measured else source)
     top.set_ylabel("vertical force (body weights)")
     bottom.set_ylabel("horizontal force (body weights)")
-    bottom.set_xlabel("normalised stance time")
+    bottom.set_xlabel(axis_label("stance_time"))
     for ax in (top, bottom):
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7)
-    return save_figure(fig, path)
+        finish(ax)
+    return saved(fig, path)
 
 
-def deflection_figure(designs: dict, path) -> Path:
+def deflection_figure(designs: dict, path=None, *, fig=None, columns: int = 3) -> Figure:
     """Thesis Figs 5.17, 5.19, 5.21: each foot's deflection curve (deformed load points)
-    for its design stages against the measured roll-over shape (circles), shank frame."""
-    fig, axes = new_figure(1, len(designs), figsize=(5 * len(designs), 4), constrained_layout=True, squeeze=False)
+    for its design stages against the measured roll-over shape (circles), shank frame, one
+    panel per design in a grid at most `columns` wide.  Draws into `fig` if given; returns
+    the figure, written to `path` if given."""
+    rows, cols = grid_shape(len(designs), columns)
+    if fig is None:
+        fig = Figure(figsize=(5 * cols, 4 * rows), constrained_layout=True)
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax in axes[len(designs):]:
+        ax.set_visible(False)
     styles = {"initial": ":", "fitted moduli": "--", "catalogue materials": "-.", "fitted thickness": "-"}
-    for ax, (name, design) in zip(axes[0], designs.items()):
+    for ax, (name, design) in zip(axes, designs.items()):
         targets = design.targets
         ax.plot(targets[:, 0] * 100, targets[:, 1] * 100, "o", mfc="none", color="k", ms=4, label="roll-over shape")
         for stage in design.stages:
             ax.plot(stage.deflection[:, 0] * 100, stage.deflection[:, 1] * 100, styles.get(stage.name, "-"), lw=1.5,
                     label=f"{stage.name} ({stage.rms * 1000:.1f} mm)")
-        ax.set_title(design.name, fontsize=9)
-        ax.set_xlabel("x, shank frame (cm)")
-        ax.set_ylabel("y, shank frame (cm)")
-        ax.grid(True, lw=0.3)
-        ax.legend(fontsize=7)
-    return save_figure(fig, path)
+        ax.set_title(design.name, fontsize=TITLE_SIZE)
+        ax.set_xlabel(axis_label("shank_x"))
+        ax.set_ylabel(axis_label("shank_y"))
+        finish(ax)
+    return saved(fig, path)

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from gaitopt.prosthesis.bounds import BoundHit, DesignVariable, bound_hits
 from gaitopt.prosthesis.keel import (
     BeamKinematics,
     Keel,
@@ -95,6 +96,7 @@ class FitResult:
     displacements: np.ndarray    # (cases, dofs)
     deformed: np.ndarray         # (cases, 2) the deformed load points
     iterations: int
+    at_bounds: tuple[BoundHit, ...] = ()   # the fitted values that ended at a bound
 
 
 def sole_weights(keel: Keel, x: float) -> tuple[int, int, float]:
@@ -260,10 +262,16 @@ def fit_stiffness(keel: Keel, cases: list[LoadCase], moduli, settings: FitSettin
     targets = np.array([c.target for c in cases])
     stress_ratio = (float(np.max(np.abs(np.array(ca.Function("s", [x], [ca.vertcat(*stresses)])(values)))))
                     if stresses else float("nan"))
+    element_names = [names[keel.element_part[int(e)]] for e in thickness_elements]
+    element_index = [int(e) - int(keel.part_elements[keel.element_part[int(e)]][0]) for e in thickness_elements]
+    at_bounds = (bound_hits(DesignVariable.MODULUS, modulus_groups, [None] * len(modulus_groups),
+                            values[:len(modulus_groups)] * e_ref, settings.modulus_bounds)
+                 + bound_hits(DesignVariable.THICKNESS, element_names, element_index,
+                              thickness_fit[thickness_elements], settings.thickness_bounds))
     # Only a full solve counts: "Solved To Acceptable Level" has looser tolerances.
     return FitResult(stats["return_status"] == "Solve_Succeeded", stats["return_status"], moduli_fit, thickness_fit,
                      float(np.sqrt(np.mean(np.sum((deformed - targets) ** 2, axis=1)))), stress_ratio,
-                     displacements, deformed, int(stats["iter_count"]))
+                     displacements, deformed, int(stats["iter_count"]), at_bounds)
 
 
 # ---------------------------------------------------------------------------
@@ -306,14 +314,18 @@ class Guidelines:
     rollover_length: float     # arc length of the target roll-over shape (m)
 
     def problems(self, pylon_tol: float = 0.01, length_tol: float = 0.15) -> list[str]:
+        """The guidelines broken, each as a sentence.  A value is compared as it is printed
+        (0.1 mm, 0.1 %): the zero-slope point comes from a least-squares quadratic, whose
+        rounding error (1e-16 m) must not refuse a foot placed exactly at the allowance."""
         out = []
-        if abs(self.pylon_offset) > pylon_tol:
-            out.append(f"guideline 2: the pylon (clamp) stands {self.pylon_offset * 100:+.1f} cm from the roll-over "
-                       f"shape's zero-slope point; allowed within {pylon_tol * 100:g} cm")
-        ratio = self.sole_length / self.rollover_length
-        if abs(ratio - 1) > length_tol:
+        offset_mm = round(self.pylon_offset * 1e3, 1)
+        if abs(offset_mm) > pylon_tol * 1e3:
+            out.append(f"guideline 2: the pylon (clamp) stands {offset_mm:+.1f} mm from the roll-over shape's "
+                       f"zero-slope point; allowed within {pylon_tol * 1e3:g} mm")
+        excess = round((self.sole_length / self.rollover_length - 1) * 100, 1)
+        if abs(excess) > length_tol * 100:
             out.append(f"guideline 3: the sole is {self.sole_length * 100:.1f} cm long, the roll-over shape "
-                       f"{self.rollover_length * 100:.1f} cm; allowed within {length_tol:.0%}")
+                       f"{self.rollover_length * 100:.1f} cm ({excess:+.1f} %); allowed within {length_tol:.0%}")
         return out
 
 
@@ -384,6 +396,7 @@ class DesignStage:
     mass: float
     status: str = "forward solve"
     max_stress: dict = field(default_factory=dict)   # part -> largest extreme-fibre stress (Pa)
+    at_bounds: tuple[BoundHit, ...] = ()             # fitted values that ended at a bound
 
 
 @dataclass(frozen=True)
@@ -405,16 +418,23 @@ class FootDesign:
                 "stages": [{"name": s.name, "status": s.status, "rms": s.rms, "mass": s.mass,
                             "max_stress": s.max_stress,
                             "materials": s.materials, "moduli": dict(zip(s.materials, s.moduli.tolist())),
-                            "thickness_range": [float(s.thickness.min()), float(s.thickness.max())]}
+                            "thickness_range": [float(s.thickness.min()), float(s.thickness.max())],
+                            "thickness": s.thickness.tolist(), "at_bounds": [h.to_dict() for h in s.at_bounds]}
                            for s in self.stages]}
 
 
-def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesign:
+def design_stage_count(problem) -> int:
+    """How many stages `design_foot` makes of a foot problem (for a progress bar)."""
+    return 1 + 2 * bool(problem.fit.get("vary_modulus")) + bool(problem.fit.get("vary_thickness"))
+
+
+def design_foot(problem, cases: list[LoadCase], check: bool = True, progress=None) -> FootDesign:
     """The thesis' design loop as optimisation (Section 5.4): the initial design; the
     fitted moduli of `fit.vary_modulus`; those snapped to the nearest catalogue
     materials; then the thicknesses of `fit.vary_thickness` fitted with the snapped
     materials.  Stress limits wherever the catalogue knows the allowable stress.
-    `check`: refuse a foot that breaks placement guidelines 2 or 3."""
+    `check`: refuse a foot that breaks placement guidelines 2 or 3.  `progress(stage name)`
+    is called as each stage is done."""
     from gaitopt.model.keys import ProblemError
 
     keel, materials, spec = problem.keel, problem.materials, problem.fit
@@ -434,11 +454,13 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesig
     part_materials = {p.name: p.material for p in keel.parts}
     functions = keel_functions(keel, kinematics)  # built once for every stage and fit below
 
-    def stage(name, moduli, thickness, names, status="forward solve"):
+    def stage(name, moduli, thickness, names, status="forward solve", at_bounds=()):
         curve, stress = deflection_curve(keel, cases, moduli, thickness, kinematics, functions)
         rms = float(np.sqrt(np.mean(np.sum((curve - targets) ** 2, axis=1))))
+        if progress is not None:
+            progress(name)
         return DesignStage(name, dict(names), np.asarray(moduli, dtype=float), np.asarray(thickness, dtype=float),
-                           curve, rms, mass(keel, materials, thickness), status, stress)
+                           curve, rms, mass(keel, materials, thickness, names), status, stress, at_bounds)
 
     stages = [stage("initial", problem.moduli, keel.thickness, part_materials)]
     vary = tuple(spec.get("vary_modulus", ()))
@@ -447,7 +469,7 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesig
         fit = fit_stiffness(keel, cases, moduli, FitSettings(vary_modulus=vary, **base), functions=functions)
         fitted = {p.name: (f"fitted modulus {fit.moduli[k] / 1e9:.3g} GPa" if p.group in vary else p.material)
                   for k, p in enumerate(keel.parts)}
-        stages.append(stage("fitted moduli", fit.moduli, keel.thickness, fitted, fit.status))
+        stages.append(stage("fitted moduli", fit.moduli, keel.thickness, fitted, fit.status, fit.at_bounds))
         chosen = snap_to_catalogue(keel, fit.moduli, materials, vary)
         names = {p.name: chosen.get(p.group, p.material) for p in keel.parts}
         moduli = np.array([materials[names[p.name]].youngs_modulus for p in keel.parts])
@@ -455,5 +477,5 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True) -> FootDesig
     thick = tuple(spec.get("vary_thickness", ()))
     if thick:
         fit = fit_stiffness(keel, cases, moduli, FitSettings(vary_thickness=thick, **base), functions=functions)
-        stages.append(stage("fitted thickness", moduli, fit.thickness, names, fit.status))
+        stages.append(stage("fitted thickness", moduli, fit.thickness, names, fit.status, fit.at_bounds))
     return FootDesign(problem.source, problem.name, targets, found, stages)

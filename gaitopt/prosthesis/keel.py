@@ -302,6 +302,8 @@ PART_KEYS = {
     "material": "a key of the materials catalogue",
     "centreline": "[[x, y], ...] control points in the shank frame (m), at least two",
     "thickness": "m: one value, or one per control point (linear between them)",
+    "element_thickness": "m, one value per element from the centreline's first point (a fitted profile, as "
+                         "`fit-foot --out` writes it); instead of thickness",
     "width": "m, the section's width (> 0)",
     "elements": "elements along the centreline (integer >= 1, default 10)",
     "sole": "true if the part's underside is the sole (default false)",
@@ -328,6 +330,8 @@ class KeelProblem:
     keel: Keel
     materials: dict[str, Material]
     fit: dict = field(default_factory=dict)   # the [fit] table (FIT_KEYS), checked
+    tables: dict = field(default_factory=dict, repr=False)   # the file's tables as read (`foot_file`)
+    materials_path: Path = MATERIALS           # the catalogue the foot was read with
 
     @property
     def moduli(self) -> np.ndarray:
@@ -339,10 +343,15 @@ class KeelProblem:
         return mass(self.keel, self.materials, self.keel.thickness)
 
 
-def mass(keel: Keel, materials: dict[str, Material], thickness) -> float:
-    """Mass of the keel's parts (kg): density x width x thickness x length, element by element."""
+def mass(keel: Keel, materials: dict[str, Material], thickness, chosen: dict | None = None) -> float:
+    """Mass of the keel's parts (kg): density x width x thickness x length, element by element;
+    `chosen`: part name -> the catalogue material a design gives it (a part not in it, or
+    given a fitted modulus that no catalogue material has, keeps its own material's density)."""
+    chosen = chosen or {}
+    density = [materials[chosen.get(part.name) if chosen.get(part.name) in materials else part.material].density
+               for part in keel.parts]
     lengths = keel.lengths
-    return float(sum(materials[keel.parts[p].material].density * keel.parts[p].width * thickness[e] * lengths[e]
+    return float(sum(density[p] * keel.parts[p].width * thickness[e] * lengths[e]
                      for e, p in enumerate(keel.element_part)))
 
 
@@ -352,7 +361,10 @@ def _part(source, index, table, materials) -> Part:
     if unknown:
         key = sorted(unknown)[0]
         raise ProblemError(source, f"unknown key '{where}.{key}'; allowed: {', '.join(PART_KEYS)}", f"{where}.{key}")
-    for key in ("name", "material", "centreline", "thickness", "width"):
+    if "thickness" in table and "element_thickness" in table:
+        raise ProblemError(source, f"'{where}' has both thickness and element_thickness: give one",
+                           f"{where}.element_thickness")
+    for key in ("name", "material", "centreline", "width") + (() if "element_thickness" in table else ("thickness",)):
         if key not in table:
             raise ProblemError(source, f"missing key '{where}.{key}': {PART_KEYS[key]}", f"{where}.{key}")
     name = table["name"]
@@ -369,7 +381,7 @@ def _part(source, index, table, materials) -> Part:
     width = table["width"]
     if not (isinstance(width, (int, float)) and width > 0):
         raise ProblemError(source, f"key '{where}.width' = {width!r}: {PART_KEYS['width']}", f"{where}.width")
-    thickness = np.atleast_1d(np.asarray(table["thickness"], dtype=float))
+    thickness = np.atleast_1d(np.asarray(table.get("thickness", 1.0), dtype=float))
     if len(thickness) not in (1, len(points)) or np.any(thickness <= 0):
         raise ProblemError(source, f"key '{where}.thickness' = {table['thickness']!r}: {PART_KEYS['thickness']}, "
                            "all > 0", f"{where}.thickness")
@@ -384,6 +396,15 @@ def _part(source, index, table, materials) -> Part:
     nodes = np.column_stack([np.interp(s, arc, points[:, 0]), np.interp(s, arc, points[:, 1])])
     profile = thickness if len(thickness) > 1 else np.full(len(points), thickness[0])
     values = np.interp((s[1:] + s[:-1]) / 2, arc, profile)
+    if "element_thickness" in table:
+        try:
+            given = np.asarray(table["element_thickness"], dtype=float)
+        except (TypeError, ValueError):
+            given = np.array([-1.0])
+        if given.shape != values.shape or np.any(given <= 0):
+            raise ProblemError(source, f"key '{where}.element_thickness': {len(values)} values > 0 (m), one per "
+                               f"element of this centreline, not {given.size}", f"{where}.element_thickness")
+        values = given
     return Part(str(name), nodes, values, float(width), table["material"], bool(table.get("sole", False)),
                 str(table.get("component", "")))
 
@@ -432,7 +453,7 @@ def load_keel(path, materials_path=None) -> KeelProblem:
     if not (isinstance(fit.get("smoothness", 1.0), (int, float)) and fit.get("smoothness", 1.0) >= 0):
         raise ProblemError(source, f"key 'fit.smoothness' = {fit['smoothness']!r}: {FIT_KEYS['smoothness']}",
                            "fit.smoothness")
-    return KeelProblem(source, raw.get("name", path.stem), keel, materials, fit)
+    return KeelProblem(source, raw.get("name", path.stem), keel, materials, fit, raw, Path(catalogue).resolve())
 
 
 def _check_connected(source, keel: Keel) -> None:

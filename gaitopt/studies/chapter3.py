@@ -153,7 +153,8 @@ def phase_planes(out: Path) -> list[Path]:
                          "stable": gait.stable})
         panels.append((title, gaits))
     write_csv(out / "phase_planes.csv", rows)
-    return [out / "phase_planes.csv", phase_plane_panels(panels, out / "fig_3_10_phase_planes.png")]
+    phase_plane_panels(panels, out / "fig_3_10_phase_planes.png")
+    return [out / "phase_planes.csv", out / "fig_3_10_phase_planes.png"]
 
 
 # Thesis Tables 3.1 and 3.2 (results, Section 3.4.1): per (r_h, r_f), the horizontal
@@ -193,8 +194,6 @@ def effective_shape_tables() -> list[dict]:
 
 
 def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
-    from gaitopt.studies.figures import chapter3_figure
-
     written = phase_planes(out)
     if not quick:
         written.append(write_csv(out / "tables_3_1_3_2.csv", effective_shape_tables()))
@@ -216,10 +215,22 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
                 row["legend"] = diagram.legends[0].label
             write_csv(out / f"orbit_diagram_{diagram.parameter}.csv", overlay)
             overlays[diagram.parameter] = overlay
-    for figure, (thesis, panels) in DESCRIPTORS.items():
-        written.append(chapter3_figure(diagrams, tables, overlays, panels, f"{thesis}: " + figure.replace("_", " "),
-                                       out / f"{thesis.lower().replace(' ', '_').replace('.', '_')}_{figure}.png"))
-    return written
+    from gaitopt.studies.figures import chapter3_figures
+
+    return written + chapter3_figures(diagrams, tables, overlays, DESCRIPTORS, out)
+
+
+def replot(out: Path) -> list[Path]:
+    """Figs 3.11-3.17 redrawn from the CSV files in `out` (seconds, no solves; Fig 3.10
+    needs its gaits and is drawn by `run_all` only)."""
+    from gaitopt.studies.figures import chapter3_figures
+
+    out = Path(out)
+    diagrams = [d for d in DIAGRAMS if (out / f"{d.parameter.replace('leg.foot.', '')}.csv").exists()]
+    tables = {d.parameter: read_csv(out / f"{d.parameter.replace('leg.foot.', '')}.csv") for d in diagrams}
+    overlays = {d.parameter: read_csv(out / f"orbit_diagram_{d.parameter}.csv") for d in diagrams
+                if (out / f"orbit_diagram_{d.parameter}.csv").exists()}
+    return chapter3_figures(diagrams, tables, overlays, DESCRIPTORS, out)
 
 
 # ---------------------------------------------------------------------------

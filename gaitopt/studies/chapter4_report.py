@@ -50,7 +50,8 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
             sweeps += gamma_sweep(shaped, f"optimised for {target.value} (gain "
                                           f"{result.parameters['legs.prosthetic.foot.gain']:.3f}, arc 17 cm)")
     written.append(write_csv(out / "fig4_6_gamma.csv", sweeps))
-    written.append(gamma_figure(sweeps, length_ratio(lumped(mid)), out / "fig4_6_gamma.png"))
+    gamma_figure(sweeps, length_ratio(lumped(mid)), out / "fig4_6_gamma.png")
+    written.append(out / "fig4_6_gamma.png")
     summary = [{"quantity": f"optimal gain at forefoot arc 17 cm, {t.value} symmetry",
                 "value": r.parameters["legs.prosthetic.foot.gain"] if r.converged else math.nan,
                 "converged": r.converged, "spectral_radius": r.gait.spectral_radius if r.gait else math.nan}
@@ -77,7 +78,8 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     written.append(write_csv(out / "fig4_3_rolling_hip.csv",
                              [dict(zip(study["rolling"], values)) for values in zip(*study["rolling"].values())]))
     written.append(write_csv(out / "fig4_3_step_paths.csv", study["step"]))
-    written.append(trajectory_figure(study, out / "fig4_3_trajectories.png"))
+    trajectory_figure(study, out / "fig4_3_trajectories.png")
+    written.append(out / "fig4_3_trajectories.png")
     summary += [
         {"quantity": "Fig 4.3a hip path: fitted circle radius (m)", "value": study["rolling_fit"]["radius"]},
         {"quantity": "Fig 4.3a hip path: RMS distance from the circle (m)", "value": study["rolling_fit"]["rms"]},
@@ -95,13 +97,29 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
         summary += period_doubling_rows(person, branch)
     written.append(write_csv(out / "summary.csv", summary))
     gaits = limit_cycle_gaits(mid)
-    written.append(phase_plane_panels([(label, [(label, gait)]) for label, gait in gaits.items()],
-                                      out / "fig4_8_limit_cycles.png"))
+    phase_plane_panels([(label, [(label, gait)]) for label, gait in gaits.items()], out / "fig4_8_limit_cycles.png")
+    written.append(out / "fig4_8_limit_cycles.png")
     written.append(write_csv(out / "inertia.csv", inertia_rows()))
     if not quick:
         rows = loci(progress)
         written.append(write_csv(out / "fig4_7_loci.csv", rows))
-        written.append(loci_figure(rows, PERSONS, PHYSIOLOGICAL_GAINS, out / "fig4_7_loci.png"))
+        loci_figure(rows, PERSONS, PHYSIOLOGICAL_GAINS, out / "fig4_7_loci.png")
+        written.append(out / "fig4_7_loci.png")
+    return written
+
+
+def replot(out: Path) -> list[Path]:
+    """Figs 4.6 and 4.7 redrawn from the CSV files in `out` (seconds, no solves; Figs 4.3
+    and 4.8 need their gaits and are drawn by `run_all` only)."""
+    from gaitopt.studies.figures import gamma_figure, loci_figure
+
+    out = Path(out)
+    gamma_figure(read_csv(out / "fig4_6_gamma.csv"), length_ratio(lumped(person_problem("mid"))),
+                 out / "fig4_6_gamma.png")
+    written = [out / "fig4_6_gamma.png"]
+    if (out / "fig4_7_loci.csv").exists():
+        loci_figure(read_csv(out / "fig4_7_loci.csv"), PERSONS, PHYSIOLOGICAL_GAINS, out / "fig4_7_loci.png")
+        written.append(out / "fig4_7_loci.png")
     return written
 
 

@@ -119,7 +119,8 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
 
     out = Path(out)
     measured = measured_trial()
-    written = [rollover_figure(measured, out / "rollover_csu_trial.png")]
+    rollover_figure(measured, out / "rollover_csu_trial.png")
+    written = [out / "rollover_csu_trial.png"]
     fits = [{"kind": fit.kind.value, "rms": fit.rms, "max_residual": fit.max_residual, "depth": fit.depth,
              "effective_radius": fit.effective_radius, "success": fit.success,
              **{f"foot.{k}": v for k, v in fit.foot.items()}} for fit in measured.fits]
@@ -129,7 +130,8 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     rows, humps = grf_comparison(measured)
     written.append(write_csv(out / "fig5_7_grf.csv", rows))
     written.append(write_csv(out / "fig5_7_double_hump.csv", humps))
-    written.append(grf_figure(rows, out / "fig5_7_grf.png"))
+    grf_figure(rows, out / "fig5_7_grf.png")
+    written.append(out / "fig5_7_grf.png")
     designs = foot_designs(measured, progress)
     stage_rows, curve_rows = [], []
     for name, design in designs.items():
@@ -148,7 +150,8 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     written.append(write_csv(out / "foot_designs.csv", stage_rows))
     written.append(write_csv(out / "fig5_17_21_deflection.csv", curve_rows))
     written.append(write_csv(out / "conclusions.csv", conclusions(designs)))
-    written.append(deflection_figure(designs, out / "fig5_17_21_deflection.png"))
+    deflection_figure(designs, out / "fig5_17_21_deflection.png")
+    written.append(out / "fig5_17_21_deflection.png")
     return written
 
 

@@ -306,7 +306,8 @@ def run_disk(out: Path, quick: bool = False) -> list[Path]:
 
     rows = disk_study(QUICK_COUNTS if quick else DISK_COUNTS)
     write_csv(out / "disk.csv", rows)
-    return [out / "disk.csv", pivot_disk_figure(rows, out / "disk.png", disk_asymptote(rows))]
+    pivot_disk_figure(rows, out / "disk.png", disk_asymptote(rows))
+    return [out / "disk.csv", out / "disk.png"]
 
 
 def run_walker(out: Path, quick: bool = False, progress=None) -> list[Path]:
@@ -321,7 +322,8 @@ def run_walker(out: Path, quick: bool = False, progress=None) -> list[Path]:
                 progress(f"{case.name}, {impact}")
     write_csv(out / "walker.csv", rows)
     write_csv(out / "a4_leg_mass.csv", a4_limit_against_leg_mass())
-    return [out / "walker.csv", out / "a4_leg_mass.csv", pivot_walker_figure(rows, out / "walker.png")]
+    pivot_walker_figure(rows, out / "walker.png")
+    return [out / "walker.csv", out / "a4_leg_mass.csv", out / "walker.png"]
 
 
 def run_cost(out: Path, quick: bool = False) -> list[Path]:
@@ -332,4 +334,21 @@ def run_cost(out: Path, quick: bool = False) -> list[Path]:
     walker_rows = read_csv(out / "walker.csv")
     rows = cost_study(walker_rows)
     write_csv(out / "cost.csv", rows)
-    return [out / "cost.csv", pivot_cost_figure(walker_rows, out / "cost.png")]
+    pivot_cost_figure(walker_rows, out / "cost.png")
+    return [out / "cost.csv", out / "cost.png"]
+
+
+def replot(out: Path) -> list[Path]:
+    """The figures redrawn from the CSV files in `out` (seconds, no solves)."""
+    from gaitopt.studies.figures import (
+        pivot_cost_figure,
+        pivot_disk_figure,
+        pivot_walker_figure,
+    )
+
+    out = Path(out)
+    disk, walker = read_csv(out / "disk.csv"), read_csv(out / "walker.csv")
+    pivot_disk_figure(disk, out / "disk.png", disk_asymptote(disk))
+    pivot_walker_figure(walker, out / "walker.png")
+    pivot_cost_figure(walker, out / "cost.png")
+    return [out / "disk.png", out / "walker.png", out / "cost.png"]

@@ -189,9 +189,11 @@ def test_continue_command_writes_points_and_special_points(tmp_path, capsys, mon
     assert (tmp_path / "diagram.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "period doubling at slope_deg = 4.39" in text
     rows = list(csv.DictReader(out.open()))
-    assert len(rows) > 5 and float(rows[-1]["slope_deg"]) == pytest.approx(4.5)
-    assert any("period doubling" in r["special"] for r in rows)
-    assert {"stable", "multiplier_1_re", "step_period_1", "interleg_angle_1"} <= set(rows[0])
+    # one row per point and step (period 1: one per point), the parameter by name and value
+    assert len(rows) > 5 and float(rows[-1]["parameter_value"]) == pytest.approx(4.5)
+    assert rows[-1]["parameter"] == "slope_deg"
+    assert any(r["special"] == "PD1" and "period doubling" in r["special_description"] for r in rows)
+    assert {"stable", "multiplier_1_re", "step", "step_period", "interleg_angle"} <= set(rows[0])
     assert main(["continue", "problems/goswami.toml", "--param", "slope_deg", "--from", "4.2", "--to",
                  "4.3", "--json", "--no-switch"]) == 0
     data = json.loads(capsys.readouterr().out)

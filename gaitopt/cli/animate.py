@@ -1,0 +1,135 @@
+"""The walker walking: animate (docs/reference/commands.md)."""
+
+from __future__ import annotations
+
+from gaitopt.cli.common import (
+    MAX_PERIOD,
+    Failure,
+    Interrupted,
+    UsageError,
+    add_problem,
+    add_quiet,
+    counted,
+    integer,
+    load_problem,
+    number,
+    output_file,
+    parse_state,
+    progress_bar,
+    walk_progress,
+)
+
+MAX_ANIMATED_STEPS = 100
+"""--steps: the longest walk drawn (every frame is rendered, and a GIF's are held in memory)."""
+
+# As gaitopt.plots.animation has them (a test checks): the parser is built without
+# importing matplotlib, so that `gaitopt --help` stays quick.
+ANIMATION_SUFFIXES = (".gif", ".mp4")
+DEFAULT_STEPS = 4
+
+
+def register(sub) -> None:
+    p = sub.add_parser("animate", help="the walker walking (slope, legs, rolling feet, masses, hip path) "
+                       "as a GIF or MP4, from the solved gait or a simulation")
+    add_problem(p)
+    p.add_argument("--out", required=True, metavar="FILE",
+                   help=f"the animation to write: {' or '.join(ANIMATION_SUFFIXES)} by suffix (MP4 needs ffmpeg)")
+    p.add_argument("--period", type=integer(1, MAX_PERIOD), default=None, metavar="K",
+                   help="animate the gait of K steps (default: the gait the walker settles into, as solve finds it)")
+    p.add_argument("--steps", type=integer(1, MAX_ANIMATED_STEPS), default=None, metavar="N",
+                   help=f"steps drawn, at most {MAX_ANIMATED_STEPS} (default: {DEFAULT_STEPS} rounded up to "
+                        f"whole periods of the gait; with --simulate, {DEFAULT_STEPS})")
+    p.add_argument("--simulate", action="store_true",
+                   help="animate a simulation from the default start (or --state) instead of the solved gait; "
+                        "a fall is drawn as it happens")
+    p.add_argument("--state", nargs="+", metavar="X",
+                   help="with --simulate: the post-impact start, four numbers theta_st theta_sw omega_st "
+                        "omega_sw (rad, rad/s), or the same joined by commas")
+    p.add_argument("--fps", type=number(1, 60), default=20.0, help="frames per second of walking time, "
+                   "1 to 60 (the animation plays in real time)")
+    p.add_argument("--dpi", type=number(20, 300), default=80.0,
+                   help="resolution of the frames, 20 to 300 dots per inch (80 makes a GIF of a few hundred kB)")
+    add_quiet(p)
+    p.set_defaults(run=cmd_animate)
+
+
+def cmd_animate(args) -> int:
+    from gaitopt.base.files import OutputError
+    from gaitopt.plots.animation import check_animation_path
+
+    out = output_file(args.out, "--out", ANIMATION_SUFFIXES)
+    try:
+        check_animation_path(out)
+    except OutputError as error:
+        raise UsageError(f"--out {error}") from None
+    if args.state is not None and not args.simulate:
+        raise UsageError("--state is the start of a simulation: give it with --simulate")
+    if args.period is not None and args.simulate:
+        raise UsageError("--period chooses the solved gait; a simulation (--simulate) walks what it walks: "
+                         "give --steps")
+    parse_state(args.state)
+    problem = load_problem(args)
+    state = parse_state(args.state, problem)
+    from gaitopt.model.keys import ContactModel
+
+    if problem.model is ContactModel.PIVOTS:
+        raise UsageError(f"{problem.name}: animate draws the rolling contact model; this problem sets "
+                         "model = \"pivots\" (use --set model=rolling)")
+    from gaitopt.plots.animation import animate, frame_times, gait_steps, too_large
+    from gaitopt.plots.walker import walk_of
+
+    try:
+        subject, what = (_simulation(problem, state, args.steps or DEFAULT_STEPS) if args.simulate
+                         else _gait(problem, args))
+        walk = walk_of(subject, None if args.simulate else gait_steps(subject, args.steps))
+    except KeyboardInterrupt:
+        raise Interrupted("nothing was written (the animation is written when it is complete)") from None
+    refusal = too_large(walk, out, args.fps, args.dpi)
+    if refusal:
+        raise UsageError(refusal)
+    frames = len(frame_times(walk, args.fps))
+    bar = progress_bar(not args.quiet, total=frames, unit=" frames", desc=f"writing {out.name}")
+    try:
+        animate(walk, out, fps=args.fps, dpi=args.dpi,
+                progress=None if bar is None else (lambda done, total: bar.update(done - bar.n)))
+    except KeyboardInterrupt:
+        raise Interrupted(f"nothing was written to {out} (the animation is written when it is complete)") from None
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f"{problem.name}: {counted(walk.steps, 'step')} of {what}, {walk.duration:.2f} s at {args.fps:g} fps: "
+          f"{frames} frames written to {out} ({out.stat().st_size / 1e3:.0f} kB)")
+    return 0
+
+
+def _gait(problem, args):
+    """The gait solved as `gaitopt solve` solves it, and how it is described."""
+    from gaitopt.periodic.orbit import solve
+    from gaitopt.periodic.settings import OrbitSettings
+
+    progress, close = walk_progress(not args.quiet)
+    try:
+        gait = solve(problem, OrbitSettings(period=args.period), progress)
+    finally:
+        close()
+    if not gait.converged:
+        raise Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
+    return gait, f"the period-{gait.period} gait ({'stable' if gait.stable else 'unstable'})"
+
+
+def _simulation(problem, state, steps: int):
+    """The recorded simulation of `steps` steps from `state` (default: the default start)."""
+    from gaitopt.hybrid.simulation import default_start, simulate
+
+    if state is None:
+        start = default_start(problem)
+        if start.note:
+            import sys
+
+            print(f"gaitopt: warning: {start.note}", file=sys.stderr)
+        state, where = start.state, "the default start"
+    else:
+        where = "the given state"
+    run = simulate(problem, state, steps, record=True)
+    ending = "walked" if not run.outcome.ended_early else run.ending()
+    return run, f"a simulation from {where} ({ending})"

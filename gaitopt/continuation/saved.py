@@ -1,0 +1,292 @@
+"""Saved results read back: `load_result` rebuilds a `Gait` or a `Branch` from the
+JSON that `solve --json`, `continue --json`, `Gait.save` and `Branch.save` write,
+and `restart` continues from a labelled point of a saved branch
+(docs/problem-files.md, "Saved results").
+
+A file is not trusted: a gait is rebuilt from the problem file's table saved in it,
+the shooting system of its saved phase plan and its saved unknowns z, polished by
+Newton's method and described again, which verifies it by an independent
+simulation; it must come back within the solve's `verify_tol` of the saved state.
+A branch's points are kept as the data saved (rebuilding 200 gaits would take
+minutes); `rebuild` turns any of them into a verified gait, and `restart` does so
+for the point it starts from.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from gaitopt.base.plain import PlainDataError, from_plain
+from gaitopt.continuation.branch import (
+    Branch,
+    BranchEnd,
+    BranchPoint,
+    ContinuationSettings,
+    SpecialAction,
+    SpecialKind,
+    SpecialPoint,
+)
+from gaitopt.continuation.gaits import Continuation, switch_period_doubling
+from gaitopt.continuation.parameters import continuation_parameter
+from gaitopt.hybrid.steps import Step
+from gaitopt.model.keys import ContactModel, ProblemError
+from gaitopt.model.problem import Problem, from_dict
+from gaitopt.periodic.attractor import Attractor
+from gaitopt.periodic.gait import SAVED_FORMAT, Gait, describe
+from gaitopt.periodic.orbit import system_for
+from gaitopt.periodic.pivot_gaits import solve_pivot_gait
+from gaitopt.periodic.settings import GaitError, NoGaitError, OrbitSettings
+from gaitopt.periodic.shooting import StepPlan, parameter_vector
+
+KINDS = ("gait", "branch")
+
+
+class SavedResultError(GaitError):
+    """A file that is not a saved gait or branch this gaitopt reads, or whose gait no
+    longer solves (one line naming the file and why)."""
+
+
+def load_result(path) -> Gait | Branch:
+    """The `Gait` or `Branch` saved in `path` (module docstring); SavedResultError
+    when the file is not a saved result, is of another format version, or its gait no
+    longer solves."""
+    source = str(path)
+    try:
+        text = Path(path).read_text()
+    except FileNotFoundError:
+        raise SavedResultError(f"{source}: no such file") from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise SavedResultError(f"{source}: cannot read it ({getattr(error, 'strerror', None) or error})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise SavedResultError(f"{source}: not a saved gaitopt result (not JSON: {error.msg} at line "
+                               f"{error.lineno})") from None
+    return result_from_dict(data, source)
+
+
+def result_from_dict(data, source: str = "<data>") -> Gait | Branch:
+    """`load_result` of data already read (the dict of `Gait.to_dict` or `Branch.to_dict`)."""
+    kind = data.get("kind") if isinstance(data, dict) else None
+    if kind not in KINDS:
+        raise SavedResultError(f"{source}: not a saved gaitopt result (it has no \"kind\": \"gait\" or "
+                               "\"branch\"; `solve --json`, `continue --json`, Gait.save and Branch.save write one)")
+    if data.get("format") != SAVED_FORMAT:
+        raise SavedResultError(f"{source}: a saved {kind} of format {data.get('format')!r}; this gaitopt reads "
+                               f"format {SAVED_FORMAT}")
+    try:
+        if kind == "gait":
+            return load_gait(data, source)
+        return load_branch(data, source)
+    except (KeyError, TypeError, IndexError, AttributeError, PlainDataError) as error:
+        what = f"missing {error}" if isinstance(error, KeyError) else str(error)
+        raise SavedResultError(f"{source}: a damaged saved {kind} ({what})") from None
+
+
+def saved_problem(data: dict, source: str) -> Problem:
+    """The problem rebuilt from a saved result's problem file table."""
+    definition = data["problem_definition"]
+    if not isinstance(definition, dict) or not isinstance(definition.get("raw"), dict):
+        raise SavedResultError(f"{source}: it has no problem (a result of an empty branch?)")
+    try:
+        return from_dict(definition["raw"], source=definition.get("source") or source)
+    except ProblemError as error:
+        raise SavedResultError(f"{source}: its problem does not validate: {error}") from None
+
+
+def load_gait(data: dict, source: str) -> Gait:
+    """A saved gait, rebuilt and verified (module docstring)."""
+    problem = saved_problem(data, source)
+    settings = from_plain(OrbitSettings, data["settings"], "settings") if data.get("settings") else OrbitSettings()
+    if not data["converged"]:
+        raise SavedResultError(f"{source}: the report of a solve that found no gait ({data.get('reason')}), "
+                               "not a gait to load")
+    return rebuild(gait_from_data(problem, data, settings), source)
+
+
+def gait_from_data(problem: Problem, data: dict, settings: OrbitSettings | None) -> Gait:
+    """The gait as saved, not verified: descriptors, multipliers, state0, plan and z
+    (the shooting system is built by `rebuild`)."""
+    def number(value):
+        return math.nan if value is None else float(value)
+
+    sequences = ("phases", "phase_durations", "state_start", "state_end", "state_after")
+    steps = tuple(Step(**{k: tuple(v) if k in sequences else (math.nan if v is None else v)
+                          for k, v in row.items()}) for row in data["steps"])
+    attractor = data.get("attractor")
+    names = [leg.name for leg in problem.legs]
+    return Gait(problem=problem, converged=bool(data["converged"]), status=data["status"], reason=data["reason"],
+                residual=number(data["residual"]), method=data["method"], iterations=int(data["iterations"]),
+                period=int(data["period"]), steps=steps,
+                floquet_multipliers=np.array([complex(re, im) for re, im in data["floquet_multipliers"]]),
+                state0=np.array(data["state0"], dtype=float), stance0=names.index(data["stance0"]),
+                verification_error=number(data["verification_error"]),
+                integration_error=number(data["integration_error"]),
+                cost_of_transport=number(data["cost_of_transport"]), solve_time=number(data["solve_time_s"]),
+                monodromy=np.array(data["monodromy"], dtype=float) if data.get("monodromy") else None,
+                attractor=_attractor(attractor) if attractor else None, walked=data["walked"],
+                z=np.array(data["z"], dtype=float) if data.get("z") is not None else None,
+                plan=tuple(from_plain(StepPlan, s, "plan") for s in data["plan"]) if data.get("plan") else None,
+                settings=settings)
+
+
+def _attractor(data: dict) -> Attractor:
+    return from_plain(Attractor, {k: (math.nan if v is None and k in ("deviation", "rate") else v)
+                                  for k, v in data.items()}, "attractor")
+
+
+def rebuild(gait: Gait, source: str = "the saved gait") -> Gait:
+    """`gait` (loaded as data) solved again and verified: its shooting system rebuilt
+    for its phase plan, Newton's method from its unknowns z, described anew.  Keeps how
+    it was solved (method, iterations, time) and the judgement of the walk; refuses
+    (SavedResultError) a gait that no longer solves or comes back elsewhere."""
+    settings = gait.settings or OrbitSettings()
+    problem = gait.problem
+    if problem.model is ContactModel.PIVOTS:   # Newton on the simulated return map, no shooting unknowns
+        again = solve_pivot_gait(problem, gait.period, settings, start=(gait.state0, gait.stance0))
+    elif gait.plan is None or gait.z is None:
+        raise SavedResultError(f"{source}: a damaged saved gait (without its phase plan and shooting unknowns z)")
+    else:
+        try:
+            system = system_for(problem, gait.plan, settings)
+        except RuntimeError as error:
+            raise SavedResultError(f"{source}: its phase plan does not fit the problem ({error})") from None
+        if len(gait.z) != system.n_z:
+            raise SavedResultError(f"{source}: {len(gait.z)} shooting unknowns z for a plan of {system.n_z}")
+        report = system.newton(gait.z, parameter_vector(problem), settings.tol, settings.max_iter)
+        again = describe(problem, system, report, settings, 0.0)
+    if not again.converged:
+        raise SavedResultError(f"{source}: the saved gait no longer solves: {again.reason}")
+    moved = float(np.max(np.abs(again.state0 - gait.state0)))
+    if not moved <= settings.verify_tol:
+        raise SavedResultError(f"{source}: the gait solved again lies {moved:.2e} from the saved state0 "
+                               f"(more than verify_tol {settings.verify_tol:g}): not the saved gait")
+    return replace(again, method=gait.method, iterations=gait.iterations, solve_time=gait.solve_time,
+                   attractor=gait.attractor, walked=gait.walked)
+
+
+def load_branch(data: dict, source: str) -> Branch:
+    """A saved branch, its points as data (module docstring)."""
+    problem = saved_problem(data, source)
+    try:
+        parameter = continuation_parameter(problem, data["parameter"])
+    except ProblemError as error:
+        raise SavedResultError(f"{source}: its parameter does not fit its problem: {error}") from None
+    settings = from_plain(ContinuationSettings, data["settings"], "settings") if data.get("settings") else None
+    orbit = from_plain(OrbitSettings, data["orbit_settings"], "orbit_settings") \
+        if data.get("orbit_settings") else None
+    problems: dict[float, Problem] = {}
+
+    def problem_at(value: float) -> Problem:
+        if value not in problems:
+            problems[value] = parameter.problem_at(problem, value)
+        return problems[value]
+
+    def build(tree: dict) -> Branch:
+        branch = Branch(data["parameter"], int(tree["period"]), name=tree["name"], settings=settings,
+                        end=BranchEnd(tree["end"]) if tree["end"] else None, end_reason=tree["end_reason"])
+        for p in tree["points"]:
+            gait = gait_from_data(problem_at(float(p["parameter"])), p["gait"], orbit)
+            branch.points.append(BranchPoint(float(p["parameter"]), gait, float(p["arclength"]),
+                                             {k: math.nan if v is None else v for k, v in p["tests"].items()},
+                                             list(p["labels"])))
+        branch.children = [build(child) for child in tree["children"]]
+        children = {child.name: child for child in branch.children}
+        for s in tree["special"]:
+            branch.special.append(SpecialPoint(
+                SpecialKind(s["kind"]), float(s["parameter"]), s["label"], SpecialAction(s["action"]),
+                branch.points[s["point"]] if s["point"] is not None else None,
+                np.array(s["eigenvector"], dtype=float) if s["eigenvector"] is not None else None,
+                children.get(s["child"]) if s["child"] is not None else None, s.get("tag", "")))
+        return branch
+
+    root = build(data["tree"])
+    root.tags()
+    return root
+
+
+def problem_difference(a, b, rel: float = 1e-12, where: str = "") -> str | None:
+    """None when two problems (or any of their fields) are the same walker on the same
+    slope, numbers equal to `rel` (a value that went through degrees and back differs
+    in its last bit); else the first field that differs and its two values, in words."""
+    def differs():
+        return f"{where or 'the problem'} = {a!r} against {b!r}"
+    if isinstance(a, float) or isinstance(b, float):
+        same = isinstance(a, (int, float)) and isinstance(b, (int, float)) and \
+            math.isclose(a, b, rel_tol=rel, abs_tol=rel)
+        return None if same else differs()
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        if type(a) is not type(b):
+            return f"{where or 'the problem'} = {type(a).__name__} against {type(b).__name__}"
+        for f in dataclasses.fields(a):
+            if f.compare:
+                found = problem_difference(getattr(a, f.name), getattr(b, f.name), rel,
+                                           f"{where}.{f.name}" if where else f.name)
+                if found:
+                    return found
+        return None
+    if isinstance(a, (tuple, list)):
+        if not isinstance(b, (tuple, list)) or len(a) != len(b):
+            return differs()
+        for i, (x, y) in enumerate(zip(a, b)):
+            found = problem_difference(x, y, rel, f"{where}[{i}]")
+            if found:
+                return found
+        return None
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        same = np.shape(a) == np.shape(b) and bool(np.allclose(a, b, rtol=rel, atol=rel))
+        return None if same else f"{where} = {a!r} against {b!r}"
+    return None if a == b else differs()
+
+
+def restart(branch: Branch, point: str, target: float, parameter: str | None = None,
+            settings: ContinuationSettings | None = None, orbit: OrbitSettings | None = None,
+            on_point=None) -> Branch:
+    """Continue from the point `point` of a (saved) branch towards `parameter` = target
+    (`Branch.point_at` names points: PD1, F1, 1.1:12).  The point's gait is rebuilt and
+    verified first.  At a period doubling the new branch is the period-doubled one
+    (switched onto on the side of `target`); anywhere else the branch through the point.
+    `parameter` defaults to the branch's; the settings to those saved with it."""
+    _, start, special = branch.point_at(point)
+    gait = rebuild(start.gait, f"point {point}")
+    key = parameter or branch.parameter
+    base = branch.points[0].gait.problem if key == branch.parameter else gait.problem
+    param = continuation_parameter(base, key)
+    value = param.value(gait.problem)
+    if target == value:
+        raise GaitError(f"--to {target:g}: the point {point} is at {key} = {value:g} already")
+    settings = settings or branch.settings or ContinuationSettings()
+    orbit = orbit or gait.settings or OrbitSettings()
+    if special is not None and special.kind is SpecialKind.PERIOD_DOUBLING:
+        if 2 * gait.period > settings.max_period:
+            raise GaitError(f"{point}: the period-doubled branch has period {2 * gait.period}, beyond the "
+                            f"maximum period {settings.max_period}")
+        scale = max(abs(target - value), 1e-6)   # the continuation's own scale of the range
+        doubled = switch_period_doubling(gait, param, base, float(np.sign(target - value)), scale, orbit)
+        if doubled is None:
+            raise NoGaitError(f"no period-{2 * gait.period} gait next to {point} ({key} = {value:.8g}) towards "
+                              f"{key} = {target:g}: the period-{gait.period} gait does not lose its stability "
+                              "that way, or the switch did not converge")
+        gait = doubled
+    restarted = Continuation(base, param, gait, target, settings, orbit, on_point).run()
+    restarted.settings = settings
+    return restarted
+
+
+def continue_from(gait: Gait, parameter: str, target: float, settings: ContinuationSettings | None = None,
+                  orbit: OrbitSettings | None = None, on_point=None, base: Problem | None = None) -> Branch:
+    """Continue a (saved) gait in `parameter` towards `target`, as `continue_gait` does
+    from the gait it solves; `base` is the problem whose `parameter` is moved (the
+    gait's own by default)."""
+    base = base or gait.problem
+    settings = settings or ContinuationSettings()
+    branch = Continuation(base, continuation_parameter(base, parameter), gait, target, settings,
+                          orbit or gait.settings or OrbitSettings(), on_point).run()
+    branch.settings = settings
+    return branch

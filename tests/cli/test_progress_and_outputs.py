@@ -1,0 +1,82 @@
+"""Commands that finish the job: progress bars on stderr only on a terminal and never with
+--quiet; orbit-diagram says only what it wrote when it writes files; symmetrize with both
+symmetries says truthfully why there is no answer; figure sets write only where told."""
+
+import sys
+
+import pytest
+
+from gaitopt import cli
+from gaitopt.cli import common
+
+ORBIT = ["orbit-diagram", "goswami", "--param", "slope_deg", "--from", "3", "--to", "3.5", "--points", "2",
+         "--transient", "3", "--record", "2"]
+
+
+def test_no_bar_when_stderr_is_not_a_terminal(capsys):
+    assert not sys.stderr.isatty()
+    assert cli.main(ORBIT) == 0
+    assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_a_bar_on_a_terminal_unless_quiet(capsys, monkeypatch, quiet):
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    monkeypatch.setattr(common, "BAR_DELAY", 0.0)      # the bar shows at once, however quick the work
+    assert cli.main(ORBIT + (["--quiet"] if quiet else [])) == 0
+    captured = capsys.readouterr()
+    if quiet:
+        assert captured.err == ""
+    else:
+        assert "2/2" in captured.err and "values" in captured.err
+    assert "|" not in captured.out     # never on stdout
+
+
+def test_task_progress_counts_parts_and_is_free_when_off(monkeypatch, capsys):
+    update, close = common.task_progress(False)
+    assert update is None
+    close()
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    monkeypatch.setattr(common, "BAR_DELAY", 0.0)
+    update, close = common.task_progress(True, total=3, unit=" stages", desc="fit-foot")
+    for what in ("initial", "fitted moduli", "catalogue materials"):
+        update(what)
+    close()
+    err = capsys.readouterr().err
+    assert "fit-foot" in err and "3/3" in err
+
+
+def test_orbit_diagram_with_plot_prints_only_what_it_wrote(tmp_path, capsys):
+    plot, table = tmp_path / "orbit.png", tmp_path / "orbit.csv"
+    assert cli.main(ORBIT + ["--plot", str(plot)]) == 0
+    assert capsys.readouterr().out.splitlines() == [f"wrote {plot}: the orbit diagram"]
+    assert cli.main(ORBIT + ["--plot", str(plot), "--csv", str(table)]) == 0
+    assert capsys.readouterr().out.splitlines() == [f"wrote {table}: 4 rows", f"wrote {plot}: the orbit diagram"]
+    assert plot.stat().st_size > 0 and len(table.read_text().splitlines()) >= 5
+
+
+def test_orbit_diagram_without_files_prints_its_rows(capsys):
+    assert cli.main(ORBIT) == 0
+    assert len(capsys.readouterr().out.splitlines()) == 4
+
+
+def test_symmetrize_both_with_gain_and_arc_fails_with_the_solvers_status(capsys):
+    """No (gain, forefoot arc) gives both symmetries near the mid person's foot (thesis
+    Section 4.4.2): exit 1, one line naming Ipopt's status and what it means, and the
+    closest gait found with its own status; the report of that gait on stdout."""
+    code = cli.main(["symmetrize", "amputee_mid", "--target", "both",
+                     "--vary", "legs.prosthetic.foot.gain,legs.prosthetic.foot.forefoot_arc"])
+    captured = capsys.readouterr()
+    assert code == 1
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and "Traceback" not in captured.err
+    assert "Ipopt: Infeasible_Problem_Detected: it converged to a point of locally least constraint" in lines[0]
+    assert "the closest found (Solve_Succeeded): period asymmetry" in lines[0]
+    assert "NO symmetric gait; the closest found" in captured.out
+
+
+@pytest.mark.parametrize("command", [["figures-ch3"], ["figures-ch4"], ["figures-ch5"], ["pivot-study", "disk"]])
+def test_figure_sets_write_only_where_told(command, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(command) == 2
+    assert "--out" in capsys.readouterr().err and list(tmp_path.iterdir()) == []
