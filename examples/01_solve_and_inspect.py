@@ -10,6 +10,7 @@ result, check it against a simulation, and draw its phase plane (thesis Fig 3.10
 """
 
 import argparse
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,9 @@ from gaitopt.plots.gaits import phase_plane
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="results/examples", help="folder for the figure")
+    parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "gaitopt-tutorial"),
+                        help="folder for the figure (default: gaitopt-tutorial in the temporary folder; "
+                        "`make examples` writes results/examples)")
     parser.add_argument("--quick", action="store_true", help="the CI mode (the same run here)")
     args = parser.parse_args(argv)
 

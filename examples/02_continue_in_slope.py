@@ -13,6 +13,7 @@ enough to locate the first period doubling, the number the page quotes.
 """
 
 import argparse
+import tempfile
 from pathlib import Path
 
 import gaitopt
@@ -21,7 +22,9 @@ from gaitopt.plots.branches import branch_figure
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="results/examples", help="folder for the figure")
+    parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "gaitopt-tutorial"),
+                        help="folder for the figure (default: gaitopt-tutorial in the temporary folder; "
+                        "`make examples` writes results/examples)")
     parser.add_argument("--quick", action="store_true", help="the period-1 branch near the first doubling only")
     args = parser.parse_args(argv)
 

@@ -12,6 +12,7 @@ NLP finds the prosthetic foot's gain that makes the inter-leg angles equal
 """
 
 import argparse
+import tempfile
 from pathlib import Path
 
 import gaitopt
@@ -54,7 +55,9 @@ def show(label, a):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="results/examples", help="folder for the figure")
+    parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "gaitopt-tutorial"),
+                        help="folder for the figure (default: gaitopt-tutorial in the temporary folder; "
+                        "`make examples` writes results/examples)")
     parser.add_argument("--quick", action="store_true", help="the CI mode (the same run here)")
     args = parser.parse_args(argv)
 

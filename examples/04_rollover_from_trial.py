@@ -12,6 +12,7 @@ eq 5.1), the foot kinds fitted to it, and the 72 kg able walker of thesis Table
 """
 
 import argparse
+import tempfile
 from pathlib import Path
 
 import gaitopt
@@ -22,7 +23,9 @@ from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="results/examples", help="folder for the figure")
+    parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "gaitopt-tutorial"),
+                        help="folder for the figure (default: gaitopt-tutorial in the temporary folder; "
+                        "`make examples` writes results/examples)")
     parser.add_argument("--quick", action="store_true", help="the CI mode (the same run here)")
     args = parser.parse_args(argv)
 

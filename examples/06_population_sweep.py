@@ -15,6 +15,7 @@ the page quotes, the same in both modes).
 
 import argparse
 import dataclasses
+import tempfile
 from pathlib import Path
 
 import gaitopt
@@ -25,7 +26,9 @@ from gaitopt.model.shipped import problem
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="results/examples", help="folder for the dataset")
+    parser.add_argument("--out", default=str(Path(tempfile.gettempdir()) / "gaitopt-tutorial"),
+                        help="folder for the dataset (default: gaitopt-tutorial in the temporary folder; "
+                        "`make examples` writes results/examples)")
     parser.add_argument("--quick", action="store_true", help="the first four points only")
     args = parser.parse_args(argv)
 

@@ -16,6 +16,7 @@ bits do not tell for every user or file system).
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from pathlib import Path
@@ -36,13 +37,26 @@ def _existing_folder(path: Path) -> Path:
     return folder
 
 
+WRITE_FAILURES = {
+    errno.EACCES: "permission denied",
+    errno.EPERM: "permission denied",
+    errno.EROFS: "a read-only file system",
+    errno.ENOSPC: "no space left on the device",
+    getattr(errno, "EDQUOT", errno.ENOSPC): "no space left on the device",     # a quota (not on every system)
+}
+"""Why a folder takes no files, in words, by the error creating one there; any other error
+(e.g. /proc's 'No such file or directory', which reads as if the folder were missing):
+not a writable folder."""
+
+
 def _probe(folder: Path, what: str) -> None:
     if not folder.is_dir():
         raise OutputError(f"{what}: '{folder}' is not a folder")
     try:
         handle, probe = tempfile.mkstemp(prefix=".gaitopt-probe-", dir=folder)
     except OSError as error:
-        raise OutputError(f"{what}: cannot create files in '{folder}' ({error.strerror or error})") from None
+        why = WRITE_FAILURES.get(error.errno, "not a writable folder")
+        raise OutputError(f"{what}: cannot create files in '{folder}': {why}") from None
     os.close(handle)
     os.unlink(probe)
 

@@ -19,6 +19,11 @@ import threading
 _state = {"pending": False, "active": False}
 
 
+class LateInterrupt(KeyboardInterrupt):
+    """A Ctrl-C that came after the work was done but before `deferred` ended: what the
+    command wrote is complete (the `gaitopt` command says so, exit 130)."""
+
+
 def _handler(signum, frame):
     if _state["pending"]:
         raise KeyboardInterrupt   # a second Ctrl-C: now
@@ -47,7 +52,8 @@ def deferred():
     _state.update(pending=False, active=True)
     try:
         yield
-        check()
+        if _state["pending"]:
+            raise LateInterrupt
     finally:
         signal.signal(signal.SIGINT, previous)
         _state.update(pending=False, active=False)

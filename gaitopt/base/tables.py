@@ -88,15 +88,25 @@ def json_ready(value):
     return value
 
 
-def write_json(path, data: dict) -> Path:
-    """`data` as one JSON object in `path` (temporary file, then renamed), with the
-    versions under "versions" unless it has them."""
+def json_text(data: dict) -> str:
+    """`data` as the text of one JSON object (indented, one final newline), with the
+    versions under "versions" unless it has them: what every JSON result is written as,
+    to a file or to stdout (so the two are the same bytes)."""
+    return json.dumps(json_ready({**data, "versions": data.get("versions") or versions()}), indent=1,
+                      allow_nan=False) + "\n"
+
+
+def write_text(path, text: str) -> Path:
+    """`text` in `path` (temporary file, then renamed)."""
     path = Path(path)
-    text = json.dumps(json_ready({**data, "versions": data.get("versions") or versions()}), indent=1,
-                      allow_nan=False)
     with atomic_path(path) as tmp:
-        tmp.write_text(text + "\n")
+        tmp.write_text(text)
     return path
+
+
+def write_json(path, data: dict) -> Path:
+    """`data` as one JSON object in `path` (`json_text`; temporary file, then renamed)."""
+    return write_text(path, json_text(data))
 
 
 def read_csv(path) -> list[dict]:

@@ -97,11 +97,16 @@ def set_aside(paths) -> list[Path]:
 
 
 def export_rows(rows) -> list[dict]:
-    """A sweep's rows as a table for users (`gaitopt sweep-export`): ordered by point key,
+    """A sweep's rows as a table for users (`gaitopt sweep-export`): in the sweep's point
+    order (column `point`; rows of a dataset written before it came, by point key, last),
     the multipliers' JSON lists as columns multiplier_<i>_re and multiplier_<i>_im (as in
     a branch's table); each row keeps the versions that computed it."""
+    def order(row):
+        index = row.get("point")
+        return (index is None, index if index is not None else 0, row["key"])
+
     out = []
-    for row in sorted(rows, key=lambda r: r["key"]):
+    for row in sorted(rows, key=order):
         row = dict(row)
         parts = {part: row.pop(f"multipliers_{part}", None) for part in ("re", "im")}
         expanded = {}

@@ -78,6 +78,9 @@ class Point:
     key: str
     values: dict
     raw: dict
+    index: int = 0
+    """The point's place in the sweep, from 0: persons, then the varied values in the
+    order of the file (the tables' column `point`)."""
 
 
 @dataclass(frozen=True)
@@ -310,5 +313,5 @@ def _points(source, base_raw: dict, people: list, columns: list, task: Task, opt
             from_dict(copy.deepcopy(point_raw), source=f"{source} point {index}")
         except ProblemError as error:
             raise ProblemError(source, f"point {index} ({values}): {error.reason}", error.key) from None
-        points.append(Point(point_key(point_raw, task, options), values, point_raw))
+        points.append(Point(point_key(point_raw, task, options), values, point_raw, index))
     return points

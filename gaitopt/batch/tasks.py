@@ -76,8 +76,9 @@ def _continue_row(problem: Problem, options: dict) -> dict:
     branch = continue_gait(problem, options["parameter"], float(options["start"]), float(options["stop"]),
                            ContinuationSettings(switch_branches=False), OrbitSettings(period=options.get("period")))
     values = [p.parameter for p in branch.points]
-    return {"status": "failed" if branch.end is None or branch.end.failed else "converged",
-            "reason": branch.end_reason, "residual": 0.0, "branch_points": len(values),
+    failed = branch.end is None or branch.end.failed
+    return {"status": "failed" if failed else "converged", "reason": branch.end_reason if failed else "",
+            "branch_end": branch.end_reason or "interrupted", "residual": 0.0, "branch_points": len(values),
             "branch_from": float(values[0]), "branch_to": float(values[-1]),
             "special": json.dumps([{"kind": s.kind.value, "parameter": s.parameter} for s in branch.special])}
 
@@ -106,7 +107,7 @@ RUNNERS = {Task.SOLVE: _solve_row, Task.SYMMETRIZE: _symmetrize_row, Task.CONTIN
 def run_point(point: Point, task: Task, options: dict) -> dict:
     """One point's row: its key and values, the task's result, or the reason it failed."""
     start = time.perf_counter()
-    row = {"key": point.key, **{f"param.{k}": v for k, v in point.values.items()}}
+    row = {"key": point.key, "point": point.index, **{f"param.{k}": v for k, v in point.values.items()}}
     try:
         problem = from_dict(copy.deepcopy(point.raw), source=f"point {point.key}")
         row.update(RUNNERS[task](problem, options))

@@ -79,7 +79,7 @@ def cmd_symmetrize(args) -> int:
     settings = SymmetrySettings(objective=Objective(args.objective), stability_margin=args.margin,
                                 attractor=AttractorSettings(max_steps=args.max_steps))
     bounds = parse_bounds(args.bounds)
-    progress, close = task_progress(not args.quiet, unit=" solves", desc="symmetrize")
+    progress, close = task_progress(not args.quiet, unit="solves", desc="symmetrize")
     try:
         if both:
             result = both_symmetries(problem, vary, settings, bounds, progress=progress)

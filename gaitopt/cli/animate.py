@@ -88,7 +88,7 @@ def cmd_animate(args) -> int:
     if refusal:
         raise UsageError(refusal)
     frames = len(frame_times(walk, args.fps))
-    bar = progress_bar(not args.quiet, total=frames, unit=" frames", desc=f"writing {out.name}")
+    bar = progress_bar(not args.quiet, total=frames, unit="frames", desc=f"writing {out.name}")
     try:
         animate(walk, out, fps=args.fps, dpi=args.dpi,
                 progress=None if bar is None else (lambda done, total: bar.update(done - bar.n)))
@@ -97,8 +97,9 @@ def cmd_animate(args) -> int:
     finally:
         if bar is not None:
             bar.close()
-    print(f"{problem.name}: {counted(walk.steps, 'step')} of {what}, {walk.duration:.2f} s at {args.fps:g} fps: "
-          f"{frames} frames written to {out} ({out.stat().st_size / 1e3:.0f} kB)")
+    print(f"{problem.name}: {what}")
+    print(f"{counted(walk.steps, 'step')} drawn, {walk.duration:.2f} s at {args.fps:g} fps: {frames} frames "
+          f"written to {out} ({out.stat().st_size / 1e3:.0f} kB)")
     return 0
 
 
@@ -114,7 +115,9 @@ def _gait(problem, args):
         close()
     if not gait.converged:
         raise Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
-    return gait, f"the period-{gait.period} gait ({'stable' if gait.stable else 'unstable'})"
+    from gaitopt.cli.gait import gait_headline, walked_over
+
+    return gait, f"{gait_headline(gait)}{walked_over(gait)}"     # as solve says it
 
 
 def _simulation(problem, state, steps: int):

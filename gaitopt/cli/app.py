@@ -85,6 +85,10 @@ def main(argv: list[str] | None = None) -> int:
     except Interrupted as stop:
         print(f"gaitopt: interrupted; {stop}", file=sys.stderr)
         return 130
+    except interrupts.LateInterrupt:
+        print("gaitopt: interrupted as the command finished; what it printed and wrote is complete",
+              file=sys.stderr)
+        return 130
     except KeyboardInterrupt:
         print("gaitopt: interrupted; nothing was written", file=sys.stderr)
         return 130

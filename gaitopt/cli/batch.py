@@ -58,7 +58,7 @@ def cmd_sweep(args) -> int:
 
     def progress(done, failed, total):
         if not bars:   # the first call: the points already done, before any batch
-            bars.append(progress_bar(not args.json, total=total, initial=done, unit=" points"))
+            bars.append(progress_bar(not args.json, total=total, initial=done, unit="points"))
         elif bars[0] is not None:
             bars[0].update(done - bars[0].n)
             bars[0].set_postfix_str(f"failed {failed}")

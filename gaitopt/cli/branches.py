@@ -79,8 +79,10 @@ def register(sub) -> None:
                        help="restart from a point of this saved branch (continue --json, Branch.save), named by "
                        "--point")
     p.add_argument("--point", metavar="LABEL",
-                   help="with --restart: a special point's label (PD1, F1, NS1, EP1, ...: at a period doubling "
-                   "the period-doubled branch is followed) or BRANCH:INDEX (1:12, the index from 0)")
+                   help="with --restart: a special point's tag (PD1, F1, NS1, EP1, ...: at a period doubling, or "
+                   "the period limit PL met at one, the period-doubled branch is followed) or BRANCH:INDEX (1:12, "
+                   "the index from 0); the restarted branch keeps the saved file's name (1.1 from PD1 on branch "
+                   "1) and its tags number on after the file's (PD2 after PD1)")
     p.add_argument("--period", type=integer(1, MAX_PERIOD), default=None,
                    help="start on the gait of K steps (default: the gait the walker walks at --from)")
     p.add_argument("--no-switch", action="store_true", help="do not switch onto period-doubled branches")
@@ -92,26 +94,26 @@ def register(sub) -> None:
     p.add_argument("--judge", type=judge_count, default=3, metavar="N|all",
                    help="stable points per stretch of stable points judged against the walk from their "
                    "default start (its ends and evenly spaced ones; 0: none; default 3)")
-    output = p.add_mutually_exclusive_group()
-    output.add_argument("--json", action="store_true",
-                        help="print the branches as JSON: the saved form that --restart reads")
-    output.add_argument("--csv", metavar="FILE", help="write FILE (.csv): one row per point and step, with state0 "
-                        "and the versions (columns and units: docs/problem-files.md)")
+    p.add_argument("--json", action="store_true",
+                   help="print the branches as JSON: the saved form that --restart reads (with --csv too)")
+    p.add_argument("--csv", metavar="FILE", help="write FILE (.csv): one row per point and step, with state0 "
+                   "and the versions (columns and units: docs/problem-files.md); with --json as well")
     p.add_argument("--plot", metavar="FILE", help="write the bifurcation diagram (step period; PNG (300 dpi), PDF or SVG by the file's suffix)")
     p.set_defaults(run=cmd_continue)
 
     p = sub.add_parser("orbit-diagram", help="brute-force bifurcation diagram by simulation")
     add_problem(p)
-    p.add_argument("--param", required=True, metavar="KEY")
-    p.add_argument("--from", dest="start", type=number(), required=True)
-    p.add_argument("--to", dest="stop", type=number(), required=True)
+    p.add_argument("--param", required=True, metavar="KEY",
+                   help="the problem key varied (e.g. slope_deg; `gaitopt keys` lists them)")
+    p.add_argument("--from", dest="start", type=number(), required=True, help="the first value of KEY")
+    p.add_argument("--to", dest="stop", type=number(), required=True, help="the last value of KEY")
     p.add_argument("--points", type=integer(2), default=50, help="parameter values (default 50)")
     p.add_argument("--transient", type=integer(0), default=200, help="steps discarded at each value (default 200)")
     p.add_argument("--record", type=integer(1), default=16, help="steps recorded at each value (default 16)")
     p.add_argument("--csv", metavar="FILE", help="write the rows to FILE (.csv)")
-    p.add_argument("--plot", metavar="FILE", help="write the diagram (PNG (300 dpi), PDF or SVG by the file's suffix); the rows are then "
-                   "not printed (--csv or --json keeps them)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", metavar="FILE", help="write the diagram (PNG (300 dpi), PDF or SVG by the file's "
+                   "suffix); the rows are then not printed (--csv or --json keeps them)")
+    p.add_argument("--json", action="store_true", help="print the rows as JSON")
     add_quiet(p)
     p.set_defaults(run=cmd_orbit_diagram)
 
@@ -155,8 +157,9 @@ def cmd_continue(args) -> int:
     root, interrupted = _follow_branches(problem, args, start)
     if csv_path:
         root.to_long_csv(csv_path)
-    if args.json:
-        print_json({**root.to_dict(), "from": args.start, "to": args.stop, "interrupted": interrupted})
+    if args.json:   # the saved form, byte for byte what Branch.save writes
+        root.interrupted = interrupted
+        sys.stdout.write(root.to_json())
     else:
         _print_branches(root, args.param)
         if csv_path:
@@ -335,7 +338,7 @@ def cmd_orbit_diagram(args) -> int:
     if plot:
         from gaitopt.plots.branches import orbit_diagram_figure
 
-        orbit_diagram_figure(rows, args.param, plot)
+        orbit_diagram_figure(rows, args.param, plot, name=problem.name)
     if args.json:
         print_json({"parameter": args.param, "interrupted": interrupted, "rows": rows})
     elif not (csv_path or plot):

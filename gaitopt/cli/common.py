@@ -23,10 +23,6 @@ from gaitopt.base.files import (
 from gaitopt.model.key_paths import parse_override
 from gaitopt.model.problem import Problem, load
 
-STATE_CONVENTION = ("post-impact state (theta_stance, theta_swing, omega_stance, omega_swing): "
-                    "leg angles in rad from the slope normal, positive in the walking direction; "
-                    "rates in rad/s")
-
 
 class UsageError(Exception):
     """A command-line option that cannot be accepted (exit 2)."""
@@ -196,6 +192,9 @@ def add_max_steps(parser, what: str) -> None:
 BAR_DELAY = 1.0
 """Seconds of work before a progress bar appears: a quick command shows none."""
 
+BAR_FALLBACK_SIZE = (80, 24)
+"""Columns and rows of a bar on a terminal that reports no size (0 x 0, e.g. under `script`)."""
+
 
 def add_quiet(parser) -> None:
     """--quiet: no progress bar (bars are drawn on stderr, and only when it is a terminal)."""
@@ -203,17 +202,84 @@ def add_quiet(parser) -> None:
                         "only when stderr is a terminal)")
 
 
-def progress_bar(enabled: bool = True, **options):
-    """A tqdm bar on a terminal (shown only if the work lasts over `BAR_DELAY`); None when
-    stderr is not a terminal or `enabled` is false."""
-    if not (enabled and sys.stderr.isatty()):
-        return None
+def _sized(columns, rows) -> tuple[int, int]:
+    """A terminal's size, `BAR_FALLBACK_SIZE` where it reports none (0 or less)."""
+    return (columns if columns and columns > 1 else BAR_FALLBACK_SIZE[0],
+            rows if rows and rows > 1 else BAR_FALLBACK_SIZE[1])
+
+
+def speed(rate: float | None, unit: str) -> str:
+    """A bar's rate in words: '5.92 steps/s', or '1.39 s/stage' below one a second."""
+    if not rate:
+        return f"? {unit}/s"
+    if rate >= 1:
+        return f"{rate:.3g} {unit}/s"
+    return f"{1 / rate:.3g} s/{unit.removesuffix('s')}"
+
+
+_BAR_CLASS = []
+
+
+def _bar_class():
+    """tqdm with three things put right, made on first use (tqdm is imported only when a
+    bar is drawn): a bar drawn by `refresh` (after setting `n`) is finished on `close`
+    (tqdm's close leaves a line only `update` drew unfinished, so the next output was
+    glued to it) and waits for `delay` too; the unit is spaced ('5.92 steps/s',
+    '1.39 s/stage', not '1.39s/ stages'); a terminal of no size gets `BAR_FALLBACK_SIZE`
+    (tqdm drew nothing but blank lines)."""
+    if _BAR_CLASS:
+        return _BAR_CLASS[0]
     from tqdm import tqdm
 
-    return tqdm(file=sys.stderr, dynamic_ncols=True, delay=BAR_DELAY, **options)
+    class Bar(tqdm):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            if self.disable:
+                return
+            measure = self.dynamic_ncols
+            if measure:
+                self.dynamic_ncols = lambda fp: _sized(*measure(fp))
+            self.ncols, self.nrows = _sized(self.ncols, self.nrows)
+
+        def refresh(self, nolock=False, lock_args=None):
+            start = getattr(self, "start_t", None)      # None while tqdm's __init__ draws a bar of no delay
+            if self.disable or (start is not None and self._time() < start + self.delay):
+                return False       # not yet shown: a quick piece of work draws no bar
+            shown = super().refresh(nolock, lock_args)
+            self.last_print_t = self._time()     # what close() goes by to finish the line
+            return shown
+
+        @property
+        def format_dict(self):
+            values = super().format_dict
+            if "ncols" not in values:       # a bar disabled from the start: tqdm's placeholder
+                return values
+            rate = values["rate"]
+            if rate is None and values["elapsed"]:
+                rate = (values["n"] - values["initial"]) / values["elapsed"]
+            counted = self.total and values["n"] < self.total + 0.5
+            lead = f"{values['prefix']}: " if values["prefix"] else ""
+            values["bar_format"] = (
+                "{l_bar}{bar}| {n_fmt}/{total_fmt} {unit} [{elapsed}<{remaining}, {speed}{postfix}]" if counted
+                else lead + "{n_fmt} {unit} [{elapsed}, {speed}{postfix}]")
+            values["speed"] = speed(rate, values["unit"])
+            return values
+
+    _BAR_CLASS.append(Bar)
+    return Bar
 
 
-def task_progress(enabled: bool = True, total: int | None = None, unit: str = " parts", desc: str | None = None):
+def progress_bar(enabled: bool = True, **options):
+    """A tqdm bar on a terminal (shown only if the work lasts over `BAR_DELAY`); None when
+    stderr is not a terminal or `enabled` is false.  Close it (`close()`, or use it as a
+    context manager) before printing results: its line is then finished."""
+    if not (enabled and sys.stderr.isatty()):
+        return None
+    options["unit"] = str(options.get("unit", "parts")).strip()
+    return _bar_class()(file=sys.stderr, dynamic_ncols=True, delay=BAR_DELAY, **options)
+
+
+def task_progress(enabled: bool = True, total: int | None = None, unit: str = "parts", desc: str | None = None):
     """(callback(what=None), close()): a bar that advances by one per call of the callback
     and shows `what` (the part just done); the callback is None when no bar is drawn, so
     that a library function's `progress=None` costs nothing."""
@@ -230,13 +296,12 @@ def task_progress(enabled: bool = True, total: int | None = None, unit: str = " 
 
 def walk_progress(enabled: bool = True):
     """(callback(steps), close()) showing the walk from the default start as it grows."""
-    bar = progress_bar(enabled, unit=" steps", desc="walking from the default start")
+    bar = progress_bar(enabled, unit="steps", desc="walking from the default start")
     if bar is None:
         return None, (lambda: None)
 
     def update(steps: int) -> None:
-        bar.n = steps
-        bar.refresh()
+        bar.update(steps - bar.n)
     return update, bar.close
 
 

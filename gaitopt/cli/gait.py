@@ -3,13 +3,14 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 from gaitopt.base.tables import write_csv
 from gaitopt.cli.common import (
     MAX_PERIOD,
     POSITIVE,
-    STATE_CONVENTION,
     Failure,
     Interrupted,
     UsageError,
@@ -27,7 +28,7 @@ from gaitopt.cli.common import (
     walk_progress,
 )
 from gaitopt.hybrid.simulation import simulate
-from gaitopt.hybrid.steps import STEP_COLUMNS, SimulationSettings
+from gaitopt.hybrid.steps import STATE_CONVENTION, STEP_COLUMNS, SimulationSettings
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
 from gaitopt.model.keys import ContactModel, key_reference
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
@@ -222,7 +223,7 @@ def cmd_simulate(args) -> int:
     problem = load_problem(args)
     state = parse_state(args.state, problem)
     steps, outcome, final_state, final_stance, message = [], None, state, None, ""
-    bar = progress_bar(not args.json, total=args.steps, unit=" steps")
+    bar = progress_bar(not args.json, total=args.steps, unit="steps")
     interrupted = False
     try:
         # In chunks, so that an interrupted run keeps the steps it finished.
@@ -299,6 +300,17 @@ def gait_headline(gait: Gait, judged: bool = True) -> str:
     return text
 
 
+def walked_over(gait: Gait) -> str:
+    """' (the 1-step gait it settles into, walked twice over)' for a K-step gait the walker
+    walks that is a shorter attractor walked K / d times over; '' otherwise."""
+    attractor = gait.attractor
+    if not (gait.walked and attractor is not None and attractor.period and attractor.period < gait.period):
+        return ""
+    times = gait.period // attractor.period
+    return (f" (the {attractor.period}-step gait it settles into, walked "
+            f"{'twice' if times == 2 else f'{times} times'} over)")
+
+
 def cmd_solve(args) -> int:
     plot = figure_file(args.plot)
     problem = load_problem(args)
@@ -325,8 +337,8 @@ def cmd_solve(args) -> int:
             snapshot(gait, ax=axes[0, 1])
         save_figure(fig, plot)
     failure = Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
-    if args.json:
-        print_json({**gait.to_dict(), "state_convention": STATE_CONVENTION})
+    if args.json:   # the saved form, byte for byte what Gait.save writes
+        sys.stdout.write(gait.to_json())
         if not gait.converged:
             raise failure
         return 0
@@ -338,12 +350,7 @@ def cmd_solve(args) -> int:
     if gait.natural_gait is not None:
         print(f"(also a {gait_headline(gait.natural_gait, judged=False)}: the walk from the default start does "
               "not fall into it)")
-    repeated = ""
-    if gait.walked and attractor is not None and attractor.period and attractor.period < gait.period:
-        times = gait.period // attractor.period
-        repeated = (f" (the {attractor.period}-step gait it settles into, walked "
-                    f"{'twice' if times == 2 else f'{times} times'} over)")
-    print(f"{gait_headline(gait)}{repeated}; solved by {gait.method} in {gait.iterations} iterations, residual "
+    print(f"{gait_headline(gait)}{walked_over(gait)}; solved by {gait.method} in {gait.iterations} iterations, residual "
           f"{gait.residual:.1e}, verified by simulation to {gait.verification_error:.1e}")
     print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
           f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7} {'arc m':>7}")
@@ -388,12 +395,11 @@ def cmd_basin(args) -> int:
         raise UsageError(f"--plane {args.plane!r}: two different coordinates")
     settings = BasinSettings(grid=args.grid, steps=args.steps, plane=plane, span=span)
     problem = load_problem(args)
-    bar = progress_bar(not (args.json or args.quiet), total=args.grid * args.grid, unit=" states",
+    bar = progress_bar(not (args.json or args.quiet), total=args.grid * args.grid, unit="states",
                        desc="basin")
 
     def progress(done: int, total: int) -> None:   # chunks done -> states simulated
-        bar.n = min(done * settings.chunk, bar.total)
-        bar.refresh()
+        bar.update(min(done * settings.chunk, bar.total) - bar.n)
     try:
         gait = solve(problem)
         if not gait.converged:

@@ -22,7 +22,8 @@ from gaitopt.cli.common import (
     print_json,
     task_progress,
 )
-from gaitopt.model.problem import load
+from gaitopt.model.keys import ProblemError
+from gaitopt.model.problem import from_dict, load
 from gaitopt.prosthesis.gait_data import ShapeEnd
 
 
@@ -87,6 +88,12 @@ def rollover_walker(args) -> tuple[dict, str | None, str]:
             raise UsageError("--leg: the default walker has identical legs; give --walker with two legs")
         raw = {"name": f"Walker on the roll-over shape of {Path(args.trial).name}", "slope_deg": SUBJECT_SLOPE_DEG,
                "person": {"interpolate": "table_4_1", "mass": args.mass}, "leg": {}}
+        try:       # the person must be one of the table's: said now, before any file is written
+            from_dict(raw, source=f"--problem {args.problem}")
+        except ProblemError as error:
+            raise UsageError(f"{error}; the walker of --problem is by default a person of --mass interpolated in "
+                             "thesis Table 4.1: give --walker PROBLEM (a problem file or a shipped name) to put "
+                             "the fit on another person") from None
         return raw, None, f"a {args.mass:g} kg person of thesis Table 4.1 (interpolated)"
     walker = load(args.walker)
     raw = walker.raw
@@ -100,7 +107,6 @@ def rollover_walker(args) -> tuple[dict, str | None, str]:
 
 def cmd_rollover(args) -> int:
     from gaitopt.base.files import write_text
-    from gaitopt.model.problem import from_dict
     from gaitopt.prosthesis.foot_file import walker_toml
     from gaitopt.prosthesis.gait_data import TrialSettings
     from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
@@ -117,21 +123,23 @@ def cmd_rollover(args) -> int:
         raise Interrupted("nothing was written") from None
     if not measured.stances:
         raise Failure(f"{args.trial}: no complete stance phase with a roll-over shape")
+    fit = measured.fit(FitKind(args.kind))
+    if problem_file:
+        raw, leg, who = walker
+        text = walker_toml(raw, fit.foot, leg, f"{who}, on the {args.kind} fit to the roll-over shape of "
+                           f"{args.trial}\n(RMS {fit.rms * 1e3:.2f} mm); written by gaitopt rollover.")
+        # The file must load: refused here, before anything is written, not when it is solved.
+        from_dict(tomllib.loads(text), source=str(problem_file))
     written = []
     if plot:
         from gaitopt.plots.prosthesis import rollover_figure
 
         rollover_figure(measured, plot)
         written.append((plot, "the roll-over shapes, the fits and the forces"))
-    fit = measured.fit(FitKind(args.kind))
     if foot_table:
         write_text(foot_table, fit.toml(args.table))
         written.append((foot_table, f"the {args.kind} fit as a [{args.table}] table"))
     if problem_file:
-        raw, leg, who = walker
-        text = walker_toml(raw, fit.foot, leg, f"{who}, on the {args.kind} fit to the roll-over shape of "
-                           f"{args.trial}\n(RMS {fit.rms * 1e3:.2f} mm); written by gaitopt rollover.")
-        from_dict(tomllib.loads(text), source=str(problem_file))   # the file must load: refused here, not later
         write_text(problem_file, text)
         written.append((problem_file, f"a walker on the {args.kind} fit (gaitopt solve {problem_file})"))
     if args.json:
@@ -178,7 +186,7 @@ def cmd_fit_foot(args) -> int:
     walker = source.suffix == ".toml"   # a walker: its gait's roll-over points and ground reactions
     if not walker and args.mass is None:
         raise UsageError("--mass KG is needed with a measured trial")
-    bar, close = task_progress(not args.quiet, design_stage_count(foot) + 1, " stages", "fit-foot")
+    bar, close = task_progress(not args.quiet, design_stage_count(foot) + 1, "stages", "fit-foot")
 
     def progress(what: str) -> None:   # after each stage: the bar, and a Ctrl-C taken here
         interrupts.check()

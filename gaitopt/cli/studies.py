@@ -55,7 +55,7 @@ def cmd_figure_set(args) -> int:
     """Run a study module's `run_all` with a progress bar, then its `write_report`."""
     out = output_folder(args.out)
     study = importlib.import_module(args.study)
-    progress, close = task_progress(not args.quiet, unit=" parts", desc=args.command)
+    progress, close = task_progress(not args.quiet, unit="parts", desc=args.command)
     try:
         for path in study.run_all(out, quick=args.quick, progress=progress):
             print(f"wrote {path}")
@@ -74,7 +74,7 @@ def cmd_pivot_study(args) -> int:
     out = output_folder(args.out)
     runs = {"disk": pivot_study.run_disk, "walker": pivot_study.run_walker, "cost": pivot_study.run_cost}
     selected = list(runs) if args.study == "all" else [args.study] if args.study != "report" else []
-    progress, close = task_progress(not args.quiet, unit=" parts", desc="pivot-study")
+    progress, close = task_progress(not args.quiet, unit="parts", desc="pivot-study")
     try:
         for name in selected:
             # the walker study reports its cases; the disk and cost studies are one part each

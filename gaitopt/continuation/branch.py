@@ -153,6 +153,15 @@ class Branch:
     name: str = "1"
     settings: ContinuationSettings | None = None
     """The settings it was continued with (None: not recorded)."""
+    start: float | None = None
+    """The value the continuation started from (`continue --from`; None: not recorded)."""
+    target: float | None = None
+    """The value it continued towards (`continue --to`)."""
+    interrupted: bool = False
+    """Ctrl-C cut the continuation short: the branches hold the points computed so far."""
+    tag_start: dict = field(default_factory=dict)
+    """The tags' counts already used per kind (`{"PD": 3, "EP": 3}`) by the saved
+    branch this one restarts from: its tags number on after them (PD4, EP4, ...)."""
 
     def __iter__(self):
         return iter(self.points)
@@ -178,7 +187,7 @@ class Branch:
         """The special points of this branch and those switched onto, by tag: PD1,
         F1, NS1, ... counted per kind in the order of `all_branches` (each point's
         `tag` is set here)."""
-        found, counts = {}, {}
+        found, counts = {}, dict(self.tag_start)
         for branch in self.all_branches():
             for special in branch.special:
                 prefix = special.kind.tag_prefix
@@ -187,25 +196,47 @@ class Branch:
                 found[special.tag] = special
         return found
 
+    def tag_counts(self) -> dict[str, int]:
+        """The highest count of each tag's kind (`{"PD": 3, "EP": 3}`): where a restart's
+        tags go on from (`tag_start`)."""
+        counts = dict(self.tag_start)
+        for tag in self.tags():
+            prefix = tag.rstrip("0123456789")
+            counts[prefix] = max(counts.get(prefix, 0), int(tag[len(prefix):]))
+        return counts
+
     def point_at(self, spec: str) -> tuple["Branch", BranchPoint, SpecialPoint | None]:
         """The point named `spec`: a special point's tag (PD1, F1; any case), or
         BRANCH:INDEX (`1.1:12`, the index from 0 as the tables' `point` column), or an
         INDEX on this branch.  GaitError lists the tags there are."""
         tags = self.tags()
+        points = [tag for tag, special in tags.items() if self._owner(special) is not None]
         special = tags.get(spec.strip().upper())
         if special is not None:
-            for branch in self.all_branches():
-                if special in branch.special and special.point is not None:
-                    return branch, special.point, special
-            raise GaitError(f"--point {spec}: the special point has no branch point to start from")
+            branch = self._owner(special)
+            if branch is not None:
+                return branch, special.point, special
+            raise GaitError(f"--point {spec}: {special.tag} has no branch point to start from (a saved file "
+                            f"of an older gaitopt); the points to start from are {', '.join(points) or 'none'}")
         name, _, index = spec.strip().rpartition(":")
         branches = {b.name: b for b in self.all_branches()}
         branch = branches.get(name or self.name)
-        if branch is not None and index.isdigit() and int(index) < len(branch.points):
-            return branch, branch.points[int(index)], None
-        listed = ", ".join(tags) if tags else "none"
-        raise GaitError(f"--point {spec}: no such point; the special points are {listed}, and any point is "
-                        f"BRANCH:INDEX (branches {', '.join(branches)}; index from 0)")
+        if branch is not None and index.isdigit():
+            if int(index) < len(branch.points):
+                return branch, branch.points[int(index)], None
+            raise GaitError(f"--point {spec}: branch {branch.name} has points 0 to {len(branch.points) - 1}")
+        listed = ", ".join(points) if points else "none"
+        raise GaitError(f"--point {spec}: no such point; the special points are {listed}, and any "
+                        f"point is BRANCH:INDEX (branches {', '.join(branches)}; index from 0)")
+
+    def _owner(self, special: SpecialPoint) -> "Branch | None":
+        """The branch whose point the special point is at (None: it has none)."""
+        if special.point is None:
+            return None
+        for branch in self.all_branches():
+            if special in branch.special and any(p is special.point for p in branch.points):
+                return branch
+        return None
 
     def to_rows(self) -> list[dict]:
         """One row per point, every step's descriptors in columns (the studies' wide
@@ -251,7 +282,8 @@ class Branch:
                 "problem_definition": problem_definition(first.problem) if first else None,
                 "settings": to_plain(self.settings) if self.settings is not None else None,
                 "orbit_settings": to_plain(first.settings) if first and first.settings else None,
-                "tree": self._tree()}
+                "tree": self._tree(), "tag_start": dict(self.tag_start),
+                "from": self.start, "to": self.target, "interrupted": self.interrupted}
 
     def _tree(self) -> dict:
         index = {id(p): i for i, p in enumerate(self.points)}
@@ -268,11 +300,17 @@ class Branch:
                             for s in self.special],
                 "children": [child._tree() for child in self.children]}
 
-    def save(self, path) -> Path:
-        """Write the saved form (`to_dict`) to `path` as JSON, atomically."""
-        from gaitopt.base.tables import write_json
+    def to_json(self) -> str:
+        """The saved form as JSON text: what `continue --json` prints and `save` writes."""
+        from gaitopt.base.tables import json_text
 
-        return write_json(path, self.to_dict())
+        return json_text(self.to_dict())
+
+    def save(self, path) -> Path:
+        """Write the saved form (`to_json`) to `path`, atomically."""
+        from gaitopt.base.tables import write_text
+
+        return write_text(path, self.to_json())
 
     def summary(self) -> list[dict]:
         self.tags()
@@ -307,6 +345,19 @@ def point_row(branch: Branch, point: BranchPoint) -> dict:
     return row
 
 
+def specials_at(branch: Branch, point: BranchPoint) -> list[SpecialPoint]:
+    """The special points of `branch` at `point`, in the order found."""
+    return [s for s in branch.special if s.point is point]
+
+
+def special_description(branch: Branch, point: BranchPoint) -> str:
+    """Every special point at `point` in words, ' | ' between them: tag, kind, what
+    it is and what the continuation did ('PD3 period doubling: a multiplier through -1:
+    period doubling [continues; switched onto the period-16 branch 1.1.1.1]')."""
+    return " | ".join(f"{s.tag} {s.kind.value}: {s.label} [{s.action_text}]".lstrip()
+                      for s in specials_at(branch, point))
+
+
 STATE_COLUMNS = ("state0_theta_stance", "state0_theta_swing", "state0_omega_stance", "state0_omega_swing")
 """The point's first post-impact state (rad, rad/s), as `Gait.state0`."""
 
@@ -327,12 +378,12 @@ def multiplier_columns(branch: Branch) -> list[str]:
 def long_rows(branch: Branch, index: int, point: BranchPoint) -> list[dict]:
     """The rows of one point: one per step, the point's values repeated on each."""
     gait = point.gait
-    here = [s for s in branch.special if s.point is point]
+    here = specials_at(branch, point)
     shared = {"branch": branch.name, "period": gait.period, "point": index, "parameter": branch.parameter,
               "parameter_value": point.parameter, "arclength": point.arclength, "stable": gait.stable,
               "spectral_radius": gait.spectral_radius, "cost_of_transport": gait.cost_of_transport,
               "walked": gait.walked, "attractor": _attractor_cell(gait),
-              "special": "; ".join(s.tag for s in here), "special_description": "; ".join(point.labels),
+              "special": ";".join(s.tag for s in here), "special_description": special_description(branch, point),
               **dict(zip(STATE_COLUMNS, (float(v) for v in gait.state0)))}
     for i, value in enumerate(gait.floquet_multipliers, 1):
         shared[f"multiplier_{i}_re"] = float(value.real)

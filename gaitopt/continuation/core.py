@@ -52,17 +52,34 @@ CONTINUE = NextStep(StepAction.CONTINUE)
 STOP = NextStep(StepAction.STOP)
 
 
+class TangentError(ArithmeticError):
+    """The curve has no tangent here: its Jacobian has non-finite entries or is
+    singular together with the previous tangent (the branch ends in a failure)."""
+
+
 def tangent(jac: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
-    """Unit tangent of the curve with Jacobian `jac` (n x (n + 1)), oriented along `previous`."""
+    """Unit tangent of the curve with Jacobian `jac` (n x (n + 1)), oriented along
+    `previous`; TangentError when there is none (never a NaN tangent, whose predictor
+    would make NaN a parameter value)."""
     n = jac.shape[0]
     if previous is None:
         previous = np.zeros(n + 1)
         previous[-1] = 1.0
     system = np.vstack([jac, previous])
+    if not np.all(np.isfinite(system)):
+        columns = sorted({int(c) for c in np.nonzero(~np.isfinite(system))[1]})
+        where = "the parameter's column" if columns == [n] else f"columns {columns[:6]} of {n + 1}"
+        raise TangentError(f"the Jacobian of the curve has non-finite entries ({where}): no tangent")
     rhs = np.zeros(n + 1)
     rhs[-1] = 1.0
-    t = np.linalg.solve(system, rhs)
-    t /= np.linalg.norm(t)
+    try:
+        t = np.linalg.solve(system, rhs)
+    except np.linalg.LinAlgError:
+        raise TangentError("the Jacobian of the curve is singular: no tangent") from None
+    norm = np.linalg.norm(t)
+    if not (np.isfinite(norm) and norm > 0):
+        raise TangentError("the Jacobian of the curve is singular: no tangent")
+    t /= norm
     return t if np.dot(t, previous) >= 0 else -t
 
 
@@ -167,7 +184,10 @@ class ArclengthContinuation:
             self._refused = error.reason
             return None
         self._refused = None
-        t = tangent(jac, state.t)
+        try:
+            t = tangent(jac, state.t)
+        except TangentError:   # a trial without a tangent fails like one that does not converge
+            return None
         return w, t, self._point(curve, w, residual, state.point.arclength + s, t), iterations
 
     def _locate(self, curve, state: _State, ds, name, a_value, b_value, target=None):
@@ -213,6 +233,11 @@ class ArclengthContinuation:
     def follow(self, branch: Branch, curve, w, direction: float, residual: float = 0.0):
         try:
             self._follow(branch, curve, w, direction, residual)
+        except TangentError as error:   # a numerical failure, at the last point accepted
+            last = branch.points[-1] if branch.points else None
+            value = last.parameter if last is not None else curve.value(w)
+            self._special(branch, SpecialKind.FAILURE, value, str(error), SpecialAction.STOPS, last)
+            branch.end, branch.end_reason = BranchEnd.FAILURE, str(error)
         except _LeftValidRange as stop:
             self._special(branch, SpecialKind.INVALID, stop.value, "the parameters leave the range "
                           f"the problem allows: {stop.reason}", SpecialAction.STOPS,
@@ -223,7 +248,11 @@ class ArclengthContinuation:
         # Long by design: the predictor-corrector loop of the module docstring on one page, so that
         # step control, range end and events read in order.
         settings = self.settings
-        t = parameter_tangent(curve, w, direction)
+        try:
+            t = parameter_tangent(curve, w, direction)
+        except TangentError:   # the start is a point of the branch, the only one
+            self._accept(branch, self._point(curve, w, residual, 0.0, np.full(curve.n + 1, np.nan)))
+            raise
         state = _State(w, t, self._point(curve, w, residual, 0.0, t))
         self._accept(branch, state.point)
         ds = settings.step
@@ -267,10 +296,11 @@ class ArclengthContinuation:
             if events:
                 name, a_value, b_value = events[0]
                 located = self._locate(curve, state, ds, name, a_value, b_value)
-                if located is None:
-                    self._special(branch, SpecialKind.FAILURE, lam_new, f"could not locate the {name} "
-                                  "event", SpecialAction.STOPS, point)
-                    branch.end, branch.end_reason = BranchEnd.FAILURE, f"could not locate the {name} event"
+                if located is None:   # the failure is recorded at the last point of the branch
+                    reason = (f"could not locate the {name} event between {branch.parameter} = "
+                              f"{lam_old:.8g} and {lam_new:.8g}")
+                    self._special(branch, SpecialKind.FAILURE, lam_old, reason, SpecialAction.STOPS, state.point)
+                    branch.end, branch.end_reason = BranchEnd.FAILURE, reason
                     return
                 w_event, t_event, event_point = located
                 answer = self.handle(branch, curve, name, w_event, event_point, state, t_event)

@@ -97,8 +97,10 @@ class Continuation(ArclengthContinuation):
         self.start_value = parameter.value(start.problem)
         super().__init__(settings, max(abs(target - self.start_value), 1e-6), target, on_point)
 
-    def run(self) -> Branch:
-        branch = Branch(self.parameter.name, self.start.period)
+    def run(self, name: str = "1") -> Branch:
+        """The branch from the start gait (named `name`) and those switched onto."""
+        branch = Branch(self.parameter.name, self.start.period, name=name, start=self.start_value,
+                        target=self.target)
         self._follow_gait(branch, self.start, np.sign(self.target - self.start_value))
         return branch
 
@@ -119,8 +121,11 @@ class Continuation(ArclengthContinuation):
     def valid(self, branch, point) -> bool:
         if point.gait.converged:
             return True
-        reason = f"the gait failed its verification without a detected event: {point.gait.reason}"
-        self._special(branch, SpecialKind.FAILURE, point.parameter, reason, SpecialAction.STOPS, point)
+        # The failed gait is not a point of the branch: the failure is recorded at its last point.
+        last = branch.points[-1]
+        reason = (f"the next gait, at {branch.parameter} = {point.parameter:.8g}, failed its verification "
+                  f"without a detected event: {point.gait.reason}")
+        self._special(branch, SpecialKind.FAILURE, last.parameter, reason, SpecialAction.STOPS, last)
         branch.end, branch.end_reason = BranchEnd.FAILURE, reason
         return False
 
@@ -298,7 +303,7 @@ class Continuation(ArclengthContinuation):
         if period > self.settings.max_period:
             self._special(branch, SpecialKind.PERIOD_LIMIT, special.parameter,
                           f"period {period} exceeds the limit {self.settings.max_period}: not switched",
-                          SpecialAction.CONTINUES, None)
+                          SpecialAction.CONTINUES, special.point)   # at the period doubling's point
             return
         doubled = switch_period_doubling(special.point.gait, self.parameter, self.base, direction,
                                          self.scale, self.orbit)
@@ -379,4 +384,6 @@ def continue_gait(problem: Problem, parameter: str, start: float, stop: float,
     gait = solve(first, orbit if orbit.period is None else replace(orbit, attractor=None))
     if not gait.converged:
         raise NoGaitError(f"no gait at {parameter} = {start:g} to start the continuation from: {gait.reason}")
-    return Continuation(problem, param, gait, stop, settings, orbit, on_point).run()
+    runner = Continuation(problem, param, gait, stop, settings, orbit, on_point)
+    runner.start_value = float(start)   # as asked (the key read back may differ in its last bit)
+    return runner.run()

@@ -96,8 +96,10 @@ def saved_problem(data: dict, source: str) -> Problem:
         raise SavedResultError(f"{source}: it has no problem (a result of an empty branch?)")
     try:
         return from_dict(definition["raw"], source=definition.get("source") or source)
-    except ProblemError as error:
-        raise SavedResultError(f"{source}: its problem does not validate: {error}") from None
+    except ProblemError as error:   # the bad value is in this file, not in the problem file it came from
+        came = f", saved from {definition['source']}" if definition.get("source") else ""
+        raise SavedResultError(f"{source}: its saved problem (problem_definition.raw{came}) does not validate: "
+                               f"{error.reason}") from None
 
 
 def load_gait(data: dict, source: str) -> Gait:
@@ -207,14 +209,23 @@ def load_branch(data: dict, source: str) -> Branch:
         return branch
 
     root = build(data["tree"])
+    root.tag_start = {str(k): int(v) for k, v in (data.get("tag_start") or {}).items()}
+    root.start, root.target = data.get("from"), data.get("to")
+    root.interrupted = bool(data.get("interrupted"))
     root.tags()
     return root
+
+
+LABELS = ("name", "source")
+"""A problem's fields that label it without being part of the walker or its slope: a
+copy of the file elsewhere, or under another name, is the same problem."""
 
 
 def problem_difference(a, b, rel: float = 1e-12, where: str = "") -> str | None:
     """None when two problems (or any of their fields) are the same walker on the same
     slope, numbers equal to `rel` (a value that went through degrees and back differs
-    in its last bit); else the first field that differs and its two values, in words."""
+    in its last bit); else the first field that differs and its two values, in words.
+    Where the problem file was and its name (`LABELS`) are not compared."""
     def differs():
         return f"{where or 'the problem'} = {a!r} against {b!r}"
     if isinstance(a, float) or isinstance(b, float):
@@ -225,7 +236,7 @@ def problem_difference(a, b, rel: float = 1e-12, where: str = "") -> str | None:
         if type(a) is not type(b):
             return f"{where or 'the problem'} = {type(a).__name__} against {type(b).__name__}"
         for f in dataclasses.fields(a):
-            if f.compare:
+            if f.compare and not (isinstance(a, Problem) and f.name in LABELS):
                 found = problem_difference(getattr(a, f.name), getattr(b, f.name), rel,
                                            f"{where}.{f.name}" if where else f.name)
                 if found:
@@ -250,10 +261,14 @@ def restart(branch: Branch, point: str, target: float, parameter: str | None = N
             on_point=None) -> Branch:
     """Continue from the point `point` of a (saved) branch towards `parameter` = target
     (`Branch.point_at` names points: PD1, F1, 1.1:12).  The point's gait is rebuilt and
-    verified first.  At a period doubling the new branch is the period-doubled one
-    (switched onto on the side of `target`); anywhere else the branch through the point.
-    `parameter` defaults to the branch's; the settings to those saved with it."""
-    _, start, special = branch.point_at(point)
+    verified first.  At a period doubling (or the period limit met there) the new
+    branch is the period-doubled one (switched onto on the side of `target`); anywhere
+    else the branch through the point.  `parameter` defaults to the branch's; the
+    settings to those saved with it.
+
+    The restarted branch is named as in the saved file (`restart_name`), and its tags
+    number on after the saved file's (PD4 after PD1-PD3), so the two never share one."""
+    owner, start, special = branch.point_at(point)
     gait = rebuild(start.gait, f"point {point}")
     key = parameter or branch.parameter
     base = branch.points[0].gait.problem if key == branch.parameter else gait.problem
@@ -263,10 +278,10 @@ def restart(branch: Branch, point: str, target: float, parameter: str | None = N
         raise GaitError(f"--to {target:g}: the point {point} is at {key} = {value:g} already")
     settings = settings or branch.settings or ContinuationSettings()
     orbit = orbit or gait.settings or OrbitSettings()
-    if special is not None and special.kind is SpecialKind.PERIOD_DOUBLING:
+    if doubles(special):
         if 2 * gait.period > settings.max_period:
             raise GaitError(f"{point}: the period-doubled branch has period {2 * gait.period}, beyond the "
-                            f"maximum period {settings.max_period}")
+                            f"maximum period {settings.max_period} (raise it: --max-period)")
         scale = max(abs(target - value), 1e-6)   # the continuation's own scale of the range
         doubled = switch_period_doubling(gait, param, base, float(np.sign(target - value)), scale, orbit)
         if doubled is None:
@@ -274,9 +289,31 @@ def restart(branch: Branch, point: str, target: float, parameter: str | None = N
                               f"{key} = {target:g}: the period-{gait.period} gait does not lose its stability "
                               "that way, or the switch did not converge")
         gait = doubled
-    restarted = Continuation(base, param, gait, target, settings, orbit, on_point).run()
-    restarted.settings = settings
+    counts = branch.tag_counts()
+    restarted = Continuation(base, param, gait, target, settings, orbit, on_point).run(
+        restart_name(owner, special))
+    restarted.settings, restarted.tag_start = settings, counts
+    restarted.tags()
     return restarted
+
+
+def doubles(special: SpecialPoint | None) -> bool:
+    """A restart from `special` follows the period-doubled branch: a period doubling,
+    or the period limit that stopped the switch at one."""
+    return special is not None and special.kind in (SpecialKind.PERIOD_DOUBLING, SpecialKind.PERIOD_LIMIT)
+
+
+def restart_name(owner: Branch, special: SpecialPoint | None) -> str:
+    """The name of a branch restarted from a point of `owner`: the saved file's name of
+    the branch it follows.  Through the point: `owner`'s own (1, 1.1); at a period
+    doubling: the branch switched onto there (1.1 for PD1 on branch 1), or the next
+    child's name if none was (1.2 when 1.1 exists; 1.1.1 for PL1 on branch 1.1)."""
+    if not doubles(special):
+        return owner.name
+    same = [s for s in owner.special if s.point is special.point and s.child is not None]
+    if same:
+        return same[0].child.name
+    return f"{owner.name}.{len(owner.children) + 1}"
 
 
 def continue_from(gait: Gait, parameter: str, target: float, settings: ContinuationSettings | None = None,

@@ -16,6 +16,12 @@ from gaitopt.model.walker import (
     WalkerModel,
 )
 
+STATE_CONVENTION = ("post-impact state (theta_stance, theta_swing, omega_stance, omega_swing): "
+                    "leg angles in rad from the slope normal, positive in the walking direction; "
+                    "rates in rad/s")
+"""What a state (`state0`, a step's `state_start`, ...) holds, in words; saved and
+printed with every gait and simulation."""
+
 
 @dataclass(frozen=True)
 class SimulationSettings:

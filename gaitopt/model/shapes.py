@@ -50,7 +50,7 @@ SEGMENT_SIZE = 5
 # Newton iterations for inverting the parabola's arc length; from the start
 # point chosen in `parabola_tangent_at_arc` the iteration is monotone and
 # quadratically convergent, and eight steps reach machine precision for
-# 4 s / r up to 1e8.
+# 2 |s| / r up to 3e8 (tests/model/test_feet.py).
 _ARC_NEWTON_STEPS = 8
 
 
@@ -97,13 +97,34 @@ def parabola_tangent_at_arc(gain, arc):
     min(u / 2, sqrt(u)) with u = 4 |arc| / r, where F >= 0; F is convex for
     t >= 0, so the iterates decrease monotonically to the root.  Unrolled, so the
     result is an ordinary differentiable expression of (gain, arc).
+
+    That expression goes through |arc| and sqrt(|arc|): its derivative at arc = 0
+    exactly (a foot of zero arc) is NaN, and a NaN in the shooting Jacobian's
+    parameter column would stop a continuation.  There the smooth odd form
+    (`_smooth_tangent_at_arc`, dt/darc = 2 / r at 0) is used instead; `if_else`
+    adds an exact zero for the branch not taken, so for every other arc the values
+    and derivatives are bit for bit those of the first expression (the committed
+    results do not move).
     """
     u = 4 * ca.fabs(arc) / gain
     t = ca.fmin(u / 2, ca.sqrt(u))
     for _ in range(_ARC_NEWTON_STEPS):
         root = ca.sqrt(1 + t**2)
         t = t - (t * root + ca.asinh(t) - u) / (2 * root)
-    return ca.sign(arc) * t
+    return ca.if_else(arc == 0, _smooth_tangent_at_arc(gain, arc), ca.sign(arc) * t)
+
+
+def _smooth_tangent_at_arc(gain, arc):
+    """`parabola_tangent_at_arc` as a smooth expression of arc, also at 0: Newton's
+    method on the odd, increasing F(t) = t sqrt(1 + t^2) + asinh t - 2 v with
+    v = 2 arc / r, started at t0 = v / (1 + v^2 / 4)^(1/4) (v near 0, sqrt(2 v) for
+    large v), free of |arc| and sqrt(|arc|)."""
+    v = 2 * arc / gain
+    t = v / (1 + v**2 / 4) ** 0.25
+    for _ in range(_ARC_NEWTON_STEPS):
+        root = ca.sqrt(1 + t**2)
+        t = t - (t * root + ca.asinh(t) - 2 * v) / (2 * root)
+    return t
 
 
 def segment_contact(seg, theta, kind: "SegmentKind" = None):

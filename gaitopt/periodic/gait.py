@@ -13,7 +13,7 @@ import numpy as np
 
 from gaitopt.base.plain import to_plain
 from gaitopt.hybrid.simulation import simulate
-from gaitopt.hybrid.steps import Step, heel_strike_loss, step_record
+from gaitopt.hybrid.steps import STATE_CONVENTION, Step, heel_strike_loss, step_record
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.attractor import (
@@ -28,6 +28,10 @@ from gaitopt.periodic.shooting import (
     parameter_vector,
     reduced_multipliers,
 )
+
+BORDERLINE = 100.0
+"""A verification that misses by at most this many times `verify_tol` (the same phases)
+is called a miss of the tolerance, not an unphysical solution (`describe`)."""
 
 SAVED_FORMAT = 1
 """The version of the saved form of gaits and branches (`Gait.to_dict`, `Branch.to_dict`);
@@ -139,13 +143,20 @@ class Gait:
 
         return {"kind": "gait", "format": SAVED_FORMAT, "versions": versions(), **data,
                 "problem_definition": problem_definition(self.problem),
-                "settings": to_plain(self.settings) if self.settings is not None else None}
+                "settings": to_plain(self.settings) if self.settings is not None else None,
+                "state_convention": STATE_CONVENTION}
+
+    def to_json(self) -> str:
+        """The saved form as JSON text: what `solve --json` prints and `save` writes."""
+        from gaitopt.base.tables import json_text
+
+        return json_text(self.to_dict())
 
     def save(self, path) -> Path:
-        """Write the saved form (`to_dict`) to `path` as JSON, atomically."""
-        from gaitopt.base.tables import write_json
+        """Write the saved form (`to_json`) to `path`, atomically."""
+        from gaitopt.base.tables import write_text
 
-        return write_json(path, self.to_dict())
+        return write_text(path, self.to_json())
 
     def summary(self) -> dict:
         """The gait in a few numbers: period, convergence, stability, step period."""
@@ -205,9 +216,13 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
         phases_gait = [s.phases for s in steps]
         why = (f"its phase sequence differs: {phases_sim} against {phases_gait}"
                if phases_sim != phases_gait else "it returns elsewhere")
+        if error <= BORDERLINE * settings.verify_tol and phases_sim == phases_gait:
+            verdict = (f"beyond the verification tolerance verify_tol {settings.verify_tol:g} (a borderline "
+                       "miss: not verified, though not shown unphysical)")
+        else:
+            verdict = f"more than verify_tol {settings.verify_tol:g}: the solution is not a physical gait"
         return Gait(converged=False, reason=solved + f"the independent simulation from the solved state misses "
-                    f"it by {error:.2e} after {period} steps ({why}): the solution is not a physical gait",
-                    **base)
+                    f"it by {error:.2e} after {period} steps ({why}), {verdict}", **base)
     # Multipliers: exact Jacobian, with the flow direction at the start removed.
     f0 = model.functions(stance0)
     first = system.plan[0].phases[0]

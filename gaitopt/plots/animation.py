@@ -54,7 +54,8 @@ def check_animation_path(path) -> Path:
                           "allowed: " + ", ".join(ANIMATION_SUFFIXES))
     if suffix == ".mp4" and ffmpeg_binary() is None:
         raise OutputError(f"{path}: writing MP4 needs ffmpeg, which is not installed (neither on the PATH nor "
-                          "as the imageio-ffmpeg package); install one (pip install imageio-ffmpeg), or write a .gif")
+                          "as the imageio-ffmpeg package); install gaitopt's video extra "
+                          "(pip install \"gaitopt[video]\", or pip install imageio-ffmpeg), or write a .gif")
     return path
 
 
@@ -81,10 +82,20 @@ def gait_steps(gait: Gait, steps: int | None = None) -> int:
     return gait.period * -(-DEFAULT_STEPS // gait.period)
 
 
+FINAL_FRAME_TOL = 1e-9
+"""s: a walk's final instant closer than this to the last regular frame is that frame."""
+
+
 def frame_times(walk: WalkGeometry, fps: float) -> np.ndarray:
-    """Frame instants: every 1 / fps seconds from the walk's start to its end."""
+    """Frame instants: every 1 / fps seconds from the walk's start, and the walk's final
+    instant as the last frame (a fall, or the last heel strike, is always drawn; the last
+    interval is then shorter than 1 / fps)."""
     count = math.floor(walk.duration * fps + 1e-9) + 1
-    return walk.time[0] + np.arange(count) / fps
+    times = walk.time[0] + np.arange(count) / fps
+    end = float(walk.time[-1])
+    if end - times[-1] > FINAL_FRAME_TOL:
+        times = np.append(times, end)
+    return times
 
 
 def too_large(walk: WalkGeometry, path, fps: float, dpi: float) -> str:

@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 from gaitopt.plots.style import (
     CYCLE,
     LEG_COLOURS,
+    LEGEND_SIZE,
     SPECIAL_MARKERS,
     STABLE,
     TITLE_SIZE,
@@ -18,6 +19,7 @@ from gaitopt.plots.style import (
     explained_by,
     figure_and_axes,
     finish,
+    leg_colour,
     one_entry_per_label,
     proxy,
     saved,
@@ -84,9 +86,11 @@ def draw_branches(ax, root, descriptor: str, parameter: str | None = None, colou
                   label: str | None = None, annotate: bool = True) -> set:
     """Every branch of `root` into `ax`: stable parts solid, unstable dashed, every step of
     a period-K branch drawn (K curves, labelled per leg or step), period doubling, fold and
-    Neimark-Sacker points marked and (with `annotate`) labelled with their parameter value.
+    Neimark-Sacker points marked and (with `annotate`) labelled with their tag and parameter
+    value ('PD1 3.08 deg', the tag `continue --restart --point` takes).
     `colour` draws every curve in one colour, labelled `label` (to overlay several roots).
     Returns the special-point kinds drawn (for the legend's proxies, `stability_handles`)."""
+    root.tags()      # PD1, F1, ...: set on the special points of every branch
     kinds: set = set()
     colours: dict[str, str] = {}
     labelled = False
@@ -109,18 +113,26 @@ def draw_branches(ax, root, descriptor: str, parameter: str | None = None, colou
             if point.gait is None or not point.gait.steps:
                 continue
             special_marker(ax, special.kind, special.parameter, getattr(point.gait.steps[0], descriptor),
-                           parameter, annotate)
+                           parameter, annotate, tag=special.tag)
             kinds.add(special.kind)
     one_entry_per_label(ax)
     return kinds
 
 
 
-def branch_figure(root, parameter: str, path=None, descriptor: str = "step_period", *, ax=None) -> Figure:
+def branch_figure(root, parameter: str | None = None, path=None, descriptor: str = "step_period", *,
+                  ax=None) -> Figure:
     """A continuation's bifurcation diagram: every branch switched onto, stable parts
-    solid, unstable dashed, special points marked and labelled (PD period doubling, F
-    fold, NS Neimark-Sacker, with the parameter value).  Draws into `ax` if given;
-    returns the figure, written to `path` (PNG, PDF or SVG by its suffix) if given."""
+    solid, unstable dashed, special points marked and labelled with their tag and
+    parameter value (PD period doubling, F fold, NS Neimark-Sacker: 'PD1 3.08 deg').
+    `parameter` is the branch's own (`root.parameter`, the default); another is refused
+    (ValueError), since the branch's values are of its parameter.  Draws into `ax` if
+    given; returns the figure, written to `path` (PNG, PDF or SVG by its suffix) if given."""
+    if parameter is None:
+        parameter = root.parameter
+    elif parameter != root.parameter:
+        raise ValueError(f"branch_figure: the branch was continued in {root.parameter}, not in {parameter}: "
+                         f"give parameter={root.parameter!r} or none")
     created = ax is None
     fig, ax = figure_and_axes(ax, figsize=(6.4, 4.6))
     kinds = draw_branches(ax, root, descriptor, parameter)
@@ -137,16 +149,44 @@ def branch_figure(root, parameter: str, path=None, descriptor: str = "step_perio
     return saved(fig, path)
 
 
+def _counted(n: int, noun: str) -> str:
+    """'1 walk', '15 walks'."""
+    return f"{n} {noun}" + ("" if n == 1 else "s")
+
+
+def _walks(rows: list[dict], parameter: str) -> tuple[int, int]:
+    """(walks, walks that walked) of orbit-diagram rows: a walk per parameter value, its
+    recorded steps one row each (`step` 0, 1, ...), or one row of step -1 if it did not
+    walk.  Rows without `step`: a walk per parameter value."""
+    if rows and all("step" in r for r in rows):
+        starts = [r for r in rows if int(float(r["step"])) <= 0]
+        return len(starts), sum(1 for r in starts if r.get("outcome") == "walked")
+    walked = {r[parameter] for r in rows if r.get("outcome") == "walked"}
+    return len({r[parameter] for r in rows}), len(walked)
+
+
 def orbit_diagram_figure(rows: list[dict], parameter: str, path=None, descriptor: str = "step_period", *,
-                         ax=None) -> Figure:
+                         ax=None, name: str | None = None) -> Figure:
     """Brute-force orbit diagram: the settled steps of simulated walks at each parameter
-    value.  Draws into `ax` if given; returns the figure, written to `path` if given."""
+    value (`gaitopt.continuation.orbit_diagram` rows), coloured by their stance leg (a
+    period-2 gait's two legs told apart), the legend counting the walks that walked.
+    `name` (the problem's) heads the title.  Draws into `ax` if given; returns the
+    figure, written to `path` if given."""
     fig, ax = figure_and_axes(ax, figsize=(6.4, 4.6))
     walked = [r for r in rows if r.get("outcome") == "walked"]
-    ax.plot([r[parameter] for r in walked], [r[descriptor] for r in walked], ".", ms=2, color="k",
-            label=f"settled steps ({len(walked)} of {len(rows)} walks walked)" if rows else None)
+    legs = list(dict.fromkeys(r.get("stance_leg") for r in walked))
+    for index, leg in enumerate(legs):
+        mine = [r for r in walked if r.get("stance_leg") == leg]
+        ax.plot([r[parameter] for r in mine], [r[descriptor] for r in mine], ".", ms=2,
+                color=leg_colour(leg, index) if leg else "k",
+                label=f"settled steps, {leg} stance" if leg else "settled steps")
     ax.set_xlabel(axis_label(parameter))
     ax.set_ylabel(axis_label(descriptor))
-    ax.set_title("orbit diagram (settled steps of simulated walks)", fontsize=TITLE_SIZE)
-    finish(ax)
+    ax.set_title((f"{name}: " if name else "") + "orbit diagram (settled steps of simulated walks)",
+                 fontsize=TITLE_SIZE)
+    walks, walking = _walks(rows, parameter)
+    count = f"{walking} of {_counted(walks, 'walk')} walked" if rows else None
+    if rows and not walked:      # no legend to hold the count
+        ax.set_title(f"{ax.get_title()}: {count}", fontsize=TITLE_SIZE)
+    finish(ax, title=count, title_fontsize=LEGEND_SIZE, markerscale=4)
     return saved(fig, path)

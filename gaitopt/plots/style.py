@@ -218,20 +218,30 @@ def special_kind(text: str) -> SpecialKind | None:
     return None
 
 
+SPECIAL_STAGGER = 3
+"""Heights at which the annotations of successive special points are placed, so that the
+labels of a cascade of close points stay apart (each attached to its own marker)."""
+
+
 def special_marker(ax, kind: SpecialKind, x: float, y: float, parameter: str | None = None,
-                   annotate: bool = True) -> None:
-    """Mark a special point, annotated with its kind and parameter value ('PD 4.95 deg')."""
+                   annotate: bool = True, tag: str | None = None) -> None:
+    """Mark a special point, annotated with its tag (the name `continue --restart --point`
+    takes, e.g. 'PD1'; else the kind's letters) and its parameter value: 'PD1 3.08 deg'.
+
+    The annotation is attached to its own marker (its `xy` is the marker's position),
+    just above and to the right of it; successive annotations are staggered upwards,
+    the raised ones with a thin arrow to their marker."""
     m = SPECIAL_MARKERS[kind]
     line, = ax.plot([x], [y], m.marker, color="k", mfc="none", ms=6, zorder=5)
     explained_by(line, m.name)
     if annotate:
         unit = quantity(parameter).unit if parameter else ""
-        # staggered, so that the labels of a cascade of close points stay apart
-        count = sum(1 for t in ax.texts if t.get_gid() == "special")
-        text = ax.annotate(f"{m.short} {x:.3g}" + (f" {unit}" if unit else ""), (x, y),
-                           xytext=(-4 - 34 * (count % 3) if count % 2 else 4, -12 - 9 * (count % 3) if count % 2
-                                   else 4 + 9 * (count % 3)), textcoords="offset points",
-                           fontsize=LEGEND_SIZE - 1, ha="right" if count % 2 else "left")
+        level = sum(1 for t in ax.texts if t.get_gid() == "special") % SPECIAL_STAGGER
+        arrow = {"arrowprops": {"arrowstyle": "-", "lw": 0.5, "color": "0.3", "shrinkA": 0, "shrinkB": 3}} \
+            if level else {}
+        text = ax.annotate(f"{tag or m.short} {x:.3g}" + (f" {unit}" if unit else ""), (x, y),
+                           xytext=(4 + 2 * level, 4 + 11 * level), textcoords="offset points",
+                           fontsize=LEGEND_SIZE - 1, ha="left", va="bottom", **arrow)
         text.set_gid("special")
 
 

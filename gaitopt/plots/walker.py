@@ -360,12 +360,12 @@ POSES = ("heel strike", "mid-stance", "toe-off")
 SHADES = (0.3, 0.6, 1.0)
 
 
-def snapshot(gait: Gait | Simulation, ax=None, path=None) -> Figure:
+def snapshot(gait: Gait | Simulation, path=None, *, ax=None) -> Figure:
     """The walker at heel strike, mid-stance and toe-off of the first step, in one picture
     of the world frame (earlier poses paler, each labelled with its time), with the slope,
     the roll-over shapes, the masses as discs (area in proportion to mass) and the hip's
-    path.  Takes a converged gait or a simulation run with `record=True`; draws on `ax`
-    if given; written to `path` (PNG, PDF, SVG by suffix) if given.  Returns the figure."""
+    path.  Takes a converged gait or a simulation run with `record=True`; written to
+    `path` (PNG, PDF, SVG by suffix) if given; draws into `ax` if given.  Returns the figure."""
     walk = walk_of(gait, 1)
     fig, ax = figure_and_axes(ax, figsize=(6.4, 3.6))
     times = walk.events(int(walk.step[0]))

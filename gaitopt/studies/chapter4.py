@@ -36,7 +36,7 @@ from gaitopt.model import shipped
 from gaitopt.model.problem import Problem, from_dict, load
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.orbit import solve
-from gaitopt.periodic.settings import GaitError, OrbitSettings
+from gaitopt.periodic.settings import GaitError, NoGaitError, OrbitSettings
 from gaitopt.prosthesis.rollover_fit import fit_circle
 
 PERSONS = ("small", "mid", "large")
@@ -117,7 +117,7 @@ def gamma_sweep(problem: Problem, label: str, low: float = 0.55, high: float = 1
         try:
             branch = continue_gait(base, GAMMA_KEY, prosthetic_com(base, start),
                                    prosthetic_com(base, stop), settings, STRIDE)
-        except GaitError:
+        except (GaitError, NoGaitError):   # no stride to start from here: the next seed is tried
             return []
         if len(branch.points) < 2:  # inadmissible where it starts
             return []

@@ -3,6 +3,7 @@ numerical failure, 2 bad input, 130 interrupted; one line on stderr, never a tra
 outputs checked before any work and written atomically; interrupted runs keep what
 they finished and say where."""
 
+import errno
 import json
 import os
 import signal
@@ -153,6 +154,22 @@ def test_ctrl_c_in_solve_says_nothing_was_written(capsys):
     assert code == 130
     assert one_error_line(capsys.readouterr().err) == ("gaitopt: interrupted; nothing was written (solve writes "
                                                        "its results only when it has them)")
+
+
+def test_ctrl_c_as_the_command_finishes_says_its_output_is_complete(capsys, monkeypatch):
+    real = gait_commands.cmd_check
+
+    def check_then_ctrl_c(args):      # the work done and printed, then a Ctrl-C before the exit
+        code = real(args)
+        os.kill(os.getpid(), signal.SIGINT)
+        return code
+
+    monkeypatch.setattr(gait_commands, "cmd_check", check_then_ctrl_c)
+    assert main(["check", "goswami"]) == 130
+    captured = capsys.readouterr()
+    assert captured.out.strip()       # check's own report was printed
+    assert one_error_line(captured.err) == ("gaitopt: interrupted as the command finished; what it printed and "
+                                            "wrote is complete")
 
 
 def test_ctrl_c_in_simulate_keeps_the_finished_steps(tmp_path, capsys):
@@ -409,3 +426,43 @@ def test_a_child_branch_without_points_is_reported_as_such(monkeypatch, capsys, 
     monkeypatch.setattr(branch_commands, "continue_gait", lambda *args, **kwargs: root)
     assert main(["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "4", "--judge", "0"]) == 0
     assert "branch 1.1: period 2, no points; ended: interrupted" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("code, why", [(errno.ENOENT, "not a writable folder"), (errno.EACCES, "permission denied"),
+                                       (errno.EROFS, "a read-only file system")])
+def test_a_folder_that_takes_no_files_is_refused_with_a_reason_that_reads_right(code, why, tmp_path, capsys,
+                                                                                 monkeypatch, no_solve):
+    """/proc's 'No such file or directory' read as if the folder were missing."""
+    import gaitopt.base.files
+
+    def refuse(*args, **kwargs):
+        raise OSError(code, os.strerror(code))
+    monkeypatch.setattr(gaitopt.base.files.tempfile, "mkstemp", refuse)
+    plot = tmp_path / "d.png"
+    assert main(["solve", "goswami", "--plot", str(plot)]) == 2
+    assert one_error_line(capsys.readouterr().err) == (f"gaitopt: error: --plot {plot}: cannot create files in "
+                                                        f"'{tmp_path}': {why}")
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="no /proc")
+def test_plot_into_proc_says_it_is_not_a_writable_folder(capsys, no_solve):
+    assert main(["solve", "goswami", "--plot", "/proc/d.png"]) == 2
+    assert one_error_line(capsys.readouterr().err).endswith("cannot create files in '/proc': not a writable folder")
+
+
+def test_rollover_refuses_a_person_outside_table_4_1_before_any_work(tmp_path, capsys, monkeypatch):
+    """--problem's default walker is a person of --mass in Table 4.1: a mass outside it is
+    refused before the trial is read and before any file is written, pointing to --walker."""
+    import gaitopt.prosthesis.rollover_fit
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the trial was measured before the walker was checked")
+    monkeypatch.setattr(gaitopt.prosthesis.rollover_fit, "measure_rollover", refuse)
+    trial = ROOT / "tests/data/csu-hmc-gait2d/rawdata.txt"
+    argv = ["rollover", str(trial), "--mass", "55", "--plot", str(tmp_path / "shape.png"),
+            "--foot-table", str(tmp_path / "mfoot.toml"), "--problem", str(tmp_path / "walker2.toml")]
+    assert main(argv) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "person.mass = 55.0 kg lies outside the tabulated persons of Table 4.1" in line
+    assert "give --walker PROBLEM" in line and line.startswith(f"gaitopt: error: --problem {tmp_path}/walker2.toml")
+    assert list(tmp_path.iterdir()) == []

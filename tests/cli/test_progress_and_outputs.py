@@ -3,8 +3,10 @@
 symmetries says truthfully why there is no answer; figure sets write only where told."""
 
 import sys
+import time
 
 import pytest
+import tqdm.std
 
 from gaitopt import cli
 from gaitopt.cli import common
@@ -80,3 +82,76 @@ def test_figure_sets_write_only_where_told(command, capsys, tmp_path, monkeypatc
     monkeypatch.chdir(tmp_path)
     assert cli.main(command) == 2
     assert "--out" in capsys.readouterr().err and list(tmp_path.iterdir()) == []
+
+
+class Terminal:
+    """A stderr that says it is a terminal and keeps what is written to it."""
+
+    def __init__(self):
+        self.text = ""
+
+    def write(self, text):
+        self.text += text
+
+    def flush(self):
+        pass
+
+    def isatty(self):
+        return True
+
+
+def on_a_terminal(monkeypatch) -> Terminal:
+    """stderr a terminal, from here on in the test (pytest sets its own stderr after a fixture's setup)."""
+    fake = Terminal()
+    monkeypatch.setattr(sys, "stderr", fake)
+    return fake
+
+
+def test_a_bar_advanced_by_count_is_finished_when_closed(monkeypatch):
+    """solve's walk bar (its count set, not stepped): once shown, closing it finishes its
+    line, so that what is printed next starts on a line of its own."""
+    terminal = on_a_terminal(monkeypatch)
+    monkeypatch.setattr(common, "BAR_DELAY", 0.05)
+    update, close = common.walk_progress(True)
+    time.sleep(0.1)
+    update(8)
+    close()
+    assert terminal.text.endswith("\n")
+    assert terminal.text.rstrip().rsplit("\r", 1)[-1].startswith("walking from the default start: 8 steps [")
+
+
+def test_a_bar_waits_for_its_delay(monkeypatch):
+    terminal = on_a_terminal(monkeypatch)
+    monkeypatch.setattr(common, "BAR_DELAY", 30.0)
+    update, close = common.walk_progress(True)
+    update(8)
+    close()
+    assert terminal.text == ""
+
+
+def test_a_terminal_of_no_size_gets_a_readable_bar(monkeypatch):
+    """A 0 x 0 terminal (tqdm measures -1 x -1): the fallback size, not blank lines."""
+    terminal = on_a_terminal(monkeypatch)
+    monkeypatch.setattr(tqdm.std, "_screen_shape_wrapper", lambda: (lambda fp: (-1, -1)))
+    monkeypatch.setattr(common, "BAR_DELAY", 0.0)
+    update, close = common.task_progress(True, total=3, unit="stages", desc="fit-foot")
+    update("initial")
+    close()
+    lines = [line for line in terminal.text.replace("\r", "\n").splitlines() if line.strip()]
+    assert lines and all(line.startswith("fit-foot: ") and "/3 stages" in line for line in lines)
+    assert max(len(line) for line in lines) <= common.BAR_FALLBACK_SIZE[0]
+
+
+@pytest.mark.parametrize("rate, text", [(5.923, "5.92 steps/s"), (1 / 1.39, "1.39 s/step"), (None, "? steps/s")])
+def test_bar_rates_are_spaced_and_named(rate, text):
+    assert common.speed(rate, "steps") == text
+
+
+def test_bar_units_are_spaced(monkeypatch):
+    on_a_terminal(monkeypatch)
+    monkeypatch.setattr(common, "BAR_DELAY", 0.0)
+    for total, unit, shown in ((3, " stages", "2/3 stages ["), (None, "points", "2 points [")):
+        bar = common.progress_bar(True, total=total, unit=unit)
+        bar.update(2)
+        assert shown in str(bar) and "s/ " not in str(bar)
+        bar.close()

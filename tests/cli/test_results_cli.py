@@ -96,7 +96,8 @@ def test_restart_at_PD1_follows_the_period_2_branch_into_a_long_table(saved, cap
     status, out, err = run(capsys, "continue", "--restart", str(saved["branch"]), "--point", "PD1", "--to", "4.6",
                            "--judge", "0", "--csv", str(table))
     assert status == 0 and not err
-    assert "branch 1: period 2" in out and f"points written to {table}" in out
+    # named as in the saved file, where PD1 switched onto branch 1.1; tags after its EP1, EP2
+    assert "branch 1.1: period 2" in out and f"points written to {table}" in out
     rows = list(csv.DictReader(table.open()))
     points = {(r["branch"], r["point"]) for r in rows}
     assert len(rows) == 2 * len(points) > 10                    # one row per point and step
@@ -104,7 +105,7 @@ def test_restart_at_PD1_follows_the_period_2_branch_into_a_long_table(saved, cap
     assert {r["parameter"] for r in rows} == {"slope_deg"}
     stamp = versions()
     assert all(r[f"{k}_version"] == v for r in rows for k, v in stamp.items())
-    assert rows[-1]["special"] == "EP1" and "end of the range" in rows[-1]["special_description"]
+    assert rows[-1]["special"] == "EP3" and "EP3 end of range: the end of the range" in rows[-1]["special_description"]
     assert_documented(rows[0])
 
 
@@ -123,7 +124,83 @@ def test_the_long_table_of_a_switched_continuation(saved, capsys, tmp_path):
         assert [r["step"] for r in steps] == [str(k) for k in range(int(steps[0]["period"]))]
         assert len({r["state0_theta_stance"] for r in steps}) == 1     # the point's values repeat
     assert [r["special"] for r in rows if r["special"]] == ["PD1", "EP1", "EP2", "EP2"]
+    doubling = next(r for r in rows if r["special"] == "PD1")
+    assert doubling["special_description"].startswith("PD1 period doubling: a multiplier through -1")
+    assert doubling["special_description"].endswith("[continues; switched onto the period-2 branch 1.1]")
     assert_documented(rows[0])
+
+
+def test_every_tag_of_a_point_is_in_the_long_table(capsys, tmp_path):
+    """A period doubling not switched (the period limit) is two tags at one point."""
+    table = tmp_path / "branch.csv"
+    status, out, _ = run(capsys, "continue", "goswami", "--param", "slope_deg", "--from", "4.3", "--to", "4.45",
+                         "--max-period", "1", "--judge", "0", "--csv", str(table))
+    assert status == 0
+    rows = list(csv.DictReader(table.open()))
+    assert [r["special"] for r in rows if r["special"]] == ["PD1;PL1", "EP1"]
+    description = next(r for r in rows if r["special"])["special_description"]
+    assert description.startswith("PD1 period doubling: ") and " | PL1 period limit: period 2 exceeds the limit 1" \
+        in description
+
+
+def test_solve_json_is_byte_for_byte_what_gait_save_writes(capsys, monkeypatch, tmp_path):
+    import gaitopt.cli.gait as gait_command
+
+    solved = []
+
+    def solve(*args, **kwargs):
+        solved.append(gait_command.solve.__wrapped__(*args, **kwargs))
+        return solved[-1]
+
+    solve.__wrapped__ = gait_command.solve
+    monkeypatch.setattr(gait_command, "solve", solve)
+    status, out, _ = run(capsys, "solve", "goswami", "--json")
+    assert status == 0 and len(solved) == 1
+    saved = solved[0].save(tmp_path / "gait.json")
+    assert saved.read_bytes() == out.encode()
+    assert json.loads(out)["state_convention"].startswith("post-impact state")
+
+
+def test_continue_json_is_byte_for_byte_what_branch_save_writes(capsys, monkeypatch, tmp_path):
+    import gaitopt.cli.branches as branch_command
+
+    followed = []
+
+    def continue_gait(*args, **kwargs):
+        followed.append(branch_command.continue_gait.__wrapped__(*args, **kwargs))
+        return followed[-1]
+
+    continue_gait.__wrapped__ = branch_command.continue_gait
+    monkeypatch.setattr(branch_command, "continue_gait", continue_gait)
+    table = tmp_path / "branch.csv"
+    status, out, err = run(capsys, "continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "3.2",
+                           "--json", "--csv", str(table), *QUICK)
+    assert status == 0 and not err and len(followed) == 1
+    saved = followed[0].save(tmp_path / "branch.json")
+    assert saved.read_bytes() == out.encode()
+    data = json.loads(out)
+    assert (data["from"], data["to"], data["interrupted"]) == (3.0, 3.2, False)
+    # --json and --csv together: the JSON on stdout, the table in the file
+    rows = list(csv.DictReader(table.open()))
+    assert len(rows) == len(data["tree"]["points"]) and rows[-1]["special"] == "EP1"
+
+
+def test_a_gait_solved_from_another_folder_starts_a_continuation(capsys, monkeypatch, tmp_path):
+    """The trial: `solve ../point.toml --json` in a subfolder, then `continue point.toml
+    --start` beside it: the same walker, whatever the path (a different one is refused)."""
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "point.toml").write_text((ROOT / "problems" / "goswami.toml").read_text())
+    monkeypatch.chdir(tmp_path / "sub")
+    status, out, _ = run(capsys, "solve", "../point.toml", "--json")
+    assert status == 0
+    (tmp_path / "p.json").write_text(out)
+    monkeypatch.chdir(tmp_path)
+    status, out, err = run(capsys, "continue", "point.toml", "--param", "slope_deg", "--to", "3.05", "--start",
+                           "p.json", *QUICK)
+    assert status == 0 and not err and "range covered" in out
+    status, _, err = run(capsys, "continue", "point.toml", "--set", "hip_mass=12", "--param", "slope_deg", "--to",
+                         "3.05", "--start", "p.json", *QUICK)
+    assert status == 2 and len(err) == 1 and "hip_mass = 10.0 against 12.0" in err[0]
 
 
 @pytest.mark.parametrize("argv, fragment", [
@@ -184,7 +261,9 @@ def test_sweep_export_writes_one_row_per_point_with_its_versions(tmp_path, capsy
     assert status == 0 and f"3 points (0 failed) written to {table}" in out
     assert len(err) == 1 and "batch-truncated.parquet is not a readable batch file" in err[0]
     written = list(csv.DictReader(table.open()))
-    assert [r["key"] for r in written] == sorted(r["key"] for r in rows)
+    assert [r["point"] for r in written] == ["0", "1", "2"]          # the sweep's order, not the keys'
+    assert [float(r["param.slope_deg"]) for r in written] == [2.0, 3.0, 4.0]
+    assert all(r["reason"] == "" for r in written)
     by_key = {r["key"]: r for r in rows}
     for r in written:
         source = by_key[r["key"]]
@@ -200,3 +279,41 @@ def test_sweep_export_writes_one_row_per_point_with_its_versions(tmp_path, capsy
                             "the suffix '.txt'")]:
         status, _, err = run(capsys, *argv)
         assert status == 2 and len(err) == 1 and fragment in err[0]
+
+
+def test_every_column_of_every_table_is_in_the_data_dictionary(tmp_path, capsys):
+    """continue --csv, orbit-diagram --csv, sweep-export (solve, continue and population
+    sweeps) and simulate --csv: each column documented with its unit."""
+    tables = {}
+    for name, argv in [
+            ("continue", ["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "3.1", *QUICK]),
+            ("orbit", ["orbit-diagram", "goswami", "--param", "slope_deg", "--from", "3", "--to", "3.1",
+                       "--points", "2", "--transient", "3", "--record", "2"]),
+            ("simulate", ["simulate", "goswami", "--steps", "2"])]:
+        tables[name] = tmp_path / f"{name}.csv"
+        status, _, err = run(capsys, *argv, "--csv", str(tables[name]))
+        assert status == 0 and not err, err
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(f'base = "{ROOT / "problems" / "goswami.toml"}"\ntask = "continue"\n'
+                     '[task_options]\nparameter = "slope_deg"\nstart = 3.0\nstop = 3.05\n'
+                     '[[vary]]\nkey = "hip_mass"\nvalues = [10.0]\n')
+    loaded = load_sweep(sweep)
+    rows = run_batch(list(loaded.points), loaded.task, loaded.options)
+    assert rows[0]["status"] == "converged" and rows[0]["reason"] == "" and "end of the range" in rows[0][
+        "branch_end"]
+    write_batch(tmp_path / "data", rows)
+    tables["export"] = tmp_path / "export.csv"
+    assert run(capsys, "sweep-export", str(tmp_path / "data"), "--csv", str(tables["export"]))[0] == 0
+    population = tmp_path / "population.toml"
+    population.write_text(f'base = "{ROOT / "problems" / "amputee_mid.toml"}"\ntask = "solve"\n'
+                          '[population]\ncount = 2\n"person.mass" = {distribution = "normal", mean = 80.0, std = 5.0}\n')
+    people = load_sweep(population)
+    assert [p.values["person"] for p in people.points] == [0, 1]
+    for point in people.points:       # the table of a population sweep, its rows not computed
+        row = {"key": point.key, "point": point.index, **{f"param.{k}": v for k, v in point.values.items()}}
+        assert_documented(row)
+    for name, path in tables.items():
+        columns = next(csv.reader(path.open()))
+        assert_documented([c for c in columns if not (name == "orbit" and c == "slope_deg")])
+    assert next(csv.reader(tables["orbit"].open()))[0] == "slope_deg"       # <PARAM>, documented
+    assert documented("<PARAM>", dictionary()) == "the key's"

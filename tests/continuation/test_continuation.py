@@ -320,3 +320,120 @@ def test_fold_on_a_walker_branch():
     assert min(abs(m - 1) for m in fold.point.gait.floquet_multipliers) < 1e-3
     assert branch.points[-1].parameter < fold.parameter  # it came back
     assert branch.end is BranchEnd.STOPPED and branch.special[-1].kind is SpecialKind.SWING_CONTACT
+
+
+# ---------------------------------------------------------------------------
+# Degenerate feet and a curve without a tangent
+# ---------------------------------------------------------------------------
+
+TRIAL_PERSON = """name = "{name}"
+slope_deg = 2.0
+first_stance = "physiological"
+
+[person]
+height = 1.62
+mass = 55
+
+[legs.physiological.foot]
+{foot}
+[legs.prosthetic]
+prosthesis_mass = 1.4
+
+[legs.prosthetic.foot]
+{foot}"""
+POINT_FOOT = 'kind = "point"\n'
+ZERO_PARABOLA = 'kind = "parabola"\ngain = 1.5\nvertex_offset = 0.0\nhindfoot_arc = 0.0\nforefoot_arc = 0.0\n'
+
+
+def trial_person(foot: str):
+    """The trial's person (1.62 m, 55 kg, a 1.4 kg prosthesis) on `foot`, both legs."""
+    from gaitopt.model.problem import loads
+
+    return loads(TRIAL_PERSON.format(name="trial", foot=foot), source="trial.toml")
+
+
+@pytest.mark.parametrize("parameter, start, stop", [("slope_deg", 2.0, 2.1), ("person.mass", 55.0, 55.5)])
+def test_zero_arc_parabola_feet_continue_like_point_feet(parameter, start, stop):
+    """Zero-arc parabolas are point feet (tests/test_degenerate.py): their branch is the
+    point-foot branch.  (The inverse of the parabola's arc length had a NaN derivative at
+    arc 0, which made the tangent NaN: a step-size floor at the first point, or NaN as a
+    re-derived key's value.)"""
+    settings = ContinuationSettings(switch_branches=False)
+    zero = continue_gait(trial_person(ZERO_PARABOLA), parameter, start, stop, settings)
+    point = continue_gait(trial_person(POINT_FOOT), parameter, start, stop, settings)
+    for branch in (zero, point):
+        assert branch.end is BranchEnd.RANGE_COVERED and len(branch.points) > 5
+        assert all(math.isfinite(p.parameter) for p in branch.points)
+    assert zero.points[-1].parameter == pytest.approx(point.points[-1].parameter, abs=1e-8)
+    assert np.max(np.abs(zero.points[-1].gait.state0 - point.points[-1].gait.state0)) < 1e-8
+    middle = zero.points[len(zero.points) // 2]
+    there = solve_near(point.points[0].gait, middle.gait.problem.with_foot(
+        {"kind": "point"}, "physiological").with_foot({"kind": "point"}, "prosthetic"))
+    assert np.max(np.abs(middle.gait.state0 - there.state0)) < 1e-8
+
+
+def test_identical_legs_on_zero_arc_parabolas_continue(goswami):
+    feet = goswami.with_foot({"kind": "parabola", "gain": 0.8, "vertex_offset": 0.0, "hindfoot_arc": 0.0,
+                              "forefoot_arc": 0.0})
+    settings = ContinuationSettings(switch_branches=False)
+    zero = continue_gait(feet, "slope_deg", 3.0, 3.1, settings)
+    point = continue_gait(goswami, "slope_deg", 3.0, 3.1, settings)
+    assert zero.end is BranchEnd.RANGE_COVERED
+    assert np.max(np.abs(zero.points[-1].gait.state0 - point.points[-1].gait.state0)) < 1e-8
+
+
+def test_a_curve_without_a_finite_tangent_fails_at_its_first_point():
+    """A Jacobian with NaN in the parameter's column: no tangent, so a failure (MX1) at
+    the first point, never NaN as the parameter's value nor a step-size floor."""
+    curve = AlgebraicCurve(lambda z, lam: [z[0] - lam], lambda z, lam: [[1.0, math.nan]], 1)
+    branch = continue_curve(curve, [0.0], 0.0, 1.0)
+    assert branch.end is BranchEnd.FAILURE and branch.end.failed and len(branch.points) == 1
+    assert [s.kind for s in branch.special] == [SpecialKind.FAILURE]
+    assert branch.special[0].point is branch.points[0] and "non-finite" in branch.end_reason
+    assert all(math.isfinite(p.parameter) for p in branch.points)
+
+
+def test_a_nan_tangent_of_a_rederived_key_exits_1(capsys, monkeypatch, tmp_path):
+    """The trial's `--param person.mass` with the Jacobian's parameter column NaN (as the
+    zero-arc parabola gave): one point, a failure, exit 1 (it was exit 0, "IV1 ... nan")."""
+    terms = GaitCurve.terms
+
+    def poisoned(self, w):
+        g, jac = terms(self, w)
+        jac[:, -1] = math.nan
+        return g, jac
+
+    monkeypatch.setattr(GaitCurve, "terms", poisoned)
+    path = tmp_path / "point.toml"
+    path.write_text(TRIAL_PERSON.format(name="point", foot=POINT_FOOT))
+    status = main(["continue", str(path), "--param", "person.mass", "--from", "55", "--to", "60", "--judge", "0"])
+    captured = capsys.readouterr()
+    err = [line for line in captured.err.splitlines() if line.strip()]
+    assert status == 1 and len(err) == 1 and "non-finite" in err[0] and "nan" not in captured.out.lower(), err
+    assert "MX1 failure" in captured.out
+
+
+def test_a_gait_failing_its_verification_is_a_failure_at_the_last_point(goswami, monkeypatch):
+    """MX1 is recorded at the branch's last point (the failed gait is not a point of it),
+    so the long table has it."""
+    from dataclasses import replace
+
+    from gaitopt.continuation.gaits import Continuation
+
+    evaluate, calls = Continuation.evaluate, []
+
+    def failing(self, curve, w, residual, arclength):
+        point = evaluate(self, curve, w, residual, arclength)
+        calls.append(1)
+        if len(calls) == 4:
+            point.gait = replace(point.gait, converged=False, reason="a test's failure")
+        return point
+
+    monkeypatch.setattr(Continuation, "evaluate", failing)
+    branch = continue_gait(goswami, "slope_deg", 3.0, 3.2, ContinuationSettings(switch_branches=False))
+    assert branch.end is BranchEnd.FAILURE and len(branch.points) == 3
+    failure = branch.special[-1]
+    assert failure.kind is SpecialKind.FAILURE and failure.point is branch.points[-1]
+    assert failure.parameter == branch.points[-1].parameter and "a test's failure" in failure.label
+    last = branch.long_rows()[-1]
+    assert last["special"] == "MX1" and "MX1 failure: the next gait, at slope_deg = " in last["special_description"]

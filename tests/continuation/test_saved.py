@@ -15,6 +15,7 @@ Expected values:
 import json
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -32,6 +33,7 @@ from gaitopt.continuation.saved import (
     problem_difference,
     rebuild,
     restart,
+    result_from_dict,
 )
 from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.periodic.orbit import solve, solve_near
@@ -102,7 +104,8 @@ def _saved(gait, tmp_path, change):
     (lambda d: d.pop("z"), "without its phase plan and shooting unknowns z"),
     (lambda d: d.pop("steps"), "a damaged saved gait (missing 'steps')"),
     (lambda d: d.update(converged=False), "found no gait"),
-    (lambda d: d["problem_definition"]["raw"].update(hip_mass=-1.0), "its problem does not validate"),
+    (lambda d: d["problem_definition"]["raw"].update(hip_mass=-1.0),
+     "its saved problem (problem_definition.raw, saved from "),
     (lambda d: d["problem_definition"]["raw"].update(hip_mass=12.0), "not the saved gait"),
     (lambda d: d.update(z=[v + 1e-3 for v in d["z"]], state0=[v + 1e-3 for v in d["state0"]]),
      "not the saved gait"),
@@ -162,6 +165,11 @@ def test_restart_at_a_period_doubling_lands_on_the_period_2_branch(pd_branch, sa
     loaded = load_result(saved_branch)
     restarted = restart(loaded, "pd1", 4.6)
     assert restarted.period == 2 and restarted.end is BranchEnd.RANGE_COVERED
+    # named as in the saved file (PD1 switched onto 1.1), its tags after the file's (EP1, EP2)
+    assert restarted.name == "1.1" and list(restarted.tags()) == ["EP3"]
+    assert restarted.tag_start == {"PD": 1, "EP": 2}
+    again = result_from_dict(json.loads(restarted.to_json()))
+    assert again.name == "1.1" and list(again.tags()) == ["EP3"] and again.tag_counts() == {"PD": 1, "EP": 3}
     doubling = loaded.tags()["PD1"].parameter
     assert 0 < restarted.points[0].parameter - doubling < 0.01
     # Both end near 4.6 deg on one gait: the switched-onto branch's last gait solved again
@@ -180,15 +188,46 @@ def test_restart_at_a_plain_point_continues_the_branch_through_it(pd_branch, sav
     loaded = load_result(saved_branch)
     restarted = restart(loaded, "1:5", 4.0, settings=ContinuationSettings(switch_branches=False))
     assert restarted.period == 1 and restarted.points[0].parameter == loaded.points[5].parameter
+    assert restarted.name == "1" and list(restarted.tags()) == ["EP3"]
     assert restarted.points[-1].parameter == pytest.approx(4.0, abs=1e-7)
     assert np.max(np.abs(restarted.points[-1].gait.state0 - pd_branch.points[0].gait.state0)) < 1e-6
 
 
 def test_an_unknown_point_is_refused_with_the_labels_there_are(saved_branch):
     loaded = load_result(saved_branch)
-    for spec in ("PD2", "NS1", "1:999", "2:0", "x"):
+    for spec in ("PD2", "NS1", "2:0", "x"):
         with pytest.raises(GaitError, match=r"the special points are PD1, EP1, EP2.*branches 1, 1\.1"):
             loaded.point_at(spec)
+    last = len(loaded.points) - 1
+    with pytest.raises(GaitError, match=rf"--point 1:999: branch 1 has points 0 to {last}$"):
+        loaded.point_at("1:999")
+    with pytest.raises(GaitError, match=rf"--point 1\.1:999: branch 1\.1 has points 0 to "
+                       rf"{len(loaded.children[0].points) - 1}$"):
+        loaded.point_at("1.1:999")
+
+
+def test_only_tags_with_a_point_are_offered(saved_branch):
+    """A tag without a branch point (a file of an older gaitopt: PL1 and MX1 had none) is
+    not listed among the points to start from, and asked for says so."""
+    loaded = load_result(saved_branch)
+    loaded.tags()["PD1"].point = None
+    with pytest.raises(GaitError, match="PD1 has no branch point to start from .*start from are EP1, EP2$"):
+        loaded.point_at("PD1")
+    with pytest.raises(GaitError, match="the special points are EP1, EP2, and any point"):
+        loaded.point_at("XY1")
+
+
+def test_the_period_limit_and_failures_are_at_points_of_the_branch(goswami):
+    """PL1 is at the point of the period doubling it stopped; a restart from it with a
+    higher maximum period follows the period-doubled branch."""
+    branch = continue_gait(goswami, "slope_deg", 4.3, 4.45, ContinuationSettings(max_period=1))
+    tags = branch.tags()
+    assert list(tags) == ["PD1", "PL1", "EP1"] and tags["PL1"].point is tags["PD1"].point
+    assert branch.point_at("PL1")[1] is tags["PD1"].point
+    doubled = restart(branch, "PL1", 4.45, settings=ContinuationSettings(max_period=2))
+    assert doubled.period == 2 and doubled.name == "1.1" and list(doubled.tags()) == ["EP2"]
+    with pytest.raises(GaitError, match="period-doubled branch has period 2, beyond the maximum period 1"):
+        restart(branch, "PL1", 4.45, settings=ContinuationSettings(max_period=1))
 
 
 def test_a_continuation_from_a_saved_gait_is_the_continuation_from_the_solve(goswami, tmp_path):
@@ -201,6 +240,27 @@ def test_a_continuation_from_a_saved_gait_is_the_continuation_from_the_solve(gos
     for a, b in zip(again.points, solved.points):
         assert a.parameter == pytest.approx(b.parameter, abs=1e-9)
         assert np.max(np.abs(a.gait.state0 - b.gait.state0)) < 1e-9
+
+
+def test_a_copy_of_the_problem_elsewhere_is_the_same_problem(goswami, tmp_path):
+    """Where the file is and what it is called are no part of the walker (the trial's
+    `solve ../point.toml`, then `continue point.toml --start`)."""
+    text = Path(goswami.source).read_text()
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "other.toml").write_text(text)
+    copy = gaitopt.load(tmp_path / "sub" / "other.toml")
+    assert copy.source != goswami.source
+    assert problem_difference(goswami, copy) is None
+    assert problem_difference(goswami, copy.with_values({"hip_mass": 11.0})) == "hip_mass = 10.0 against 11.0"
+
+
+def test_a_tampered_saved_problem_is_named_by_the_saved_file(goswami_gait, tmp_path):
+    path = _saved(goswami_gait, tmp_path, lambda d: d["problem_definition"]["raw"].update(hip_mass=-1.0))
+    with pytest.raises(SavedResultError) as error:
+        load_result(path)
+    message = str(error.value)
+    assert message.startswith(f"{path}: its saved problem") and "does not validate: key 'hip_mass'" in message
+    assert f"{goswami_gait.problem.source}:" not in message     # the bad value is not in the problem file
 
 
 def test_problems_differ_by_their_first_differing_field(goswami):

@@ -169,3 +169,15 @@ def test_small_gain_tends_to_point_foot():
         if previous is not None:
             assert worst == pytest.approx(previous / 10, rel=1e-6)  # linear in the gain
         previous = worst
+
+
+@pytest.mark.parametrize("gain", [1e-3, 1.5, 100.0])
+def test_parabola_arc_inverse_is_smooth_at_zero_arc(gain):
+    """dt/darc = 2 / r at arc 0 (finite: a foot of zero arc is differentiated by the
+    continuation, whose Jacobian multiplies it by the parameter's derivative)."""
+    import casadi as ca
+
+    arc = ca.SX.sym("arc")
+    slope = ca.Function("d", [arc], [ca.jacobian(parabola_tangent_at_arc(gain, arc), arc)])
+    for at in (0.0, 1e-12, -1e-12):
+        assert float(slope(at)) == pytest.approx(2 / gain, rel=1e-9)

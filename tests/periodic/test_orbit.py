@@ -251,3 +251,23 @@ def test_bench_reports_comparisons(monkeypatch):
         assert {"name", "direct_s", "baseline_s", "ratio"} <= set(case)
     solves = [c for c in report["cases"] if c["name"].startswith("periodic gait")]
     assert solves and all(c["converged"] and c["same_gait_to"] < 1e-8 for c in solves)
+
+
+def test_a_borderline_verification_miss_is_not_called_unphysical(goswami_gait):
+    """A miss within 100 x verify_tol (same phases) missed the tolerance; a gross miss is
+    not a physical gait (a period-8 branch stopped at 1.04e-08 against 1e-8)."""
+    from dataclasses import replace
+
+    from gaitopt.periodic.gait import BORDERLINE, describe
+    from gaitopt.periodic.shooting import SolverReport
+
+    gait = goswami_gait
+    error = gait.verification_error
+    assert 0 < error < 1e-9
+    report = SolverReport(gait.z, True, "converged", gait.residual, 1, "test")
+    for tol, words, not_words in [(error / 2, "beyond the verification tolerance verify_tol", "not a physical"),
+                                  (error / (10 * BORDERLINE), "the solution is not a physical gait", "borderline")]:
+        again = describe(gait.problem, gait.system, report, replace(gait.settings, verify_tol=tol), 0.0)
+        assert not again.converged and again.status == "verification failed"
+        assert f"misses it by {error:.2e}" in again.reason and words in again.reason
+        assert not_words not in again.reason and f"{tol:g}" in again.reason

@@ -15,12 +15,21 @@ LEGS = ("physiological", "prosthetic")
 
 
 class FakeBranch(NS):
-    """What the branch plots read of a Branch: points, special points, children."""
+    """What the branch plots read of a Branch: its parameter, points, special points
+    (tagged as `Branch.tags` tags them), children."""
 
     def all_branches(self):
         yield self
         for child in self.children:
             yield from child.all_branches()
+
+    def tags(self):
+        counts = {}
+        for branch in self.all_branches():
+            for special in branch.special:
+                prefix = special.kind.tag_prefix
+                counts[prefix] = counts.get(prefix, 0) + 1
+                special.tag = f"{prefix}{counts[prefix]}"
 
 
 def _gait(stable, values):
@@ -34,8 +43,8 @@ def _branch(name, period, xs, values_of, stable_of, special=()):
     specials = []
     for kind, x in special:
         nearest = min(points, key=lambda p: abs(p.parameter - x))
-        specials.append(NS(kind=kind, parameter=x, point=nearest, label=kind.value))
-    return FakeBranch(name=name, period=period, points=points, special=specials, children=[])
+        specials.append(NS(kind=kind, parameter=x, point=nearest, label=kind.value, tag=""))
+    return FakeBranch(name=name, parameter="slope_deg", period=period, points=points, special=specials, children=[])
 
 
 @pytest.fixture(scope="session")

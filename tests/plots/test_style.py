@@ -4,6 +4,7 @@ table), every drawn line is explained by a legend, bars start at zero, `ax=` / `
 `fig=` draw into what is given and return its figure, the suffix picks the format, heel
 strikes are never part of a continuous line, sweep maps are faceted and centred."""
 
+import inspect
 import re
 from types import SimpleNamespace as NS
 
@@ -15,6 +16,7 @@ from matplotlib.container import BarContainer
 from matplotlib.figure import Figure
 
 from gaitopt.amputee.asymmetry import Asymmetry
+from gaitopt.continuation.branch import SpecialKind
 from gaitopt.model.keys import (
     FOOT_KEYS,
     LEG_KEYS,
@@ -23,7 +25,7 @@ from gaitopt.model.keys import (
     TOP_KEYS,
 )
 from gaitopt.periodic.basins import Basin
-from gaitopt.plots import asymmetry, branches, gaits, prosthesis, sweeps
+from gaitopt.plots import asymmetry, branches, gaits, prosthesis, style, sweeps, walker
 from gaitopt.plots.style import (
     PNG_DPI,
     QUANTITIES,
@@ -246,14 +248,113 @@ def test_branch_figure_legends_and_annotations(cascade):
     assert {"period 2, physiological stance", "period 2, prosthetic stance"} <= texts
     assert {f"period 4, step {k}" for k in range(1, 5)} <= {t.split(" (")[0] for t in texts}
     notes = {t.get_text() for t in ax.texts}
-    assert {"PD 4.4 deg", "PD 4.9 deg", "F 5 deg"} <= notes
+    assert {"PD1 4.4 deg", "PD2 4.9 deg", "F1 5 deg"} <= notes       # the tags --restart --point takes
+
+
+def test_each_special_point_annotation_is_attached_to_its_marker():
+    """Close special points (a cascade, PD at 3.08 and 3.23 deg): each label points at its
+    own marker (annotate's xy is the marker's position), sits beside it (up and to the
+    right), and the staggered ones have an arrow to it."""
+    fig = Figure()
+    ax = fig.add_subplot()
+    points = [(3.08, 0.71), (3.23, 0.72), (3.27, 0.70), (3.30, 0.69)]
+    for k, (x, y) in enumerate(points, 1):
+        style.special_marker(ax, SpecialKind.PERIOD_DOUBLING, x, y, "slope_deg", tag=f"PD{k}")
+    markers = [line for line in ax.get_lines() if line.get_gid() == "period doubling"]
+    notes = [t for t in ax.texts if t.get_gid() == "special"]
+    assert len(markers) == len(notes) == len(points)
+    for k, (marker, note) in enumerate(zip(markers, notes)):
+        x, y = points[k]
+        assert tuple(np.ravel(marker.get_data())) == (x, y)
+        assert note.xy == (x, y) and note.get_text() == f"PD{k + 1} {x:.3g} deg"
+        dx, dy = note.xyann
+        assert note.get_anncoords() == "offset points" and 0 < dx < 12 and dy > 0
+        assert note.get_ha() == "left"
+        assert (note.arrow_patch is not None) == (dy > 8)        # raised: an arrow to its marker
+
+
+def test_branch_figure_takes_the_branchs_parameter(cascade):
+    fig = branches.branch_figure(cascade)
+    assert fig.axes[0].get_xlabel() == "slope (deg)"
+    with pytest.raises(ValueError, match="continued in slope_deg, not in person.mass") as refused:
+        branches.branch_figure(cascade, "person.mass")
+    assert len(str(refused.value).splitlines()) == 1
+
+
+def _orbit_rows(fell=()):
+    """Rows of 15 walks in slope, 8 recorded steps each, a period-2 gait of two legs; the
+    walks at `fell` one row of step -1."""
+    rows = []
+    for s in np.linspace(3, 5, 15):
+        if any(abs(s - f) < 1e-9 for f in fell):
+            rows.append({"slope_deg": s, "step": -1, "outcome": "fell"})
+            continue
+        rows += [{"slope_deg": s, "step": k, "outcome": "walked", "stance_leg": ("physiological", "prosthetic")[k % 2],
+                  "step_period": 0.7 + 0.01 * s + 0.02 * (k % 2)} for k in range(8)]
+    return rows
 
 
 def test_orbit_diagram_figure():
-    rows = [{"slope_deg": s, "step_period": 0.7 + 0.01 * s, "outcome": "walked"} for s in np.linspace(3, 5, 5)]
+    rows = _orbit_rows(fell=[5.0])
     fig = Figure()
-    assert branches.orbit_diagram_figure(rows, "slope_deg", ax=fig.add_subplot()) is fig
+    ax = fig.add_subplot()
+    assert branches.orbit_diagram_figure(rows, "slope_deg", ax=ax, name="Amputee, mid person") is fig
     check_style(fig)
+    assert ax.get_title().startswith("Amputee, mid person: orbit diagram")
+    assert ax.get_legend().get_title().get_text() == "14 of 15 walks walked"      # walks, not steps
+    texts = legend_texts(fig)
+    assert {"settled steps, physiological stance", "settled steps, prosthetic stance"} <= texts
+    colours = {line.get_label(): line.get_color() for line in ax.get_lines()}
+    assert colours["settled steps, physiological stance"] == style.leg_colour("physiological")
+    assert colours["settled steps, prosthetic stance"] == style.leg_colour("prosthetic")
+    # rows without their step (an older table): a walk per parameter value
+    plain = [{"slope_deg": s, "step_period": 0.7 + 0.01 * s, "outcome": "walked"} for s in np.linspace(3, 5, 5)]
+    fig = branches.orbit_diagram_figure(plain + plain, "slope_deg")
+    check_style(fig)
+    assert fig.axes[0].get_legend().get_title().get_text() == "5 of 5 walks walked"
+
+
+# ---------------------------------------------------------------------------
+# One calling convention: f(..., path=None, *, ax= / axes= / fig=)
+# ---------------------------------------------------------------------------
+
+PLOT_MODULES = [asymmetry, branches, gaits, prosthesis, sweeps, walker, figures]
+DRAWN_INTO = ("ax", "axes", "fig")
+
+
+def _plot_functions():
+    found = []
+    for module in PLOT_MODULES:
+        for name, function in inspect.getmembers(module, inspect.isfunction):
+            if function.__module__ != module.__name__ or name.startswith("_"):
+                continue
+            returns = inspect.signature(function).return_annotation
+            if "Figure" in str(returns):
+                found.append(pytest.param(function, id=f"{module.__name__.split('.')[-1]}.{name}"))
+    return found
+
+
+@pytest.mark.parametrize("function", _plot_functions())
+def test_every_plot_function_takes_path_positionally_and_its_axes_by_keyword(function):
+    """Every public function drawing a figure: `path=None` positional-or-keyword (so
+    `f(x, "figure.png")` saves), what it draws into (`ax=`, `axes=` or `fig=`) keyword-only."""
+    parameters = inspect.signature(function).parameters
+    path = parameters.get("path")
+    assert path is not None and path.kind is inspect.Parameter.POSITIONAL_OR_KEYWORD and path.default is None
+    into = [parameters[name] for name in DRAWN_INTO if name in parameters]
+    assert len(into) == 1, list(parameters)
+    assert into[0].kind is inspect.Parameter.KEYWORD_ONLY and into[0].default is None
+
+
+def test_the_convention_is_checked_on_every_figure_function():
+    names = {p.id for p in _plot_functions()}
+    assert {"walker.snapshot", "gaits.phase_plane", "branches.branch_figure", "figures.chapter3_figure"} <= names
+    assert len(names) >= 20
+
+
+def test_snapshot_saves_to_a_path_given_positionally(goswami_gait_plots, tmp_path):
+    fig = walker.snapshot(goswami_gait_plots, tmp_path / "snap.png")
+    assert isinstance(fig, Figure) and (tmp_path / "snap.png").read_bytes().startswith(b"\x89PNG")
 
 
 # ---------------------------------------------------------------------------

@@ -4,6 +4,7 @@ slip and chained step to step; the GIF has its frames; the command's failures ar
 line each, checked before any work."""
 
 import math
+from types import SimpleNamespace as NS
 
 import numpy as np
 import pytest
@@ -303,17 +304,29 @@ def test_the_gif_has_a_frame_every_one_over_fps_seconds(goswami_gait, tmp_path):
     calls = []
     assert animation.animate(goswami_gait, out, steps=1, fps=fps, dpi=30,
                              progress=lambda done, total: calls.append((done, total))) == out
-    expected = math.floor(goswami_gait.step_period * fps) + 1
+    # every 1 / fps from the start, and the step's final instant (its heel strike) last
+    regular = math.floor(goswami_gait.step_period * fps) + 1
+    expected = regular + ((regular - 1) / fps < goswami_gait.step_period - 1e-9)
     with Image.open(out) as gif:
         assert gif.n_frames == expected
     assert calls[-1] == (expected, expected)
     assert [p.name for p in tmp_path.iterdir()] == ["walk.gif"]      # no temporary file left
 
 
-def test_frame_times_are_evenly_spaced_over_the_walk(unequal_walk):
+def test_frame_times_are_evenly_spaced_and_end_at_the_walks_end(unequal_walk):
     times = animation.frame_times(unequal_walk, 15)
-    assert np.diff(times) == pytest.approx(1 / 15)
-    assert times[0] == unequal_walk.time[0] and times[-1] <= unequal_walk.time[-1] < times[-1] + 1 / 15
+    assert np.diff(times[:-1]) == pytest.approx(1 / 15)
+    assert 0 < times[-1] - times[-2] <= 1 / 15 + 1e-12
+    assert times[0] == unequal_walk.time[0] and times[-1] == unequal_walk.time[-1]
+
+
+@pytest.mark.parametrize("end, frames", [(0.58, 13), (0.55, 12), (0.55 + 1e-12, 12)])
+def test_the_last_frame_is_the_walks_final_instant(end, frames):
+    """A walk that falls at 0.58 s, drawn at 20 fps: the fall (the final instant) is the
+    last frame, not the frame at 0.55 s; a final instant on a frame is not drawn twice."""
+    walk = NS(time=np.array([0.0, 0.3, end]), duration=end)
+    times = animation.frame_times(walk, 20)
+    assert len(times) == frames and times[-1] == pytest.approx(end, abs=1e-9)
 
 
 def test_a_gait_is_animated_in_whole_periods_by_default(amputee_gait, goswami_gait):
@@ -353,6 +366,7 @@ def one_error_line(err: str) -> str:
 @pytest.fixture
 def no_work(monkeypatch):
     """Fail the test if the command starts solving or simulating."""
+    import gaitopt.cli.app  # the commands' modules bound to the real functions first, for later tests
     import gaitopt.hybrid.simulation
     import gaitopt.periodic.orbit
 
@@ -380,7 +394,8 @@ def test_an_output_that_cannot_be_written_is_refused_before_any_work(tmp_path, c
 def test_mp4_without_ffmpeg_is_refused_before_any_work(tmp_path, capsys, no_work, monkeypatch):
     monkeypatch.setattr(animation, "ffmpeg_binary", lambda: None)
     assert main(["animate", "goswami", "--out", str(tmp_path / "walk.mp4")]) == 2
-    assert "needs ffmpeg" in one_error_line(capsys.readouterr().err)
+    line = one_error_line(capsys.readouterr().err)
+    assert "needs ffmpeg" in line and 'pip install "gaitopt[video]"' in line
     assert not list(tmp_path.iterdir())
 
 
@@ -416,7 +431,19 @@ def test_animate_a_simulation_says_what_it_wrote(tmp_path, capsys):
     printed = capsys.readouterr().out
     with Image.open(out) as gif:
         frames = gif.n_frames
-    assert f"{frames} frames written to {out}" in printed and "1 step of a simulation from the given state" in printed
+    assert printed.splitlines()[0].endswith(": a simulation from the given state (walked)")
+    assert "1 step drawn, " in printed and f"{frames} frames written to {out}" in printed
+
+
+def test_animate_says_what_gait_it_drew_as_solve_says_it(tmp_path, capsys):
+    """A forced period 2 of the compass gait is its 1-step gait walked twice over: said
+    in solve's words (tests/cli/test_cli_contract.py), not "period-2 gait (stable)"."""
+    out = tmp_path / "walk.gif"
+    assert main(["animate", "goswami", "--period", "2", "--steps", "2", "--fps", "4", "--dpi", "20",
+                 "--out", str(out)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "period-2 gait, stable (spectral radius" in first and ": the walker walks it" in first
+    assert first.endswith("(the 1-step gait it settles into, walked twice over)")
 
 
 def test_ctrl_c_while_writing_keeps_nothing(tmp_path, capsys, monkeypatch):
