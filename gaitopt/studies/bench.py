@@ -73,6 +73,30 @@ def bench_direct_solve(problem, repeats: int) -> dict:
             "converged": gait.converged}
 
 
+def bench_textbook_route(problem, repeats: int) -> dict:
+    """gaitopt's whole warm solve (guess, Newton, multipliers, verification) against the
+    route a Python user writes from a textbook (`textbook_compass`: scipy DOP853 with a
+    heel-strike event, fsolve on the section, central-difference multipliers)."""
+    from gaitopt.periodic.orbit import solve
+    from gaitopt.periodic.settings import OrbitSettings
+    from gaitopt.studies.textbook_compass import Compass, solve_textbook
+
+    settings = OrbitSettings()
+    gait = solve(problem, settings)
+    direct = _best(lambda: solve(problem, settings), repeats)
+    compass = Compass.of(problem)
+    textbook = solve_textbook(compass)
+    baseline = _best(lambda: solve_textbook(compass), max(1, repeats // 3))
+    ours = np.sort_complex(gait.floquet_multipliers)
+    theirs = np.sort_complex(textbook.multipliers)
+    return {"name": f"periodic gait ({problem.name}, {problem.slope_deg:g} deg): gaitopt's whole solve against "
+                    "the textbook route (scipy DOP853 + fsolve + finite-difference multipliers)",
+            "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
+            "same_gait_to": float(np.max(np.abs(textbook.state0 - gait.state0))),
+            "same_multipliers_to": float(np.max(np.abs(ours - theirs))) if len(ours) == len(theirs) else None,
+            "converged": gait.converged}
+
+
 def run_benchmarks(quick: bool = False) -> dict:
     """{"cases": comparisons (name, direct_s, baseline_s, ratio, ...), "timings": plain timings}."""
     repeats = 3 if quick else 10
@@ -84,6 +108,7 @@ def run_benchmarks(quick: bool = False) -> dict:
         cases.append(bench_step(problem, repeats))
     for problem in (goswami, rollover, goswami.with_values({"slope_deg": 4.2})):
         cases.append(bench_direct_solve(problem, repeats))
+    cases.append(bench_textbook_route(goswami, repeats))
     cases.append(bench_pivot_model(rollover, repeats))
     cases.append(bench_continuation(goswami, 1 if quick else 3))
     cases.append(bench_symmetry(1 if quick else 3, tol=1e-3 if quick else 1e-6, top=1.1 if quick else 1.5))
