@@ -20,8 +20,8 @@ from gaitopt.plots.style import (
     axis_label,
     figure_and_axes,
     finish,
-    grid_shape,
     leg_colour,
+    panel_grid,
     proxy,
     saved,
 )
@@ -92,12 +92,7 @@ def phase_plane_panels(panels, path=None, *, fig=None, columns: int = 3) -> Figu
     gait)]), in a grid at most `columns` wide.  Each step's stance phase is a continuous
     segment (coloured by gait, or by leg when a panel has one gait), each heel strike's
     jump its own thin dotted segment.  Draws into `fig` if given; returns the figure."""
-    rows, cols = grid_shape(len(panels), columns)
-    if fig is None:
-        fig = Figure(figsize=(4.6 * cols, 3.9 * rows), constrained_layout=True)
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
-    for ax in axes[len(panels):]:
-        ax.set_visible(False)
+    fig, axes = panel_grid(len(panels), (4.6, 3.9), fig, columns)
     for ax, (title, gaits) in zip(axes, panels):
         labelled: set = set()
         several = len(gaits) > 1

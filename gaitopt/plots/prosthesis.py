@@ -12,8 +12,8 @@ from gaitopt.plots.style import (
     axis_label,
     explained_by,
     finish,
-    grid_shape,
     new_figure,
+    panel_grid,
     saved,
 )
 
@@ -89,12 +89,7 @@ def deflection_figure(designs: dict, path=None, *, fig=None, columns: int = 3) -
     for its design stages against the measured roll-over shape (circles), shank frame, one
     panel per design in a grid at most `columns` wide.  Draws into `fig` if given; returns
     the figure, written to `path` if given."""
-    rows, cols = grid_shape(len(designs), columns)
-    if fig is None:
-        fig = Figure(figsize=(5 * cols, 4 * rows), constrained_layout=True)
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
-    for ax in axes[len(designs):]:
-        ax.set_visible(False)
+    fig, axes = panel_grid(len(designs), (5, 4), fig, columns)
     styles = {"initial": ":", "fitted moduli": "--", "catalogue materials": "-.", "fitted thickness": "-"}
     for ax, (name, design) in zip(axes, designs.items()):
         targets = design.targets

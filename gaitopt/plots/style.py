@@ -340,6 +340,20 @@ def grid_shape(count: int, columns: int = 3) -> tuple[int, int]:
     return -(-max(count, 1) // cols), cols
 
 
+def panel_grid(count: int, panel_size: tuple[float, float], fig=None, columns: int = 3,
+               extra_width: float = 0.0, **subplot_options):
+    """(figure, the first `count` axes) of a `grid_shape` grid of panels of `panel_size`
+    inches (plus `extra_width` for a colourbar), drawn into `fig` if given; the panels
+    beyond `count` are hidden."""
+    rows, cols = grid_shape(count, columns)
+    if fig is None:
+        fig = Figure(figsize=(panel_size[0] * cols + extra_width, panel_size[1] * rows), constrained_layout=True)
+    axes = fig.subplots(rows, cols, squeeze=False, **subplot_options).ravel()
+    for ax in axes[count:]:
+        ax.set_visible(False)
+    return fig, axes[:count]
+
+
 def save_figure(fig, path) -> Path:
     """Write a figure atomically in the format its suffix names: PNG at 300 dpi, PDF or
     SVG as vector graphics."""

@@ -17,8 +17,8 @@ from gaitopt.plots.style import (
     axis_label,
     explained_by,
     finish,
-    grid_shape,
     new_figure,
+    panel_grid,
     proxy,
     quantity,
     save_figure,
@@ -167,12 +167,7 @@ def map_figure(rows: list[dict], descriptor: str, params: list[str], path=None, 
     (the stability boundary).  Draws into `fig` if given; returns the figure."""
     x_key, y_key = params[0], params[1]
     facets = _facets(rows, params[2] if len(params) > 2 else None)
-    n_rows, n_cols = grid_shape(len(facets), columns)
-    if fig is None:
-        fig = Figure(figsize=(4.4 * n_cols + 1.2, 3.8 * n_rows), constrained_layout=True)
-    axes = fig.subplots(n_rows, n_cols, squeeze=False, sharex=True, sharey=True).ravel()
-    for ax in axes[len(facets):]:
-        ax.set_visible(False)
+    fig, axes = panel_grid(len(facets), (4.4, 3.8), fig, columns, extra_width=1.2, sharex=True, sharey=True)
     ok_all = [r for r in rows if r.get("status") == "converged" and r.get(descriptor) is not None]
     centre = SYMMETRIC.get(descriptor)
     shown_all = snap([r[descriptor] for r in ok_all], centre, SNAP_TOLERANCE) if centre is not None else [r[descriptor] for r in ok_all]
