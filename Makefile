@@ -14,8 +14,10 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[test]"
 	touch $(STAMP)
 
+# pytest-xdist workers: JOBS=2 for the 2 cores here (`make test JOBS=auto` uses every core, JOBS=0 runs serially)
+JOBS ?= 2
 test: install
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(JOBS)
 
 # The walker walking, for the README and tutorial 1 (results/animations/): the mid amputee's
 # stride on its roll-over feet as a small GIF, and its phase plane beside the walker's snapshot

@@ -79,14 +79,13 @@ class LocusCurve:
     def terms(self, w):
         z = w[:-2]
         p, dp_u, dp_a = self.parameters(w)
-        g, jac, g_u = self.system.continuation_terms(z, p, dp_u)
-        _, _, g_a = self.system.continuation_terms(z, p, dp_a)
+        g, jac, g_u = self.system.continuation_values(z, p, dp_u)
+        _, _, g_a = self.system.continuation_values(z, p, dp_a)
         c, c_z, c_u, c_a = self._terms(z, p, dp_u, dp_a)
-        top = np.column_stack([np.array(jac, dtype=float), np.array(g_u, dtype=float).ravel() * self.free_scale,
-                               np.array(g_a, dtype=float).ravel() * self.scale])
+        top = np.column_stack([jac, g_u * self.free_scale, g_a * self.scale])
         bottom = np.concatenate([np.array(c_z, dtype=float).ravel(), [float(c_u) * self.free_scale,
                                                                         float(c_a) * self.scale]])
-        return (np.concatenate([np.array(g, dtype=float).ravel(), [float(c)]]), np.vstack([top, bottom]))
+        return np.concatenate([g, [float(c)]]), np.vstack([top, bottom])
 
     def z(self, w) -> np.ndarray:
         return w[:-2]
@@ -107,8 +106,11 @@ class LocusCurve:
     def feasible(self, w) -> bool:
         return bool(np.all(np.isfinite(w)))
 
-    def gait(self, w, residual) -> Gait:
-        report = SolverReport(np.array(w[:-2]), True, "converged", residual, 0, "continuation")
+    def gait(self, w, residual, jacobian=None) -> Gait:
+        """The gait at w (`jacobian`: `terms`' Jacobian at w; its block without the symmetry
+        row and the two parameter columns is the shooting Jacobian)."""
+        report = SolverReport(np.array(w[:-2]), True, "converged", residual, 0, "continuation",
+                              None if jacobian is None else jacobian[:-1, :-2])
         return describe(self.problem(w), self.system, report, self.settings, 0.0)
 
 
@@ -154,8 +156,8 @@ class LocusContinuation(Continuation):
         self.scale = scale
         self.lower, self.upper = lower, upper
 
-    def evaluate(self, curve, w, residual, arclength) -> BranchPoint:
-        point = super().evaluate(curve, w, residual, arclength)
+    def evaluate(self, curve, w, residual, arclength, jacobian=None) -> BranchPoint:
+        point = super().evaluate(curve, w, residual, arclength, jacobian)
         u = curve.free_value(w)
         point.tests["free_low"] = u - self.lower
         point.tests["free_high"] = self.upper - u

@@ -53,6 +53,7 @@ population reuses a few dozen of them rather than building one per point.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -80,10 +81,13 @@ class SweepReport:
     files: list[str] = field(default_factory=list)
     set_aside: list[str] = field(default_factory=list)
     """Unreadable batch files renamed out of the dataset; their points were recomputed."""
+    peak_worker_memory_mb: float = math.nan
+    """The largest peak resident memory of a worker process over the points computed (MB)."""
 
     def to_dict(self) -> dict:
         return {"total": self.total, "skipped": self.skipped, "computed": self.computed, "failed": self.failed,
-                "seconds": self.seconds, "batch_files": len(self.files), "set_aside": self.set_aside}
+                "seconds": self.seconds, "batch_files": len(self.files), "set_aside": self.set_aside,
+                "peak_worker_memory_mb": self.peak_worker_memory_mb}
 
 
 def local_cluster(workers: int):
@@ -172,6 +176,9 @@ def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, work
                 written.append(write_batch(out, rows))
                 report.files.append(str(written[-1]))
                 report.computed += len(rows)
+                peaks = [r["peak_memory_mb"] for r in rows if math.isfinite(r.get("peak_memory_mb", math.nan))]
+                report.peak_worker_memory_mb = max([report.peak_worker_memory_mb, *peaks],
+                                                   key=lambda v: -math.inf if math.isnan(v) else v)
                 report.failed += sum(1 for r in rows if r["status"] != "converged")
                 if progress:
                     progress(report.computed + report.skipped, report.failed, report.total)

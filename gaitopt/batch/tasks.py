@@ -7,6 +7,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import sys
 import time
 
 import numpy as np
@@ -114,8 +115,20 @@ def run_point(point: Point, task: Task, options: dict) -> dict:
     except Exception as error:  # a failed point is a row with its reason, never a gap
         row.update(status="error", reason=f"{type(error).__name__}: {error}", residual=math.nan)
     row["seconds"] = time.perf_counter() - start
+    row["peak_memory_mb"] = peak_memory_mb()
     row.update({f"{name}_version": value for name, value in versions().items()})
     return row
+
+
+def peak_memory_mb() -> float:
+    """The peak resident memory of this process so far (MB; a Dask worker's, in a sweep);
+    NaN where the platform does not say (no `resource` module)."""
+    try:
+        import resource
+    except ImportError:
+        return math.nan
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / 1e6 if sys.platform == "darwin" else peak / 1024   # bytes on macOS, kB on Linux
 
 
 def run_batch(points: list[Point], task: Task, options: dict) -> list[dict]:

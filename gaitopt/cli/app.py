@@ -11,21 +11,32 @@ GAITOPT_DEBUG=1 to see the traceback of an internal error).
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 
 from gaitopt import __version__
 from gaitopt.base import interrupts
 from gaitopt.base.files import OutputError
-from gaitopt.cli import amputee, animate, batch, branches, gait, prosthesis, studies
 from gaitopt.cli.common import Failure, Interrupted, UsageError
 from gaitopt.model.anthropometry import AnthropometryError
 from gaitopt.model.keys import ProblemError
 from gaitopt.periodic.settings import GaitError, NoGaitError
 from gaitopt.prosthesis.gait_data import TrialError
 
-GROUPS = (gait, animate, branches, amputee, prosthesis, batch, studies)
-"""The command groups, in the order `gaitopt --help` lists them."""
+GROUPS = {
+    "gait": ("check", "describe", "keys", "simulate", "solve", "basin"),
+    "animate": ("animate",),
+    "branches": ("continue", "orbit-diagram"),
+    "amputee": ("symmetrize",),
+    "prosthesis": ("rollover", "fit-foot"),
+    "batch": ("sweep", "sweep-report", "sweep-export"),
+    "studies": ("figures-ch3", "figures-ch4", "figures-ch5", "pivot-study", "reference", "bench"),
+}
+"""The command groups (modules of gaitopt.cli), in the order `gaitopt --help` lists them, and
+their commands.  A command imports only its own group (a cold `gaitopt solve` does not
+import the symmetry, continuation, sweep and figure modules); a test keeps this table
+equal to what the groups register."""
 
 BAD_INPUT = (ProblemError, UsageError, GaitError, TrialError, OutputError, AnthropometryError)
 
@@ -37,15 +48,24 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command, or of `command` alone (when it is one)."""
     parser = Parser(prog="gaitopt", description="Bipedal walking with rolling feet and unequal legs: the gait "
                     "a walker settles into, its stability, and the prosthetic foot that makes it symmetric.")
     parser.add_argument("--version", action="version", version=f"gaitopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
-    for group in GROUPS:
-        group.register(sub)
+    # `reference` documents every command, so it needs them all.
+    groups = ([name for name, commands in GROUPS.items() if command in commands] if command != "reference"
+              else []) or list(GROUPS)
+    for name in groups:
+        importlib.import_module(f"gaitopt.cli.{name}").register(sub)
     parser.set_defaults(parser=parser)     # `gaitopt reference` documents this parser
     return parser
+
+
+def command_of(argv: list[str]) -> str | None:
+    """The command word of a command line (its first word that is not an option)."""
+    return next((word for word in argv if not word.startswith("-")), None)
 
 
 def join_negative_values(argv: list[str]) -> list[str]:
@@ -70,8 +90,8 @@ def _error(message: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        parser = build_parser()
-        args = parser.parse_args(join_negative_values(sys.argv[1:] if argv is None else argv))
+        argv = join_negative_values(sys.argv[1:] if argv is None else argv)
+        args = build_parser(command_of(argv)).parse_args(argv)
         with interrupts.deferred():
             return args.run(args)
     except SystemExit as stop:     # argparse: --help, --version (0) and usage errors (2)

@@ -86,7 +86,9 @@ def cmd_sweep(args) -> int:
         print_json(summary)
     else:
         print(f"{sweep.name}: {report.total} points, {report.skipped} already in {out}, {report.computed} "
-              f"computed ({report.failed} failed) in {report.seconds:.1f} s")
+              f"computed ({report.failed} failed) in {report.seconds:.1f} s"
+              + (f", peak memory of a worker {report.peak_worker_memory_mb:.0f} MB"
+                 if report.peak_worker_memory_mb == report.peak_worker_memory_mb else ""))
     if report.computed and report.failed == report.computed and report.skipped == 0:
         raise Failure(f"{sweep.name}: every point failed (their reasons are in the 'reason' column of {out})")
     return 0

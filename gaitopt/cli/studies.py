@@ -9,13 +9,15 @@ import sys
 from gaitopt.cli.common import (
     Failure,
     Interrupted,
+    UsageError,
     add_quiet,
+    integer,
     output_folder,
     print_json,
     task_progress,
 )
 
-FIGURE_SETS = {"3": "gaitopt.studies.chapter3", "4": "gaitopt.studies.chapter4_report",
+FIGURE_SETS = {"3": "gaitopt.studies.chapter3_report", "4": "gaitopt.studies.chapter4_report",
                "5": "gaitopt.studies.chapter5"}
 """The module of each chapter's figure set: its `run_all` and `write_report`."""
 
@@ -30,6 +32,7 @@ def register(sub) -> None:
         p.add_argument("--out", required=True, metavar="FOLDER",
                        help=f"output folder (`make figures-ch{chapter}` writes results/ch{chapter})")
         p.add_argument("--quick", action="store_true", help=quick)
+        add_workers(p)
         add_quiet(p)
         p.set_defaults(run=cmd_figure_set, study=FIGURE_SETS[chapter])
 
@@ -38,6 +41,7 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, metavar="FOLDER", help="output folder (`make pivots` writes "
                    "results/pivots)")
     p.add_argument("--quick", action="store_true", help="six pivot counts from 10 to 320 only")
+    add_workers(p)
     add_quiet(p)
     p.set_defaults(run=cmd_pivot_study)
 
@@ -51,13 +55,28 @@ def register(sub) -> None:
     p.set_defaults(run=cmd_bench)
 
 
+def add_workers(p) -> None:
+    p.add_argument("--workers", type=integer(1), default=None, metavar="N",
+                   help="processes for the independent parts (default: GAITOPT_WORKERS, else every core)")
+
+
+def workers_of(args) -> int:
+    """--workers, else GAITOPT_WORKERS, else every core; a bad GAITOPT_WORKERS is bad input."""
+    from gaitopt.studies.parallel import default_workers
+
+    try:
+        return args.workers or default_workers()
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+
+
 def cmd_figure_set(args) -> int:
     """Run a study module's `run_all` with a progress bar, then its `write_report`."""
     out = output_folder(args.out)
     study = importlib.import_module(args.study)
     progress, close = task_progress(not args.quiet, unit="parts", desc=args.command)
     try:
-        for path in study.run_all(out, quick=args.quick, progress=progress):
+        for path in study.run_all(out, quick=args.quick, progress=progress, workers=workers_of(args)):
             print(f"wrote {path}")
         report = study.write_report(out)
     except KeyboardInterrupt:
@@ -72,13 +91,15 @@ def cmd_pivot_study(args) -> int:
     from gaitopt.studies import pivot_report, pivot_study
 
     out = output_folder(args.out)
+    workers = workers_of(args)
     runs = {"disk": pivot_study.run_disk, "walker": pivot_study.run_walker, "cost": pivot_study.run_cost}
     selected = list(runs) if args.study == "all" else [args.study] if args.study != "report" else []
     progress, close = task_progress(not args.quiet, unit="parts", desc="pivot-study")
     try:
         for name in selected:
             # the walker study reports its cases; the disk and cost studies are one part each
-            paths = (runs[name](out, quick=args.quick, progress=progress) if name == "walker"
+            paths = (runs[name](out, quick=args.quick, progress=progress, workers=workers) if name == "walker"
+                     else runs[name](out, quick=args.quick, workers=workers) if name == "cost"
                      else runs[name](out, quick=args.quick))
             if progress and name != "walker":
                 progress(name)

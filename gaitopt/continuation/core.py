@@ -93,29 +93,30 @@ def parameter_tangent(curve, w, direction: float) -> np.ndarray:
 
 
 def correct(curve, predicted: np.ndarray, direction: np.ndarray, tol: float,
-            max_iterations: int) -> tuple[np.ndarray | None, int, float]:
-    """Newton on [G(w); direction . (w - predicted)] = 0; (w or None, iterations, residual)."""
+            max_iterations: int) -> tuple[np.ndarray | None, int, float, np.ndarray | None]:
+    """Newton on [G(w); direction . (w - predicted)] = 0; (w or None, iterations, residual,
+    the Jacobian of G at w, which the tangent there needs)."""
     w = predicted.copy()
     for iteration in range(1, max_iterations + 1):
         interrupts.check()
         g, jac = curve.terms(w)
         residual = float(np.max(np.abs(g)))
         if not np.isfinite(residual):
-            return None, iteration, residual
+            return None, iteration, residual, None
         h = np.concatenate([g, [np.dot(direction, w - predicted)]])
         try:
             dw = np.linalg.solve(np.vstack([jac, direction]), -h)
         except np.linalg.LinAlgError:
-            return None, iteration, residual
+            return None, iteration, residual, None
         w = w + dw
         if not curve.feasible(w):
-            return None, iteration, residual
+            return None, iteration, residual, None
         if np.max(np.abs(dw)) < tol * 10 or residual < tol:
-            g, _ = curve.terms(w)
+            g, jac = curve.terms(w)
             residual = float(np.max(np.abs(g)))
             if residual < tol:
-                return w, iteration, residual
-    return None, max_iterations, residual
+                return w, iteration, residual, jac
+    return None, max_iterations, residual, None
 
 
 class _LeftValidRange(Exception):
@@ -148,7 +149,8 @@ class ArclengthContinuation:
         self._refused = None  # why the last trial's parameters were refused, if they were
 
     # hooks
-    def evaluate(self, curve, w, residual, arclength) -> BranchPoint:
+    def evaluate(self, curve, w, residual, arclength, jacobian=None) -> BranchPoint:
+        """The branch point at w (`jacobian`: the curve's Jacobian there, when known)."""
         return BranchPoint(curve.value(w), None, arclength, {})
 
     def handle(self, branch, curve, name, w, point, state, t_new):
@@ -163,9 +165,9 @@ class ArclengthContinuation:
         return None
 
     # machinery
-    def _point(self, curve, w, residual, arclength, t):
+    def _point(self, curve, w, residual, arclength, t, jacobian=None):
         try:
-            point = self.evaluate(curve, w, residual, arclength)
+            point = self.evaluate(curve, w, residual, arclength, jacobian)
         except ProblemError as error:
             raise _LeftValidRange(curve.value(w), error.reason) from None
         point.tests["turning"] = float(t[-1])
@@ -175,11 +177,10 @@ class ArclengthContinuation:
         # A re-derived walker refuses values its problem file cannot take (a mass below 0): such a
         # trial fails like a corrector that does not converge, and the step shrinks towards the edge.
         try:
-            w, iterations, residual = correct(curve, state.w + s * state.t, state.t, self.settings.tol,
-                                              self.settings.max_iterations)
+            w, iterations, residual, jac = correct(curve, state.w + s * state.t, state.t, self.settings.tol,
+                                                   self.settings.max_iterations)
             if w is None:
                 return None
-            _, jac = curve.terms(w)
         except ProblemError as error:
             self._refused = error.reason
             return None
@@ -188,7 +189,7 @@ class ArclengthContinuation:
             t = tangent(jac, state.t)
         except TangentError:   # a trial without a tangent fails like one that does not converge
             return None
-        return w, t, self._point(curve, w, residual, state.point.arclength + s, t), iterations
+        return w, t, self._point(curve, w, residual, state.point.arclength + s, t, jac), iterations
 
     def _locate(self, curve, state: _State, ds, name, a_value, b_value, target=None):
         """Regula falsi (Illinois) on the arclength for test `name` (or the parameter

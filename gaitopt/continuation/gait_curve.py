@@ -47,10 +47,8 @@ class GaitCurve:
 
     def terms(self, w):
         p, dp = self.parameter.vector(self.base_p, self.value(w))
-        g, jac, g_lambda = self.system.continuation_terms(w[:-1], p, dp)
-        jac = np.array(jac, dtype=float)
-        return (np.array(g, dtype=float).ravel(),
-                np.column_stack([jac, np.array(g_lambda, dtype=float).ravel() * self.scale]))
+        g, jac, g_lambda = self.system.continuation_values(w[:-1], p, dp)
+        return g, np.column_stack([jac, g_lambda * self.scale])
 
     def problem(self, w) -> Problem:
         return self.parameter.problem_at(self.base, self.value(w))
@@ -61,8 +59,11 @@ class GaitCurve:
         duration reached zero (a phase vanishing)."""
         return bool(np.all(np.isfinite(w)))
 
-    def gait(self, w, residual) -> Gait:
-        report = SolverReport(np.array(w[:-1]), True, "converged", residual, 0, "continuation")
+    def gait(self, w, residual, jacobian=None) -> Gait:
+        """The gait at w, described and verified (`jacobian`: `terms`' Jacobian at w, whose
+        first columns are the shooting Jacobian the multipliers need)."""
+        report = SolverReport(np.array(w[:-1]), True, "converged", residual, 0, "continuation",
+                              None if jacobian is None else jacobian[:, :-1])
         return describe(self.problem(w), self.system, report, self.settings, 0.0)
 
 
@@ -80,7 +81,7 @@ def structure_tests(curve: GaitCurve, w) -> dict:
     system, z = curve.system, curve.z(w)
     problem = curve.problem(w)
     model = WalkerModel(problem)
-    ends = np.array(system.step_ends(z, curve.p(w)), dtype=float)
+    ends = system.step_end_states(z, curve.p(w))
     tests = {}
     for k, step in enumerate(system.plan):
         phases = model.phases(step.stance)

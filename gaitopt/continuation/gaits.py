@@ -64,6 +64,7 @@ from gaitopt.continuation.core import (
     ArclengthContinuation,
     NextStep,
     StepAction,
+    correct,
     tangent,
 )
 from gaitopt.continuation.gait_curve import (
@@ -109,8 +110,8 @@ class Continuation(ArclengthContinuation):
         w = np.concatenate([gait.z, [self.parameter.value(gait.problem) / self.scale]])
         self.follow(branch, curve, w, direction, gait.residual)
 
-    def evaluate(self, curve, w, residual, arclength) -> BranchPoint:
-        gait = curve.gait(w, residual)
+    def evaluate(self, curve, w, residual, arclength, jacobian=None) -> BranchPoint:
+        gait = curve.gait(w, residual, jacobian)
         tests = {}
         if len(gait.floquet_multipliers):
             tests.update(floquet_tests(gait))
@@ -161,10 +162,21 @@ class Continuation(ArclengthContinuation):
         """A phase appears or vanishes: rebuild the shooting system for the new phase
         sequence at the located point and go on along it."""
         kind, value = SpecialKind.PHASE_CHANGE, curve.value(w_event)
-        self._accept(branch, point)
         step_index, what = name.split(":")
         label = self._phase_label(curve, step_index, what, w_event)
         rebuilt = self._replan(curve, w_event, name, t_new)
+        if rebuilt is not None and not point.gait.converged:
+            # The located point lies just past the boundary (a phase of a few nanoseconds'
+            # negative duration, which the independent simulation cannot follow): the
+            # same gait on the new phase sequence is the one that is checked and recorded.
+            new_curve, w_new, t_on_new = rebuilt
+            w_solved, _, residual, jac = correct(new_curve, w_new, t_on_new, self.settings.tol,
+                                                 self.settings.max_iterations)
+            if w_solved is not None:
+                on_new = self._point(new_curve, w_solved, residual, point.arclength, t_on_new, jac)
+                if on_new.gait.converged:
+                    point, rebuilt = on_new, (new_curve, w_solved, t_on_new)
+        self._accept(branch, point)
         if rebuilt is None:
             self._special(branch, kind, value, label + "; the new phase sequence could not be set up",
                           SpecialAction.STOPS, point)
@@ -252,7 +264,7 @@ class Continuation(ArclengthContinuation):
         for kk, st in enumerate(system.plan):
             blocks.append([([z[i:i + 4] for i in system.node_index[kk][j]], z[system.duration_index[kk][j]])
                            for j in range(len(st.phases))])
-        ends = np.array(system.step_ends(z, curve.p(w)), dtype=float)
+        ends = system.step_end_states(z, curve.p(w))
         if what == "first_vanishes":
             phases.pop(0)
             blocks[k].pop(0)

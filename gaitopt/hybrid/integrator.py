@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from gaitopt.base import interrupts
+from gaitopt.base.evaluation import NumericFunction
 from gaitopt.hybrid.events import (
     EVENT_FAILED,
     LEG_FLAT,
@@ -23,6 +24,7 @@ from gaitopt.hybrid.events import (
     integrator_message,
     min_heel_strike_gap,
 )
+from gaitopt.hybrid.rk import rk_step
 from gaitopt.hybrid.steps import SimulationSettings, Trajectory
 from gaitopt.model.shapes import SEGMENT_SIZE, foot_geometry
 from gaitopt.model.walker import (
@@ -39,12 +41,15 @@ from gaitopt.model.walker import (
 
 @dataclass(frozen=True)
 class Integrators:
-    """CVODES integrators and mapped event functions of one segment kind."""
+    """CVODES integrators and mapped event functions of one segment kind, evaluated on
+    arrays (`NumericFunction`: the same numbers as a CasADi call, without its overhead)."""
 
-    scan: ca.Function    # (x0, p=[body, seg, T]) -> states at T*k/n, k = 1..n
-    shot: ca.Function    # (x0, p) -> state at T
-    events: ca.Function  # events mapped over n + 1 states
-    single_events: ca.Function
+    scan: NumericFunction    # (x0, p=[body, seg, T]) -> states at T*k/n, k = 1..n
+    shot: NumericFunction    # (x0, p) -> state at T
+    events: NumericFunction  # events mapped over n + 1 states
+    single_events: NumericFunction
+    guard: NumericFunction
+    short: NumericFunction   # (x, body, seg, t) -> (state t after x by two RK8 steps, minus one step's)
 
 
 @functools.lru_cache(maxsize=None)
@@ -66,11 +71,33 @@ def integrators(structures: tuple, settings: SimulationSettings) -> dict:
         dae = {"x": x, "p": ca.vertcat(body, seg, duration),
                "ode": duration * functions.ode[kind](x, body, seg)}
         tools[kind] = Integrators(
-            scan=ca.integrator(f"scan_{kind.value}", "cvodes", dae, 0.0, grid, opts),
-            shot=ca.integrator(f"shot_{kind.value}", "cvodes", dae, 0.0, 1.0, opts),
-            events=functions.events[kind].map(n + 1),
-            single_events=functions.events[kind])
+            scan=NumericFunction(ca.integrator(f"scan_{kind.value}", "cvodes", dae, 0.0, grid, opts), ("x0", "p")),
+            shot=NumericFunction(ca.integrator(f"shot_{kind.value}", "cvodes", dae, 0.0, 1.0, opts), ("x0", "p")),
+            # Mapped over the states only: the body, segment, swing foot and next boundary
+            # are shared by the n + 1 states (not repeated for each).
+            events=NumericFunction(functions.events[kind].map(f"events_{kind.value}_map", "serial", n + 1,
+                                                              [1, 2, 3, 4], [])),
+            single_events=NumericFunction(functions.events[kind]),
+            guard=NumericFunction(functions.guard),
+            short=NumericFunction(short_flow(functions.ode[kind])))
     return tools
+
+
+def short_flow(ode: ca.Function) -> ca.Function:
+    """(x, body, seg, t) -> (the state t seconds after x by two 8th-order Runge-Kutta steps,
+    its difference to one step): the flow over a fraction of one scan interval, where the
+    events are located.  The difference estimates the error of the one-step answer; the
+    two-step one is 2^8 times more accurate still."""
+    x = ca.SX.sym("x", 4)
+    body, seg = ca.SX.sym("body", ode.size1_in(1)), ca.SX.sym("seg", ode.size1_in(2))
+    t = ca.SX.sym("t")
+
+    def rhs(state):
+        return ode(state, body, seg)
+
+    one = rk_step(rhs, x, t)
+    two = rk_step(rhs, rk_step(rhs, x, t / 2), t / 2)
+    return ca.Function(f"short_{ode.name()}", [x, body, seg, t], [two, two - one])
 
 
 class StepIntegrator:
@@ -101,12 +128,26 @@ class StepIntegrator:
         if duration <= 0:
             return np.array(x0, dtype=float)
         shot = self.tools[self.phases.kinds[phase]].shot
-        return np.array(shot(x0=x0, p=self._p(phase, duration))["xf"], dtype=float).ravel()
+        return shot(x0, self._p(phase, duration))[0]
+
+    def near(self, x0, phase, duration):
+        """The state `duration` seconds after x0 for a duration within one scan interval,
+        where an event is located: by two 8th-order Runge-Kutta steps when their error
+        estimate is below the integration tolerance (always, for the walkers of this
+        project: 1e-16 against CVODES' 1e-12), else by CVODES (`flow`)."""
+        interrupts.check()
+        if duration <= 0:
+            return np.array(x0, dtype=float)
+        tools = self.tools[self.phases.kinds[phase]]
+        x, difference = tools.short(x0, self.body, self.phases.segments[phase], duration)
+        if np.all(np.abs(difference) <= self.settings.atol + self.settings.rtol * np.abs(x)):
+            return x
+        return self.flow(x0, phase, duration)
 
     def scan(self, x0, phase, duration):
         interrupts.check()
         scan = self.tools[self.phases.kinds[phase]].scan
-        xs = np.array(scan(x0=x0, p=self._p(phase, duration))["xf"], dtype=float)
+        xs = scan(x0, self._p(phase, duration))[0]
         return np.column_stack([x0, xs])
 
     def theta_next(self, phase):
@@ -125,17 +166,18 @@ class StepIntegrator:
     def event_table(self, states, phase):
         tools = self.tools[self.phases.kinds[phase]]
         table = tools.events(states, self.body, self.phases.segments[phase], self.swing_foot,
-                             self.theta_next(phase))
-        return np.array(table, dtype=float).reshape(EVENT_COUNT, 2, -1, order="F")
+                             self.theta_next(phase))[0]
+        return table.reshape(EVENT_COUNT, 2, -1, order="F")
 
     def event_value(self, x, phase, which):
         tools = self.tools[self.phases.kinds[phase]]
-        table = np.array(tools.single_events(x, self.body, self.phases.segments[phase], self.swing_foot,
-                                             self.theta_next(phase)), dtype=float)
+        table = tools.single_events(x, self.body, self.phases.segments[phase], self.swing_foot,
+                                    self.theta_next(phase))[0]
         return table[which, 0], table[which, 1]
 
     def armed(self, x, phase):
-        gap = float(self.functions.guard(x, self.body, self.phases.segments[phase], self.swing_foot)[1])
+        guard = self.tools[self.phases.kinds[phase]].guard
+        gap = float(guard(x, self.body, self.phases.segments[phase], self.swing_foot)[0][1])
         return gap > self.min_gap
 
     def locate(self, x_left, phase, which, h, v_left, v_right):
@@ -144,7 +186,7 @@ class StepIntegrator:
         f_lo, f_hi = v_left, v_right
         t = h * f_lo / (f_lo - f_hi) if f_lo != f_hi else h / 2
         for _ in range(60):
-            x = self.flow(x_left, phase, t)
+            x = self.near(x_left, phase, t)
             value, rate = self.event_value(x, phase, which)
             if value == 0:
                 return t, x
@@ -157,9 +199,9 @@ class StepIntegrator:
             if not (lo < t_new < hi):
                 t_new = 0.5 * (lo + hi)
             if abs(t_new - t) < self.settings.event_time_tol or hi - lo < self.settings.event_time_tol:
-                return t_new, self.flow(x_left, phase, t_new)
+                return t_new, self.near(x_left, phase, t_new)
             t = t_new
-        return t, self.flow(x_left, phase, t)
+        return t, self.near(x_left, phase, t)
 
 
 def run_phase(integ: StepIntegrator, x0, phase: int, t_left: float, stop_on_guard: bool,

@@ -7,9 +7,10 @@ and absolute tolerance 1e-12 by default).  Phase boundaries (the stance angle
 reaching a control point's tangent angle) and heel strike are events: the
 trajectory is scanned on a fine time grid for a sign change of each event
 function, and the crossing is located by safeguarded Newton iteration in time,
-each iterate integrated afresh from the last grid point, so an event is found to
-the integrator's accuracy and no integration step ever straddles a curvature
-jump of the roll-over shape.
+each iterate integrated afresh from the last grid point (two 8th-order Runge-Kutta
+steps with an error estimate, CVODES when it exceeds the tolerance:
+`StepIntegrator.near`), so an event is found to the integrator's accuracy and no
+integration step ever straddles a curvature jump of the roll-over shape.
 
 Heel strike (assumption A1, scuffing ignored): the first downward zero of the
 swing foot's height above the slope (the guard), the foot reaching the slope

@@ -213,17 +213,15 @@ class Simulation:
 
 def heel_strike_loss(model: WalkerModel, stance: int, x_end, last_segment) -> tuple[float, np.ndarray]:
     """(kinetic energy lost at the heel strike that ends a step, post-impact state)."""
-    f, body = model.functions(stance), model.body(stance)
-    x_plus, seg_plus = f.impact(x_end, body, last_segment, model.foot(1 - stance))
-    x_plus = np.array(x_plus, dtype=float).ravel()
-    after = model.functions(1 - stance)
+    f, body = model.numeric(stance), model.body(stance)
+    x_plus, seg_plus = f["impact"](x_end, body, last_segment, model.foot(1 - stance))
+    after = model.numeric(1 - stance)
 
     def kinetic(fn, x, b, s):
         x = np.asarray(x, dtype=float).ravel()
-        return float(fn.energy(x, b, s)) - float(fn.energy(np.r_[x[:2], 0.0, 0.0], b, s))
+        return float(fn["energy"](x, b, s)[0][0]) - float(fn["energy"](np.r_[x[:2], 0.0, 0.0], b, s)[0][0])
 
-    loss = kinetic(f, x_end, body, last_segment) - kinetic(after, x_plus, model.body(1 - stance),
-                                                          np.array(seg_plus, dtype=float).ravel())
+    loss = kinetic(f, x_end, body, last_segment) - kinetic(after, x_plus, model.body(1 - stance), seg_plus)
     return loss, x_plus
 
 
@@ -236,7 +234,7 @@ def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations
     start and at heel strike; their arc coordinates S measure the contact's
     advance along the slope.
     """
-    f = model.functions(stance)
+    f = model.numeric(stance)
     body = model.body(stance)
     swing_foot = model.foot(1 - stance)
     leg = model.legs[stance]
@@ -244,10 +242,10 @@ def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations
     x_start = np.asarray(x_start, dtype=float)
     x_end = np.asarray(x_end, dtype=float)
     seg_first, seg_last = np.asarray(first_segment, dtype=float), np.asarray(last_segment, dtype=float)
-    arc_start, x_start_c = np.array(f.contact(x_start, body, seg_first), dtype=float).ravel()
-    arc_end, x_end_c = np.array(f.contact(x_end, body, seg_last), dtype=float).ravel()
-    guard = np.array(f.guard(x_end, body, seg_last, swing_foot), dtype=float).ravel()
-    hip = np.array(f.points(x_end, body, seg_last), dtype=float)[:, 1]
+    arc_start, x_start_c = f["contact"](x_start, body, seg_first)[0]
+    arc_end, x_end_c = f["contact"](x_end, body, seg_last)[0]
+    guard = f["guard"](x_end, body, seg_last, swing_foot)[0]
+    hip = f["points"](x_end, body, seg_last)[0][:, 1]
     to_stance, to_swing = np.array([arc_end, 0.0]) - hip, np.array([guard[2], guard[0]]) - hip
     contact_angle = math.atan2(abs(to_stance[0] * to_swing[1] - to_stance[1] * to_swing[0]),
                                float(np.dot(to_stance, to_swing)))
@@ -262,8 +260,8 @@ def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations
         contact_angle=float(contact_angle),
         step_length=float(step_length),
         velocity=float(step_length / duration),
-        energy=float(f.energy(x_start, body, seg_first)),
-        energy_end=float(f.energy(x_end, body, seg_last)),
+        energy=float(f["energy"](x_start, body, seg_first)[0][0]),
+        energy_end=float(f["energy"](x_end, body, seg_last)[0][0]),
         heel_strike_loss=float(impact_loss),
         state_after=tuple(float(v) for v in np.ravel(x_after)),
         hindfoot_length_used=float(max(0.0, split["hindfoot_end"] - x_start_c)),

@@ -73,6 +73,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from gaitopt.base.evaluation import NumericFunction
 from gaitopt.model.problem import Problem
 from gaitopt.model.shapes import (
     SEGMENT_SIZE,
@@ -366,6 +367,18 @@ def step_functions(stance_structure: tuple, swing_structure: tuple) -> StepFunct
     return build_step_functions(foot_geometry(stance_structure), foot_geometry(swing_structure))
 
 
+NUMERIC_FUNCTIONS = ("energy", "points", "contact", "guard", "impact")
+"""The step functions that the simulation's step records evaluate on arrays."""
+
+
+@functools.lru_cache(maxsize=None)
+def numeric_step_functions(stance_structure: tuple, swing_structure: tuple) -> dict[str, NumericFunction]:
+    """`NUMERIC_FUNCTIONS` of `step_functions` evaluated on arrays, by name: the same numbers
+    as calling them, without a CasADi call's conversions (`NumericFunction`)."""
+    functions = step_functions(stance_structure, swing_structure)
+    return {name: NumericFunction(getattr(functions, name)) for name in NUMERIC_FUNCTIONS}
+
+
 class WalkerModel:
     """A problem's walker: compiled functions and numeric parameters per stance leg.
 
@@ -383,6 +396,10 @@ class WalkerModel:
 
     def functions(self, stance: int) -> StepFunctions:
         return step_functions(*self.structures(stance))
+
+    def numeric(self, stance: int) -> dict[str, NumericFunction]:
+        """`numeric_step_functions` of the step with leg `stance` in stance."""
+        return numeric_step_functions(*self.structures(stance))
 
     def body(self, stance: int) -> np.ndarray:
         """The numeric body vector (`BODY_NAMES`) with leg `stance` in stance."""

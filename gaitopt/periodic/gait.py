@@ -24,7 +24,7 @@ from gaitopt.periodic.shooting import (
     ShootingSystem,
     SolverReport,
     StepPlan,
-    cached_interval_map,
+    numeric_interval_map,
     parameter_vector,
     reduced_multipliers,
 )
@@ -184,7 +184,7 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
                     f"residual {report.residual:.2e})", **base)
     model = WalkerModel(problem)
     z, p = report.z, parameter_vector(problem)
-    x_ends = np.array(system.step_ends(z, p), dtype=float)
+    x_ends = system.step_end_states(z, p)
     steps = []
     for k, step in enumerate(system.plan):
         starts = [z[system.node_index[k][j][0]:system.node_index[k][j][0] + 4] for j in range(len(step.phases))]
@@ -229,7 +229,7 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
     seg0 = model.phases(stance0).segments[first.phase]
     flow = np.array(f0.ode[first.kind](state0, model.body(stance0), seg0), dtype=float).ravel()
     try:
-        monodromy = system.monodromy(z, p)
+        monodromy = system.monodromy(z, p, report.jacobian)
         multipliers = reduced_multipliers(monodromy, flow)
     except np.linalg.LinAlgError:
         base["status"] = "singular Jacobian at the solution"
@@ -262,10 +262,10 @@ def integration_error(problem: Problem, system: ShootingSystem, z) -> float:
         for j, phase in enumerate(step.phases):
             tau = z[system.duration_index[k][j]] / phase.intervals
             seg = model.phases(step.stance).segments[phase.phase]
-            coarse = cached_interval_map(system.structures[step.stance], phase.kind, phase.rk_steps)
-            fine = cached_interval_map(system.structures[step.stance], phase.kind, 2 * phase.rk_steps)
+            coarse = numeric_interval_map(system.structures[step.stance], phase.kind, phase.rk_steps)
+            fine = numeric_interval_map(system.structures[step.stance], phase.kind, 2 * phase.rk_steps)
             for start in system.node_index[k][j]:
                 x = z[start:start + 4]
-                difference = np.array(coarse(x, body, seg, tau) - fine(x, body, seg, tau), dtype=float)
+                difference = coarse(x, body, seg, tau)[0] - fine(x, body, seg, tau)[0]
                 worst = max(worst, float(np.max(np.abs(difference))) * 256 / 255)
     return worst

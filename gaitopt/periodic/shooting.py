@@ -43,6 +43,7 @@ import casadi as ca
 import numpy as np
 
 from gaitopt.base import interrupts
+from gaitopt.base.evaluation import ExpandingFunction, NumericFunction
 from gaitopt.hybrid.rk import interval_map
 from gaitopt.model.problem import Problem
 from gaitopt.model.shapes import SegmentKind
@@ -185,11 +186,9 @@ class ShootingSystem:
 
     def _compile(self, z, p, residual, terms: "ShootingTerms") -> None:
         """The CasADi functions of the system, from its symbols and terms."""
-        # Expanded to SX: evaluated by CasADi's virtual machine without MX overhead.
-        self.residual = ca.Function("shooting", [z, p], [residual], ["z", "p"], ["G"]).expand()
+        self.residual = ca.Function("shooting", [z, p], [residual], ["z", "p"], ["G"])
         self.residual_jacobian = ca.Function("shooting_jacobian", [z, p],
-                                             [residual, ca.jacobian(residual, z)], ["z", "p"],
-                                             ["G", "J"]).expand()
+                                             [residual, ca.jacobian(residual, z)], ["z", "p"], ["G", "J"])
         self.step_ends = ca.Function("step_ends", [z, p], [ca.horzcat(*terms.step_ends)], ["z", "p"], ["x_end"])
         # For continuation: the residual, its Jacobian and its derivative along a
         # direction dp of the parameters, in one call.
@@ -197,7 +196,7 @@ class ShootingSystem:
         self.continuation_terms = ca.Function(
             "shooting_continuation", [z, p, dp],
             [residual, ca.jacobian(residual, z), ca.jtimes(residual, p, dp)],
-            ["z", "p", "dp"], ["G", "J", "G_p_dp"]).expand()
+            ["z", "p", "dp"], ["G", "J", "G_p_dp"])
         self.gaps = ca.vertcat(*terms.gaps)
         # Admissibility of the phase plan (>= 0): see `structure_tests` in continuation.
         self.phase_margins = ca.vertcat(*terms.margins)
@@ -212,6 +211,15 @@ class ShootingSystem:
                                        ["D"])
         # The symbols and equations, for NLPs built on this system (the symmetry solve).
         self.z_symbol, self.p_symbol, self.equations = z, p, residual
+        # The same functions evaluated on arrays, for the numeric loops.  The three that
+        # Newton and continuation call again and again are expanded to SX (evaluated by
+        # CasADi's virtual machine without MX overhead, twice as fast) when first called:
+        # a solve does not pay for the continuation terms' expansion (0.1-0.3 s each).
+        self._numeric = {"residual": ExpandingFunction(self.residual),
+                         "residual_jacobian": ExpandingFunction(self.residual_jacobian),
+                         "continuation_terms": ExpandingFunction(self.continuation_terms),
+                         "step_ends": NumericFunction(self.step_ends),
+                         "clearances": NumericFunction(self.clearance_function)}
         # The closure (impact of the last step onto the first node) is the last 4 rows.
         self.closure_rows = np.arange(self.n_z - 4, self.n_z)
         self.start_columns = np.arange(4)
@@ -234,8 +242,24 @@ class ShootingSystem:
         return lbz
 
     def evaluate(self, z, p) -> tuple[np.ndarray, np.ndarray]:
-        g, jac = self.residual_jacobian(z, p)
-        return np.array(g, dtype=float).ravel(), np.array(jac, dtype=float)
+        """The residual G(z, p) and its Jacobian dG/dz, as arrays."""
+        return self._numeric["residual_jacobian"](z, p)
+
+    def residual_values(self, z, p) -> np.ndarray:
+        """The residual G(z, p) as a 1-D array."""
+        return self._numeric["residual"](z, p)[0]
+
+    def continuation_values(self, z, p, dp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """G, dG/dz and the derivative of G along the parameter direction dp, as arrays."""
+        return self._numeric["continuation_terms"](z, p, dp)
+
+    def step_end_states(self, z, p) -> np.ndarray:
+        """The state before each heel strike: 4 rows, one column per step."""
+        return self._numeric["step_ends"](z, p)[0].reshape(4, -1, order="F")
+
+    def clearance_values(self, z, p) -> np.ndarray:
+        """`node_clearances` at (z, p): swing-foot height and gap (rows) at the interior nodes."""
+        return self._numeric["clearances"](z, p)[0].reshape(2, -1, order="F")
 
     def newton(self, z0, p, tol: float, max_iter: int, deflate=()) -> "SolverReport":
         """Newton's method with backtracking on the max-norm of the residual.
@@ -266,8 +290,8 @@ class ShootingSystem:
         r = np.max(np.abs(g))
         for iteration in range(max_iter):
             interrupts.check()
-            if r < tol:
-                return SolverReport(z, True, "converged", r, iteration, "newton")
+            if r < tol:   # the Jacobian at the root is kept: the multipliers need it too
+                return SolverReport(z, True, "converged", r, iteration, "newton", jac)
             h, jac_h = deflated(z, g, jac)
             if jac_h is None or not np.all(np.isfinite(h)):
                 return SolverReport(z, False, "started on a deflated root", r, iteration, "newton")
@@ -280,7 +304,7 @@ class ShootingSystem:
             while True:
                 trial = z + alpha * dz
                 if np.all(trial >= lbz):
-                    g_trial = np.array(self.residual(trial, p), dtype=float).ravel()
+                    g_trial = self.residual_values(trial, p)
                     h_trial, _ = deflated(trial, g_trial)
                     merit_trial = np.max(np.abs(h_trial))
                     if np.isfinite(merit_trial) and (merit_trial < (1 - 1e-4 * alpha) * merit
@@ -294,7 +318,8 @@ class ShootingSystem:
             g, jac = self.evaluate(z, p)
             r = np.max(np.abs(g))
         ok = r < tol
-        return SolverReport(z, ok, "converged" if ok else "maximum iterations reached", r, max_iter, "newton")
+        return SolverReport(z, ok, "converged" if ok else "maximum iterations reached", r, max_iter, "newton",
+                            jac)
 
     def ipopt(self, z0, p, tol: float, min_gap: float) -> "SolverReport":
         """Ipopt on G = 0 with every heel strike at least `min_gap` (m) ahead of the stance
@@ -307,13 +332,14 @@ class ShootingSystem:
         sol = solver(x0=z0, p=p, lbx=self.lower_bounds(), ubx=np.inf, lbg=lbg, ubg=ubg)
         stats = solver.stats()
         z = np.array(sol["x"], dtype=float).ravel()
-        r = float(np.max(np.abs(np.array(self.residual(z, p), dtype=float))))
+        r = float(np.max(np.abs(self.residual_values(z, p))))
         return SolverReport(z, bool(stats["success"]) and r < tol, str(stats["return_status"]), r,
                              int(stats["iter_count"]), "ipopt")
 
-    def monodromy(self, z, p) -> np.ndarray:
-        """The exact Jacobian of the K-step return map at the first node (4 x 4)."""
-        _, jac = self.evaluate(z, p)
+    def monodromy(self, z, p, jacobian: np.ndarray | None = None) -> np.ndarray:
+        """The exact Jacobian of the K-step return map at the first node (4 x 4), from the
+        shooting Jacobian at (z, p) (`jacobian`, when the solver already evaluated it)."""
+        jac = self.evaluate(z, p)[1] if jacobian is None else jacobian
         open_rows = np.setdiff1d(np.arange(self.n_z), self.closure_rows)
         rest = np.setdiff1d(np.arange(self.n_z), self.start_columns)
         dz_dy = -np.linalg.solve(jac[np.ix_(open_rows, rest)], jac[np.ix_(open_rows, self.start_columns)])
@@ -329,6 +355,8 @@ class SolverReport:
     residual: float
     iterations: int
     method: str
+    jacobian: np.ndarray | None = field(default=None, repr=False)
+    """The shooting Jacobian at `z`, when the solver evaluated it there (Newton)."""
 
 
 @functools.lru_cache(maxsize=None)
@@ -336,6 +364,12 @@ def cached_interval_map(structure: tuple, kind: SegmentKind, steps: int) -> ca.F
     """The (cached) interval map of a stance foot structure's segment kind."""
     functions = step_functions(structure, structure)
     return interval_map(functions.ode[kind], steps, f"phi_{kind.value}_{steps}")
+
+
+@functools.lru_cache(maxsize=None)
+def numeric_interval_map(structure: tuple, kind: SegmentKind, steps: int) -> NumericFunction:
+    """`cached_interval_map` evaluated on arrays (`NumericFunction`)."""
+    return NumericFunction(cached_interval_map(structure, kind, steps))
 
 
 @functools.lru_cache(maxsize=64)

@@ -97,6 +97,21 @@ def bench_textbook_route(problem, repeats: int) -> dict:
             "converged": gait.converged}
 
 
+def bench_cold_solve(problem_file, repeats: int) -> dict:
+    """A cold `gaitopt solve PROBLEM`: a new process (imports, model derivation, shooting
+    system, default start, solve, verification), wall time, best of `repeats`."""
+    import subprocess
+    import sys
+
+    command = [sys.executable, "-m", "gaitopt", "solve", str(problem_file)]
+
+    def run():
+        subprocess.run(command, check=True, capture_output=True)
+
+    return {"name": f"cold `gaitopt solve {problem_file.stem}` (a new process, wall)",
+            "seconds": _best(run, repeats)}
+
+
 def run_benchmarks(quick: bool = False) -> dict:
     """{"cases": comparisons (name, direct_s, baseline_s, ratio, ...), "timings": plain timings}."""
     repeats = 3 if quick else 10
@@ -106,6 +121,8 @@ def run_benchmarks(quick: bool = False) -> dict:
     for problem in (goswami, rollover):
         timings.append(bench_model_build(problem, repeats))
         cases.append(bench_step(problem, repeats))
+    for name in ("goswami", "rollover_gain08"):
+        timings.append(bench_cold_solve(PROBLEMS / f"{name}.toml", 1 if quick else 3))
     for problem in (goswami, rollover, goswami.with_values({"slope_deg": 4.2})):
         cases.append(bench_direct_solve(problem, repeats))
     cases.append(bench_textbook_route(goswami, repeats))

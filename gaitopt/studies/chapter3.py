@@ -20,20 +20,21 @@ Settings the thesis leaves open, and our choices:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from gaitopt.base.files import write_text
-from gaitopt.base.tables import finite, markdown_table, read_csv, write_csv
+from gaitopt.base.tables import read_csv, write_csv
 from gaitopt.continuation.branch import ContinuationSettings, point_row
 from gaitopt.continuation.gaits import continue_gait
 from gaitopt.continuation.orbit_diagram import orbit_diagram
 from gaitopt.model import shipped
 from gaitopt.model.problem import Problem, load
 from gaitopt.periodic.orbit import solve
+from gaitopt.studies.parallel import parallel_map
 
 PROBLEMS = shipped.PROBLEMS
 LENGTH = 0.16
@@ -115,28 +116,47 @@ def legend_problem(legend: Legend) -> Problem:
     return base_problem().with_foot(legend.foot)
 
 
-def run_diagram(diagram: Diagram, settings: ContinuationSettings = ContinuationSettings(max_period=4), progress=None) -> list[dict]:
-    """Both directions from the base point, for every legend: rows of all branch points."""
+def diagram_parts(diagram: Diagram) -> list[tuple[Diagram, Legend, float]]:
+    """The independent continuations of a diagram: each legend, from the base point to each end."""
+    return [(diagram, legend, end) for legend in diagram.legends for end in (diagram.low, diagram.high)]
+
+
+def part_rows(part: tuple[Diagram, Legend, float],
+              settings: ContinuationSettings = ContinuationSettings(max_period=4)) -> list[dict]:
+    """The rows of every branch point of one continuation of `diagram_parts` (a failure is a
+    row with its error: the table and the report show the gap)."""
+    diagram, legend, end = part
+    problem = legend_problem(legend)
+    try:
+        root = continue_gait(problem, diagram.parameter, diagram.start, end, settings)
+    except Exception as error:  # noqa: BLE001 - recorded in the table and the report
+        return [{"diagram": diagram.parameter, "legend": legend.label, "direction": end, "branch": "-",
+                 "error": str(error)}]
     rows = []
-    for legend in diagram.legends:
-        problem = legend_problem(legend)
-        for end in (diagram.low, diagram.high):
-            try:
-                root = continue_gait(problem, diagram.parameter, diagram.start, end, settings)
-            except Exception as error:  # noqa: BLE001 - recorded in the table and the report
-                rows.append({"diagram": diagram.parameter, "legend": legend.label, "direction": end,
-                             "branch": "-", "error": str(error)})
-                continue
-            for branch in root.all_branches():
-                for point in branch.points:
-                    row = {"diagram": diagram.parameter, "legend": legend.label, "direction": end}
-                    row.update(point_row(branch, point))
-                    row["parameter"] = row.pop(diagram.parameter)
-                    rows.append(row)
-            if progress:
-                progress(f"{diagram.parameter}, {legend.label}, to {end:g}: "
-                         f"{sum(len(b.points) for b in root.all_branches())} points")
+    for branch in root.all_branches():
+        for point in branch.points:
+            row = {"diagram": diagram.parameter, "legend": legend.label, "direction": end}
+            row.update(point_row(branch, point))
+            row["parameter"] = row.pop(diagram.parameter)
+            rows.append(row)
     return rows
+
+
+def _part_name(part) -> str:
+    diagram, legend, end = part
+    return f"{diagram.parameter}, {legend.label}, to {end:g}"
+
+
+def run_diagrams(diagrams, settings: ContinuationSettings = ContinuationSettings(max_period=4), progress=None,
+                 workers: int | None = None) -> dict[str, list[dict]]:
+    """Every diagram's rows (both directions from the base point, for every legend), by
+    parameter; the continuations run on `workers` processes (`parallel_map`)."""
+    parts = [part for diagram in diagrams for part in diagram_parts(diagram)]
+    results = parallel_map(functools.partial(part_rows, settings=settings), parts, workers, progress, _part_name)
+    tables = {diagram.parameter: [] for diagram in diagrams}
+    for (diagram, _, _), rows in zip(parts, results):
+        tables[diagram.parameter].extend(rows)
+    return tables
 
 
 def phase_planes(out: Path) -> list[Path]:
@@ -193,18 +213,16 @@ def effective_shape_tables() -> list[dict]:
     return rows
 
 
-def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
+def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
+    """The figure set into `out`; the diagrams' continuations on `workers` processes."""
     written = phase_planes(out)
     if not quick:
         written.append(write_csv(out / "tables_3_1_3_2.csv", effective_shape_tables()))
     diagrams = QUICK_DIAGRAMS if quick else DIAGRAMS
-    tables = {}
+    tables = run_diagrams(diagrams, progress=progress, workers=workers)
     for diagram in diagrams:
-        rows = run_diagram(diagram, progress=progress)
         name = diagram.parameter.replace("leg.foot.", "")
-        write_csv(out / f"{name}.csv", rows)
-        written.append(out / f"{name}.csv")
-        tables[diagram.parameter] = rows
+        written.append(write_csv(out / f"{name}.csv", tables[diagram.parameter]))
     overlays = {}
     for diagram in diagrams[:3] if not quick else diagrams:
         if diagram.parameter in ("mass_ratio", "slope_deg"):
@@ -231,265 +249,3 @@ def replot(out: Path) -> list[Path]:
     overlays = {d.parameter: read_csv(out / f"orbit_diagram_{d.parameter}.csv") for d in diagrams
                 if (out / f"orbit_diagram_{d.parameter}.csv").exists()}
     return chapter3_figures(diagrams, tables, overlays, DESCRIPTORS, out)
-
-
-# ---------------------------------------------------------------------------
-# The report
-# ---------------------------------------------------------------------------
-
-def _curve(rows, legend, descriptor, period=1):
-    """(parameter, value) of the period-1 stable and unstable points of a legend, sorted."""
-    pts = sorted((r["parameter"], r[f"{descriptor}_1"]) for r in rows
-                 if r.get("legend") == legend and r.get("period") == period and f"{descriptor}_1" in r
-                 and isinstance(r.get(f"{descriptor}_1"), float))
-    return np.array(pts) if pts else np.zeros((0, 2))
-
-
-def crossings(rows, legends, descriptor) -> list[tuple[str, str, float]]:
-    """Parameter values where the period-1 curves of two legends cross."""
-    found = []
-    for i, a in enumerate(legends):
-        for b in legends[i + 1:]:
-            ca, cb = _curve(rows, a, descriptor), _curve(rows, b, descriptor)
-            if len(ca) < 2 or len(cb) < 2:
-                continue
-            lo, hi = max(ca[0, 0], cb[0, 0]), min(ca[-1, 0], cb[-1, 0])
-            grid = np.linspace(lo, hi, 2001)
-            diff = np.interp(grid, ca[:, 0], ca[:, 1]) - np.interp(grid, cb[:, 0], cb[:, 1])
-            for k in np.nonzero(np.diff(np.sign(diff)))[0]:
-                x = grid[k] - diff[k] * (grid[k + 1] - grid[k]) / (diff[k + 1] - diff[k])
-                found.append((a, b, float(x)))
-    return found
-
-
-def stability_losses(rows) -> list[dict]:
-    out = []
-    for r in rows:
-        if "period doubling" in str(r.get("special", "")) or "fold" in str(r.get("special", "")):
-            out.append({"legend": r["legend"], "period": r["period"], "parameter": r["parameter"],
-                        "event": r["special"].split(":")[0]})
-    return out
-
-
-def _value(tables, parameter, legend, at, descriptor):
-    curve = _curve(tables.get(parameter, []), legend, descriptor)
-    if len(curve) < 2 or not (curve[0, 0] <= at <= curve[-1, 0]):
-        return math.nan
-    return float(np.interp(at, curve[:, 0], curve[:, 1]))
-
-
-def smallest_spread(tables, parameter, descriptor) -> str:
-    """Where the legends' period-1 curves of a descriptor come closest together."""
-    if parameter not in tables:
-        return "not computed"
-    diagram = next(d for d in DIAGRAMS if d.parameter == parameter)
-    curves = [_curve(tables[parameter], legend.label, descriptor) for legend in diagram.legends]
-    if any(len(c) < 2 for c in curves):
-        return "not computed"
-    lo, hi = max(c[0, 0] for c in curves), min(c[-1, 0] for c in curves)
-    grid = np.linspace(lo, hi, 2001)
-    values = np.array([np.interp(grid, c[:, 0], c[:, 1]) for c in curves])
-    spread = values.max(axis=0) - values.min(axis=0)
-    k = int(np.argmin(spread))
-    return (f"smallest spread {spread[k]:.4f} at {grid[k]:.3f} (against {spread.max():.4f} at most "
-            "over the range)")
-
-
-def _trend_rows(tables) -> list[dict]:
-    """Descriptors of the period-1 branches at three values of each diagram's parameter."""
-    rows = []
-    for diagram in DIAGRAMS:
-        if diagram.parameter not in tables:
-            continue
-        for legend in diagram.legends:
-            for at in (diagram.low + 0.1 * (diagram.high - diagram.low), diagram.start,
-                       diagram.high - 0.1 * (diagram.high - diagram.low)):
-                row = {"diagram": diagram.parameter, "legend": legend.label, "at": at}
-                for name in ("velocity", "step_period", "interleg_angle", "contact_angle",
-                             "hindfoot_length_used", "forefoot_length_used"):
-                    row[name] = _value(tables, diagram.parameter, legend.label, at, name)
-                rows.append(row)
-    return rows
-
-
-
-def write_report(out: Path) -> Path:
-
-    # Long by design: fills one report template from the figure set's tables, in the report's order.
-    tables = {d.parameter: read_csv(out / f"{d.parameter.replace('leg.foot.', '')}.csv")
-              for d in DIAGRAMS if (out / f"{d.parameter.replace('leg.foot.', '')}.csv").exists()}
-
-    def cross_text(parameter, descriptor):
-        if parameter not in tables:
-            return "not computed"
-        diagram = next(d for d in DIAGRAMS if d.parameter == parameter)
-        found = crossings(tables[parameter], [l.label for l in diagram.legends], descriptor)
-        return "; ".join(f"{a} / {b} at {x:.3f}" for a, b, x in found) or "no crossing in the range"
-
-    def v(parameter, legend, at, descriptor="velocity"):
-        return _value(tables, parameter, legend, at, descriptor)
-
-    gains = [legend.label for legend in RATIO_LEGENDS]
-    at_two = [v("mass_ratio", g, 2.0) for g in gains]
-    mass_change = [v("mass_ratio", g, 4.0) / v("mass_ratio", g, 1.0) - 1 for g in gains]
-    length_drop = [v("length_ratio", g, 0.5) / v("length_ratio", g, 1.8) for g in gains]
-    slope_gain = [v("slope_deg", g, 4.0) - v("slope_deg", g, 1.0) for g in gains]
-    period_mass = [v("mass_ratio", g, 4.0, "step_period") - v("mass_ratio", g, 1.0, "step_period") for g in gains]
-    hind_used = [v("mass_ratio", g, 2.0, "hindfoot_length_used") for g in gains]
-    issues = []
-    for parameter, rows in tables.items():
-        for r in rows:
-            if r.get("error"):
-                issues.append({"diagram": parameter, "legend": r["legend"], "towards": r["direction"],
-                               "problem": r["error"][:160]})
-    losses = []
-    for parameter, rows in tables.items():
-        for loss in stability_losses(rows):
-            losses.append({"diagram": parameter, **loss})
-    ends = []
-    for parameter, rows in tables.items():
-        for r in rows:
-            special = str(r.get("special", ""))
-            if special and "end of range" not in special and "period doubling" not in special:
-                ends.append({"diagram": parameter, "legend": r["legend"], "period": r["period"],
-                             "parameter": r["parameter"], "event": special[:150]})
-    fmt = ", ".join
-    effective = read_csv(out / "tables_3_1_3_2.csv") if (out / "tables_3_1_3_2.csv").exists() else []
-    ratios = [r[f"L_{k}_cm"] / r[f"thesis_L_{k}_cm"] for r in effective for k in ("f", "h")
-              if finite(r.get(f"L_{k}_cm"))]
-    text = REPORT.format(
-        effective=markdown_table([{**r, "L_f_cm": f"{r['L_f_cm']:.2f}", "L_h_cm": f"{r['L_h_cm']:.2f}"}
-                          if finite(r.get("L_f_cm")) else r for r in effective],
-                         ["table", "no", "r_h", "r_f", "thesis_L_f_cm", "L_f_cm", "thesis_L_h_cm", "L_h_cm",
-                          "shape_end_reached", "stable"]) if effective else "not computed",
-        ends_note=("no gait reaches an end of its shape, so the lengths are the walker's own"
-                   if effective and not any(r["shape_end_reached"] is True for r in effective)
-                   else "where a gait reaches an end of its shape, the length used is the shape's"),
-        effective_ratio=(f"{min(ratios):.3f} to {max(ratios):.3f} (median {float(np.median(ratios)):.3f})"
-                         if ratios else "n/a"),
-        mass_delta=cross_text("mass_ratio", "contact_angle"),
-        mass_spread=smallest_spread(tables, "mass_ratio", "contact_angle"),
-        mass_alpha=cross_text("mass_ratio", "interleg_angle"),
-        length_delta=cross_text("length_ratio", "contact_angle"),
-        length_spread=smallest_spread(tables, "length_ratio", "contact_angle"),
-        forefoot_period=cross_text("leg.foot.forefoot_gain", "step_period"),
-        forefoot_spread=smallest_spread(tables, "leg.foot.forefoot_gain", "step_period"),
-        hindfoot_period=cross_text("leg.foot.hindfoot_gain", "step_period"),
-        velocity_at_two=fmt(f"{g}: {x:.4f}" for g, x in zip(gains, at_two)),
-        velocity_agree="agrees" if at_two[0] > at_two[1] > at_two[2] else "does not agree",
-        mass_change=fmt(f"{g}: {x:+.1%}" for g, x in zip(gains, mass_change)),
-        length_drop=fmt(f"{g}: {x:.2f}" for g, x in zip(gains, length_drop)),
-        slope_gain=fmt(f"{g}: {x:+.4f} m/s" for g, x in zip(gains, slope_gain)),
-        slope_agree="agrees" if slope_gain[0] > slope_gain[1] > slope_gain[2] else "does not agree",
-        period_mass=fmt(f"{g}: {x:+.4f} s" for g, x in zip(gains, period_mass)),
-        hind_used=fmt(f"{g}: {x * 100:.2f} cm" for g, x in zip(gains, hind_used)),
-        losses=markdown_table(losses, ["diagram", "legend", "period", "parameter", "event"]) if losses else
-        "No period doubling or fold inside these ranges.",
-        ends=markdown_table(ends, ["diagram", "legend", "period", "parameter", "event"]) if ends else "none",
-        issues=markdown_table(issues, ["diagram", "legend", "towards", "problem"]) if issues else "none",
-        trends=markdown_table(_trend_rows(tables), ["diagram", "legend", "at", "velocity", "step_period",
-                                            "interleg_angle", "contact_angle", "hindfoot_length_used",
-                                            "forefoot_length_used"]),
-    )
-    path = out / "REPORT.md"
-    write_text(path, text)
-    return path
-
-
-REPORT = """# Chapter 3 by continuation: the thesis' statements beside gaitopt's numbers
-
-Generated by `make figures-ch3` (`gaitopt/chapter3.py`); figures and the CSV behind
-each in this folder (`fig_3_10_phase_planes.png`, `fig_3_11_velocity.png`, ...,
-`fig_3_17_arc_lengths.png`; Fig 3.18's parameter, the horizontal roll-over length,
-is the last column of every figure). Every curve is a branch of periodic gaits
-followed by pseudo-arclength continuation from the thesis' base point (mass
-ratio 2, length ratio 1, 2 deg, hindfoot and forefoot 16 cm) to both ends of its
-range: stable parts solid, unstable dashed, special points marked (circle:
-period doubling, square: fold), period-doubled branches switched onto up to
-period 4; grey dots on the mass-ratio and slope panels are a brute-force orbit
-diagram (settled simulated steps) of the first legend, lying on its stable
-branch. Exact rolling throughout, not the thesis' pivots with assumption A4: for
-the thesis' walker that alone shifts the step period by about 3.6 %
-(../pivots/REPORT.md).
-
-Reading of Fig 3.14 (the figure is not in the text): alpha is the angle between
-the two leg axes at heel strike (`interleg_angle`), delta the angle at the hip
-between the lines to the two contact points (`contact_angle`); for point feet
-they coincide.
-
-## Critical values
-
-| thesis | statement | gaitopt |
-|---|---|---|
-| Section 3.4.3.4 | delta is the same for all gains at a critical mass ratio of about 1.8 | crossings of delta(mass ratio): {mass_delta}; {mass_spread} |
-| | (alpha, for comparison) | crossings of alpha(mass ratio): {mass_alpha} |
-| Section 3.4.3.4 | the same at a critical length ratio of about 1.1 | crossings of delta(length ratio): {length_delta}; {length_spread} |
-| Section 3.4.3.3 | at a forefoot gain of about 0.8 the step period does not depend on the hindfoot gain | crossings of step period(forefoot gain): {forefoot_period}; {forefoot_spread} |
-| | (hindfoot-gain diagram) | crossings of step period(hindfoot gain): {hindfoot_period} |
-
-The critical values exist in gaitopt's model too, in the sense the thesis
-means (delta nearly the same for all gains where the curves cross; the step
-period less dependent on the hindfoot gain where the forefoot-gain curves come
-together), but at other values: the delta crossings are pairwise, not one common
-point, and sit at lower mass ratios and higher length ratios than the thesis';
-the forefoot-gain curves of step period draw together above a forefoot gain of
-about 0.85 but do not cross inside the range (their spread is smallest at its
-end, see the table), so there is no single critical forefoot gain here. Three differences can move them: the thesis' pivot model with A4 is a
-different continuous model (above); its foot lengths and midfoot placement for
-these diagrams are not printed (we use 16 cm, no midfoot, 8 cm hindfoot in the
-gain diagrams); and our reading of delta.
-
-## Tables 3.1 and 3.2: the effective roll-over shape
-
-The thesis' Tables 3.1 and 3.2 are results: for each gain, the horizontal forefoot
-and hindfoot lengths of the part of a long roll-over shape that its walker uses
-(mass ratio 2, length ratio 1, 2 deg, a 2 cm midfoot of gain 1). gaitopt solves the
-gait on a long shape for each gain and reads the lengths used
-(`tables_3_1_3_2.csv`; {ends_note}):
-
-{effective}
-
-Ours over the thesis' lengths: {effective_ratio}. The trends are the thesis' (both
-lengths grow with either gain; the hindfoot gain barely moves the forefoot length
-and the forefoot gain barely moves the hindfoot length), and ours are shorter, by
-a factor near the median for most gains: the thesis' pivot model with assumption A4 walks a longer,
-slower step than exact rolling (../pivots/REPORT.md), so it rolls further over
-each part of the foot. The largest forefoot gain is the exception: there the
-thesis' 42.6 cm is well beyond the trend of its own table, ours 31 cm.
-
-## Trends (Sections 3.4.3.1-3.4.3.7)
-
-* 3.4.3.1, velocity increases with the foot gain at a given mass ratio: at mass
-  ratio 2, {velocity_at_two} m/s; gaitopt {velocity_agree}.
-* "For a given foot gain, the increase in average velocity with respect to mass
-  ratio is moderate": from mass ratio 1 to 4, {mass_change}.
-* "An exponential drop in the average velocity as the length ratio increases":
-  velocity at length ratio 0.5 over that at 1.8, {length_drop}.
-* "As the slope angle increases, the increase in the average velocity becomes
-  significantly higher when the gain values are increased": velocity gained from
-  1 to 4 deg, {slope_gain}; gaitopt {slope_agree}.
-* 3.4.3.3, step period and mass ratio: from mass ratio 1 to 4, {period_mass}.
-* 3.4.3.5, "the biped uses more horizontal hindfoot length as the foot gain
-  increases": at mass ratio 2, {hind_used}.
-* 3.4.3.7, the effective roll-over shape: along the roll-over-length branches,
-  once the feet are longer than the walker uses, the heel and toe pivot phases
-  vanish (phase changes below) and the gait no longer changes with the length:
-  the excess length is ignored, as the thesis says.
-
-Descriptors along every diagram, at 10 %, the base point and 90 % of its range
-(period-1 branches; NaN where the branch does not reach):
-
-{trends}
-
-## Where branches lose stability
-
-{losses}
-
-## Other special points (phase changes, ends)
-
-{ends}
-
-## Branches that could not be followed
-
-{issues}
-"""

@@ -38,6 +38,7 @@ from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import GaitError, NoGaitError, OrbitSettings
 from gaitopt.prosthesis.rollover_fit import fit_circle
+from gaitopt.studies.parallel import parallel_map
 
 PERSONS = ("small", "mid", "large")
 
@@ -166,27 +167,30 @@ def optimal_gains(problem: Problem, start=None) -> dict:
             for target in SymmetryTarget}
 
 
-def loci(progress=None) -> list[dict]:
-    """Fig 4.7: both symmetry loci for every person and physiological gain."""
-    rows = []
-    for person in PERSONS:
-        for gain in PHYSIOLOGICAL_GAINS:
-            problem = person_problem(person, gain).with_values({"legs.prosthetic.foot.forefoot_arc": 0.17})
-            for target in SymmetryTarget:
-                if progress:
-                    progress(f"{person} person, gain {gain}, {target.value} locus")
-                try:
-                    locus = symmetry_locus(problem, target)
-                except Exception as error:  # recorded, not hidden: the figure shows the gap
-                    rows.append({"person": person, "physiological_gain": gain, "target": target.value,
-                                 "note": f"no locus: {error}"})
-                    continue
-                ends = locus.ends
-                for row in locus.rows():
-                    row.update(person=person, physiological_gain=gain,
-                               end=ends[row["side"]] if row["side"] < len(ends) else "")
-                    rows.append(row)
+def locus_rows(part: tuple[str, float, SymmetryTarget]) -> list[dict]:
+    """The rows of one Fig 4.7 locus (person, physiological gain, target); a locus that
+    cannot be traced is a row with its reason (the figure shows the gap)."""
+    person, gain, target = part
+    problem = person_problem(person, gain).with_values({"legs.prosthetic.foot.forefoot_arc": 0.17})
+    try:
+        locus = symmetry_locus(problem, target)
+    except Exception as error:  # recorded, not hidden: the figure shows the gap
+        return [{"person": person, "physiological_gain": gain, "target": target.value,
+                 "note": f"no locus: {error}"}]
+    ends, rows = locus.ends, []
+    for row in locus.rows():
+        row.update(person=person, physiological_gain=gain, end=ends[row["side"]] if row["side"] < len(ends) else "")
+        rows.append(row)
     return rows
+
+
+def loci(progress=None, workers: int | None = None) -> list[dict]:
+    """Fig 4.7: both symmetry loci for every person and physiological gain, the loci on
+    `workers` processes (`parallel_map`), in this order in the table."""
+    parts = [(person, gain, target) for person in PERSONS for gain in PHYSIOLOGICAL_GAINS for target in SymmetryTarget]
+    results = parallel_map(locus_rows, parts, workers, progress,
+                           lambda part: f"{part[0]} person, gain {part[1]}, {part[2].value} locus")
+    return [row for rows in results for row in rows]
 
 
 def locus_value(rows, person, gain, target, column, at_column, at) -> float | None:

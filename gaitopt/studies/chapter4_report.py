@@ -31,7 +31,8 @@ from gaitopt.studies.chapter4 import (
 from gaitopt.studies.inertia import inertia_rows
 
 
-def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
+def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
+    """The figure set into `out`; the Fig 4.7 loci on `workers` processes."""
     # Long by design: runs the figure set study by study, in the order of the report.
     from gaitopt.plots.gaits import phase_plane_panels
     from gaitopt.studies.figures import gamma_figure, loci_figure, trajectory_figure
@@ -101,7 +102,7 @@ def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
     written.append(out / "fig4_8_limit_cycles.png")
     written.append(write_csv(out / "inertia.csv", inertia_rows()))
     if not quick:
-        rows = loci(progress)
+        rows = loci(progress, workers)
         written.append(write_csv(out / "fig4_7_loci.csv", rows))
         loci_figure(rows, PERSONS, PHYSIOLOGICAL_GAINS, out / "fig4_7_loci.png")
         written.append(out / "fig4_7_loci.png")

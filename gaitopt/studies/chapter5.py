@@ -114,7 +114,9 @@ def _root_thinner(design, part_name) -> bool:
     return bool(design.stage("fitted thickness").thickness[first] < design.stage("initial").thickness[first])
 
 
-def run_all(out: Path, quick: bool = False, progress=None) -> list[Path]:
+def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
+    """The figure set into `out` (`workers` is accepted like the other figure sets'; every part
+    here is quick and runs in this process)."""
     from gaitopt.plots.prosthesis import deflection_figure, grf_figure, rollover_figure
 
     out = Path(out)

@@ -36,6 +36,7 @@ from gaitopt.model.problem import Problem, from_dict, load, loads
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import OrbitSettings
+from gaitopt.studies.parallel import parallel_map
 
 # The study compares models on one gait each; which gait the walker falls into is not its question.
 GAIT = OrbitSettings(attractor=None)
@@ -310,27 +311,31 @@ def run_disk(out: Path, quick: bool = False) -> list[Path]:
     return [out / "disk.csv", out / "disk.png"]
 
 
-def run_walker(out: Path, quick: bool = False, progress=None) -> list[Path]:
+def walker_part(part) -> list[dict]:
+    """`walker_study` of one (case, impact, counts): a part for `parallel_map`."""
+    case, impact, counts = part
+    return walker_study(case, impact, counts)
+
+
+def run_walker(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
+    """The walker study into `out`, its (case, impact) parts on `workers` processes."""
     from gaitopt.studies.figures import pivot_walker_figure
 
     counts = QUICK_COUNTS if quick else WALKER_COUNTS
-    rows = []
-    for case in walker_cases():
-        for impact in IMPACTS:
-            rows += walker_study(case, impact, counts)
-            if progress:
-                progress(f"{case.name}, {impact}")
+    parts = [(case, impact, counts) for case in walker_cases() for impact in IMPACTS]
+    results = parallel_map(walker_part, parts, workers, progress, lambda part: f"{part[0].name}, {part[1]}")
+    rows = [row for part_rows in results for row in part_rows]
     write_csv(out / "walker.csv", rows)
     write_csv(out / "a4_leg_mass.csv", a4_limit_against_leg_mass())
     pivot_walker_figure(rows, out / "walker.png")
     return [out / "walker.csv", out / "a4_leg_mass.csv", out / "walker.png"]
 
 
-def run_cost(out: Path, quick: bool = False) -> list[Path]:
+def run_cost(out: Path, quick: bool = False, workers: int | None = None) -> list[Path]:
     from gaitopt.studies.figures import pivot_cost_figure
 
     if not (out / "walker.csv").exists():
-        run_walker(out, quick)
+        run_walker(out, quick, workers=workers)
     walker_rows = read_csv(out / "walker.csv")
     rows = cost_study(walker_rows)
     write_csv(out / "cost.csv", rows)

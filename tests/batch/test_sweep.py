@@ -28,7 +28,7 @@ def slope_sweep(tmp_path, count=6, batch_size=2, name="slopes.toml", base="goswa
 
 
 def _without_timing(rows):
-    return sorted(({k: v for k, v in r.items() if k != "seconds"} for r in rows), key=lambda r: r["key"])
+    return sorted(({k: v for k, v in r.items() if k not in ("seconds", "peak_memory_mb")} for r in rows), key=lambda r: r["key"])
 
 
 @pytest.mark.parametrize("text, fragment", [

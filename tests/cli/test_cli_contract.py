@@ -174,6 +174,10 @@ def test_ctrl_c_as_the_command_finishes_says_its_output_is_complete(capsys, monk
 
 def test_ctrl_c_in_simulate_keeps_the_finished_steps(tmp_path, capsys):
     table = tmp_path / "steps.csv"
+    # Build goswami's memoised step functions (about 1 s cold) before the clock starts: under
+    # pytest-xdist no earlier test in this worker may have, and none finished in 2 s under load.
+    assert main(["simulate", "goswami", "--steps", "1"]) == 0
+    capsys.readouterr()
     timer = interrupt_after(2.0)
     try:
         code = main(["simulate", "goswami", "--steps", "100000", "--csv", str(table)])
@@ -188,6 +192,8 @@ def test_ctrl_c_in_simulate_keeps_the_finished_steps(tmp_path, capsys):
 
 
 def test_ctrl_c_in_continue_without_an_output_does_not_claim_to_keep_points(capsys):
+    assert main(["solve", "goswami"]) == 0      # warm the memoised functions, as for simulate above
+    capsys.readouterr()
     timer = interrupt_after(3.0)
     try:
         code = main(["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "5.1",

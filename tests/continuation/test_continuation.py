@@ -287,7 +287,7 @@ def test_a_discarded_event_is_not_found_again():
     class Dismissing(ArclengthContinuation):
         seen = 0
 
-        def evaluate(self, curve, w, residual, arclength):
+        def evaluate(self, curve, w, residual, arclength, jacobian=None):
             point = super().evaluate(curve, w, residual, arclength)
             point.tests["neimark_sacker"] = point.parameter - 0.37
             return point
@@ -422,8 +422,8 @@ def test_a_gait_failing_its_verification_is_a_failure_at_the_last_point(goswami,
 
     evaluate, calls = Continuation.evaluate, []
 
-    def failing(self, curve, w, residual, arclength):
-        point = evaluate(self, curve, w, residual, arclength)
+    def failing(self, curve, w, residual, arclength, jacobian=None):
+        point = evaluate(self, curve, w, residual, arclength, jacobian)
         calls.append(1)
         if len(calls) == 4:
             point.gait = replace(point.gait, converged=False, reason="a test's failure")

@@ -1,0 +1,94 @@
+"""Independent parts of a figure set on several cores (docs/performance.md).
+
+A figure set is many independent computations (one continuation per diagram, legend
+and direction; one symmetry locus per person, gain and target).  `parallel_map` runs
+them in worker processes, one per core by default (`workers`), and returns their
+results in the order of the inputs, so the tables and figures are those of a serial
+run.  Each worker builds the CasADi functions it needs once and keeps them for its
+next parts.  With one worker (or one part) nothing is started: the parts run here.
+
+Ctrl-C belongs to the main process: the workers ignore it, and the main process
+cancels what has not started, stops the workers and raises KeyboardInterrupt, so a
+command keeps the files it had written and says where.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from multiprocessing import get_context
+from typing import Callable, Iterable, TypeVar
+
+Item = TypeVar("Item")
+Result = TypeVar("Result")
+
+WORKERS_VARIABLE = "GAITOPT_WORKERS"
+"""The environment variable that sets the default number of workers (default: the cores)."""
+
+
+def default_workers() -> int:
+    """`GAITOPT_WORKERS` if set (>= 1), else the number of cores this process may use."""
+    value = os.environ.get(WORKERS_VARIABLE)
+    if value:
+        try:
+            workers = int(value)
+        except ValueError:
+            raise ValueError(f"{WORKERS_VARIABLE}={value!r}: must be a whole number >= 1") from None
+        if workers < 1:
+            raise ValueError(f"{WORKERS_VARIABLE}={value!r}: must be a whole number >= 1")
+        return workers
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:   # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _ignore_interrupts() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def parallel_map(function: Callable[[Item], Result], items: Iterable[Item], workers: int | None = None,
+                 progress: Callable[[str], None] | None = None,
+                 describe: Callable[[Item], str] | None = None) -> list[Result]:
+    """[function(item) for item in items], the items spread over `workers` processes.
+
+    `function` must be a module-level function and the items and results picklable.
+    `progress(text)` is called in this process as each part finishes, with
+    `describe(item)` as its text.  An exception in a part is raised here, after the
+    other running parts are cancelled.
+    """
+    items = list(items)
+    workers = default_workers() if workers is None else workers
+    if workers < 1:
+        raise ValueError(f"workers = {workers!r}: must be >= 1")
+    if workers == 1 or len(items) <= 1:
+        results = []
+        for item in items:
+            results.append(function(item))
+            if progress is not None:
+                progress(describe(item) if describe else "part")
+        return results
+    # spawn, not fork: a forked CasADi (its threads, its memory pools) is not safe to use.
+    executor = ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=get_context("spawn"),
+                                   initializer=_ignore_interrupts)
+    try:
+        futures = {executor.submit(function, item): index for index, item in enumerate(items)}
+        results: list = [None] * len(items)
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                index = futures[future]
+                results[index] = future.result()
+                if progress is not None:
+                    progress(describe(items[index]) if describe else "part")
+        executor.shutdown()
+        return results
+    except BaseException:
+        # The running parts are stopped too (the executor has no public way to do it).
+        processes = list((getattr(executor, "_processes", None) or {}).values())
+        executor.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        raise
