@@ -26,8 +26,7 @@ class NumericFunction:
     `inputs` names the arguments taken, in order (default: all of the function's
     inputs); the others stay zero (an integrator's z0, u and adjoint seeds).  A result
     that is a column comes back as a 1-D array, any other as a 2-D array (a sparse
-    result, such as a Jacobian, filled into a dense one).  A column given for an input
-    of several columns (a mapped function's shared argument) is repeated across them.
+    result, such as a Jacobian, filled into a dense one).
     """
 
     def __init__(self, function: ca.Function, inputs: tuple[str, ...] | None = None):
@@ -62,9 +61,7 @@ class NumericFunction:
     def __call__(self, *args) -> tuple[np.ndarray, ...]:
         local = self._buffers()
         for i, value in zip(self._order, args):
-            flat, target = np.ravel(value, order="F"), local.args[i]
-            # A column given for a mapped input is repeated, as an ordinary call repeats it.
-            target[:] = flat if flat.size == target.size else np.tile(flat, target.size // max(flat.size, 1))
+            local.args[i][:] = np.ravel(value, order="F")   # a wrong size raises ValueError
         local.trigger()
         return tuple(self._result(i, values) for i, values in enumerate(local.results))
 

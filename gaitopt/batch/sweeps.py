@@ -176,9 +176,8 @@ def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, work
                 written.append(write_batch(out, rows))
                 report.files.append(str(written[-1]))
                 report.computed += len(rows)
-                peaks = [r["peak_memory_mb"] for r in rows if math.isfinite(r.get("peak_memory_mb", math.nan))]
-                report.peak_worker_memory_mb = max([report.peak_worker_memory_mb, *peaks],
-                                                   key=lambda v: -math.inf if math.isnan(v) else v)
+                peaks = [report.peak_worker_memory_mb, *(r["peak_memory_mb"] for r in rows)]
+                report.peak_worker_memory_mb = max(filter(math.isfinite, peaks), default=math.nan)
                 report.failed += sum(1 for r in rows if r["status"] != "converged")
                 if progress:
                     progress(report.computed + report.skipped, report.failed, report.total)

@@ -92,15 +92,15 @@ def cmd_pivot_study(args) -> int:
 
     out = output_folder(args.out)
     workers = workers_of(args)
-    runs = {"disk": pivot_study.run_disk, "walker": pivot_study.run_walker, "cost": pivot_study.run_cost}
+    runs = {"disk": lambda: pivot_study.run_disk(out, quick=args.quick),
+            "walker": lambda: pivot_study.run_walker(out, quick=args.quick, progress=progress, workers=workers),
+            "cost": lambda: pivot_study.run_cost(out, quick=args.quick, workers=workers)}
     selected = list(runs) if args.study == "all" else [args.study] if args.study != "report" else []
     progress, close = task_progress(not args.quiet, unit="parts", desc="pivot-study")
     try:
         for name in selected:
             # the walker study reports its cases; the disk and cost studies are one part each
-            paths = (runs[name](out, quick=args.quick, progress=progress, workers=workers) if name == "walker"
-                     else runs[name](out, quick=args.quick, workers=workers) if name == "cost"
-                     else runs[name](out, quick=args.quick))
+            paths = runs[name]()
             if progress and name != "walker":
                 progress(name)
             for path in paths:

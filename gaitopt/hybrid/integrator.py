@@ -48,7 +48,6 @@ class Integrators:
     shot: NumericFunction    # (x0, p) -> state at T
     events: NumericFunction  # events mapped over n + 1 states
     single_events: NumericFunction
-    guard: NumericFunction
     short: NumericFunction   # (x, body, seg, t) -> (state t after x by two RK8 steps, minus one step's)
 
 
@@ -78,7 +77,6 @@ def integrators(structures: tuple, settings: SimulationSettings) -> dict:
             events=NumericFunction(functions.events[kind].map(f"events_{kind.value}_map", "serial", n + 1,
                                                               [1, 2, 3, 4], [])),
             single_events=NumericFunction(functions.events[kind]),
-            guard=NumericFunction(functions.guard),
             short=NumericFunction(short_flow(functions.ode[kind])))
     return tools
 
@@ -176,7 +174,7 @@ class StepIntegrator:
         return table[which, 0], table[which, 1]
 
     def armed(self, x, phase):
-        guard = self.tools[self.phases.kinds[phase]].guard
+        guard = self.model.numeric(self.stance)["guard"]
         gap = float(guard(x, self.body, self.phases.segments[phase], self.swing_foot)[0][1])
         return gap > self.min_gap
 

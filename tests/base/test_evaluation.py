@@ -42,14 +42,17 @@ def test_numeric_function_equals_an_ordinary_call(x, a):
         assert np.array_equal(o, t)
 
 
-def test_a_column_for_a_mapped_input_is_repeated():
+def test_a_function_mapped_with_a_shared_input():
+    """As the event tables are mapped: over the states, the other inputs taken once."""
     x = ca.SX.sym("x", 2)
     c = ca.SX.sym("c", 2)
-    mapped = ca.Function("g", [x, c], [x * c + c[0]]).map(5)
+    mapped = ca.Function("g", [x, c], [x * c + c[0]]).map("g_map", "serial", 5, [1], [])
     xs = np.arange(10.0).reshape(2, 5)
     ours = NumericFunction(mapped)(xs, [2.0, -1.0])[0]
     assert ours.shape == (2, 5)
     assert np.array_equal(ours, np.array(mapped(xs, [2.0, -1.0])))
+    with pytest.raises(ValueError):   # a wrong size is an error, never silently repeated
+        NumericFunction(mapped)(xs[:, :4], [2.0, -1.0])
 
 
 def test_named_inputs_of_an_integrator():
