@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install test gait bench clean examples figures-ch3 figures-ch4 figures-ch5 regions sweeps pivots pivots-disk pivots-walker pivots-cost animation
+.PHONY: install test gait bench clean examples figures-ch3 figures-ch4 figures-ch5 regions powered sweeps pivots pivots-disk pivots-walker pivots-cost animation
 
 install: $(STAMP)
 
@@ -58,6 +58,10 @@ figures-ch4: install
 
 figures-ch5: install
 	$(BIN)/gaitopt figures-ch5 --out results/ch5
+
+# Powered walking against Kuo (2002) (results/powered/: CSV, PNG, REPORT.md)
+powered: install
+	$(BIN)/gaitopt powered-study --out results/powered
 
 # Stability regions in two parameters (results/regions/: CSV, PNG, REPORT.md)
 regions: install

@@ -552,6 +552,53 @@ def test_two_parameter_page(goswami_gait):
 
 
 # ---------------------------------------------------------------------------
+# powered-walking.md
+# ---------------------------------------------------------------------------
+
+def test_powered_walking_page():
+    """Q = (tau_s - tau_h + k phi, tau_h - k phi) for (theta_st, theta_sw), phi = theta_sw -
+    theta_st: the actuated accelerations less the passive ones are M^-1 Q; the push-off's
+    work is P e.v_hip + (P^2 / 2) e^T (M_e^-1)_hip e, M_e the free walker's mass matrix."""
+    from gaitopt.model.shapes import SegmentKind
+    from gaitopt.powered.dynamics import actuated_ode, push_off_work
+
+    problem = load("goswami")
+    body = parameter_vector(problem)[:11]
+    seg = problem.legs[0].foot.phases().segments[0]
+    x = np.array([-0.2, 0.25, 1.1, -0.4])
+    tau_h, tau_s, k = 3.0, -2.0, 5.0
+    passive = np.array(walker.step_functions(problem.legs[0].foot.structure, problem.legs[0].foot.structure)
+                       .ode[SegmentKind.PIVOT](x, body, seg)).ravel()
+    actuated = np.array(actuated_ode(SegmentKind.PIVOT)(x, body, seg, [tau_h, tau_s, k])).ravel()
+    th_st, th_sw = x[:2]
+    m_h, m_st, l_st, a_st, m_sw, l_sw, a_sw = body[2:9]
+    b = l_sw - a_sw
+    mass = np.array([[(m_h + m_sw) * l_st**2 + m_st * a_st**2, -m_sw * b * l_st * np.cos(th_st - th_sw)],
+                     [-m_sw * b * l_st * np.cos(th_st - th_sw), m_sw * b**2]])
+    hip = tau_h - k * (th_sw - th_st)
+    assert actuated[2:] - passive[2:] == pytest.approx(np.linalg.solve(mass, [tau_s - hip, hip]), rel=1e-10)
+    # The push-off: the free walker (hip X, Y and both leg angles).
+    impulse = 2.5
+    direction = e_y(th_st)
+    v_hip = l_st * x[2] * e_x(th_st)
+
+    def jac(dist, theta):    # a point at `dist` below the hip along a leg at theta
+        out = np.zeros((2, 4))
+        out[:, :2] = np.eye(2)
+        out[:, 2 if theta is th_st else 3] = -dist * e_x(theta)
+        return out
+    m_e = np.zeros((4, 4))
+    m_e[:2, :2] = m_h * np.eye(2)
+    m_e += m_st * jac(l_st - a_st, th_st).T @ jac(l_st - a_st, th_st)
+    m_e += m_sw * jac(b, th_sw).T @ jac(b, th_sw)
+    kick = np.concatenate([direction, [0, 0]])
+    page = impulse * direction @ v_hip + impulse**2 / 2 * kick @ np.linalg.solve(m_e, kick)
+    symbols = [ca.SX.sym(n, m) for n, m in (("x", 4), ("body", 11), ("seg", len(seg)), ("P", 1))]
+    work = ca.Function("push", symbols, [push_off_work(*symbols)[0]])(x, body, seg, impulse)
+    assert float(work) == pytest.approx(page, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------
 # The pages themselves
 # ---------------------------------------------------------------------------
 

@@ -30,9 +30,10 @@ GROUPS = {
     "branches": ("continue", "orbit-diagram"),
     "curves": ("continue2",),
     "amputee": ("symmetrize",),
+    "powered": ("optimize",),
     "prosthesis": ("rollover", "fit-foot"),
     "batch": ("sweep", "sweep-report", "sweep-export"),
-    "studies": ("figures-ch3", "figures-ch4", "figures-ch5", "stability-regions", "pivot-study", "reference",
+    "studies": ("figures-ch3", "figures-ch4", "figures-ch5", "stability-regions", "powered-study", "pivot-study", "reference",
                 "bench"),
 }
 """The command groups (modules of gaitopt.cli), in the order `gaitopt --help` lists them, and

@@ -1,5 +1,5 @@
-"""The thesis' studies and the benchmarks: figures-ch3/4/5, stability-regions, pivot-study, bench; and the
-generated reference pages (reference)."""
+"""The thesis' studies and the benchmarks: figures-ch3/4/5, stability-regions, powered-study,
+pivot-study, bench; and the generated reference pages (reference)."""
 
 from __future__ import annotations
 
@@ -23,27 +23,29 @@ FIGURE_SETS = {"3": "gaitopt.studies.chapter3_report", "4": "gaitopt.studies.cha
 
 
 def register(sub) -> None:
-    figure_sets = (("3", "the thesis' Chapter 3 figure set by continuation", "the mass-ratio diagram only"),
-                   ("4", "the thesis' Chapter 4 figure set (amputee symmetry)", "without the Fig 4.7 loci"),
-                   ("5", "the thesis' Chapter 5 figure set (roll-over shape and ground reaction forces from "
-                    "measured gait)", "the same (every part is quick)"))
-    for chapter, what, quick in figure_sets:
-        p = sub.add_parser(f"figures-ch{chapter}", help=what)
-        p.add_argument("--out", required=True, metavar="FOLDER",
-                       help=f"output folder (`make figures-ch{chapter}` writes results/ch{chapter})")
+    # (command, what it does, `make` target, results folder, what --quick leaves out, study module)
+    studies = [(f"figures-ch{chapter}", what, f"figures-ch{chapter}", f"results/ch{chapter}", quick,
+                FIGURE_SETS[chapter]) for chapter, what, quick in (
+        ("3", "the thesis' Chapter 3 figure set by continuation", "the mass-ratio diagram only"),
+        ("4", "the thesis' Chapter 4 figure set (amputee symmetry)", "without the Fig 4.7 loci"),
+        ("5", "the thesis' Chapter 5 figure set (roll-over shape and ground reaction forces from measured "
+         "gait)", "the same (every part is quick)"))]
+    studies += [
+        ("stability-regions", "stability regions in two parameters: curves of period doublings and the "
+         "branches across them (results/regions)", "regions", "results/regions",
+         "the (slope, mass ratio) region only", "gaitopt.studies.stability_regions"),
+        ("powered-study", "powered walking against Kuo (2002): push-off against a torque on the stance leg, "
+         "the collision's fourth power of step length, and the amputee on level ground (results/powered)",
+         "powered", "results/powered", "four speeds and step lengths, the mid amputee at one speed",
+         "gaitopt.studies.powered_walking")]
+    for command, what, target, folder, quick, module in studies:
+        p = sub.add_parser(command, help=what)
+        p.add_argument("--out", required=True, metavar="FOLDER", help=f"output folder (`make {target}` writes "
+                       f"{folder})")
         p.add_argument("--quick", action="store_true", help=quick)
         add_workers(p)
         add_quiet(p)
-        p.set_defaults(run=cmd_figure_set, study=FIGURE_SETS[chapter])
-
-    p = sub.add_parser("stability-regions", help="stability regions in two parameters: curves of period "
-                       "doublings and the branches across them (results/regions)")
-    p.add_argument("--out", required=True, metavar="FOLDER", help="output folder (`make regions` writes "
-                   "results/regions)")
-    p.add_argument("--quick", action="store_true", help="the (slope, mass ratio) region only")
-    add_workers(p)
-    add_quiet(p)
-    p.set_defaults(run=cmd_figure_set, study="gaitopt.studies.stability_regions")
+        p.set_defaults(run=cmd_figure_set, study=module)
 
     p = sub.add_parser("pivot-study", help="the pivot model's convergence studies (results/pivots)")
     p.add_argument("study", choices=["disk", "walker", "cost", "report", "all"])

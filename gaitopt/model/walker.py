@@ -240,6 +240,47 @@ def swing_foot_contact(q, body, seg_st, swing: FootGeometry, swing_params):
     return lowest, seg_sw, cx, kin
 
 
+def heel_strike(x, body, seg, seg_sw, hip_impulse=None):
+    """The post-impact state x+ of the heel strike at x (module docstring): the old swing
+    leg becomes stance on its contact segment `seg_sw`, the roles of the legs swap.
+
+    `hip_impulse` (slope frame, N s): an impulse applied at the hip at the same instant,
+    a push-off along the trailing leg (gaitopt.powered); the map is linear in momentum,
+    so a push immediately before the collision gives the same x+ as one during it.
+    """
+    q, dq = x[:2], x[2:]
+    # Post-impact coordinates q+ = (theta_sw-, theta_st-).
+    q_plus = ca.SX.sym("q_plus", 2)
+    kin_plus = kinematics(q_plus, swap_roles(body), seg_sw)
+    # Pre-impact velocities of hip, leg A (old stance), leg B (old swing).
+    v_hip, v_a, v_b = point_velocities(x, body, seg)
+    # After the swap leg B is the stance leg and leg A the swing leg.
+    pairs = ((body[HIP_MASS], kin_plus.hip, v_hip), (body[SWING_MASS], kin_plus.stance_com, v_b),
+             (body[STANCE_MASS], kin_plus.swing_com, v_a))
+    m_plus = ca.SX.zeros(2, 2)
+    momentum = ca.SX.zeros(2, 1)
+    for mass, point, velocity in pairs:
+        jac = ca.jacobian(point, q_plus)
+        m_plus += mass * jac.T @ jac
+        momentum += mass * jac.T @ velocity
+    if hip_impulse is not None:
+        momentum += ca.jacobian(kin_plus.hip, q_plus).T @ hip_impulse
+    # Each leg's spin about its centre of mass: leg B (inertia SWING_INERTIA) turned at
+    # dq[1] before and turns at dq+[0] after; leg A the other way round.
+    m_plus += ca.diag(ca.vertcat(body[SWING_INERTIA], body[STANCE_INERTIA]))
+    momentum += ca.vertcat(body[SWING_INERTIA] * dq[1], body[STANCE_INERTIA] * dq[0])
+    swapped = ca.vertcat(q[1], q[0])
+    m_plus = ca.substitute(m_plus, q_plus, swapped)
+    momentum = ca.substitute(momentum, q_plus, swapped)
+    return ca.vertcat(q[1], q[0], solve2(m_plus, momentum))
+
+
+def point_velocities(x, body, seg) -> list:
+    """Velocities of the hip and of the stance and swing centres of mass."""
+    kin = kinematics(x[:2], body, seg)
+    return [ca.jacobian(p, x[:2]) @ x[2:] for p in (kin.hip, kin.stance_com, kin.swing_com)]
+
+
 @dataclass(frozen=True)
 class StepFunctions:
     """Compiled CasADi functions of one step's structure (stance foot, swing foot).
@@ -285,7 +326,7 @@ def build_step_functions(stance: FootGeometry, swing: FootGeometry) -> StepFunct
     energy = mechanical_energy(q, dq, body, seg)
     kin = kinematics(q, body, seg)
     pts = [kin.stance_ankle, kin.hip, kin.stance_com, kin.swing_com, kin.swing_ankle]
-    vels = [ca.jacobian(p, q) @ dq for p in (kin.hip, kin.stance_com, kin.swing_com)]
+    vels = point_velocities(x, body, seg)
 
     masses = [m for m, _ in _masses(body)]
     total = masses[0] + masses[1] + masses[2]
@@ -304,31 +345,7 @@ def build_step_functions(stance: FootGeometry, swing: FootGeometry) -> StepFunct
     height, gap = lowest[1], lowest[0] - kin.contact_arc
     guard_out = ca.vertcat(height, gap, lowest[0], cx_sw, sigma_sw)
 
-    # Heel strike: post-impact coordinates q+ = (theta_sw-, theta_st-), the old
-    # swing leg now stance on its contact segment, roles of the legs swapped.
-    q_plus = ca.SX.sym("q_plus", 2)
-    body_plus = swap_roles(body)
-    kin_plus = kinematics(q_plus, body_plus, seg_sw)
-    # Pre-impact velocities of hip, leg A (old stance), leg B (old swing).
-    v_hip, v_a, v_b = vels
-    # After the swap leg B is the stance leg and leg A the swing leg.
-    pairs = ((body[HIP_MASS], kin_plus.hip, v_hip), (body[SWING_MASS], kin_plus.stance_com, v_b),
-             (body[STANCE_MASS], kin_plus.swing_com, v_a))
-    m_plus = ca.SX.zeros(2, 2)
-    momentum = ca.SX.zeros(2, 1)
-    for mass, point, velocity in pairs:
-        jac = ca.jacobian(point, q_plus)
-        m_plus += mass * jac.T @ jac
-        momentum += mass * jac.T @ velocity
-    # Each leg's spin about its centre of mass: leg B (inertia SWING_INERTIA) turned at
-    # dq[1] before and turns at dq+[0] after; leg A the other way round.
-    m_plus += ca.diag(ca.vertcat(body[SWING_INERTIA], body[STANCE_INERTIA]))
-    momentum += ca.vertcat(body[SWING_INERTIA] * dq[1], body[STANCE_INERTIA] * dq[0])
-    swapped = ca.vertcat(q[1], q[0])
-    m_plus = ca.substitute(m_plus, q_plus, swapped)
-    momentum = ca.substitute(momentum, q_plus, swapped)
-    dq_plus = solve2(m_plus, momentum)
-    x_plus = ca.vertcat(q[1], q[0], dq_plus)
+    x_plus = heel_strike(x, body, seg, seg_sw)
 
     event_values = ca.vertcat(q[0] - theta_next, dq[0], kin.hip[1], height)
     event_jacobian = ca.jacobian(event_values, x)

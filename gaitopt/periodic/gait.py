@@ -39,8 +39,23 @@ SAVED_FORMAT = 1
 `load_result` refuses any other."""
 
 
+class MultiplierStability:
+    """The stability a periodic result reads off its `floquet_multipliers` (and its
+    `converged` flag): for `Gait` and the powered gaits."""
+
+    @property
+    def spectral_radius(self) -> float:
+        m = self.floquet_multipliers
+        return float(np.max(np.abs(m))) if len(m) else math.nan
+
+    @property
+    def stable(self) -> bool:
+        """Every multiplier inside the unit circle (of a converged gait)."""
+        return bool(self.converged and self.spectral_radius < 1)
+
+
 @dataclass(frozen=True)
-class Gait:
+class Gait(MultiplierStability):
     """A periodic gait, or the report of a solve that did not find one.
 
     `converged` is true only for a gait that solved the shooting equations to
@@ -95,15 +110,6 @@ class Gait:
         from gaitopt.periodic.sensitivity import gait_sensitivity
 
         return gait_sensitivity(self).norm
-
-    @property
-    def spectral_radius(self) -> float:
-        m = self.floquet_multipliers
-        return float(np.max(np.abs(m))) if len(m) else math.nan
-
-    @property
-    def stable(self) -> bool:
-        return bool(self.converged and self.spectral_radius < 1)
 
     @property
     def stride_period(self) -> float:

@@ -38,6 +38,8 @@ from gaitopt.plots.style import (
     proxy,
     saved,
 )
+from gaitopt.powered.optimize import recorded_period
+from gaitopt.powered.result import PoweredGait
 
 FOOT_POINTS = 61
 """Points along each drawn roll-over shape."""
@@ -137,19 +139,22 @@ class WalkGeometry:
         if len(run.steps) < gait.period:
             raise ValueError(f"{gait.problem.name}: the gait's simulation ended early: {run.ending()}")
         traj = run.trajectory
-        steps = gait.period if steps is None else steps
-        time, state, stance, phase, step = [], [], [], [], []
-        for repeat in range(-(-steps // gait.period)):
-            for i, k in enumerate(traj.step):
-                index = k + repeat * gait.period
-                if index < steps:
-                    time.append(traj.time[i] + repeat * gait.stride_period)
-                    state.append(traj.state[i])
-                    stance.append(traj.stance[i])
-                    phase.append(traj.phase[i])
-                    step.append(index)
-        return cls(gait.problem, time, state, stance, phase, step,
+        samples = {"time": traj.time, "state": traj.state, "stance": traj.stance, "phase": traj.phase,
+                   "step": traj.step}
+        return cls(gait.problem, *repeated(samples, gait.period, gait.stride_period, steps),
                    title=f"{gait.problem.name}: period-{gait.period} gait, {'stable' if gait.stable else 'unstable'}")
+
+    @classmethod
+    def from_powered(cls, gait: PoweredGait, steps: int | None = None) -> WalkGeometry:
+        """`steps` steps (default: one period) of an optimised powered gait, from the
+        independent simulation of its controls."""
+        if not gait.converged:
+            raise ValueError(f"{gait.problem.name}: no powered gait to draw ({gait.reason})")
+        samples = recorded_period(gait)
+        stride = float(sum(step.step_period for step in gait.steps))
+        actuators = ", ".join(a.value for a in gait.actuators)
+        return cls(gait.problem, *repeated(samples, gait.period, stride, steps),
+                   title=f"{gait.problem.name}: powered ({actuators}), {gait.speed:.3g} m/s")
 
     # -- geometry ------------------------------------------------------------
 
@@ -345,15 +350,32 @@ def legend_handles(problem: Problem) -> list[Line2D]:
     return handles
 
 
+def repeated(samples: dict, period: int, stride: float, steps: int | None) -> tuple[list, ...]:
+    """(time, state, stance, phase, step) of `steps` steps (default: one period) from the
+    samples of one period (keys of those names), the period repeated every `stride` s."""
+    steps = period if steps is None else steps
+    out = ([], [], [], [], [])
+    for repeat in range(-(-steps // period)):
+        for t, x, s, ph, k in zip(samples["time"], samples["state"], samples["stance"], samples["phase"],
+                                  samples["step"]):
+            index = k + repeat * period
+            if index < steps:
+                for column, value in zip(out, (t + repeat * stride, x, s, ph, index)):
+                    column.append(value)
+    return out
+
+
 def walk_of(subject, steps: int | None = None) -> WalkGeometry:
-    """A `WalkGeometry` of a gait, a recorded simulation, or a walk itself."""
+    """A `WalkGeometry` of a gait, a powered gait, a recorded simulation, or a walk itself."""
     if isinstance(subject, WalkGeometry):
         return subject
+    if isinstance(subject, PoweredGait):
+        return WalkGeometry.from_powered(subject, steps)
     if isinstance(subject, Gait):
         return WalkGeometry.from_gait(subject, steps)
     if isinstance(subject, Simulation):
         return WalkGeometry.from_simulation(subject, steps)
-    raise TypeError(f"expected a Gait, a Simulation or a WalkGeometry, got {type(subject).__name__}")
+    raise TypeError(f"expected a Gait, a PoweredGait, a Simulation or a WalkGeometry, got {type(subject).__name__}")
 
 
 POSES = ("heel strike", "mid-stance", "toe-off")

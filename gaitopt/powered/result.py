@@ -1,0 +1,229 @@
+"""The result of `optimize`: an optimised powered gait, its controls, works and stability,
+as an object with named fields and as saved data (docs/problem-files.md)."""
+
+from __future__ import annotations
+
+import enum
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from gaitopt.base.files import write_text
+from gaitopt.continuation.saved import SavedResultError, saved_problem
+from gaitopt.model.problem import Problem
+from gaitopt.model.shapes import SegmentKind
+from gaitopt.periodic.gait import MultiplierStability, problem_definition
+from gaitopt.periodic.shooting import PhasePlan, StepPlan
+from gaitopt.powered.actuators import Actuator, PoweredSettings, Symmetry, WorkObjective
+
+
+class Verdict(enum.Enum):
+    """How an optimisation ended (`PoweredGait.verdict`)."""
+
+    VERIFIED = "verified"
+    NLP_FAILED = "nlp_failed"
+    """Ipopt did not solve the NLP (its status in `status`)."""
+    SIMULATION_FAILED = "simulation_failed"
+    """The independent simulation of the controls could not follow them (an early heel
+    strike, no phase end)."""
+    NOT_REPRODUCED = "not_reproduced"
+    """It followed them but did not come back to the first state, or gave other works."""
+    WORK_UNRESOLVED = "work_unresolved"
+    """A power changes sign within a substep: the NLP's positive work is not the true one."""
+
+
+KIND = "powered_gait"
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class PoweredStep:
+    """One step of a powered gait."""
+
+    stance_leg: str
+    step_period: float       # s
+    step_length: float       # m
+    inter_leg_angle: float   # rad, at heel strike
+    push_off_impulse: float  # N s (0 without push-off)
+    push_off_work: float     # J
+    collision_loss: float    # J, kinetic energy the collision takes after the push
+    heel_strike_state: list  # the state before the push-off and the collision (rad, rad/s)
+    work: dict               # actuator name -> net work in this step (J)
+    positive_work: dict      # actuator name -> positive work in this step (J), interval by interval
+    controls: dict           # torque actuator name -> the interval torques (N m)
+    interval_durations: list  # s, per stance phase
+
+
+@dataclass(frozen=True)
+class PoweredGait(MultiplierStability):
+    """An optimised powered gait, or the report of an optimisation that found none.
+
+    `stable` (from `MultiplierStability`) is the open-loop schedule's stability.
+    `converged` is true only when Ipopt solved the NLP and the independent simulation
+    of the controls (`verify.replay`) returned to the first state and gave every
+    actuator's work.  `positive_work_per_step` is the simulation's (from the power);
+    the NLP's interval-wise value is `positive_work_per_step_nlp`.
+    """
+
+    problem: Problem
+    settings: PoweredSettings
+    converged: bool
+    verdict: Verdict
+    status: str
+    reason: str
+    iterations: int
+    objective: float
+    period: int
+    steps: tuple[PoweredStep, ...] = ()
+    state0: np.ndarray = field(default_factory=lambda: np.full(4, np.nan))
+    floquet_multipliers: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    work_per_step: dict = field(default_factory=dict)
+    positive_work_per_step: float = math.nan
+    positive_work_per_step_nlp: float = math.nan
+    cost_of_transport: float = math.nan
+    verification_error: float = math.nan
+    solve_time: float = math.nan
+    w: np.ndarray | None = field(default=None, repr=False)
+    plan: tuple | None = field(default=None, repr=False)
+
+    @property
+    def actuators(self) -> tuple[Actuator, ...]:
+        return self.settings.actuators
+
+    @property
+    def step_period(self) -> float:
+        return float(np.mean([s.step_period for s in self.steps])) if self.steps else math.nan
+
+    @property
+    def step_length(self) -> float:
+        return float(np.mean([s.step_length for s in self.steps])) if self.steps else math.nan
+
+    @property
+    def speed(self) -> float:
+        return self.step_length / self.step_period if self.steps else math.nan
+
+    @property
+    def collision_loss_per_step(self) -> float:
+        return float(np.mean([s.collision_loss for s in self.steps])) if self.steps else math.nan
+
+    def to_dict(self) -> dict:
+        """The plain data of `gaitopt optimize --json` and of `save`."""
+        s = self.settings
+        return {
+            "kind": KIND, "format": FORMAT,
+            "converged": self.converged, "verdict": self.verdict.value, "status": self.status,
+            "reason": self.reason,
+            "iterations": self.iterations, "objective": s.objective.value, "objective_value": _num(self.objective),
+            "actuators": [a.value for a in s.actuators], "period": self.period,
+            "targets": {"speed": s.speed, "step_length": s.step_length, "step_period": s.step_period},
+            "settings": {"intervals": s.intervals, "rk_steps": s.rk_steps, "max_hip_torque": _num(s.max_hip_torque),
+                         "max_stance_torque": _num(s.max_stance_torque), "max_push_off": _num(s.max_push_off),
+                         "max_push_off_torque": _num(s.max_push_off_torque),
+                         "push_off_fraction": s.push_off_fraction, "guess_slope_deg": s.guess_slope_deg,
+                         "swing_clearance": s.swing_clearance, "ignore_scuffing": s.ignore_scuffing,
+                         "unpowered_legs": list(s.unpowered_legs),
+                         "symmetry": None if s.symmetry is None else s.symmetry.value, "starts": s.starts,
+                         "regularisation": s.regularisation},
+            "speed": _num(self.speed), "step_period": _num(self.step_period), "step_length": _num(self.step_length),
+            "positive_work_per_step": _num(self.positive_work_per_step),
+            "positive_work_per_step_nlp": _num(self.positive_work_per_step_nlp),
+            "work_per_step": {k: _num(v) for k, v in self.work_per_step.items()},
+            "collision_loss_per_step": _num(self.collision_loss_per_step),
+            "cost_of_transport": _num(self.cost_of_transport),
+            "floquet_multipliers": [[float(m.real), float(m.imag)] for m in self.floquet_multipliers],
+            "spectral_radius": _num(self.spectral_radius), "stable": self.stable,
+            "verification_error": _num(self.verification_error), "solve_time": _num(self.solve_time),
+            "state0": [float(v) for v in self.state0],
+            "steps": [{**{k: (_num(v) if isinstance(v, float) else v) for k, v in vars(step).items()}}
+                      for step in self.steps],
+            "w": None if self.w is None else [float(v) for v in self.w],
+            "plan": None if self.plan is None else [
+                {"stance": step.stance, "phases": [[ph.phase, ph.kind.value, ph.intervals, ph.rk_steps]
+                                                   for ph in step.phases]} for step in self.plan],
+            "problem_definition": problem_definition(self.problem),
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1, allow_nan=False)
+
+    def save(self, path) -> Path:
+        """Write `to_json` to `path` (checked like every output)."""
+        return write_text(path, self.to_json() + "\n")
+
+
+def _num(value):
+    """A float for JSON: None for NaN, a string for infinities."""
+    if value is None:
+        return None
+    value = float(value)
+    if math.isnan(value):
+        return None
+    if math.isinf(value):
+        return "inf" if value > 0 else "-inf"
+    return value
+
+
+def _float(value) -> float:
+    if value is None:
+        return math.nan
+    return float(value)
+
+
+def load_powered(path) -> tuple[PoweredGait, dict]:
+    """A saved powered gait as data: the problem, settings and the numbers as saved
+    (`PoweredGait` with its fields; `w`, the start of a warm re-optimisation), and the raw
+    dict; SavedResultError for a file that is not one.  Re-optimising it
+    (`optimize(..., start=gait)`) re-verifies it."""
+    source = str(path)
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise SavedResultError(f"{source}: no such file") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise SavedResultError(f"{source}: not a saved powered gait ({error})") from None
+    if not isinstance(data, dict) or data.get("kind") != KIND:
+        raise SavedResultError(f"{source}: not a saved powered gait (no \"kind\": \"{KIND}\"; "
+                                "`gaitopt optimize --json` writes one)")
+    if data.get("format") != FORMAT:
+        raise SavedResultError(f"{source}: a saved powered gait of format {data.get('format')!r}; this "
+                                f"gaitopt reads format {FORMAT}")
+    try:
+        problem = saved_problem(data, source)
+        t, st = data["targets"], data["settings"]
+        settings = PoweredSettings(
+            actuators=tuple(Actuator(a) for a in data["actuators"]), objective=WorkObjective(data["objective"]),
+            speed=t["speed"], step_length=t["step_length"], step_period=t["step_period"], period=data["period"],
+            intervals=st["intervals"], rk_steps=st["rk_steps"],
+            max_hip_torque=_float(st["max_hip_torque"]), max_stance_torque=_float(st["max_stance_torque"]),
+            max_push_off=_float(st["max_push_off"]), max_push_off_torque=_float(st["max_push_off_torque"]),
+            push_off_fraction=st["push_off_fraction"], guess_slope_deg=st["guess_slope_deg"],
+            swing_clearance=st["swing_clearance"], ignore_scuffing=st["ignore_scuffing"],
+            unpowered_legs=tuple(st["unpowered_legs"]), starts=st["starts"],
+            symmetry=None if st["symmetry"] is None else Symmetry(st["symmetry"]),
+            regularisation=st["regularisation"])
+        steps = tuple(PoweredStep(**{k: (_float(v) if k in _FLOATS else v) for k, v in step.items()})
+                      for step in data["steps"])
+        gait = PoweredGait(
+            problem=problem, settings=settings, converged=data["converged"], verdict=Verdict(data["verdict"]),
+            status=data["status"],
+            reason=data["reason"], iterations=data["iterations"], objective=_float(data["objective_value"]),
+            period=data["period"], steps=steps, state0=np.array(data["state0"], dtype=float),
+            floquet_multipliers=np.array([complex(re, im) for re, im in data["floquet_multipliers"]]),
+            work_per_step={k: _float(v) for k, v in data["work_per_step"].items()},
+            positive_work_per_step=_float(data["positive_work_per_step"]),
+            positive_work_per_step_nlp=_float(data["positive_work_per_step_nlp"]),
+            cost_of_transport=_float(data["cost_of_transport"]),
+            verification_error=_float(data["verification_error"]), solve_time=_float(data["solve_time"]),
+            w=None if data["w"] is None else np.array(data["w"], dtype=float),
+            plan=None if data.get("plan") is None else tuple(
+                StepPlan(step["stance"], tuple(PhasePlan(ph[0], SegmentKind(ph[1]), ph[2], ph[3])
+                                               for ph in step["phases"])) for step in data["plan"]))
+    except (KeyError, TypeError, ValueError) as error:
+        raise SavedResultError(f"{source}: a damaged saved powered gait ({type(error).__name__}: {error})") from None
+    return gait, data
+
+
+_FLOATS = ("step_period", "step_length", "inter_leg_angle", "push_off_impulse", "push_off_work", "collision_loss")

@@ -1,0 +1,162 @@
+"""An independent simulation of optimised controls (docs/theory/powered-walking.md).
+
+The controls are applied as the open-loop schedule they are: each interval's torques
+for its duration from the start of its phase, the last interval's until the phase
+ends at its event (the phase's boundary angle, or heel strike with the swing foot
+ahead of the stance contact), then the push-off and the collision.  scipy's DOP853
+with its own step-size control and event location integrates the actuated equations
+and, along with them, every torque's work and positive work, so that nothing of the
+shooting system's fixed-step maps or its interval-wise work is used.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from gaitopt.base import interrupts
+from gaitopt.model.shapes import SEGMENT_SIZE
+from gaitopt.model.walker import BODY_SIZE, step_functions, swap_roles
+from gaitopt.powered.actuators import Actuator
+from gaitopt.powered.dynamics import actuated_ode, powered_heel_strike
+
+RTOL = 1e-12
+ATOL = 1e-12
+SAMPLES = 6
+"""Recorded samples per interval (`record`)."""
+OVERRUN = 0.5
+"""How much longer than planned (a fraction of the phase) the last interval may run
+before its event; no event by then fails the check."""
+
+
+@dataclass(frozen=True)
+class Replay:
+    """What the simulation of the schedule gave."""
+
+    ok: bool
+    reason: str
+    closure_error: float             # |x after K steps - x0|, max-norm
+    work: dict                       # Actuator -> net work per step (J), mean over the period
+    positive_work: dict              # Actuator -> positive work per step (J), from the power
+    step_periods: np.ndarray
+    final_state: np.ndarray | None = None  # after the K steps
+    samples: dict | None = None
+    """With `record`: time (s, from the start), state, stance leg, phase and step of the
+    samples (the `WalkGeometry` inputs, gaitopt.plots.walker)."""
+
+
+def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = False,
+           record: bool = False) -> Replay:
+    """Simulate the gait's schedule for its K steps from its first node (or from `x0`);
+    with `scuffing`, the swing foot may pass through the ground before the last interval."""
+    start = np.array(w[system.columns[0][0][0].node], dtype=float)
+    x = start.copy() if x0 is None else np.array(x0, dtype=float)
+    x0 = start
+
+
+    body0 = np.asarray(p[:BODY_SIZE], dtype=float)
+    sizes = system.foot_sizes
+    feet = (np.asarray(p[BODY_SIZE:BODY_SIZE + sizes[0]]), np.asarray(p[BODY_SIZE + sizes[0]:]))
+    work = {a: 0.0 for a in system.working}
+    positive = {a: 0.0 for a in system.working}
+    periods = []
+    samples = {"time": [], "state": [], "stance": [], "phase": [], "step": []} if record else None
+    clock = 0.0
+    for k, step in enumerate(system.plan):
+        s = step.stance
+        f = step_functions(system.structures[s], system.structures[1 - s])
+        body = body0 if s == 0 else np.array(swap_roles(body0.tolist()), dtype=float).ravel()
+        bounds, segs = f.stance_phases(feet[s])
+        bounds = np.array(bounds, dtype=float).ravel()
+        segs = np.array(segs, dtype=float).reshape(-1, SEGMENT_SIZE)
+        elapsed = 0.0
+        for j, phase in enumerate(step.phases):
+            seg = segs[phase.phase]
+            last_phase = j + 1 == len(step.phases)
+            ode = actuated_ode(phase.kind)
+            intervals = system.columns[k][j]
+            for i, cols in enumerate(intervals):
+                interrupts.check()
+                u_named = {a: float(w[c]) for a, c in zip(system.torques, cols.controls)}
+                u = np.array(system.control_vector(np.asarray(w, dtype=float), cols), dtype=float).ravel()
+                h = float(w[cols.duration])
+                final = i + 1 == len(intervals)
+                span = h * (1 + OVERRUN * len(intervals)) if final else h
+
+                def rhs(t, y, u=u, u_named=u_named, seg=seg, ode=ode, body=body):
+                    dx = np.array(ode(y[:4], body, seg, u), dtype=float).ravel()
+                    power = [_power(a, tau, y) for a, tau in u_named.items()]
+                    return np.concatenate([dx, power, np.maximum(power, 0)])
+
+                # The phase's end may come only in its last interval.  A heel strike is, as in
+                # the passive simulation, the swing foot coming down through the ground ahead of
+                # the stance contact (a foot already under it and coming up scuffs: assumption A1).
+                if last_phase:
+                    def event(t, y, seg=seg, f=f, body=body, swing=feet[1 - s]):
+                        return float(np.array(f.guard(y[:4], body, seg, swing), dtype=float).ravel()[0])
+                    event.direction, event.terminal = -1, False
+
+                    def ahead(y, seg=seg, f=f, body=body, swing=feet[1 - s]):
+                        return float(np.array(f.guard(y[:4], body, seg, swing), dtype=float).ravel()[1]) > min_gap
+                else:
+                    def event(t, y, bound=float(bounds[phase.phase])):
+                        return y[0] - bound
+                    event.direction, event.terminal = 1, True
+
+                    def ahead(y):
+                        return True
+                n = len(u_named)
+                y0 = np.concatenate([x, np.zeros(2 * n)])
+                sol = solve_ivp(rhs, (0, span), y0, method="DOP853", rtol=RTOL, atol=ATOL, events=[event],
+                                dense_output=True)
+                if not sol.success:
+                    return Replay(False, f"the simulation stopped: {sol.message}", np.inf, work, positive,
+                                  np.array(periods))
+                ends = [(t, y) for t, y in zip(sol.t_events[0], sol.y_events[0]) if t > 0 and ahead(y)]
+                if ends and not final and not (scuffing and last_phase):
+                    what = "heel strike" if last_phase else "the phase's end"
+                    return Replay(False, f"{what} in step {k + 1} comes early, in interval {i + 1} of "
+                                  f"{len(intervals)}", np.inf, work, positive, np.array(periods))
+                if final:
+                    if not ends:
+                        what = "heel strike" if last_phase else "the phase's end"
+                        return Replay(False, f"no {what} in step {k + 1} within {OVERRUN:.0%} of its planned "
+                                      "phase", np.inf, work, positive, np.array(periods))
+                    t_end, y_end = ends[0]
+                else:
+                    y_end, t_end = sol.y[:, -1], sol.t[-1]
+                if record:
+                    # Each step's last sample is its heel strike (drawn before the swap).
+                    times = np.linspace(0, t_end, SAMPLES + 1)
+                    times = times if final and last_phase else times[:-1]
+                    states = sol.sol(times)[:4].T if len(times) else np.zeros((0, 4))
+                    for t, y in zip(times, states):
+                        for key, value in zip(samples, (clock + t, y, s, phase.phase, k)):
+                            samples[key].append(value)
+                clock += t_end
+                elapsed += t_end
+                for m, a in enumerate(u_named):
+                    work[a] += y_end[4 + m]
+                    positive[a] += y_end[4 + n + m]
+                x = y_end[:4]
+        impulse = float(w[system.impulse_columns[k]]) if system.push_off else 0.0
+        x_plus, push_work, _, _ = powered_heel_strike(system.structures[s], system.structures[1 - s])(
+            x, body, seg, feet[1 - s], impulse)
+        if system.push_off:
+            work[Actuator.PUSH_OFF] += float(push_work)
+            positive[Actuator.PUSH_OFF] += max(float(push_work), 0.0)
+        x = np.array(x_plus, dtype=float).ravel()
+        periods.append(elapsed)
+    steps = len(system.plan)
+    error = float(np.max(np.abs(x - x0)))
+    return Replay(True, "", error, {a: v / steps for a, v in work.items()},
+                  {a: v / steps for a, v in positive.items()}, np.array(periods), x, samples)
+
+
+def _power(actuator: Actuator, torque: float, y) -> float:
+    """The power of a torque at state y (W)."""
+    if actuator is Actuator.HIP:
+        return torque * (y[3] - y[2])
+    return torque * y[2]

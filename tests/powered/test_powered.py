@@ -1,0 +1,231 @@
+"""Powered walking (gaitopt.powered): the passive special case, Kuo's (2002) impulsive
+analysis of the simplest walking model, energy balance, the open-loop multipliers
+against the independent simulation, and the push-off's work."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+import scipy.linalg
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from gaitopt.hybrid.events import min_heel_strike_gap
+from gaitopt.model.problem import load
+from gaitopt.model.walker import GRAVITY, HIP_MASS, STANCE_MASS, SWING_MASS
+from gaitopt.periodic.orbit import solve
+from gaitopt.periodic.settings import GaitError, OrbitSettings
+from gaitopt.periodic.shooting import parameter_vector
+from gaitopt.powered.actuators import Actuator, PoweredSettings, parse_actuators
+from gaitopt.powered.dynamics import push_off_work
+from gaitopt.powered.optimize import optimize
+from gaitopt.powered.system import powered_system
+from gaitopt.powered.verify import replay
+
+PUSH = (Actuator.PUSH_OFF, Actuator.HIP_SPRING)
+STANCE = (Actuator.STANCE_TORQUE, Actuator.HIP_SPRING)
+
+
+@pytest.fixture(scope="module")
+def simplest():
+    """Kuo's walker: the simplest walking model on level ground."""
+    return load("simplest_walker").with_values({"slope_deg": 0})
+
+
+@pytest.fixture(scope="module")
+def kuo_gaits(simplest):
+    """The least-work push-off and stance-torque gaits at speed 0.3, step length 0.4."""
+    out = {}
+    for name, actuators in (("push", PUSH), ("stance", STANCE)):
+        gait = optimize(simplest, actuators=actuators, speed=0.3, step_length=0.4, ignore_scuffing=True,
+                        guess_slope_deg=0.5)
+        assert gait.converged, gait.reason
+        out[name] = gait
+    return out
+
+
+def kuo_terms(gait):
+    """(speed before heel strike, half inter-leg angle) of a simplest-walker gait."""
+    step = gait.steps[0]
+    return abs(step.heel_strike_state[2]) * gait.problem.legs[0].length, step.inter_leg_angle / 2
+
+
+def test_targets_and_verification(kuo_gaits):
+    """Both optima meet the targets, and the independent simulation reproduces them."""
+    for gait in kuo_gaits.values():
+        assert gait.speed == pytest.approx(0.3, abs=1e-9)
+        assert gait.step_length == pytest.approx(0.4, abs=1e-9)
+        assert gait.verification_error < 1e-8
+        # No power changes sign within an interval here: the NLP's work is the simulated one.
+        assert gait.positive_work_per_step == pytest.approx(gait.positive_work_per_step_nlp, rel=1e-6)
+
+
+def test_push_off_is_kuos_impulse(kuo_gaits):
+    """Kuo's idealised push-off (point mass, the leg massless): it leaves the speed
+    unchanged through the collision and costs (M/2) v-^2 tan^2 alpha; the legs' mass of
+    1e-5 M bounds the difference."""
+    gait = kuo_gaits["push"]
+    v, alpha = kuo_terms(gait)
+    expected = 0.5 * gait.problem.total_mass * v**2 * math.tan(alpha) ** 2
+    assert gait.positive_work_per_step == pytest.approx(expected, rel=1e-4)
+    assert gait.steps[0].collision_loss == pytest.approx(expected, rel=1e-4)
+
+
+def test_stance_torque_restores_the_full_collision(kuo_gaits):
+    """Without push-off the collision takes (M/2) v-^2 sin^2 2 alpha (Kuo 2002)."""
+    gait = kuo_gaits["stance"]
+    v, alpha = kuo_terms(gait)
+    expected = 0.5 * gait.problem.total_mass * v**2 * math.sin(2 * alpha) ** 2
+    assert gait.steps[0].collision_loss == pytest.approx(expected, rel=1e-4)
+
+
+def test_push_off_costs_about_a_quarter(kuo_gaits):
+    """The ratio of the two optima follows 4 cos^4 alpha (4 for short steps) to 1 %: the
+    stance torque also spreads its work over a first interval rather than an impulse."""
+    ratio = kuo_gaits["stance"].positive_work_per_step / kuo_gaits["push"].positive_work_per_step
+    _, alpha = kuo_terms(kuo_gaits["push"])
+    assert ratio == pytest.approx(4 * math.cos(alpha) ** 4, rel=0.01)
+    assert 3.5 < ratio < 4
+
+
+def test_energy_balance_on_level_ground(kuo_gaits):
+    """On level ground every joule the actuators give, the collision takes (a period)."""
+    for gait in kuo_gaits.values():
+        net = sum(gait.work_per_step.values())
+        assert net == pytest.approx(gait.collision_loss_per_step, rel=1e-9, abs=1e-12)
+
+
+def test_open_loop_multipliers_against_the_simulation(kuo_gaits, simplest):
+    """The multipliers from the shooting Jacobian equal those of the simulated return map
+    (central differences of `replay` on the heel-strike section, step 1e-6)."""
+    gait = kuo_gaits["push"]
+    system = powered_system(tuple(leg.foot.structure for leg in simplest.legs),
+                            tuple(len(leg.foot.values()) for leg in simplest.legs), gait.plan, gait.actuators)
+    p = parameter_vector(simplest)
+    gap = min_heel_strike_gap(simplest, OrbitSettings().simulation)
+    normal = np.array(system.section_normal(gait.state0, p)).ravel()
+    tangent = scipy.linalg.null_space(normal[None, :])
+    eps = 1e-6
+    columns = []
+    for d in tangent.T:
+        ends = [replay(system, simplest, gait.w, p, gap, gait.state0 + s * eps * d, scuffing=True) for s in (1, -1)]
+        assert all(end.ok for end in ends), [end.reason for end in ends]
+        columns.append((ends[0].final_state - ends[1].final_state) / (2 * eps))
+    simulated = np.linalg.eigvals(tangent.T @ np.column_stack(columns))
+    assert np.sort(np.abs(simulated)) == pytest.approx(np.sort(np.abs(gait.floquet_multipliers)), abs=1e-6)
+
+
+@pytest.mark.parametrize("name", ["goswami", "rollover_gain08"])
+def test_no_actuators_is_the_passive_gait(name):
+    """With no actuators on the problem's own slope the NLP's answer is the passive gait
+    that `solve` finds, with the same multipliers (no swing clearance asked beyond the
+    passive solve's: the swing foot above the ground where it is ahead)."""
+    problem = load(name)
+    gait = optimize(problem, actuators=(), guess_slope_deg=problem.slope_deg, swing_clearance=0.0)
+    passive = solve(problem, attractor=None)
+    assert gait.converged, gait.reason
+    assert np.max(np.abs(gait.state0 - passive.state0)) < 1e-8
+    assert np.sort(np.abs(gait.floquet_multipliers)) == pytest.approx(
+        np.sort(np.abs(passive.floquet_multipliers)), abs=1e-7)
+    assert gait.positive_work_per_step == 0
+
+
+def test_level_walking_with_real_legs(goswami):
+    """The compass walker (legs of 5 kg) on level ground with push-off and hip torque:
+    verified, the swing foot kept above the ground, and the energy balance holds."""
+    problem = goswami.with_values({"slope_deg": 0})
+    gait = optimize(problem, actuators=(Actuator.PUSH_OFF, Actuator.HIP), speed=0.6, intervals=16)
+    assert gait.converged, gait.reason
+    assert gait.speed == pytest.approx(0.6, abs=1e-8)
+    assert sum(gait.work_per_step.values()) == pytest.approx(gait.collision_loss_per_step, rel=1e-8)
+    assert gait.work_per_step["push_off"] > 0
+    assert gait.cost_of_transport == pytest.approx(
+        gait.positive_work_per_step / (problem.total_mass * problem.gravity * gait.step_length))
+
+
+def numpy_push_off_work(x, body, impulse, direction):
+    """The work of an impulse at the hip of the free walker, from the point masses' velocities
+    (numpy, written from the definition): KE after minus KE before."""
+    th_st, th_sw, w_st, w_sw = x
+    m_h, m_st, l_st, a_st, m_sw, l_sw, a_sw, i_st, i_sw = (body[k] for k in (2, 3, 4, 5, 6, 7, 8, 9, 10))
+    def de(t):   # d e_y / d theta: the shank x-axis
+        return np.array([np.cos(t), -np.sin(t)])
+
+    v_hip = l_st * w_st * de(th_st)                     # point foot: the stance leg turns about its tip
+
+    def kinetic(v):
+        vh, ws, ww = v[:2], v[2], v[3]
+        v_st = vh - (l_st - a_st) * ws * de(th_st)
+        v_sw = vh - (l_sw - a_sw) * ww * de(th_sw)
+        return 0.5 * (m_h * vh @ vh + m_st * v_st @ v_st + m_sw * v_sw @ v_sw + i_st * ws**2 + i_sw * ww**2)
+
+    v = np.array([*v_hip, w_st, w_sw])
+    # The free walker's mass matrix from its kinetic energy (a quadratic form).
+    mass = np.array([[kinetic(a + b) - kinetic(a) - kinetic(b) for b in np.eye(4)] for a in np.eye(4)])
+    after = v + np.linalg.solve(mass, np.array([*(impulse * direction), 0, 0]))
+    return kinetic(after) - kinetic(v)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-0.4, 0.1), st.floats(0.1, 0.5), st.floats(0.2, 2.0), st.floats(-2.0, 2.0),
+       st.floats(0.0, 30.0), st.floats(0.05, 0.5), st.floats(0.0, 0.3))
+def test_push_off_work_is_the_kinetic_energy_added(th_st, th_sw, w_st, w_sw, impulse, leg_mass, inertia):
+    """`push_off_work` (CasADi, the extended mass matrix) against the kinetic energy of the
+    point masses before and after the impulse, for point feet and any body."""
+    problem = load("goswami")
+    body = parameter_vector(problem)[:11].copy()
+    body[STANCE_MASS] = body[SWING_MASS] = leg_mass * body[HIP_MASS]
+    body[9] = body[10] = inertia
+    x = np.array([th_st, th_sw, w_st, w_sw])
+    seg = problem.legs[0].foot.phases().segments[0]
+    symbols = [ca.SX.sym(name, n) for name, n in (("x", 4), ("body", 11), ("seg", len(seg)), ("P", 1))]
+    work, vector = ca.Function("push", symbols, list(push_off_work(*symbols)))(x, body, seg, impulse)
+    direction = np.array([np.sin(th_st), np.cos(th_st)])
+    assert np.array(vector).ravel() == pytest.approx(impulse * direction, abs=1e-12)
+    expected = numpy_push_off_work(x, body, impulse, direction)
+    assert float(work) == pytest.approx(expected, rel=1e-10, abs=1e-12 * max(1.0, body[GRAVITY]))
+
+
+def test_settings_refuse_bad_values():
+    for bad in ({"speed": -1.0}, {"intervals": 1}, {"push_off_fraction": 0.0}, {"max_hip_torque": 0.0},
+                {"swing_clearance": -0.1}, {"speed": 1.0, "step_length": 1.0, "step_period": 1.0},
+                {"actuators": (Actuator.HIP, Actuator.HIP)}):
+        with pytest.raises(GaitError):
+            PoweredSettings(**bad)
+    with pytest.raises(GaitError, match="not one of"):
+        parse_actuators("push_off,ankle")
+    assert parse_actuators("none") == ()
+    with pytest.raises(GaitError, match="needs a slope"):
+        optimize(load("goswami").with_values({"slope_deg": 0}), actuators=(Actuator.HIP_SPRING,))
+
+
+@pytest.fixture(scope="module")
+def unequal():
+    """Point-foot legs of 5 and 6 kg under a 10 kg hip, on level ground."""
+    from gaitopt.model.problem import from_dict
+
+    legs = {"left": {"mass": 5.0, "length": 1.0, "com_from_ankle": 0.5, "foot": {"kind": "point"}},
+            "right": {"mass": 6.0, "length": 1.0, "com_from_ankle": 0.5, "foot": {"kind": "point"}}}
+    return from_dict({"name": "unequal legs", "slope_deg": 0.0, "hip_mass": 10.0, "legs": legs}, source="<test>")
+
+
+def test_an_unpowered_leg_gives_no_push_off_and_symmetry_holds(unequal):
+    """A passive leg (a passive prosthesis) pushes off nothing, and the stride it leaves
+    is asymmetric; held symmetric in step period, both legs push off and the periods agree."""
+    passive = optimize(unequal, actuators=(Actuator.PUSH_OFF, Actuator.HIP), speed=0.6, intervals=10,
+                       unpowered_legs=("right",))
+    assert passive.converged, passive.reason
+    by_leg = {step.stance_leg: step for step in passive.steps}
+    assert by_leg["right"].push_off_impulse == 0 and by_leg["left"].push_off_impulse > 0
+    assert abs(by_leg["right"].step_period - by_leg["left"].step_period) > 1e-4
+    from gaitopt.powered.actuators import Symmetry
+
+    symmetric = optimize(unequal, actuators=(Actuator.PUSH_OFF, Actuator.HIP), speed=0.6, intervals=10,
+                         symmetry=Symmetry.STEP_PERIOD)
+    assert symmetric.converged, symmetric.reason
+    periods = [step.step_period for step in symmetric.steps]
+    assert periods[0] == pytest.approx(periods[1], abs=1e-9)
+    assert all(step.push_off_impulse > 0 for step in symmetric.steps)
+    with pytest.raises(GaitError, match="not a leg"):
+        optimize(unequal, unpowered_legs=("prosthetic",))
