@@ -72,7 +72,8 @@ def register(sub) -> None:
     p.add_argument("--ignore-scuffing", dest="ignore_scuffing", action="store_true",
                    help="let the swing foot pass through the ground before the step's end, as the simplest "
                         "walking model does (Kuo 2002): no clearance, and only the step's end is a heel strike")
-    p.add_argument("--guess-slope-deg", dest="guess_slope_deg", type=number(-10, 10), default=1.0, metavar="DEG",
+    p.add_argument("--guess-slope-deg", dest="guess_slope_deg", type=number(0, 10, low_open=True), default=1.0,
+                   metavar="DEG",
                    help="start from the passive gait on this slope (deg; default 1)")
     p.add_argument("--continue-to", dest="continue_to", metavar="TARGET=VALUE",
                    help="then follow the optimum to this target value (speed, step_length or step_period; the "

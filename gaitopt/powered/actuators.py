@@ -150,8 +150,8 @@ class PoweredSettings:
             raise GaitError(f"push_off_fraction = {self.push_off_fraction!r}: must be in (0, 1]")
         if not (math.isfinite(self.swing_clearance) and self.swing_clearance >= 0):
             raise GaitError(f"swing_clearance = {self.swing_clearance!r}: must be a length >= 0 (m)")
-        if not -10 <= self.guess_slope_deg <= 10:
-            raise GaitError(f"guess_slope_deg = {self.guess_slope_deg!r}: must be in [-10, 10]")
+        if not 0 < self.guess_slope_deg <= 10:
+            raise GaitError(f"guess_slope_deg = {self.guess_slope_deg!r}: must be a downhill slope in (0, 10] deg")
         if self.period is not None and (not isinstance(self.period, int) or self.period < 1):
             raise GaitError(f"period = {self.period!r}: must be an integer >= 1")
         if self.symmetry is not None and self.period == 1:

@@ -133,16 +133,15 @@ def start_lengths(system, settings: PoweredSettings, w0, p) -> list[float]:
     fixed = settings.step_length is not None or (settings.speed is not None and settings.step_period is not None)
     if settings.starts < 2 or fixed:
         return []
-    length = float(np.mean(np.array(ca.Function("d", [system.w_symbol, system.p_symbol],
-                                                 [system.descriptors])(w0, p))[2]))
+    length = float(np.mean(system.values("descriptors", w0, p)[2]))
     factors = [0.8, 1.25, 0.65, 1.5, 0.5, 1.8, 0.4]
     return [length * f for f in factors[:settings.starts - 1]]
 
 
 POSITIVE_WORK_TOL = 1e-2
-"""The NLP's positive work (each interval's work, its positive part) equals the simulated
-one (the positive part of the power) when no power changes sign within an interval;
-they must agree to this, relative."""
+"""The NLP's positive work (each substep's work, its positive part) equals the simulated
+one (the positive part of the power) when no power changes sign within a substep; they
+must agree to this, relative."""
 
 ROUNDS = 4
 """Solves at most, for the nodes where the swing foot is ahead (`optimize`)."""
@@ -190,7 +189,7 @@ def nodes_ahead(system, w, p, min_gap: float) -> tuple[int, ...]:
     where the swing foot is ahead of the stance contact and above the ground in w: where the
     NLP keeps it above the ground (a foot under the ground ahead and coming up scuffs, as in
     the passive model; it must not come down through it there, which the simulation checks)."""
-    clear = np.array(ca.Function("clear", [system.w_symbol, system.p_symbol], [system.node_clearances])(w, p))
+    clear = system.values("node_clearances", w, p)
     return tuple(i for i in range(clear.shape[1]) if clear[1, i] > min_gap and clear[0, i] > 0)
 
 

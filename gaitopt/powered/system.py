@@ -86,6 +86,7 @@ class PoweredSystem:
         p = ca.MX.sym("p", self.n_params)
         feet = (p[BODY_SIZE:BODY_SIZE + foot_sizes[0]], p[BODY_SIZE + foot_sizes[0]:])
         self.w_symbol, self.p_symbol = w, p
+        self._functions = {}
         equations, spacing, gaps, margins, clearances, self.steps = [], [], [], [], [], []
         for k, step in enumerate(plan):
             self.steps.append(self._add_step(k, step, w, feet, p[:BODY_SIZE], equations, spacing, gaps,
@@ -163,6 +164,13 @@ class PoweredSystem:
                     period = sum(w[c.duration] for phase_cols in self.columns[k] for c in phase_cols)
                     descriptors = ca.vertcat(period, x_end[0] - x_end[1], advance + guard[1])
         return StepTerms(work, torque_squared, push_work, loss, descriptors, x_end)
+
+    def values(self, name: str, w, p) -> np.ndarray:
+        """One of the system's expressions (`descriptors`, `node_clearances`, `equations`, ...)
+        at (w, p), as an array; its function compiled once."""
+        if name not in self._functions:
+            self._functions[name] = ca.Function(name, [self.w_symbol, self.p_symbol], [getattr(self, name)])
+        return np.array(self._functions[name](w, p), dtype=float)
 
     def control_vector(self, w, cols: IntervalColumns):
         """The ODE's (hip torque, stance torque, hip spring stiffness) of an interval."""

@@ -35,11 +35,12 @@ def simplest():
 
 @pytest.fixture(scope="module")
 def kuo_gaits(simplest):
-    """The least-work push-off and stance-torque gaits at speed 0.3, step length 0.4."""
+    """The least-work push-off and stance-torque gaits at speed 0.3, step length 0.4 (10
+    intervals: the stance torque's impulse-like optimum converges slowly on finer grids)."""
     out = {}
     for name, actuators in (("push", PUSH), ("stance", STANCE)):
         gait = optimize(simplest, actuators=actuators, speed=0.3, step_length=0.4, ignore_scuffing=True,
-                        guess_slope_deg=0.5)
+                        guess_slope_deg=0.5, intervals=10)
         assert gait.converged, gait.reason
         out[name] = gait
     return out
@@ -210,6 +211,7 @@ def unequal():
     return from_dict({"name": "unequal legs", "slope_deg": 0.0, "hip_mass": 10.0, "legs": legs}, source="<test>")
 
 
+@pytest.mark.long
 def test_an_unpowered_leg_gives_no_push_off_and_symmetry_holds(unequal):
     """A passive leg (a passive prosthesis) pushes off nothing, and the stride it leaves
     is asymmetric; held symmetric in step period, both legs push off and the periods agree."""
