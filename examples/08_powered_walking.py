@@ -45,7 +45,7 @@ def main(argv=None):
           + f"; simulation back to the first state within {gait.verification_error:.1e}")
 
     gait.save(out / "08_powered_gait.json")
-    reloaded, _ = gaitopt.load_powered(out / "08_powered_gait.json")
+    reloaded = gaitopt.load_powered(out / "08_powered_gait.json")
     print(f"reloaded: {reloaded.positive_work_per_step == gait.positive_work_per_step}")
     controls_figure(gait, out / "08_powered_controls.png")
     print(f"figure: {out / '08_powered_controls.png'}")

@@ -30,6 +30,12 @@ def _handler(signum, frame):
     _state["pending"] = True
 
 
+def pending() -> bool:
+    """Whether a Ctrl-C is waiting for the next `check` (a long solver polls this to stop
+    early, e.g. Ipopt's iteration callback in gaitopt.powered)."""
+    return bool(_state["pending"])
+
+
 def check() -> None:
     """Raise KeyboardInterrupt if a Ctrl-C is pending (under `deferred`)."""
     if _state["pending"]:

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 import numpy as np
@@ -94,6 +95,8 @@ def cmd_optimize(args) -> int:
     table = output_file(args.csv, "--csv", (".csv",))
     if table is not None and not args.continue_to:
         raise UsageError("--csv: the table of a continuation; give --continue-to TARGET=VALUE")
+    if save is not None and args.continue_to:
+        raise UsageError("--save: one optimum's file; a continuation writes its table with --csv")
     settings = PoweredSettings(
         actuators=parse_actuators(args.actuators), objective=WorkObjective(args.objective), speed=args.speed,
         step_length=args.step_length, step_period=args.step_period, period=args.period,
@@ -129,7 +132,10 @@ def continue_targets(problem, settings, args, table) -> int:
     start = getattr(settings, name)
     if start is None:
         raise UsageError(f"--continue-to {name}: give its start value too (--{name.replace('_', '-')})")
-    end = number(0, low_open=True)(text)
+    try:
+        end = number(0, low_open=True)(text)
+    except argparse.ArgumentTypeError as error:
+        raise UsageError(f"--continue-to {args.continue_to}: {error}") from None
     rows = []
     progress, close = task_progress(not args.quiet, total=args.points, unit="optima", desc="optimize")
     try:
@@ -180,6 +186,10 @@ def report(gait) -> None:
         push = f", push-off impulse {step.push_off_impulse:.6g} N s" if "push_off" in step.work else ""
         print(f"step {k + 1} ({step.stance_leg} stance): work {works}{push}; collision loss "
               f"{step.collision_loss:.6g} J", file=out)
+    if gait.hip_stiffness is not None:
+        print(f"hip spring stiffness {gait.hip_stiffness:.6g} N m/rad", file=out)
+    for limit in gait.active_limits:
+        print(f"note: at a limit: {limit}", file=out)
     print(f"positive work per step {gait.positive_work_per_step:.6g} J (simulated; NLP "
           f"{gait.positive_work_per_step_nlp:.6g} J), cost of transport {gait.cost_of_transport:.6g}", file=out)
     stability = "stable" if gait.stable else "UNSTABLE"

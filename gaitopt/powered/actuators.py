@@ -127,6 +127,12 @@ class PoweredSettings:
     """Extra Ipopt options (`ipopt.*`), passed as they are."""
 
     def __post_init__(self):
+        # Names as the command line spells them are accepted from Python too.
+        object.__setattr__(self, "actuators", tuple(_member(Actuator, a, "actuator") for a in self.actuators))
+        object.__setattr__(self, "objective", _member(WorkObjective, self.objective, "objective"))
+        if self.symmetry is not None:
+            object.__setattr__(self, "symmetry", _member(Symmetry, self.symmetry, "symmetry"))
+        object.__setattr__(self, "unpowered_legs", tuple(self.unpowered_legs))
         if len(set(self.actuators)) != len(self.actuators):
             raise GaitError("actuators: each may be named once")
         for name in ("speed", "step_length", "step_period"):
@@ -160,11 +166,25 @@ class PoweredSettings:
             raise GaitError("tol and verify_tol must be positive, regularisation >= 0")
 
 
+def _member(kind, value, what: str):
+    """`value` as a member of the enum `kind` (a member, or its value); GaitError naming the
+    choices otherwise."""
+    if isinstance(value, kind):
+        return value
+    try:
+        return kind(value)
+    except ValueError:
+        choices = ", ".join(m.value for m in kind)
+        raise GaitError(f"{what} {value!r}: not one of {choices}") from None
+
+
 def parse_actuators(text: str) -> tuple[Actuator, ...]:
     """'push_off,hip' -> (Actuator.PUSH_OFF, Actuator.HIP); GaitError naming the choices."""
-    names = [part.strip() for part in text.split(",") if part.strip()]
     if text.strip().lower() == "none":
         return ()
+    names = [part.strip() for part in text.split(",")]
+    if "" in names:
+        raise GaitError(f"actuators {text!r}: an empty name (write them comma-separated, e.g. push_off,hip)")
     choices = ", ".join(a.value for a in Actuator)
     out = []
     for name in names:

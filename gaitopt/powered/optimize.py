@@ -54,6 +54,9 @@ def optimize(problem: Problem, settings: PoweredSettings | None = None, start: P
     if settings.symmetry is not None and period < 2:
         raise GaitError(f"symmetry {settings.symmetry.value}: a 1-step gait is symmetric already (set a period "
                         "of 2 for a stride)")
+    if settings.unpowered_legs and period < 2:
+        raise GaitError(f"unpowered_legs {', '.join(settings.unpowered_legs)}: a 1-step gait has one stance leg, "
+                        "so every step would lose its push-off; set a period of 2 (a stride)")
     if start is not None and start.w is not None and start.plan is not None and len(start.plan) == period:
         plan, w0 = start.plan, start.w
     else:
@@ -216,6 +219,8 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
             interval_durations=[[float(w[c.duration]) for c in phase] for phase in system.columns[k]]))
     x0 = np.array(w[system.columns[0][0][0].node])
     multipliers = open_loop_multipliers(system, w, p, x0)
+    spring = None if system.spring_column is None else float(w[system.spring_column])
+    base = dict(base, hip_stiffness=spring, active_limits=active_limits(system, settings, w, p, min_gap))
     check = replay(system, problem, w, p, min_gap, scuffing=settings.ignore_scuffing)
     nlp_work = {a: float(np.mean([s.work[a.value] for s in steps])) for a in system.working}
     base = dict(base, steps=tuple(steps), state0=x0, floquet_multipliers=multipliers,
@@ -244,6 +249,26 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
                            f"reproduce the gait (state after the period off by {check.closure_error:.1e}, "
                            f"work by {work_error:.1e}; tolerance {settings.verify_tol:g})", **base)
     return PoweredGait(converged=True, verdict=Verdict.VERIFIED, reason="", **base)
+
+
+def active_limits(system, settings: PoweredSettings, w, p, min_gap: float) -> tuple[str, ...]:
+    """The limits the optimum sits on, in words: the least heel-strike gap (the shortest
+    step the model allows) and the actuators' bounds."""
+    out = []
+    if np.any(system.values("gaps", w, p) <= min_gap * (1 + 1e-6) + 1e-12):
+        out.append(f"a heel strike lands at the least gap ahead of the stance contact ({min_gap:g} m, "
+                   "min_heel_strike_gap): the shortest step the model allows; a step-length target or the cost "
+                   "of transport moves it")
+    bounds = {Actuator.HIP: settings.max_hip_torque, Actuator.STANCE_TORQUE: settings.max_stance_torque,
+              Actuator.PUSH_OFF_TORQUE: settings.max_push_off_torque}
+    for m, a in enumerate(system.torques):
+        torques = np.array([w[cols.controls[m]] for *_, cols in system.interval_columns()])
+        if np.isfinite(bounds[a]) and np.any(np.abs(torques) >= bounds[a] * (1 - 1e-6)):
+            out.append(f"the {a.value} torque reaches its bound ({bounds[a]:g} N m)")
+    impulses = np.array([w[c] for c in system.impulse_columns if c is not None])
+    if len(impulses) and np.isfinite(settings.max_push_off) and np.any(impulses >= settings.max_push_off * (1 - 1e-6)):
+        out.append(f"the push-off reaches its bound ({settings.max_push_off:g} N s)")
+    return tuple(out)
 
 
 @functools.lru_cache(maxsize=16)

@@ -86,6 +86,10 @@ class PoweredGait(MultiplierStability):
     cost_of_transport: float = math.nan
     verification_error: float = math.nan
     solve_time: float = math.nan
+    hip_stiffness: float | None = None
+    """The optimised hip spring's stiffness (N m/rad; None without `hip_spring`)."""
+    active_limits: tuple[str, ...] = ()
+    """The limits the optimum sits on, in words (the least heel-strike gap, a bound)."""
     w: np.ndarray | None = field(default=None, repr=False)
     plan: tuple | None = field(default=None, repr=False)
 
@@ -136,6 +140,7 @@ class PoweredGait(MultiplierStability):
             "floquet_multipliers": [[float(m.real), float(m.imag)] for m in self.floquet_multipliers],
             "spectral_radius": _num(self.spectral_radius), "stable": self.stable,
             "verification_error": _num(self.verification_error), "solve_time": _num(self.solve_time),
+            "hip_stiffness": self.hip_stiffness, "active_limits": list(self.active_limits),
             "state0": [float(v) for v in self.state0],
             "steps": [{**{k: (_num(v) if isinstance(v, float) else v) for k, v in vars(step).items()}}
                       for step in self.steps],
@@ -172,10 +177,10 @@ def _float(value) -> float:
     return float(value)
 
 
-def load_powered(path) -> tuple[PoweredGait, dict]:
+def load_powered(path) -> PoweredGait:
     """A saved powered gait as data: the problem, settings and the numbers as saved
-    (`PoweredGait` with its fields; `w`, the start of a warm re-optimisation), and the raw
-    dict; SavedResultError for a file that is not one.  Re-optimising it
+    (`PoweredGait` with its fields; `w`, the start of a warm re-optimisation);
+    SavedResultError for a file that is not one.  Re-optimising it
     (`optimize(..., start=gait)`) re-verifies it."""
     source = str(path)
     try:
@@ -217,13 +222,14 @@ def load_powered(path) -> tuple[PoweredGait, dict]:
             positive_work_per_step_nlp=_float(data["positive_work_per_step_nlp"]),
             cost_of_transport=_float(data["cost_of_transport"]),
             verification_error=_float(data["verification_error"]), solve_time=_float(data["solve_time"]),
+            hip_stiffness=data["hip_stiffness"], active_limits=tuple(data["active_limits"]),
             w=None if data["w"] is None else np.array(data["w"], dtype=float),
             plan=None if data.get("plan") is None else tuple(
                 StepPlan(step["stance"], tuple(PhasePlan(ph[0], SegmentKind(ph[1]), ph[2], ph[3])
                                                for ph in step["phases"])) for step in data["plan"]))
     except (KeyError, TypeError, ValueError) as error:
         raise SavedResultError(f"{source}: a damaged saved powered gait ({type(error).__name__}: {error})") from None
-    return gait, data
+    return gait
 
 
 _FLOATS = ("step_period", "step_length", "inter_leg_angle", "push_off_impulse", "push_off_work", "collision_loss")

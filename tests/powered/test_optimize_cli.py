@@ -30,8 +30,9 @@ def test_json_save_and_reload(tmp_path, capsys):
     assert data["converged"] and data["status"] == "Solve_Succeeded"
     assert data["actuators"] == ["push_off", "hip_spring"]
     assert data["steps"][0]["push_off_impulse"] > 0
-    gait, raw = load_powered(path)
-    assert raw == {k: v for k, v in data.items() if k != "versions"}
+    gait = load_powered(path)
+    assert json.loads(path.read_text()) == {k: v for k, v in data.items() if k != "versions"}
+    assert data["hip_stiffness"] > 0 and data["active_limits"] == []
     assert gait.converged and gait.settings.actuators == (Actuator.PUSH_OFF, Actuator.HIP_SPRING)
     assert gait.positive_work_per_step == data["positive_work_per_step"]
     assert gait.speed == pytest.approx(0.3, abs=1e-9)
@@ -57,6 +58,10 @@ def test_text_report(capsys):
     (["goswami", "--csv", "x.csv"], "--continue-to"),
     (["goswami", "--speed", "0.5", "--continue-to", "mass=2"], "TARGET=VALUE"),
     (["goswami", "--continue-to", "speed=2"], "start value"),
+    (["goswami", "--speed", "0.6", "--continue-to", "speed=nan"], "finite"),
+    (["goswami", "--speed", "0.6", "--continue-to", "speed=0.7", "--save", "x.json"], "--csv"),
+    (["goswami", "--set", "slope_deg=0", "--unpowered", "left"], "period of 2"),
+    (["goswami", "--actuators", "push_off,,hip"], "empty name"),
 ])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

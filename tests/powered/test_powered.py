@@ -197,6 +197,10 @@ def test_settings_refuse_bad_values():
     with pytest.raises(GaitError, match="not one of"):
         parse_actuators("push_off,ankle")
     assert parse_actuators("none") == ()
+    named = PoweredSettings(actuators=("push_off", "hip"), objective="cost_of_transport")
+    assert named.actuators == (Actuator.PUSH_OFF, Actuator.HIP) and named.objective.value == "cost_of_transport"
+    with pytest.raises(GaitError, match="not one of"):
+        PoweredSettings(actuators=("foo",))
     with pytest.raises(GaitError, match="needs a slope"):
         optimize(load("goswami").with_values({"slope_deg": 0}), actuators=(Actuator.HIP_SPRING,))
 
