@@ -46,18 +46,18 @@ def rk_step(rhs, x, h):
 
 
 def interval_map(ode: ca.Function, steps: int, name: str = "interval") -> ca.Function:
-    """Phi(x, body, seg, [u,] T): the state T seconds after x, by `steps` fixed steps.
+    """Phi(x, body, seg, T): the state T seconds after x, by `steps` fixed steps.
 
-    `ode` is a function (x, body, seg) -> dx/dt, or (x, body, seg, u) -> dx/dt with
-    u held constant over the interval (the controls of gaitopt.powered).  Returns an SX
-    function, so its derivatives are evaluated as compiled expression graphs.
+    `ode` is a function (x, body, seg) -> dx/dt.  Returns an SX function, so
+    its derivatives are evaluated as compiled expression graphs.
     """
-    x = ca.SX.sym("x", ode.size1_in(0))
-    inputs = [ca.SX.sym(ode.name_in(i), ode.size1_in(i)) for i in range(1, ode.n_in())]
+    n = ode.size1_in(0)
+    x = ca.SX.sym("x", n)
+    body = ca.SX.sym("body", ode.size1_in(1))
+    seg = ca.SX.sym("seg", ode.size1_in(2))
     duration = ca.SX.sym("T")
     h = duration / steps
     y = x
     for _ in range(steps):
-        y = rk_step(lambda z: ode(z, *inputs), y, h)
-    names = ["x"] + [ode.name_in(i) for i in range(1, ode.n_in())] + ["T"]
-    return ca.Function(name, [x, *inputs, duration], [y], names, ["xf"])
+        y = rk_step(lambda z: ode(z, body, seg), y, h)
+    return ca.Function(name, [x, body, seg, duration], [y], ["x", "body", "seg", "T"], ["xf"])

@@ -340,11 +340,19 @@ class ShootingSystem:
         """The exact Jacobian of the K-step return map at the first node (4 x 4), from the
         shooting Jacobian at (z, p) (`jacobian`, when the solver already evaluated it)."""
         jac = self.evaluate(z, p)[1] if jacobian is None else jacobian
-        open_rows = np.setdiff1d(np.arange(self.n_z), self.closure_rows)
-        rest = np.setdiff1d(np.arange(self.n_z), self.start_columns)
-        dz_dy = -np.linalg.solve(jac[np.ix_(open_rows, rest)], jac[np.ix_(open_rows, self.start_columns)])
-        close = jac[self.closure_rows]
-        return close[:, self.start_columns] + np.eye(4) + close[:, rest] @ dz_dy
+        return return_map_jacobian(jac, self.closure_rows, self.start_columns)
+
+
+def return_map_jacobian(jac: np.ndarray, closure_rows, start_columns) -> np.ndarray:
+    """The return map's Jacobian at the first node from a square shooting Jacobian: every
+    unknown but the first node's eliminated from the open equations (implicit function
+    theorem), then the closure rows (the last step's impact minus the first node)."""
+    rows, columns = np.arange(jac.shape[0]), np.arange(jac.shape[1])
+    open_rows = np.setdiff1d(rows, closure_rows)
+    rest = np.setdiff1d(columns, start_columns)
+    dz_dy = -np.linalg.solve(jac[np.ix_(open_rows, rest)], jac[np.ix_(open_rows, start_columns)])
+    close = jac[closure_rows]
+    return close[:, start_columns] + np.eye(len(start_columns)) + close[:, rest] @ dz_dy
 
 
 @dataclass

@@ -143,7 +143,6 @@ class PoweredNLP:
         opts["iteration_callback"] = self.stop
         opts.update(settings.options)
         self.solver = ca.nlpsol("powered", "ipopt", nlp, opts)
-        self.objective = ca.Function("objective", [w_hat, slack, p], [f])
 
     def _bounds(self, system, settings: PoweredSettings, stance_legs: list[str]):
         """Bounds of w and the slacks: the settings' limits, the push-off torque's window, and

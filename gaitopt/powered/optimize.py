@@ -48,15 +48,9 @@ def optimize(problem: Problem, settings: PoweredSettings | None = None, start: P
     NLP is solved first at step lengths spread around the start's and then freed from
     each; the verified gait of least objective is returned."""
     settings = dataclasses.replace(settings or PoweredSettings(), **options)
-    check_problem(problem, settings)
     began = time.perf_counter()
     period = settings.period or (1 if problem.identical_legs else 2)
-    if settings.symmetry is not None and period < 2:
-        raise GaitError(f"symmetry {settings.symmetry.value}: a 1-step gait is symmetric already (set a period "
-                        "of 2 for a stride)")
-    if settings.unpowered_legs and period < 2:
-        raise GaitError(f"unpowered_legs {', '.join(settings.unpowered_legs)}: a 1-step gait has one stance leg, "
-                        "so every step would lose its push-off; set a period of 2 (a stride)")
+    check_problem(problem, settings, period)
     if start is not None and start.w is not None and start.plan is not None and len(start.plan) == period:
         plan, w0 = start.plan, start.w
     else:
@@ -311,8 +305,14 @@ def recorded_period(gait: PoweredGait) -> dict:
     return run.samples
 
 
-def check_problem(problem: Problem, settings: PoweredSettings) -> None:
+def check_problem(problem: Problem, settings: PoweredSettings, period: int) -> None:
     """GaitError for what no optimisation can do."""
+    if settings.symmetry is not None and period < 2:
+        raise GaitError(f"symmetry {settings.symmetry.value}: a 1-step gait is symmetric already (set a period "
+                        "of 2 for a stride)")
+    if settings.unpowered_legs and period < 2:
+        raise GaitError(f"unpowered_legs {', '.join(settings.unpowered_legs)}: a 1-step gait has one stance leg, "
+                        "so every step would lose its push-off; set a period of 2 (a stride)")
     targets = [name for name in ("speed", "step_length", "step_period") if getattr(settings, name) is not None]
     if not settings.actuators and targets:
         raise GaitError(f"{', '.join(targets)}: a passive gait is fixed by its problem; targets need actuators")

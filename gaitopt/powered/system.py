@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from gaitopt.model.walker import BODY_SIZE, step_functions, swap_roles
-from gaitopt.periodic.shooting import PhasePlan, StepPlan
+from gaitopt.periodic.shooting import PhasePlan, StepPlan, return_map_jacobian
 from gaitopt.powered.actuators import TORQUES, Actuator
 from gaitopt.powered.dynamics import actuated_substeps, powered_heel_strike
 
@@ -201,15 +201,9 @@ class PoweredSystem:
 
     def monodromy(self, w, p) -> np.ndarray:
         """The Jacobian of the open-loop return map at the first node (4 x 4)."""
-        jac = np.array(self.equation_jacobian(w, p))[:, self.free_columns()]
         free = self.free_columns()
-        start = np.searchsorted(free, self.start_columns)
-        rows = np.arange(jac.shape[0])
-        open_rows = np.setdiff1d(rows, self.closure_rows)
-        rest = np.setdiff1d(np.arange(len(free)), start)
-        dz_dy = -np.linalg.solve(jac[np.ix_(open_rows, rest)], jac[np.ix_(open_rows, start)])
-        close = jac[self.closure_rows]
-        return close[:, start] + np.eye(4) + close[:, rest] @ dz_dy
+        jac = np.array(self.equation_jacobian(w, p))[:, free]
+        return return_map_jacobian(jac, self.closure_rows, np.searchsorted(free, self.start_columns))
 
     @functools.cached_property
     def section_normal(self) -> ca.Function:

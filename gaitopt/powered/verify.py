@@ -110,7 +110,7 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                 n = len(u_named)
                 y0 = np.concatenate([x, np.zeros(2 * n)])
                 sol = solve_ivp(rhs, (0, span), y0, method="DOP853", rtol=RTOL, atol=ATOL, events=[event],
-                                dense_output=True)
+                                dense_output=record)
                 if not sol.success:
                     return Replay(False, f"the simulation stopped: {sol.message}", np.inf, work, positive,
                                   np.array(periods))
