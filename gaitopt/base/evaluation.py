@@ -1,5 +1,5 @@
 """CasADi functions evaluated on NumPy arrays without the conversions of an ordinary
-call (docs/theory/performance.md).
+call (docs/performance.md).
 
 Calling a CasADi `Function` with NumPy arguments converts every argument to a `DM`
 and every result back, some 30 microseconds a call whatever the function computes;
@@ -14,6 +14,7 @@ called.
 
 from __future__ import annotations
 
+import functools
 import threading
 
 import casadi as ca
@@ -86,11 +87,10 @@ class NumericFunction:
 class ExpandingFunction:
     """A `NumericFunction` of an MX function expanded to SX on its first call.
 
-    Expanding the shooting system's functions takes 0.1-0.3 s each and makes every
-    evaluation about twice as fast.  Expanding only those that are called (a solve
-    uses the residual and its Jacobian, not the continuation terms) and only when
-    first called keeps that cost out of a command that does not need them; the
-    numbers are always those of the expanded function, whatever ran before.
+    Expanding a large MX function (the continuation's second-order terms, say) takes
+    0.1-0.3 s and makes every evaluation about twice as fast.  Expanding it only when
+    first called keeps that cost out of a command that does not need it; the numbers
+    are always those of the expanded function, whatever ran before.
     """
 
     def __init__(self, function: ca.Function):
@@ -104,3 +104,12 @@ class ExpandingFunction:
         if self._numeric is None:
             self._numeric = NumericFunction(self._mx.expand())
         return self._numeric(*args)
+
+
+@functools.lru_cache(maxsize=128)
+def mapped(function: ca.Function, n: int) -> NumericFunction:
+    """`function` mapped serially over n columns of its first input, the other inputs
+    shared, evaluated on arrays (cached: building a map costs more than evaluating it on
+    a few dozen points)."""
+    shared = list(range(1, function.n_in()))
+    return NumericFunction(function.map(f"{function.name()}_map{n}", "serial", n, shared, []))

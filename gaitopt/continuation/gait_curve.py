@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitopt.base.evaluation import mapped
 from gaitopt.continuation.parameters import ContinuationParameter
 from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.hybrid.integrator import StepIntegrator
@@ -120,11 +121,12 @@ def physical_tests(curve: GaitCurve, w) -> dict:
             duration = z[system.duration_index[k][j]]
             seg = integ.phases.segments[phase.phase]
             states = integ.scan(start, phase.phase, duration) if duration > 0 else start[:, None]
-            grf = np.array(f.ground_reaction.map(states.shape[1])(states, body, seg), dtype=float)
+            n = states.shape[1]
+            grf = mapped(f.ground_reaction, n)(states, body, seg)[0].reshape(-1, n)
             normal = min(normal, float(grf[1].min()))
             with np.errstate(divide="ignore", invalid="ignore"):
                 ratio = max(ratio, float(np.nanmax(np.abs(grf[0] / grf[1]))))
-            guard = np.array(f.guard.map(states.shape[1])(states, body, seg, swing), dtype=float)
+            guard = mapped(f.guard, n)(states, body, seg, swing)[0].reshape(-1, n)
             heights += list(guard[0]) if not heights else list(guard[0][1:])
             gaps += list(guard[1]) if not gaps else list(guard[1][1:])
         heights, gaps = np.array(heights), np.array(gaps)

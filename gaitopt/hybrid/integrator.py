@@ -236,7 +236,12 @@ def _integrate_phase(integ: StepIntegrator, x0, phase: int, t_left: float, stop_
         # took the hip-height event through the slope and back between two samples.
         flat = np.flatnonzero(np.abs(states[0, 1:]) >= LEG_FLAT)
         k_flat = int(flat[0]) if len(flat) else n
-        for k in range(n):
+        # Only the intervals where something happens are looked at, in time order.
+        candidates = np.zeros(n, dtype=bool)
+        for which in watched:
+            candidates |= crossed(which, table[which, 0, :-1], table[which, 0, 1:])
+        candidates[k_flat:k_flat + 1] = True
+        for k in map(int, np.flatnonzero(candidates)):
             if k == k_flat:   # when the leg reached 90 deg, by interpolation: earlier events still count
                 a, b = abs(states[0, k]), abs(states[0, k + 1])
                 found = PhaseEnd(EVENT_HIP, (k + (LEG_FLAT - a) / (b - a)) * dt, states[:, k + 1])

@@ -25,7 +25,6 @@ from gaitopt.periodic.shooting import (
     ShootingSystem,
     SolverReport,
     StepPlan,
-    numeric_interval_map,
     parameter_vector,
     reduced_multipliers,
 )
@@ -276,18 +275,4 @@ def integration_error(problem: Problem, system: ShootingSystem, z) -> float:
     For an 8th-order method |Phi_m - Phi_2m| (256 / 255) estimates the error of
     Phi_m; the largest over all intervals of the solved gait is returned.
     """
-    model = WalkerModel(problem)
-    worst = 0.0
-    for k, step in enumerate(system.plan):
-        body = model.body(step.stance)
-        for j, phase in enumerate(step.phases):
-            tau = z[system.duration_index[k][j]] / phase.intervals
-            seg = model.phases(step.stance).segments[phase.phase]
-            structure = system.structures[step.stance]
-            coarse = numeric_interval_map(structure, phase.kind, phase.rk_steps, system.contact)
-            fine = numeric_interval_map(structure, phase.kind, 2 * phase.rk_steps, system.contact)
-            for start in system.node_index[k][j]:
-                x = z[start:start + 4]
-                difference = coarse(x, body, seg, tau)[0] - fine(x, body, seg, tau)[0]
-                worst = max(worst, float(np.max(np.abs(difference))) * 256 / 255)
-    return worst
+    return system.integration_error_value(z, parameter_vector(problem))

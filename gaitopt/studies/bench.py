@@ -128,9 +128,11 @@ def run_benchmarks(quick: bool = False) -> dict:
         cases.append(bench_direct_solve(problem, repeats))
     cases.append(bench_textbook_route(goswami, repeats))
     cases.append(bench_pivot_model(rollover, repeats))
-    cases.append(bench_continuation(goswami, 1 if quick else 3))
+    # --quick: a smoke run of every case, the continuation on 40 points (the README's
+    # table is the full run).
+    cases.append(bench_continuation(goswami, 1, points=40) if quick else bench_continuation(goswami, 3))
     cases.append(bench_symmetry(1 if quick else 3, tol=1e-3 if quick else 1e-6, top=1.1 if quick else 1.5))
-    cases.append(bench_locus(1, stop=0.19, both_ways=False) if quick else bench_locus(3))
+    cases.append(bench_locus(1, stop=0.18, both_ways=False) if quick else bench_locus(3))
     return {"cases": cases, "timings": timings}
 
 
