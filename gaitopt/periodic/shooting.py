@@ -44,11 +44,15 @@ import numpy as np
 
 from gaitopt.base import interrupts
 from gaitopt.base.evaluation import NumericFunction
-from gaitopt.hybrid.rk import interval_map
 from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem
 from gaitopt.model.shapes import SegmentKind
 from gaitopt.model.walker import BODY_SIZE, WalkerModel, step_functions, swap_roles
+from gaitopt.periodic.interval_maps import (
+    ChainedDerivatives,
+    IntervalCall,
+    cached_interval_map,
+)
 
 
 @dataclass(frozen=True)
@@ -138,6 +142,7 @@ class ShootingSystem:
         residual = ca.vertcat(*terms.equations)
         if residual.size1() != self.n_z:
             raise RuntimeError(f"shooting system is not square: {residual.size1()} equations, {self.n_z} unknowns")
+        self._feet = feet
         self._compile(z, p, feet, residual, terms)
 
     def _node(self, z, k, j, i):
@@ -192,70 +197,28 @@ class ShootingSystem:
                     durations = [z[d] for d in self.duration_index[k]]
                     terms.descriptors.append(ca.vertcat(sum(durations), x_end[0] - x_end[1], advance + guard[1]))
 
-    def _chained(self, z, p, dp, feet) -> tuple[ca.Function, ca.Function, ca.Function]:
-        """The residual's derivatives by the chain rule over the interval maps: (z, p) ->
-        (G, dG/dz) for Newton and (z, p, dp) -> (G, dG/dz, dG/dp dp) for continuation;
-        and the intervals' step-doubling error estimate (z, p) -> max |Phi_m - Phi_2m| 256/255.
-
-        The equations are written a second time with every interval map's end state a
-        free symbol w: G(z, w, p), whose derivatives are those of the impacts, guards
-        and phase ends only, cheap to expand.  Each interval map is called with its
-        own exact derivatives (`interval_derivatives`, built once per foot structure,
-        segment kind and step count, whatever the plan), and dG/dz = G_z + G_w dw/dz,
-        dG/dp dp = G_p dp + G_w dw/dp dp.  A system of a new plan so needs no expansion
-        of its whole graph (0.1-0.3 s a function); the derivatives agree with CasADi's
-        AD of the whole graph to rounding (tests/periodic/test_shooting.py).
-        """
+    def _chained(self, z, p, feet) -> "ChainedDerivatives":
+        """The equations written a second time with every interval map's end state a free
+        symbol (`ChainedDerivatives`)."""
         n_w = 4 * sum(phase.intervals for step in self.plan for phase in step.phases)
         w = ca.MX.sym("w", n_w)
         calls = []
 
         def flow(k, j, i, x, body, seg, tau, phase, structure):
-            calls.append((self.node_index[k][j][i], self.duration_index[k][j], x, body, seg, tau, phase, structure))
+            calls.append(IntervalCall(self.node_index[k][j][i], self.duration_index[k][j], x, body, seg, tau,
+                                      phase.kind, phase.intervals, phase.rk_steps, structure))
             return w[4 * len(calls) - 4:4 * len(calls)]
 
         terms = ShootingTerms()
         for k, step in enumerate(self.plan):
             self._add_step(terms, k, step, z, feet, p[:BODY_SIZE], flow)
-        g = ca.vertcat(*terms.equations)
-        g_z, g_w = ca.jacobian(g, z), ca.jacobian(g, w)
-        outer = ca.Function("shooting_outer", [z, w, p], [g, g_z, g_w]).expand()
-        outer_dp = ca.Function("shooting_outer_dp", [z, w, p, dp], [g, g_z, g_w, ca.jtimes(g, p, dp)]).expand()
-
-        def chained(with_dp: bool):
-            ends, blocks, along = [], [], []
-            for node, duration, x, body, seg, tau, phase, structure in calls:
-                derivatives = interval_derivatives(structure, phase.kind, phase.rk_steps, self.contact, with_dp)
-                params = ca.vertcat(body, seg)
-                out = derivatives(x, params, tau, *([ca.jtimes(params, p, dp)] if with_dp else []))
-                node_columns = ca.DM(ca.Sparsity.triplet(4, self.n_z, [0, 1, 2, 3], list(range(node, node + 4))), 1.0)
-                duration_column = ca.DM(ca.Sparsity.triplet(1, self.n_z, [0], [duration]), 1.0 / phase.intervals)
-                ends.append(out[0])
-                blocks.append(ca.mtimes(out[1], node_columns) + ca.mtimes(out[2], duration_column))
-                along.extend(out[3:])
-            if not with_dp:
-                g, g_z, g_w = outer(z, ca.vertcat(*ends), p)
-                return [g, g_z + ca.mtimes(g_w, ca.vertcat(*blocks))]
-            g, g_z, g_w, g_p = outer_dp(z, ca.vertcat(*ends), p, dp)
-            return [g, g_z + ca.mtimes(g_w, ca.vertcat(*blocks)), g_p + ca.mtimes(g_w, ca.vertcat(*along))]
-
-        newton = ca.Function("shooting_jacobian", [z, p], chained(False), ["z", "p"], ["G", "J"])
-        continuation = ca.Function("shooting_continuation", [z, p, dp], chained(True), ["z", "p", "dp"],
-                                   ["G", "J", "G_p_dp"])
-        # For an 8th-order method |Phi_m - Phi_2m| 256 / 255 estimates the error of Phi_m.
-        differences = [cached_interval_map(structure, phase.kind, phase.rk_steps, self.contact)(x, body, seg, tau)
-                       - cached_interval_map(structure, phase.kind, 2 * phase.rk_steps, self.contact)(x, body, seg, tau)
-                       for _, _, x, body, seg, tau, phase, structure in calls]
-        error = ca.Function("integration_error", [z, p], [ca.mmax(ca.fabs(ca.vertcat(*differences))) * 256 / 255])
-        return newton, continuation, error
+        return ChainedDerivatives(z, p, w, ca.vertcat(*terms.equations), calls, self.n_z, self.contact)
 
     def _compile(self, z, p, feet, residual, terms: "ShootingTerms") -> None:
         """The CasADi functions of the system, from its symbols and terms."""
         self.residual = ca.Function("shooting", [z, p], [residual], ["z", "p"], ["G"])
-        # For continuation: the residual, its Jacobian and its derivative along a
-        # direction dp of the parameters, in one call.
-        dp = ca.MX.sym("dp", self.n_params)
-        self.residual_jacobian, self.continuation_terms, self.integration_error = self._chained(z, p, dp, feet)
+        chained = self._chained(z, p, feet)
+        self.residual_jacobian, self.integration_error = chained.newton, chained.integration_error
         self.step_ends = ca.Function("step_ends", [z, p], [ca.horzcat(*terms.step_ends)], ["z", "p"], ["x_end"])
         self.gaps = ca.vertcat(*terms.gaps)
         # Admissibility of the phase plan (>= 0): see `structure_tests` in continuation.
@@ -274,13 +237,22 @@ class ShootingSystem:
         # The same functions evaluated on arrays, for the numeric loops.
         self._numeric = {"residual": NumericFunction(self.residual),
                          "residual_jacobian": NumericFunction(self.residual_jacobian),
-                         "continuation_terms": NumericFunction(self.continuation_terms),
                          "step_ends": NumericFunction(self.step_ends),
                          "clearances": NumericFunction(self.clearance_function),
                          "integration_error": NumericFunction(self.integration_error)}
         # The closure (impact of the last step onto the first node) is the last 4 rows.
         self.closure_rows = np.arange(self.n_z - 4, self.n_z)
         self.start_columns = np.arange(4)
+
+    @functools.cached_property
+    def continuation_terms(self) -> ca.Function:
+        """(z, p, dp) -> (G, dG/dz, dG/dp dp): the residual, its Jacobian and its derivative
+        along a direction dp of the parameters, for continuation (built when first used)."""
+        return self._chained(self.z_symbol, self.p_symbol, self._feet).continuation()
+
+    @functools.cached_property
+    def _continuation(self) -> NumericFunction:
+        return NumericFunction(self.continuation_terms)
 
     @functools.cached_property
     def _ipopt(self):
@@ -309,7 +281,7 @@ class ShootingSystem:
 
     def continuation_values(self, z, p, dp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """G, dG/dz and the derivative of G along the parameter direction dp, as arrays."""
-        return self._numeric["continuation_terms"](z, p, dp)
+        return self._continuation(z, p, dp)
 
     def step_end_states(self, z, p) -> np.ndarray:
         """The state before each heel strike: 4 rows, one column per step."""
@@ -427,40 +399,6 @@ class SolverReport:
     method: str
     jacobian: np.ndarray | None = field(default=None, repr=False)
     """The shooting Jacobian at `z`, when the solver evaluated it there (Newton)."""
-
-
-@functools.lru_cache(maxsize=None)
-def cached_interval_map(structure: tuple, kind: SegmentKind, steps: int,
-                        contact: ContactModel = ContactModel.ROLLING) -> ca.Function:
-    """The (cached) interval map of a stance foot structure's segment kind."""
-    functions = step_functions(structure, structure, contact)
-    return interval_map(functions.ode[kind], steps, f"phi_{kind.value}_{steps}")
-
-
-@functools.lru_cache(maxsize=None)
-def interval_derivatives(structure: tuple, kind: SegmentKind, steps: int, contact: ContactModel,
-                         along: bool) -> ca.Function:
-    """(x, [body; seg], T) -> the interval map's end state and its exact Jacobians in x
-    and T; with `along`, a fourth input d[body; seg] and output the end state's derivative
-    along it (`ShootingSystem._chained`)."""
-    phi = cached_interval_map(structure, kind, steps, contact)
-    x, duration = ca.SX.sym("x", 4), ca.SX.sym("T")
-    n_body = phi.size1_in(1)
-    params = ca.SX.sym("params", n_body + phi.size1_in(2))
-    x_end = phi(x, params[:n_body], params[n_body:], duration)
-    inputs, outputs = [x, params, duration], [x_end, ca.jacobian(x_end, x), ca.jacobian(x_end, duration)]
-    if along:
-        direction = ca.SX.sym("d_params", params.size1())
-        inputs.append(direction)
-        outputs.append(ca.jtimes(x_end, params, direction))
-    return ca.Function(f"{phi.name()}_derivatives{'_along' if along else ''}", inputs, outputs)
-
-
-@functools.lru_cache(maxsize=None)
-def numeric_interval_map(structure: tuple, kind: SegmentKind, steps: int,
-                         contact: ContactModel = ContactModel.ROLLING) -> NumericFunction:
-    """`cached_interval_map` evaluated on arrays (`NumericFunction`)."""
-    return NumericFunction(cached_interval_map(structure, kind, steps, contact))
 
 
 @functools.lru_cache(maxsize=64)

@@ -26,13 +26,10 @@ from gaitopt.model.feet import end_positions
 from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import BODY_SIZE, swap_roles
+from gaitopt.periodic.interval_maps import numeric_interval_map
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import GaitError, NoGaitError, OrbitSettings
-from gaitopt.periodic.shooting import (
-    numeric_interval_map,
-    parameter_vector,
-    unknown_layout,
-)
+from gaitopt.periodic.shooting import parameter_vector, unknown_layout
 from gaitopt.powered.actuators import (
     TORQUES,
     Actuator,

@@ -1,5 +1,5 @@
 """The shooting system's derivatives by the chain rule over its interval maps
-(`ShootingSystem._chained`, issue 19) against CasADi's own AD of the whole graph.
+(`ChainedDerivatives` in `periodic/interval_maps.py`, issue 19) against CasADi's own AD of the whole graph.
 
 The two differentiate the same function, so they must agree to rounding: the Jacobian
 dG/dz (Newton, the multipliers) and the continuation terms (G, dG/dz, dG/dp dp), at the
