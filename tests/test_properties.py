@@ -293,3 +293,49 @@ def test_symmetrize_on_a_drawn_amputee_gives_an_answer_or_says_why_not(raw):
         assert result.walkable in (True, False)
     else:
         assert result.reason
+
+
+@settings(max_examples=15 * SCALE)
+@given(problems(), st.integers(0, 2**32 - 1))
+def test_the_chained_shooting_derivatives_are_casadis_ad_for_any_walker(raw, seed):
+    """For any walker, feet and plan a walk gives, the Jacobian and continuation terms
+    assembled by the chain rule over the interval maps (`ChainedDerivatives`) are CasADi's
+    AD of the whole shooting graph, to rounding, at the guess and off it."""
+    import casadi as ca
+
+    from gaitopt.base.evaluation import NumericFunction
+    from gaitopt.hybrid.simulation import candidate_poses
+    from gaitopt.periodic.guesses import guess_from_steps
+    from gaitopt.periodic.orbit import system_for
+    from gaitopt.periodic.shooting import parameter_vector
+
+    problem = load_or_refuse(raw)
+    if problem is None or not problem.model.continuous:
+        return
+    # The first candidate pose of the default start that completes a step (most walkers
+    # drawn here fall from the default start itself).
+    run = next((r for r in (simulate(problem, post, 1) for _, post in candidate_poses(problem)
+                            if np.all(np.isfinite(post))) if r.steps), None)
+    event("a candidate walked a step" if run is not None else "no step")
+    if run is None:
+        return
+    # The system of that one step (for different legs too: square, and as exact to differentiate).
+    guess = guess_from_steps(problem, list(run.steps), OrbitSettings())
+    system = system_for(problem, guess.plan, OrbitSettings())
+    z_sym, p_sym = system.z_symbol, system.p_symbol
+    dp_sym = ca.MX.sym("dp", p_sym.size1())
+    g = system.equations
+    reference = NumericFunction(ca.Function("ad", [z_sym, p_sym, dp_sym],
+                                            [g, ca.jacobian(g, z_sym), ca.jtimes(g, p_sym, dp_sym)]).expand())
+    rng = np.random.default_rng(seed)
+    p0 = np.asarray(parameter_vector(problem))
+    z = guess.z + 1e-3 * rng.normal(size=guess.z.size)
+    dp = rng.normal(size=p0.size)
+    expected = reference(z, p0, dp)
+    event("finite" if all(np.all(np.isfinite(e)) for e in expected) else "not finite")
+    if not all(np.all(np.isfinite(e)) for e in expected):
+        return
+    got = system.continuation_values(z, p0, dp)
+    newton = system.evaluate(z, p0)
+    for a, b in list(zip(got, expected)) + list(zip(newton, expected[:2])):
+        assert np.max(np.abs(a - b)) <= 1e-12 * max(1.0, float(np.max(np.abs(b))))
