@@ -64,13 +64,17 @@ from gaitopt.model.walker import (
 
 def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None = None,
              settings: SimulationSettings | None = None, record: bool = False,
-             until_change: float | None = None, lag: int = 1) -> Simulation:
+             until_change: float | None = None, lag: int = 1,
+             step_time_limit: float | None = None) -> Simulation:
     """Simulate `steps` steps from a post-impact `state` (default: `default_state`).
 
     `stance` is the index of the leg that is stance in the first step (default:
     the problem's `first_stance`).  With `until_change`, stop early once the
     heel-strike state changes by less than that (max norm) over `lag` steps.
-    Returns a `Simulation`; a fall ends it early with its `outcome`.
+    `step_time_limit` (s), if shorter than `settings.max_step_time` x sqrt(L / g),
+    is the longest a step may last before the run ends as NO_HEEL_STRIKE (the pivot
+    model keeps the settings' limit).  Returns a `Simulation`; a fall ends it early
+    with its `outcome`.
     """
     settings = settings or SimulationSettings()
     model = WalkerModel(problem)
@@ -93,6 +97,8 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
         phase = integ.phases.index(x[0])
         visited, starts, durations, t_step = [phase], [x.copy()], [], 0.0
         t_limit = settings.max_step_time * integ.tau
+        if step_time_limit is not None:
+            t_limit = min(t_limit, step_time_limit)
         if trajectory is not None:
             trajectory.append(t_total, x, stance, phase, index)
         while True:

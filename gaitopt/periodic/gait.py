@@ -14,7 +14,13 @@ import numpy as np
 
 from gaitopt.base.plain import to_plain
 from gaitopt.hybrid.simulation import simulate
-from gaitopt.hybrid.steps import STATE_CONVENTION, Step, heel_strike_loss, step_record
+from gaitopt.hybrid.steps import (
+    STATE_CONVENTION,
+    Outcome,
+    Step,
+    heel_strike_loss,
+    step_record,
+)
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.attractor import (
@@ -191,6 +197,10 @@ def problem_definition(problem: Problem) -> dict:
     return {"name": problem.name, "source": problem.source, "raw": problem.raw}
 
 
+VERIFY_STEP_TIME = 1.5
+"""The verification's simulated steps may last this many times the solved step period."""
+
+
 def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
              settings: OrbitSettings, solve_time: float) -> Gait:
     """Gait descriptors, multipliers and the verification of a solver's answer."""
@@ -220,15 +230,22 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
     # The shooting equations are solved; what fails from here is the gait, not the solver.
     solved = f"the shooting equations are solved ({report.method}, residual {report.residual:.1e}), but "
     base["status"] = "verification failed"
+    # A true gait's heel strikes come at its solved step periods (to ~1e-10); a root that
+    # is no gait can send the simulation on a long fall, which need not be followed to the end.
+    limit = VERIFY_STEP_TIME * max(s.step_period for s in steps)
     try:
-        check = simulate(problem, state0, period, stance=stance0, settings=settings.simulation)
+        check = simulate(problem, state0, period, stance=stance0, settings=settings.simulation,
+                         step_time_limit=limit)
     except ValueError as error:   # a root outside the walker's states (e.g. the hip below the ankle)
         return Gait(converged=False, verification_error=math.inf,
                     reason=solved + f"its first state is not a walker's: {error}", **base)
     if len(check.steps) < period:
+        ending = (f"no heel strike within {VERIFY_STEP_TIME:g} times the solved step period, {limit:.3g} s"
+                  if check.outcome is Outcome.NO_HEEL_STRIKE and limit < settings.simulation.max_step_time
+                  * model.time_scale else check.ending())
         return Gait(converged=False, verification_error=math.inf,
                     reason=solved + f"the independent simulation from the solved state did not complete the "
-                    f"period ({check.ending()}): the solution is not a gait", **base)
+                    f"period ({ending}): the solution is not a gait", **base)
     error = float(np.max(np.abs(check.final_state - state0)))
     base["verification_error"] = error
     if error > settings.verify_tol:

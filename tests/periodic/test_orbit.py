@@ -274,6 +274,30 @@ def test_a_borderline_verification_miss_is_not_called_unphysical(goswami_gait):
         assert not_words not in again.reason and f"{tol:g}" in again.reason
 
 
+def test_the_verification_stops_a_step_that_outlasts_the_solved_step_period(goswami_gait):
+    """A root whose heel strike the independent simulation does not reach within
+    VERIFY_STEP_TIME times the solved step period is no gait, and its simulation stops
+    there (it used to follow such a root's fall for up to max_step_time, 8.8 s of one
+    drawn walker's failed solve).  Here: the Goswami gait with its durations halved, so
+    the true heel strike comes after 2 / 1.5 of the limit."""
+    from gaitopt.periodic.gait import VERIFY_STEP_TIME, describe
+    from gaitopt.periodic.shooting import SolverReport
+
+    gait = goswami_gait
+    z = gait.z.copy()
+    for durations in gait.system.duration_index:
+        z[durations] *= 0.5
+    report = SolverReport(z, True, "converged", 0.0, 1, "test")
+    halved = describe(gait.problem, gait.system, report, gait.settings, 0.0)
+    limit = VERIFY_STEP_TIME * 0.5 * gait.steps[0].step_period
+    assert not halved.converged and halved.status == "verification failed"
+    assert f"no heel strike within {VERIFY_STEP_TIME:g} times the solved step period, {limit:.3g} s" in halved.reason
+    # The gait itself is verified as before: its heel strike comes at its own step period.
+    again = describe(gait.problem, gait.system, SolverReport(gait.z, True, "converged", gait.residual, 1, "test"),
+                     gait.settings, 0.0)
+    assert again.converged and again.verification_error == gait.verification_error
+
+
 @pytest.mark.long
 def test_a_forced_period_finds_the_gait_the_natural_one_does():
     """A walker that falls from the default start in its third step, whose first two steps
