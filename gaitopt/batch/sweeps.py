@@ -118,6 +118,10 @@ class SchedulerError(RuntimeError):
     """A Dask scheduler that cannot be reached, or has no workers, within the timeout."""
 
 
+class SweepFolderError(RuntimeError):
+    """An output folder that holds rows of points that are not this sweep's."""
+
+
 @contextlib.contextmanager
 def dask_client(scheduler: str | None = None, workers: int = 2, connect_timeout: float = 10.0):
     """A Dask client: of the scheduler at `scheduler` (Dask's configuration applies), or
@@ -146,7 +150,8 @@ def dask_client(scheduler: str | None = None, workers: int = 2, connect_timeout:
 def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, workers: int = 2,
               progress=None, retry_failed: bool = False, connect_timeout: float = 10.0) -> SweepReport:
     """Run every point not yet in `out` (module docstring); with `retry_failed` also the
-    points whose rows failed.  `client`: an existing Dask client; else `scheduler` (an
+    points whose rows failed.  A folder holding rows of points not in `sweep` is refused
+    (`SweepFolderError`) before any work.  `client`: an existing Dask client; else `scheduler` (an
     address) or a local cluster of `workers` processes.  Unreadable batch files are set
     aside (`set_aside`, listed in the report) and their points computed again.
     `progress(done, failed, total)` is called after each batch."""
@@ -154,6 +159,13 @@ def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, work
 
     out = Path(out)
     dataset = read_dataset_files(out, columns=["key", "status"]) if out.exists() else Dataset((), ())
+    # Rows of other points (another sweep, or this one before its file changed) would be
+    # mixed into this sweep's dataset unnoticed.
+    foreign = dataset.keys() - {p.key for p in sweep.points}
+    if foreign:
+        raise SweepFolderError(f"{out} holds {len(foreign)} rows of points that are not in {sweep.name} "
+                               "(another sweep, or this one before its file changed): give another --out, "
+                               "or remove that folder's batch files")
     done = dataset.keys(failed=not retry_failed)
     todo = [p for p in sweep.points if p.key not in done]
     report = SweepReport(len(sweep.points), len(sweep.points) - len(todo))

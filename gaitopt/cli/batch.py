@@ -9,7 +9,7 @@ from pathlib import Path
 from gaitopt.base.tables import write_csv
 from gaitopt.batch.dataset import export_rows, read_dataset_files
 from gaitopt.batch.sweep_files import load_sweep
-from gaitopt.batch.sweeps import SchedulerError, run_sweep
+from gaitopt.batch.sweeps import SchedulerError, SweepFolderError, run_sweep
 from gaitopt.cli.common import (
     POSITIVE,
     Failure,
@@ -68,6 +68,8 @@ def cmd_sweep(args) -> int:
                            retry_failed=args.retry_failed, connect_timeout=args.connect_timeout)
     except SchedulerError as error:
         raise Failure(str(error)) from None
+    except SweepFolderError as error:
+        raise UsageError(f"--out {args.out}: {error}") from None
     except ValueError as error:   # an address Dask cannot parse
         if args.scheduler:
             raise UsageError(f"--scheduler {args.scheduler}: {error}") from None

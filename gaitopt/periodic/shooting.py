@@ -115,6 +115,10 @@ class ShootingTerms:
     clearances: list = field(default_factory=list)
 
 
+BOUND_ROUNDING = 1e-15
+"""Newton clips a step that passes a duration's lower bound 0 by at most this (s)."""
+
+
 class ShootingSystem:
     """The multiple-shooting equations of one gait structure, compiled once.
 
@@ -336,7 +340,10 @@ class ShootingSystem:
             merit = np.max(np.abs(h))
             alpha = 1.0
             while True:
+                # A duration of an empty phase (zero-length segment) sits at its bound 0 to
+                # rounding: a step past it by no more than rounding is clipped, not halved.
                 trial = z + alpha * dz
+                trial = np.where((trial < lbz) & (trial >= lbz - BOUND_ROUNDING), lbz, trial)
                 if np.all(trial >= lbz):
                     g_trial = self.residual_values(trial, p)
                     h_trial, _ = deflated(trial, g_trial)

@@ -221,3 +221,25 @@ def test_sweep_command_shows_progress_and_is_quiet_in_json(tmp_path, monkeypatch
     count = len(Bar.made)
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "b"), "--json"]) == 0
     assert len(Bar.made) == count and json.loads(capsys.readouterr().out)["computed"] == 4
+
+
+def test_an_output_folder_of_another_sweep_is_refused_before_any_work(tmp_path, capsys):
+    """A second sweep into a folder holding another sweep's rows would mix the two
+    datasets unnoticed (a new user's `sweep-export` wrote both, 612 rows): refused in one
+    line, exit 2, the folder unchanged; the same sweep again resumes as before."""
+    from gaitopt.batch.dataset import batch_files, write_batch
+
+    first = load_sweep(slope_sweep(tmp_path, count=2, batch_size=2, name="first.toml"))
+    out = tmp_path / "out"
+    out.mkdir()
+    write_batch(out, run_batch(first.points, first.task, first.options))
+    before = batch_files(out)
+    other = slope_sweep(tmp_path, count=3, batch_size=3, name="other.toml", base="rollover_gain08.toml")
+    code = cli.main(["sweep", str(other), "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == 2 and captured.out == ""
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and "rows of points that are not in" in lines[0] and str(out) in lines[0]
+    assert batch_files(out) == before
+    report = run_sweep(first, out, workers=1)   # the same sweep: nothing to do, nothing refused
+    assert report.skipped == 2 and report.computed == 0

@@ -274,6 +274,24 @@ def test_a_borderline_verification_miss_is_not_called_unphysical(goswami_gait):
         assert not_words not in again.reason and f"{tol:g}" in again.reason
 
 
+@pytest.mark.parametrize("foot", [{"kind": "arc", "radius": 0.4, "hindfoot_arc": 0.0, "forefoot_arc": 0.0},
+                                  {"kind": "rollover", "hindfoot_gain": 1.0, "forefoot_gain": 1.0,
+                                   "hindfoot_length": 0.0, "forefoot_length": 0.0}], ids=["arc", "rollover"])
+def test_feet_of_zero_length_solve_as_fast_as_point_feet(foot):
+    """A foot whose segments all have zero length is a point foot: its gait is the point
+    foot's, and Newton reaches it as quickly.  Its empty phases' durations sit at their
+    bound 0 to rounding; a full Newton step past it by ~1e-19 used to halve every step
+    from there on (9 iterations instead of 5, found by a new user's trial)."""
+    leg = {"mass": 5.0, "length": 1.0, "com_from_ankle": 0.5}
+    base = {"slope_deg": 3.0, "hip_mass": 10.0}
+    point = solve(from_dict({**base, "leg": leg}, source="<point>"))
+    zero = solve(from_dict({**base, "leg": {**leg, "foot": foot}}, source="<zero-length foot>"))
+    assert point.converged and zero.converged
+    assert abs(zero.steps[0].step_period - point.steps[0].step_period) < 1e-12
+    assert np.max(np.abs(zero.state0 - point.state0)) < 1e-12
+    assert zero.iterations <= point.iterations + 1
+
+
 def test_the_verification_stops_a_step_that_outlasts_the_solved_step_period(goswami_gait):
     """A root whose heel strike the independent simulation does not reach within
     VERIFY_STEP_TIME times the solved step period is no gait, and its simulation stops
