@@ -378,6 +378,8 @@ def cmd_solve(args) -> int:
     if problem.model is ContactModel.PIVOTS:   # the norm needs the linearisation of a shooting system
         print("gait sensitivity norm: not computed for the pivot model (its gait is settled by simulation; "
               "model = \"a4_limit\" gives it for the limit)")
+    elif not np.isfinite(gait.gait_sensitivity_norm):   # JSON has null for it
+        print("gait sensitivity norm: none, the gait is unstable (a one-step slope change is not forgotten)")
     else:
         print(f"gait sensitivity norm: {gait.gait_sensitivity_norm:.6g} (step period in s and step length in m, "
               "per deg of a one-step slope change; Hobbelen and Wisse 2007)")

@@ -259,7 +259,7 @@ def step_record(model: WalkerModel, stance: int, x_start, x_end, phase_durations
         interleg_angle=float(wrap_angle(x_end[0] - x_end[1])),
         contact_angle=float(contact_angle),
         step_length=float(step_length),
-        velocity=float(step_length / duration),
+        velocity=float(step_length / duration) if duration > 0 else math.nan,   # a degenerate root's step
         energy=float(f["energy"](x_start, body, seg_first)[0][0]),
         energy_end=float(f["energy"](x_end, body, seg_last)[0][0]),
         heel_strike_loss=float(impact_loss),

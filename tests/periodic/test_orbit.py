@@ -112,6 +112,19 @@ def test_unstable_gait_is_returned_past_the_period_doubling_when_asked_for():
     assert gait.walked is False and gait.attractor.period == 4
 
 
+def test_the_text_of_an_unstable_gait_says_it_has_no_sensitivity_norm(capsys):
+    """The norm of an unstable gait is inf in Python and null in JSON; the text says why
+    there is none (it printed 'inf', found by a new user's trial)."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:   # a degenerate candidate root's zero-time step warned
+        warnings.simplefilter("always")
+        code = main(["solve", "goswami", "--set", "slope_deg=5", "--gait", "short"])
+    out = capsys.readouterr().out
+    assert code == 0 and "UNSTABLE" in out and not [w for w in caught if issubclass(w.category, RuntimeWarning)]
+    assert "gait sensitivity norm: none, the gait is unstable" in out and "norm: inf" not in out
+
+
 def test_simplest_walking_model_gaits():
     long = solve(SIMPLEST)
     assert long.converged and long.stable
