@@ -148,7 +148,11 @@ def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dic
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise ProblemError(source, f"no such {what}") from None
+        from gaitopt.model.shipped import shipped_names_like
+
+        like = shipped_names_like(path)
+        hint = f" (a shipped one is named {' or '.join(repr(n) for n in like)})" if like else ""
+        raise ProblemError(source, f"no such {what}{hint}") from None
     except OSError as error:
         raise ProblemError(source, f"cannot read the {what} ({error.strerror or error})") from None
     except UnicodeDecodeError as error:

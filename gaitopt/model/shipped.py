@@ -48,3 +48,13 @@ def resolve(path) -> Path:
         if candidate.is_file():
             return candidate
     return path
+
+
+def shipped_names_like(path) -> list[str]:
+    """The names of shipped files with the stem of `path` in any folder ("tutorial" ->
+    ["sweeps/tutorial"]), for the message about a missing file."""
+    path = Path(path)
+    if path.is_absolute() or path.suffix not in ("", ".toml"):
+        return []
+    return sorted(str(found.relative_to(PROBLEMS).with_suffix("")) for found in PROBLEMS.rglob(f"{path.stem}.toml")
+                  if found.relative_to(PROBLEMS) != path.with_suffix(".toml"))

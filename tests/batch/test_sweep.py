@@ -243,3 +243,13 @@ def test_an_output_folder_of_another_sweep_is_refused_before_any_work(tmp_path, 
     assert batch_files(out) == before
     report = run_sweep(first, out, workers=1)   # the same sweep: nothing to do, nothing refused
     assert report.skipped == 2 and report.computed == 0
+
+
+@pytest.mark.parametrize("args, shipped_name", [(["sweep", "tutorial"], "sweeps/tutorial"),
+                                                (["check", "esar_1"], "feet/esar_1")])
+def test_a_shipped_file_named_without_its_folder_is_suggested(tmp_path, capsys, args, shipped_name):
+    """`gaitopt sweep tutorial` said only "no such sweep file" (a new user's trial): the
+    shipped file of that name in a folder is named in the same one line."""
+    code = cli.main(args + (["--out", str(tmp_path / "out")] if args[0] == "sweep" else []))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and f"a shipped one is named '{shipped_name}'" in err[0]
