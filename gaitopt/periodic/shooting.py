@@ -146,7 +146,6 @@ class ShootingSystem:
         residual = ca.vertcat(*terms.equations)
         if residual.size1() != self.n_z:
             raise RuntimeError(f"shooting system is not square: {residual.size1()} equations, {self.n_z} unknowns")
-        self._feet = feet
         self._compile(z, p, feet, residual, terms)
 
     def _node(self, z, k, j, i):
@@ -159,7 +158,7 @@ class ShootingSystem:
         next step's first node) and its gaps, margins, clearances and descriptors.
 
         `flow(k, j, i, x, body, seg, tau, phase, structure)`, if given, stands for the
-        interval maps (see `_chained_jacobian`)."""
+        interval maps (see `_chained`)."""
         node = functools.partial(self._node, z)
         s = step.stance
         f = step_functions(self.structures[s], self.structures[1 - s], self.contact)
@@ -221,8 +220,9 @@ class ShootingSystem:
     def _compile(self, z, p, feet, residual, terms: "ShootingTerms") -> None:
         """The CasADi functions of the system, from its symbols and terms."""
         self.residual = ca.Function("shooting", [z, p], [residual], ["z", "p"], ["G"])
-        chained = self._chained(z, p, feet)
-        self.residual_jacobian, self.integration_error = chained.newton, chained.integration_error
+        self._derivatives = self._chained(z, p, feet)
+        self.residual_jacobian = self._derivatives.newton
+        self.integration_error = self._derivatives.integration_error
         self.step_ends = ca.Function("step_ends", [z, p], [ca.horzcat(*terms.step_ends)], ["z", "p"], ["x_end"])
         self.gaps = ca.vertcat(*terms.gaps)
         # Admissibility of the phase plan (>= 0): see `structure_tests` in continuation.
@@ -252,7 +252,7 @@ class ShootingSystem:
     def continuation_terms(self) -> ca.Function:
         """(z, p, dp) -> (G, dG/dz, dG/dp dp): the residual, its Jacobian and its derivative
         along a direction dp of the parameters, for continuation (built when first used)."""
-        return self._chained(self.z_symbol, self.p_symbol, self._feet).continuation()
+        return self._derivatives.continuation()
 
     @functools.cached_property
     def _continuation(self) -> NumericFunction:
