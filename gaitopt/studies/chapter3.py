@@ -35,7 +35,7 @@ from gaitopt.model import shipped
 from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem, load
 from gaitopt.periodic.orbit import solve
-from gaitopt.studies.parallel import parallel_map
+from gaitopt.studies.parallel import PartialTable, parallel_map
 
 PROBLEMS = shipped.PROBLEMS
 LENGTH = 0.16
@@ -152,12 +152,14 @@ def _part_name(part) -> str:
 
 
 def run_diagrams(diagrams, settings: ContinuationSettings = ContinuationSettings(max_period=4), progress=None,
-                 workers: int | None = None, model: ContactModel = ContactModel.ROLLING) -> dict[str, list[dict]]:
+                 workers: int | None = None, model: ContactModel = ContactModel.ROLLING,
+                 partial: PartialTable | None = None) -> dict[str, list[dict]]:
     """Every diagram's rows (both directions from the base point, for every legend), by
-    parameter; the continuations run on `workers` processes (`parallel_map`)."""
+    parameter; the continuations run on `workers` processes (`parallel_map`; on Ctrl-C
+    the finished ones go to `partial`)."""
     parts = [part for diagram in diagrams for part in diagram_parts(diagram)]
     results = parallel_map(functools.partial(part_rows, settings=settings, model=model), parts, workers, progress,
-                           _part_name)
+                           _part_name, partial)
     tables = {diagram.parameter: [] for diagram in diagrams}
     for (diagram, _, _), rows in zip(parts, results):
         tables[diagram.parameter].extend(rows)
@@ -280,7 +282,8 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     if not quick:
         written.append(write_csv(out / "tables_3_1_3_2.csv", effective_shape_tables()))
     diagrams = QUICK_DIAGRAMS if quick else DIAGRAMS
-    tables = run_diagrams(diagrams, progress=progress, workers=workers)
+    tables = run_diagrams(diagrams, progress=progress, workers=workers,
+                          partial=PartialTable(out / "diagrams.partial.csv"))
     for diagram in diagrams:
         name = diagram.parameter.replace("leg.foot.", "")
         written.append(write_csv(out / f"{name}.csv", tables[diagram.parameter]))

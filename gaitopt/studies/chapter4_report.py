@@ -29,6 +29,7 @@ from gaitopt.studies.chapter4 import (
     trajectory_study,
 )
 from gaitopt.studies.inertia import inertia_rows
+from gaitopt.studies.parallel import PartialTable
 
 
 def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
@@ -102,7 +103,7 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     written.append(out / "fig4_8_limit_cycles.png")
     written.append(write_csv(out / "inertia.csv", inertia_rows()))
     if not quick:
-        rows = loci(progress, workers)
+        rows = loci(progress, workers, PartialTable(out / "fig4_7_loci.partial.csv"))
         written.append(write_csv(out / "fig4_7_loci.csv", rows))
         loci_figure(rows, PERSONS, PHYSIOLOGICAL_GAINS, out / "fig4_7_loci.png")
         written.append(out / "fig4_7_loci.png")

@@ -37,7 +37,7 @@ from gaitopt.model.keys import ContactModel
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import OrbitSettings
 from gaitopt.studies import chapter3
-from gaitopt.studies.parallel import parallel_map
+from gaitopt.studies.parallel import PartialTable, parallel_map
 
 MODELS = (ContactModel.ROLLING, ContactModel.A4_LIMIT)
 RATIO_LENGTHS = (0.10, 0.13, 0.16, 0.20)
@@ -322,13 +322,15 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     todo = parts()
     if quick:
         todo = [p for p in todo if p.parameter == "mass_ratio" and p.length == BASE_LENGTH]
-    results = parallel_map(part_rows, todo, workers, progress, lambda p: p.name)
+    results = parallel_map(part_rows, todo, workers, progress, lambda p: p.name,
+                           PartialTable(out / "branches.partial.csv"))
     rows = [row for part in results for row in part]
     written = [write_csv(out / "branches.csv", rows)]
     table = critical_rows(rows)
     written.append(write_csv(out / "critical_values.csv", table))
     checks = parallel_map(pivot_check, pivot_tasks(table), workers, progress,
-                          lambda t: f"{t[0]}, {t[1]}, {t[3]}: 3000 pivots")
+                          lambda t: f"{t[0]}, {t[1]}, {t[3]}: 3000 pivots",
+                          PartialTable(out / "pivot_checks.partial.csv"))
     written.append(write_csv(out / "pivot_checks.csv", checks))
     if not quick:
         written.append(write_csv(out / "effective_lengths.csv", effective_lengths()))

@@ -9,7 +9,9 @@ next parts.  With one worker (or one part) nothing is started: the parts run her
 
 Ctrl-C belongs to the main process: the workers ignore it, and the main process
 cancels what has not started, stops the workers and raises KeyboardInterrupt, so a
-command keeps the files it had written and says where.
+command keeps the files it had written and says where.  With a `PartialTable`, the
+rows of the parts that had finished are written too, so that minutes of finished
+continuations are not lost with the stage (the complete stage removes that file).
 """
 
 from __future__ import annotations
@@ -17,10 +19,13 @@ from __future__ import annotations
 import os
 import signal
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
 from multiprocessing import get_context
+from pathlib import Path
 from typing import Callable, Iterable, TypeVar
 
 from gaitopt.base import interrupts
+from gaitopt.base.tables import write_csv
 
 Item = TypeVar("Item")
 Result = TypeVar("Result")
@@ -46,49 +51,92 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def part_rows(result) -> list[dict]:
+    """A part's rows: the result itself (a list of rows) or one row (a dict)."""
+    return [result] if isinstance(result, dict) else list(result)
+
+
+@dataclass(frozen=True)
+class PartialTable:
+    """Where the finished parts go when Ctrl-C stops a stage: a CSV of their rows (`rows`
+    of each result), in the order of the parts, each row with its part's name (`part`)."""
+
+    path: Path
+    rows: Callable[[object], list[dict]] = part_rows
+
+    def write(self, finished: list[tuple[str, object]]) -> None:
+        """The finished parts' rows (nothing when none finished; a folder that cannot be
+        written loses them rather than hiding the interrupt behind another error)."""
+        if finished:
+            rows = [{"part": name, **row} for name, result in finished for row in self.rows(result)]
+            try:
+                write_csv(self.path, rows)
+            except OSError:
+                pass
+
+    def remove(self) -> None:
+        """The stage completed: an earlier interrupted run's partial table is superseded."""
+        Path(self.path).unlink(missing_ok=True)
+
+
 def _ignore_interrupts() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def parallel_map(function: Callable[[Item], Result], items: Iterable[Item], workers: int | None = None,
                  progress: Callable[[str], None] | None = None,
-                 describe: Callable[[Item], str] | None = None) -> list[Result]:
+                 describe: Callable[[Item], str] | None = None,
+                 partial: PartialTable | None = None) -> list[Result]:
     """[function(item) for item in items], the items spread over `workers` processes.
 
     `function` must be a module-level function and the items and results picklable.
     `progress(text)` is called in this process as each part finishes, with
     `describe(item)` as its text.  An exception in a part is raised here, after the
-    other running parts are cancelled.
+    other running parts are cancelled.  On Ctrl-C the finished parts are written to
+    `partial` (if given) before KeyboardInterrupt is raised.
     """
     items = list(items)
     workers = default_workers() if workers is None else workers
     if workers < 1:
         raise ValueError(f"workers = {workers!r}: must be >= 1")
+    results: list = [None] * len(items)
+    finished = [False] * len(items)
+    name = describe or (lambda item: "part")
+    try:
+        _run_parts(function, items, workers, results, finished, progress, name)
+    except KeyboardInterrupt:
+        if partial is not None:
+            partial.write([(name(item), result) for item, result, done in zip(items, results, finished) if done])
+        raise
+    if partial is not None:
+        partial.remove()
+    return results
+
+
+def _run_parts(function, items, workers, results, finished, progress, name) -> None:
+    """Fill `results` (and `finished`) as the parts finish, serially or on `workers` processes."""
     if workers == 1 or len(items) <= 1:
-        results = []
-        for item in items:
-            results.append(function(item))
+        for index, item in enumerate(items):
+            results[index], finished[index] = function(item), True
             if progress is not None:
-                progress(describe(item) if describe else "part")
-        return results
+                progress(name(item))
+        return
     # spawn, not fork: a forked CasADi (its threads, its memory pools) is not safe to use.
     executor = ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=get_context("spawn"),
                                    initializer=_ignore_interrupts)
     try:
         futures = {executor.submit(function, item): index for index, item in enumerate(items)}
-        results: list = [None] * len(items)
         pending = set(futures)
         while pending:
             # In short waits, so that a Ctrl-C (a flag under `interrupts.deferred`) is seen.
             done, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-            interrupts.check()
             for future in done:
                 index = futures[future]
-                results[index] = future.result()
+                results[index], finished[index] = future.result(), True
                 if progress is not None:
-                    progress(describe(items[index]) if describe else "part")
+                    progress(name(items[index]))
+            interrupts.check()
         executor.shutdown()
-        return results
     except BaseException:
         # The running parts are stopped too (the executor has no public way to do it).
         processes = list((getattr(executor, "_processes", None) or {}).values())

@@ -37,7 +37,7 @@ from gaitopt.model.problem import Problem, from_dict, load, loads
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import OrbitSettings
-from gaitopt.studies.parallel import parallel_map
+from gaitopt.studies.parallel import PartialTable, parallel_map
 
 # The study compares models on one gait each; which gait the walker falls into is not its question.
 GAIT = OrbitSettings(attractor=None)
@@ -325,7 +325,8 @@ def run_walker(out: Path, quick: bool = False, progress=None, workers: int | Non
 
     counts = QUICK_COUNTS if quick else WALKER_COUNTS
     parts = [(case, impact, counts) for case in walker_cases() for impact in IMPACTS]
-    results = parallel_map(walker_part, parts, workers, progress, lambda part: f"{part[0].name}, {part[1]}")
+    results = parallel_map(walker_part, parts, workers, progress, lambda part: f"{part[0].name}, {part[1]}",
+                           PartialTable(out / "walker.partial.csv"))
     rows = [row for part_rows in results for row in part_rows]
     write_csv(out / "walker.csv", rows)
     write_csv(out / "a4_leg_mass.csv", a4_limit_against_leg_mass())

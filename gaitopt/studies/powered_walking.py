@@ -32,7 +32,7 @@ from gaitopt.model.problem import load
 from gaitopt.plots.powered import amputee_figure, kuo_figure, scaling_figure
 from gaitopt.powered.actuators import Actuator, PoweredSettings
 from gaitopt.powered.optimize import optimize
-from gaitopt.studies.parallel import parallel_map
+from gaitopt.studies.parallel import PartialTable, parallel_map
 from gaitopt.studies.powered_amputee import AmputeeCase, case_rows, report_lines
 from gaitopt.studies.powered_amputee import cases as amputee_cases
 
@@ -112,13 +112,22 @@ def run_part(part) -> list[dict]:
     return case_rows(part) if isinstance(part, AmputeeCase) else run_strategy(part)
 
 
+def part_name(part) -> str:
+    """A part in words: an amputee person and speed, or a strategy's cases."""
+    if isinstance(part, AmputeeCase):
+        return f"amputee {part.person} person at {part.speed:g} m/s"
+    return part[0]
+
+
 def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
     speeds = SPEEDS[4:8] if quick else SPEEDS
     steps = SCALING_STEPS[:4] if quick else SCALING_STEPS
     parts = [(name, tuple(Case(name, v, step_length_at(v)) for v in speeds)) for name in STRATEGIES]
     parts += [(f"scaling {name}", tuple(Case(name, s / SCALING_PERIOD, s) for s in steps)) for name in STRATEGIES]
     amputee = amputee_cases(quick)
-    results = parallel_map(run_part, amputee + parts, workers, progress)   # the slow amputee parts first
+    # The slow amputee parts first.
+    results = parallel_map(run_part, amputee + parts, workers, progress, part_name,
+                           PartialTable(out / "powered.partial.csv"))
     results, amputee_rows = results[len(amputee):], [row for rows in results[:len(amputee)] for row in rows]
     comparison, scaling = results[0] + results[1], results[2] + results[3]
     paths = [write_csv(out / "kuo_comparison.csv", comparison), write_csv(out / "collision_scaling.csv", scaling),

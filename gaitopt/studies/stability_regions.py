@@ -34,7 +34,7 @@ from gaitopt.continuation.two_parameter import (
 from gaitopt.model import shipped
 from gaitopt.model.problem import Problem, load
 from gaitopt.periodic.settings import NoGaitError, OrbitSettings
-from gaitopt.studies.parallel import parallel_map
+from gaitopt.studies.parallel import PartialTable, parallel_map
 
 KIND_NAMES = {Condition.FOLD: SpecialKind.FOLD.value, Condition.PERIOD_DOUBLING: SpecialKind.PERIOD_DOUBLING.value}
 
@@ -138,12 +138,17 @@ def branch_rows(part: tuple[Region, float]) -> list[dict]:
     return rows
 
 
+def _rows_of_part(result) -> list[dict]:
+    """The rows of a curve part (a dict of rows, checks and error) or of a branch part."""
+    return result["rows"] if isinstance(result, dict) else result
+
+
 def run_region(region: Region, out: Path, progress=None, workers: int | None = None) -> list[Path]:
     """A region's curves and branches (in parallel), its tables and its figure."""
     parts = [("curve", (region, i)) for i in range(len(region.curves))] + \
             [("branch", (region, v)) for v in region.rows]
-    results = parallel_map(_part, parts, workers, progress,
-                           lambda part: f"{region.name}: {part[0]} {part[1][1]}")
+    results = parallel_map(_part, parts, workers, progress, lambda part: f"{region.name}: {part[0]} {part[1][1]}",
+                           PartialTable(out / f"{region.name}.partial.csv", _rows_of_part))
     curves = [r for (what, _), r in zip(parts, results) if what == "curve"]
     branches = [row for (what, _), r in zip(parts, results) if what == "branch" for row in r]
     paths = [write_csv(out / f"{region.name}_curves.csv", [row for c in curves for row in c["rows"]]),

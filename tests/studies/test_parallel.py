@@ -1,12 +1,27 @@
 """`parallel_map`: the results of a serial run, in order, on worker processes; a part's
-error raised in the caller; the number of workers from GAITOPT_WORKERS."""
+error raised in the caller; the number of workers from GAITOPT_WORKERS; on Ctrl-C the
+finished parts kept in their partial table."""
 
 import math
 import operator
+import os
+import signal
+import time
 
 import pytest
 
-from gaitopt.studies.parallel import default_workers, parallel_map
+from gaitopt.base import interrupts
+from gaitopt.base.tables import read_csv, write_csv
+from gaitopt.studies.parallel import PartialTable, default_workers, parallel_map
+
+
+def slow_rows(seconds: float) -> list[dict]:
+    """A part of `seconds` that looks for Ctrl-C as gaitopt's own loops do."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        time.sleep(0.01)
+        interrupts.check()
+    return [{"seconds": seconds, "half": seconds / 2}]
 
 
 @pytest.mark.parametrize("workers", [1, 2])
@@ -52,3 +67,29 @@ def test_ctrl_c_stops_the_workers_at_once():
             parallel_map(time.sleep, [60.0] * 3, workers=2)
     # Not the late interrupt `deferred` raises when the work ran to its end.
     assert not isinstance(raised.value, interrupts.LateInterrupt)
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_ctrl_c_keeps_the_finished_parts_in_the_partial_table(tmp_path, workers):
+    partial = PartialTable(tmp_path / "parts.partial.csv")
+    finished = []
+
+    def progress(text):   # Ctrl-C once two parts have finished, while the long ones run
+        finished.append(text)
+        if len(finished) == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts.deferred():
+            parallel_map(slow_rows, [0.02, 0.01, 60.0, 60.0], workers=workers, progress=progress,
+                         describe=lambda seconds: f"{seconds} s", partial=partial)
+    rows = read_csv(partial.path)
+    assert [(row["part"], row["seconds"], row["half"]) for row in rows] == [("0.02 s", 0.02, 0.01),
+                                                                             ("0.01 s", 0.01, 0.005)]
+
+
+def test_a_completed_stage_removes_an_earlier_partial_table(tmp_path):
+    partial = PartialTable(tmp_path / "parts.partial.csv")
+    write_csv(partial.path, [{"part": "stale", "seconds": 1.0}])
+    assert parallel_map(slow_rows, [0.0, 0.01], workers=1, partial=partial) == [slow_rows(0.0), slow_rows(0.01)]
+    assert not partial.path.exists()
