@@ -17,21 +17,32 @@ def main(argv: list[str] | None = None) -> int:
     """Run the `gaitopt` command.  The commands (and CasADi, NumPy, ...) are imported
     here rather than at the top so that Ctrl-C while they load is answered too.  While
     they load, Ctrl-C only sets a flag: a library's import that catches every exception
-    would otherwise swallow the KeyboardInterrupt and the command would run on."""
+    would otherwise swallow the KeyboardInterrupt and the command would run on.  The
+    flag stays in place after the command's own handling (`interrupts.deferred`) ends,
+    so that a Ctrl-C as the command finishes is answered too, not raised in the return."""
     pending = []
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum)) if main_thread else None
     try:
-        from gaitopt.cli.app import main as run
-    except KeyboardInterrupt:
-        pending.append(signal.SIGINT)
+        try:
+            from gaitopt.cli.app import main as run
+        except KeyboardInterrupt:
+            pending.append(signal.SIGINT)
+        if pending:
+            print("gaitopt: interrupted; nothing was written", file=sys.stderr)
+            return 130
+        code = run(argv)
+        if pending and code != 130:
+            print(LATE_INTERRUPT, file=sys.stderr)
+            return 130
+        return code
     finally:
         if main_thread:
             signal.signal(signal.SIGINT, previous)
-    if pending:
-        print("gaitopt: interrupted; nothing was written", file=sys.stderr)
-        return 130
-    return run(argv)
+
+
+LATE_INTERRUPT = "gaitopt: interrupted as the command finished; what it printed and wrote is complete"
+"""The line for a Ctrl-C that came after the work was done (exit 130)."""
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ import sys
 from gaitopt import __version__
 from gaitopt.base import interrupts
 from gaitopt.base.files import OutputError
+from gaitopt.cli import LATE_INTERRUPT
 from gaitopt.cli.common import Failure, Interrupted, UsageError
 from gaitopt.model.anthropometry import AnthropometryError
 from gaitopt.model.keys import ProblemError
@@ -93,9 +94,10 @@ def _error(message: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        argv = join_negative_values(sys.argv[1:] if argv is None else argv)
-        args = build_parser(command_of(argv)).parse_args(argv)
+        # The parser imports the command's group (CasADi, ...): a Ctrl-C there stops it too.
         with interrupts.deferred():
+            argv = join_negative_values(sys.argv[1:] if argv is None else argv)
+            args = build_parser(command_of(argv)).parse_args(argv)
             return args.run(args)
     except SystemExit as stop:     # argparse: --help, --version (0) and usage errors (2)
         return stop.code if isinstance(stop.code, int) else 2
@@ -109,8 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gaitopt: interrupted; {stop}", file=sys.stderr)
         return 130
     except interrupts.LateInterrupt:
-        print("gaitopt: interrupted as the command finished; what it printed and wrote is complete",
-              file=sys.stderr)
+        print(LATE_INTERRUPT, file=sys.stderr)
         return 130
     except KeyboardInterrupt:
         print("gaitopt: interrupted; nothing was written", file=sys.stderr)

@@ -196,6 +196,25 @@ def test_ctrl_c_as_the_command_finishes_says_its_output_is_complete(capsys, monk
                                             "wrote is complete")
 
 
+def test_ctrl_c_after_the_commands_own_handling_ended_is_answered_too(capsys, monkeypatch):
+    """The moment between the command's return and the process' exit: not a traceback."""
+    from gaitopt.cli import app
+
+    real = app.main
+
+    def run_then_ctrl_c(argv):
+        code = real(argv)
+        os.kill(os.getpid(), signal.SIGINT)
+        return code
+
+    monkeypatch.setattr(app, "main", run_then_ctrl_c)
+    assert main(["check", "goswami"]) == 130
+    captured = capsys.readouterr()
+    assert captured.out.strip()
+    assert one_error_line(captured.err) == ("gaitopt: interrupted as the command finished; what it printed and "
+                                            "wrote is complete")
+
+
 def test_ctrl_c_in_simulate_keeps_the_finished_steps(tmp_path, capsys):
     table = tmp_path / "steps.csv"
     # Build goswami's memoised step functions (about 1 s cold) before the clock starts: under
