@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from gaitopt.base.tables import write_csv
-from gaitopt.batch.dataset import export_rows, read_dataset_files
+from gaitopt.batch.dataset import done_keys, export_rows, read_dataset_files
 from gaitopt.batch.sweep_files import load_sweep
 from gaitopt.batch.sweeps import SchedulerError, SweepFolderError, run_sweep
 from gaitopt.cli.common import (
@@ -75,8 +75,11 @@ def cmd_sweep(args) -> int:
             raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
         raise
     except KeyboardInterrupt:
-        raise Interrupted(f"the finished batches are in {out}; run the same command again to compute the "
-                          "rest") from None
+        # Counted in the folder: a batch can be written just before the Ctrl-C is seen.
+        kept = len(done_keys(out))
+        finished = f" ({kept} of {len(sweep.points)} points)"
+        raise Interrupted(f"the finished batches{finished} are in {out}; run the same command again to compute "
+                          "the rest") from None
     finally:
         if bars and bars[0] is not None:
             bars[0].close()

@@ -264,11 +264,13 @@ def test_ctrl_c_in_a_sweep_keeps_the_finished_batches_quietly(tmp_path):
     os.killpg(process.pid, signal.SIGINT)
     _, err = process.communicate(timeout=120)
     assert process.returncode == 130
-    assert one_error_line(err) == (f"gaitopt: interrupted; the finished batches are in {out}; run the same command "
-                                   "again to compute the rest")
+    line = one_error_line(err)
     from gaitopt.batch.dataset import read_dataset
 
-    assert len(read_dataset(out)) >= 2
+    kept = len(read_dataset(out))
+    assert kept >= 2
+    assert line == (f"gaitopt: interrupted; the finished batches ({kept} of 400 points) are in {out}; run the same "
+                    "command again to compute the rest")
 
 
 # ---------------------------------------------------------------------------
