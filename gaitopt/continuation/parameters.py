@@ -149,7 +149,9 @@ def key_value(problem: Problem, key: str) -> float:
     if path.parts[0] == "person" and "height" in problem.raw.get("person", {}):
         raise ProblemError(problem.source, f"'{key}': derived from person.height and person.table; vary "
                            "person.height or person.mass")
-    raise ProblemError(problem.source, f"'{key}': this problem has no numeric value of it")
+    known = str(key) in known_paths(problem.raw)   # a key of this layout that the file leaves out
+    raise ProblemError(problem.source, f"'{key}': this problem has no numeric value of it"
+                       f"{'' if known else suggest_key(str(key), problem.raw, numeric=True)}")
 
 
 @dataclass(frozen=True)
@@ -286,7 +288,7 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
                                "varies (a real number of the walker); use slope_deg, hip_mass, gravity, a leg or "
                                "foot key, or " + ", ".join(DERIVED))
         raise ProblemError(problem.source, f"--param '{name}': not a continuation parameter"
-                           f"{suggest_key(name, problem.raw, DERIVED)}; use a numeric "
+                           f"{suggest_key(name, problem.raw, DERIVED, numeric=True)}; use a numeric "
                            "problem key (slope_deg, hip_mass, gravity, a leg or foot key) or "
                            + ", ".join(DERIVED))
     leg_names = [leg.name for leg in legs]

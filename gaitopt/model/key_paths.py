@@ -45,10 +45,11 @@ ALTERNATIVES = {"inertia": ("radius_of_gyration",), "radius_of_gyration": ("iner
 """A leg's keys that exclude each other (a lumped leg's inertia, or its radius of gyration)."""
 
 
-def suggest_key(name: str, raw: dict, extra=()) -> str:
+def suggest_key(name: str, raw: dict, extra=(), numeric: bool = False) -> str:
     """' (did you mean ...?)' for a key of this file: the full key that a short form
-    ends with ("prosthesis_mass" -> "legs.prosthetic.prosthesis_mass"), else the closest."""
-    known = known_paths(raw) + list(extra)
+    ends with ("prosthesis_mass" -> "legs.prosthetic.prosthesis_mass"), else the closest.
+    `numeric`: among the keys that hold real numbers only (what a continuation varies)."""
+    known = known_paths(raw, numeric) + list(extra)
     endings = [path for path in known if path.endswith("." + name)]
     if len(endings) == 1:
         return f" (did you mean '{endings[0]}'?)"
@@ -57,28 +58,33 @@ def suggest_key(name: str, raw: dict, extra=()) -> str:
     return suggest(name, known)
 
 
-def known_paths(raw: dict) -> list[str]:
-    """All dotted keys that this file's layout allows, for suggestions."""
-    paths = [k.name for k in TOP_KEYS]
+def known_paths(raw: dict, numeric: bool = False) -> list[str]:
+    """All dotted keys that this file's layout allows, for suggestions (`numeric`: only
+    those that hold real numbers)."""
+    def names(keys):
+        return [k.name for k in keys if not numeric or k.type is float]
+
+    paths = names(TOP_KEYS)
     prefixes = []
     if isinstance(raw.get("legs"), dict):
         prefixes = [f"legs.{name}" for name in raw["legs"]]
     else:
         prefixes = ["leg"]
     if isinstance(raw.get("person"), dict):
-        paths += [f"person.{k.name}" for k in PERSON_KEYS]
+        paths += [f"person.{name}" for name in names(PERSON_KEYS)]
     tables = raw["legs"] if isinstance(raw.get("legs"), dict) else {}
     prosthetic = [f"legs.{n}" for n, t in tables.items() if isinstance(t, dict) and "prosthesis_mass" in t]
     for prefix in prefixes:
         if isinstance(raw.get("person"), dict):
             # a prosthesis is one of two named legs (the one that has it, if one has), never [leg]
             if prefix != "leg" and (not prosthetic or prefix in prosthetic):
-                paths += [f"{prefix}.{k.name}" for k in PROSTHESIS_KEYS]
+                paths += [f"{prefix}.{name}" for name in names(PROSTHESIS_KEYS)]
         else:
-            paths += [f"{prefix}.{k.name}" for k in LEG_KEYS]
-        paths.append(f"{prefix}.foot.kind")
+            paths += [f"{prefix}.{name}" for name in names(LEG_KEYS)]
+        if not numeric:
+            paths.append(f"{prefix}.foot.kind")
         for keys in FOOT_KEYS.values():
-            paths += [f"{prefix}.foot.{k.name}" for k in keys]
+            paths += [f"{prefix}.foot.{name}" for name in names(keys)]
     return sorted(set(paths))
 
 

@@ -71,6 +71,9 @@ def test_person_height_scales_lengths_linearly_and_inertia_quadratically():
     (TALL, "person.thigh_mass", "derived from person.height and person.table"),
     (MID, "mass", "did you mean 'person.mass'?"),
     (MID, "prosthesis_mass", "did you mean 'legs.prosthetic.prosthesis_mass'?"),
+    # Suggestions are keys a continuation can vary: never a string key such as 'model'.
+    (MID, "modell", "not a continuation parameter; use a numeric problem key"),
+    (MID, "person.mas", "no numeric value of it (did you mean 'person.mass'?)"),
 ])
 def test_derived_and_short_keys_are_refused_by_name(problem, parameter, fragment):
     with pytest.raises(ProblemError) as error:
