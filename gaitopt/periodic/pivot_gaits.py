@@ -47,8 +47,11 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
     y, stance0 = np.array(start[0], dtype=float), int(start[1])
     sim = settings.simulation
 
+    walked = {}   # the period simulated from the last state Newton tried: the gait's steps at the end
+
     def return_map(state):
         run = simulate(problem, state, period, stance=stance0, settings=sim)
+        walked["run"] = run
         return run.final_state if len(run.steps) == period else None
 
     h = 1e-7
@@ -81,7 +84,7 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
     if status != "converged":
         return Gait(converged=False, reason=f"Newton on the return map did not converge ({status}; "
                     f"residual {residual:.2e})", solve_time=time.perf_counter() - started, **base)
-    run = simulate(problem, y, period, stance=stance0, settings=sim)
+    run = walked["run"]   # from y itself: the residual was tested on it
     jac = np.zeros((4, 4))
     hc = 1e-5
     for i in range(4):
