@@ -77,6 +77,7 @@ from gaitopt.continuation.parameters import (
     ContinuationParameter,
     continuation_parameter,
 )
+from gaitopt.continuation.strides import as_stride, check_stride_period, leg_changing
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import WalkerModel
@@ -393,10 +394,13 @@ def continue_gait(problem: Problem, parameter: str, start: float, stop: float,
     settings = with_options(settings, options, "continue_gait")
     check_continuous(problem, "continuation")
     param = continuation_parameter(problem, parameter)
+    changing = leg_changing(problem, [(param, start, stop)])
+    check_stride_period(orbit, changing)
     first = param.problem_at(problem, start)
     gait = solve(first, orbit if orbit.period is None else replace(orbit, attractor=None))
     if not gait.converged:
         raise NoGaitError(f"no gait at {parameter} = {start:g} to start the continuation from: {gait.reason}")
+    gait = as_stride(gait, orbit, changing)
     runner = Continuation(problem, param, gait, stop, settings, orbit, on_point)
     runner.start_value = float(start)   # as asked (the key read back may differ in its last bit)
     return runner.run()

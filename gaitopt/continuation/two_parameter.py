@@ -46,6 +46,7 @@ from gaitopt.continuation.gaits import Continuation, continue_gait
 from gaitopt.continuation.parameter_pair import ParameterPair
 from gaitopt.continuation.saved import rebuild
 from gaitopt.continuation.special_curve import SpecialPointCurve, locate
+from gaitopt.continuation.strides import as_stride, check_stride_period, leg_changing
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.orbit import solve
@@ -203,17 +204,19 @@ def starting_curve(pair: ParameterPair, condition: Condition, gait: Gait, scales
 
 
 def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v2: float,
-                         settings: ContinuationSettings, orbit: OrbitSettings, scales) -> tuple:
+                         settings: ContinuationSettings, orbit: OrbitSettings, scales, changing=()) -> tuple:
     """The special point in KEY1 near v1 at KEY2 = v2: (curve, w, residual, Jacobian, gait).
 
     Newton on the augmented system from the gait at v1, KEY1's steps at most a tenth of
     the reach (+-50 % of v1, at least +-0.5); if it does not converge within the reach
     onto a verified gait, a one-parameter continuation from v1 in KEY1 (both ways over
-    the reach) finds the nearest special point of the kind, from which Newton starts again."""
+    the reach) finds the nearest special point of the kind, from which Newton starts again.
+    `changing`: the parameters that make identical legs differ (the gait is then a stride)."""
     gait = solve(pair.problem_at(v1, v2), orbit if orbit.period is None else replace(orbit, attractor=None))
     k1, kind, reach = pair.first.name, KIND_OF[condition], max(0.5 * abs(v1), 0.5)
     if not gait.converged:
         raise NoGaitError(f"no gait at {k1} = {v1:g}, {pair.second.name} = {v2:g}: {gait.reason}")
+    gait = as_stride(gait, orbit, list(changing))
 
     def located(start: Gait):
         curve, w = starting_curve(pair, condition, start, scales, orbit)
@@ -270,10 +273,14 @@ def continue_special_point(problem: Problem, kind: Condition | str, params: tupl
         raise GaitError(f"continue_special_point: the range of {pair.second.name} is empty (it starts at {v2:g})")
     for a, b in ((start, v2), (start, stop)):   # values the problem file cannot take, before any work
         pair.problem_at(a, b)
+    at = pair.problem_at(start, v2)
+    changing = leg_changing(at, [(pair.first, start, start + max(0.5 * abs(start), 0.5)), (pair.second, v2, stop)])
+    check_stride_period(orbit, changing)
     scale2 = max(abs(stop - v2), 1e-6)
     # Relative changes of both parameters weigh alike in the arclength.
     scales = (scale2 * max(abs(start), 1e-2) / max(abs(v2), 1e-2), scale2)
-    curve, w, residual, jac, gait = locate_special_point(pair, condition, float(start), v2, settings, orbit, scales)
+    curve, w, residual, jac, gait = locate_special_point(pair, condition, float(start), v2, settings, orbit, scales,
+                                                         changing)
     result = SpecialCurve(pair.second.name, gait.period, settings=settings, condition=condition,
                           first_parameter=pair.first.name, pair=pair,
                           start={pair.first.name: float(start), pair.second.name: v2}, target=float(stop))
