@@ -189,7 +189,44 @@ class ArclengthContinuation:
             t = tangent(jac, state.t)
         except TangentError:   # a trial without a tangent fails like one that does not converge
             return None
-        return w, t, self._point(curve, w, residual, state.point.arclength + s, t, jac), iterations
+        try:
+            point = self._point(curve, w, residual, state.point.arclength + s, t, jac)
+        except _LeftValidRange as stop:   # the corrector converged onto values the problem cannot take
+            self._refused = stop.reason
+            return None
+        return w, t, point, iterations
+
+    def _at_target(self, curve, state: _State):
+        """The point at the end of the range itself, by Newton with the parameter fixed there
+        from where the predictor reaches it: for a trial past the end that was refused (the
+        end of the range a valid value, the values beyond it not).  None if it fails."""
+        rate = state.t[-1] * self.scale
+        s = (self.target - state.point.parameter) / rate if rate else -1.0
+        if not s > 0:
+            return None
+        predicted = state.w + s * state.t
+        predicted[-1] = self.target / self.scale
+        fixed = np.zeros(curve.n + 1)
+        fixed[-1] = 1.0
+        try:
+            w, _, residual, jac = correct(curve, predicted, fixed, self.settings.tol, self.settings.max_iterations)
+            if w is None:
+                return None
+            t = tangent(jac, state.t)
+            return self._point(curve, w, residual, state.point.arclength + s, t, jac)
+        except (ProblemError, TangentError, _LeftValidRange):
+            return None
+
+    def _passes_target(self, curve, state: _State, ds) -> bool:
+        """Does the predictor's step of ds reach the end of the range?"""
+        reached = curve.value(state.w + ds * state.t)
+        return (reached - self.target) * (state.point.parameter - self.target) <= 0
+
+    def _range_end(self, branch: Branch, point: BranchPoint) -> None:
+        self._accept(branch, point)
+        self._special(branch, SpecialKind.RANGE_END, self.target, f"the end of the range, "
+                      f"{branch.parameter} = {self.target:g}", SpecialAction.STOPS, branch.points[-1])
+        branch.end, branch.end_reason = BranchEnd.RANGE_COVERED, branch.special[-1].label
 
     def _locate(self, curve, state: _State, ds, name, a_value, b_value, target=None):
         """Regula falsi (Illinois) on the arclength for test `name` (or the parameter
@@ -266,6 +303,11 @@ class ArclengthContinuation:
                 branch.end, branch.end_reason = BranchEnd.FAILURE, "the continuation made no progress"
                 return
             trial = self._correct_at(curve, state, ds)
+            if trial is None and self._refused and self._passes_target(curve, state, ds):
+                end = self._at_target(curve, state)   # the values past the end are refused, the end is not
+                if end is not None and not self._sign_changes(state.point, end):
+                    self._range_end(branch, end)
+                    return
             if trial is None:
                 ds *= settings.shrink
                 if ds < settings.min_step and self._refused:
@@ -289,10 +331,7 @@ class ArclengthContinuation:
                 if end is not None:
                     events = self._sign_changes(state.point, end[2])
             if end is not None and not events:
-                self._accept(branch, end[2])
-                self._special(branch, SpecialKind.RANGE_END, self.target, f"the end of the range, "
-                              f"{branch.parameter} = {self.target:g}", SpecialAction.STOPS, branch.points[-1])
-                branch.end, branch.end_reason = BranchEnd.RANGE_COVERED, branch.special[-1].label
+                self._range_end(branch, end[2])
                 return
             if events:
                 name, a_value, b_value = events[0]

@@ -437,3 +437,21 @@ def test_a_gait_failing_its_verification_is_a_failure_at_the_last_point(goswami,
     assert failure.parameter == branch.points[-1].parameter and "a test's failure" in failure.label
     last = branch.long_rows()[-1]
     assert last["special"] == "MX1" and "MX1 failure: the next gait, at slope_deg = " in last["special_description"]
+
+
+@pytest.mark.parametrize("problem, parameter, start, stop", [
+    ("goswami", "leg.inertia", 0.1, 0.0),           # 0 valid, any value below it refused
+    ("rollover_gain08", "rollover_length", 0.16, 0.0),
+])
+def test_a_range_that_ends_on_the_edge_of_the_valid_values_is_covered(problem, parameter, start, stop):
+    """A predictor step past the end of the range lands where the problem refuses the values
+    (a negative inertia): the branch still ends on the end of the range, a valid value,
+    with the gait solved there directly (not 'invalid parameters' short of it)."""
+    base = load(problem)
+    branch = continue_gait(base, parameter, start, stop, ContinuationSettings(switch_branches=False),
+                           OrbitSettings(attractor=None))
+    assert branch.end is BranchEnd.RANGE_COVERED, branch.end_reason
+    last = branch.points[-1]
+    assert last.parameter == stop
+    direct = solve(continuation_parameter(base, parameter).problem_at(base, stop), OrbitSettings(attractor=None))
+    np.testing.assert_allclose(last.gait.state0, direct.state0, atol=1e-9)
