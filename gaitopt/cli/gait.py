@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
@@ -114,6 +115,14 @@ def cmd_check(args) -> int:
     return 0
 
 
+def ratio(numerator: float, denominator: float) -> float:
+    """numerator / denominator, infinite for a zero denominator (a leg's mass at its foot:
+    the simplest walker's length ratio), nan for 0 / 0."""
+    if denominator == 0:
+        return math.copysign(math.inf, numerator) if numerator else math.nan
+    return numerator / denominator
+
+
 def describe_problem(problem) -> dict:
     """The derived walker, the thesis' ratios, both meanings of total mass and, for a
     [person], every derived number with its unit and source."""
@@ -125,14 +134,15 @@ def describe_problem(problem) -> dict:
         ratios = {"mass_ratio": walker.mass_ratio, "length_ratio": walker.length_ratio,
                   "leg_mass_ratio": walker.leg_mass_ratio, "leg_length_ratio": walker.leg_length_ratio}
     else:
-        ratios = {"mass_ratio": problem.hip_mass / first.mass,
-                  "length_ratio": (first.length - first.com_from_ankle) / first.com_from_ankle,
-                  "leg_mass_ratio": second.mass / first.mass,
-                  "leg_length_ratio": (second.length - second.com_from_ankle)
-                  / (first.length - first.com_from_ankle)}
+        ratios = {"mass_ratio": ratio(problem.hip_mass, first.mass),
+                  "length_ratio": ratio(first.length - first.com_from_ankle, first.com_from_ankle),
+                  "leg_mass_ratio": ratio(second.mass, first.mass),
+                  "leg_length_ratio": ratio(second.length - second.com_from_ankle, first.length - first.com_from_ankle)}
     person_mass = problem.raw["person"]["mass"] if problem.person is not None else None
+    # The file's own degrees, not their round trip through radians (3.0000000000000004).
+    slope_deg = problem.raw.get("slope_deg", problem.slope_deg)
     return {"problem": problem.name, "source": problem.source, "model": problem.model.value,
-            "contact": contact_words(problem), "slope_deg": problem.slope_deg,
+            "contact": contact_words(problem), "slope_deg": float(slope_deg),
             "gravity": problem.gravity, "hip_mass": problem.hip_mass,
             "walker_total_mass": problem.total_mass, "person_mass": person_mass,
             "total_mass_meaning": TOTAL_MASS_MEANING, **ratios, "legs": legs,

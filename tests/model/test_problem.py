@@ -75,6 +75,21 @@ def test_shipped_problems_load(path):
     assert problem.hip_mass > 0 and len(problem.legs) == 2
 
 
+@pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
+def test_every_shipped_problem_is_described(path, capsys):
+    """Text and JSON; the simplest walker's legs have their mass at the foot (com_from_ankle
+    0), so its length ratio beta is infinite: 'inf' in words, null in JSON."""
+    import json
+
+    assert main(["describe", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert main(["describe", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["slope_deg"] == load(path).raw["slope_deg"]
+    if path.stem == "simplest_walker":
+        assert "length ratio beta = inf" in text and data["length_ratio"] is None
+
+
 def test_identical_legs_layout():
     problem = loads(GOSWAMI)
     assert problem.identical_legs
