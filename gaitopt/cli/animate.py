@@ -165,5 +165,8 @@ def _simulation(problem, state, steps: int):
     else:
         where = "the given state"
     run = simulate(problem, state, steps, record=True)
+    if not run.trajectory.time:   # it ended before its first moment: nothing to draw
+        raise Failure(f"nothing to animate: the simulation from {where} ends at once ({run.ending()}; the "
+                      "stance leg must rotate forwards, omega_stance > 0)")
     ending = "walked" if not run.outcome.ended_early else run.ending()
     return run, f"a simulation from {where} ({ending})"

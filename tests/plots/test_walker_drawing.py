@@ -421,6 +421,14 @@ def test_no_gait_exits_1_with_the_solvers_status(tmp_path, capsys, monkeypatch, 
     assert not list(tmp_path.iterdir())
 
 
+def test_a_simulation_that_ends_at_once_is_one_line_and_nothing_written(tmp_path, capsys):
+    """A start whose stance leg does not rotate forwards ends before its first moment."""
+    assert main(["animate", "goswami", "--simulate", "--state", "0,0,0,0", "--out", str(tmp_path / "w.gif")]) == 1
+    line = one_error_line(capsys.readouterr().err)
+    assert line.startswith("gaitopt: error: nothing to animate: the simulation from the given state ends at once")
+    assert not list(tmp_path.iterdir())
+
+
 def test_animate_a_simulation_says_what_it_wrote(tmp_path, capsys):
     from PIL import Image
 
