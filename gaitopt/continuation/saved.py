@@ -116,7 +116,10 @@ def result_from_dict(data, source: str = "<data>") -> Gait | Branch | SpecialCur
         if kind in CURVE_KINDS:
             return load_special_curve(data, source)
         return load_branch(data, source)
-    except (KeyError, TypeError, IndexError, AttributeError, PlainDataError) as error:
+    except SavedResultError:
+        raise
+    except (KeyError, TypeError, IndexError, AttributeError, PlainDataError, ValueError) as error:
+        # ValueError: a number that is not one ("could not convert string to float").
         damage = f"missing {error}" if isinstance(error, KeyError) else str(error)
         raise SavedResultError(f"{source}: a damaged saved {what} ({damage})") from None
 
@@ -132,6 +135,13 @@ def saved_problem(data: dict, source: str) -> Problem:
         came = f", saved from {definition['source']}" if definition.get("source") else ""
         raise SavedResultError(f"{source}: its saved problem (problem_definition.raw{came}) does not validate: "
                                f"{error.reason}") from None
+
+
+def saved_plan(plan) -> tuple:
+    """The saved phase plan: a list of the steps' plans (a string is no list of them)."""
+    if not isinstance(plan, list):
+        raise PlainDataError(f"plan: expected a list of the steps' phase plans, got {plan!r}")
+    return tuple(from_plain(StepPlan, step, "plan") for step in plan)
 
 
 def load_gait(data: dict, source: str) -> Gait:
@@ -167,7 +177,7 @@ def gait_from_data(problem: Problem, data: dict, settings: OrbitSettings | None)
                 monodromy=np.array(data["monodromy"], dtype=float) if data.get("monodromy") else None,
                 attractor=_attractor(attractor) if attractor else None, walked=data["walked"],
                 z=np.array(data["z"], dtype=float) if data.get("z") is not None else None,
-                plan=tuple(from_plain(StepPlan, s, "plan") for s in data["plan"]) if data.get("plan") else None,
+                plan=saved_plan(data["plan"]) if data.get("plan") else None,
                 settings=settings)
 
 

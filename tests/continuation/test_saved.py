@@ -110,6 +110,8 @@ def _saved(gait, tmp_path, change):
     (lambda d: d.update(z=[v + 1e-3 for v in d["z"]], state0=[v + 1e-3 for v in d["state0"]]),
      "not the saved gait"),
     (lambda d: d["settings"].update(rk_step="fast"), "settings.rk_step: expected a number"),
+    (lambda d: d.update(z=["a", *d["z"][1:]]), "a damaged saved gait (could not convert string to float: 'a')"),
+    (lambda d: d.update(plan="garbage"), "plan: expected a list of the steps' phase plans, got 'garbage'"),
 ])
 def test_a_file_that_is_not_the_saved_gait_is_refused(goswami_gait, tmp_path, change, fragment):
     path = _saved(goswami_gait, tmp_path, change)
