@@ -3,7 +3,8 @@ command group (gait, branches, amputee, ...), each adding its own subcommands
 (docs/reference/commands.md).
 
 Exit status, for every command: 0 success; 1 no solution or a numerical failure
-(with the solver's status); 2 bad input or usage; 130 interrupted (with what was
+(with the solver's status), or an output the system could not write (a full
+disk); 2 bad input or usage; 130 interrupted (with what was
 kept and where).  Every failure is one line on stderr, never a traceback (set
 GAITOPT_DEBUG=1 to see the traceback of an internal error).
 """

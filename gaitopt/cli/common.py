@@ -2,7 +2,8 @@
 problem loading with its warnings, progress bars (docs/reference/commands.md).
 
 Exit status: 0 success; 1 no solution or a numerical failure (`Failure`, with the
-solver's status); 2 bad input or usage (`UsageError` and the library's input
+solver's status), or an output the system could not write (an OSError: a full
+disk); 2 bad input or usage (`UsageError` and the library's input
 errors); 130 interrupted (`Interrupted` says what was kept and where).  Every
 failure is one line on stderr.
 """
