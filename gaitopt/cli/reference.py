@@ -152,12 +152,20 @@ def _doc(obj) -> str:
     return (inspect.getdoc(obj) or "(no docstring)").strip()
 
 
+def public_names() -> list[str]:
+    """The names `import gaitopt` gives, in the order of `gaitopt.PUBLIC`."""
+    import gaitopt
+
+    return [name for names in gaitopt.PUBLIC.values() for name in names]
+
+
 def api_page() -> str:
     """The public Python API, module by module, from the docstrings."""
     lines = [HEADER + "# Python API", "",
              "The public classes and functions of each module, with their signatures and docstrings, in the "
-             "order data flows through gaitopt. `import gaitopt` gives `load`, `solve`, `simulate` and their "
-             "settings; everything else is imported from its module (`from gaitopt.periodic.orbit import solve`).", ""]
+             "order data flows through gaitopt. `import gaitopt` gives the names of `gaitopt.PUBLIC` (each "
+             "imported from its module when first used): " + ", ".join(f"`{name}`" for name in public_names())
+             + "; everything else is imported from its module (`from gaitopt.periodic.gait import describe`).", ""]
     lines += [f"* [`gaitopt.{name}`](#gaitopt{name.replace('_', '').replace('.', '')})" for name in api_modules()]
     for name in api_modules():
         module = importlib.import_module(f"gaitopt.{name}")

@@ -279,8 +279,9 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
 
 
 def cost_of_transport(problem: Problem, steps) -> float:
-    """Energy dissipated over the steps (heel strikes, and pivot transitions in the
-    pivot model) per unit weight and distance travelled along the slope."""
+    """Mechanical energy lost over the steps (heel strikes, and pivot transitions in the
+    pivot model; less what the stance phases gain in the a4_limit model, which is not
+    conservative) per unit weight and distance travelled along the slope."""
     dissipated = sum(s.energy - s.energy_end + s.heel_strike_loss for s in steps)
     distance = sum(s.step_length for s in steps)
     return dissipated / (problem.total_mass * problem.gravity * distance)
