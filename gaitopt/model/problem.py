@@ -148,11 +148,9 @@ def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dic
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        from gaitopt.model.shipped import shipped_names_like
+        from gaitopt.model.shipped import missing_file_hint
 
-        like = shipped_names_like(path)
-        hint = f" (a shipped one is named {' or '.join(repr(n) for n in like)})" if like else ""
-        raise ProblemError(source, f"no such {what}{hint}") from None
+        raise ProblemError(source, f"no such {what}{missing_file_hint(path, what)}") from None
     except OSError as error:
         raise ProblemError(source, f"cannot read the {what} ({error.strerror or error})") from None
     except UnicodeDecodeError as error:
@@ -214,9 +212,33 @@ def check_leg(source: str, prefix: str, name: str, table: Any) -> Leg:
     return Leg(name=name, foot=foot, **values)
 
 
+OTHER_FILES = (
+    (("parts",), "a keel file (its [[parts]] are a prosthetic foot's beams), which `gaitopt fit-foot KEEL "
+     "--rollover ...` reads"),
+    (("base", "task"), "a sweep file, which `gaitopt sweep` reads"),
+)
+"""The other kinds of TOML file gaitopt ships, by the keys that mark them."""
+
+
+def other_kind_of_file(raw: dict) -> str:
+    """What kind of shipped file `raw` is, if it is no problem file ('' if it may be one)."""
+    if any(key in raw for key in ("leg", "legs", "person", "slope_deg")):
+        return ""
+    for keys, words in OTHER_FILES:
+        if all(key in raw for key in keys):
+            return words
+    tables = [table for key, table in raw.items() if key != "name"]   # `load` names every file
+    if tables and all(isinstance(table, dict) and "youngs_modulus" in table for table in tables):
+        return "a materials catalogue (the keel files' materials)"
+    return ""
+
+
 def from_dict(raw: dict, source: str = "") -> Problem:
     """Validate a problem given as a plain dict (the parsed TOML)."""
     raw = copy.deepcopy(raw)
+    other = other_kind_of_file(raw)
+    if other:
+        raise ProblemError(source, f"not a problem file: {other}")
     if "person" in raw:
         lumped, walker, implausible = lumped_from_person(source, raw)
         problem = from_dict(lumped, source)

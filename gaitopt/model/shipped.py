@@ -50,6 +50,31 @@ def resolve(path) -> Path:
     return path
 
 
+def shipped_names(folder: str = "") -> list[str]:
+    """The names of the shipped files in `folder` of problems/ ("" the problems themselves,
+    "feet", "sweeps"), as `resolve` takes them ("goswami", "feet/esar_1")."""
+    return sorted(str(found.relative_to(PROBLEMS).with_suffix("")) for found in (PROBLEMS / folder).glob("*.toml"))
+
+
+def missing_file_hint(path, what: str) -> str:
+    """' (...)' for a file that does not exist: the shipped file of its name in another
+    folder, else the closest shipped names, and for a problem file the shipped problems."""
+    like = shipped_names_like(path)
+    if like:
+        return f" (a shipped one is named {' or '.join(repr(n) for n in like)})"
+    path = Path(path)
+    if path.is_absolute() or path.suffix not in ("", ".toml"):
+        return ""
+    import difflib
+
+    every = sorted(str(found.relative_to(PROBLEMS).with_suffix("")) for found in PROBLEMS.rglob("*.toml"))
+    close = difflib.get_close_matches(str(path.with_suffix("")), every, n=3, cutoff=0.6)
+    hints = [f"did you mean {' or '.join(repr(n) for n in close)}?"] if close else []
+    if what == "problem file" and path.parent == Path("."):
+        hints.append(("the " if not close else "The ") + "shipped problems: " + ", ".join(shipped_names()))
+    return f" ({' '.join(hints)})" if hints else ""
+
+
 def shipped_names_like(path) -> list[str]:
     """The names of shipped files with the stem of `path` in any folder ("tutorial" ->
     ["sweeps/tutorial"]), for the message about a missing file."""

@@ -224,6 +224,14 @@ def test_file_errors(tmp_path):
     (["simulate", "problems/goswami.toml", "--state", "1,2"], "expected four numbers"),
     (["simulate", "problems/goswami.toml", "--steps", "0"], "argument --steps: 0 must be >= 1"),
     (["check", "problems/goswami.toml", "--set", "leg.com_from_ankle=2"], "[0, 0.99 length] = [0, 0.99]"),
+    # A misspelt shipped name: the close ones, and the shipped problems by name.
+    (["solve", "goswam"], "goswam: no such problem file (did you mean 'goswami'? The shipped problems: "
+                          "able_72kg, amputee_large"),
+    (["solve", "feet/sach_1"], "did you mean 'feet/sach'"),
+    # Another kind of shipped file named where a problem is expected.
+    (["solve", "feet/sach"], "not a problem file: a keel file"),
+    (["solve", "sweeps/tutorial"], "not a problem file: a sweep file, which `gaitopt sweep` reads"),
+    (["check", "feet/materials"], "not a problem file: a materials catalogue"),
 ])
 def test_cli_bad_input_exits_2_without_traceback(argv, fragment, capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
