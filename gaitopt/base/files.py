@@ -97,17 +97,23 @@ def atomic_path(path):
     """Yield a temporary path beside `path` (same suffix); on success it is renamed onto
     `path`, on any failure or interruption removed."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # Hidden, with the target's suffix last (writers that go by the suffix see the right one).
-    handle, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        # Hidden, with the target's suffix last (writers that go by the suffix see the right one).
+        handle, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+    except OSError as error:   # a folder that cannot be made or written (a file in the way, /proc, ...)
+        check_output(path)      # its words for the common cases
+        raise OutputError(f"{path}: cannot write a file there ({error.strerror or error})") from None
     os.close(handle)
     try:
         yield Path(tmp)
         os.chmod(tmp, 0o666 & ~_umask())   # mkstemp's 0600 is not what the user's umask gives
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as error:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(error, OSError) and error.filename == tmp:   # name the file asked for, not the temporary one
+            raise type(error)(error.errno, error.strerror, str(path)) from None
         raise
 
 

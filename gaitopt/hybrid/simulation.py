@@ -76,6 +76,10 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
     model keeps the settings' limit).  Returns a `Simulation`; a fall ends it early
     with its `outcome`.
     """
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 0:
+        raise ValueError(f"simulate: steps = {steps!r}: must be a whole number >= 0")
+    if stance not in (None, 0, 1):
+        raise ValueError(f"simulate: stance = {stance!r}: the index of a leg, 0 or 1")
     settings = settings or SimulationSettings()
     model = WalkerModel(problem)
     stance = problem.first_stance if stance is None else stance

@@ -241,3 +241,17 @@ def test_simulate_command_with_state(capsys, monkeypatch):
     out = json.loads(capsys.readouterr().out)
     assert out["steps"][0]["state_start"] == pytest.approx([-0.2710287, 0.2710287, 1.0923836, 0.3773739])
     assert out["steps"][0]["step_period"] == pytest.approx(0.7343, abs=1e-3)
+
+
+@pytest.mark.parametrize("options, fragment", [
+    ({"steps": -1}, "steps = -1: must be a whole number >= 0"),
+    ({"steps": 2.5}, "steps = 2.5"),
+    ({"steps": True}, "steps = True"),
+    ({"stance": 2}, "stance = 2: the index of a leg, 0 or 1"),
+])
+def test_simulate_refuses_a_count_or_leg_it_cannot_take(options, fragment):
+    """The library says what the command line says (which refuses --steps 0)."""
+    problem = load(ROOT / "problems" / "goswami.toml")
+    with pytest.raises(ValueError, match=fragment):
+        simulate(problem, **{"steps": 1, **options})
+    assert simulate(problem, steps=0).steps == ()

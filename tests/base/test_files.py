@@ -1,0 +1,32 @@
+"""Files written atomically (`atomic_path`): a path that cannot be written is an
+OutputError naming the path asked for (never the temporary file beside it), a failed
+write leaves nothing behind, and a failure inside the write names the target."""
+
+import errno
+
+import pytest
+
+from gaitopt.base.files import OutputError, atomic_path, write_text
+
+
+@pytest.mark.parametrize("where, fragment", [
+    (lambda tmp: tmp / "a_file" / "x.json", "is not a folder"),
+    (lambda tmp: "/proc/x.json", "cannot create files in '/proc'"),
+])
+def test_a_path_that_cannot_be_written_is_one_output_error_naming_it(tmp_path, where, fragment):
+    (tmp_path / "a_file").write_text("in the way\n")
+    path = where(tmp_path)
+    with pytest.raises(OutputError) as error:
+        write_text(path, "text")
+    assert fragment in str(error.value) and "\n" not in str(error.value)
+    assert str(error.value).startswith(str(path)) and "/." not in str(error.value)
+
+
+def test_a_failure_inside_the_write_names_the_target_and_leaves_nothing(tmp_path):
+    target = tmp_path / "table.csv"
+    with pytest.raises(OSError) as error:
+        with atomic_path(target) as tmp:
+            tmp.write_text("half")
+            raise OSError(errno.ENOSPC, "No space left on device", str(tmp))
+    assert error.value.filename == str(target) and error.value.errno == errno.ENOSPC
+    assert list(tmp_path.iterdir()) == []
