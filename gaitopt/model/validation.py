@@ -77,6 +77,15 @@ def check_foot(source: str, prefix: str, table: Any, leg_length: float) -> Foot:
     kind_value = FOOT_KIND_KEY.check(source, f"{prefix}.kind", table.get("kind", "point"))
     kind = FootKind(kind_value)
     keys = (FOOT_KIND_KEY,) + FOOT_KEYS[kind]
+    names = {key.name for key in keys}
+    for name in table:   # a key of another kind of foot: say so (a kind changed by --set leaves them)
+        kinds = [other.value for other in FootKind if any(key.name == name for key in FOOT_KEYS[other])]
+        if name not in names and kinds:
+            allowed = f"its keys: {', '.join(sorted(names))}" if len(names) > 1 else "its only key is kind"
+            article = "an" if kinds[0][0] in "aeiou" else "a"
+            raise ProblemError(source, f"key '{prefix}.{name}' belongs to {article} {' or '.join(kinds)} foot, and "
+                               f"this foot is {kind_value!r} ({allowed}); remove the key or give another kind",
+                               f"{prefix}.{name}")
     values = check_table(source, prefix, table, keys)
     values.pop("kind")
     foot = FOOT_CLASSES[kind](**values)

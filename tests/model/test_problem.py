@@ -151,7 +151,10 @@ def error_of(text, overrides=None):
     (("com_from_ankle = 0.5", "com_from_ankle = -0.1"), "leg.com_from_ankle", ">= 0"),
     (("length = 1.0", "length = -1.0"), "leg.length", "> 0"),
     (("kind = \"point\"", "kind = \"wheel\""), "leg.foot.kind", '"point", "rollover"'),
-    (("kind = \"point\"", "kind = \"point\"\ngain = 1.0"), "leg.foot.gain", "unknown key"),
+    # A key of another kind of foot says whose it is (a kind changed by --set leaves them behind).
+    (("kind = \"point\"", "kind = \"point\"\ngain = 1.0"), "leg.foot.gain",
+     "belongs to a parabola foot, and this foot is 'point' (its only key is kind)"),
+    (("kind = \"point\"", "kind = \"point\"\ngainn = 1.0"), "leg.foot.gainn", "unknown key"),
     (("name = \"test walker\"", "name = \"x\"\nslop_deg = 2"), "slop_deg", "did you mean 'slope_deg'"),
 ])
 def test_bad_keys(edit, key, fragment):
