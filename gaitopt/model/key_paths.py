@@ -136,6 +136,12 @@ class KeyPath:
                     and self.leg in legs):
                 raise ProblemError(source, f"key '{path}': derived from [person]; set person.* keys or the "
                                    "prosthesis' keys instead", path)
+            tables = [known for known in known_paths(raw) if known.startswith(path + ".")]
+            if tables:   # a table itself: --set takes one value, a key inside it
+                inside = sorted({known[len(path) + 1:].split(".")[0] for known in tables})
+                shown = ", ".join(inside[:8]) + (", ..." if len(inside) > 8 else "")
+                raise ProblemError(source, f"key '{path}' is a table, not a value: set a key in it "
+                                   f"('{path}.{inside[0]}'; its keys: {shown})", path)
             raise ProblemError(source, f"unknown key '{path}'{suggest_key(path, raw)}", path)
         node = raw
         for part in self.parts[:-1]:

@@ -235,6 +235,9 @@ def test_file_errors(tmp_path):
     (["solve", "feet/sach"], "not a problem file: a keel file"),
     (["solve", "sweeps/tutorial"], "not a problem file: a sweep file, which `gaitopt sweep` reads"),
     (["check", "feet/materials"], "not a problem file: a materials catalogue"),
+    # A table where a value is set.
+    (["check", "goswami", "--set", "leg=1"], "key 'leg' is a table, not a value: set a key in it "
+                                              "('leg.com_from_ankle'; its keys: com_from_ankle, foot, inertia"),
 ])
 def test_cli_bad_input_exits_2_without_traceback(argv, fragment, capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
