@@ -57,6 +57,7 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
     h = 1e-7
     tol = max(settings.tol, 1e-10)  # the simulated map is accurate to about 1e-11
     residual, iteration, status = math.inf, 0, "maximum iterations reached"
+    jac, previous = None, math.inf
     for iteration in range(settings.max_iter):
         p_y = return_map(y)
         if p_y is None:
@@ -67,14 +68,15 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
         if residual < tol:
             status = "converged"
             break
-        jac = np.zeros((4, 4))
-        for i in range(4):
-            e = np.zeros(4)
-            e[i] = h
-            p_e = return_map(y + e)
-            if p_e is None:
+        # The last Jacobian is kept while a step with it shrinks the residual tenfold (near the
+        # fixed point the map's Jacobian hardly changes, and each one costs four simulated
+        # periods); else it is computed afresh where Newton is.
+        if jac is None or residual > 0.1 * previous:
+            jac = forward_jacobian(return_map, y, p_y, h)
+            if jac is None:
+                status = "the walker fell during the iteration"
                 break
-            jac[:, i] = (p_e - p_y) / h
+        previous = residual
         try:
             y = y - np.linalg.solve(jac - np.eye(4), r)
         except np.linalg.LinAlgError:
@@ -103,6 +105,20 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
     return Gait(converged=True, reason="", steps=run.steps, floquet_multipliers=multipliers, monodromy=jac,
                 verification_error=residual, cost_of_transport=cost_of_transport(problem, run.steps),
                 solve_time=time.perf_counter() - started, **base)
+
+
+def forward_jacobian(return_map, y, p_y, h: float) -> np.ndarray | None:
+    """The return map's Jacobian at y by forward differences of step h (None if the walker
+    falls from one of the perturbed states)."""
+    jac = np.zeros((4, 4))
+    for i in range(4):
+        e = np.zeros(4)
+        e[i] = h
+        p_e = return_map(y + e)
+        if p_e is None:
+            return None
+        jac[:, i] = (p_e - p_y) / h
+    return jac
 
 
 def _first_pivot_segment(problem: Problem, state, stance: int, settings) -> np.ndarray:
