@@ -99,10 +99,17 @@ from gaitopt.model.walker import (
     step_functions,
 )
 
-# Newton iterations of `segment_map` on the segment's end time.  From the
-# quadratic (Taylor) first guess the error of a short segment is already
-# O(dt^3), so three iterations reach machine precision.
-_SEGMENT_NEWTON = 3
+
+def segment_newton_iterations(rk_steps: int) -> int:
+    """Newton iterations of `segment_map` on the segment's end time.  From the quadratic
+    (Taylor) first guess the error of a short segment is already O(dt^3): for segments of
+    one Runge-Kutta step (under 0.05 pendulum times: 40 pivots or more) two iterations
+    reach machine precision (the states of two simulated steps agree with three
+    iterations' to 1e-14), longer ones take three.  A segment whose end misses by more
+    than 1e-12 is integrated by CVODES instead (`pivot_step`), so this is a matter of
+    speed, not of accuracy."""
+    return 2 if rk_steps == 1 else 3
+
 
 
 @functools.lru_cache(maxsize=32)
@@ -234,7 +241,7 @@ def segment_map(structures: tuple, impact: PivotImpact, rk_steps: int) -> ca.Fun
     gap, rate, acceleration = theta_ab - x[0], x[2], rhs(x)[2]
     # Root of gap = rate t + acceleration t^2 / 2, in the form that is exact as acceleration -> 0.
     duration = 2 * gap / (rate + ca.sqrt(ca.fmax(rate**2 + 2 * acceleration * gap, 0)))
-    for _ in range(_SEGMENT_NEWTON):
+    for _ in range(segment_newton_iterations(rk_steps)):
         z = flow(duration)
         duration = duration - (z[0] - theta_ab) / z[2]
     x_end = flow(duration)
