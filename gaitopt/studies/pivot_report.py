@@ -257,8 +257,8 @@ momentum about the contact is restored with the swing rate kept:
 
 with L_C = a dtheta_st + b dtheta_sw. The A4 pivot model converges to that
 model's gait at first order (envelope orders against the limit below; the
-limit's gait is settled by simulation with scipy's DOP853, independently of the
-pivot code):
+limit's gait is solved by shooting and checked by one period of scipy's DOP853,
+which returns to it to 1e-9, independently of the pivot code):
 
 {a4_table}
 

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -164,14 +164,47 @@ def unequal_legs(problem: Problem) -> Problem:
 
 def a4_limit_gait(problem: Problem, start, tol: float = 1e-11, max_steps: int = 500):
     """The gait of the problem with model = "a4_limit" (the A4 pivot model's e -> infinity
-    limit, `walker.a4_limit_dynamics`).
+    limit, `walker.a4_limit_dynamics`) near the post-impact state `start`.
 
-    Settled by simulation with scipy's DOP853 (`reference_step`) from `start`,
-    independently of the shooting system.  Returns (step period, inter-leg angle).
+    Solved by shooting from a walk of gaitopt's simulator from `start`, and accepted when
+    one period by an independent route (scipy's DOP853, `reference_step`) returns to it
+    to 1e-9; else settled by that route from `start`, to `tol`, as the thesis would.
+    Returns (step period, inter-leg angle).
     """
     problem = problem.with_values({"model": ContactModel.A4_LIMIT.value})
-    y = np.array(start, dtype=float)
     steps = 1 if problem.identical_legs else 2
+    gait = a4_limit_by_shooting(problem, start, steps)
+    if gait is not None:
+        y, first = np.array(gait.state0, dtype=float), None
+        for k in range(steps):
+            result = reference_step(problem, y, stance=(gait.stance0 + k) % 2)
+            if result is None:
+                break
+            x_end, period, y = result
+            first = first or (period, float(x_end[0] - x_end[1]))
+        else:
+            if float(np.max(np.abs(y - gait.state0))) < 1e-9:
+                return first
+    return a4_limit_settled(problem, start, steps, tol, max_steps)
+
+
+def a4_limit_by_shooting(problem: Problem, start, steps: int):
+    """The a4_limit gait by shooting from `steps` simulated steps after a short walk from
+    `start` (None if the walk falls or Newton fails)."""
+    from gaitopt.periodic.guesses import guess_from_steps
+    from gaitopt.periodic.orbit import solve_from_guess
+
+    walk = simulate(problem, start, 4 * steps)
+    if len(walk.steps) < 4 * steps:
+        return None
+    guess = guess_from_steps(problem, list(walk.steps[-steps:]), GAIT)
+    gait = solve_from_guess(problem, guess, replace(GAIT, period=steps))
+    return gait if gait.converged else None
+
+
+def a4_limit_settled(problem: Problem, start, steps: int, tol: float, max_steps: int):
+    """(step period, inter-leg angle) of the walk by `reference_step` from `start`, settled to `tol`."""
+    y = np.array(start, dtype=float)
     for _ in range(max_steps):
         y_start, first = y, None
         for k in range(steps):

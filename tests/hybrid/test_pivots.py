@@ -29,6 +29,7 @@ from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.orbit import solve
 from gaitopt.studies.pivot_study import (
     a4_limit_gait,
+    a4_limit_settled,
     disk_problem,
     disk_study,
     envelope,
@@ -243,6 +244,18 @@ def test_thesis_transition_tends_to_its_own_limit_not_to_rolling(rollover_gait):
         assert abs(errors[-1]) <= C_PERIOD_A4_LIMIT / count
     # ... and that limit is not exact rolling: about 3.6 % longer steps
     assert limit_period / rolling.steps[0].step_period - 1 == pytest.approx(0.0364, abs=2e-3)
+
+
+def test_the_a4_limit_gait_by_shooting_is_the_one_its_independent_walk_settles_to(rollover_gait):
+    """The shooting route of `a4_limit_gait` (checked by one period of scipy's DOP853) and
+    the walk of scipy's DOP853 alone, settled from the rolling gait, give the same gait."""
+    from gaitopt.model.keys import ContactModel
+
+    period, angle = a4_limit_gait(ROLLOVER, rollover_gait.state0)
+    a4 = ROLLOVER.with_values({"model": ContactModel.A4_LIMIT.value})
+    settled_period, settled_angle = a4_limit_settled(a4, rollover_gait.state0, 1, 1e-9, 500)
+    assert period == pytest.approx(settled_period, abs=1e-8)
+    assert angle == pytest.approx(settled_angle, abs=1e-8)
 
 
 def test_commands_accept_the_pivot_model(capsys, monkeypatch):
