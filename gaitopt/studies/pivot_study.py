@@ -357,8 +357,11 @@ def run_walker(out: Path, quick: bool = False, progress=None, workers: int | Non
     from gaitopt.studies.figures import pivot_walker_figure
 
     counts = QUICK_COUNTS if quick else WALKER_COUNTS
-    parts = [(case, impact, counts) for case in walker_cases() for impact in IMPACTS]
-    results = parallel_map(walker_part, parts, workers, progress, lambda part: f"{part[0].name}, {part[1]}",
+    # A solve's cost grows with e: the two largest counts are a part of their own (about half
+    # the work of a case), so that the parts share the workers evenly; rows stay in order.
+    chunks = (counts[:-2], counts[-2:]) if len(counts) > 2 else (counts,)
+    parts = [(case, impact, chunk) for case in walker_cases() for impact in IMPACTS for chunk in chunks]
+    results = parallel_map(walker_part, parts, workers, progress, lambda part: f"{part[0].name}, {part[1]}, e = {part[2][0]}-{part[2][-1]}",
                            PartialTable(out / "walker.partial.csv"))
     rows = [row for part_rows in results for row in part_rows]
     write_csv(out / "walker.csv", rows)
