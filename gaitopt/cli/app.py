@@ -12,6 +12,7 @@ GAITOPT_DEBUG=1 to see the traceback of an internal error).
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import os
 import sys
@@ -120,8 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:        # the reader of our output went away (e.g. `| head`)
         _quiet_stdout()
         return 0
-    except OSError as error:
-        where = f"{error.filename}: " if error.filename else ""
+    except OSError as error:   # e.g. a full disk under a file or under the printed output (stdout)
+        full = error.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+        where = f"{error.filename}: " if error.filename else ("writing the output: " if full else "")
         _error(f"{where}{error.strerror or error}")
         return 1
     except Exception as error:     # a bug: still one line, unless a developer asks for more

@@ -67,6 +67,19 @@ def test_an_output_that_cannot_be_written_is_refused_before_any_work(argv, fragm
     assert fragment.format(**fill) in one_error_line(capsys.readouterr().err)
 
 
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs Linux's /dev/full")
+def test_a_full_disk_under_the_printed_output_says_so():
+    """`gaitopt solve --json > /dev/full`: the printed output cannot be written (exit 1)."""
+    import subprocess
+    import sys
+
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "gaitopt", "check", "goswami"], stdout=full,
+                              stderr=subprocess.PIPE, text=True, timeout=120)
+    assert done.returncode == 1
+    assert one_error_line(done.stderr) == "gaitopt: error: writing the output: No space left on device"
+
+
 def test_a_figure_that_fails_while_written_leaves_nothing_behind(tmp_path, capsys, monkeypatch):
     import matplotlib.figure
 
@@ -75,7 +88,8 @@ def test_a_figure_that_fails_while_written_leaves_nothing_behind(tmp_path, capsy
         raise OSError(28, "No space left on device", str(path))
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", broken)
     assert main(["solve", "goswami", "--plot", str(tmp_path / "gait.png")]) == 1
-    assert "No space left on device" in one_error_line(capsys.readouterr().err)
+    # The figure asked for is named, not the temporary file it was written to.
+    assert one_error_line(capsys.readouterr().err) == f"gaitopt: error: {tmp_path / 'gait.png'}: No space left on device"
     assert list(tmp_path.iterdir()) == []        # no figure, no temporary file
 
 
