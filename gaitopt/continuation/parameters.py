@@ -104,7 +104,15 @@ class Rederived:
     def _change(self, value: float) -> tuple[np.ndarray, np.ndarray]:
         """(p(value) - p(base), dp/dvalue): three validated re-derivations, once per value."""
         step = 1e-4 * max(abs(value), 1e-2)
-        at, up, down = (parameter_vector(self.problem_at(v)) for v in (value, value + step, value - step))
+        at = parameter_vector(self.problem_at(value))
+        try:
+            up = parameter_vector(self.problem_at(value + step))
+        except ProblemError:   # the value is the upper edge of the valid ones: one-sided below
+            return at - self.base_vector, (at - parameter_vector(self.problem_at(value - step))) / step
+        try:
+            down = parameter_vector(self.problem_at(value - step))
+        except ProblemError:   # the lower edge (a radius of gyration of 0): one-sided above
+            return at - self.base_vector, (up - at) / step
         return at - self.base_vector, (up - down) / (2 * step)
 
     def value_of(self, problem: Problem) -> float:

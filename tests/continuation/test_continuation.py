@@ -442,6 +442,7 @@ def test_a_gait_failing_its_verification_is_a_failure_at_the_last_point(goswami,
 @pytest.mark.parametrize("problem, parameter, start, stop", [
     ("goswami", "leg.inertia", 0.1, 0.0),           # 0 valid, any value below it refused
     ("rollover_gain08", "rollover_length", 0.16, 0.0),
+    ("goswami", "leg.radius_of_gyration", 0.2, 0.0),   # re-derived: dp/dvalue one-sided at the edge
 ])
 def test_a_range_that_ends_on_the_edge_of_the_valid_values_is_covered(problem, parameter, start, stop):
     """A predictor step past the end of the range lands where the problem refuses the values
@@ -455,3 +456,10 @@ def test_a_range_that_ends_on_the_edge_of_the_valid_values_is_covered(problem, p
     assert last.parameter == stop
     direct = solve(continuation_parameter(base, parameter).problem_at(base, stop), OrbitSettings(attractor=None))
     np.testing.assert_allclose(last.gait.state0, direct.state0, atol=1e-9)
+
+
+def test_a_range_may_start_on_the_edge_of_the_valid_values():
+    """A re-derived key's derivative at 0 is taken on the valid side (not at -1e-6)."""
+    branch = continue_gait(load("goswami"), "leg.radius_of_gyration", 0.0, 0.05,
+                           ContinuationSettings(switch_branches=False), OrbitSettings(attractor=None))
+    assert branch.end is BranchEnd.RANGE_COVERED and branch.points[0].parameter == 0.0
