@@ -199,10 +199,33 @@ def both_symmetries(problem: Problem, vary=BOTH_VARIED,
                        progress=progress)
 
 
+def _checked_arguments(problem, target, vary, start):
+    """(target as a SymmetryTarget, vary as a tuple of keys), or a GaitError saying what is wrong:
+    a target by its value ("period"), one key or several, a start gait of this problem."""
+    if not isinstance(target, SymmetryTarget):
+        try:
+            target = SymmetryTarget(target)
+        except ValueError:
+            raise GaitError(f"symmetrize: target {target!r} is not one of "
+                            f"{', '.join(repr(t.value) for t in SymmetryTarget)}") from None
+    vary = (vary,) if isinstance(vary, str) else tuple(vary)
+    if not vary:
+        raise GaitError("symmetrize: vary names no parameter (give at least one key, e.g. "
+                        "'legs.prosthetic.foot.gain')")
+    def structure(walker):
+        return tuple((leg.name, leg.foot.structure) for leg in walker.legs), walker.model
+
+    if start is not None and (start.problem is None or structure(start.problem) != structure(problem)):
+        raise GaitError("symmetrize: start is a gait of another walker (its legs or feet differ from the "
+                        "problem's); give a stride of this problem")
+    return target, vary
+
+
 def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, progress=None) -> SymmetryResult:
     settings = settings or SymmetrySettings()
     started = time.perf_counter()
     check_continuous(problem, "the symmetry NLP")
+    target, vary = _checked_arguments(problem, target, vary, start)
     design = design_parameters(problem, vary, bounds)
     if both and len(design) < 2:   # two equality constraints: one parameter leaves them overdetermined
         raise GaitError(f"both symmetries at once need at least two varied parameters; --vary names "

@@ -41,6 +41,7 @@ on until `max_period` or a step-size floor.
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import Callable
 
@@ -84,7 +85,12 @@ from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.guesses import guess_from_steps
 from gaitopt.periodic.orbit import solve, solve_from_guess, system_for
-from gaitopt.periodic.settings import NoGaitError, OrbitSettings, check_continuous
+from gaitopt.periodic.settings import (
+    GaitError,
+    NoGaitError,
+    OrbitSettings,
+    check_continuous,
+)
 from gaitopt.periodic.shooting import PhasePlan, StepPlan, parameter_vector
 
 
@@ -392,6 +398,9 @@ def continue_gait(problem: Problem, parameter: str, start: float, stop: float,
         raise TypeError(f"continue_gait: settings must be a ContinuationSettings, not {settings!r}; options "
                         "are keywords, e.g. continue_gait(problem, 'slope_deg', 3.0, 4.0, max_period=2)")
     settings = with_options(settings, options, "continue_gait")
+    if not (math.isfinite(start) and math.isfinite(stop)) or start == stop:
+        raise GaitError(f"continue_gait: the range {parameter} = {start!r} to {stop!r} must be two different "
+                        "finite values")
     check_continuous(problem, "continuation")
     param = continuation_parameter(problem, parameter)
     changing = leg_changing(problem, [(param, start, stop)])

@@ -70,6 +70,15 @@ class OrbitSettings:
     need that gait)."""
 
     def __post_init__(self):
+        for name, kind in (("method", SolveMethod), ("gait", GaitChoice)):
+            # A choice may be given by its value ("newton"), as on the command line.
+            value = getattr(self, name)
+            if not isinstance(value, kind):
+                try:
+                    object.__setattr__(self, name, kind(value))
+                except ValueError:
+                    raise GaitError(f"OrbitSettings.{name} = {value!r}: one of "
+                                    f"{', '.join(repr(choice.value) for choice in kind)}") from None
         if self.period is not None and (not isinstance(self.period, int) or self.period < 1):
             raise GaitError(f"period = {self.period!r}: must be an integer >= 1")
         for name in ("rk_step", "interval", "tol", "verify_tol"):

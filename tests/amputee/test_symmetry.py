@@ -229,3 +229,26 @@ def test_an_answer_ipopt_calls_infeasible_but_verification_accepts_is_an_answer(
     plain = solve(person.with_values({"legs.prosthetic.foot.gain": gain}), OrbitSettings(period=2, attractor=None))
     assert abs(asymmetry(plain).interleg_difference) < 1e-9
     np.testing.assert_allclose(plain.state0, result.gait.state0, atol=1e-9)
+
+
+@pytest.mark.parametrize("arguments, fragment", [
+    ({"target": "periodd"}, "target 'periodd' is not one of 'interleg', 'period'"),
+    ({"target": "period", "vary": ()}, "vary names no parameter"),
+    ({"target": "period", "start": "goswami"}, "start is a gait of another walker"),
+])
+def test_symmetrize_arguments_are_checked_before_any_work(arguments, fragment, goswami_gait):
+    from gaitopt.periodic.settings import GaitError
+
+    if arguments.get("start") == "goswami":
+        arguments = {**arguments, "start": goswami_gait}
+    target = arguments.pop("target")
+    with pytest.raises(GaitError, match=fragment):
+        symmetrize(load("amputee_mid"), target, **arguments)
+
+
+def test_a_target_and_one_key_may_be_given_as_words():
+    """symmetrize(problem, "period", "legs.prosthetic.foot.gain") is the call with the enum and a tuple."""
+    mid = load("amputee_mid")
+    words = symmetrize(mid, "period", "legs.prosthetic.foot.gain")
+    typed = symmetrize(mid, SymmetryTarget.PERIOD, ("legs.prosthetic.foot.gain",))
+    assert words.converged and words.parameters == typed.parameters

@@ -463,3 +463,11 @@ def test_a_range_may_start_on_the_edge_of_the_valid_values():
     branch = continue_gait(load("goswami"), "leg.radius_of_gyration", 0.0, 0.05,
                            ContinuationSettings(switch_branches=False), OrbitSettings(attractor=None))
     assert branch.end is BranchEnd.RANGE_COVERED and branch.points[0].parameter == 0.0
+
+
+@pytest.mark.parametrize("start, stop", [(3.0, 3.0), (3.0, math.inf), (math.nan, 4.0)])
+def test_an_empty_or_infinite_range_is_refused(start, stop):
+    from gaitopt.periodic.settings import GaitError
+
+    with pytest.raises(GaitError, match="must be two different finite values"):
+        continue_gait(load("goswami"), "slope_deg", start, stop)

@@ -344,3 +344,12 @@ def test_a_forced_period_finds_the_gait_the_natural_one_does():
     forced = solve(problem, OrbitSettings(period=2, attractor=None))
     assert forced.converged, forced.reason
     assert np.max(np.abs(forced.state0 - natural.state0)) < 1e-9
+
+
+def test_a_choice_may_be_given_by_its_value(goswami):
+    """solve(problem, method="newton") is solve(problem, method=SolveMethod.NEWTON); a value
+    that is no choice is refused naming the choices."""
+    assert OrbitSettings(method="newton", gait="long") == OrbitSettings(method=SolveMethod.NEWTON, gait=GaitChoice.LONG)
+    assert solve(goswami, method="newton").method == "newton"
+    with pytest.raises(GaitError, match="OrbitSettings.method = 'fast': one of 'auto', 'newton', 'ipopt'"):
+        OrbitSettings(method="fast")
