@@ -220,6 +220,17 @@ class Continuation(ArclengthContinuation):
                 return CONTINUE  # a real reciprocal pair: not a bifurcation
             label = ("a complex pair of multipliers crosses the unit circle (|mu| = 1, arg = "
                      f"{abs(np.angle(critical[0])):.4f} rad)")
+        elif kind is SpecialKind.FOLD and name == "turning" and doubles_its_half(gait, self.orbit):
+            # Not a fold: the 2K-step branch meets the K-step gait it was born from and would
+            # come back as its own copy, the steps' halves swapped.
+            half = gait.period // 2
+            label = (f"the period-{gait.period} branch meets the period-{half} gait it doubles from (its two "
+                     f"halves of {half} step{'s' if half > 1 else ''} agree): a period doubling of that gait; "
+                     f"continue it with period {half}")
+            self._accept(branch, point)
+            self._special(branch, SpecialKind.PERIOD_DOUBLING, value, label, SpecialAction.STOPS, point)
+            branch.end, branch.end_reason = BranchEnd.STOPPED, label
+            return STOP
         elif kind is SpecialKind.FOLD and name == "turning":
             label = "the branch turns back: a fold of periodic gaits (a multiplier at +1)"
         elif kind is SpecialKind.FOLD:
@@ -343,6 +354,31 @@ def critical_eigenvector(gait: Gait, value: float) -> np.ndarray:
     i = int(np.argmin(np.abs(values - value)))
     v = np.real(vectors[:, i])
     return v / np.linalg.norm(v)
+
+
+HALVES_NEAR = 1e-3
+"""How close (max norm of the post-impact states, rad and rad/s) a 2K-step gait's two
+halves must be for `doubles_its_half` to look further: near the period doubling they
+differ as the square root of the parameter's distance from it."""
+
+
+def doubles_its_half(gait: Gait, orbit: OrbitSettings) -> bool:
+    """Is this gait of an even period 2K, at a turn of its branch, the K-step gait at its
+    period doubling (where the 2K-step branch is born, and turns back as its own copy)?
+    Its halves nearly agree, and the K-step gait solved from its first half is there and
+    has a multiplier at -1."""
+    half = gait.period // 2
+    # A K-step gait of different legs has K even (its legs alternate); identical legs any K.
+    if gait.period % 2 or not gait.steps or (half % 2 and not gait.problem.identical_legs):
+        return False
+    first, second = gait.steps[:half], gait.steps[half:]
+    if any(np.max(np.abs(np.array(a.state_start) - np.array(b.state_start))) > HALVES_NEAR
+           for a, b in zip(first, second)):
+        return False
+    guess = guess_from_steps(gait.problem, list(first), orbit)
+    single = solve_from_guess(gait.problem, guess, replace(orbit, period=half, attractor=None))
+    return (single.converged and np.max(np.abs(np.asarray(single.state0) - gait.state0)) < HALVES_NEAR
+            and min(abs(m + 1) for m in single.floquet_multipliers) < 1e-4)
 
 
 def switch_period_doubling(gait: Gait, parameter: ContinuationParameter, base: Problem,

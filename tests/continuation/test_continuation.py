@@ -471,3 +471,20 @@ def test_an_empty_or_infinite_range_is_refused(start, stop):
 
     with pytest.raises(GaitError, match="must be two different finite values"):
         continue_gait(load("goswami"), "slope_deg", start, stop)
+
+
+def test_a_doubled_branch_that_comes_back_to_its_period_doubling_stops_there():
+    """Followed towards the period doubling it was born at, the 2-step branch of the Goswami
+    walker meets the 1-step gait walked twice: a turn of the branch in the slope, but not a
+    fold (beyond it the branch is its own copy, the steps swapped). It ends there, at the
+    period doubling the 1-step branch finds."""
+    goswami = load("goswami")
+    once = ContinuationSettings(switch_branches=False)
+    doubled = continue_gait(goswami, "slope_deg", 4.6, 4.0, once, OrbitSettings(period=2, attractor=None))
+    assert doubled.end is BranchEnd.STOPPED
+    end = doubled.special[-1]
+    assert end.kind is SpecialKind.PERIOD_DOUBLING and "meets the period-1 gait it doubles from" in end.label
+    assert not any(s.kind is SpecialKind.FOLD for s in doubled.special)
+    single = continue_gait(goswami, "slope_deg", 4.0, 4.6, once, OrbitSettings(period=1, attractor=None))
+    pd = [s for s in single.special if s.kind is SpecialKind.PERIOD_DOUBLING][0]
+    assert end.parameter == pytest.approx(pd.parameter, abs=1e-6)
