@@ -220,11 +220,12 @@ class Continuation(ArclengthContinuation):
                 return CONTINUE  # a real reciprocal pair: not a bifurcation
             label = ("a complex pair of multipliers crosses the unit circle (|mu| = 1, arg = "
                      f"{abs(np.angle(critical[0])):.4f} rad)")
-        elif kind is SpecialKind.FOLD and name == "turning" and doubles_its_half(gait, self.orbit):
-            # Not a fold: the 2K-step branch meets the K-step gait it was born from and would
-            # come back as its own copy, the steps' halves swapped.
+        elif kind is SpecialKind.FOLD and doubles_its_half(gait, self.orbit):
+            # Not a fold: the 2K-step branch meets the K-step gait at a period doubling of that
+            # gait (the one it was born at, or the other end of a bubble between two), and
+            # would go on as its own copy, the halves swapped.
             half = gait.period // 2
-            label = (f"the period-{gait.period} branch meets the period-{half} gait it doubles from (its two "
+            label = (f"the period-{gait.period} branch meets the period-{half} gait it doubles (its two "
                      f"halves of {half} step{'s' if half > 1 else ''} agree): a period doubling of that gait; "
                      f"continue it with period {half}")
             self._accept(branch, point)

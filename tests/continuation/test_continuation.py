@@ -483,7 +483,7 @@ def test_a_doubled_branch_that_comes_back_to_its_period_doubling_stops_there():
     doubled = continue_gait(goswami, "slope_deg", 4.6, 4.0, once, OrbitSettings(period=2, attractor=None))
     assert doubled.end is BranchEnd.STOPPED
     end = doubled.special[-1]
-    assert end.kind is SpecialKind.PERIOD_DOUBLING and "meets the period-1 gait it doubles from" in end.label
+    assert end.kind is SpecialKind.PERIOD_DOUBLING and "meets the period-1 gait it doubles" in end.label
     assert not any(s.kind is SpecialKind.FOLD for s in doubled.special)
     single = continue_gait(goswami, "slope_deg", 4.0, 4.6, once, OrbitSettings(period=1, attractor=None))
     pd = [s for s in single.special if s.kind is SpecialKind.PERIOD_DOUBLING][0]
