@@ -77,9 +77,10 @@ def cmd_sweep(args) -> int:
     except KeyboardInterrupt:
         # Counted in the folder: a batch can be written just before the Ctrl-C is seen.
         kept = len(done_keys(out))
-        finished = f" ({kept} of {len(sweep.points)} points)"
-        raise Interrupted(f"the finished batches{finished} are in {out}; run the same command again to compute "
-                          "the rest") from None
+        if not kept:
+            raise Interrupted(f"no batch had finished: nothing was written to {out}") from None
+        raise Interrupted(f"the finished batches ({kept} of {len(sweep.points)} points) are in {out}; run the same "
+                          "command again to compute the rest") from None
     finally:
         if bars and bars[0] is not None:
             bars[0].close()

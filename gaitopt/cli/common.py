@@ -43,10 +43,15 @@ class Interrupted(Exception):
 
 def points_kept(paths, printed_json: bool, unsaved: str) -> Interrupted:
     """Ctrl-C in a continuation: where the points computed so far are (the files written,
-    the JSON printed), or `unsaved` and how to keep them next time."""
-    where = [str(p) for p in paths if p] + (["the JSON above"] if printed_json else [])
-    return Interrupted("the points computed so far are in " + " and ".join(where) if where else
-                       unsaved + " (give --csv FILE or --json to keep them)")
+    the JSON printed; a figure only draws them), or `unsaved` and how to keep them next time."""
+    given = [Path(p) for p in paths if p]
+    data = [str(p) for p in given if p.suffix.lower() not in FIGURE_SUFFIXES] + (
+        ["the JSON above"] if printed_json else [])
+    figures = [str(p) for p in given if p.suffix.lower() in FIGURE_SUFFIXES]
+    drawn = f" (drawn in {' and '.join(figures)})" if figures else ""
+    if data:
+        return Interrupted("the points computed so far are in " + " and ".join(data) + drawn)
+    return Interrupted(unsaved + drawn + " (give --csv FILE or --json to keep them)")
 
 
 def folder_snapshot(folder: Path) -> dict[Path, int]:

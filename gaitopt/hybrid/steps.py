@@ -152,7 +152,7 @@ def check_state(state) -> np.ndarray:
     x = np.asarray(state, dtype=float)
     if x.shape != (4,):
         raise ValueError(f"a state has 4 entries (theta_stance, theta_swing, omega_stance, omega_swing), "
-                         f"got {x.size}")
+                         f"got {x.size}" + (f" in an array of shape {x.shape}" if x.ndim != 1 else ""))
     if not np.all(np.isfinite(x)):
         raise ValueError(f"the state {list(x)} is not finite")
     if abs(x[0]) >= LEG_FLAT:

@@ -159,9 +159,16 @@ def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dic
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
+        if text.lstrip().startswith(("{", "[{")) or path.suffix == ".json":
+            raise ProblemError(source, f"a JSON file (a saved result?), not a {what} (TOML); a saved gait or "
+                               "branch is read by the options that take one (continue --start, animate, "
+                               "gaitopt.load_result)") from None
         raise ProblemError(source, f"malformed TOML: {error}") from None
     unknown = sorted(set(raw) - set(allowed)) if allowed is not None else []
     if unknown:
+        if what == "sweep file" and any(key in raw for key in ("leg", "legs", "person", "slope_deg")):
+            raise ProblemError(source, "a problem file, not a sweep file: a sweep file names its problem as "
+                               "`base` and what it varies (docs/reference/keys.md, sweep-file keys)", unknown[0])
         raise ProblemError(source, f"key '{unknown[0]}': unknown; allowed: {', '.join(sorted(allowed))}", unknown[0])
     return raw
 

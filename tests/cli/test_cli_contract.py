@@ -564,3 +564,37 @@ def test_both_symmetries_need_two_parameters(capsys, monkeypatch):
     monkeypatch.undo()
     assert main(["symmetrize", "amputee_mid", "--target", "both", "--vary", "legs.prosthetic.foot.gain"]) == 2
     assert "at least two varied parameters" in one_error_line(capsys.readouterr().err)
+
+
+def test_ctrl_c_in_a_sweep_before_any_batch_says_nothing_was_written(tmp_path, capsys, monkeypatch):
+    from gaitopt.cli import batch as batch_commands
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(batch_commands, "run_sweep", interrupted)
+    out = tmp_path / "s"
+    assert main(["sweep", "sweeps/tutorial", "--out", str(out)]) == 130
+    assert one_error_line(capsys.readouterr().err) == f"gaitopt: interrupted; no batch had finished: nothing was " \
+                                                       f"written to {out}"
+
+
+def test_an_interrupted_continuation_names_a_figure_as_a_drawing_not_as_kept_points(tmp_path):
+    from gaitopt.cli.common import points_kept
+
+    figure, table = tmp_path / "branch.png", tmp_path / "points.csv"
+    assert str(points_kept((None, figure), False, "not saved")) == f"not saved (drawn in {figure}) (give --csv " \
+                                                                   "FILE or --json to keep them)"
+    assert str(points_kept((table, figure), True, "")) == f"the points computed so far are in {table} and the " \
+                                                          f"JSON above (drawn in {figure})"
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["solve", "{json}"], "a JSON file (a saved result?), not a problem file (TOML)"),
+    (["sweep", "goswami", "--out", "{dir}/out"], "a problem file, not a sweep file"),
+])
+def test_the_wrong_kind_of_file_says_what_it_is(argv, fragment, tmp_path, capsys):
+    saved = tmp_path / "gait.json"
+    saved.write_text('{"kind": "gait"}\n')
+    assert main([a.format(json=saved, dir=tmp_path) for a in argv]) == 2
+    assert fragment in one_error_line(capsys.readouterr().err)
