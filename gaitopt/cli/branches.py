@@ -151,7 +151,9 @@ def check_range(problem, name: str, ends: dict) -> None:
         try:
             parameter.problem_at(problem, value)
         except ProblemError as error:
-            raise UsageError(f"{option} {value:g}: {error.reason}") from None
+            # A ratio or a re-derived key sets other keys: say which value of the parameter it was.
+            through = f"{name} = {value:g} sets " if error.key and error.key != name else ""
+            raise UsageError(f"{option} {value:g}: {through}{error.reason}") from None
 
 
 def cmd_continue(args) -> int:

@@ -598,3 +598,9 @@ def test_the_wrong_kind_of_file_says_what_it_is(argv, fragment, tmp_path, capsys
     saved.write_text('{"kind": "gait"}\n')
     assert main([a.format(json=saved, dir=tmp_path) for a in argv]) == 2
     assert fragment in one_error_line(capsys.readouterr().err)
+
+
+def test_a_range_end_a_ratio_cannot_take_names_the_ratio_and_the_key_it_sets(capsys):
+    assert main(["continue", "goswami", "--param", "mass_ratio", "--from", "2", "--to", "0"]) == 2
+    assert one_error_line(capsys.readouterr().err) == ("gaitopt: error: --to 0: mass_ratio = 0 sets key 'hip_mass' "
+                                                       "= 0.0: must be a number > 0 (kg)")
