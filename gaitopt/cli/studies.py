@@ -95,6 +95,9 @@ def cmd_figure_set(args) -> int:
     out = output_folder(args.out)
     study = importlib.import_module(args.study)
     if args.report_only:
+        if not any(out.glob("*.csv")):   # a report of nothing: every table "not computed"
+            raise UsageError(f"{out}: no tables of {args.command} to report from; run it without --report-only "
+                             "first")
         try:
             print(f"wrote {study.write_report(out)}")
         except (FileNotFoundError, KeyError) as error:

@@ -33,3 +33,12 @@ def test_table_trends_are_the_thesis():
     fore = [_lengths(0.5, r_f)[0] for r_f in (0.33, 0.73, 1.13)]
     hind = [_lengths(r_h, 0.5)[1] for r_h in (0.01, 0.33, 0.65)]
     assert fore[0] < fore[1] < fore[2] and hind[0] < hind[1] < hind[2]
+
+
+def test_report_only_in_a_folder_without_tables_is_refused(tmp_path, capsys):
+    """Not a REPORT.md that says 'not computed' everywhere."""
+    from gaitopt.cli import main
+
+    assert main(["figures-ch3", "--report-only", "--out", str(tmp_path)]) == 2
+    assert "no tables of figures-ch3 to report from" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
