@@ -317,6 +317,11 @@ def check_problem(problem: Problem, settings: PoweredSettings, period: int) -> N
     if settings.symmetry is not None and period < 2:
         raise GaitError(f"symmetry {settings.symmetry.value}: a 1-step gait is symmetric already (set a period "
                         "of 2 for a stride)")
+    names = [leg.name for leg in problem.legs]
+    unknown = [leg for leg in settings.unpowered_legs if leg not in names]
+    if unknown:
+        raise GaitError(f"unpowered_legs: {', '.join(unknown)} is not a leg of {problem.name} (legs: "
+                        f"{', '.join(dict.fromkeys(names))})")
     if settings.unpowered_legs and period < 2:
         raise GaitError(f"unpowered_legs {', '.join(settings.unpowered_legs)}: a 1-step gait has one stance leg, "
                         "so every step would lose its push-off; set a period of 2 (a stride)")
@@ -329,11 +334,6 @@ def check_problem(problem: Problem, settings: PoweredSettings, period: int) -> N
         if settings.step_length >= reach:
             raise GaitError(f"step_length {settings.step_length:g} m: no step of these legs is that long (both legs "
                             f"and feet laid flat reach {reach:.3g} m)")
-    names = [leg.name for leg in problem.legs]
-    unknown = [leg for leg in settings.unpowered_legs if leg not in names]
-    if unknown:
-        raise GaitError(f"unpowered_legs: {', '.join(unknown)} is not a leg of {problem.name} (legs: "
-                        f"{', '.join(dict.fromkeys(names))})")
     if problem.slope <= 0 and not any(a is not Actuator.HIP_SPRING for a in settings.actuators):
         raise GaitError("no actuator that does work, on level ground: a passive walker needs a slope (name "
                         "some actuators, e.g. push_off,hip)")

@@ -68,6 +68,7 @@ def test_text_report(capsys):
     (["goswami", "--speed", "0.6", "--continue-to", "speed=nan"], "finite"),
     (["goswami", "--speed", "0.6", "--continue-to", "speed=0.7", "--save", "x.json"], "--csv"),
     (["goswami", "--set", "slope_deg=0", "--unpowered", "left"], "period of 2"),
+    (["goswami", "--unpowered", "nobody"], "nobody is not a leg of Goswami compass gait (legs: left, right)"),
     (["goswami", "--actuators", "push_off,,hip"], "empty name"),
 ])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path, monkeypatch):
