@@ -4,6 +4,7 @@ one checks its own facts about it)."""
 
 import pytest
 
+from gaitopt.base.threads import one_blas_thread
 from gaitopt.model.problem import load
 from gaitopt.periodic.orbit import solve
 
@@ -34,6 +35,12 @@ def rollover_gait(rollover):
     gait = solve(rollover)
     assert gait.converged, gait.reason
     return gait
+
+
+def pytest_configure(config):
+    """The tests run as the command does, on one BLAS thread (gaitopt.base.threads): the
+    same numbers, and pytest-xdist's worker per core does not oversubscribe the cores."""
+    one_blas_thread()
 
 
 def pytest_collection_modifyitems(items):

@@ -13,6 +13,8 @@ import signal
 import sys
 import threading
 
+from gaitopt.base.threads import one_blas_thread
+
 
 def main(argv: list[str] | None = None) -> int:
     """Run the `gaitopt` command.  The commands (and CasADi, NumPy, ...) are imported
@@ -26,6 +28,7 @@ def main(argv: list[str] | None = None) -> int:
     previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum)) if main_thread else None
     try:
         try:
+            one_blas_thread()   # before NumPy loads (gaitopt.base.threads)
             from gaitopt.cli.app import main as run
         except KeyboardInterrupt:
             pending.append(signal.SIGINT)

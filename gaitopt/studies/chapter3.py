@@ -20,7 +20,6 @@ Settings the thesis leaves open, and our choices:
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +34,7 @@ from gaitopt.model import shipped
 from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem, load
 from gaitopt.periodic.orbit import solve
-from gaitopt.studies.parallel import PartialTable, parallel_map
+from gaitopt.studies.parallel import Part, PartialTable, parallel_parts
 
 PROBLEMS = shipped.PROBLEMS
 LENGTH = 0.16
@@ -146,24 +145,31 @@ def part_rows(part: tuple[Diagram, Legend, float],
     return rows
 
 
-def _part_name(part) -> str:
-    diagram, legend, end = part
-    return f"{diagram.parameter}, {legend.label}, to {end:g}"
+def diagram_stage(diagrams, settings: ContinuationSettings = ContinuationSettings(max_period=4),
+                  model: ContactModel = ContactModel.ROLLING) -> list[Part]:
+    """The continuations of every diagram (`diagram_parts`) as parts of a parallel stage."""
+    return [Part(f"{diagram.parameter}, {legend.label}, to {end:g}", part_rows, ((diagram, legend, end), settings,
+                                                                                 model))
+            for diagram in diagrams for _, legend, end in diagram_parts(diagram)]
+
+
+def diagram_tables(diagrams, parts: list[Part], results: list) -> dict[str, list[dict]]:
+    """Every diagram's rows by parameter, from the results of its `diagram_stage` parts."""
+    tables = {diagram.parameter: [] for diagram in diagrams}
+    for part, rows in zip(parts, results):
+        diagram = part.args[0][0]
+        tables[diagram.parameter].extend(rows)
+    return tables
 
 
 def run_diagrams(diagrams, settings: ContinuationSettings = ContinuationSettings(max_period=4), progress=None,
                  workers: int | None = None, model: ContactModel = ContactModel.ROLLING,
                  partial: PartialTable | None = None) -> dict[str, list[dict]]:
     """Every diagram's rows (both directions from the base point, for every legend), by
-    parameter; the continuations run on `workers` processes (`parallel_map`; on Ctrl-C
+    parameter; the continuations run on `workers` processes (`parallel_parts`; on Ctrl-C
     the finished ones go to `partial`)."""
-    parts = [part for diagram in diagrams for part in diagram_parts(diagram)]
-    results = parallel_map(functools.partial(part_rows, settings=settings, model=model), parts, workers, progress,
-                           _part_name, partial)
-    tables = {diagram.parameter: [] for diagram in diagrams}
-    for (diagram, _, _), rows in zip(parts, results):
-        tables[diagram.parameter].extend(rows)
-    return tables
+    parts = diagram_stage(diagrams, settings, model)
+    return diagram_tables(diagrams, parts, parallel_parts(parts, workers, progress, partial))
 
 
 # Reading the tables: the period-1 curves of a descriptor, and where legends meet.
@@ -276,30 +282,42 @@ def effective_shape_tables(model: ContactModel = ContactModel.ROLLING) -> list[d
     return rows
 
 
+def overlay_rows(diagram: Diagram, samples: int) -> list[dict]:
+    """The brute-force orbit diagram drawn over a diagram: its first legend's walk at
+    `samples` values across the range, each from the previous value's attractor."""
+    legend = diagram.legends[0]
+    values = np.linspace(diagram.low, diagram.high, samples)
+    rows = orbit_diagram(legend_problem(legend), diagram.parameter, values, transient=150, record=8)
+    for row in rows:
+        row["legend"] = legend.label
+    return rows
+
+
 def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
-    """The figure set into `out`; the diagrams' continuations on `workers` processes."""
+    """The figure set into `out`.  The diagrams' continuations, the brute-force orbit
+    diagrams and Tables 3.1-3.2 are the parts of one stage on `workers` processes, the
+    longest (the orbit diagrams, each a walk of 30 values one after another) first."""
     written = phase_planes(out)
-    if not quick:
-        written.append(write_csv(out / "tables_3_1_3_2.csv", effective_shape_tables()))
     diagrams = QUICK_DIAGRAMS if quick else DIAGRAMS
-    tables = run_diagrams(diagrams, progress=progress, workers=workers,
-                          partial=PartialTable(out / "diagrams.partial.csv"))
+    overlaid = [d for d in (diagrams if quick else diagrams[:3]) if d.parameter in ("mass_ratio", "slope_deg")]
+    overlays = [Part(f"orbit diagram of {d.parameter}", overlay_rows, (d, 12 if quick else 30)) for d in overlaid]
+    shape_tables = [] if quick else [Part("Tables 3.1-3.2", effective_shape_tables)]
+    continuations = diagram_stage(diagrams)
+    results = parallel_parts(overlays + shape_tables + continuations, workers, progress,
+                             PartialTable(out / "diagrams.partial.csv"))
+    if shape_tables:
+        written.append(write_csv(out / "tables_3_1_3_2.csv", results[len(overlays)]))
+    tables = diagram_tables(diagrams, continuations, results[len(overlays) + len(shape_tables):])
     for diagram in diagrams:
         name = diagram.parameter.replace("leg.foot.", "")
         written.append(write_csv(out / f"{name}.csv", tables[diagram.parameter]))
-    overlays = {}
-    for diagram in diagrams[:3] if not quick else diagrams:
-        if diagram.parameter in ("mass_ratio", "slope_deg"):
-            problem = legend_problem(diagram.legends[0])
-            values = np.linspace(diagram.low, diagram.high, 12 if quick else 30)
-            overlay = orbit_diagram(problem, diagram.parameter, values, transient=150, record=8)
-            for row in overlay:
-                row["legend"] = diagram.legends[0].label
-            write_csv(out / f"orbit_diagram_{diagram.parameter}.csv", overlay)
-            overlays[diagram.parameter] = overlay
+    overlay_tables = {}
+    for diagram, rows in zip(overlaid, results):
+        write_csv(out / f"orbit_diagram_{diagram.parameter}.csv", rows)
+        overlay_tables[diagram.parameter] = rows
     from gaitopt.studies.figures import chapter3_figures
 
-    return written + chapter3_figures(diagrams, tables, overlays, DESCRIPTORS, out)
+    return written + chapter3_figures(diagrams, tables, overlay_tables, DESCRIPTORS, out)
 
 
 def replot(out: Path) -> list[Path]:

@@ -38,7 +38,7 @@ from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import GaitError, NoGaitError, OrbitSettings
 from gaitopt.prosthesis.rollover_fit import fit_circle
-from gaitopt.studies.parallel import PartialTable, parallel_map
+from gaitopt.studies.parallel import Part
 
 PERSONS = ("small", "mid", "large")
 
@@ -184,14 +184,11 @@ def locus_rows(part: tuple[str, float, SymmetryTarget]) -> list[dict]:
     return rows
 
 
-def loci(progress=None, workers: int | None = None, partial: PartialTable | None = None) -> list[dict]:
-    """Fig 4.7: both symmetry loci for every person and physiological gain, the loci on
-    `workers` processes (`parallel_map`; on Ctrl-C the finished ones go to `partial`),
-    in this order in the table."""
-    parts = [(person, gain, target) for person in PERSONS for gain in PHYSIOLOGICAL_GAINS for target in SymmetryTarget]
-    results = parallel_map(locus_rows, parts, workers, progress,
-                           lambda part: f"{part[0]} person, gain {part[1]}, {part[2].value} locus", partial)
-    return [row for rows in results for row in rows]
+def locus_stage() -> list[Part]:
+    """Fig 4.7's loci as parts of a parallel stage: both symmetry loci for every person
+    and physiological gain, in the order of the table."""
+    return [Part(f"{person} person, gain {gain}, {target.value} locus", locus_rows, ((person, gain, target),))
+            for person in PERSONS for gain in PHYSIOLOGICAL_GAINS for target in SymmetryTarget]
 
 
 def locus_value(rows, person, gain, target, column, at_column, at) -> float | None:

@@ -19,7 +19,7 @@ from gaitopt.studies.chapter4 import (
     gamma_sweep,
     length_ratio,
     limit_cycle_gaits,
-    loci,
+    locus_stage,
     locus_value,
     lumped,
     optimal_gains,
@@ -29,11 +29,61 @@ from gaitopt.studies.chapter4 import (
     trajectory_study,
 )
 from gaitopt.studies.inertia import inertia_rows
-from gaitopt.studies.parallel import PartialTable
+from gaitopt.studies.parallel import Part, PartialTable, parallel_parts
+
+
+def period_doubling_part(person: str, path: Path) -> list[dict]:
+    """The identical shapes' stride continued in slope into 4-step walking for one person:
+    the branch written to `path`, and its summary rows."""
+    branch = period_doubling_study(person, 1.5, 2.2 if person == "large" else 2.4)
+    branch.to_csv(path)
+    return period_doubling_rows(person, branch)
+
+
+def stride_rows() -> list[dict]:
+    """The identical shapes' stride of every person: its spectral radius."""
+    rows = []
+    for person in PERSONS:
+        stride = solve(person_problem(person), STRIDE)
+        rows.append({"quantity": f"identical shapes, {person} person: stride spectral radius",
+                     "value": stride.spectral_radius, "converged": stride.converged,
+                     "spectral_radius": stride.spectral_radius})
+    return rows
+
+
+def gain_rows(gains) -> list[dict]:
+    """The optimal gains at forefoot arc 17 cm (`optimal_gains`) as summary rows."""
+    return [{"quantity": f"optimal gain at forefoot arc 17 cm, {t.value} symmetry",
+             "value": r.parameters["legs.prosthetic.foot.gain"] if r.converged else math.nan,
+             "converged": r.converged, "spectral_radius": r.gait.spectral_radius if r.gait else math.nan}
+            for t, r in gains.items()]
+
+
+def both_symmetry_rows(mid17) -> list[dict]:
+    """Both symmetries at once, with (gain, forefoot arc) and with (gain, prosthesis mass),
+    from the stride at forefoot arc 17 cm, as summary rows."""
+    stride17 = solve(mid17, STRIDE)
+    both = both_symmetries(mid17, start=stride17)
+    rows = [{"quantity": "both symmetries with (gain, forefoot arc): least step-period asymmetry "
+                         "with inter-leg symmetry (s)",
+             "value": both.asymmetry.period_difference if both.asymmetry else math.nan,
+             "converged": both.converged, "spectral_radius": both.gait.spectral_radius if both.gait else math.nan}]
+    mass = both_symmetries(mid17, ("legs.prosthetic.foot.gain", "legs.prosthetic.prosthesis_mass"), start=stride17)
+    rows.append({"quantity": "both symmetries with (gain, prosthesis mass): prosthesis mass (kg)",
+                 "value": mass.parameters["legs.prosthetic.prosthesis_mass"] if mass.converged else math.nan,
+                 "converged": mass.converged,
+                 "spectral_radius": mass.gait.spectral_radius if mass.gait else math.nan})
+    rows.append({"quantity": "both symmetries with (gain, prosthesis mass): gain (m)",
+                 "value": mass.parameters["legs.prosthetic.foot.gain"] if mass.converged else math.nan,
+                 "converged": mass.converged, "spectral_radius": math.nan})
+    return rows
 
 
 def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
-    """The figure set into `out`; the Fig 4.7 loci on `workers` processes."""
+    """The figure set into `out`.  After the optimal gains (which the shaped feet's gamma
+    sweeps need), the independent studies are the parts of one stage on `workers`
+    processes, the longest first: the period doublings, the gamma sweeps, the symmetries,
+    the strides and the Fig 4.7 loci (not with `quick`)."""
     # Long by design: runs the figure set study by study, in the order of the report.
     from gaitopt.plots.gaits import phase_plane_panels
     from gaitopt.studies.figures import gamma_figure, loci_figure, trajectory_figure
@@ -44,38 +94,25 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     mid17 = mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17})
     stride17 = solve(mid17, STRIDE)
     gains = optimal_gains(mid17, stride17)
-    sweeps = gamma_sweep(mid, "identical shapes (gain 1.5, arc 14 cm)")
-    for target, result in gains.items():
-        if result.converged:
-            shaped = mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17,
-                                      "legs.prosthetic.foot.gain": result.parameters["legs.prosthetic.foot.gain"]})
-            sweeps += gamma_sweep(shaped, f"optimised for {target.value} (gain "
-                                          f"{result.parameters['legs.prosthetic.foot.gain']:.3f}, arc 17 cm)")
+    shaped = [Part(f"gamma sweep, optimised for {target.value}", gamma_sweep,
+                   (mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17,
+                                     "legs.prosthetic.foot.gain": result.parameters["legs.prosthetic.foot.gain"]}),
+                    f"optimised for {target.value} (gain {result.parameters['legs.prosthetic.foot.gain']:.3f}, "
+                    "arc 17 cm)"))
+              for target, result in gains.items() if result.converged]
+    doublings = [Part(f"period doubling, {person} person", period_doubling_part,
+                      (person, out / f"period_doubling_{person}.csv")) for person in ("mid", "large")]
+    studies = [*doublings, Part("gamma sweep, identical shapes", gamma_sweep,
+                                (mid, "identical shapes (gain 1.5, arc 14 cm)")), *shaped,
+               Part("both symmetries", both_symmetry_rows, (mid17,)), Part("strides", stride_rows)]
+    loci_parts = [] if quick else locus_stage()
+    results = parallel_parts(studies + loci_parts, workers, progress, PartialTable(out / "figure_set.partial.csv"))
+    pd_rows, (identical, *shaped_rows, symmetry, strides) = results[:2], results[2:len(studies)]
+    sweeps = identical + [row for rows in shaped_rows for row in rows]
     written.append(write_csv(out / "fig4_6_gamma.csv", sweeps))
     gamma_figure(sweeps, length_ratio(lumped(mid)), out / "fig4_6_gamma.png")
     written.append(out / "fig4_6_gamma.png")
-    summary = [{"quantity": f"optimal gain at forefoot arc 17 cm, {t.value} symmetry",
-                "value": r.parameters["legs.prosthetic.foot.gain"] if r.converged else math.nan,
-                "converged": r.converged, "spectral_radius": r.gait.spectral_radius if r.gait else math.nan}
-               for t, r in gains.items()]
-    both = both_symmetries(mid17, start=stride17)
-    summary.append({"quantity": "both symmetries with (gain, forefoot arc): least step-period asymmetry "
-                                "with inter-leg symmetry (s)",
-                    "value": both.asymmetry.period_difference if both.asymmetry else math.nan,
-                    "converged": both.converged, "spectral_radius": both.gait.spectral_radius if both.gait else math.nan})
-    mass = both_symmetries(mid17, ("legs.prosthetic.foot.gain", "legs.prosthetic.prosthesis_mass"), start=stride17)
-    summary.append({"quantity": "both symmetries with (gain, prosthesis mass): prosthesis mass (kg)",
-                    "value": mass.parameters["legs.prosthetic.prosthesis_mass"] if mass.converged else math.nan,
-                    "converged": mass.converged,
-                    "spectral_radius": mass.gait.spectral_radius if mass.gait else math.nan})
-    summary.append({"quantity": "both symmetries with (gain, prosthesis mass): gain (m)",
-                    "value": mass.parameters["legs.prosthetic.foot.gain"] if mass.converged else math.nan,
-                    "converged": mass.converged, "spectral_radius": math.nan})
-    for person in PERSONS:
-        stride = solve(person_problem(person), STRIDE)
-        summary.append({"quantity": f"identical shapes, {person} person: stride spectral radius",
-                        "value": stride.spectral_radius, "converged": stride.converged,
-                        "spectral_radius": stride.spectral_radius})
+    summary = gain_rows(gains) + symmetry + strides
     study = trajectory_study()
     written.append(write_csv(out / "fig4_3_rolling_hip.csv",
                              [dict(zip(study["rolling"], values)) for values in zip(*study["rolling"].values())]))
@@ -93,17 +130,15 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
         {"quantity": "Fig 4.3b centre of mass path: RMS distance from its best circle (m)",
          "value": study["step_com_fit"]["rms"]},
     ]
-    for person in ("mid", "large"):
-        branch = period_doubling_study(person, 1.5, 2.2 if person == "large" else 2.4)
-        written.append(branch.to_csv(out / f"period_doubling_{person}.csv"))
-        summary += period_doubling_rows(person, branch)
+    written += [out / f"period_doubling_{person}.csv" for person in ("mid", "large")]
+    summary += [row for rows in pd_rows for row in rows]
     written.append(write_csv(out / "summary.csv", summary))
     gaits = limit_cycle_gaits(mid)
     phase_plane_panels([(label, [(label, gait)]) for label, gait in gaits.items()], out / "fig4_8_limit_cycles.png")
     written.append(out / "fig4_8_limit_cycles.png")
     written.append(write_csv(out / "inertia.csv", inertia_rows()))
     if not quick:
-        rows = loci(progress, workers, PartialTable(out / "fig4_7_loci.partial.csv"))
+        rows = [row for rows in results[len(studies):] for row in rows]
         written.append(write_csv(out / "fig4_7_loci.csv", rows))
         loci_figure(rows, PERSONS, PHYSIOLOGICAL_GAINS, out / "fig4_7_loci.png")
         written.append(out / "fig4_7_loci.png")

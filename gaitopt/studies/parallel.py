@@ -5,7 +5,7 @@ and direction; one symmetry locus per person, gain and target).  `parallel_map` 
 them in worker processes, one per core by default (`workers`), and returns their
 results in the order of the inputs, so the tables and figures are those of a serial
 run.  Each worker builds the CasADi functions it needs once and keeps them for its
-next parts.  With one worker (or one part) nothing is started: the parts run here.
+next parts, and runs BLAS on one thread (`gaitopt.base.threads`).  With one worker (or one part) nothing is started: the parts run here.
 
 Ctrl-C belongs to the main process: the workers ignore it, and the main process
 cancels what has not started, stops the workers and raises KeyboardInterrupt, so a
@@ -26,6 +26,7 @@ from typing import Callable, Iterable, TypeVar
 
 from gaitopt.base import interrupts
 from gaitopt.base.tables import write_csv
+from gaitopt.base.threads import one_blas_thread
 
 Item = TypeVar("Item")
 Result = TypeVar("Result")
@@ -79,8 +80,34 @@ class PartialTable:
         Path(self.path).unlink(missing_ok=True)
 
 
-def _ignore_interrupts() -> None:
+@dataclass(frozen=True)
+class Part:
+    """One independent computation of a figure set, `function(*args)`, named `name` in
+    the progress and the partial table; a stage of parts of several kinds (continuations
+    beside brute-force diagrams, say) shares the workers (`parallel_parts`)."""
+
+    name: str
+    function: Callable
+    args: tuple = ()
+
+
+def run_part(part: Part):
+    """The part's result, `part.function(*part.args)`."""
+    return part.function(*part.args)
+
+
+def parallel_parts(parts: list[Part], workers: int | None = None, progress: Callable[[str], None] | None = None,
+                   partial: PartialTable | None = None) -> list:
+    """The parts' results in order, the parts spread over `workers` processes
+    (`parallel_map`); put the longest first, since the workers take them in order."""
+    return parallel_map(run_part, parts, workers, progress, lambda part: part.name, partial)
+
+
+def _start_worker() -> None:
+    """A worker ignores Ctrl-C (the main process handles it) and keeps BLAS to one thread
+    (a worker per core: `one_blas_thread`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    one_blas_thread()
 
 
 def parallel_map(function: Callable[[Item], Result], items: Iterable[Item], workers: int | None = None,
@@ -123,7 +150,7 @@ def _run_parts(function, items, workers, results, finished, progress, name) -> N
         return
     # spawn, not fork: a forked CasADi (its threads, its memory pools) is not safe to use.
     executor = ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=get_context("spawn"),
-                                   initializer=_ignore_interrupts)
+                                   initializer=_start_worker)
     try:
         futures = {executor.submit(function, item): index for index, item in enumerate(items)}
         pending = set(futures)

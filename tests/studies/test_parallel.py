@@ -12,6 +12,7 @@ import pytest
 
 from gaitopt.base import interrupts
 from gaitopt.base.tables import read_csv, write_csv
+from gaitopt.base.threads import BLAS_VARIABLES
 from gaitopt.studies.parallel import PartialTable, default_workers, parallel_map
 
 
@@ -22,6 +23,25 @@ def slow_rows(seconds: float) -> list[dict]:
         time.sleep(0.01)
         interrupts.check()
     return [{"seconds": seconds, "half": seconds / 2}]
+
+
+def blas_threads(_) -> list[int]:
+    """The thread counts of this process's BLAS libraries (NumPy's and SciPy's OpenBLAS)."""
+    import numpy  # noqa: F401
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_info
+
+    return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+
+def test_a_worker_runs_blas_on_one_thread(monkeypatch):
+    """A worker per core whose BLAS ran a thread per core would oversubscribe the cores
+    (gaitopt.base.threads: a four-step continuation took 2-3 times as long).  The workers
+    start without the variables this process has set, so the limit is their own."""
+    for name in BLAS_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    for threads in parallel_map(blas_threads, [0, 1], workers=2):
+        assert threads and all(count == 1 for count in threads), threads
 
 
 @pytest.mark.parametrize("workers", [1, 2])
