@@ -34,7 +34,7 @@ from gaitopt.model import shipped
 from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem, load
 from gaitopt.periodic.orbit import solve
-from gaitopt.studies.parallel import Part, PartialTable, parallel_parts
+from gaitopt.studies.parallel import PartialTable, StagePart, parallel_parts
 
 PROBLEMS = shipped.PROBLEMS
 LENGTH = 0.16
@@ -146,14 +146,14 @@ def part_rows(part: tuple[Diagram, Legend, float],
 
 
 def diagram_stage(diagrams, settings: ContinuationSettings = ContinuationSettings(max_period=4),
-                  model: ContactModel = ContactModel.ROLLING) -> list[Part]:
+                  model: ContactModel = ContactModel.ROLLING) -> list[StagePart]:
     """The continuations of every diagram (`diagram_parts`) as parts of a parallel stage."""
-    return [Part(f"{diagram.parameter}, {legend.label}, to {end:g}", part_rows, ((diagram, legend, end), settings,
-                                                                                 model))
+    return [StagePart(f"{diagram.parameter}, {legend.label}, to {end:g}", part_rows,
+                      ((diagram, legend, end), settings, model))
             for diagram in diagrams for _, legend, end in diagram_parts(diagram)]
 
 
-def diagram_tables(diagrams, parts: list[Part], results: list) -> dict[str, list[dict]]:
+def diagram_tables(diagrams, parts: list[StagePart], results: list) -> dict[str, list[dict]]:
     """Every diagram's rows by parameter, from the results of its `diagram_stage` parts."""
     tables = {diagram.parameter: [] for diagram in diagrams}
     for part, rows in zip(parts, results):
@@ -300,8 +300,8 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     written = phase_planes(out)
     diagrams = QUICK_DIAGRAMS if quick else DIAGRAMS
     overlaid = [d for d in (diagrams if quick else diagrams[:3]) if d.parameter in ("mass_ratio", "slope_deg")]
-    overlays = [Part(f"orbit diagram of {d.parameter}", overlay_rows, (d, 12 if quick else 30)) for d in overlaid]
-    shape_tables = [] if quick else [Part("Tables 3.1-3.2", effective_shape_tables)]
+    overlays = [StagePart(f"orbit diagram of {d.parameter}", overlay_rows, (d, 12 if quick else 30)) for d in overlaid]
+    shape_tables = [] if quick else [StagePart("Tables 3.1-3.2", effective_shape_tables)]
     continuations = diagram_stage(diagrams)
     results = parallel_parts(overlays + shape_tables + continuations, workers, progress,
                              PartialTable(out / "diagrams.partial.csv"))
@@ -313,7 +313,7 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
         written.append(write_csv(out / f"{name}.csv", tables[diagram.parameter]))
     overlay_tables = {}
     for diagram, rows in zip(overlaid, results):
-        write_csv(out / f"orbit_diagram_{diagram.parameter}.csv", rows)
+        written.append(write_csv(out / f"orbit_diagram_{diagram.parameter}.csv", rows))
         overlay_tables[diagram.parameter] = rows
     from gaitopt.studies.figures import chapter3_figures
 

@@ -38,7 +38,7 @@ from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import GaitError, NoGaitError, OrbitSettings
 from gaitopt.prosthesis.rollover_fit import fit_circle
-from gaitopt.studies.parallel import Part
+from gaitopt.studies.parallel import StagePart
 
 PERSONS = ("small", "mid", "large")
 
@@ -184,10 +184,10 @@ def locus_rows(part: tuple[str, float, SymmetryTarget]) -> list[dict]:
     return rows
 
 
-def locus_stage() -> list[Part]:
+def locus_stage() -> list[StagePart]:
     """Fig 4.7's loci as parts of a parallel stage: both symmetry loci for every person
     and physiological gain, in the order of the table."""
-    return [Part(f"{person} person, gain {gain}, {target.value} locus", locus_rows, ((person, gain, target),))
+    return [StagePart(f"{person} person, gain {gain}, {target.value} locus", locus_rows, ((person, gain, target),))
             for person in PERSONS for gain in PHYSIOLOGICAL_GAINS for target in SymmetryTarget]
 
 

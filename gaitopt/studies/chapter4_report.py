@@ -29,15 +29,16 @@ from gaitopt.studies.chapter4 import (
     trajectory_study,
 )
 from gaitopt.studies.inertia import inertia_rows
-from gaitopt.studies.parallel import Part, PartialTable, parallel_parts
+from gaitopt.studies.parallel import PartialTable, StagePart, parallel_parts
 
 
 def period_doubling_part(person: str, path: Path) -> list[dict]:
     """The identical shapes' stride continued in slope into 4-step walking for one person:
     the branch written to `path`, and its summary rows."""
     branch = period_doubling_study(person, 1.5, 2.2 if person == "large" else 2.4)
-    branch.to_csv(path)
-    return period_doubling_rows(person, branch)
+    rows = period_doubling_rows(person, branch)
+    branch.to_csv(path)   # last: a part stopped by Ctrl-C leaves no file
+    return rows
 
 
 def stride_rows() -> list[dict]:
@@ -94,17 +95,17 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     mid17 = mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17})
     stride17 = solve(mid17, STRIDE)
     gains = optimal_gains(mid17, stride17)
-    shaped = [Part(f"gamma sweep, optimised for {target.value}", gamma_sweep,
+    shaped = [StagePart(f"gamma sweep, optimised for {target.value}", gamma_sweep,
                    (mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17,
                                      "legs.prosthetic.foot.gain": result.parameters["legs.prosthetic.foot.gain"]}),
                     f"optimised for {target.value} (gain {result.parameters['legs.prosthetic.foot.gain']:.3f}, "
                     "arc 17 cm)"))
               for target, result in gains.items() if result.converged]
-    doublings = [Part(f"period doubling, {person} person", period_doubling_part,
+    doublings = [StagePart(f"period doubling, {person} person", period_doubling_part,
                       (person, out / f"period_doubling_{person}.csv")) for person in ("mid", "large")]
-    studies = [*doublings, Part("gamma sweep, identical shapes", gamma_sweep,
+    studies = [*doublings, StagePart("gamma sweep, identical shapes", gamma_sweep,
                                 (mid, "identical shapes (gain 1.5, arc 14 cm)")), *shaped,
-               Part("both symmetries", both_symmetry_rows, (mid17,)), Part("strides", stride_rows)]
+               StagePart("both symmetries", both_symmetry_rows, (mid17,)), StagePart("strides", stride_rows)]
     loci_parts = [] if quick else locus_stage()
     results = parallel_parts(studies + loci_parts, workers, progress, PartialTable(out / "figure_set.partial.csv"))
     pd_rows, (identical, *shaped_rows, symmetry, strides) = results[:2], results[2:len(studies)]

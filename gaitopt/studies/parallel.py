@@ -5,7 +5,9 @@ and direction; one symmetry locus per person, gain and target).  `parallel_map` 
 them in worker processes, one per core by default (`workers`), and returns their
 results in the order of the inputs, so the tables and figures are those of a serial
 run.  Each worker builds the CasADi functions it needs once and keeps them for its
-next parts, and runs BLAS on one thread (`gaitopt.base.threads`).  With one worker (or one part) nothing is started: the parts run here.
+next parts, and runs BLAS on one thread (`gaitopt.base.threads`).  With one worker (or
+one part) nothing is started: the parts run here.  Parts of several kinds share one
+stage as `StagePart`s (`parallel_parts`).
 
 Ctrl-C belongs to the main process: the workers ignore it, and the main process
 cancels what has not started, stops the workers and raises KeyboardInterrupt, so a
@@ -81,7 +83,7 @@ class PartialTable:
 
 
 @dataclass(frozen=True)
-class Part:
+class StagePart:
     """One independent computation of a figure set, `function(*args)`, named `name` in
     the progress and the partial table; a stage of parts of several kinds (continuations
     beside brute-force diagrams, say) shares the workers (`parallel_parts`)."""
@@ -91,12 +93,12 @@ class Part:
     args: tuple = ()
 
 
-def run_part(part: Part):
+def run_part(part: StagePart):
     """The part's result, `part.function(*part.args)`."""
     return part.function(*part.args)
 
 
-def parallel_parts(parts: list[Part], workers: int | None = None, progress: Callable[[str], None] | None = None,
+def parallel_parts(parts: list[StagePart], workers: int | None = None, progress: Callable[[str], None] | None = None,
                    partial: PartialTable | None = None) -> list:
     """The parts' results in order, the parts spread over `workers` processes
     (`parallel_map`); put the longest first, since the workers take them in order."""
