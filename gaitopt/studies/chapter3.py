@@ -153,12 +153,13 @@ def diagram_stage(diagrams, settings: ContinuationSettings = ContinuationSetting
             for diagram in diagrams for _, legend, end in diagram_parts(diagram)]
 
 
-def diagram_tables(diagrams, parts: list[StagePart], results: list) -> dict[str, list[dict]]:
-    """Every diagram's rows by parameter, from the results of its `diagram_stage` parts."""
-    tables = {diagram.parameter: [] for diagram in diagrams}
-    for part, rows in zip(parts, results):
-        diagram = part.args[0][0]
-        tables[diagram.parameter].extend(rows)
+def diagram_tables(diagrams, results: list) -> dict[str, list[dict]]:
+    """Every diagram's rows by parameter, from the results of its `diagram_stage` parts
+    (in that order)."""
+    tables, remaining = {diagram.parameter: [] for diagram in diagrams}, iter(results)
+    for diagram in diagrams:
+        for _ in diagram_parts(diagram):
+            tables[diagram.parameter].extend(next(remaining))
     return tables
 
 
@@ -168,8 +169,9 @@ def run_diagrams(diagrams, settings: ContinuationSettings = ContinuationSettings
     """Every diagram's rows (both directions from the base point, for every legend), by
     parameter; the continuations run on `workers` processes (`parallel_parts`; on Ctrl-C
     the finished ones go to `partial`)."""
-    parts = diagram_stage(diagrams, settings, model)
-    return diagram_tables(diagrams, parts, parallel_parts(parts, workers, progress, partial))
+    (results,) = parallel_parts(diagram_stage(diagrams, settings, model), workers=workers, progress=progress,
+                                partial=partial)
+    return diagram_tables(diagrams, results)
 
 
 # Reading the tables: the period-1 curves of a descriptor, and where legends meet.
@@ -302,17 +304,17 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     overlaid = [d for d in (diagrams if quick else diagrams[:3]) if d.parameter in ("mass_ratio", "slope_deg")]
     overlays = [StagePart(f"orbit diagram of {d.parameter}", overlay_rows, (d, 12 if quick else 30)) for d in overlaid]
     shape_tables = [] if quick else [StagePart("Tables 3.1-3.2", effective_shape_tables)]
-    continuations = diagram_stage(diagrams)
-    results = parallel_parts(overlays + shape_tables + continuations, workers, progress,
-                             PartialTable(out / "diagrams.partial.csv"))
-    if shape_tables:
-        written.append(write_csv(out / "tables_3_1_3_2.csv", results[len(overlays)]))
-    tables = diagram_tables(diagrams, continuations, results[len(overlays) + len(shape_tables):])
+    overlay_results, table_results, continuation_results = parallel_parts(
+        overlays, shape_tables, diagram_stage(diagrams), workers=workers, progress=progress,
+        partial=PartialTable(out / "diagrams.partial.csv"))
+    for rows in table_results:
+        written.append(write_csv(out / "tables_3_1_3_2.csv", rows))
+    tables = diagram_tables(diagrams, continuation_results)
     for diagram in diagrams:
         name = diagram.parameter.replace("leg.foot.", "")
         written.append(write_csv(out / f"{name}.csv", tables[diagram.parameter]))
     overlay_tables = {}
-    for diagram, rows in zip(overlaid, results):
+    for diagram, rows in zip(overlaid, overlay_results):
         written.append(write_csv(out / f"orbit_diagram_{diagram.parameter}.csv", rows))
         overlay_tables[diagram.parameter] = rows
     from gaitopt.studies.figures import chapter3_figures

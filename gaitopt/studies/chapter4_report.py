@@ -96,20 +96,21 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     stride17 = solve(mid17, STRIDE)
     gains = optimal_gains(mid17, stride17)
     shaped = [StagePart(f"gamma sweep, optimised for {target.value}", gamma_sweep,
-                   (mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17,
-                                     "legs.prosthetic.foot.gain": result.parameters["legs.prosthetic.foot.gain"]}),
-                    f"optimised for {target.value} (gain {result.parameters['legs.prosthetic.foot.gain']:.3f}, "
-                    "arc 17 cm)"))
+                        (mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17,
+                                          "legs.prosthetic.foot.gain": result.parameters["legs.prosthetic.foot.gain"]}),
+                         f"optimised for {target.value} (gain {result.parameters['legs.prosthetic.foot.gain']:.3f}, "
+                         "arc 17 cm)"))
               for target, result in gains.items() if result.converged]
     doublings = [StagePart(f"period doubling, {person} person", period_doubling_part,
-                      (person, out / f"period_doubling_{person}.csv")) for person in ("mid", "large")]
-    studies = [*doublings, StagePart("gamma sweep, identical shapes", gamma_sweep,
-                                (mid, "identical shapes (gain 1.5, arc 14 cm)")), *shaped,
-               StagePart("both symmetries", both_symmetry_rows, (mid17,)), StagePart("strides", stride_rows)]
-    loci_parts = [] if quick else locus_stage()
-    results = parallel_parts(studies + loci_parts, workers, progress, PartialTable(out / "figure_set.partial.csv"))
-    pd_rows, (identical, *shaped_rows, symmetry, strides) = results[:2], results[2:len(studies)]
-    sweeps = identical + [row for rows in shaped_rows for row in rows]
+                           (person, out / f"period_doubling_{person}.csv")) for person in ("mid", "large")]
+    identical = StagePart("gamma sweep, identical shapes", gamma_sweep, (mid, "identical shapes (gain 1.5, arc 14 cm)"))
+    sweep_parts = [identical, *shaped]
+    # The worker solves the stride at arc 17 cm again (1 s) rather than receive a gait.
+    other_parts = [StagePart("both symmetries", both_symmetry_rows, (mid17,)), StagePart("strides", stride_rows)]
+    pd_rows, sweep_rows, (symmetry, strides), locus_results = parallel_parts(
+        doublings, sweep_parts, other_parts, [] if quick else locus_stage(), workers=workers, progress=progress,
+        partial=PartialTable(out / "figure_set.partial.csv"))
+    sweeps = [row for rows in sweep_rows for row in rows]
     written.append(write_csv(out / "fig4_6_gamma.csv", sweeps))
     gamma_figure(sweeps, length_ratio(lumped(mid)), out / "fig4_6_gamma.png")
     written.append(out / "fig4_6_gamma.png")
@@ -139,7 +140,7 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     written.append(out / "fig4_8_limit_cycles.png")
     written.append(write_csv(out / "inertia.csv", inertia_rows()))
     if not quick:
-        rows = [row for rows in results[len(studies):] for row in rows]
+        rows = [row for rows in locus_results for row in rows]
         written.append(write_csv(out / "fig4_7_loci.csv", rows))
         loci_figure(rows, PERSONS, PHYSIOLOGICAL_GAINS, out / "fig4_7_loci.png")
         written.append(out / "fig4_7_loci.png")

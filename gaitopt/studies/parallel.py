@@ -98,11 +98,17 @@ def run_part(part: StagePart):
     return part.function(*part.args)
 
 
-def parallel_parts(parts: list[StagePart], workers: int | None = None, progress: Callable[[str], None] | None = None,
-                   partial: PartialTable | None = None) -> list:
-    """The parts' results in order, the parts spread over `workers` processes
-    (`parallel_map`); put the longest first, since the workers take them in order."""
-    return parallel_map(run_part, parts, workers, progress, lambda part: part.name, partial)
+def parallel_parts(*groups: list[StagePart], workers: int | None = None,
+                   progress: Callable[[str], None] | None = None, partial: PartialTable | None = None) -> list[list]:
+    """The results of each group of parts, in order: all the parts are one stage spread
+    over `workers` processes (`parallel_map`), taken in order, so put the longest first."""
+    parts = [part for group in groups for part in group]
+    results = parallel_map(run_part, parts, workers, progress, lambda part: part.name, partial)
+    by_group, start = [], 0
+    for group in groups:
+        by_group.append(results[start:start + len(group)])
+        start += len(group)
+    return by_group
 
 
 def _start_worker() -> None:
