@@ -53,6 +53,8 @@ import math
 import casadi as ca
 import numpy as np
 
+from gaitopt.base.evaluation import NumericFunction, mapped
+from gaitopt.base.native import native
 from gaitopt.hybrid.events import EVENT_FAILED
 from gaitopt.hybrid.integrator import StepIntegrator, run_phase
 from gaitopt.hybrid.rk import rk_step
@@ -126,31 +128,34 @@ def pivot_points(foot, count: int) -> tuple[np.ndarray, np.ndarray]:
     heel, toe = phases.segments[0], phases.segments[-1]
     sigmas = np.linspace(heel[SEG_SIGMA0], toe[SEG_SIGMA0], count)
     points = np.zeros((count, 2))
-    # Arc coordinates of the phase boundaries: where each rolling segment starts and ends.
+    points[0], points[-1] = heel[:2], toe[:2]
+    # Each inner pivot lies on the first rolling segment whose range of leg angles (between
+    # the phase boundaries) holds the angle at which that segment reaches its arc coordinate.
+    inner = sigmas[1:-1]
+    unplaced = np.ones(len(inner), dtype=bool)
     bounds = phases.boundaries
-    for i, sigma in enumerate(sigmas):
-        if i == 0:
-            points[i] = heel[:2]
-            continue
-        if i == count - 1:
-            points[i] = toe[:2]
-            continue
-        for k in range(1, phases.count - 1):
-            seg = phases.segments[k]
-            theta = _angle_at_arc(seg, phases.kinds[k], sigma)
-            if bounds[k - 1] - 1e-15 <= theta <= bounds[k] + 1e-15:
-                points[i] = _contact(seg, phases.kinds[k], theta)
-                break
-        else:
-            raise RuntimeError(f"arc coordinate {sigma} not on the shape")
+    for k in range(1, phases.count - 1 if len(inner) else 1):
+        at_arc = mapped(arc_point_function(phases.kinds[k]), len(inner))(inner, phases.segments[k])
+        theta, cx, cy = (np.ravel(values) for values in at_arc)
+        on = unplaced & (bounds[k - 1] - 1e-15 <= theta) & (theta <= bounds[k] + 1e-15)
+        points[1:-1][on] = np.column_stack([cx, cy])[on]
+        unplaced &= ~on
+    if np.any(unplaced):
+        raise RuntimeError(f"arc coordinate {inner[np.argmax(unplaced)]} not on the shape")
     return points, sigmas
 
 
-def _angle_at_arc(seg, kind: SegmentKind, sigma: float) -> float:
+@functools.lru_cache(maxsize=None)
+def arc_point_function(kind: SegmentKind) -> ca.Function:
+    """(sigma, seg) -> (leg angle, contact x, contact y) where the rolling segment `seg` of
+    `kind` reaches the arc coordinate sigma (mapped over a foot's pivots at once)."""
+    sigma, seg = ca.SX.sym("sigma"), ca.SX.sym("seg", SEGMENT_SIZE)
     if kind is SegmentKind.CIRCLE:
-        return (sigma - seg[SEG_SIGMA0]) / seg[SEG_RADIUS]
-    t = float(parabola_tangent_at_arc(seg[SEG_GAIN], sigma - seg[SEG_SIGMA0]))
-    return math.atan(t)
+        theta = (sigma - seg[SEG_SIGMA0]) / seg[SEG_RADIUS]
+    else:
+        theta = ca.atan(parabola_tangent_at_arc(seg[SEG_GAIN], sigma - seg[SEG_SIGMA0]))
+    cx, cy, _ = segment_contact(seg, theta, kind)
+    return ca.Function(f"arc_point_{kind.name.lower()}", [sigma, seg], [theta, cx, cy])
 
 
 def _contact(seg, kind: SegmentKind, theta: float) -> np.ndarray:
@@ -256,6 +261,10 @@ def segment_map(structures: tuple, impact: PivotImpact, rk_steps: int) -> ca.Fun
 _INFO_TIME, _INFO_RESIDUAL, _INFO_CONTACT, _INFO_GUARD = 0, 1, slice(2, 6), slice(6, 8)
 CHUNK = 64
 """Pivot segments advanced by one call of the compiled chunk map."""
+NATIVE_FROM_PIVOTS = 200
+"""From this many pivots on, the segment and chunk maps run as compiled C (`base.native`):
+five times faster than CasADi's virtual machine, the same numbers; a first compile
+takes about a second, which a step over fewer pivots would not earn back."""
 
 
 @functools.lru_cache(maxsize=None)
@@ -265,7 +274,14 @@ def chunk_map(structures: tuple, impact: PivotImpact, rk_steps: int) -> ca.Funct
     (x, body, seg_a[5 x n], seg_b[5 x n], theta_ab[1 x n], swing_foot) ->
     (x after each transition [4 x n], info of each segment [8 x n]).
     """
-    return segment_map(structures, impact, rk_steps).mapaccum("pivot_chunk", CHUNK)
+    segment = segment_map(structures, impact, rk_steps)
+    accumulated = segment.mapaccum("pivot_chunk_columns", CHUNK)
+    inputs = [ca.MX.sym(segment.name_in(i), segment.size1_in(i), CHUNK if 2 <= i <= 4 else 1)
+              for i in range(segment.n_in())]
+    x, body, seg_a, seg_b, theta_ab, swing = inputs
+    outputs = accumulated(x, ca.repmat(body, 1, CHUNK), seg_a, seg_b, theta_ab, ca.repmat(swing, 1, CHUNK))
+    return ca.Function("pivot_chunk", inputs, outputs, [segment.name_in(i) for i in range(segment.n_in())],
+                       ["x_plus", "info"])
 
 
 # ---------------------------------------------------------------------------
@@ -287,6 +303,11 @@ class PivotStance:
         rk_steps = max(1, math.ceil(estimate / (0.05 * self.integ.tau)))
         self.segment = segment_map(model.structures(stance), problem.pivot_impact, rk_steps)
         self.chunk = chunk_map(model.structures(stance), problem.pivot_impact, rk_steps)
+        self.native = None   # where the chunk map's code came from, when it was to be compiled
+        if problem.pivots >= NATIVE_FROM_PIVOTS:
+            self.native = native(self.chunk)
+            self.segment, self.chunk = native(self.segment).function, self.native.function
+        self.segment, self.chunk = NumericFunction(self.segment), NumericFunction(self.chunk)
         self.transition = transition_function(problem.pivot_impact)
         self.min_gap = self.integ.min_gap
 
@@ -344,24 +365,14 @@ def pivot_step(stance: PivotStance, x, t_limit, trajectory=None, t_offset=0.0, i
                                         thetas[i:i + CHUNK], swing)
         else:
             x_plus, info = stance.segment(x, body, segs[i], segs[i + 1], thetas[i], swing)
-        x_plus = np.array(x_plus, dtype=float).reshape(4, -1, order="F")
-        info = np.array(info, dtype=float).reshape(8, -1, order="F")
-        accepted = 0
-        for k in range(info.shape[1]):
-            duration, residual = info[_INFO_TIME, k], info[_INFO_RESIDUAL, k]
-            contact, guard = info[_INFO_CONTACT, k], info[_INFO_GUARD, k]
-            start = x if k == 0 else x_plus[:, k - 1]
-            strikes = heel_strike and previous_height > 0 >= guard[0] and guard[1] > stance.min_gap
-            if not (start[2] > 0 and thetas[i + k] > start[0] and duration > 0
-                    and abs(residual) < 1e-12 and contact[2] > 0 and not strikes
-                    and t + duration < t_limit):
-                break
-            t += duration
-            previous_height = guard[0]
-            accepted += 1
-            if trajectory is not None:
-                trajectory.append(t_offset + t, contact, integ.stance, 0, index)
+        x_plus, info = x_plus.reshape(4, -1, order="F"), info.reshape(8, -1, order="F")
+        accepted, times = _accepted_segments(stance, x, x_plus, info, thetas[i:i + info.shape[1]], t,
+                                             t_limit, previous_height, heel_strike)
+        if trajectory is not None:
+            for k in range(accepted):
+                trajectory.append(t_offset + times[k], info[_INFO_CONTACT, k], integ.stance, 0, index)
         if accepted:
+            t, previous_height = float(times[accepted - 1]), float(info[_INFO_GUARD, accepted - 1][0])
             x = x_plus[:, accepted - 1]
             i += accepted
             if x[2] <= 0:
@@ -383,6 +394,26 @@ def pivot_step(stance: PivotStance, x, t_limit, trajectory=None, t_offset=0.0, i
     end = _segment_phase(stance, x, segs[-1], 10.0, t_limit - t, trajectory, t_offset + t, index,
                          heel_strike)
     return end.kind, end.state, t + end.time, first, segs[-1], n_segments + 1
+
+
+def _accepted_segments(stance: PivotStance, x, x_plus, info, thetas, t: float, t_limit: float,
+                       previous_height: float, heel_strike: bool) -> tuple[int, np.ndarray]:
+    """How many of the segments the chunk map advanced hold as computed, and the step's
+    time at the end of each.
+
+    A segment holds while the walker rolls forward onto a pivot ahead, its end time is
+    found (positive, the Newton residual under 1e-12), the step's time limit is not
+    reached, and no heel strike falls within it (the swing foot's height crossing zero
+    with the foot in front); the first one that does not is integrated by CVODES."""
+    starts = np.column_stack([x, x_plus[:, :-1]])
+    durations, guard = info[_INFO_TIME], info[_INFO_GUARD]
+    heights_before = np.concatenate([[previous_height], guard[0, :-1]])
+    strikes = heel_strike & (heights_before > 0) & (guard[0] <= 0) & (guard[1] > stance.min_gap)
+    times = np.cumsum(np.concatenate([[t], durations]))[1:]   # summed in order, as the step's clock
+    holds = ((starts[2] > 0) & (thetas > starts[0]) & (durations > 0)
+             & (np.abs(info[_INFO_RESIDUAL]) < 1e-12) & (info[_INFO_CONTACT][2] > 0) & ~strikes
+             & (times < t_limit))
+    return (len(holds) if holds.all() else int(np.argmin(holds))), times
 
 
 def simulate_pivots(problem: Problem, state, steps: int, stance: int | None,

@@ -215,7 +215,7 @@ def default_start(problem: Problem, settings: SimulationSettings | None = None) 
     settings = settings or SimulationSettings()
     if not problem.model.continuous:
         # The pivot model starts where its rolling limit does.
-        return default_start(problem.with_values({"model": "rolling"}), settings)
+        return default_start(problem.rolling_limit(), settings)
     fallback = None
     for alpha, post in candidate_poses(problem):
         if not np.all(np.isfinite(post)):   # a pose the impact map cannot take (degenerate masses)

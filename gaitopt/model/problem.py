@@ -132,6 +132,16 @@ class Problem:
         raw, _, _ = lumped_from_person(self.source, self.raw)
         return from_dict(raw, source=self.source)
 
+    def rolling_limit(self) -> "Problem":
+        """The same walker on exactly rolling feet (model = "rolling"), without the pivot
+        model's keys: the pivot model's limit as e grows, where its walks start.  Equal to
+        the problem without those keys whatever e was, so that it shares its caches."""
+        raw = copy.deepcopy(self.raw)
+        for key in ("pivots", "pivot_impact"):
+            raw.pop(key, None)
+        raw["model"] = ContactModel.ROLLING.value
+        return from_dict(raw, source=self.source)
+
     def with_values(self, overrides: dict[str, Any]) -> "Problem":
         """A new problem with dotted keys set (validated like a file)."""
         raw = copy.deepcopy(self.raw)

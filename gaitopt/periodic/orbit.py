@@ -175,7 +175,7 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
     among several: STABLE, the one simulation settles to; LONG or SHORT step period)."""
     check_period(problem, period)
     if problem.model is ContactModel.PIVOTS:
-        rolling = solve_period(problem.with_values({"model": "rolling"}), period,
+        rolling = solve_period(problem.rolling_limit(), period,
                                replace(settings, gait=GaitChoice.STABLE))
         return solve_pivot_gait(problem, period, settings, start=rolling)
     if settings.gait is GaitChoice.STABLE:

@@ -128,6 +128,7 @@ def run_benchmarks(quick: bool = False) -> dict:
         cases.append(bench_direct_solve(problem, repeats))
     cases.append(bench_textbook_route(goswami, repeats))
     cases.append(bench_pivot_model(rollover, repeats))
+    cases.append(bench_pivot_native(rollover, repeats))
     # --quick: a smoke run of every case, the continuation on 40 points (the README's
     # table is the full run).
     cases.append(bench_continuation(goswami, 1, points=40) if quick else bench_continuation(goswami, 3))
@@ -192,6 +193,36 @@ def bench_pivot_model(problem, repeats: int, pivots: int = 3000) -> dict:
             "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
             "baseline_steps": len(run.steps),
             "step_period_difference_s": run.steps[-1].step_period - gait.steps[0].step_period}
+
+
+def bench_pivot_native(problem, repeats: int, pivots: int = 3000) -> dict:
+    """Two steps of the pivot model (e = 3000) with its segment maps compiled to C
+    (`base.native`) against the same steps in CasADi's virtual machine."""
+    import os
+
+    from gaitopt.hybrid.pivots import PivotStance
+    from gaitopt.model.walker import WalkerModel
+
+    pivot_problem = problem.with_values({"model": "pivots", "pivots": pivots})
+    start = default_state(problem)
+    stance = PivotStance(WalkerModel(pivot_problem), pivot_problem.first_stance, SimulationSettings())
+    code = stance.native.source.value + (f" ({stance.native.reason})" if stance.native.reason else "")
+    ours = _best(lambda: simulate(pivot_problem, start, 2), repeats)
+    compiled = simulate(pivot_problem, start, 2).final_state
+    previous = os.environ.get("GAITOPT_NATIVE")
+    os.environ["GAITOPT_NATIVE"] = "0"
+    try:
+        theirs = _best(lambda: simulate(pivot_problem, start, 2), max(1, repeats // 3))
+        interpreted = simulate(pivot_problem, start, 2).final_state
+    finally:
+        if previous is None:
+            del os.environ["GAITOPT_NATIVE"]
+        else:
+            os.environ["GAITOPT_NATIVE"] = previous
+    return {"name": f"two pivot-model steps (e = {pivots}, {problem.name}): segment maps compiled to C "
+                    "against CasADi's virtual machine",
+            "direct_s": ours, "baseline_s": theirs, "ratio": theirs / ours, "native_code": code,
+            "same_state_bit_for_bit": bool(np.array_equal(compiled, interpreted))}
 
 
 def bench_symmetry(repeats: int, tol: float = 1e-6, top: float = 1.5) -> dict:

@@ -170,7 +170,7 @@ def test_chunked_segments_equal_event_resolved_integration(monkeypatch, rollover
 
         def __call__(self, *args):
             x_plus, info = self.real(*args)
-            info = np.array(info, dtype=float)
+            info = np.array(info, dtype=float).reshape(8, -1, order="F")
             info[1, :] = 1.0  # residual too large: refuse
             return x_plus, info
 
@@ -189,6 +189,23 @@ def test_chunked_segments_equal_event_resolved_integration(monkeypatch, rollover
         assert a.step_period == pytest.approx(b.step_period, abs=2e-10)
         difference = np.abs(np.array(a.state_end) - np.array(b.state_end))
         assert np.max(difference[:3]) < 1e-10 and difference[3] < 2e-9
+
+
+@pytest.mark.parametrize("impact", ["rigid", "thesis"])
+def test_compiled_segment_maps_walk_the_virtual_machines_steps_bit_for_bit(monkeypatch, rollover_gait, impact):
+    """From NATIVE_FROM_PIVOTS pivots on, the segment maps run as compiled C; the walk,
+    with its trajectory, is the virtual machine's to the last bit."""
+    problem = pivoted(ROLLOVER, pivots.NATIVE_FROM_PIVOTS + 37, impact)
+    stance = pivots.PivotStance(WalkerModel(problem), 0, SimulationSettings())
+    assert stance.chunk.function.class_name() == "External", "this machine has a C compiler"
+    compiled = simulate(problem, rollover_gait.state0, 2, record=True)
+    monkeypatch.setenv("GAITOPT_NATIVE", "0")
+    interpreted = simulate(problem, rollover_gait.state0, 2, record=True)
+    np.testing.assert_array_equal(compiled.final_state, interpreted.final_state)
+    assert [s.step_period for s in compiled.steps] == [s.step_period for s in interpreted.steps]
+    np.testing.assert_array_equal(np.array(compiled.trajectory.state), np.array(interpreted.trajectory.state))
+    assert compiled.trajectory.time == interpreted.trajectory.time
+    assert len(compiled.trajectory.time) > 2 * 100   # the chunk map took most segments
 
 
 def test_rolling_disk_converges_at_first_order():
