@@ -5,21 +5,27 @@ CasADi evaluates an SX function in its virtual machine, one instruction at a tim
 For small scalar arithmetic called very often (the pivot model's segment map: an
 8th-order Runge-Kutta step of the double pendulum, thousands of times a step) the
 same function compiled from CasADi's generated C is about five times faster.  A
-compile takes about a second, so the library is kept under a key of the generated
-source, CasADi's version, the compiler and its flags, and later processes load it.
+compile takes 1-2 s, so the library is kept under a key of the generated source,
+CasADi's version, the compiler, its flags and the machine, with the checksum of the
+library beside it; later processes check the checksum and load it.
 
 The numbers are those of the virtual machine: the generated C performs the same
 operations in the same order, and `-ffp-contract=off` keeps the compiler from fusing
-a multiply and an add into one rounding (which some processors' default builds do).
+a multiply and an add into one rounding.  A compiler given flags that do fuse them
+anyway (`CC="gcc -march=native"`, `-mfma`, `-ffast-math`) is caught by a check on
+random inputs before the library is kept: it must give the virtual machine's
+numbers bit for bit.
 
 Everything that stops a compile leaves the function as it is, in the virtual machine:
-no compiler, a compile that fails, a cache folder that cannot be written, or
-`GAITOPT_NATIVE=0`.  `Native.source` and `Native.reason` say which happened
-(`gaitopt bench` prints them).
+no compiler, a compile that fails, a library that rounds differently, a cache folder
+that cannot be written, or `GAITOPT_NATIVE=0`.  `Native.source` and `Native.reason`
+say which happened (`gaitopt bench` prints them).  A Ctrl-C during a compile stops
+the command (the compiler, in the same process group, dies of it too).
 
-Environment: `GAITOPT_NATIVE` (0 to switch compiling off), `GAITOPT_CACHE_DIR` (the
-cache folder; default `$XDG_CACHE_HOME/gaitopt`, else `~/.cache/gaitopt`), `CC` (the
-compiler; default `cc`, else `gcc`, else `clang` on the PATH).
+Environment: `GAITOPT_NATIVE` (0, false, off or no: no compiling), `GAITOPT_CACHE_DIR`
+(the libraries go in its `native` folder; default `$XDG_CACHE_HOME/gaitopt/native`,
+else `~/.cache/gaitopt/native`), `CC` (the compiler command; default `cc`, else
+`gcc`, else `clang` on the PATH).
 """
 
 from __future__ import annotations
@@ -28,20 +34,34 @@ import enum
 import functools
 import hashlib
 import os
+import platform
 import shlex
 import shutil
+import signal
 import subprocess
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
+
+from gaitopt.base import interrupts
 
 FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
 """-ffp-contract=off: no fused multiply-add, so that the rounding is the virtual machine's."""
 
 COMPILE_TIMEOUT = 600.0
 """Seconds a compile may take before the function stays in the virtual machine."""
+
+STALE_BUILD_SECONDS = 3600.0
+"""A build folder this old was left by a process killed while compiling: removed."""
+
+SELF_CHECKS = 8
+"""Random inputs on which a new library must give the virtual machine's numbers."""
+
+OFF = ("0", "false", "off", "no")
 
 
 class NativeSource(enum.Enum):
@@ -63,8 +83,12 @@ class Native:
         return self.source is not NativeSource.VIRTUAL_MACHINE
 
 
+class NoNativeCode(Exception):
+    """Why a function stays in the virtual machine (one line)."""
+
+
 def cache_folder() -> Path:
-    """Where compiled functions are kept (`GAITOPT_CACHE_DIR`, else the user's cache)."""
+    """Where compiled functions are kept (`GAITOPT_CACHE_DIR`/native, else the user's cache)."""
     chosen = os.environ.get("GAITOPT_CACHE_DIR")
     if chosen:
         return Path(chosen) / "native"
@@ -72,75 +96,135 @@ def cache_folder() -> Path:
     return Path(base) / "gaitopt" / "native"
 
 
-def compiler() -> list[str] | None:
-    """The C compiler's command (`CC`, else cc, gcc or clang on the PATH), or None."""
-    chosen = os.environ.get("CC")
+def compiler() -> list[str]:
+    """The C compiler's command (`CC`, else cc, gcc or clang on the PATH)."""
+    chosen = os.environ.get("CC", "").strip()
     if chosen:
-        return shlex.split(chosen)
+        try:
+            return shlex.split(chosen)
+        except ValueError as error:
+            raise NoNativeCode(f"CC={chosen!r} is not a command line ({error})") from None
     for name in ("cc", "gcc", "clang"):
         found = shutil.which(name)
         if found:
             return [found]
-    return None
+    raise NoNativeCode("no C compiler found (set CC)")
 
 
 def native(function: ca.Function) -> Native:
     """`function` compiled (or loaded from the cache), else `function` itself."""
-    if os.environ.get("GAITOPT_NATIVE", "1").strip() == "0":
-        return Native(function, NativeSource.VIRTUAL_MACHINE, "GAITOPT_NATIVE=0")
+    if os.environ.get("GAITOPT_NATIVE", "").strip().lower() in OFF:
+        return Native(function, NativeSource.VIRTUAL_MACHINE, "GAITOPT_NATIVE=" + os.environ["GAITOPT_NATIVE"])
     return compiled_once(function)
 
 
 @functools.lru_cache(maxsize=None)
 def compiled_once(function: ca.Function) -> Native:
     """`native` without the switch, kept per function object for the life of the process."""
-    command = compiler()
-    if command is None:
-        return Native(function, NativeSource.VIRTUAL_MACHINE, "no C compiler found (set CC)")
-    name = function.name()
-    generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-    generator.add(function)
-    source = generator.dump()
-    key = hashlib.sha256("\n".join([ca.__version__, shlex.join(command), *FLAGS, source]).encode()).hexdigest()
-    library = cache_folder() / f"{name}_{key[:24]}.so"
-    if library.exists():
-        loaded = _load(name, library)
+    try:
+        command = compiler()
+        name = function.name()
+        generator = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        generator.add(function)
+        source = generator.dump()
+        key = hashlib.sha256("\n".join([ca.__version__, shlex.join(command), *FLAGS, platform.machine(),
+                                        platform.system(), source]).encode()).hexdigest()
+        library = cache_folder() / f"{name}_{key[:24]}.so"
+        loaded = _load_checked(name, library)
         if loaded is not None:
             return Native(loaded, NativeSource.CACHE)
-        library.unlink(missing_ok=True)   # damaged (a copy cut short elsewhere): compiled again
-    try:
-        _compile(command, source, name, library)
-    except (OSError, subprocess.SubprocessError) as error:
-        return Native(function, NativeSource.VIRTUAL_MACHINE, f"the compile failed: {_first_line(error)}")
-    loaded = _load(name, library)
-    if loaded is None:
-        return Native(function, NativeSource.VIRTUAL_MACHINE, f"CasADi could not load {library}")
-    return Native(loaded, NativeSource.COMPILED)
+        return Native(_compile(command, source, function, library), NativeSource.COMPILED)
+    except NoNativeCode as why:
+        return Native(function, NativeSource.VIRTUAL_MACHINE, str(why))
+    except OSError as error:   # the cache folder: not writable, not a folder, full
+        return Native(function, NativeSource.VIRTUAL_MACHINE, f"the cache {cache_folder()}: {error.strerror or error}")
 
 
-def _compile(command: list[str], source: str, name: str, library: Path) -> None:
-    """Compile `source` into `library`, which appears whole or not at all (two processes
-    compiling the same function each write their own copy and the last rename wins)."""
-    library.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=library.parent, prefix=".build-") as build:
-        code, built = Path(build) / f"{name}.c", Path(build) / f"{name}.so"
-        code.write_text(source)
-        subprocess.run([*command, *FLAGS, str(code), "-o", str(built), "-lm"], check=True,
-                       capture_output=True, text=True, timeout=COMPILE_TIMEOUT)
-        os.replace(built, library)
-
-
-def _load(name: str, library: Path) -> ca.Function | None:
+def _load_checked(name: str, library: Path) -> ca.Function | None:
+    """The cached library, if it is there whole: its checksum is the one written beside
+    it when it was compiled (a library cut short would crash the process that loads it)."""
+    checksum = _checksum_file(library)
+    if not library.is_file() or not checksum.is_file():
+        return None
+    if checksum.read_text().strip() != _digest(library):
+        return None   # damaged, or replaced by another process's copy: compiled again
     try:
         return ca.external(name, str(library))
     except RuntimeError:
         return None
 
 
-def _first_line(error: BaseException) -> str:
-    if isinstance(error, subprocess.CalledProcessError):
-        lines = [line for line in (error.stderr or "").splitlines() if line.strip()]
-        return lines[0] if lines else f"exit status {error.returncode}"
-    if isinstance(error, subprocess.TimeoutExpired):
-        return f"still running after {COMPILE_TIMEOUT:.0f} s"
-    return str(error)
+def _compile(command: list[str], source: str, function: ca.Function, library: Path) -> ca.Function:
+    """Compile `source`, check the library against `function` and put it in the cache
+    with its checksum.  Each is replaced whole (a rename), never written in place: a
+    library that another process has loaded must not change under it."""
+    folder = library.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    _remove_stale_builds(folder)
+    interrupts.check()
+    name = function.name()
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".build-") as build:
+        code, built = Path(build) / f"{name}.c", Path(build) / f"{name}.so"
+        code.write_text(source)
+        try:
+            subprocess.run([*command, *FLAGS, str(code), "-o", str(built), "-lm"], check=True,
+                           capture_output=True, text=True, timeout=COMPILE_TIMEOUT)
+        except subprocess.CalledProcessError as error:
+            interrupts.check()   # a Ctrl-C killed the compiler too: the command stops
+            if error.returncode == -signal.SIGINT:
+                raise KeyboardInterrupt from None
+            raise NoNativeCode(f"the compile failed: {_first_line(error)}") from None
+        except subprocess.TimeoutExpired:
+            raise NoNativeCode(f"the compile was still running after {COMPILE_TIMEOUT:.0f} s") from None
+        except OSError as error:   # no such compiler
+            raise NoNativeCode(f"the compile failed: {error}") from None
+        try:
+            loaded = ca.external(name, str(built))
+        except RuntimeError:
+            raise NoNativeCode(f"CasADi could not load the library {command[0]} built") from None
+        _check_rounding(function, loaded)
+        checksum = Path(build) / "checksum"
+        checksum.write_text(_digest(built) + "\n")
+        os.replace(checksum, _checksum_file(library))
+        os.replace(built, library)   # the loaded library keeps its file (the same inode)
+    return loaded
+
+
+def _check_rounding(function: ca.Function, compiled: ca.Function) -> None:
+    """The compiled function gives the virtual machine's numbers on random inputs."""
+    generator = np.random.default_rng(2026)
+    for _ in range(SELF_CHECKS):
+        args = [generator.standard_normal((function.size1_in(i), function.size2_in(i)))
+                for i in range(function.n_in())]
+        ours, theirs = compiled(*args), function(*args)
+        ours, theirs = (ours, theirs) if isinstance(ours, (list, tuple)) else ([ours], [theirs])
+        for a, b in zip(ours, theirs):
+            if not np.array_equal(np.array(a), np.array(b), equal_nan=True):
+                raise NoNativeCode("the compiled code rounds differently from CasADi's virtual machine "
+                                   "(compiler flags such as -ffast-math or -mfma in CC?)")
+
+
+def _checksum_file(library: Path) -> Path:
+    return library.with_name(library.name + ".sha256")
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _remove_stale_builds(folder: Path) -> None:
+    """Build folders of processes killed while compiling (SIGTERM skips the clean-up)."""
+    now = time.time()
+    for build in folder.glob(".build-*"):
+        try:
+            if now - build.stat().st_mtime > STALE_BUILD_SECONDS:
+                shutil.rmtree(build, ignore_errors=True)
+        except OSError:
+            pass
+
+
+def _first_line(error: subprocess.CalledProcessError) -> str:
+    lines = [line for line in (error.stderr or "").splitlines() if line.strip()]
+    if lines:
+        return lines[0]
+    return f"killed by signal {-error.returncode}" if error.returncode < 0 else f"exit status {error.returncode}"

@@ -262,9 +262,9 @@ _INFO_TIME, _INFO_RESIDUAL, _INFO_CONTACT, _INFO_GUARD = 0, 1, slice(2, 6), slic
 CHUNK = 64
 """Pivot segments advanced by one call of the compiled chunk map."""
 NATIVE_FROM_PIVOTS = 200
-"""From this many pivots on, the segment and chunk maps run as compiled C (`base.native`):
-five times faster than CasADi's virtual machine, the same numbers; a first compile
-takes about a second, which a step over fewer pivots would not earn back."""
+"""From this many pivots on a foot, its segment and chunk maps run as compiled C
+(`base.native`): a step seven times faster than in CasADi's virtual machine, the same
+numbers; a first compile takes 1-2 s, which a step over fewer pivots would not earn back."""
 
 
 @functools.lru_cache(maxsize=None)
@@ -304,7 +304,7 @@ class PivotStance:
         self.segment = segment_map(model.structures(stance), problem.pivot_impact, rk_steps)
         self.chunk = chunk_map(model.structures(stance), problem.pivot_impact, rk_steps)
         self.native = None   # where the chunk map's code came from, when it was to be compiled
-        if problem.pivots >= NATIVE_FROM_PIVOTS:
+        if len(self.points) >= NATIVE_FROM_PIVOTS:   # not a point foot's one pivot
             self.native = native(self.chunk)
             self.segment, self.chunk = native(self.segment).function, self.native.function
         self.segment, self.chunk = NumericFunction(self.segment), NumericFunction(self.chunk)

@@ -87,16 +87,10 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
         return Gait(converged=False, reason=f"Newton on the return map did not converge ({status}; "
                     f"residual {residual:.2e})", solve_time=time.perf_counter() - started, **base)
     run = walked["run"]   # from y itself: the residual was tested on it
-    jac = np.zeros((4, 4))
-    hc = 1e-5
-    for i in range(4):
-        e = np.zeros(4)
-        e[i] = hc
-        ahead, behind = return_map(y + e), return_map(y - e)
-        if ahead is None or behind is None:
-            return Gait(converged=False, reason="the walker falls from a state 1e-5 from the solved one: no "
-                        "multipliers", solve_time=time.perf_counter() - started, **base)
-        jac[:, i] = (ahead - behind) / (2 * hc)
+    jac = central_jacobian(return_map, y, run.final_state)
+    if jac is None:
+        return Gait(converged=False, reason="the walker falls from a state 1e-5 from the solved one: no "
+                    "multipliers", solve_time=time.perf_counter() - started, **base)
     model = WalkerModel(problem)
     first_seg = _first_pivot_segment(problem, y, stance0, sim)
     flow = np.array(model.functions(stance0).ode[SegmentKind.PIVOT](y, model.body(stance0), first_seg),
@@ -105,6 +99,37 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
     return Gait(converged=True, reason="", steps=run.steps, floquet_multipliers=multipliers, monodromy=jac,
                 verification_error=residual, cost_of_transport=cost_of_transport(problem, run.steps),
                 solve_time=time.perf_counter() - started, **base)
+
+
+KINK = 0.05
+"""Largest relative disagreement of the two one-sided differences of a column taken as
+smooth (at a smooth point they differ by about h times the map's second derivative)."""
+
+
+def central_jacobian(return_map, y, p_y, steps=(1e-5, 1e-6, 1e-7)) -> np.ndarray | None:
+    """The return map's Jacobian at its fixed point y (P(y) = p_y) by central differences,
+    column by column (None if the walker falls from a perturbed state).
+
+    The map is only piecewise smooth: where the number of pivots crossed changes it has
+    a kink.  A column whose forward and backward differences disagree by more than KINK
+    straddles one, and its central difference is neither side's derivative (a stable
+    gait was once reported with spectral radius 1.47 this way); it is taken again with
+    the next smaller step, which a kink at a random distance rarely reaches too.  At
+    1e-7 the map's own accuracy (about 1e-11) still gives the derivatives to 1e-4.
+    """
+    jac = np.zeros((4, 4))
+    for i in range(4):
+        for h in steps:
+            e = np.zeros(4)
+            e[i] = h
+            ahead, behind = return_map(y + e), return_map(y - e)
+            if ahead is None or behind is None:
+                return None
+            jac[:, i] = (ahead - behind) / (2 * h)
+            one_sided = np.max(np.abs((ahead - p_y) - (p_y - behind))) / h
+            if one_sided <= KINK * max(1.0, float(np.max(np.abs(jac[:, i])))):
+                break
+    return jac
 
 
 def forward_jacobian(return_map, y, p_y, h: float) -> np.ndarray | None:

@@ -219,7 +219,8 @@ def bench_pivot_native(problem, repeats: int, pivots: int = 3000) -> dict:
             del os.environ["GAITOPT_NATIVE"]
         else:
             os.environ["GAITOPT_NATIVE"] = previous
-    return {"name": f"two pivot-model steps (e = {pivots}, {problem.name}): segment maps compiled to C "
+    ours_are = "compiled to C" if stance.native.compiled else "in CasADi's virtual machine too (not compiled)"
+    return {"name": f"two pivot-model steps (e = {pivots}, {problem.name}): segment maps {ours_are} "
                     "against CasADi's virtual machine",
             "direct_s": ours, "baseline_s": theirs, "ratio": theirs / ours, "native_code": code,
             "same_state_bit_for_bit": bool(np.array_equal(compiled, interpreted))}

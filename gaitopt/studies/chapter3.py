@@ -231,6 +231,8 @@ def closest_approach(rows, legends, descriptor) -> tuple[float, float, float] | 
 
 
 def phase_planes(out: Path) -> list[Path]:
+    """Fig 3.10: the gaits of Table 3.3's feet, their table and their phase planes (drawn
+    where they are solved: a part of the figure set's stage)."""
     from gaitopt.plots.gaits import phase_plane_panels
 
     panels, rows = [], []
@@ -297,16 +299,17 @@ def overlay_rows(diagram: Diagram, samples: int) -> list[dict]:
 
 def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
     """The figure set into `out`.  The diagrams' continuations, the brute-force orbit
-    diagrams and Tables 3.1-3.2 are the parts of one stage on `workers` processes, the
-    longest (the orbit diagrams, each a walk of 30 values one after another) first."""
-    written = phase_planes(out)
+    diagrams, Tables 3.1-3.2 and Fig 3.10 are the parts of one stage on `workers`
+    processes, the longest (the orbit diagrams, each a walk of 30 values one after
+    another) first; Figs 3.11-3.17 are drawn on the workers after it."""
     diagrams = QUICK_DIAGRAMS if quick else DIAGRAMS
     overlaid = [d for d in (diagrams if quick else diagrams[:3]) if d.parameter in ("mass_ratio", "slope_deg")]
     overlays = [StagePart(f"orbit diagram of {d.parameter}", overlay_rows, (d, 12 if quick else 30)) for d in overlaid]
     shape_tables = [] if quick else [StagePart("Tables 3.1-3.2", effective_shape_tables)]
-    overlay_results, table_results, continuation_results = parallel_parts(
-        overlays, shape_tables, diagram_stage(diagrams), workers=workers, progress=progress,
-        partial=PartialTable(out / "diagrams.partial.csv"))
+    overlay_results, table_results, (written,), continuation_results = parallel_parts(
+        overlays, shape_tables, [StagePart("Fig 3.10 phase planes", phase_planes, (out,))], diagram_stage(diagrams),
+        workers=workers, progress=progress, partial=PartialTable(out / "diagrams.partial.csv"))
+    written = list(written)
     for rows in table_results:
         written.append(write_csv(out / "tables_3_1_3_2.csv", rows))
     tables = diagram_tables(diagrams, continuation_results)
@@ -319,7 +322,7 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
         overlay_tables[diagram.parameter] = rows
     from gaitopt.studies.figures import chapter3_figures
 
-    return written + chapter3_figures(diagrams, tables, overlay_tables, DESCRIPTORS, out)
+    return written + chapter3_figures(diagrams, tables, overlay_tables, DESCRIPTORS, out, workers)
 
 
 def replot(out: Path) -> list[Path]:

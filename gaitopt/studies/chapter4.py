@@ -160,11 +160,12 @@ def crossing(rows: list[dict], column: str, x: str = "gamma", max_gap: float = 0
     return None
 
 
-def optimal_gains(problem: Problem, start=None) -> dict:
-    """The prosthetic gains giving each symmetry (thesis: 2.27 and 1.1 at forefoot arc 17 cm)."""
+def optimal_gains(problem: Problem, start=None, targets=tuple(SymmetryTarget)) -> dict:
+    """The prosthetic gains giving each symmetry of `targets` (thesis: 2.27 and 1.1 at
+    forefoot arc 17 cm)."""
     start = start or solve(problem, STRIDE)
     return {target: symmetrize(problem, target, ("legs.prosthetic.foot.gain",), start=start)
-            for target in SymmetryTarget}
+            for target in targets}
 
 
 def locus_rows(part: tuple[str, float, SymmetryTarget]) -> list[dict]:

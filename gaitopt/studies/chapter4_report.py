@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from gaitopt.amputee.asymmetry import SymmetryTarget
 from gaitopt.amputee.symmetrize import both_symmetries
 from gaitopt.base.files import write_text
 from gaitopt.base.tables import finite, read_csv, write_csv
@@ -80,48 +81,41 @@ def both_symmetry_rows(mid17) -> list[dict]:
     return rows
 
 
-def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
-    """The figure set into `out`.  After the optimal gains (which the shaped feet's gamma
-    sweeps need), the independent studies are the parts of one stage on `workers`
-    processes, the longest first: the period doublings, the gamma sweeps, the symmetries,
-    the strides and the Fig 4.7 loci (not with `quick`)."""
-    # Long by design: runs the figure set study by study, in the order of the report.
-    from gaitopt.plots.gaits import phase_plane_panels
-    from gaitopt.studies.figures import gamma_figure, loci_figure, trajectory_figure
-
-    out = Path(out)
-    written = []
+def shaped_sweep_part(target: SymmetryTarget) -> tuple[dict, list[dict]]:
+    """The optimal prosthetic gain at forefoot arc 17 cm for `target` (`optimal_gains`) and
+    the gamma sweep of the foot so shaped (none if the gain was not found): (its summary
+    row, the sweep's rows).  The worker solves the stride at arc 17 cm itself (1 s)
+    rather than receive a gait."""
     mid = person_problem("mid")
     mid17 = mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17})
-    stride17 = solve(mid17, STRIDE)
-    gains = optimal_gains(mid17, stride17)
-    shaped = [StagePart(f"gamma sweep, optimised for {target.value}", gamma_sweep,
-                        (mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17,
-                                          "legs.prosthetic.foot.gain": result.parameters["legs.prosthetic.foot.gain"]}),
-                         f"optimised for {target.value} (gain {result.parameters['legs.prosthetic.foot.gain']:.3f}, "
-                         "arc 17 cm)"))
-              for target, result in gains.items() if result.converged]
-    doublings = [StagePart(f"period doubling, {person} person", period_doubling_part,
-                           (person, out / f"period_doubling_{person}.csv")) for person in ("mid", "large")]
-    identical = StagePart("gamma sweep, identical shapes", gamma_sweep, (mid, "identical shapes (gain 1.5, arc 14 cm)"))
-    sweep_parts = [identical, *shaped]
-    # The worker solves the stride at arc 17 cm again (1 s) rather than receive a gait.
-    other_parts = [StagePart("both symmetries", both_symmetry_rows, (mid17,)), StagePart("strides", stride_rows)]
-    pd_rows, sweep_rows, (symmetry, strides), locus_results = parallel_parts(
-        doublings, sweep_parts, other_parts, [] if quick else locus_stage(), workers=workers, progress=progress,
-        partial=PartialTable(out / "figure_set.partial.csv"))
-    sweeps = [row for rows in sweep_rows for row in rows]
-    written.append(write_csv(out / "fig4_6_gamma.csv", sweeps))
-    gamma_figure(sweeps, length_ratio(lumped(mid)), out / "fig4_6_gamma.png")
-    written.append(out / "fig4_6_gamma.png")
-    summary = gain_rows(gains) + symmetry + strides
+    result = optimal_gains(mid17, solve(mid17, STRIDE), (target,))[target]
+    (row,) = gain_rows({target: result})
+    if not result.converged:
+        return row, []
+    gain = result.parameters["legs.prosthetic.foot.gain"]
+    shaped = mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17, "legs.prosthetic.foot.gain": gain})
+    return row, gamma_sweep(shaped, f"optimised for {target.value} (gain {gain:.3f}, arc 17 cm)")
+
+
+def limit_cycles_part(path: Path) -> Path:
+    """Fig 4.8 drawn from the mid person's limit cycles (in the worker: gaits stay there)."""
+    from gaitopt.plots.gaits import phase_plane_panels
+
+    gaits = limit_cycle_gaits(person_problem("mid"))
+    phase_plane_panels([(label, [(label, gait)]) for label, gait in gaits.items()], path)
+    return path
+
+
+def trajectory_part(out: Path) -> list[dict]:
+    """Fig 4.3 (`trajectory_study`): its tables and figure written to `out`, and its summary rows."""
+    from gaitopt.studies.figures import trajectory_figure
+
     study = trajectory_study()
-    written.append(write_csv(out / "fig4_3_rolling_hip.csv",
-                             [dict(zip(study["rolling"], values)) for values in zip(*study["rolling"].values())]))
-    written.append(write_csv(out / "fig4_3_step_paths.csv", study["step"]))
+    write_csv(out / "fig4_3_rolling_hip.csv",
+              [dict(zip(study["rolling"], values)) for values in zip(*study["rolling"].values())])
+    write_csv(out / "fig4_3_step_paths.csv", study["step"])
     trajectory_figure(study, out / "fig4_3_trajectories.png")
-    written.append(out / "fig4_3_trajectories.png")
-    summary += [
+    return [
         {"quantity": "Fig 4.3a hip path: fitted circle radius (m)", "value": study["rolling_fit"]["radius"]},
         {"quantity": "Fig 4.3a hip path: RMS distance from the circle (m)", "value": study["rolling_fit"]["rms"]},
         {"quantity": "Fig 4.3a hip path: radius of curvature at the vertex, L^2 / (L - r / 2) (m)",
@@ -132,13 +126,46 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
         {"quantity": "Fig 4.3b centre of mass path: RMS distance from its best circle (m)",
          "value": study["step_com_fit"]["rms"]},
     ]
+
+
+def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
+    """The figure set into `out`.  Its studies are the parts of one stage on `workers`
+    processes, the longest first: the period doublings, the gamma sweeps (the shaped feet's
+    after their optimal gains), the Fig 4.7 loci (not with `quick`), the symmetries, the
+    strides, the legs' inertia, the limit cycles and the trajectories."""
+    # Long by design: runs the figure set study by study, in the order of the report.
+    from gaitopt.studies.figures import gamma_figure, loci_figure
+
+    out = Path(out)
+    written = []
+    mid = person_problem("mid")
+    mid17 = mid.with_values({"legs.prosthetic.foot.forefoot_arc": 0.17})
+    doublings = [StagePart(f"period doubling, {person} person", period_doubling_part,
+                           (person, out / f"period_doubling_{person}.csv")) for person in ("mid", "large")]
+    sweep_parts = [StagePart("gamma sweep, identical shapes", gamma_sweep, (mid, "identical shapes (gain 1.5, arc 14 cm)")),
+                   *(StagePart(f"gamma sweep, optimised for {target.value}", shaped_sweep_part, (target,))
+                     for target in SymmetryTarget)]
+    # The worker solves the stride at arc 17 cm again (1 s) rather than receive a gait.
+    other_parts = [StagePart("both symmetries", both_symmetry_rows, (mid17,)), StagePart("strides", stride_rows),
+                   StagePart("legs with inertia", inertia_rows),
+                   StagePart("Fig 4.8 limit cycles", limit_cycles_part, (out / "fig4_8_limit_cycles.png",)),
+                   StagePart("Fig 4.3 trajectories", trajectory_part, (out,))]
+    pd_rows, sweep_results, locus_results, others = parallel_parts(
+        doublings, sweep_parts, [] if quick else locus_stage(), other_parts, workers=workers, progress=progress,
+        partial=PartialTable(out / "figure_set.partial.csv"))
+    identical_rows, shaped_results = sweep_results[0], sweep_results[1:]
+    symmetry, strides, inertia, limit_cycles, trajectory = others
+    sweeps = identical_rows + [row for _, rows in shaped_results for row in rows]
+    written.append(write_csv(out / "fig4_6_gamma.csv", sweeps))
+    gamma_figure(sweeps, length_ratio(lumped(mid)), out / "fig4_6_gamma.png")
+    written.append(out / "fig4_6_gamma.png")
+    summary = [row for row, _ in shaped_results] + symmetry + strides + trajectory
+    written += [out / "fig4_3_rolling_hip.csv", out / "fig4_3_step_paths.csv", out / "fig4_3_trajectories.png"]
     written += [out / f"period_doubling_{person}.csv" for person in ("mid", "large")]
     summary += [row for rows in pd_rows for row in rows]
     written.append(write_csv(out / "summary.csv", summary))
-    gaits = limit_cycle_gaits(mid)
-    phase_plane_panels([(label, [(label, gait)]) for label, gait in gaits.items()], out / "fig4_8_limit_cycles.png")
-    written.append(out / "fig4_8_limit_cycles.png")
-    written.append(write_csv(out / "inertia.csv", inertia_rows()))
+    written.append(limit_cycles)
+    written.append(write_csv(out / "inertia.csv", inertia))
     if not quick:
         rows = [row for rows in locus_results for row in rows]
         written.append(write_csv(out / "fig4_7_loci.csv", rows))

@@ -28,6 +28,7 @@ from gaitopt.prosthesis.foot_fit import cases_from_measurement, design_foot
 from gaitopt.prosthesis.keel import load_keel
 from gaitopt.prosthesis.reactions import double_hump, step_reactions
 from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
+from gaitopt.studies.parallel import parallel_map
 
 TRIAL, TRIAL_MASS = shipped.TRIAL, shipped.TRIAL_MASS
 THESIS_FOOT = {"kind": "parabola", "gain": 0.572, "vertex_offset": 0.0, "hindfoot_arc": 0.03, "forefoot_arc": 0.14}
@@ -74,16 +75,20 @@ MATCH_MARGIN = 0.2
 """A design change is needed when the fit without it stays more than 20 % above the fit with it."""
 
 
-def foot_designs(measured=None, progress=None) -> dict:
-    """Each case-study foot designed against the first complete stance of the trial."""
+def foot_designs(measured=None, progress=None, workers: int | None = None) -> dict:
+    """Each case-study foot designed against the first complete stance of the trial, the
+    feet on `workers` processes (each design is the serial computation)."""
     measured = measured or measured_trial()
     cases = cases_from_measurement(measured.stances[0])
-    designs = {}
-    for name in FEET:
-        if progress:
-            progress(f"foot {name}")
-        designs[name] = design_foot(load_keel(shipped.PROBLEMS / "feet" / f"{name}.toml"), cases)
-    return designs
+    designed = parallel_map(design_part, [(name, cases) for name in FEET], workers, progress,
+                            lambda part: f"foot {part[0]}")
+    return dict(zip(FEET, designed))
+
+
+def design_part(part):
+    """One case-study foot (name, load cases) designed: a part for `parallel_map`."""
+    name, cases = part
+    return design_foot(load_keel(shipped.PROBLEMS / "feet" / f"{name}.toml"), cases)
 
 
 def conclusions(designs: dict) -> list[dict]:
@@ -115,8 +120,7 @@ def _root_thinner(design, part_name) -> bool:
 
 
 def run_all(out: Path, quick: bool = False, progress=None, workers: int | None = None) -> list[Path]:
-    """The figure set into `out` (`workers` is accepted like the other figure sets'; every part
-    here is quick and runs in this process)."""
+    """The figure set into `out`, the three case-study feet designed on `workers` processes."""
     from gaitopt.plots.prosthesis import deflection_figure, grf_figure, rollover_figure
 
     out = Path(out)
@@ -134,7 +138,7 @@ def run_all(out: Path, quick: bool = False, progress=None, workers: int | None =
     written.append(write_csv(out / "fig5_7_double_hump.csv", humps))
     grf_figure(rows, out / "fig5_7_grf.png")
     written.append(out / "fig5_7_grf.png")
-    designs = foot_designs(measured, progress)
+    designs = foot_designs(measured, progress, workers)
     stage_rows, curve_rows = [], []
     for name, design in designs.items():
         for stage in design.stages:

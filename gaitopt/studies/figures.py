@@ -182,15 +182,22 @@ def chapter3_figure(diagrams, tables, overlays, panels, title, path=None, *, fig
     return saved(fig, path)
 
 
-def chapter3_figures(diagrams, tables, overlays, descriptors: dict, out) -> list:
+def chapter3_figures(diagrams, tables, overlays, descriptors: dict, out, workers: int = 1) -> list:
     """Figs 3.11-3.17 (`chapter3_figure` for each of `descriptors`, figure -> (thesis
-    figure, panels)) written to `out`; returns their paths."""
-    written = []
-    for figure, (thesis, panels) in descriptors.items():
-        path = Path(out) / f"{thesis.lower().replace(' ', '_').replace('.', '_')}_{figure}.png"
-        chapter3_figure(diagrams, tables, overlays, panels, f"{thesis}: " + figure.replace("_", " "), path)
-        written.append(path)
-    return written
+    figure, panels)) written to `out`, on `workers` processes; returns their paths."""
+    from gaitopt.studies.parallel import parallel_map
+
+    parts = [(diagrams, tables, overlays, panels, f"{thesis}: " + figure.replace("_", " "),
+              Path(out) / f"{thesis.lower().replace(' ', '_').replace('.', '_')}_{figure}.png")
+             for figure, (thesis, panels) in descriptors.items()]
+    return parallel_map(chapter3_figure_part, parts, workers, describe=lambda part: part[-1].name)
+
+
+def chapter3_figure_part(part) -> Path:
+    """One of `chapter3_figures`, drawn: a part for `parallel_map`."""
+    *arguments, path = part
+    chapter3_figure(*arguments, path)
+    return path
 
 
 

@@ -55,8 +55,14 @@ def default_workers() -> int:
 
 
 def part_rows(result) -> list[dict]:
-    """A part's rows: the result itself (a list of rows) or one row (a dict)."""
-    return [result] if isinstance(result, dict) else list(result)
+    """A part's rows: one row (a dict), or the rows in a list or tuple of results (a list
+    of rows; a summary row beside its table); none in anything else (the path of a figure
+    the part drew, whose file the part wrote)."""
+    if isinstance(result, dict):
+        return [result]
+    if isinstance(result, (list, tuple)):
+        return [row for item in result for row in part_rows(item)]
+    return []
 
 
 @dataclass(frozen=True)

@@ -75,17 +75,23 @@ def test_the_next_process_loads_the_compiled_function_from_the_cache(cache):
     np.testing.assert_array_equal(np.array(second.function(*args)), np.array(function(*args)))
 
 
-def test_a_damaged_library_in_the_cache_is_compiled_again(cache):
+@pytest.mark.parametrize("kept", [0.0, 0.01, 0.25, 0.5, 0.9])
+def test_a_library_cut_short_in_the_cache_is_compiled_again(cache, kept):
+    """A library cut short (a copy interrupted elsewhere) fails its checksum and is
+    compiled again; loading it would crash the process (SIGBUS) for most lengths."""
     native(scalar_arithmetic())
     (library,) = cache.glob("test_steps_*.so")
     damaged = library.with_suffix(".damaged")
-    damaged.write_bytes(library.read_bytes()[:100])   # a copy cut short; replaced, as the loaded one
-    damaged.replace(library)                           # is mapped and must not change in place
+    whole = library.read_bytes()
+    damaged.write_bytes(whole[:int(kept * len(whole))])   # replaced, not changed in place: the
+    damaged.replace(library)                              # loaded one is mapped
     compiled_once.cache_clear()
     again = native(scalar_arithmetic())
     assert again.source is NativeSource.COMPILED
     args = ([0.3, -0.2], np.linspace(-1, 2, 16))
     np.testing.assert_array_equal(np.array(again.function(*args)), np.array(scalar_arithmetic()(*args)))
+    compiled_once.cache_clear()
+    assert native(scalar_arithmetic()).source is NativeSource.CACHE
 
 
 def stays_in_the_virtual_machine(result: Native, function: ca.Function, reason: str) -> None:
@@ -94,10 +100,11 @@ def stays_in_the_virtual_machine(result: Native, function: ca.Function, reason: 
     assert reason in result.reason
 
 
-def test_switched_off_by_the_environment(cache, monkeypatch):
-    monkeypatch.setenv("GAITOPT_NATIVE", "0")
+@pytest.mark.parametrize("word", ["0", "false", "OFF", " no "])
+def test_switched_off_by_the_environment(cache, monkeypatch, word):
+    monkeypatch.setenv("GAITOPT_NATIVE", word)
     function = scalar_arithmetic()
-    stays_in_the_virtual_machine(native(function), function, "GAITOPT_NATIVE=0")
+    stays_in_the_virtual_machine(native(function), function, "GAITOPT_NATIVE=")
     assert not cache.exists()
 
 
@@ -110,7 +117,9 @@ def test_without_a_compiler_on_the_path(cache, monkeypatch):
 
 @pytest.mark.parametrize("command, reason", [("false", "the compile failed: exit status 1"),
                                              ("/no/such/compiler", "the compile failed"),
-                                             ("cc -no-such-flag-at-all", "the compile failed: ")])
+                                             ("cc -no-such-flag-at-all", "the compile failed: "),
+                                             ('gcc "', "is not a command line"),
+                                             ("cc -ffast-math", "rounds differently")])
 def test_a_compile_that_fails_leaves_the_function_in_the_virtual_machine(cache, monkeypatch, command, reason):
     monkeypatch.setenv("CC", command)
     function = scalar_arithmetic()
@@ -127,6 +136,24 @@ def test_a_cache_folder_that_cannot_be_written(tmp_path, monkeypatch):
     compiled_once.cache_clear()
     function = scalar_arithmetic()
     try:
-        stays_in_the_virtual_machine(native(function), function, "the compile failed")
+        stays_in_the_virtual_machine(native(function), function, f"the cache {blocked / 'native'}: Not a directory")
     finally:
         compiled_once.cache_clear()
+
+
+def test_a_ctrl_c_that_kills_the_compiler_stops_the_command(cache, monkeypatch):
+    """Under `interrupts.deferred` a Ctrl-C is a flag, and the compiler, in the same
+    process group, dies of the signal: that is an interrupt, not a failed compile."""
+    import signal
+    import sys
+
+    from gaitopt.base import interrupts
+
+    script = cache.parent / "compiler_hit_by_ctrl_c.py"
+    script.write_text("import os, signal\nos.kill(os.getppid(), signal.SIGINT)\nos.kill(os.getpid(), signal.SIGINT)\n")
+    monkeypatch.setenv("CC", f"{sys.executable} {script}")
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts.deferred():
+            native(scalar_arithmetic())
+    assert not list(cache.glob("*.so")) and not list(cache.glob(".build-*"))
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

@@ -113,3 +113,15 @@ def test_a_completed_stage_removes_an_earlier_partial_table(tmp_path):
     write_csv(partial.path, [{"part": "stale", "seconds": 1.0}])
     assert parallel_map(slow_rows, [0.0, 0.01], workers=1, partial=partial) == [slow_rows(0.0), slow_rows(0.01)]
     assert not partial.path.exists()
+
+
+def test_the_partial_table_takes_the_rows_of_every_kind_of_part_result(tmp_path):
+    """A table (rows), one row, a summary row beside its table, and a drawn figure's path
+    (its file is the part's own output: no rows)."""
+    partial = PartialTable(tmp_path / "parts.partial.csv")
+    partial.write([("table", [{"x": 1.0}, {"x": 2.0}]), ("row", {"x": 3.0}),
+                   ("summary and table", ({"x": 4.0}, [{"x": 5.0}])), ("figure", tmp_path / "figure.png"),
+                   ("paths", [tmp_path / "a.csv", tmp_path / "a.png"])])
+    rows = read_csv(partial.path)
+    assert [(row["part"], row["x"]) for row in rows] == [("table", 1.0), ("table", 2.0), ("row", 3.0),
+                                                         ("summary and table", 4.0), ("summary and table", 5.0)]
