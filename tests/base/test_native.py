@@ -11,8 +11,10 @@ from hypothesis import strategies as st
 from gaitopt.base.native import (
     Native,
     NativeSource,
+    NoNativeCode,
     cache_folder,
     compiled_once,
+    compiler,
     native,
 )
 
@@ -47,8 +49,17 @@ def pair(tmp_path_factory):
     result = native(function)
     mp.undo()
     if not result.compiled:
-        pytest.fail(f"this machine should compile (it has a C compiler): {result.reason}")
+        need_a_compiler()
+        pytest.fail(f"this machine has a C compiler and should compile: {result.reason}")
     return function, result.function
+
+
+def need_a_compiler():
+    """Tests of compiled code need a C compiler (the development and CI machines have gcc)."""
+    try:
+        compiler()
+    except NoNativeCode as why:
+        pytest.skip(str(why))
 
 
 values = st.floats(-50, 50, allow_nan=False)
@@ -64,6 +75,7 @@ def test_a_compiled_function_gives_the_virtual_machines_numbers_bit_for_bit(pair
 
 
 def test_the_next_process_loads_the_compiled_function_from_the_cache(cache):
+    need_a_compiler()
     function = scalar_arithmetic()
     first = native(function)
     assert first.source is NativeSource.COMPILED
@@ -79,6 +91,7 @@ def test_the_next_process_loads_the_compiled_function_from_the_cache(cache):
 def test_a_library_cut_short_in_the_cache_is_compiled_again(cache, kept):
     """A library cut short (a copy interrupted elsewhere) fails its checksum and is
     compiled again; loading it would crash the process (SIGBUS) for most lengths."""
+    need_a_compiler()
     native(scalar_arithmetic())
     (library,) = cache.glob("test_steps_*.so")
     damaged = library.with_suffix(".damaged")
@@ -121,6 +134,9 @@ def test_without_a_compiler_on_the_path(cache, monkeypatch):
                                              ('gcc "', "is not a command line"),
                                              ("cc -ffast-math", "rounds differently")])
 def test_a_compile_that_fails_leaves_the_function_in_the_virtual_machine(cache, monkeypatch, command, reason):
+    if command.startswith("cc "):   # the machine's own compiler, given flags
+        need_a_compiler()
+        command = command.replace("cc", compiler()[0], 1)
     monkeypatch.setenv("CC", command)
     function = scalar_arithmetic()
     result = native(function)
@@ -130,6 +146,7 @@ def test_a_compile_that_fails_leaves_the_function_in_the_virtual_machine(cache, 
 
 
 def test_a_cache_folder_that_cannot_be_written(tmp_path, monkeypatch):
+    need_a_compiler()   # without one, the cache is never reached
     blocked = tmp_path / "a file"
     blocked.write_text("not a folder")
     monkeypatch.setenv("GAITOPT_CACHE_DIR", str(blocked))

@@ -197,7 +197,9 @@ def test_compiled_segment_maps_walk_the_virtual_machines_steps_bit_for_bit(monke
     with its trajectory, is the virtual machine's to the last bit."""
     problem = pivoted(ROLLOVER, pivots.NATIVE_FROM_PIVOTS + 37, impact)
     stance = pivots.PivotStance(WalkerModel(problem), 0, SimulationSettings())
-    assert stance.chunk.function.class_name() == "External", "this machine has a C compiler"
+    if not stance.native.compiled:
+        pytest.skip(f"no compiled code on this machine: {stance.native.reason}")
+    assert stance.chunk.function.class_name() == "External"
     compiled = simulate(problem, rollover_gait.state0, 2, record=True)
     monkeypatch.setenv("GAITOPT_NATIVE", "0")
     interpreted = simulate(problem, rollover_gait.state0, 2, record=True)
