@@ -39,13 +39,13 @@ import shlex
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
 from gaitopt.base import interrupts
 
@@ -178,11 +178,11 @@ def _compile(command: list[str], source: str, function: ca.Function, library: Pa
             raise NoNativeCode(f"the compile was still running after {COMPILE_TIMEOUT:.0f} s") from None
         except OSError as error:   # no such compiler
             raise NoNativeCode(f"the compile failed: {error}") from None
+        _try_library(function, built, Path(build))
         try:
             loaded = ca.external(name, str(built))
         except RuntimeError:
             raise NoNativeCode(f"CasADi could not load the library {command[0]} built") from None
-        _check_rounding(function, loaded)
         checksum = Path(build) / "checksum"
         checksum.write_text(_digest(built) + "\n")
         os.replace(checksum, _checksum_file(library))
@@ -190,18 +190,50 @@ def _compile(command: list[str], source: str, function: ca.Function, library: Pa
     return loaded
 
 
-def _check_rounding(function: ca.Function, compiled: ca.Function) -> None:
-    """The compiled function gives the virtual machine's numbers on random inputs."""
-    generator = np.random.default_rng(2026)
-    for _ in range(SELF_CHECKS):
-        args = [generator.standard_normal((function.size1_in(i), function.size2_in(i)))
-                for i in range(function.n_in())]
-        ours, theirs = compiled(*args), function(*args)
-        ours, theirs = (ours, theirs) if isinstance(ours, (list, tuple)) else ([ours], [theirs])
-        for a, b in zip(ours, theirs):
-            if not np.array_equal(np.array(a), np.array(b), equal_nan=True):
-                raise NoNativeCode("the compiled code rounds differently from CasADi's virtual machine "
-                                   "(compiler flags such as -ffast-math or -mfma in CC?)")
+TRIAL = """
+import sys
+import casadi as ca
+import numpy as np
+name, library, saved, checks = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
+function, compiled = ca.Function.load(saved), ca.external(name, library)
+if not np.nextafter(0.0, 1.0) > 0:
+    sys.exit(3)
+generator = np.random.default_rng(2026)
+for _ in range(checks):
+    args = [generator.standard_normal((function.size1_in(i), function.size2_in(i))) for i in range(function.n_in())]
+    for ours, theirs in zip(compiled.call(args), function.call(args)):
+        if not np.array_equal(np.array(ours), np.array(theirs), equal_nan=True):
+            sys.exit(4)
+"""
+"""Run in a process of its own, so that a library built with flags that change the whole
+process (-ffast-math links code that flushes subnormals to zero when the library loads;
+-mfma on a processor without it stops the process) never touches this one."""
+
+
+def _try_library(function: ca.Function, built: Path, build: Path) -> None:
+    """The new library gives the virtual machine's numbers bit for bit on random inputs,
+    tried in a child process (`TRIAL`), or NoNativeCode says why not."""
+    saved = build / "function.casadi"
+    function.save(str(saved))
+    try:
+        trial = subprocess.run([sys.executable, "-c", TRIAL, function.name(), str(built), str(saved),
+                                str(SELF_CHECKS)], capture_output=True, text=True, timeout=COMPILE_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        raise NoNativeCode("the compiled code was still being tried after "
+                           f"{COMPILE_TIMEOUT:.0f} s") from None
+    interrupts.check()
+    if trial.returncode == -signal.SIGINT:
+        raise KeyboardInterrupt
+    if trial.returncode == 3:
+        raise NoNativeCode("the compiled code makes its process flush subnormal numbers to zero "
+                           "(-ffast-math or -Ofast in CC?)")
+    if trial.returncode == 4:
+        raise NoNativeCode("the compiled code rounds differently from CasADi's virtual machine "
+                           "(compiler flags such as -ffast-math or -mfma in CC?)")
+    if trial.returncode != 0:
+        lines = [line for line in trial.stderr.splitlines() if line.strip()]
+        raise NoNativeCode("the compiled code failed when tried ("
+                           + (lines[-1] if lines else f"exit status {trial.returncode}") + ")")
 
 
 def _checksum_file(library: Path) -> Path:

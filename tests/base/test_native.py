@@ -132,7 +132,9 @@ def test_without_a_compiler_on_the_path(cache, monkeypatch):
                                              ("/no/such/compiler", "the compile failed"),
                                              ("cc -no-such-flag-at-all", "the compile failed: "),
                                              ('gcc "', "is not a command line"),
-                                             ("cc -ffast-math", "rounds differently")])
+                                             ("cc -ffast-math", "flush subnormal numbers to zero"),
+                                             ("cc -O2 -fassociative-math -fno-signed-zeros -fno-trapping-math",
+                                              "rounds differently")])
 def test_a_compile_that_fails_leaves_the_function_in_the_virtual_machine(cache, monkeypatch, command, reason):
     if command.startswith("cc "):   # the machine's own compiler, given flags
         need_a_compiler()
@@ -142,6 +144,7 @@ def test_a_compile_that_fails_leaves_the_function_in_the_virtual_machine(cache, 
     result = native(function)
     stays_in_the_virtual_machine(result, function, reason)
     assert "\n" not in result.reason
+    assert np.nextafter(0.0, 1.0) > 0   # this process still has subnormal numbers (-ffast-math)
     assert not list(cache.glob("*.so")) and not list(cache.glob(".build-*"))
 
 
@@ -169,8 +172,9 @@ def test_a_ctrl_c_that_kills_the_compiler_stops_the_command(cache, monkeypatch):
     script = cache.parent / "compiler_hit_by_ctrl_c.py"
     script.write_text("import os, signal\nos.kill(os.getppid(), signal.SIGINT)\nos.kill(os.getpid(), signal.SIGINT)\n")
     monkeypatch.setenv("CC", f"{sys.executable} {script}")
+    handler = signal.getsignal(signal.SIGINT)
     with pytest.raises(KeyboardInterrupt):
         with interrupts.deferred():
             native(scalar_arithmetic())
     assert not list(cache.glob("*.so")) and not list(cache.glob(".build-*"))
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is handler
