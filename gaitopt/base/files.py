@@ -84,6 +84,9 @@ def check_output(path, suffixes: tuple[str, ...] | None = None, what: str | None
 def check_output_folder(path, what: str | None = None) -> Path:
     """`path` as a Path if it is, or can be made (with its missing parents), a folder
     gaitopt can write in."""
+    if not str(path).strip():
+        raise OutputError(f"{(what or 'the output folder').strip()}: an empty path; name a folder ('.' for "
+                          "this one)")
     path = Path(path)
     what = what or str(path)
     if path.exists() and not path.is_dir():

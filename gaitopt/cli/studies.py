@@ -107,7 +107,9 @@ def cmd_figure_set(args) -> int:
     progress, close = task_progress(not args.quiet, unit="parts", desc=args.command)
     before = folder_snapshot(out)
     try:
-        for path in study.run_all(out, quick=args.quick, progress=progress, workers=workers_of(args)):
+        paths = study.run_all(out, quick=args.quick, progress=progress, workers=workers_of(args))
+        close()   # the bar ends before the list of files, not in the middle of its first line
+        for path in paths:
             print(f"wrote {path}")
         report = study.write_report(out)
     except KeyboardInterrupt:

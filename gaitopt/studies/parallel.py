@@ -18,9 +18,12 @@ continuations are not lost with the stage (the complete stage removes that file)
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
+import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -74,10 +77,10 @@ class PartialTable:
     rows: Callable[[object], list[dict]] = part_rows
 
     def write(self, finished: list[tuple[str, object]]) -> None:
-        """The finished parts' rows (nothing when none finished; a folder that cannot be
+        """The finished parts' rows (nothing when they have none; a folder that cannot be
         written loses them rather than hiding the interrupt behind another error)."""
-        if finished:
-            rows = [{"part": name, **row} for name, result in finished for row in self.rows(result)]
+        rows = [{"part": name, **row} for name, result in finished for row in self.rows(result)]
+        if rows:   # parts that only drew figures have none; their files are their own
             try:
                 write_csv(self.path, rows)
             except OSError:
@@ -166,7 +169,8 @@ def _run_parts(function, items, workers, results, finished, progress, name) -> N
     executor = ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=get_context("spawn"),
                                    initializer=_start_worker)
     try:
-        futures = {executor.submit(function, item): index for index, item in enumerate(items)}
+        with _workers_ignore_ctrl_c():   # the workers start as the parts are submitted
+            futures = {executor.submit(function, item): index for index, item in enumerate(items)}
         pending = set(futures)
         while pending:
             # In short waits, so that a Ctrl-C (a flag under `interrupts.deferred`) is seen.
@@ -178,10 +182,27 @@ def _run_parts(function, items, workers, results, finished, progress, name) -> N
                     progress(name(items[index]))
             interrupts.check()
         executor.shutdown()
-    except BaseException:
+    except BaseException as error:
         # The running parts are stopped too (the executor has no public way to do it).
         processes = list((getattr(executor, "_processes", None) or {}).values())
         executor.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             process.terminate()
+        if isinstance(error, BrokenProcessPool):
+            interrupts.check()   # a Ctrl-C that reached a worker before it could ignore it
         raise
+
+
+@contextlib.contextmanager
+def _workers_ignore_ctrl_c():
+    """SIGINT ignored while worker processes start: they inherit that from their first
+    instruction (their initializer ignores it too late for a Ctrl-C while they import).
+    A Ctrl-C in these milliseconds is lost; the main process handles every later one."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

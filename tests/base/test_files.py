@@ -6,7 +6,7 @@ import errno
 
 import pytest
 
-from gaitopt.base.files import OutputError, atomic_path, write_text
+from gaitopt.base.files import OutputError, atomic_path, check_output_folder, write_text
 
 
 @pytest.mark.parametrize("where, fragment", [
@@ -30,3 +30,10 @@ def test_a_failure_inside_the_write_names_the_target_and_leaves_nothing(tmp_path
             raise OSError(errno.ENOSPC, "No space left on device", str(tmp))
     assert error.value.filename == str(target) and error.value.errno == errno.ENOSPC
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("empty", ["", "  "])
+def test_an_empty_output_path_is_refused_not_taken_for_this_folder(empty):
+    """`--out ''` wrote a figure set into the current folder (a new user's trial)."""
+    with pytest.raises(OutputError, match="an empty path"):
+        check_output_folder(empty, what="--out ''")

@@ -125,3 +125,34 @@ def test_the_partial_table_takes_the_rows_of_every_kind_of_part_result(tmp_path)
     rows = read_csv(partial.path)
     assert [(row["part"], row["x"]) for row in rows] == [("table", 1.0), ("table", 2.0), ("row", 3.0),
                                                          ("summary and table", 4.0), ("summary and table", 5.0)]
+
+
+CTRL_C_AT_START = """
+import os, signal, sys, threading, time
+from gaitopt.base import interrupts
+from gaitopt.studies.parallel import parallel_map
+if __name__ == "__main__":
+    delay = float(sys.argv[1])
+    threading.Timer(delay, lambda: os.killpg(os.getpgid(0), signal.SIGINT)).start()
+    try:
+        with interrupts.deferred():
+            parallel_map(time.sleep, [30.0, 30.0], workers=2)
+    except KeyboardInterrupt:
+        sys.exit(130)
+"""
+
+
+@pytest.mark.parametrize("delay", [0.05, 0.3, 1.0])
+def test_a_ctrl_c_to_the_whole_group_while_the_workers_start_is_an_interrupt(tmp_path, delay):
+    """A terminal's Ctrl-C reaches every process of the group: a worker still importing
+    (before its initializer could ignore it) must not die of it and break the pool
+    (BrokenProcessPool, reported as an internal error with the workers' tracebacks)."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "ctrl_c_at_start.py"
+    script.write_text(CTRL_C_AT_START)
+    done = subprocess.run([sys.executable, str(script), str(delay)], capture_output=True, text=True,
+                          timeout=120, start_new_session=True)
+    assert done.returncode == 130, done.stderr
+    assert "Traceback" not in done.stderr
