@@ -13,7 +13,9 @@ own handling applies, and `is_interrupt` recognises CasADi's wrapped interrupts.
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import sys
 import threading
 
 _state = {"pending": False, "active": False}
@@ -78,3 +80,12 @@ def immediate():
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def quiet_exit() -> None:
+    """After a Ctrl-C the command has said in one line what happened: nothing more on
+    stderr as Python exits.  Worker pools stopped mid-way leave threads and pipes behind,
+    and Python 3.11 can report a race among them at exit ("Exception ignored ... Bad file
+    descriptor" from concurrent.futures).  `GAITOPT_DEBUG=1` keeps such reports."""
+    if not os.environ.get("GAITOPT_DEBUG"):
+        sys.unraisablehook = lambda unraisable: None

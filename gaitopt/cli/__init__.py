@@ -13,10 +13,19 @@ import signal
 import sys
 import threading
 
+from gaitopt.base import interrupts
 from gaitopt.base.threads import one_blas_thread
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the `gaitopt` command (`run_command`); after a Ctrl-C, quietly to the end."""
+    code = run_command(argv)
+    if code == 130:
+        interrupts.quiet_exit()
+    return code
+
+
+def run_command(argv: list[str] | None = None) -> int:
     """Run the `gaitopt` command.  The commands (and CasADi, NumPy, ...) are imported
     here rather than at the top so that Ctrl-C while they load is answered too.  While
     they load, Ctrl-C only sets a flag: a library's import that catches every exception

@@ -188,6 +188,9 @@ def _run_parts(function, items, workers, results, finished, progress, name) -> N
         executor.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             process.terminate()
+        # Then wait for the executor's own thread to see them end and close its pipes: left
+        # running, it races Python's exit (a "Bad file descriptor" traceback at exit).
+        executor.shutdown(wait=True)
         if isinstance(error, BrokenProcessPool):
             interrupts.check()   # a Ctrl-C that reached a worker before it could ignore it
         raise

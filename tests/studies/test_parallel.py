@@ -138,6 +138,7 @@ if __name__ == "__main__":
         with interrupts.deferred():
             parallel_map(time.sleep, [30.0, 30.0], workers=2)
     except KeyboardInterrupt:
+        interrupts.quiet_exit()   # as the gaitopt command does after a Ctrl-C
         sys.exit(130)
 """
 
