@@ -27,9 +27,10 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
     segment, the fixed point of the K-step return map P is found by Newton's
     method with a forward-difference Jacobian of P (each column one simulated
     period), started from the rolling model's gait (its e -> infinity limit for
-    the rigid transition).  The map is continuous but only piecewise smooth (the
-    number of pivots crossed changes where a heel-strike contact passes a
-    pivot); a solve that stalls on such a kink is reported as not converged.
+    the rigid transition).  The map is only piecewise smooth: where the number of
+    pivots crossed changes (heel strike comes just as the stance foot reaches its next
+    pivot) it jumps by O(1/e), the pivot transition's impulse coming or not; a solve
+    that stalls on such a jump is reported as not converged.
     Floquet multipliers come from a central-difference Jacobian at the solution.
     `start`: the rolling model's gait, or (post-impact state, stance leg index) to
     start Newton there instead.
@@ -103,18 +104,19 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
 
 KINK = 0.05
 """Largest relative disagreement of the two one-sided differences of a column taken as
-smooth (at a smooth point they differ by about h times the map's second derivative)."""
+smooth (no jump or kink between them) (at a smooth point they differ by about h times the map's second derivative)."""
 
 
 def central_jacobian(return_map, y, p_y, steps=(1e-5, 1e-6, 1e-7)) -> np.ndarray | None:
     """The return map's Jacobian at its fixed point y (P(y) = p_y) by central differences,
     column by column (None if the walker falls from a perturbed state).
 
-    The map is only piecewise smooth: where the number of pivots crossed changes it has
-    a kink.  A column whose forward and backward differences disagree by more than KINK
-    straddles one, and its central difference is neither side's derivative (a stable
-    gait was once reported with spectral radius 1.47 this way); it is taken again with
-    the next smaller step, which a kink at a random distance rarely reaches too.  At
+    The map is only piecewise smooth: where the number of pivots crossed changes it
+    jumps (by O(1/e); docs/theory/pivots.md).  A column whose forward and backward
+    differences disagree by more than KINK straddles such a jump or kink, and its central
+    difference is neither side's derivative (a stable gait was once reported with
+    spectral radius 1.47 this way); it is taken again with the next smaller step, which
+    a jump at a random distance rarely reaches too.  At
     1e-7 the map's own accuracy (about 1e-11) still gives the derivatives to 1e-4.
     """
     jac = np.zeros((4, 4))

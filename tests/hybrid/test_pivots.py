@@ -277,6 +277,34 @@ def test_the_a4_limit_gait_by_shooting_is_the_one_its_independent_walk_settles_t
     assert angle == pytest.approx(settled_angle, abs=1e-8)
 
 
+def test_pivot_multipliers_are_those_of_the_foot_ending_at_the_heel_strike_contact(rollover_gait):
+    """The pivot model's multipliers tend to rolling's only where rolling's contact has
+    reached the toe at heel strike (docs/theory/pivots.md#multipliers).  Within one smooth
+    piece of the pivot model's return map the last pivot reached is fixed on the foot, so
+    the model responds to a small perturbation as the rolling walker whose forefoot ends
+    at its heel-strike contact (the contact pinned at that toe), not as rolling, whose
+    contact moves with the state.  Expected values: gaitopt's rolling gaits of those feet;
+    the tolerances are first order in 1/e (agreement measured: 5e-4 at e = 300, 3e-4 at
+    e = 1000; the difference from unpinned rolling 0.08)."""
+    def multipliers(gait):
+        assert gait.converged
+        return np.sort_complex(gait.floquet_multipliers)
+
+    # Thesis foot (forefoot 16 cm): rolling's contact reaches the toe before heel strike.
+    assert rollover_gait.steps[0].phases[-1] == "toe"
+    assert np.max(np.abs(multipliers(solve(pivoted(ROLLOVER, 300))) - multipliers(rollover_gait))) < 3e-3
+    # Forefoot 40 cm: heel strike comes with the contact on the forefoot parabola, 17 cm out.
+    long = ROLLOVER.with_values({"leg.foot.forefoot_length": 0.40})
+    rolling = solve(long)
+    contact = rolling.steps[0].forefoot_length_used
+    assert rolling.steps[0].phases[-1] == "forefoot" and 0.16 < contact < 0.18
+    pinned = solve(long.with_values({"leg.foot.forefoot_length": contact - 3e-4}))
+    assert pinned.steps[0].phases[-1] == "toe"
+    pivot = multipliers(solve(pivoted(long, 1000)))
+    assert np.max(np.abs(pivot - multipliers(pinned))) < 2e-3
+    assert np.max(np.abs(pivot - multipliers(rolling))) > 0.05
+
+
 def test_commands_accept_the_pivot_model(capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
     assert main(["solve", "problems/rollover_gain08.toml", "--set", "model=pivots", "--set", "pivots=30",

@@ -1,7 +1,7 @@
 """The pivot model's multipliers come from central differences of its simulated return
-map, which is only piecewise smooth (a kink wherever the number of pivots crossed
-changes): a difference step that straddles a kink is taken again, smaller.  Expected
-values: the exact Jacobians of piecewise-linear maps."""
+map, which is only piecewise smooth (a jump wherever the number of pivots crossed
+changes, docs/theory/pivots.md): a difference step that straddles a jump or a kink is
+taken again, smaller.  Expected values: the exact Jacobians of piecewise-linear maps."""
 
 import numpy as np
 import pytest
@@ -31,6 +31,20 @@ def test_a_difference_step_across_a_kink_is_taken_again_smaller(distance):
     jac = central_jacobian(return_map, y, return_map(y))
     expected = A + (np.outer(B, [1, 0, 0, 0]) if distance < 0 else 0)
     np.testing.assert_allclose(jac, expected, atol=1e-9)
+
+
+def jumping(distance, size=1.1e-3):
+    """A map that jumps by `size` (the pivot model's at e = 300, docs/theory/pivots.md) in
+    the first coordinate `distance` from 0; its derivative on either side is A."""
+    def return_map(y):
+        return A @ y + size * B * (y[0] > distance)
+    return return_map
+
+
+@pytest.mark.parametrize("distance", [3e-6, -3e-6, 4e-7, -9e-6])
+def test_a_difference_step_across_a_jump_is_taken_again_smaller(distance):
+    y, return_map = np.zeros(4), jumping(distance)
+    np.testing.assert_allclose(central_jacobian(return_map, y, return_map(y)), A, atol=1e-9)
 
 
 def test_a_smooth_map_keeps_its_first_central_difference():
