@@ -245,6 +245,19 @@ def special_marker(ax, kind: SpecialKind, x: float, y: float, parameter: str | N
         text.set_gid("special")
 
 
+def special_labels_inside(ax) -> None:
+    """Special-point labels of markers in the right quarter of the panel written to the
+    marker's left, so that they stay inside it (to the right they ran into the next panel)."""
+    low, high = ax.get_xlim()
+    for text in ax.texts:
+        if text.get_gid() != "special" or high == low:
+            continue
+        if (text.xy[0] - low) / (high - low) > 0.75 and text.get_ha() == "left":
+            dx, dy = text.xyann
+            text.set_ha("right")
+            text.xyann = (-dx, dy)
+
+
 def stability_handles(kinds=()) -> list[Line2D]:
     """Legend proxies: 'stable' solid, 'unstable' dashed and one per special-point kind drawn."""
     handles = [Line2D([], [], color="k", label="stable", **STABLE),
@@ -292,6 +305,7 @@ def finish(ax, legend: bool = True, **legend_options) -> None:
     """Grid, tick sizes and a legend of every labelled line."""
     ax.grid(True, **GRID)
     ax.tick_params(labelsize=TICK_SIZE)
+    special_labels_inside(ax)
     ax.xaxis.label.set_fontsize(FONT_SIZE)
     ax.yaxis.label.set_fontsize(FONT_SIZE)
     if legend:

@@ -174,7 +174,9 @@ def chapter3_figure(diagrams, tables, overlays, panels, title, path=None, *, fig
             one_entry_per_label(ax)
             ax.set_xlabel(diagram.title)
             ax.set_ylabel(label)
-            finish(ax, loc="best")
+            # above the panel: inside, "best" still covered a curve (Fig 3.16's mass ratio)
+            finish(ax, loc="lower left", bbox_to_anchor=(0.0, 1.01), ncol=3, frameon=False,
+                   borderaxespad=0.0, handlelength=1.6, columnspacing=1.0)
     # what solid, dashed and the markers mean, once for the figure
     fig.legend(handles=[proxy(h) for h in stability_handles(all_kinds)], loc="outside lower center",
                ncol=5, fontsize=LEGEND_SIZE + 1, frameon=False)
