@@ -103,8 +103,9 @@ def solve_pivot_gait(problem: Problem, period: int, settings: OrbitSettings, sta
 
 
 KINK = 0.05
-"""Largest relative disagreement of the two one-sided differences of a column taken as
-smooth (no jump or kink between them) (at a smooth point they differ by about h times the map's second derivative)."""
+"""Largest relative disagreement of two differences of a column taken as smooth (no jump
+or kink between them); at a smooth point they differ by about h times the map's second
+derivative."""
 
 
 def central_jacobian(return_map, y, p_y, steps=(1e-5, 1e-6, 1e-7)) -> np.ndarray | None:
@@ -116,8 +117,10 @@ def central_jacobian(return_map, y, p_y, steps=(1e-5, 1e-6, 1e-7)) -> np.ndarray
     differences disagree by more than KINK straddles such a jump or kink, and its central
     difference is neither side's derivative (a stable gait was once reported with
     spectral radius 1.47 this way); it is taken again with the next smaller step, which
-    a jump at a random distance rarely reaches too.  At
-    1e-7 the map's own accuracy (about 1e-11) still gives the derivatives to 1e-4.
+    a jump at a random distance rarely reaches too.  If even the smallest step straddles
+    one, the column is the one-sided difference of the side without it (the side whose
+    differences of h and h/2 agree).  At 1e-7 the map's own accuracy (about 1e-11) still
+    gives the derivatives to 1e-4.
     """
     jac = np.zeros((4, 4))
     for i in range(4):
@@ -128,10 +131,33 @@ def central_jacobian(return_map, y, p_y, steps=(1e-5, 1e-6, 1e-7)) -> np.ndarray
             if ahead is None or behind is None:
                 return None
             jac[:, i] = (ahead - behind) / (2 * h)
-            one_sided = np.max(np.abs((ahead - p_y) - (p_y - behind))) / h
-            if one_sided <= KINK * max(1.0, float(np.max(np.abs(jac[:, i])))):
+            if _agree((ahead - p_y) / h, (p_y - behind) / h):
                 break
+        else:
+            column = _one_sided(return_map, y, p_y, e, ahead, behind)
+            if column is False:
+                return None
+            if column is not None:
+                jac[:, i] = column
     return jac
+
+
+def _agree(a: np.ndarray, b: np.ndarray) -> bool:
+    """Two difference quotients of one column agree to KINK (relative, at least absolute)."""
+    return float(np.max(np.abs(a - b))) <= KINK * max(1.0, float(np.max(np.abs(a))), float(np.max(np.abs(b))))
+
+
+def _one_sided(return_map, y, p_y, e, ahead, behind):
+    """The forward or backward difference of step |e| whose half step agrees with it (the
+    side without the jump); None if neither does, False if the walker falls."""
+    for sign, far in ((1, ahead), (-1, behind)):
+        near = return_map(y + sign * e / 2)
+        if near is None:
+            return False
+        h = float(np.max(np.abs(e)))
+        if _agree(sign * (far - p_y) / h, sign * (near - p_y) / (h / 2)):
+            return sign * (far - p_y) / h
+    return None
 
 
 def forward_jacobian(return_map, y, p_y, h: float) -> np.ndarray | None:

@@ -23,10 +23,11 @@ def kinked(distance):
     return return_map
 
 
-@pytest.mark.parametrize("distance", [3e-6, -3e-6, 4e-7, -9e-6])
+@pytest.mark.parametrize("distance", [3e-6, -3e-6, 4e-7, -9e-6, 5e-8, -3e-8])
 def test_a_difference_step_across_a_kink_is_taken_again_smaller(distance):
     """From 1e-5 the central difference of the first column would be A + (a share of) B,
-    the derivative of neither side."""
+    the derivative of neither side.  Within 1e-7 (the smallest step), the one-sided
+    difference of the side without the kink."""
     y, return_map = np.zeros(4), kinked(distance)
     jac = central_jacobian(return_map, y, return_map(y))
     expected = A + (np.outer(B, [1, 0, 0, 0]) if distance < 0 else 0)
@@ -41,7 +42,7 @@ def jumping(distance, size=1.1e-3):
     return return_map
 
 
-@pytest.mark.parametrize("distance", [3e-6, -3e-6, 4e-7, -9e-6])
+@pytest.mark.parametrize("distance", [3e-6, -3e-6, 4e-7, -9e-6, 5e-8, -3e-8])
 def test_a_difference_step_across_a_jump_is_taken_again_smaller(distance):
     y, return_map = np.zeros(4), jumping(distance)
     np.testing.assert_allclose(central_jacobian(return_map, y, return_map(y)), A, atol=1e-9)
