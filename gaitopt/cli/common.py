@@ -13,6 +13,8 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import threading
+import time
 from pathlib import Path
 
 from gaitopt.base.files import (
@@ -227,6 +229,9 @@ def add_max_steps(parser, what: str) -> None:
 BAR_DELAY = 1.0
 """Seconds of work before a progress bar appears: a quick command shows none."""
 
+BAR_TICK = 1.0
+"""Seconds between redraws of a bar's elapsed time while nothing finishes."""
+
 BAR_FALLBACK_SIZE = (80, 24)
 """Columns and rows of a bar on a terminal that reports no size (0 x 0, e.g. under `script`)."""
 
@@ -268,6 +273,7 @@ def _bar_class():
 
     class Bar(tqdm):
         def __init__(self, *args, **kwargs):
+            self._drawing = threading.RLock()
             super().__init__(*args, **kwargs)
             if self.disable:
                 return
@@ -275,14 +281,27 @@ def _bar_class():
             if measure:
                 self.dynamic_ncols = lambda fp: _sized(*measure(fp))
             self.ncols, self.nrows = _sized(self.ncols, self.nrows)
+            # tqdm draws only when updated: a figure set's first part can take 40 s, so the
+            # elapsed time is redrawn every BAR_TICK meanwhile
+            threading.Thread(target=self._tick, daemon=True, name="progress-bar").start()
+
+        def _tick(self):
+            while not self.disable:
+                time.sleep(BAR_TICK)
+                self.refresh()
 
         def refresh(self, nolock=False, lock_args=None):
-            start = getattr(self, "start_t", None)      # None while tqdm's __init__ draws a bar of no delay
-            if self.disable or (start is not None and self._time() < start + self.delay):
-                return False       # not yet shown: a quick piece of work draws no bar
-            shown = super().refresh(nolock, lock_args)
-            self.last_print_t = self._time()     # what close() goes by to finish the line
-            return shown
+            with self._drawing:    # not while close() finishes the line
+                start = getattr(self, "start_t", None)   # None while tqdm's __init__ draws a bar of no delay
+                if self.disable or (start is not None and self._time() < start + self.delay):
+                    return False       # not yet shown: a quick piece of work draws no bar
+                shown = super().refresh(nolock, lock_args)
+                self.last_print_t = self._time()     # what close() goes by to finish the line
+                return shown
+
+        def close(self):
+            with self._drawing:
+                super().close()
 
         @property
         def format_dict(self):

@@ -131,20 +131,21 @@ def cmd_pivot_study(args) -> int:
     selected = list(runs) if args.study == "all" else [args.study] if args.study != "report" else []
     progress, close = task_progress(not args.quiet, unit="parts", desc="pivot-study")
     before = folder_snapshot(out)
+    written = []
     try:
         for name in selected:
             # the walker study reports its cases; the disk and cost studies are one part each
-            paths = runs[name]()
+            written += runs[name]()
             if progress and name != "walker":
                 progress(name)
-            for path in paths:
-                print(f"wrote {path}")
         if args.study in ("all", "report"):
-            print(f"wrote {pivot_report.write_report(out)}")
+            written.append(pivot_report.write_report(out))
     except KeyboardInterrupt:
         raise written_since(out, before) from None
     finally:
-        close()
+        close()   # the bar ends before the list of files, not in the middle of its line
+    for path in written:
+        print(f"wrote {path}")
     return 0
 
 

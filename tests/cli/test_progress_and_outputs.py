@@ -48,6 +48,24 @@ def test_task_progress_counts_parts_and_is_free_when_off(monkeypatch, capsys):
     assert "fit-foot" in err and "3/3" in err
 
 
+def test_a_bar_shows_its_elapsed_time_before_the_first_part_finishes(monkeypatch, capsys):
+    """A figure set's first part can take 40 s: the bar is drawn (and its time redrawn)
+    meanwhile, not only when a part finishes; nothing is drawn after it is closed."""
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    monkeypatch.setattr(common, "BAR_DELAY", 0.2)
+    monkeypatch.setattr(common, "BAR_TICK", 0.05)
+    update, close = common.task_progress(True, unit="parts", desc="figures-ch3")
+    time.sleep(0.1)
+    assert capsys.readouterr().err == ""          # within BAR_DELAY: no bar yet
+    time.sleep(0.4)
+    drawn = capsys.readouterr().err
+    assert "figures-ch3" in drawn and "0 parts" in drawn
+    close()
+    capsys.readouterr()
+    time.sleep(0.2)
+    assert capsys.readouterr().err == ""          # closed: the ticker stopped
+
+
 def test_orbit_diagram_with_plot_prints_only_what_it_wrote(tmp_path, capsys):
     plot, table = tmp_path / "orbit.png", tmp_path / "orbit.csv"
     assert cli.main(ORBIT + ["--plot", str(plot)]) == 0
