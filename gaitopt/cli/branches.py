@@ -27,7 +27,7 @@ from gaitopt.cli.common import (
     print_json,
     progress_bar,
 )
-from gaitopt.continuation.branch import Branch, ContinuationSettings
+from gaitopt.continuation.branch import Branch, BranchEnd, ContinuationSettings
 from gaitopt.continuation.gaits import continue_gait
 from gaitopt.continuation.judging import judge_branches
 from gaitopt.continuation.orbit_diagram import orbit_diagram_rows
@@ -202,6 +202,9 @@ def cmd_continue(args) -> int:
     if root.end is not None and root.end.failed:
         raise Failure(f"{problem.name}: the main branch ended in a {root.end.value} at {args.param} = "
                       f"{root.points[-1].parameter:.8g}: {root.end_reason}")
+    if len(root.points) == 1 and root.end is BranchEnd.STOPPED:   # stopped at its start (lift-off, friction)
+        raise Failure(f"{problem.name}: no branch from {args.param} = {root.points[0].parameter:.8g}: "
+                      f"{root.end_reason}")
     return 0
 
 

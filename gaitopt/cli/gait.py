@@ -361,10 +361,16 @@ def cmd_solve(args) -> int:
             snapshot(gait, ax=axes[0, 1])
         save_figure(fig, plot)
     failure = Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
+    contact = gait.ground_contact
+    unwalkable = None if contact is None or contact.walkable else Failure(
+        f"{problem.name}: the period-{gait.period} gait above is no walk of the model: "
+        + "; ".join(contact.violations()) + " (solver status: converged; continuation stops at this limit)")
     if args.json:   # the saved form, byte for byte what Gait.save writes
         sys.stdout.write(gait.to_json())
         if not gait.converged:
             raise failure
+        if unwalkable:
+            raise unwalkable
         return 0
     attractor = gait.attractor
     if not gait.converged:
@@ -404,6 +410,8 @@ def cmd_solve(args) -> int:
     if plot:
         drawn = "" if problem.model is ContactModel.PIVOTS else " and the walker's snapshot"
         print(f"phase plane{drawn} written to {plot}")
+    if unwalkable:
+        raise unwalkable
     return 0
 
 

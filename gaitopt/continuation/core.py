@@ -293,6 +293,8 @@ class ArclengthContinuation:
             raise
         state = _State(w, t, self._point(curve, w, residual, 0.0, t))
         self._accept(branch, state.point)
+        if self.stops_at_start(branch, state.point):
+            return
         ds = settings.step
         rounds = 0
         while len(branch.points) < settings.max_points:
@@ -374,6 +376,11 @@ class ArclengthContinuation:
 
     def valid(self, branch, point) -> bool:
         return True
+
+    def stops_at_start(self, branch, point) -> bool:
+        """Whether the branch ends at its first point (recorded by the subclass): margins
+        only fire when they turn negative, so a start already past one would go unnoticed."""
+        return False
 
     def _sign_changes(self, previous: BranchPoint, point: BranchPoint) -> list:
         """Tests whose sign changed.  Margins (structure and physical tests: valid

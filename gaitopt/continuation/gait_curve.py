@@ -8,10 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitopt.base.evaluation import mapped
 from gaitopt.continuation.parameters import ContinuationParameter
-from gaitopt.hybrid.events import min_heel_strike_gap
-from gaitopt.hybrid.integrator import StepIntegrator
+from gaitopt.hybrid.ground_contact import ground_contact
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.gait import Gait, describe
@@ -105,40 +103,10 @@ def structure_tests(curve: GaitCurve, w) -> dict:
 
 
 def physical_tests(curve: GaitCurve, w) -> dict:
-    """Least normal reaction, friction margin and swing-foot clearance over the period."""
+    """Least normal reaction, friction margin and swing-foot clearance over the period
+    (`ground_contact`), as test functions."""
     system, z = curve.system, curve.z(w)
-    problem = curve.problem(w)
-    model = WalkerModel(problem)
-    sim = curve.settings.simulation
-    min_gap = min_heel_strike_gap(problem, sim)
-    normal, ratio, clearance = np.inf, 0.0, np.inf
-    for k, step in enumerate(system.plan):
-        integ = StepIntegrator(model, step.stance, sim)
-        f, body, swing = integ.functions, integ.body, integ.swing_foot
-        heights, gaps = [], []
-        for j, phase in enumerate(step.phases):
-            start = z[system.node_index[k][j][0]:system.node_index[k][j][0] + 4]
-            duration = z[system.duration_index[k][j]]
-            seg = integ.phases.segments[phase.phase]
-            states = integ.scan(start, phase.phase, duration) if duration > 0 else start[:, None]
-            n = states.shape[1]
-            grf = mapped(f.ground_reaction, n)(states, body, seg)[0].reshape(-1, n)
-            normal = min(normal, float(grf[1].min()))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = max(ratio, float(np.nanmax(np.abs(grf[0] / grf[1]))))
-            guard = mapped(f.guard, n)(states, body, seg, swing)[0].reshape(-1, n)
-            heights += list(guard[0]) if not heights else list(guard[0][1:])
-            gaps += list(guard[1]) if not gaps else list(guard[1][1:])
-        heights, gaps = np.array(heights), np.array(gaps)
-        # The final descent onto the heel strike is expected; a dip before it is not.
-        i = len(heights) - 1
-        while i > 0 and heights[i - 1] >= heights[i]:
-            i -= 1
-        earlier = (gaps[:i] > min_gap)
-        if np.any(earlier):
-            clearance = min(clearance, float(heights[:i][earlier].min()))
-    tests = {"lift_off": normal / (problem.total_mass * problem.gravity),
-             "swing_contact": clearance if np.isfinite(clearance) else 1.0}
-    if problem.friction_coefficient is not None:
-        tests["friction"] = problem.friction_coefficient - ratio
-    return tests
+    steps = [(step.stance, [(phase.phase, z[system.node_index[k][j][0]:system.node_index[k][j][0] + 4],
+                             z[system.duration_index[k][j]]) for j, phase in enumerate(step.phases)])
+             for k, step in enumerate(system.plan)]
+    return ground_contact(curve.problem(w), steps, curve.settings.simulation).tests()

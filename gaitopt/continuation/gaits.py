@@ -137,6 +137,27 @@ class Continuation(ArclengthContinuation):
         branch.end, branch.end_reason = BranchEnd.FAILURE, reason
         return False
 
+    def stops_at_start(self, branch, point) -> bool:
+        """A start gait past lift-off or the friction limit is no walk of the model: the
+        branch stops at it, and says where to start instead."""
+        lift_off, friction = point.tests.get("lift_off", 1.0), point.tests.get("friction", 1.0)
+        if lift_off >= 0 and friction >= 0:
+            return False
+        problem = point.gait.problem
+        if lift_off < 0:
+            kind = SpecialKind.LIFT_OFF
+            label = (f"the start gait is no walk of the model: its stance foot's normal ground reaction "
+                     f"falls to {lift_off:.3g} of the body weight (the foot would lift off); start where "
+                     "it stays positive")
+        else:
+            kind = SpecialKind.FRICTION
+            label = (f"the start gait is no walk of the model: it needs a friction coefficient of "
+                     f"{problem.friction_coefficient - friction:.4g}, more than the problem's "
+                     f"{problem.friction_coefficient:g} (the foot would slip); start where it needs less")
+        self._special(branch, kind, point.parameter, label, SpecialAction.STOPS, point)
+        branch.end, branch.end_reason = BranchEnd.STOPPED, label
+        return True
+
     def after_step(self, curve, w, point):
         if point.gait.integration_error > 1e-10:
             return self._remesh(curve, w, point)

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.base.plain import to_plain
+from gaitopt.hybrid.ground_contact import GroundContact, ground_contact
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import (
     STATE_CONVENTION,
@@ -21,6 +22,7 @@ from gaitopt.hybrid.steps import (
     heel_strike_loss,
     step_record,
 )
+from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.attractor import (
@@ -115,6 +117,20 @@ class Gait(MultiplierStability):
         from gaitopt.periodic.sensitivity import gait_sensitivity
 
         return gait_sensitivity(self).norm
+
+    @functools.cached_property
+    def ground_contact(self) -> GroundContact | None:
+        """Whether the gait is a walk of the model: the least normal ground reaction, the
+        friction needed and the swing foot's clearance over the period (computed when first
+        asked; `ground_contact.walkable`).  None without a gait, for the pivot model, and
+        for a gait loaded without its phases' states."""
+        if not self.converged or self.problem.model is ContactModel.PIVOTS or \
+                any(not step.phase_states for step in self.steps):
+            return None
+        names = [leg.name for leg in self.problem.legs]
+        steps = [(names.index(step.stance_leg), list(zip(step.phase_indices, step.phase_states,
+                                                         step.phase_durations))) for step in self.steps]
+        return ground_contact(self.problem, steps, (self.settings or OrbitSettings()).simulation)
 
     @property
     def stride_period(self) -> float:

@@ -278,6 +278,49 @@ def test_friction_limit_stops_the_branch(goswami_gait):
     assert abs(stop.point.tests["friction"]) < 1e-6  # located where the margin is zero
 
 
+def test_a_branch_that_starts_past_the_friction_limit_stops_at_its_start(goswami_gait):
+    """A margin fires only when it turns negative: a branch started past the limit, towards
+    slopes that need less friction, once ran through its whole range (found by a new
+    user's trial).  It stops at its start instead; the friction named is the gait's own
+    `ground_contact.friction_needed`, the same scan as the test function."""
+    needed = goswami_gait.ground_contact.friction_needed
+    problem = GOSWAMI.with_values({"friction_coefficient": 0.9 * needed})
+    branch = continue_gait(problem, "slope_deg", 3.0, 2.5, ContinuationSettings(switch_branches=False))
+    assert branch.end is BranchEnd.STOPPED and len(branch.points) == 1
+    (stop,) = branch.special
+    assert stop.kind is SpecialKind.FRICTION and stop.parameter == pytest.approx(3.0, abs=1e-12)
+    assert f"{needed:.4g}" in stop.label
+    assert stop.point.tests["friction"] == pytest.approx(-0.1 * needed, rel=1e-9)
+    assert continue_gait(GOSWAMI.with_values({"friction_coefficient": 1.1 * needed}), "slope_deg", 3.0, 2.9,
+                         ContinuationSettings(switch_branches=False)).end is BranchEnd.RANGE_COVERED
+
+
+def test_a_gait_whose_foot_would_lift_off_is_no_walk(capsys):
+    """At 20 deg the Goswami walker's period-1 gait needs the ground to pull its stance foot
+    down (least normal reaction -27.2 N; a new user's own scipy integration gave -27.2 N):
+    `solve` prints it and exits 1 saying so, and a branch from it stops at its start, where
+    continuing up from 12 deg stops at the lift-off between."""
+    assert main(["solve", "goswami", "--set", "slope_deg=20", "--period", "1"]) == 1
+    captured = capsys.readouterr()
+    assert "Floquet multipliers" in captured.out
+    (line,) = captured.err.splitlines()
+    assert "no walk of the model" in line and "lift off" in line and "-27.16 N" in line
+    steep = GOSWAMI.with_values({"slope_deg": 20.0})
+    gait = solve(steep, period=1)
+    contact = gait.ground_contact
+    assert contact.lifts_off and not contact.walkable
+    assert contact.body_weight == pytest.approx(steep.total_mass * steep.gravity)
+    branch = continue_gait(steep, "slope_deg", 20.0, 12.0, ContinuationSettings(switch_branches=False),
+                           OrbitSettings(period=1))
+    assert branch.end is BranchEnd.STOPPED and len(branch.points) == 1
+    assert branch.special[0].kind is SpecialKind.LIFT_OFF
+    assert branch.points[0].tests["lift_off"] == pytest.approx(contact.least_normal_reaction / contact.body_weight,
+                                                                rel=1e-9)
+    assert main(["continue", "goswami", "--param", "slope_deg", "--from", "20", "--to", "12",
+                 "--period", "1", "--no-switch", "--judge", "0"]) == 1
+    assert "no branch from slope_deg = 20" in capsys.readouterr().err
+
+
 def test_a_discarded_event_is_not_found_again():
     """A test zero that the handler dismisses (as a real reciprocal pair of
     multipliers is dismissed as a Neimark-Sacker candidate) must not be met again

@@ -1,0 +1,117 @@
+"""Whether a periodic motion is a walk of the model at all: the stance foot's normal
+ground reaction stays positive (no lift-off), the friction it needs stays within the
+problem's `friction_coefficient`, and the swing foot stays above the slope ahead of the
+stance foot until its heel strike (docs/theory/continuation.md#physical-limits).
+
+The model holds the stance foot on the ground and lets it roll without slip
+(assumptions A1-A2 of docs/theory/walker.md); these margins say where that holds.  The
+same numbers are continuation's stopping tests and a solved gait's `ground_contact`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from gaitopt.base.evaluation import mapped
+from gaitopt.hybrid.events import min_heel_strike_gap
+from gaitopt.hybrid.integrator import StepIntegrator
+from gaitopt.hybrid.steps import SimulationSettings
+from gaitopt.model.problem import Problem
+from gaitopt.model.walker import WalkerModel
+
+
+@dataclass(frozen=True)
+class GroundContact:
+    """The physical margins of a periodic motion over its period."""
+
+    least_normal_reaction: float
+    """N: the least normal ground reaction on the stance foot (negative: it would lift off)."""
+    body_weight: float
+    """N: the walker's whole weight, m g, the scale of the reactions."""
+    friction_needed: float
+    """The largest |F_t / F_n| over the period: the least coefficient of static friction
+    that holds the foot without slip."""
+    friction_coefficient: float | None
+    """The problem's coefficient of static friction (None: not checked)."""
+    swing_clearance: float
+    """m: the least height of the swing foot above the slope while ahead of the stance
+    foot, before its final descent onto the heel strike (inf: never ahead)."""
+
+    @property
+    def lifts_off(self) -> bool:
+        return self.least_normal_reaction < 0
+
+    @property
+    def slips(self) -> bool:
+        return self.friction_coefficient is not None and self.friction_needed > self.friction_coefficient
+
+    @property
+    def swing_foot_touches(self) -> bool:
+        return self.swing_clearance < 0
+
+    @property
+    def walkable(self) -> bool:
+        """The stance foot holds: no lift-off and no slip.  (A swing foot that dips through
+        the slope is not judged here: like the thesis' walkers, the model lets a knee-less
+        swing leg pass the ground near mid-stance; continuation reports where such a dip
+        begins ahead of the stance foot, `swing_foot_touches`.)"""
+        return not (self.lifts_off or self.slips)
+
+    def violations(self) -> list[str]:
+        """Why the stance foot does not hold, in words (empty when walkable)."""
+        words = []
+        if self.lifts_off:
+            words.append(f"the stance foot's normal ground reaction falls to {self.least_normal_reaction:.4g} N "
+                         f"({self.least_normal_reaction / self.body_weight:.3g} of the body weight): the ground "
+                         "would have to pull the foot down, which would lift off")
+        if self.slips:
+            words.append(f"the stance foot needs a friction coefficient of {self.friction_needed:.4g}, more than "
+                         f"the problem's friction_coefficient {self.friction_coefficient:g}: it would slip")
+        return words
+
+    def tests(self) -> dict:
+        """Continuation's test functions (docs/theory/continuation.md): each changes sign
+        at its limit."""
+        tests = {"lift_off": self.least_normal_reaction / self.body_weight,
+                 "swing_contact": self.swing_clearance if np.isfinite(self.swing_clearance) else 1.0}
+        if self.friction_coefficient is not None:
+            tests["friction"] = self.friction_coefficient - self.friction_needed
+        return tests
+
+
+def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> GroundContact:
+    """The margins over a period given as `steps`: for each step, (stance leg index,
+    [(phase index, state at the phase's start, duration), ...]); each phase is scanned
+    on the simulator's grid."""
+    model = WalkerModel(problem)
+    min_gap = min_heel_strike_gap(problem, settings)
+    normal, ratio, clearance = np.inf, 0.0, np.inf
+    for stance, phases in steps:
+        integ = StepIntegrator(model, stance, settings)
+        f, body, swing = integ.functions, integ.body, integ.swing_foot
+        heights, gaps = [], []
+        for phase, start, duration in phases:
+            start = np.asarray(start, dtype=float)
+            seg = integ.phases.segments[phase]
+            states = integ.scan(start, phase, duration) if duration > 0 else start[:, None]
+            n = states.shape[1]
+            grf = mapped(f.ground_reaction, n)(states, body, seg)[0].reshape(-1, n)
+            normal = min(normal, float(grf[1].min()))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = max(ratio, float(np.nanmax(np.abs(grf[0] / grf[1]))))
+            guard = mapped(f.guard, n)(states, body, seg, swing)[0].reshape(-1, n)
+            heights += list(guard[0]) if not heights else list(guard[0][1:])
+            gaps += list(guard[1]) if not gaps else list(guard[1][1:])
+        heights, gaps = np.array(heights), np.array(gaps)
+        # The final descent onto the heel strike is expected; a dip before it is not.
+        i = len(heights) - 1
+        while i > 0 and heights[i - 1] >= heights[i]:
+            i -= 1
+        earlier = (gaps[:i] > min_gap)
+        if np.any(earlier):
+            clearance = min(clearance, float(heights[:i][earlier].min()))
+    return GroundContact(least_normal_reaction=normal, body_weight=problem.total_mass * problem.gravity,
+                         friction_needed=ratio, friction_coefficient=problem.friction_coefficient,
+                         swing_clearance=clearance if math.isfinite(clearance) else math.inf)
