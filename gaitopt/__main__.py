@@ -2,6 +2,6 @@
 
 import sys
 
-from gaitopt.cli import main
+from gaitopt.cli import console
 
-sys.exit(main())
+sys.exit(console())

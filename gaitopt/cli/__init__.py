@@ -17,15 +17,24 @@ from gaitopt.base import interrupts
 from gaitopt.base.threads import one_blas_thread
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the `gaitopt` command (`run_command`); after a Ctrl-C, quietly to the end."""
-    code = run_command(argv)
+def main(argv: list[str] | None = None, *, exiting: bool = False) -> int:
+    """Run the `gaitopt` command (`run_command`); after a Ctrl-C, quietly to the end.
+    `exiting`: the process ends with the command (`console`)."""
+    code = run_command(argv, exiting)
     if code == 130:
         interrupts.quiet_exit()
     return code
 
 
-def run_command(argv: list[str] | None = None) -> int:
+def console() -> int:
+    """The `gaitopt` console script and `python -m gaitopt`: `main`, after which a Ctrl-C is
+    ignored while Python exits.  Python's finalisation resets a handled SIGINT to the
+    system default, so a Ctrl-C in its last milliseconds killed the process silently
+    (status 130, with the output complete; found by a new user's trial)."""
+    return main(exiting=True)
+
+
+def run_command(argv: list[str] | None = None, exiting: bool = False) -> int:
     """Run the `gaitopt` command.  The commands (and CasADi, NumPy, ...) are imported
     here rather than at the top so that Ctrl-C while they load is answered too.  While
     they load, Ctrl-C only sets a flag: a library's import that catches every exception
@@ -51,7 +60,7 @@ def run_command(argv: list[str] | None = None) -> int:
         return code
     finally:
         if main_thread:
-            signal.signal(signal.SIGINT, previous)
+            signal.signal(signal.SIGINT, signal.SIG_IGN if exiting else previous)
 
 
 LATE_INTERRUPT = "gaitopt: interrupted as the command finished; what it printed and wrote is complete"
@@ -59,4 +68,4 @@ LATE_INTERRUPT = "gaitopt: interrupted as the command finished; what it printed 
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(console())

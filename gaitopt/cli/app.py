@@ -95,6 +95,10 @@ def _error(message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    if sys.stdout is None:   # started with stdout closed (`>&-`): print() would drop every line silently
+        _error("the standard output is closed: nothing could be printed (redirect it to a file or "
+               "/dev/null instead)")
+        return 1
     try:
         # The parser imports the command's group (CasADi, ...): a Ctrl-C there stops it too.
         with interrupts.deferred():

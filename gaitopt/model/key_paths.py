@@ -157,6 +157,26 @@ class KeyPath:
             node.pop(alternative, None)
 
 
+def set_all(raw: dict, overrides: dict[str, Any], source: str) -> None:
+    """Set several dotted keys (`set_dotted`, in order).  Setting one of two keys that say
+    the same thing two ways replaces the other (--set leg.inertia on a file that gives
+    leg.radius_of_gyration); setting both at once is refused, as in a file."""
+    given = {}
+    for path in overrides:
+        try:
+            key = KeyPath.parse(path)
+        except ValueError:
+            continue      # set_dotted names it
+        for alternative in ALTERNATIVES.get(key.parts[-1], ()):
+            other = ".".join(key.parts[:-1] + (alternative,))
+            if other in given:
+                raise ProblemError(source, f"keys '{given[other]}' and '{path}' both given: they say the same "
+                                   "thing two ways; give one", path)
+        given[str(key)] = path
+    for path, value in overrides.items():
+        set_dotted(raw, path, value, source)
+
+
 def set_dotted(raw: dict, path: str, value: Any, source: str) -> None:
     """Set the dotted key `path` of a problem file's `raw` tables to `value` (`KeyPath.set`)."""
     try:

@@ -31,7 +31,7 @@ from gaitopt.model.anthropometry import (
     Walker,
 )
 from gaitopt.model.feet import Foot
-from gaitopt.model.key_paths import set_dotted
+from gaitopt.model.key_paths import set_all
 from gaitopt.model.keys import (
     LEG_KEYS,
     TOP_KEYS,
@@ -145,8 +145,7 @@ class Problem:
     def with_values(self, overrides: dict[str, Any]) -> "Problem":
         """A new problem with dotted keys set (validated like a file)."""
         raw = copy.deepcopy(self.raw)
-        for path, value in overrides.items():
-            set_dotted(raw, path, value, self.source)
+        set_all(raw, overrides, self.source)
         return from_dict(raw, source=self.source)
 
 
@@ -193,8 +192,7 @@ def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Problem:
     source = str(path)
     raw = read_toml(path)
     raw.setdefault("name", path.stem)
-    for key, value in (overrides or {}).items():
-        set_dotted(raw, key, value, source)
+    set_all(raw, overrides or {}, source)
     return from_dict(raw, source=source)
 
 
@@ -204,8 +202,7 @@ def loads(text: str, overrides: dict[str, Any] | None = None, source: str = "<st
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
         raise ProblemError(source, f"malformed TOML: {error}") from None
-    for key, value in (overrides or {}).items():
-        set_dotted(raw, key, value, source)
+    set_all(raw, overrides or {}, source)
     return from_dict(raw, source=source)
 
 

@@ -39,11 +39,18 @@ def problem(name: str) -> Path:
 
 
 def resolve(path) -> Path:
-    """`path` itself if it exists; else, for a relative name such as "goswami",
-    "feet/esar_1" or "sweeps/population", the shipped file of that name if there is
-    one; else `path` unchanged (its reader then reports it missing)."""
-    path = Path(path)
-    if not path.exists() and path.suffix in ("", ".toml") and not path.is_absolute():
+    """`path` itself if it exists; else `path` with ".toml" added if that file exists
+    ("./goswami" or "my walker" for the user's own file, which comes before a shipped
+    one of the same name); else, for a relative name such as "goswami", "feet/esar_1"
+    or "sweeps/population", the shipped file of that name if there is one; else `path`
+    unchanged (its reader then reports it missing)."""
+    written, path = str(path), Path(path)
+    if path.exists():
+        return path
+    with_suffix = Path(f"{path}.toml")
+    if path.suffix != ".toml" and with_suffix.is_file():
+        return with_suffix
+    if path.suffix in ("", ".toml") and not path.is_absolute() and not written.startswith((".", "~")):
         candidate = PROBLEMS / path.with_suffix(".toml")
         if candidate.is_file():
             return candidate

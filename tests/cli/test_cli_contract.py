@@ -80,6 +80,32 @@ def test_a_full_disk_under_the_printed_output_says_so():
     assert one_error_line(done.stderr) == "gaitopt: error: writing the output: No space left on device"
 
 
+@pytest.mark.parametrize("argv", [["check", "goswami"], ["solve", "goswami", "--json"]])
+def test_a_closed_standard_output_is_one_line_and_exit_1(argv):
+    """`gaitopt ... >&-`: Python gives no stdout at all; print() then drops every line
+    silently (exit 0, nothing shown) and a direct write raised an internal error."""
+    done = subprocess.run([sys.executable, "-m", "gaitopt", *argv], stderr=subprocess.PIPE, text=True,
+                          timeout=120, preexec_fn=lambda: os.close(1))
+    assert done.returncode == 1
+    assert "standard output is closed" in one_error_line(done.stderr)
+
+
+def test_a_ctrl_c_after_the_command_finished_is_ignored_as_the_process_exits():
+    """The console script ignores Ctrl-C once the command is done: Python's finalisation
+    reset the handled SIGINT to the system default, and a Ctrl-C then killed the process
+    with status 130 and nothing said, the output complete (5 times in 24 for a new user's
+    trial).  Here the Ctrl-C comes right after `console` returns, deterministically."""
+    script = ("import os, signal, sys\n"
+              "from gaitopt.cli import console\n"
+              "sys.argv = ['gaitopt', 'check', 'goswami']\n"
+              "code = console()\n"
+              "os.kill(os.getpid(), signal.SIGINT)\n"
+              "sys.exit(code)\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == "" and "goswami" in done.stdout
+
+
 def test_a_figure_that_fails_while_written_leaves_nothing_behind(tmp_path, capsys, monkeypatch):
     import matplotlib.figure
 

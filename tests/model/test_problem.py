@@ -75,6 +75,24 @@ def test_shipped_problems_load(path):
     assert problem.hip_mass > 0 and len(problem.legs) == 2
 
 
+def test_a_users_own_file_named_without_toml_comes_before_a_shipped_one(tmp_path, monkeypatch):
+    """Found by a new user's trial: `gaitopt check ./goswami` in a folder with its own
+    goswami.toml checked the shipped file, and "my walker" (a local my walker.toml) was
+    not found."""
+    from gaitopt.model.shipped import PROBLEMS, resolve
+
+    monkeypatch.chdir(tmp_path)
+    own = (PROBLEMS / "goswami.toml").read_text().replace("slope_deg = 3.0", "slope_deg = 2.5")
+    Path("goswami.toml").write_text(own)
+    Path("my walker.toml").write_text(own)
+    for name in ("./goswami", "goswami", "goswami.toml", "my walker"):
+        assert resolve(name).resolve().parent == tmp_path.resolve(), name
+        assert load(name).raw["slope_deg"] == 2.5
+    Path("goswami.toml").unlink()
+    assert resolve("goswami") == PROBLEMS / "goswami.toml"      # the shipped one by name
+    assert not resolve("./goswami").exists()                     # ./ means here only
+
+
 @pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
 def test_every_shipped_problem_is_described(path, capsys):
     """Text and JSON; the simplest walker's legs have their mass at the foot (com_from_ankle
@@ -262,3 +280,17 @@ def test_console_command_reports_bad_file(tmp_path):
 
 def test_version():
     assert gaitopt.__version__.count(".") == 2
+
+
+def test_two_overrides_that_say_the_same_thing_two_ways_are_refused():
+    """--set leg.radius_of_gyration=0.3 --set leg.inertia=0.2 used the last one given (a new
+    user's trial); a file with both is refused, and so are both at once.  One alone
+    replaces the other's value from the file."""
+    both = {"leg.radius_of_gyration": 0.3, "leg.inertia": 0.2}
+    with pytest.raises(ProblemError, match="both given") as refused:
+        load("goswami", both)
+    assert refused.value.key == "leg.inertia"
+    with pytest.raises(ProblemError, match="both given"):
+        load("goswami", {"leg.inertia": 0.2}).with_values({"leg.inertia": 0.1, "leg.radius_of_gyration": 0.3})
+    assert load("goswami", {"leg.inertia": 0.2}).with_values({"leg.radius_of_gyration": 0.3}).legs[0].inertia == \
+        pytest.approx(5.0 * 0.3 ** 2)
