@@ -102,7 +102,10 @@ def _inputs(args):
         try:
             pair.problem_at(a, b)
         except ProblemError as error:
-            raise UsageError(f"{where}: {error.reason}") from None
+            # A ratio or a re-derived key sets other keys: say which values it came from.
+            given = f"{key2} = {b:g}" if where == "--to" else f"{key1} = {a:g}, {key2} = {b:g}"
+            through = f"{given} sets " if error.key not in (None, key1, key2) else ""
+            raise UsageError(f"{where}: {through}{error.reason}") from None
     return problem, pair, v1, v2, stop
 
 

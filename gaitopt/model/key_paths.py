@@ -16,6 +16,7 @@ from gaitopt.model.keys import (
     PROSTHESIS_KEYS,
     RENAMED,
     TOP_KEYS,
+    FootKind,
     ProblemError,
 )
 
@@ -83,9 +84,26 @@ def known_paths(raw: dict, numeric: bool = False) -> list[str]:
             paths += [f"{prefix}.{name}" for name in names(LEG_KEYS)]
         if not numeric:
             paths.append(f"{prefix}.foot.kind")
-        for keys in FOOT_KEYS.values():
-            paths += [f"{prefix}.foot.{name}" for name in names(keys)]
+        # A continuation varies the keys of the foot the file has (a --set may change its kind).
+        kinds = [_foot_kind(raw, prefix)] if numeric and _foot_kind(raw, prefix) is not None else FOOT_KEYS
+        for kind in kinds:
+            paths += [f"{prefix}.foot.{name}" for name in names(FOOT_KEYS[kind])]
     return sorted(set(paths))
+
+
+def _foot_kind(raw: dict, prefix: str):
+    """The FootKind of the foot table under `prefix` ("leg", "legs.NAME"; a point foot when
+    the leg has none), or None when the file does not say it clearly."""
+    table = raw
+    for part in prefix.split("."):
+        table = table.get(part) if isinstance(table, dict) else None
+    if not isinstance(table, dict):
+        return None
+    foot = table.get("foot", {"kind": FootKind.POINT.value})
+    try:
+        return FootKind(foot.get("kind")) if isinstance(foot, dict) else None
+    except ValueError:
+        return None
 
 
 @dataclass(frozen=True)

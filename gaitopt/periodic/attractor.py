@@ -38,6 +38,7 @@ from typing import Callable
 
 import numpy as np
 
+from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import Outcome, SimulationSettings, Step
 from gaitopt.model.problem import Problem
@@ -140,6 +141,11 @@ class Attractor:
                 "rate": self.rate if math.isfinite(self.rate) else None}
 
 
+SHRUNK = 1.5
+"""A last step shorter than this many minimum heel-strike gaps is named as the cause of
+a fall (`Walk.fall_words`)."""
+
+
 class Walk:
     """The walk from a post-impact state, extended on demand.
 
@@ -178,6 +184,18 @@ class Walk:
             self.stances.append(1 - self._names.index(step.stance_leg))
             self.states.append(np.array(step.state_after, dtype=float))
         self.outcome, self.ending = run.outcome, run.ending()
+
+    def fall_words(self) -> str:
+        """'in step 838 (the hip reached the slope)', and why when the steps had shrunk to
+        the minimum heel-strike gap (a walker running down on level ground): a touchdown
+        closer to the stance foot is no heel strike (assumption A1), so the walk falls."""
+        words = f"in step {len(self.steps) + 1} ({self.ending.removeprefix('fell: ')})"
+        gap = min_heel_strike_gap(self.problem, self.settings)
+        if self.steps and self.steps[-1].step_length < SHRUNK * gap:
+            words += (f", after its steps had shrunk to {self.steps[-1].step_length:.4g} m, near the minimum "
+                      f"heel-strike gap of {gap:.4g} m (min_heel_strike_gap: a touchdown closer to the stance "
+                      "foot is no heel strike)")
+        return words
 
     def last_steps(self, count: int, first_stance: int | None = None) -> list[Step]:
         """The last `count` steps, ending one step earlier when that makes the first of
@@ -303,8 +321,8 @@ def find_attractor(walk: Walk, candidates, solve_period: Callable[[list[Step]], 
                                  deviation=check.deviation, rate=gait.spectral_radius), gait
         done = len(walk.steps)
         if walk.fell:
-            return Attractor(AttractorKind.FALLS, None, done, f"in step {done + 1} "
-                             f"({walk.ending.removeprefix('fell: ')})" + (f"; {walk.note}" if walk.note else ""),
+            reason = walk.fall_words() + (f"; {walk.note}" if walk.note else "")
+            return Attractor(AttractorKind.FALLS, None, done, reason,
                              natural, fell_at_step=done + 1), None
         if walk.ended:
             return Attractor(AttractorKind.UNDETERMINED, None, done, f"the simulation of step {done + 1} "

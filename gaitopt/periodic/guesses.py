@@ -68,12 +68,14 @@ def phase_sequence(plan: tuple[StepPlan, ...]) -> tuple:
 def settled_guess(problem: Problem, period: int, settle_tol: float,
                   settings: OrbitSettings) -> tuple[Guess | None, str]:
     """Simulate from the default start until the walk repeats to `settle_tol`
-    (or `settle_steps`); the guess is made of its last `period` steps."""
+    (or `settle_steps`); the guess is made of its last `period` steps.  None when the walk
+    falls first: the last steps before a fall are no settled walk (with `settle_tol` inf,
+    only its first `period` steps are asked for)."""
     until = None if math.isinf(settle_tol) else settle_tol
     steps = period if until is None else settings.settle_steps
     run = simulate(problem, default_state(problem, settings.simulation), steps,
                    settings=settings.simulation, until_change=until, lag=period)
-    if len(run.steps) < period:
+    if len(run.steps) < period or (until is not None and run.outcome.fell):
         return None, (f"no initial guess: the walk from the default start falls in step {len(run.steps) + 1} "
                       f"({run.outcome.value.removeprefix('fell: ')})")
     last = list(run.steps[-period:])

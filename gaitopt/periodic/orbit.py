@@ -165,9 +165,21 @@ def _natural_gait(problem: Problem, period: int, walk: Walk, settings: OrbitSett
                 residual=math.inf, method=settings.method.value, iterations=0, period=period)
 
 
+def _falling_walk_gait(problem: Problem, period: int, settings: OrbitSettings) -> Gait:
+    """The gait of `period` steps that `solve` reports when the walk from the default start
+    falls: from the walk's first steps, else as `_natural_gait`."""
+    walk = start_walk(problem, settings)
+    walk.extend(settings.settle_steps)
+    if len(walk.steps) >= period:
+        gait = solve_from_steps(problem, walk.steps[:period], settings)
+        if gait.converged:
+            return gait
+    return _natural_gait(problem, period, walk, settings)
+
+
 def _fall_words(walk: Walk) -> str:
     """'falls in step 3 (the hip reached the slope)'."""
-    return f"falls in step {len(walk.steps) + 1} ({walk.outcome.value.removeprefix('fell: ')})"
+    return f"falls {walk.fall_words()}"
 
 
 def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait:
@@ -185,12 +197,12 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
         for tol in settings.settle_tols:
             guess, why = settled_guess(problem, period, tol, settings)
             if guess is None:
-                # The walk from the default start falls: the candidate starts may still reach
-                # the gait (as `solve` does for its natural period).
-                found = distinct_gaits(problem, period, settings, first_only=True) if problem.model.continuous \
-                    else []
-                if found:
-                    return found[0]
+                # The walk from the default start falls: the gait `solve` gives then (from the
+                # walk's first steps, its last, or the candidate starts), so that a forced period
+                # and the natural one agree.
+                gait = _falling_walk_gait(problem, period, settings)
+                if gait.converged:
+                    return gait
                 return Gait(problem=problem, converged=False, status="no initial guess", reason=why,
                             residual=math.inf, method=settings.method.value, iterations=0, period=period)
             gait = solve_from_guess(problem, guess, settings)

@@ -630,3 +630,7 @@ def test_a_range_end_a_ratio_cannot_take_names_the_ratio_and_the_key_it_sets(cap
     assert main(["continue", "goswami", "--param", "mass_ratio", "--from", "2", "--to", "0"]) == 2
     assert one_error_line(capsys.readouterr().err) == ("gaitopt: error: --to 0: mass_ratio = 0 sets key 'hip_mass' "
                                                        "= 0.0: must be a number > 0 (kg)")
+    assert main(["continue2", "goswami", "--params", "slope_deg,mass_ratio", "--start", "slope_deg=4.3",
+                 "--to", "mass_ratio=-1", "--kind", "period-doubling"]) == 2
+    assert one_error_line(capsys.readouterr().err) == ("gaitopt: error: --to: mass_ratio = -1 sets key 'hip_mass' "
+                                                       "= -5.0: must be a number > 0 (kg)")

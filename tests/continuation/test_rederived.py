@@ -74,6 +74,9 @@ def test_person_height_scales_lengths_linearly_and_inertia_quadratically():
     # Suggestions are keys a continuation can vary: never a string key such as 'model'.
     (MID, "modell", "not a continuation parameter; use a numeric problem key"),
     (MID, "person.mas", "no numeric value of it (did you mean 'person.mass'?)"),
+    (MID, "gain", "did you mean 'legs.physiological.foot.gain' or 'legs.prosthetic.foot.gain'?"),
+    # ... of the foot the file has: a point foot has no gain to suggest (a new user's trial)
+    (load("goswami"), "gain", "not a continuation parameter; use a numeric problem key"),
 ])
 def test_derived_and_short_keys_are_refused_by_name(problem, parameter, fragment):
     with pytest.raises(ProblemError) as error:

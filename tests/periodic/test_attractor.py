@@ -227,3 +227,23 @@ def test_a_gait_is_judged_by_its_orbit_not_by_where_its_cycle_starts():
         steps = list(gait.steps[shift:]) + list(gait.steps[:shift])
         shifted = solve_from_steps(problem, steps, settings)
         assert judge(shifted).walked is True
+
+
+def test_a_fall_after_the_steps_shrank_to_the_minimum_gap_says_so():
+    """On level ground the Goswami walker runs down: after 837 steps its step is 0.02001 m,
+    the minimum heel-strike gap (2 % of the leg), and the next touchdown is no heel strike,
+    so the walk 'falls' (a new user's trial found only 'the hip reached the slope').  Here
+    a real walk's last step is shortened to that length; a walk of ordinary steps keeps the
+    plain words."""
+    from dataclasses import replace
+
+    from gaitopt.hybrid.steps import Outcome
+
+    walk = Walk(GOSWAMI, default_state(GOSWAMI), 0, SimulationSettings())
+    walk.extend(3)
+    walk.outcome, walk.ending = Outcome.FELL_HIP, Outcome.FELL_HIP.value
+    assert walk.fall_words() == "in step 4 (the hip reached the slope)"
+    walk.steps[-1] = replace(walk.steps[-1], step_length=0.02001)
+    words = walk.fall_words()
+    assert words.startswith("in step 4 (the hip reached the slope), after its steps had shrunk to 0.02001 m")
+    assert "minimum heel-strike gap of 0.02 m" in words
