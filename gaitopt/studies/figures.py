@@ -293,7 +293,14 @@ def gamma_figure(rows: list[dict], gamma_person: float, path=None, *, fig=None) 
             ax.set_xlabel(axis_label("gamma"))
             ax.set_ylabel(axis_label(name))
             ax.set_title(case, fontsize=TITLE_SIZE)
-            finish(ax)
+            finish(ax, legend=False)
+    # One legend for the figure, below it: inside the panels every placement covered a curve.
+    entries = {}
+    for ax in axes.ravel():
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    fig.legend(list(entries.values()), list(entries), loc="outside lower center", ncol=len(entries),
+               fontsize=LEGEND_SIZE + 1, frameon=False)
     return saved(fig, path)
 
 
