@@ -349,13 +349,18 @@ def task_progress(enabled: bool = True, total: int | None = None, unit: str = "p
 
 
 def walk_progress(enabled: bool = True):
-    """(callback(steps), close()) showing the walk from the default start as it grows."""
+    """(callback(steps), close()) showing the walk from the default start as it grows;
+    `callback.note(text)` shows what the solve does after the walk (its candidate search)."""
     bar = progress_bar(enabled, unit="steps", desc="walking from the default start")
     if bar is None:
         return None, (lambda: None)
 
     def update(steps: int) -> None:
         bar.update(steps - bar.n)
+
+    def note(text: str) -> None:   # the walk is over: what follows takes the bar's name
+        bar.set_description_str(text, refresh=False)
+    update.note = note
     return update, bar.close
 
 

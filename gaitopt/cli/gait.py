@@ -34,7 +34,7 @@ from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
 from gaitopt.model.keys import ContactModel, key_reference
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
 from gaitopt.periodic.gait import Gait
-from gaitopt.periodic.orbit import solve
+from gaitopt.periodic.orbit import candidate_search_progress, solve
 from gaitopt.periodic.settings import GaitChoice, OrbitSettings, SolveMethod
 
 
@@ -342,7 +342,8 @@ def cmd_solve(args) -> int:
                              attractor=AttractorSettings(max_steps=args.max_steps))
     progress, close = walk_progress(not args.json)
     try:
-        gait = solve(problem, settings, progress)
+        with candidate_search_progress(progress.note if progress else None):
+            gait = solve(problem, settings, progress)
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (solve writes its results only when it has them)") from None
     finally:

@@ -5,6 +5,8 @@ docs/theory/attractor.md)."""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 import time
 from dataclasses import replace
@@ -225,6 +227,21 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
     return max(found, key=key) if settings.gait is GaitChoice.LONG else min(found, key=key)
 
 
+_SEARCH_PROGRESS: contextvars.ContextVar = contextvars.ContextVar("candidate_search", default=None)
+
+
+@contextlib.contextmanager
+def candidate_search_progress(report):
+    """Within it, the search over the candidate starts (`distinct_gaits`, the long part of
+    a solve that finds no gait: a minute for some walkers) calls `report(text)` as it goes,
+    e.g. 'trying candidate start 37 of 123'."""
+    token = _SEARCH_PROGRESS.set(report)
+    try:
+        yield
+    finally:
+        _SEARCH_PROGRESS.reset(token)
+
+
 def distinct_gaits(problem: Problem, period: int, settings: OrbitSettings,
                    first_only: bool = False) -> list[Gait]:
     """Distinct converged gaits reached from the candidate starts (the first only, with
@@ -234,8 +251,12 @@ def distinct_gaits(problem: Problem, period: int, settings: OrbitSettings,
     by the gaits of the same structure found so far, so a second gait is found
     even where the first attracts Newton's method from everywhere.
     """
+    report = _SEARCH_PROGRESS.get() or (lambda text: None)
+    report("simulating the candidate starts")
     found: list[Gait] = []
-    for steps in candidate_runs(problem, period, settings):
+    runs = candidate_runs(problem, period, settings)
+    for index, steps in enumerate(runs, 1):
+        report(f"trying candidate start {index} of {len(runs)}")
         guess = guess_from_steps(problem, steps, settings)
         same = [g for g in found if phase_sequence(g.system.plan) == phase_sequence(guess.plan)]
         if same:

@@ -355,3 +355,19 @@ def test_a_choice_may_be_given_by_its_value(goswami):
     assert solve(goswami, method="newton").method == "newton"
     with pytest.raises(GaitError, match="OrbitSettings.method = 'fast': one of 'auto', 'newton', 'ipopt'"):
         OrbitSettings(method="fast")
+
+
+def test_the_candidate_search_reports_its_progress():
+    """A solve that finds no gait spends up to a minute on its candidate starts; the
+    command shows which one it is trying (`candidate_search_progress`)."""
+    from gaitopt.periodic.orbit import candidate_search_progress, distinct_gaits
+
+    said = []
+    with candidate_search_progress(said.append):
+        found = distinct_gaits(GOSWAMI, 1, OrbitSettings(), first_only=True)
+    assert found and found[0].converged
+    assert said[0] == "simulating the candidate starts"
+    assert said[1].startswith("trying candidate start 1 of ") and int(said[1].rsplit(" ", 1)[1]) > 1
+    before = len(said)
+    distinct_gaits(GOSWAMI, 1, OrbitSettings(), first_only=True)   # outside it: nothing said
+    assert len(said) == before
