@@ -95,15 +95,15 @@ def _error(message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    if sys.stdout is None:   # started with stdout closed (`>&-`): print() would drop every line silently
-        _error("the standard output is closed: nothing could be printed (redirect it to a file or "
-               "/dev/null instead)")
-        return 1
     try:
         # The parser imports the command's group (CasADi, ...): a Ctrl-C there stops it too.
         with interrupts.deferred():
             argv = join_negative_values(sys.argv[1:] if argv is None else argv)
             args = build_parser(command_of(argv)).parse_args(argv)
+            if sys.stdout is None:   # started with stdout closed (`>&-`): print() would drop every line
+                _error("the standard output is closed: nothing could be printed (redirect it to a file or "
+                       "/dev/null instead)")
+                return 1
             return args.run(args)
     except SystemExit as stop:     # argparse: --help, --version (0) and usage errors (2)
         return stop.code if isinstance(stop.code, int) else 2

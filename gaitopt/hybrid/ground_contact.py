@@ -9,6 +9,7 @@ same numbers are continuation's stopping tests and a solved gait's `ground_conta
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -19,7 +20,7 @@ from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.hybrid.integrator import StepIntegrator
 from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.model.problem import Problem
-from gaitopt.model.walker import WalkerModel
+from gaitopt.model.walker import HIP_MASS, STANCE_MASS, SWING_MASS, WalkerModel
 
 
 @dataclass(frozen=True)
@@ -31,8 +32,14 @@ class GroundContact:
     body_weight: float
     """N: the walker's whole weight, m g, the scale of the reactions."""
     friction_needed: float
-    """The largest |F_t / F_n| over the period: the least coefficient of static friction
-    that holds the foot without slip."""
+    """The least coefficient of static friction that holds the feet without slip: the
+    largest |F_t / F_n| over the stance phases and of the heel-strike impulses (inf where
+    the normal reaction is not positive)."""
+    impact_friction_needed: float
+    """The largest |P_t / P_n| of the heel-strike impulses alone (part of `friction_needed`)."""
+    least_impact_normal: float
+    """N s: the least normal component of a heel-strike impulse (negative: the ground would
+    have to pull the landing foot)."""
     friction_coefficient: float | None
     """The problem's coefficient of static friction (None: not checked)."""
     swing_clearance: float
@@ -41,7 +48,7 @@ class GroundContact:
 
     @property
     def lifts_off(self) -> bool:
-        return self.least_normal_reaction < 0
+        return self.least_normal_reaction < 0 or self.least_impact_normal < 0
 
     @property
     def slips(self) -> bool:
@@ -62,14 +69,24 @@ class GroundContact:
     def violations(self) -> list[str]:
         """Why the stance foot does not hold, in words (empty when walkable)."""
         words = []
-        if self.lifts_off:
+        if self.least_normal_reaction < 0:
             words.append(f"the stance foot's normal ground reaction falls to {self.least_normal_reaction:.4g} N "
                          f"({self.least_normal_reaction / self.body_weight:.3g} of the body weight): the ground "
                          "would have to pull the foot down, which would lift off")
-        if self.slips:
-            words.append(f"the stance foot needs a friction coefficient of {self.friction_needed:.4g}, more than "
-                         f"the problem's friction_coefficient {self.friction_coefficient:g}: it would slip")
+        if self.least_impact_normal < 0:
+            words.append(f"the heel strike's impulse has a normal component of {self.least_impact_normal:.4g} N s: "
+                         "the ground would have to pull the landing foot down")
+        if self.slips and not self.lifts_off:
+            where = "at heel strike" if self.impact_friction_needed >= self.friction_needed else "in stance"
+            words.append(f"the feet need a friction coefficient of {self.friction_needed:.4g} ({where}), more "
+                         f"than the problem's friction_coefficient {self.friction_coefficient:g}: they would slip")
         return words
+
+    def to_dict(self) -> dict:
+        """The margins and the verdict as plain data (a saved gait's `ground_contact`;
+        an unbounded friction is null in JSON)."""
+        return {**dataclasses.asdict(self), "lifts_off": self.lifts_off, "slips": self.slips,
+                "walkable": self.walkable}
 
     def tests(self) -> dict:
         """Continuation's test functions (docs/theory/continuation.md): each changes sign
@@ -88,6 +105,7 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
     model = WalkerModel(problem)
     min_gap = min_heel_strike_gap(problem, settings)
     normal, ratio, clearance = np.inf, 0.0, np.inf
+    impulses = [heel_strike_impulse(model, settings, step, after) for step, after in zip(steps, steps[1:] + steps[:1])]
     for stance, phases in steps:
         integ = StepIntegrator(model, stance, settings)
         f, body, swing = integ.functions, integ.body, integ.swing_foot
@@ -112,6 +130,44 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
         earlier = (gaps[:i] > min_gap)
         if np.any(earlier):
             clearance = min(clearance, float(heights[:i][earlier].min()))
+    impact_normal = min(float(p[1]) for p in impulses)
+    impact_ratio = max(abs(float(p[0] / p[1])) if p[1] > 0 else math.inf for p in impulses)
+    # Where the normal reaction is not positive, |F_t / F_n| has no bound: no friction holds the foot.
+    needed = math.inf if normal <= 0 or impact_normal <= 0 else max(ratio, impact_ratio)
     return GroundContact(least_normal_reaction=normal, body_weight=problem.total_mass * problem.gravity,
-                         friction_needed=ratio, friction_coefficient=problem.friction_coefficient,
+                         friction_needed=needed, impact_friction_needed=impact_ratio,
+                         least_impact_normal=impact_normal, friction_coefficient=problem.friction_coefficient,
                          swing_clearance=clearance if math.isfinite(clearance) else math.inf)
+
+
+def heel_strike_impulse(model: WalkerModel, settings: SimulationSettings, step, after) -> np.ndarray:
+    """The ground's impulse on the landing foot at the heel strike that ends `step` (slope
+    frame: tangential, normal; N s): the walker's momentum change, the trailing foot
+    leaving without an impulse (assumption A2).  `step`, `after`: (stance, [(phase, start
+    state, duration), ...]) of that step and the next; the state just before and just after
+    the impact come from their phases (the end of the last phase integrated; the next
+    step's start)."""
+    stance, phases = step
+    phase, start, duration = phases[-1]
+    integ = StepIntegrator(model, stance, settings)
+    start = np.asarray(start, dtype=float)
+    before = integ.flow(start, phase, duration) if duration > 0 else start
+    next_stance, next_phases = after
+    landing = StepIntegrator(model, next_stance, settings)
+    first_phase, post, _ = next_phases[0]
+    return (momentum(model, next_stance, np.asarray(post, dtype=float), landing.phases.segments[first_phase])
+            - momentum(model, stance, np.asarray(before, dtype=float), integ.phases.segments[phase]))
+
+
+def momentum(model: WalkerModel, stance: int, x: np.ndarray, segment) -> np.ndarray:
+    """The walker's linear momentum (slope frame, kg m/s) at state x on the stance segment:
+    its three point masses' velocities by a central difference of their positions along
+    the motion (the rolling contact moves with the stance angle)."""
+    points, body = model.numeric(stance)["points"], model.body(stance)
+    h = 1e-6 / max(1.0, float(np.max(np.abs(x[2:]))))
+    ahead, behind = x.copy(), x.copy()
+    ahead[:2] += h * x[2:]
+    behind[:2] -= h * x[2:]
+    velocity = (points(ahead, body, segment)[0] - points(behind, body, segment)[0]) / (2 * h)
+    masses = body[[HIP_MASS, STANCE_MASS, SWING_MASS]]
+    return velocity[:, 1:4] @ masses

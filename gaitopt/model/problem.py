@@ -159,6 +159,8 @@ def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dic
     except FileNotFoundError:
         from gaitopt.model.shipped import missing_file_hint
 
+        if path.is_symlink():
+            raise ProblemError(source, f"a broken link (to {path.readlink()}), not a {what}") from None
         raise ProblemError(source, f"no such {what}{missing_file_hint(path, what)}") from None
     except OSError as error:
         raise ProblemError(source, f"cannot read the {what} ({error.strerror or error})") from None
@@ -188,6 +190,8 @@ def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Problem:
     problems (`gaitopt.model.shipped`)."""
     from gaitopt.model.shipped import resolve
 
+    if not str(path).strip():
+        raise ProblemError(str(path), "no problem file named: the name is empty")
     path = resolve(path)
     source = str(path)
     raw = read_toml(path)

@@ -45,11 +45,14 @@ def resolve(path) -> Path:
     or "sweeps/population", the shipped file of that name if there is one; else `path`
     unchanged (its reader then reports it missing)."""
     written, path = str(path), Path(path)
-    if path.exists():
+    if not written.strip() or path.is_file() or path.is_symlink():   # a broken link is the user's, reported
         return path
     with_suffix = Path(f"{path}.toml")
-    if path.suffix != ".toml" and with_suffix.is_file():
+    if path.suffix != ".toml" and (with_suffix.is_file() or with_suffix.is_symlink()):
         return with_suffix
+    if path.exists():   # a folder of that name is not the user's problem file: a shipped one may be
+        candidate = PROBLEMS / path.with_suffix(".toml")
+        return candidate if candidate.is_file() and not written.startswith((".", "~")) else path
     if path.suffix in ("", ".toml") and not path.is_absolute() and not written.startswith((".", "~")):
         candidate = PROBLEMS / path.with_suffix(".toml")
         if candidate.is_file():

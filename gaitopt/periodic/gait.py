@@ -183,7 +183,9 @@ class Gait(MultiplierStability):
             return data
         from gaitopt.base.tables import versions
 
+        contact = self.ground_contact
         return {"kind": "gait", "format": SAVED_FORMAT, "versions": versions(), **data,
+                "ground_contact": contact.to_dict() if contact is not None else None,
                 "problem_definition": problem_definition(self.problem),
                 "settings": to_plain(self.settings) if self.settings is not None else None,
                 "state_convention": STATE_CONVENTION}

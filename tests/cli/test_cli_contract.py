@@ -90,6 +90,12 @@ def test_a_closed_standard_output_is_one_line_and_exit_1(argv):
     assert "standard output is closed" in one_error_line(done.stderr)
 
 
+def test_a_usage_error_on_a_closed_standard_output_is_still_exit_2():
+    done = subprocess.run([sys.executable, "-m", "gaitopt", "solve"], stderr=subprocess.PIPE, text=True,
+                          timeout=120, preexec_fn=lambda: os.close(1))
+    assert done.returncode == 2 and "required: problem" in one_error_line(done.stderr)
+
+
 def test_a_ctrl_c_after_the_command_finished_is_ignored_as_the_process_exits():
     """The console script ignores Ctrl-C once the command is done: Python's finalisation
     reset the handled SIGINT to the system default, and a Ctrl-C then killed the process

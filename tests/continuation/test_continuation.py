@@ -321,6 +321,33 @@ def test_a_gait_whose_foot_would_lift_off_is_no_walk(capsys):
     assert "no branch from slope_deg = 20" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("name, slope, impact_friction", [("goswami", 3.0, 0.246), ("goswami", 8.0, 0.502),
+                                                         ("rollover_gain08", 2.0, 0.249)])
+def test_the_heel_strike_impulse_needs_friction_too(name, slope, impact_friction):
+    """The heel strike's impulse must lie in the friction cone as the stance reaction does
+    (a second new user's trial found solve passing gaits that slip at impact).  Expected
+    values: that user's own model (sympy Lagrangian, plastic-impact map reproducing
+    gaitopt's post-impact states to 1e-9, scipy DOP853), to its three digits."""
+    gait = solve(load(name).with_values({"slope_deg": slope}))
+    contact = gait.ground_contact
+    assert contact.impact_friction_needed == pytest.approx(impact_friction, abs=1.5e-3)
+    assert contact.friction_needed >= contact.impact_friction_needed and contact.least_impact_normal > 0
+
+
+def test_a_gait_that_slips_at_heel_strike_is_no_walk(capsys):
+    """Goswami at 8 deg needs 0.36 in stance but 0.50 at heel strike: with 0.4 it slips."""
+    assert main(["solve", "goswami", "--set", "slope_deg=8", "--set", "friction_coefficient=0.4"]) == 1
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "0.5023 (at heel strike)" in line and "would slip" in line
+    assert main(["solve", "goswami", "--set", "slope_deg=8", "--set", "friction_coefficient=0.51"]) == 0
+
+
+def test_no_friction_holds_a_foot_whose_normal_reaction_changes_sign():
+    """At 20 deg the normal reaction crosses zero: |F_t / F_n| has no bound there."""
+    contact = solve(GOSWAMI.with_values({"slope_deg": 20.0}), period=1).ground_contact
+    assert contact.lifts_off and contact.friction_needed == math.inf
+
+
 def test_a_discarded_event_is_not_found_again():
     """A test zero that the handler dismisses (as a real reciprocal pair of
     multipliers is dismissed as a Neimark-Sacker candidate) must not be met again

@@ -91,6 +91,15 @@ def test_a_users_own_file_named_without_toml_comes_before_a_shipped_one(tmp_path
     Path("goswami.toml").unlink()
     assert resolve("goswami") == PROBLEMS / "goswami.toml"      # the shipped one by name
     assert not resolve("./goswami").exists()                     # ./ means here only
+    # A second trial: a folder of the name is not the user's file; a broken link is the
+    # user's, and says so; an empty name says so.
+    Path("goswami").mkdir()
+    assert resolve("goswami") == PROBLEMS / "goswami.toml"
+    Path("rollover_gain08.toml").symlink_to(tmp_path / "nowhere.toml")
+    with pytest.raises(ProblemError, match="a broken link"):
+        load("rollover_gain08")
+    with pytest.raises(ProblemError, match="the name is empty"):
+        load("")
 
 
 @pytest.mark.parametrize("path", PROBLEMS, ids=lambda p: p.name)
