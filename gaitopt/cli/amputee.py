@@ -20,6 +20,7 @@ from gaitopt.cli.common import (
     add_max_steps,
     add_problem,
     add_quiet,
+    ground_contact_line,
     load_problem,
     number,
     print_json,
@@ -102,14 +103,22 @@ def cmd_symmetrize(args) -> int:
     reason = result.reason.removeprefix("no gait with ")
     why = f"no gait with {reason}" if reason.startswith(asked) else f"no gait with {asked}: {reason}"
     failure = Failure(f"{problem.name}: {why}")
+    contact = result.gait.ground_contact if result.converged and result.gait is not None else None
+    unwalkable = None if contact is None or contact.walkable else Failure(
+        f"{problem.name}: the symmetric gait found is no walk of the model: " + "; ".join(contact.violations())
+        + " (continuation stops at this limit)")
     if args.json:
         print_json(result.to_dict())
         if not result.converged:
             raise failure
+        if unwalkable:
+            raise unwalkable
         return 0
     report(result, args, problem, vary, both)
     if not result.converged:
         raise failure
+    if unwalkable:
+        raise unwalkable
     return 0
 
 
@@ -140,6 +149,8 @@ def report(result, args, problem, vary, both: bool) -> None:
                                 for v in gait.floquet_multipliers)
         print(f"stride {stability}: spectral radius {gait.spectral_radius:.6f}; multipliers {multipliers}",
               file=stream)
+        if gait.ground_contact is not None:
+            print(ground_contact_line(gait.ground_contact), file=stream)
         if gait.attractor is not None:
             walkable = ("walkable: the walker settles into this stride" if gait.walked else
                         f"NOT walkable: {gait.attractor.sentence(gait)}")

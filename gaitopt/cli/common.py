@@ -139,6 +139,13 @@ def load_problem(args, warn: bool = True) -> Problem:
     return problem
 
 
+def ground_contact_line(contact) -> str:
+    """A solved gait's `ground_contact` in one line (solve, symmetrize)."""
+    return (f"ground contact: least normal reaction {contact.least_normal_reaction:.4g} N "
+            f"({contact.least_normal_reaction / contact.body_weight:.3g} of the body weight); friction needed "
+            f"{contact.friction_needed:.4g} (heel strike {contact.impact_friction_needed:.4g})")
+
+
 def output_file(path: str | None, option: str, suffixes: tuple[str, ...] | None) -> Path | None:
     """An output file option, checked before any work (None if not given)."""
     if path is None:

@@ -20,6 +20,7 @@ from gaitopt.cli.common import (
     add_quiet,
     counted,
     figure_file,
+    ground_contact_line,
     integer,
     load_problem,
     output_file,
@@ -393,9 +394,7 @@ def cmd_solve(args) -> int:
     print(f"Floquet multipliers: {_multipliers(gait)}")
     print(f"cost of transport: {gait.cost_of_transport:.6f} (sin(slope) = {np.sin(problem.slope):.6f})")
     if contact is not None:
-        print(f"ground contact: least normal reaction {contact.least_normal_reaction:.4g} N "
-              f"({contact.least_normal_reaction / contact.body_weight:.3g} of the body weight); friction needed "
-              f"{contact.friction_needed:.4g} (heel strike {contact.impact_friction_needed:.4g})")
+        print(ground_contact_line(contact))
     if problem.model is ContactModel.PIVOTS:   # the norm needs the linearisation of a shooting system
         print("gait sensitivity norm: not computed for the pivot model (its gait is settled by simulation; "
               "model = \"a4_limit\" gives it for the limit)")

@@ -173,3 +173,14 @@ def test_bar_units_are_spaced(monkeypatch):
         bar.update(2)
         assert shown in str(bar) and "s/ " not in str(bar)
         bar.close()
+
+
+def test_symmetrize_says_when_its_symmetric_gait_would_slip(capsys):
+    """The symmetric stride of the mid person needs a friction coefficient of 0.30 (at heel
+    strike); with 0.25 it is no walk of the model: the answer is printed, then exit 1."""
+    assert cli.main(["symmetrize", "amputee_mid", "--target", "period",
+                     "--set", "friction_coefficient=0.25"]) == 1
+    captured = capsys.readouterr()
+    assert "ground contact: least normal reaction" in captured.out and "symmetric gait found" in captured.out
+    (line,) = captured.err.splitlines()
+    assert "no walk of the model" in line and "would slip" in line
