@@ -25,6 +25,7 @@ from gaitopt.cli.common import (
     number,
     print_json,
     task_progress,
+    unwalkable,
 )
 from gaitopt.periodic.attractor import AttractorSettings
 
@@ -104,21 +105,19 @@ def cmd_symmetrize(args) -> int:
     why = f"no gait with {reason}" if reason.startswith(asked) else f"no gait with {asked}: {reason}"
     failure = Failure(f"{problem.name}: {why}")
     contact = result.gait.ground_contact if result.converged and result.gait is not None else None
-    unwalkable = None if contact is None or contact.walkable else Failure(
-        f"{problem.name}: the symmetric gait found is no walk of the model: " + "; ".join(contact.violations())
-        + " (continuation stops at this limit)")
+    no_walk = unwalkable(contact, f"{problem.name}: the symmetric gait found")
     if args.json:
         print_json(result.to_dict())
         if not result.converged:
             raise failure
-        if unwalkable:
-            raise unwalkable
+        if no_walk:
+            raise no_walk
         return 0
     report(result, args, problem, vary, both)
     if not result.converged:
         raise failure
-    if unwalkable:
-        raise unwalkable
+    if no_walk:
+        raise no_walk
     return 0
 
 

@@ -139,6 +139,17 @@ def load_problem(args, warn: bool = True) -> Problem:
     return problem
 
 
+def unwalkable(contact, what: str, status: str = "") -> Failure | None:
+    """The failure for a solved gait whose feet would lift off or slip (None if they hold
+    or nothing was computed): `what` names the gait ("Goswami ...: the period-1 gait above"),
+    `status` the solver's, if the line should say it."""
+    if contact is None or contact.walkable:
+        return None
+    said = f"solver status: {status}; " if status else ""
+    return Failure(f"{what} is no walk of the model: " + "; ".join(contact.violations())
+                   + f" ({said}continuation stops at this limit)")
+
+
 def ground_contact_line(contact) -> str:
     """A solved gait's `ground_contact` in one line (solve, symmetrize)."""
     return (f"ground contact: least normal reaction {contact.least_normal_reaction:.4g} N "

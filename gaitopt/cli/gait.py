@@ -27,6 +27,7 @@ from gaitopt.cli.common import (
     parse_state,
     print_json,
     progress_bar,
+    unwalkable,
     walk_progress,
 )
 from gaitopt.hybrid.simulation import simulate
@@ -364,15 +365,13 @@ def cmd_solve(args) -> int:
         save_figure(fig, plot)
     failure = Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
     contact = gait.ground_contact
-    unwalkable = None if contact is None or contact.walkable else Failure(
-        f"{problem.name}: the period-{gait.period} gait above is no walk of the model: "
-        + "; ".join(contact.violations()) + " (solver status: converged; continuation stops at this limit)")
+    no_walk = unwalkable(contact, f"{problem.name}: the period-{gait.period} gait above", gait.status)
     if args.json:   # the saved form, byte for byte what Gait.save writes
         sys.stdout.write(gait.to_json())
         if not gait.converged:
             raise failure
-        if unwalkable:
-            raise unwalkable
+        if no_walk:
+            raise no_walk
         return 0
     attractor = gait.attractor
     if not gait.converged:
@@ -414,8 +413,8 @@ def cmd_solve(args) -> int:
     if plot:
         drawn = "" if problem.model is ContactModel.PIVOTS else " and the walker's snapshot"
         print(f"phase plane{drawn} written to {plot}")
-    if unwalkable:
-        raise unwalkable
+    if no_walk:
+        raise no_walk
     return 0
 
 

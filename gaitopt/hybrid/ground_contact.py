@@ -101,13 +101,15 @@ class GroundContact:
 def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> GroundContact:
     """The margins over a period given as `steps`: for each step, (stance leg index,
     [(phase index, state at the phase's start, duration), ...]); each phase is scanned
-    on the simulator's grid."""
+    on the simulator's grid, and each heel strike's impulse is taken between the scanned
+    end of its step and the start of the next."""
     model = WalkerModel(problem)
     min_gap = min_heel_strike_gap(problem, settings)
+    integrators = {stance: StepIntegrator(model, stance, settings) for stance in {stance for stance, _ in steps}}
     normal, ratio, clearance = np.inf, 0.0, np.inf
-    impulses = [heel_strike_impulse(model, settings, step, after) for step, after in zip(steps, steps[1:] + steps[:1])]
+    step_ends = []   # (stance, state before the heel strike, its segment) per step
     for stance, phases in steps:
-        integ = StepIntegrator(model, stance, settings)
+        integ = integrators[stance]
         f, body, swing = integ.functions, integ.body, integ.swing_foot
         heights, gaps = [], []
         for phase, start, duration in phases:
@@ -122,6 +124,7 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
             guard = mapped(f.guard, n)(states, body, seg, swing)[0].reshape(-1, n)
             heights += list(guard[0]) if not heights else list(guard[0][1:])
             gaps += list(guard[1]) if not gaps else list(guard[1][1:])
+        step_ends.append((stance, states[:, -1], seg))
         heights, gaps = np.array(heights), np.array(gaps)
         # The final descent onto the heel strike is expected; a dip before it is not.
         i = len(heights) - 1
@@ -130,6 +133,13 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
         earlier = (gaps[:i] > min_gap)
         if np.any(earlier):
             clearance = min(clearance, float(heights[:i][earlier].min()))
+    # The impulse of each heel strike: the walker's momentum change onto the next step's start.
+    impulses = []
+    for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + steps[:1]):
+        phase, post, _ = next_phases[0]
+        after_segment = integrators[next_stance].phases.segments[phase]
+        impulses.append(momentum(model, next_stance, np.asarray(post, dtype=float), after_segment)
+                        - momentum(model, stance, before, seg))
     impact_normal = min(float(p[1]) for p in impulses)
     impact_ratio = max(abs(float(p[0] / p[1])) if p[1] > 0 else math.inf for p in impulses)
     # Where the normal reaction is not positive, |F_t / F_n| has no bound: no friction holds the foot.
@@ -140,29 +150,12 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
                          swing_clearance=clearance if math.isfinite(clearance) else math.inf)
 
 
-def heel_strike_impulse(model: WalkerModel, settings: SimulationSettings, step, after) -> np.ndarray:
-    """The ground's impulse on the landing foot at the heel strike that ends `step` (slope
-    frame: tangential, normal; N s): the walker's momentum change, the trailing foot
-    leaving without an impulse (assumption A2).  `step`, `after`: (stance, [(phase, start
-    state, duration), ...]) of that step and the next; the state just before and just after
-    the impact come from their phases (the end of the last phase integrated; the next
-    step's start)."""
-    stance, phases = step
-    phase, start, duration = phases[-1]
-    integ = StepIntegrator(model, stance, settings)
-    start = np.asarray(start, dtype=float)
-    before = integ.flow(start, phase, duration) if duration > 0 else start
-    next_stance, next_phases = after
-    landing = StepIntegrator(model, next_stance, settings)
-    first_phase, post, _ = next_phases[0]
-    return (momentum(model, next_stance, np.asarray(post, dtype=float), landing.phases.segments[first_phase])
-            - momentum(model, stance, np.asarray(before, dtype=float), integ.phases.segments[phase]))
-
-
 def momentum(model: WalkerModel, stance: int, x: np.ndarray, segment) -> np.ndarray:
     """The walker's linear momentum (slope frame, kg m/s) at state x on the stance segment:
     its three point masses' velocities by a central difference of their positions along
-    the motion (the rolling contact moves with the stance angle)."""
+    the motion (the rolling contact moves with the stance angle).  The ground's heel-strike
+    impulse is its change across the impact, the trailing foot leaving without one
+    (assumption A2)."""
     points, body = model.numeric(stance)["points"], model.body(stance)
     h = 1e-6 / max(1.0, float(np.max(np.abs(x[2:]))))
     ahead, behind = x.copy(), x.copy()

@@ -85,7 +85,8 @@ def known_paths(raw: dict, numeric: bool = False) -> list[str]:
         if not numeric:
             paths.append(f"{prefix}.foot.kind")
         # A continuation varies the keys of the foot the file has (a --set may change its kind).
-        kinds = [_foot_kind(raw, prefix)] if numeric and _foot_kind(raw, prefix) is not None else FOOT_KEYS
+        kind = _foot_kind(raw, prefix) if numeric else None
+        kinds = [kind] if kind is not None else FOOT_KEYS
         for kind in kinds:
             paths += [f"{prefix}.foot.{name}" for name in names(FOOT_KEYS[kind])]
     return sorted(set(paths))
