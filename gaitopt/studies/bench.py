@@ -23,14 +23,19 @@ from gaitopt.model.walker import compiled_step_functions
 PROBLEMS = shipped.PROBLEMS
 
 
-def _best(fn, repeats: int) -> float:
-    fn()  # warm-up
+def _timed(fn, repeats: int) -> tuple[float, object]:
+    """(best wall time of `repeats` calls of fn, after a warm-up call; the warm-up's result)."""
+    result = fn()  # warm-up
     best = float("inf")
     for _ in range(repeats):
         start = time.perf_counter()
         fn()
         best = min(best, time.perf_counter() - start)
-    return best
+    return best, result
+
+
+def _best(fn, repeats: int) -> float:
+    return _timed(fn, repeats)[0]
 
 
 def bench_model_build(problem, repeats: int) -> dict:
@@ -62,11 +67,9 @@ def bench_direct_solve(problem, repeats: int) -> dict:
 
     settings = OrbitSettings()
     start = default_state(problem, settings.simulation)
-    gait = solve(problem, settings)
-    direct = _best(lambda: solve(problem, settings), repeats)
-    run = simulate(problem, start, 5000, settings=settings.simulation, until_change=1e-9)
-    baseline = _best(lambda: simulate(problem, start, 5000, settings=settings.simulation,
-                                      until_change=1e-9), max(1, repeats // 3))
+    direct, gait = _timed(lambda: solve(problem, settings), repeats)
+    baseline, run = _timed(lambda: simulate(problem, start, 5000, settings=settings.simulation,
+                                            until_change=1e-9), max(1, repeats // 3))
     return {"name": f"periodic gait ({problem.name}, {problem.slope_deg:g} deg)",
             "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
             "baseline_steps": len(run.steps),
@@ -83,11 +86,9 @@ def bench_textbook_route(problem, repeats: int) -> dict:
     from gaitopt.studies.textbook_compass import Compass, solve_textbook
 
     settings = OrbitSettings()
-    gait = solve(problem, settings)
-    direct = _best(lambda: solve(problem, settings), repeats)
+    direct, gait = _timed(lambda: solve(problem, settings), repeats)
     compass = Compass.of(problem)
-    textbook = solve_textbook(compass)
-    baseline = _best(lambda: solve_textbook(compass), max(1, repeats // 3))
+    baseline, textbook = _timed(lambda: solve_textbook(compass), max(1, repeats // 3))
     ours = np.sort_complex(gait.floquet_multipliers)
     theirs = np.sort_complex(textbook.multipliers)
     return {"name": f"periodic gait ({problem.name}, {problem.slope_deg:g} deg): gaitopt's whole solve against "
@@ -155,8 +156,7 @@ def bench_continuation(problem, repeats: int, low: float = 3.0, high: float = 4.
     def run_continuation():
         return continue_gait(problem, "slope_deg", low, high, settings)
 
-    branch = run_continuation()
-    direct = _best(run_continuation, repeats)
+    direct, branch = _timed(run_continuation, repeats)
     parameter = continuation_parameter(problem, "slope_deg")
 
     values = [point.parameter for point in branch.points]  # the same slopes as the branch
@@ -184,10 +184,8 @@ def bench_pivot_model(problem, repeats: int, pivots: int = 3000) -> dict:
     pivot_problem = problem.with_values({"model": "pivots", "pivots": pivots})
     settings = OrbitSettings()
     start = default_state(problem, settings.simulation)
-    gait = solve(problem, settings)
-    direct = _best(lambda: solve(problem, settings), repeats)
-    run = simulate(pivot_problem, start, 5000, until_change=1e-9)
-    baseline = _best(lambda: simulate(pivot_problem, start, 5000, until_change=1e-9), 1)
+    direct, gait = _timed(lambda: solve(problem, settings), repeats)
+    baseline, run = _timed(lambda: simulate(pivot_problem, start, 5000, until_change=1e-9), 1)
     return {"name": f"pivot model e = {pivots}, settled by simulation, against the rolling model's "
                     f"direct solve ({problem.name})",
             "direct_s": direct, "baseline_s": baseline, "ratio": baseline / direct,
@@ -207,13 +205,12 @@ def bench_pivot_native(problem, repeats: int, pivots: int = 3000) -> dict:
     start = default_state(problem)
     stance = PivotStance(WalkerModel(pivot_problem), pivot_problem.first_stance, SimulationSettings())
     code = stance.native.source.value + (f" ({stance.native.reason})" if stance.native.reason else "")
-    ours = _best(lambda: simulate(pivot_problem, start, 2), repeats)
-    compiled = simulate(pivot_problem, start, 2).final_state
+    ours, compiled = _timed(lambda: simulate(pivot_problem, start, 2).final_state, repeats)
     previous = os.environ.get("GAITOPT_NATIVE")
     os.environ["GAITOPT_NATIVE"] = "0"
     try:
-        theirs = _best(lambda: simulate(pivot_problem, start, 2), max(1, repeats // 3))
-        interpreted = simulate(pivot_problem, start, 2).final_state
+        theirs, interpreted = _timed(lambda: simulate(pivot_problem, start, 2).final_state,
+                                     max(1, repeats // 3))
     finally:
         if previous is None:
             del os.environ["GAITOPT_NATIVE"]
@@ -241,10 +238,8 @@ def bench_symmetry(repeats: int, tol: float = 1e-6, top: float = 1.5) -> dict:
 
     problem = problems.load(PROBLEMS / "amputee_mid.toml", {"legs.prosthetic.foot.forefoot_arc": 0.17})
     settings = OrbitSettings(period=2)
-    result = symmetrize(problem, SymmetryTarget.PERIOD)
-    direct = _best(lambda: symmetrize(problem, SymmetryTarget.PERIOD), repeats)
-    interleg = symmetrize(problem, SymmetryTarget.INTERLEG)
-    direct_interleg = _best(lambda: symmetrize(problem, SymmetryTarget.INTERLEG), repeats)
+    direct, result = _timed(lambda: symmetrize(problem, SymmetryTarget.PERIOD), repeats)
+    direct_interleg, interleg = _timed(lambda: symmetrize(problem, SymmetryTarget.INTERLEG), repeats)
     state = {"start": default_state(problem, settings.simulation), "stance": None}
 
     def period_asymmetry(gain):
@@ -303,9 +298,8 @@ def bench_locus(repeats: int, stop: float = 0.30, both_ways: bool = True) -> dic
     problem = problems.load(PROBLEMS / "amputee_mid.toml", {"legs.prosthetic.foot.forefoot_arc": 0.17})
     target = SymmetryTarget.INTERLEG
     first = symmetrize(problem, target)
-    locus = symmetry_locus(problem, target, stop=stop, both_ways=both_ways, start_result=first)
-    direct = _best(lambda: symmetry_locus(problem, target, stop=stop, both_ways=both_ways, start_result=first),
-                   repeats)
+    direct, locus = _timed(lambda: symmetry_locus(problem, target, stop=stop, both_ways=both_ways,
+                                                  start_result=first), repeats)
     rows = locus.rows()
     sides = [sorted((r for r in rows if r["side"] == side), key=lambda r: abs(r["legs.prosthetic.foot.forefoot_arc"] - 0.17))
              for side in sorted({r["side"] for r in rows})]
@@ -323,8 +317,7 @@ def bench_locus(repeats: int, stop: float = 0.30, both_ways: bool = True) -> dic
                     differences.append(abs(result.parameters["legs.prosthetic.foot.gain"] - row["legs.prosthetic.foot.gain"]))
         return differences
 
-    differences = one_by_one()
-    baseline = _best(one_by_one, max(1, repeats // 3))
+    baseline, differences = _timed(one_by_one, max(1, repeats // 3))
     arcs = [r["legs.prosthetic.foot.forefoot_arc"] * 100 for r in rows]
     return {"name": f"a Fig 4.7 locus ({len(rows)} points, mid person, inter-leg symmetry, forefoot arc "
                     f"{min(arcs):.1f}-{max(arcs):.1f} cm) by continuation against one symmetry solve per point",

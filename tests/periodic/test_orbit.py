@@ -259,7 +259,7 @@ def test_bench_reports_comparisons(monkeypatch):
     """The benchmark's JSON shape (timings themselves are not asserted)."""
     import gaitopt.studies.bench as bench
 
-    monkeypatch.setattr(bench, "_best", lambda fn, repeats: (fn(), 1.0)[1])
+    monkeypatch.setattr(bench, "_timed", lambda fn, repeats: (1.0, fn()))   # one run each
     report = bench.run_benchmarks(quick=True)
     for case in report["cases"]:
         assert {"name", "direct_s", "baseline_s", "ratio"} <= set(case)
