@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import re
 import sys
 import tomllib
 from pathlib import Path
@@ -105,12 +106,19 @@ def rollover_walker(args) -> tuple[dict, str | None, str]:
     return raw, args.leg, f"{walker.name} ({walker.source})"
 
 
+TABLE_NAME = re.compile(r"[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)*")
+"""A TOML table name of bare keys, such as legs.prosthetic.foot."""
+
+
 def cmd_rollover(args) -> int:
     from gaitopt.base.files import write_text
     from gaitopt.prosthesis.foot_file import walker_toml
     from gaitopt.prosthesis.gait_data import TrialSettings
     from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
 
+    if not TABLE_NAME.fullmatch(args.table):
+        raise UsageError(f"--table {args.table!r}: the name of a problem file's table, dotted bare keys "
+                         "(letters, digits, _ and -) such as leg.foot or legs.prosthetic.foot")
     plot = figure_file(args.plot)
     foot_table = output_file(args.foot_table, "--foot-table", (".toml",))
     problem_file = output_file(args.problem, "--problem", (".toml",))
@@ -124,6 +132,9 @@ def cmd_rollover(args) -> int:
     if not measured.stances:
         raise Failure(f"{args.trial}: no complete stance phase with a roll-over shape")
     fit = measured.fit(FitKind(args.kind))
+    if (foot_table or problem_file) and not fit.success:
+        raise Failure(f"the {args.kind} fit to the roll-over shape of {args.trial} did not converge "
+                      f"({fit.message}): nothing was written")
     if problem_file:
         raw, leg, who = walker
         text = walker_toml(raw, fit.foot, leg, f"{who}, on the {args.kind} fit to the roll-over shape of "
@@ -205,7 +216,10 @@ def cmd_fit_foot(args) -> int:
                                  f"stance phases (0 to {len(measured.stances) - 1})")
             cases = cases_from_measurement(measured.stances[args.stance])
         progress("load cases")
-        broken = guidelines(foot.keel, cases).problems()
+        try:
+            broken = guidelines(foot.keel, cases).problems()
+        except ValueError as error:
+            raise UsageError(f"{source}: {error}") from None
         if broken and not args.no_guidelines:
             raise UsageError(f"{foot.source}: " + "; ".join(broken) + " (--no-guidelines fits it anyway)")
         design = design_foot(foot, cases, check=False, progress=progress)

@@ -156,15 +156,16 @@ class PoweredGait(MultiplierStability):
             "mean_power": {k: _num(v) for k, v in self.mean_power.items()},
             "collision_loss_per_step": _num(self.collision_loss_per_step),
             "cost_of_transport": _num(self.cost_of_transport),
-            "floquet_multipliers": [[float(m.real), float(m.imag)] for m in self.floquet_multipliers],
+            "floquet_multipliers": [[_num(m.real), _num(m.imag)] for m in self.floquet_multipliers],
             "spectral_radius": _num(self.spectral_radius), "stable": self.stable,
             "verification_error": _num(self.verification_error), "solve_time": _num(self.solve_time),
             "hip_stiffness": self.hip_stiffness, "active_limits": list(self.active_limits),
             "open_loop_walk": None if self.open_loop_walk is None else self.open_loop_walk.to_dict(),
-            "state0": [float(v) for v in self.state0],
+            # A failed solve's state may be NaN: null in JSON, NaN again when read.
+            "state0": [_num(v) for v in self.state0],
             "steps": [{**{k: (_num(v) if isinstance(v, float) else v) for k, v in vars(step).items()}}
                       for step in self.steps],
-            "w": None if self.w is None else [float(v) for v in self.w],
+            "w": None if self.w is None else [_num(v) for v in self.w],
             "plan": None if self.plan is None else [
                 {"stance": step.stance, "phases": [[ph.phase, ph.kind.value, ph.intervals, ph.rk_steps]
                                                    for ph in step.phases]} for step in self.plan],
@@ -231,7 +232,7 @@ def powered_from_dict(data, source: str = "<data>") -> PoweredGait:
             status=data["status"],
             reason=data["reason"], iterations=data["iterations"], objective=_float(data["objective_value"]),
             period=data["period"], steps=steps, state0=np.array(data["state0"], dtype=float),
-            floquet_multipliers=np.array([complex(re, im) for re, im in data["floquet_multipliers"]]),
+            floquet_multipliers=np.array([complex(_float(re), _float(im)) for re, im in data["floquet_multipliers"]]),
             work_per_step={k: _float(v) for k, v in data["work_per_step"].items()},
             positive_work_per_step=_float(data["positive_work_per_step"]),
             positive_work_per_step_nlp=_float(data["positive_work_per_step_nlp"]),

@@ -329,9 +329,18 @@ class Guidelines:
         return out
 
 
+MIN_ROLLOVER_SPAN = 1e-3
+"""m: the least length along the shank's x axis of a roll-over shape that a keel is fitted to."""
+
+
 def guidelines(keel: Keel, cases: list[LoadCase]) -> Guidelines:
     """Guideline 2: the zero-slope point of the target (a quadratic through the targets);
-    guideline 3: the sole's arc length against the targets' (sorted by x)."""
+    guideline 3: the sole's arc length against the targets' (sorted by x).  A ValueError
+    for load cases whose roll-over points span less than `MIN_ROLLOVER_SPAN` (a point foot)."""
+    span = float(np.ptp([c.target[0] for c in cases])) if cases else 0.0
+    if span < MIN_ROLLOVER_SPAN:
+        raise ValueError(f"its roll-over shape spans {span * 1e3:.3g} mm along the shank (a point foot's is a "
+                         f"point; at least {MIN_ROLLOVER_SPAN * 1e3:g} mm): no shape to fit a keel to")
     targets = np.array(sorted(c.target for c in cases))
     a, b, _ = np.polyfit(targets[:, 0], targets[:, 1], 2)
     zero_slope = -b / (2 * a)

@@ -273,6 +273,29 @@ def stance_phases(trial: Trial, settings: TrialSettings = TrialSettings()) -> li
     return phases
 
 
+SHANK_LENGTHS = (0.1, 1.0)
+"""m: the knee-to-ankle marker distances of a human shank that a trial may give (an adult's
+is 0.35-0.5 m); marker coordinates in millimetres or centimetres fall far outside."""
+
+
+def check_shank(trial: Trial, knee: np.ndarray, ankle: np.ndarray, time: np.ndarray) -> None:
+    """Refuse a stance whose knee and ankle markers define no shank: coinciding markers
+    (no axis), or distances no shank has (coordinates not in metres)."""
+    lengths = np.linalg.norm(knee - ankle, axis=1)
+    if not len(lengths):
+        return
+    short = np.flatnonzero(lengths < 1e-6)
+    if len(short):
+        raise TrialError(trial.source, f"the knee and ankle markers coincide at {len(short)} stance sample(s) "
+                                       f"(first at t = {time[short[0]]:g} s): the shank has no axis")
+    low, high = SHANK_LENGTHS
+    median = float(np.median(lengths))
+    if not low <= median <= high:
+        raise TrialError(trial.source, f"the knee marker is {median:.4g} m from the ankle marker (median over the "
+                                       f"stance), outside {low:g}-{high:g} m for a shank: marker coordinates must "
+                                       "be in metres")
+
+
 def shank_frame(knee: np.ndarray, ankle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit axes (e_x, e_y) of the shank frame per sample: e_y from the ankle to the
     knee, e_x = e_y turned clockwise (forwards).  Eq 5.1 with e_y = (-sin t, cos t)."""
@@ -324,6 +347,7 @@ def rollover_shape(trial: Trial, stance: Stance, mass: float,
               & np.all(np.isfinite(force), axis=1) & np.isfinite(trial.cop_x[rows]))
     rows, knee, ankle, force = rows[usable], knee[usable], ankle[usable], force[usable]
     cop = np.column_stack([trial.cop_x[rows], np.full(len(rows), trial.plate_height)])
+    check_shank(trial, knee, ankle, trial.time[rows])
     e_x, e_y = shank_frame(knee, ankle)
     d = cop - ankle
     time = trial.time[rows]

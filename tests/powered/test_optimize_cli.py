@@ -201,3 +201,22 @@ def test_animate_a_saved_powered_gait(saved_kuo, tmp_path, capsys):
     assert "saved powered gait" in capsys.readouterr().out and out.stat().st_size > 0
     assert main(["animate", str(saved_kuo), "--out", str(out), "--simulate"]) == 2
     assert "saved result" in one_error_line(capsys.readouterr().err)
+
+
+def test_a_failed_optimisation_is_saved_and_read_back(tmp_path, capsys):
+    """An infeasible NLP (a hip torque of 1 mN m cannot walk level ground at 0.6 m/s) has
+    no state: its report is still saved with `--save` (nulls for the NaN state, found by a
+    new user's trial: it was an internal error and nothing was written), exits 1 with
+    Ipopt's status, and `load_powered` reads it back as the failed report it is."""
+    path = tmp_path / "failed.json"
+    assert main(["optimize", "goswami", "--set", "slope_deg=0", "--actuators", "hip", "--max-hip-torque", "0.001",
+                 "--speed", "0.6", "--intervals", "8", "--save", str(path)]) == 1
+    line = one_error_line(capsys.readouterr().err)
+    assert "Infeasible_Problem_Detected" in line
+    data = json.loads(path.read_text())
+    assert data["converged"] is False and data["state0"] == [None] * 4
+    report = load_powered(path)
+    assert not report.converged and report.status == "Infeasible_Problem_Detected"
+    assert report.state0.shape == (4,) and all(v != v for v in report.state0)   # NaN
+    with pytest.raises(SavedResultError, match="found no gait"):
+        load_result(path)

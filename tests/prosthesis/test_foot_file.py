@@ -143,3 +143,12 @@ def test_rollover_problem_on_a_two_legged_walker_needs_the_leg(tmp_path, capsys)
     problem = gaitopt.load(walker)
     assert problem.legs[1].foot != problem.legs[0].foot
     assert problem.legs[0] == gaitopt.load("amputee_mid").legs[0]
+
+
+def test_a_point_foot_walker_has_no_rollover_shape_to_fit(capsys):
+    """The Goswami walker's roll-over points all lie at its point foot: a keel cannot be fitted
+    to them (it was an internal error, "SVD did not converge", from the guideline's quadratic)."""
+    walker = str(shipped.PROBLEMS / "goswami.toml")
+    assert cli.main(["fit-foot", "feet/esar_1", "--rollover", walker, "--quiet"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "spans 0 mm along the shank" in line and "no shape to fit a keel to" in line

@@ -183,3 +183,53 @@ def test_rollover_command_json_and_foot_table(tmp_path, capsys):
     assert math.isclose(out["effective_radius"], 0.304546, abs_tol=1e-6)
     assert 'kind = "arc"' in table.read_text() and plot.stat().st_size > 0
     assert cli.main(["rollover", str(TRIAL), "--mass", "-1"]) == 2
+
+
+def _markers(lines, edit):
+    """The trial with its marker columns (1-12) changed by edit(words) on every data line."""
+    return [lines[0]] + ["\t".join(edit(line.split())) for line in lines[1:]]
+
+
+@pytest.mark.parametrize("name, edit, fragment", [
+    # The knee marker's columns (5, 6) copied from the ankle's (7, 8): no shank axis (it was
+    # an internal error: LAPACK's messages, then "SVD did not converge").
+    ("knee_at_ankle.txt", lambda w: w[:5] + w[7:9] + w[7:], "the knee and ankle markers coincide"),
+    # Millimetres: a shank 444 m long (it wrote a foot table of NaN with exit 0).
+    ("millimetres.txt", lambda w: [w[0]] + [f"{1000 * float(v):.6g}" for v in w[1:13]] + w[13:],
+     "marker coordinates must be in metres"),
+])
+def test_markers_that_give_no_shank_are_refused(tmp_path, capsys, name, edit, fragment):
+    """Found by a new user's trial: the roll-over shape needs a shank frame."""
+    path = _bad_trial(tmp_path, name, lambda lines: _markers(lines, edit))
+    with pytest.raises(TrialError, match=fragment):
+        measure_rollover(path, MASS)
+    table = tmp_path / "foot.toml"
+    assert cli.main(["rollover", str(path), "--mass", "67.2", "--foot-table", str(table)]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert fragment in line and str(path) in line and not table.exists()
+    assert cli.main(["fit-foot", "feet/esar_1", "--rollover", str(path), "--mass", "67.2", "--quiet"]) == 2
+    assert fragment in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("table", ["", "a b", "leg.[foot]", "leg..foot"])
+def test_a_table_name_that_is_no_toml_table_is_refused(tmp_path, capsys, table):
+    """`--table ""` wrote `[]` and `--table "a b"` wrote `[a b]`, neither of them TOML."""
+    out = tmp_path / "foot.toml"
+    assert cli.main(["rollover", str(TRIAL), "--mass", str(MASS), "--table", table, "--foot-table", str(out)]) == 2
+    assert "--table" in capsys.readouterr().err and not out.exists()
+
+
+def test_a_fit_that_did_not_converge_is_not_written(tmp_path, capsys, monkeypatch):
+    """A foot table of a failed fit (NaN values, or none at all) would load as a point foot."""
+    from dataclasses import replace
+
+    from gaitopt.prosthesis.rollover_fit import RolloverMeasurement
+
+    fit = RolloverMeasurement.fit
+    monkeypatch.setattr(RolloverMeasurement, "fit",
+                        lambda self, kind: replace(fit(self, kind), success=False, message="stopped"))
+    out = tmp_path / "foot.toml"
+    assert cli.main(["rollover", str(TRIAL), "--mass", str(MASS), "--kind", "arc", "--foot-table", str(out)]) == 1
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "the arc fit" in line and "did not converge (stopped): nothing was written" in line
+    assert not out.exists()
