@@ -145,6 +145,14 @@ def sample_values(source, key, spec, count, rng) -> np.ndarray:
 
 
 def _values(source, where, table, rng) -> list:
+    given = [k for k in ("values", "grid", "distribution") if k in table]
+    if len(given) > 1:
+        raise _error(source, where, f"give one of values, grid or distribution, not {' and '.join(given)}")
+    if given and given[0] != "distribution":   # a distribution's keys are checked by sample_values
+        unknown = sorted(set(table) - {"key", given[0]})
+        if unknown:
+            raise _error(source, f"{where}.{unknown[0]}", f"not a key of a [[vary]] table with {given[0]}; "
+                         f"allowed: key, {given[0]}")
     if "values" in table:
         if not isinstance(table["values"], list) or not table["values"]:
             raise _error(source, f"{where}.values", "a non-empty list")
@@ -249,6 +257,9 @@ def _task_options(source, raw: dict, task: Task) -> dict:
         for key in ("parameter", "start", "stop"):
             if key not in options:
                 raise _error(source, f"task_options.{key}", f"missing: {allowed[key]}")
+        if options["start"] == options["stop"]:
+            raise _error(source, "task_options.stop", f"{options['stop']!r}: the same as start; a branch needs "
+                         "two different values")
     return options
 
 
@@ -290,16 +301,21 @@ def _people(source, population: dict | None, base, rng) -> list:
 
 
 def _vary_tables(source, raw: dict):
+    first = {}
     for i, table in enumerate(raw.get("vary", [])):
         if "key" not in table:
             raise _error(source, f"vary[{i}].key", "missing: the dotted problem key to vary")
+        if table["key"] in first:
+            raise _error(source, f"vary[{i}].key", f"{table['key']!r} is varied already by vary[{first[table['key']]}]: "
+                         "give all its values in one table")
+        first[table["key"]] = i
         yield i, table
 
 
 def _points(source, base_raw: dict, people: list, columns: list, task: Task, options: dict) -> list[Point]:
     """Every person with every combination of the varied values, each problem resolved
     and validated."""
-    points = []
+    points, first = [], {}
     for index, (person, combo) in enumerate(itertools.product(people, itertools.product(*[v for _, v in columns]))):
         point_raw = copy.deepcopy(base_raw)
         values = {}
@@ -313,5 +329,10 @@ def _points(source, base_raw: dict, people: list, columns: list, task: Task, opt
             from_dict(copy.deepcopy(point_raw), source=f"{source} point {index}")
         except ProblemError as error:
             raise ProblemError(source, f"point {index} ({values}): {error.reason}", error.key) from None
-        points.append(Point(point_key(point_raw, task, options), values, point_raw, index))
+        key = point_key(point_raw, task, options)
+        if key in first:   # the dataset keeps one row per problem: a repeat would silently vanish
+            raise ProblemError(source, f"point {index} ({values}) is the same problem as point {first[key]}: "
+                               "a value repeats", "vary")
+        first[key] = index
+        points.append(Point(key, values, point_raw, index))
     return points

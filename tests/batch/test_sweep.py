@@ -48,6 +48,17 @@ def _without_timing(rows):
      "did you mean 'leg.inertia'?"),
     ('base = "{mid}"\ntask = "solve"\n[population]\ncount = 2\n'
      'mass = {{distribution = "uniform", low = 60.0, high = 90.0}}\n', "did you mean 'person.mass'?"),
+    # Found by a new user's trial: each of these ran, and lost points or the typo silently.
+    ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0]\nvaluse = [1]\n',
+     "key 'vary[0].valuse': not a key of a [[vary]] table with values"),
+    ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0]\ngrid = [2.0, 4.0, 3]\n',
+     "give one of values, grid or distribution, not values and grid"),
+    ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0]\n'
+     '[[vary]]\nkey = "slope_deg"\nvalues = [4.0]\n', "key 'vary[1].key': 'slope_deg' is varied already by vary[0]"),
+    ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0, 3.0]\n',
+     "is the same problem as point 0: a value repeats"),
+    ('base = "{goswami}"\ntask = "continue"\n[task_options]\nparameter = "slope_deg"\nstart = 3.0\nstop = 3.0\n',
+     "key 'task_options.stop': 3.0: the same as start"),
 ])
 def test_bad_sweep_files_are_refused_by_name(tmp_path, capsys, text, fragment):
     path = tmp_path / "bad.toml"
