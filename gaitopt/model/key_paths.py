@@ -46,6 +46,16 @@ ALTERNATIVES = {"inertia": ("radius_of_gyration",), "radius_of_gyration": ("iner
 """A leg's keys that exclude each other (a lumped leg's inertia, or its radius of gyration)."""
 
 
+NOT_KEYS = {
+    "mass_ratio": "set hip_mass instead (mass_ratio = hip_mass / leg mass)",
+    "length_ratio": "set the leg's com_from_ankle instead (length_ratio = (length - com_from_ankle) / "
+                    "com_from_ankle)",
+    "rollover_length": "set the feet's hindfoot_length and forefoot_length instead",
+}
+"""Continuation parameters that are no problem keys (gaitopt.continuation.parameters), with
+the keys that set them: a point of a branch in them is re-solved through those keys."""
+
+
 def suggest_key(name: str, raw: dict, extra=(), numeric: bool = False) -> str:
     """' (did you mean ...?)' for a key of this file: the full key that a short form
     ends with ("prosthesis_mass" -> "legs.prosthetic.prosthesis_mass"), else the closest.
@@ -161,6 +171,9 @@ class KeyPath:
                 shown = ", ".join(inside[:8]) + (", ..." if len(inside) > 8 else "")
                 raise ProblemError(source, f"key '{path}' is a table, not a value: set a key in it "
                                    f"('{path}.{inside[0]}'; its keys: {shown})", path)
+            if path in NOT_KEYS:
+                raise ProblemError(source, f"key '{path}': a continuation parameter, not a problem key; "
+                                   f"{NOT_KEYS[path]}", path)
             raise ProblemError(source, f"unknown key '{path}'{suggest_key(path, raw)}", path)
         node = raw
         for part in self.parts[:-1]:

@@ -265,6 +265,10 @@ def test_file_errors(tmp_path):
     # A table where a value is set.
     (["check", "goswami", "--set", "leg=1"], "key 'leg' is a table, not a value: set a key in it "
                                               "('leg.com_from_ankle'; its keys: com_from_ankle, foot, inertia"),
+    # A continuation parameter that no key holds: the keys that set it (a new user re-solving
+    # a curve point printed in mass_ratio got "unknown key").
+    (["solve", "goswami", "--set", "mass_ratio=0.05"], "key 'mass_ratio': a continuation parameter, not a "
+                                                       "problem key; set hip_mass instead"),
 ])
 def test_cli_bad_input_exits_2_without_traceback(argv, fragment, capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
