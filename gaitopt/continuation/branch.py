@@ -51,6 +51,9 @@ class SpecialKind(enum.Enum):
     PERIOD_DOUBLING = "period doubling"
     NEIMARK_SACKER = "Neimark-Sacker"
     PHASE_CHANGE = "phase structure change"
+    BORDER_COLLISION = "border collision"
+    """The multipliers jump across the unit circle where the phase sequence changes: the
+    return map is only piecewise smooth there (docs/theory/continuation.md)."""
     LIFT_OFF = "lift-off"
     FRICTION = "friction limit"
     SWING_CONTACT = "premature swing-foot contact"
@@ -76,7 +79,7 @@ class SpecialKind(enum.Enum):
 
 
 TAG_PREFIXES = {SpecialKind.FOLD: "F", SpecialKind.PERIOD_DOUBLING: "PD", SpecialKind.NEIMARK_SACKER: "NS",
-                SpecialKind.PHASE_CHANGE: "PC", SpecialKind.LIFT_OFF: "LO", SpecialKind.FRICTION: "FR",
+                SpecialKind.PHASE_CHANGE: "PC", SpecialKind.BORDER_COLLISION: "BC", SpecialKind.LIFT_OFF: "LO", SpecialKind.FRICTION: "FR",
                 SpecialKind.SWING_CONTACT: "SC", SpecialKind.RANGE_END: "EP", SpecialKind.STEP_FLOOR: "SF",
                 SpecialKind.FAILURE: "MX", SpecialKind.PERIOD_LIMIT: "PL", SpecialKind.INVALID: "IV",
                 SpecialKind.CURVE_TURN: "TP", SpecialKind.FOLD_FLIP: "LPPD", SpecialKind.RESONANCE_1_1: "R1",

@@ -354,6 +354,9 @@ class ArclengthContinuation:
                     # Compare the next point with this one on the new curve: the test
                     # functions are the new phase sequence's.
                     fresh = self._point(curve, w_event, 0.0, event_point.arclength, t_event)
+                    before = event_point if self.regular(event_point) else state.point
+                    if self.across_new_curve(branch, curve, w_event, before, fresh):
+                        return
                     state = _State(w_event, t_event, fresh)
                     continue
                 # Continue from the located point, past the sign change (also when the
@@ -380,6 +383,19 @@ class ArclengthContinuation:
     def stops_at_start(self, branch, point) -> bool:
         """Whether the branch ends at its first point (recorded by the subclass): margins
         only fire when they turn negative, so a start already past one would go unnoticed."""
+        return False
+
+    def regular(self, point) -> bool:
+        """Whether a located point is a regular point of the curve (a subclass may say it
+        is not, e.g. a gait that failed its verification)."""
+        return True
+
+    def across_new_curve(self, branch, curve, w, before, after) -> bool:
+        """Called where the curve is rebuilt at a located point (a new phase sequence):
+        `before`, the last regular point on the old curve, against `after`, the same point
+        on the new one, whose test functions are compared from here on.  A sign change
+        between them is not located by the tests; a subclass reports it (recorded by it)
+        and says whether the branch ends there."""
         return False
 
     def _sign_changes(self, previous: BranchPoint, point: BranchPoint) -> list:

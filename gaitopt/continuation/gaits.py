@@ -158,6 +158,29 @@ class Continuation(ArclengthContinuation):
         branch.end, branch.end_reason = BranchEnd.STOPPED, label
         return True
 
+    def regular(self, point) -> bool:
+        return point.gait.converged
+
+    def across_new_curve(self, branch, curve, w, before, after) -> bool:
+        """A border collision: where the phase sequence changes the return map is only
+        piecewise smooth, its Jacobian jumps, and a multiplier may jump across the unit
+        circle without passing through it, so that no fold, period-doubling or Neimark-
+        Sacker test sees the gait's stability change.  Reported; the branch goes on."""
+        old, new = before.gait, after.gait
+        if not (old.converged and new.converged and len(old.floquet_multipliers) and len(new.floquet_multipliers)):
+            return False
+        outside_old, outside_new = (int(np.sum(np.abs(g.floquet_multipliers) > 1)) for g in (old, new))
+        if outside_old == outside_new:
+            return False
+        label = (f"at the phase change the multipliers jump from {_multipliers(old)} to {_multipliers(new)} "
+                 f"(spectral radius {old.spectral_radius:.4g} to {new.spectral_radius:.4g}): "
+                 f"{_crossing(new if outside_new > outside_old else old)} without passing through it, and the gait "
+                 f"{'loses' if outside_new > outside_old else 'gains'} stability (a border collision of the "
+                 "piecewise-smooth return map; no branch is switched to)")
+        self._special(branch, SpecialKind.BORDER_COLLISION, after.parameter, label, SpecialAction.CONTINUES,
+                      branch.points[-1])
+        return False
+
     def after_step(self, curve, w, point):
         if point.gait.integration_error > 1e-10:
             return self._remesh(curve, w, point)
@@ -202,8 +225,8 @@ class Continuation(ArclengthContinuation):
                                                  self.settings.max_iterations)
             if w_solved is not None:
                 on_new = self._point(new_curve, w_solved, residual, point.arclength, t_on_new, jac)
-                if on_new.gait.converged:
-                    point, rebuilt = on_new, (new_curve, w_solved, t_on_new)
+                if on_new.gait.converged:   # recorded at that point, with its own coordinates
+                    point, rebuilt, value = on_new, (new_curve, w_solved, t_on_new), on_new.parameter
         self._accept(branch, point)
         if rebuilt is None:
             self._special(branch, kind, value, label + "; the new phase sequence could not be set up",
@@ -382,6 +405,17 @@ HALVES_NEAR = 1e-3
 """How close (max norm of the post-impact states, rad and rad/s) a 2K-step gait's two
 halves must be for `doubles_its_half` to look further: near the period doubling they
 differ as the square root of the parameter's distance from it."""
+
+
+def _multipliers(gait: Gait) -> str:
+    return ", ".join(f"{m.real:.4g}" if abs(m.imag) < 1e-12 else f"{m:.4g}" for m in gait.floquet_multipliers)
+
+
+def _crossing(unstable: Gait) -> str:
+    """Where a multiplier of the gait on the unstable side crossed the unit circle, in words."""
+    mu = unstable.floquet_multipliers[np.argmax(np.abs(unstable.floquet_multipliers))]
+    return ("a complex pair crosses the unit circle" if abs(mu.imag) > 1e-9
+            else f"a multiplier crosses {'-1' if mu.real < 0 else '+1'}")
 
 
 def doubles_its_half(gait: Gait, orbit: OrbitSettings) -> bool:

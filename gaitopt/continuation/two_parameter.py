@@ -149,6 +149,30 @@ class SpecialCurveContinuation(Continuation):
         return CONTINUE
 
 
+    def across_new_curve(self, branch, curve, w, before, after) -> bool:
+        """Where a phase appears or vanishes, the return map's Jacobian jumps (it is only
+        piecewise smooth): if the gait on the new phase sequence has no multiplier at the
+        curve's critical value, the special point does not go on across the border (a
+        border collision) and the curve ends there, rather than being corrected onto some
+        other point of the new sequence and back again."""
+        if not after.gait.converged or has_critical(curve, w, after.gait):
+            return False
+        mu = np.asarray(after.gait.floquet_multipliers)
+        critical = curve.multiplier(w)
+        nearest = mu[np.argmin(np.abs(mu - critical))] if len(mu) else complex("nan")
+        shown = f"{nearest.real:.6g}" if abs(nearest.imag) < 1e-12 else f"{nearest:.6g}"
+        label = (f"the {self.condition.value} curve ends at the phase change: at {branch.parameter} = "
+                 f"{after.parameter:.8g}, {self.pair.first.name} = {after.first:.8g} the multipliers jump, and "
+                 f"on the new phase sequence the one nearest {critical.real:g} is {shown} (a border collision "
+                 "of the piecewise-smooth return map)" if not self.condition.complex else
+                 f"the {self.condition.value} curve ends at the phase change: at {branch.parameter} = "
+                 f"{after.parameter:.8g}, {self.pair.first.name} = {after.first:.8g} the multipliers jump off "
+                 f"the unit circle (nearest {shown}; a border collision of the piecewise-smooth return map)")
+        self._special(branch, SpecialKind.BORDER_COLLISION, after.parameter, label, SpecialAction.STOPS,
+                      branch.points[-1])
+        branch.end, branch.end_reason = BranchEnd.STOPPED, label
+        return True
+
     def _resonance_on_the_real_curve(self, curve: SpecialPointCurve, kind: SpecialKind, w,
                                      point: CurvePoint) -> CurvePoint | None:
         """A 1:1 (1:2) resonance located where it is a regular point: on the fold (period-

@@ -206,6 +206,7 @@ SPECIAL_MARKERS = {
     SpecialKind.PERIOD_DOUBLING: Marker("o", "period doubling", "PD"),
     SpecialKind.FOLD: Marker("s", "fold", "F"),
     SpecialKind.NEIMARK_SACKER: Marker("D", "Neimark-Sacker", "NS"),
+    SpecialKind.BORDER_COLLISION: Marker("X", "border collision", "BC"),
 }
 """Markers of the bifurcations drawn on branches; other special points are not drawn."""
 

@@ -299,3 +299,51 @@ def test_a_neimark_sacker_curve_ends_in_a_one_to_one_resonance():
     assert end.kind is SpecialKind.RESONANCE_1_1 and curve.end.value == "stopped at a special point"
     mu = np.sort(np.abs(end.point.gait.floquet_multipliers - 1))
     assert mu[1] < 1e-5 and end.point.angle == 0.0
+
+
+# A walker on arc feet (found by a new user's trial): where its toe phase appears, its
+# period-1 gait's multiplier jumps across -1 (-0.776 to -1.293 at 5.2831 deg, radius 0.33 m).
+ARC_WALKER = {"slope_deg": 3.0, "hip_mass": 10.0,
+              "leg": {"mass": 5.0, "length": 1.0, "com_from_ankle": 0.5,
+                      "foot": {"kind": "arc", "radius": 0.3, "hindfoot_arc": 0.05, "forefoot_arc": 0.15}}}
+
+
+def test_a_multiplier_that_jumps_across_minus_one_at_a_phase_change_is_a_border_collision():
+    """The return map is piecewise smooth: at the phase change its Jacobian jumps, and the
+    gait loses stability without a multiplier passing through -1.  The branch reports it
+    (no period-doubling test sees it), and direct solves on either side agree."""
+    from gaitopt.model.problem import from_dict
+    from gaitopt.periodic.orbit import solve
+
+    problem = from_dict(ARC_WALKER, source="<arc walker>").with_values({"leg.foot.radius": 0.33})
+    branch = continue_gait(problem, "slope_deg", 5.0, 5.6, ContinuationSettings(switch_branches=False), PERIOD_1)
+    kinds = [s.kind for s in branch.special]
+    assert SpecialKind.PERIOD_DOUBLING not in kinds
+    (collision,) = [s for s in branch.special if s.kind is SpecialKind.BORDER_COLLISION]
+    (change,) = [s for s in branch.special if s.kind is SpecialKind.PHASE_CHANGE]
+    assert collision.parameter == change.parameter == pytest.approx(5.2831379, abs=1e-6)
+    assert "a multiplier crosses -1" in collision.label and "loses stability" in collision.label
+    for slope, stable in ((collision.parameter - 0.01, True), (collision.parameter + 0.01, False)):
+        gait = solve(problem.with_values({"slope_deg": slope}), PERIOD_1)
+        mu = gait.floquet_multipliers[np.argmax(np.abs(gait.floquet_multipliers))]
+        assert gait.stable is stable and abs(mu.imag) < 1e-12 and mu.real < 0
+        assert (mu.real > -0.9) if stable else (mu.real < -1.1)   # a jump, not a passage through -1
+
+
+def test_a_period_doubling_curve_ends_at_a_border_collision():
+    """Followed in the foot radius, the same walker's period-doubling point reaches the
+    phase change; on the new phase sequence no multiplier is at -1, so the curve ends there
+    (it was corrected onto the other sequence's points and back, PC1 to PC30 until its
+    points ran out)."""
+    from gaitopt.model.problem import from_dict
+
+    problem = from_dict(ARC_WALKER, source="<arc walker>")
+    curve = continue_special_point(problem, "period-doubling", ("slope_deg", "leg.foot.radius"), 5.5, 0.6,
+                                   orbit=PERIOD_1)
+    kinds = [s.kind for s in curve.special]
+    assert kinds.count(SpecialKind.PHASE_CHANGE) == 1 and kinds[-1] is SpecialKind.BORDER_COLLISION
+    end = curve.special[-1]
+    assert "ends at the phase change" in end.label and curve.end.value == "stopped at a special point"
+    assert len(curve.points) < 20
+    last = curve.points[-1]
+    assert np.min(np.abs(last.gait.floquet_multipliers + 1)) < 1e-6   # the last point still a period doubling
