@@ -64,6 +64,8 @@ def _probe(folder: Path, what: str) -> None:
 def check_output(path, suffixes: tuple[str, ...] | None = None, what: str | None = None) -> Path:
     """`path` as a Path if a file can be written there (its folder exists and takes
     files, the suffix is one the writer knows), else an OutputError naming it."""
+    if not str(path).strip():
+        raise OutputError(f"{(what or 'the output file').strip()}: an empty path; name a file")
     path = Path(path)
     what = what or str(path)
     if path.is_dir():
@@ -81,6 +83,10 @@ def check_output(path, suffixes: tuple[str, ...] | None = None, what: str | None
     return path
 
 
+FILE_SUFFIXES = {".png", ".pdf", ".svg", ".jpg", ".gif", ".mp4", ".csv", ".json", ".toml", ".txt", ".md"}
+"""Suffixes of the files gaitopt writes: a new output folder named so is a mistaken file name."""
+
+
 def check_output_folder(path, what: str | None = None) -> Path:
     """`path` as a Path if it is, or can be made (with its missing parents), a folder
     gaitopt can write in."""
@@ -91,6 +97,9 @@ def check_output_folder(path, what: str | None = None) -> Path:
     what = what or str(path)
     if path.exists() and not path.is_dir():
         raise OutputError(f"{what}: '{path}' exists and is not a folder")
+    if not path.exists() and path.suffix.lower() in FILE_SUFFIXES:
+        raise OutputError(f"{what}: '{path}' is named like a {path.suffix} file; the output is a folder that "
+                          "several files are written into: name a folder")
     _probe(path if path.is_dir() else _existing_folder(path / "x"), what)
     return path
 

@@ -133,7 +133,7 @@ def _saved(args):
             raise UsageError(f"{option}: {args.problem} is a saved result, drawn as saved (give a problem to "
                              "solve or simulate)")
     import gaitopt.powered.saved  # noqa: F401  (registers the saved powered gait with load_result)
-    from gaitopt.continuation.saved import load_result
+    from gaitopt.continuation.saved import load_result, saved_words
     from gaitopt.periodic.gait import Gait
     from gaitopt.powered.result import PoweredGait
 
@@ -147,8 +147,8 @@ def _saved(args):
         from gaitopt.cli.gait import gait_headline
 
         return saved, f"the saved gait: {gait_headline(saved)}"
-    raise UsageError(f"{args.problem}: a saved {type(saved).__name__.lower()}, not a gait (animate draws a "
-                     "saved gait or powered gait)")
+    raise UsageError(f"{args.problem}: {saved_words(saved)}, not a gait (animate draws a saved gait or powered "
+                     "gait)")
 
 
 def _simulation(problem, state, steps: int):

@@ -18,6 +18,7 @@ from gaitopt.cli.common import (
     UsageError,
     add_problem,
     add_quiet,
+    counted,
     figure_file,
     integer,
     load_problem,
@@ -37,6 +38,7 @@ from gaitopt.continuation.saved import (
     load_result,
     problem_difference,
     restart,
+    saved_words,
 )
 from gaitopt.model.keys import ProblemError
 from gaitopt.periodic.gait import Gait
@@ -222,7 +224,8 @@ def _continue_inputs(args, saved_start=None):
             raise UsageError("--period: a restart goes on with the period of its point (doubled at a PD)")
         saved = load_result(args.restart)
         if not isinstance(saved, Branch):
-            raise UsageError(f"--restart {args.restart}: a saved gait, not a branch (start from it with --start)")
+            start = " (start from it with --start)" if isinstance(saved, Gait) else ""
+            raise UsageError(f"--restart {args.restart}: {saved_words(saved)}, not a branch{start}")
         if not saved.points:
             raise UsageError(f"--restart {args.restart}: the saved branch has no points")
         _, point, _ = saved.point_at(args.point)
@@ -236,10 +239,17 @@ def _continue_inputs(args, saved_start=None):
         problem = base if args.param == saved.parameter else point.gait.problem
         args.start = continuation_parameter(problem, args.param).value(point.gait.problem)
         return problem, (saved, args.point)
-    if args.problem is None:
-        raise UsageError("the problem is missing: give PROBLEM (or --restart BRANCH.json)")
+    if saved_start is not None and not isinstance(saved_start, Gait):
+        _saved_start(args, None, saved_start)   # refused: not a gait
+    if args.problem is None and saved_start is None:
+        raise UsageError("the problem is missing: give PROBLEM (or --start GAIT.json, or --restart BRANCH.json)")
     if args.param is None:
         raise UsageError("--param KEY is required")
+    if args.problem is None:   # the saved gait's own problem
+        if args.set:
+            raise UsageError("--set changes PROBLEM: with --start alone the problem is the saved gait's")
+        problem = saved_start.problem
+        return problem, _saved_start(args, problem, saved_start)
     problem = load_problem(args)
     if args.start_gait is None:
         if args.start is None:
@@ -251,8 +261,9 @@ def _continue_inputs(args, saved_start=None):
 def _saved_start(args, problem, gait) -> Gait:
     """The saved gait of --start (loaded), checked to be a gait of PROBLEM at --from."""
     if not isinstance(gait, Gait):
-        raise UsageError(f"--start {args.start_gait}: a saved branch, not a gait (restart from one of its points "
-                         "with --restart and --point)")
+        restart = (" (restart from one of its points with --restart and --point)" if isinstance(gait, Branch)
+                   else "")
+        raise UsageError(f"--start {args.start_gait}: {saved_words(gait)}, not a gait{restart}")
     parameter = continuation_parameter(problem, args.param)
     value = parameter.value(gait.problem)
     if args.start is not None and not math.isclose(value, args.start, rel_tol=1e-9, abs_tol=1e-12):
@@ -326,7 +337,7 @@ def _print_branches(root, parameter: str) -> None:
         if not b.points:    # switched onto, then interrupted before its first point
             print(f"branch {b.name}: period {b.period}, no points; ended: {ending}")
             continue
-        print(f"branch {b.name}: period {b.period}, {len(b.points)} points, {parameter} from "
+        print(f"branch {b.name}: period {b.period}, {counted(len(b.points), 'point')}, {parameter} from "
               f"{b.points[0].parameter:.8g} to {b.points[-1].parameter:.8g}; ended: {ending}"
               + (f" ({b.end_reason})" if b.end and b.end.failed else ""))
         for s in b.special:

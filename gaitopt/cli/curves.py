@@ -13,6 +13,7 @@ from gaitopt.cli.common import (
     Interrupted,
     UsageError,
     add_problem,
+    counted,
     figure_file,
     integer,
     load_problem,
@@ -163,7 +164,7 @@ def _print_curve(curve) -> None:
     curve.tags()
     key1, key2 = curve.params
     first, last = curve.points[0], curve.points[-1]
-    print(f"{curve.condition.value} curve of the period-{curve.period} gait: {len(curve.points)} points, from "
+    print(f"{curve.condition.value} curve of the period-{curve.period} gait: {counted(len(curve.points), 'point')}, from "
           f"({key1}, {key2}) = ({first.first:.8g}, {first.parameter:.8g}) to ({last.first:.8g}, "
           f"{last.parameter:.8g}); ended: {curve.ending}")
     for s in curve.special:

@@ -99,6 +99,8 @@ class BranchEnd(enum.Enum):
     PHASE_CHANGE = "phase change not set up"
     STEP_FLOOR = "step-size floor"
     FAILURE = "failure"
+    CLOSED = "closed loop"
+    """Back at its first point: the branch is a closed curve, followed once round."""
 
     @property
     def failed(self) -> bool:

@@ -132,6 +132,23 @@ class _State:
     point: BranchPoint
 
 
+def closes(start, curve, w_prev, w_new, arclength: float) -> bool:
+    """Whether the step from w_prev to w_new passes the branch's start (`start`: its curve
+    and point) again: a closed branch (an isola, or a loop of an unequal-leg walker's
+    period-2 gaits), which would otherwise be walked round until its points ran out.  Only
+    on the start's own unknowns (the same curve), and once the branch has gone at least
+    four chords away from it."""
+    first_curve, w0 = start
+    if curve is not first_curve or len(w_new) != len(w0):
+        return False
+    chord = w_new - w_prev
+    length = float(np.linalg.norm(chord))
+    if length == 0 or arclength < 4 * length:
+        return False
+    u = float(np.clip(np.dot(w0 - w_prev, chord) / length**2, 0.0, 1.0))
+    return float(np.linalg.norm(w_prev + u * chord - w0)) < 0.25 * length
+
+
 class ArclengthContinuation:
     """The predictor-corrector loop, step control and event location, for any curve.
 
@@ -295,6 +312,7 @@ class ArclengthContinuation:
         self._accept(branch, state.point)
         if self.stops_at_start(branch, state.point):
             return
+        start = (curve, w.copy())
         ds = settings.step
         rounds = 0
         while len(branch.points) < settings.max_points:
@@ -370,6 +388,11 @@ class ArclengthContinuation:
                 curve, w_new = rebuilt
                 t_new = parameter_tangent(curve, w_new, np.sign(t_new[-1]))
             self._accept(branch, point)
+            if closes(start, curve, state.w, w_new, point.arclength):
+                branch.end, branch.end_reason = BranchEnd.CLOSED, (
+                    f"back at its start after an arclength of {point.arclength:.4g}: a closed loop, each of whose "
+                    "points and special points is recorded once")
+                return
             state = _State(w_new, t_new, point)
             if iterations <= settings.easy_iterations:
                 ds = min(ds * settings.grow, settings.max_step)

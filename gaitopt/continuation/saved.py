@@ -92,6 +92,17 @@ def load_result(path) -> Gait | Branch | SpecialCurve:
     return result_from_dict(data, source)
 
 
+SAVED_WORDS = {"Gait": "a saved gait", "Branch": "a saved branch", "SpecialCurve": "a saved curve of special "
+               "points (gaitopt continue2)", "PoweredGait": "a saved powered gait"}
+"""What a loaded result is, in words, by its class (a kind registered above this layer too)."""
+
+
+def saved_words(result) -> str:
+    """'a saved branch', 'a saved curve of special points (gaitopt continue2)', ... for messages."""
+    name = type(result).__name__
+    return SAVED_WORDS.get(name, f"a saved {name}")
+
+
 def result_from_dict(data, source: str = "<data>") -> Gait | Branch | SpecialCurve:
     """`load_result` of data already read (the dict of `Gait.to_dict`, `Branch.to_dict` or
     `SpecialCurve.to_dict`)."""

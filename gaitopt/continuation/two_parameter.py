@@ -263,7 +263,7 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
         ends.append(f"{branch.points[-1].parameter:.6g} ({branch.ending})" if branch.points else "its start")
     if not candidates:
         raise NoGaitError(f"no {kind.value} on the period-{gait.period} branch through {k1} = {v1:g} at "
-                          f"{pair.second.name} = {v2:g}, followed from {v1 - reach:g} to {v1 + reach:g}: it "
+                          f"{pair.second.name} = {v2:g}, followed in {k1} from {v1 - reach:g} to {v1 + reach:g}: it "
                           f"reaches {ends[0]} and {ends[1]}")
     nearest = min(candidates, key=lambda p: abs(p.parameter - v1))
     found = located(nearest.gait)

@@ -37,3 +37,23 @@ def test_an_empty_output_path_is_refused_not_taken_for_this_folder(empty):
     """`--out ''` wrote a figure set into the current folder (a new user's trial)."""
     with pytest.raises(OutputError, match="an empty path"):
         check_output_folder(empty, what="--out ''")
+
+
+def test_a_new_output_folder_named_like_a_file_is_refused(tmp_path):
+    """`sweep-report --out rep/x.png` made a folder named x.png (a new user's trial); an
+    existing folder of that name, or a folder name with another dot, is still taken."""
+    with pytest.raises(OutputError, match=r"'.*x\.png' is named like a \.png file"):
+        check_output_folder(tmp_path / "rep" / "x.png", what="--out")
+    assert not (tmp_path / "rep").exists()
+    (tmp_path / "old.png").mkdir()
+    assert check_output_folder(tmp_path / "old.png") == tmp_path / "old.png"
+    assert check_output_folder(tmp_path / "results.v2") == tmp_path / "results.v2"
+
+
+@pytest.mark.parametrize("empty", ["", "  "])
+def test_an_empty_output_file_is_refused(empty):
+    """`animate --out ''` said "'.' is a folder, not a file" (a new user's trial)."""
+    from gaitopt.base.files import check_output
+
+    with pytest.raises(OutputError, match="--out: an empty path; name a file"):
+        check_output(empty, what="--out")

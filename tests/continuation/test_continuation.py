@@ -558,3 +558,34 @@ def test_a_doubled_branch_that_comes_back_to_its_period_doubling_stops_there():
     single = continue_gait(goswami, "slope_deg", 4.0, 4.6, once, OrbitSettings(period=1, attractor=None))
     pd = [s for s in single.special if s.kind is SpecialKind.PERIOD_DOUBLING][0]
     assert end.parameter == pytest.approx(pd.parameter, abs=1e-6)
+
+
+def test_a_closed_curve_is_followed_once_round():
+    """The unit circle z^2 + lambda^2 = 1 in lambda from 0 towards 2: the curve turns at
+    lambda = 1 and -1 and comes back to its start, where it ends (it was followed round and
+    round until its points ran out), with each fold once."""
+    curve = AlgebraicCurve(lambda z, lam: np.array([z[0] ** 2 + lam ** 2 - 1]),
+                           lambda z, lam: np.array([[2 * z[0], 2 * lam]]), 1)
+    branch = continue_curve(curve, [1.0], 0.0, 2.0, ContinuationSettings(step=0.05, max_step=0.1, max_points=500))
+    assert branch.end is BranchEnd.CLOSED and not branch.end.failed
+    assert 2 * math.pi / 0.1 <= len(branch.points) < 2 * math.pi / 0.05 + 5
+    assert branch.points[-1].arclength == pytest.approx(2 * math.pi, abs=0.1)
+    assert all(abs(p.parameter) <= 1 + 1e-9 for p in branch.points)
+
+
+def test_a_closed_branch_of_an_unequal_leg_walker_ends_back_at_its_start():
+    """A new user's trial: this walker's period-2 branch in the right leg's mass is a closed
+    loop (a Neimark-Sacker point and two folds); it was walked round seven times, its special
+    points re-tagged up to F13, until max_points.  Once round, each special point once."""
+    from gaitopt.model.problem import from_dict
+
+    legs = {"left": {"mass": 5.0, "length": 1.0, "com_from_ankle": 0.6713, "foot": {"kind": "point"}},
+            "right": {"mass": 7.0, "length": 1.0, "com_from_ankle": 0.5786, "foot": {"kind": "point"}}}
+    problem = from_dict({"slope_deg": 0.6, "hip_mass": 1.804, "legs": legs}, source="<unequal legs>")
+    branch = continue_gait(problem, "legs.right.mass", 7.0, 20.0, ContinuationSettings(switch_branches=False),
+                           OrbitSettings(period=2, attractor=None))
+    assert branch.end is BranchEnd.CLOSED
+    kinds = [s.kind for s in branch.special]
+    assert kinds == [SpecialKind.NEIMARK_SACKER, SpecialKind.FOLD, SpecialKind.FOLD]
+    assert branch.points[-1].parameter == pytest.approx(7.0, abs=0.1)
+    assert np.max(np.abs(branch.points[-1].gait.state0 - branch.points[0].gait.state0)) < 0.05

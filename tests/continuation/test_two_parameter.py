@@ -212,7 +212,7 @@ def test_no_special_point_to_start_from_is_exit_1_naming_where_it_was_searched(c
     code, _, err = run(capsys, "continue2", "goswami", "--kind", "neimark-sacker", "--params",
                        "slope_deg,mass_ratio", "--start", "slope_deg=3", "--to", "mass_ratio=1.9", "--period", "1")
     assert code == 1 and len(err.strip().splitlines()) == 1, err
-    assert "no Neimark-Sacker on the period-1 branch through slope_deg = 3 at mass_ratio = 2, followed from 1.5 " \
+    assert "no Neimark-Sacker on the period-1 branch through slope_deg = 3 at mass_ratio = 2, followed in slope_deg from 1.5 " \
            "to 4.5: it reaches 1.5 (range covered) and 4.5 (range covered)" in err
 
 
