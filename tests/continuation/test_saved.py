@@ -299,3 +299,24 @@ def test_plain_data_of_the_wrong_shape_is_refused():
         from_plain(OrbitSettings, {"method": "fast"})
     with pytest.raises(PlainDataError, match="period = 0: must be an integer >= 1"):
         from_plain(OrbitSettings, {"period": 0})
+
+
+def test_a_saved_gait_is_continued_without_its_problem_file(goswami_gait, tmp_path, capsys):
+    """The saved gait carries its problem: `continue --start GAIT.json` needs no PROBLEM (it
+    said "the problem is missing", a new user's trial); --set has nothing to change then, and
+    a saved branch or curve given as --start is named as what it is."""
+    from gaitopt.cli import main
+
+    path = tmp_path / "gait.json"
+    path.write_text(goswami_gait.to_json())
+    assert main(["continue", "--start", str(path), "--param", "slope_deg", "--to", "3.2", "--no-switch",
+                 "--judge", "0", "--json"]) == 0
+    out = capsys.readouterr().out
+    branch = json.loads(out)
+    assert branch["from"] == pytest.approx(3.0) and branch["branches"][0]["end"] == "range covered"
+    assert main(["continue", "--start", str(path), "--param", "slope_deg", "--to", "3.2", "--set", "hip_mass=3"]) == 2
+    assert "with --start alone the problem is the saved gait's" in capsys.readouterr().err
+    saved = tmp_path / "branch.json"
+    saved.write_text(out)
+    assert main(["continue", "--start", str(saved), "--param", "slope_deg", "--to", "3.2"]) == 2
+    assert "a saved branch, not a gait (restart from one of its points" in capsys.readouterr().err
