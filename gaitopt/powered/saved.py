@@ -102,11 +102,24 @@ def rebuilt(saved: PoweredGait, data: dict, source: str) -> PoweredGait:
             raise
         raise SavedResultError(f"{source}: the saved controls cannot be simulated ({error})") from None
     gait = dataclasses.replace(gait, open_loop_walk=walk, solve_time=saved.solve_time)
+    missed = target_refusal(gait)
+    if missed:
+        raise SavedResultError(f"{source}: {missed}")
     where = first_difference(data, gait.to_dict())
     if where:
         raise SavedResultError(f"{source}: the saved {where} is not what the gait's controls give (found again "
                                f"to {REL_TOL:g} relative)")
     return gait
+
+
+def target_refusal(gait: PoweredGait) -> str:
+    """Which saved target (speed, step length, step period) the gait does not walk at ("" if
+    none): the targets are the NLP's constraints, met to far better than REL_TOL."""
+    for name, unit in (("speed", "m/s"), ("step_length", "m"), ("step_period", "s")):
+        target, walked = getattr(gait.settings, name), getattr(gait, name)
+        if target is not None and not abs(walked - target) <= ABS_TOL + REL_TOL * abs(target):
+            return f"the saved targets.{name} {target:g} {unit} is not the gait's {name}, {walked:.6g} {unit}"
+    return ""
 
 
 def bound_refusal(system, settings, w) -> str:

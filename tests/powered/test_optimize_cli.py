@@ -147,6 +147,9 @@ def test_load_result_reads_and_verifies_a_powered_gait(saved_kuo, tmp_path):
         ("converged", edited(lambda d: d.__setitem__("converged", "true")), "true or false"),
         ("short", {**data, "w": data["w"][:-1]}, "unknowns"),
         ("failed", {**data, "converged": False, "reason": "x"}, "found no gait"),
+        # A target the gait does not walk at (a new user's trial: accepted as verified).
+        ("target", edited(lambda d: d["targets"].__setitem__("speed", 0.45)),
+         "the saved targets.speed 0.45 m/s is not the gait's speed, 0.3 m/s"),
     ]
     for name, edit, words in cases:
         path = tmp_path / f"{name}.json"
