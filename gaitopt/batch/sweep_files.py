@@ -195,9 +195,22 @@ def _person_sample(base_raw: dict, sample: dict) -> dict:
 
 
 def point_key(raw: dict, task: Task, options: dict) -> str:
-    """sha256 of the resolved problem, the task and its options (canonical JSON)."""
-    text = json.dumps({"problem": raw, "task": task.value, "options": options}, sort_keys=True, default=str)
+    """sha256 of the resolved problem, the task and its options (canonical JSON: a whole
+    number written 3 or 3.0 is the same number, so the same point)."""
+    text = json.dumps({"problem": _as_floats(raw), "task": task.value, "options": _as_floats(options)},
+                      sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def _as_floats(value):
+    """`value` with every int (not bool) a float, in its dicts and lists."""
+    if isinstance(value, dict):
+        return {k: _as_floats(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_as_floats(v) for v in value]
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
 
 
 def load_sweep(path) -> Sweep:
@@ -236,6 +249,11 @@ def load_sweep(path) -> Sweep:
     _check_task_keys(source, base, task, options)
     people = _people(source, raw.get("population"), base, rng)
     columns = [(table["key"], _values(source, f"vary[{i}]", table, rng)) for i, table in _vary_tables(source, raw)]
+    sampled = set(people[0] or ())
+    for i, (key, _) in enumerate(columns):
+        if key in sampled:
+            raise _error(source, f"vary[{i}].key", f"{key!r} is sampled by [population] already: vary it there or "
+                         "here, not both")
     points = _points(source, base.raw, people, columns, task, options)
     return Sweep(source, raw.get("name", path.stem), task, options, batch_size, tuple(points), str(base_path))
 

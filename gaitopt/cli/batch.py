@@ -104,7 +104,7 @@ def cmd_sweep_report(args) -> int:
     from gaitopt.plots.sweeps import sweep_figures
 
     rows = _read_sweep(args.dir)
-    target = output_folder(args.out or args.dir)
+    target = output_folder(args.dir if args.out is None else args.out)
     rows = sorted(rows, key=lambda r: r["key"])
     print(f"wrote {write_csv(target / 'points.csv', rows)}")
     for path in sweep_figures(rows, target):

@@ -175,7 +175,8 @@ def cmd_continue(args) -> int:
         raise UsageError("--points: the optimised points of a saved powered gait's continuation (--start "
                          "POWERED.json); pseudo-arclength continuation chooses its own (--step, --max-points)")
     problem, start = _continue_inputs(args, saved)
-    if args.start == args.stop:
+    # A saved gait's value may come back from radians in its last bit (3.0000000000000004 deg).
+    if math.isclose(args.start, args.stop, rel_tol=1e-12, abs_tol=1e-12):
         raise UsageError(f"--from {args.start:g} --to {args.stop:g}: the range is empty")
     check_range(problem, args.param, {"--from": args.start, "--to": args.stop})
     root, interrupted = _follow_branches(problem, args, start)
@@ -337,8 +338,10 @@ def _print_branches(root, parameter: str) -> None:
         if not b.points:    # switched onto, then interrupted before its first point
             print(f"branch {b.name}: period {b.period}, no points; ended: {ending}")
             continue
-        print(f"branch {b.name}: period {b.period}, {counted(len(b.points), 'point')}, {parameter} from "
-              f"{b.points[0].parameter:.8g} to {b.points[-1].parameter:.8g}; ended: {ending}"
+        values = [p.parameter for p in b.points]
+        span = (f"{parameter} from {values[0]:.8g} round {min(values):.8g} to {max(values):.8g} and back"
+                if b.end is BranchEnd.CLOSED else f"{parameter} from {values[0]:.8g} to {values[-1]:.8g}")
+        print(f"branch {b.name}: period {b.period}, {counted(len(b.points), 'point')}, {span}; ended: {ending}"
               + (f" ({b.end_reason})" if b.end and b.end.failed else ""))
         for s in b.special:
             print(f"    {s.tag} {s.kind.value} at {parameter} = {s.parameter:.10g}: {s.label} [{s.action_text}]")

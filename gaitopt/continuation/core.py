@@ -132,18 +132,14 @@ class _State:
     point: BranchPoint
 
 
-def closes(start, curve, w_prev, w_new, arclength: float) -> bool:
-    """Whether the step from w_prev to w_new passes the branch's start (`start`: its curve
-    and point) again: a closed branch (an isola, or a loop of an unequal-leg walker's
-    period-2 gaits), which would otherwise be walked round until its points ran out.  Only
-    on the start's own unknowns (the same curve), and once the branch has gone at least
-    four chords away from it."""
-    first_curve, w0 = start
-    if curve is not first_curve or len(w_new) != len(w0):
+def closes(w0, w_prev, w_new) -> bool:
+    """Whether the step from w_prev to w_new passes the branch's start w0 again, within a
+    quarter of its length (points as `ArclengthContinuation.loop_coordinates`)."""
+    if w0 is None or w_prev is None or w_new is None or len(w_new) != len(w0):
         return False
     chord = w_new - w_prev
     length = float(np.linalg.norm(chord))
-    if length == 0 or arclength < 4 * length:
+    if length == 0:
         return False
     u = float(np.clip(np.dot(w0 - w_prev, chord) / length**2, 0.0, 1.0))
     return float(np.linalg.norm(w_prev + u * chord - w0)) < 0.25 * length
@@ -312,7 +308,7 @@ class ArclengthContinuation:
         self._accept(branch, state.point)
         if self.stops_at_start(branch, state.point):
             return
-        start = (curve, w.copy())
+        start = self.loop_coordinates(curve, w, state.point)
         ds = settings.step
         rounds = 0
         while len(branch.points) < settings.max_points:
@@ -356,6 +352,8 @@ class ArclengthContinuation:
             if events:
                 name, a_value, b_value = events[0]
                 located = self._locate(curve, state, ds, name, a_value, b_value)
+                if located is not None and test_kind(name) in MARGINS:
+                    located, name = self._earlier_event(curve, state, ds, located, name)
                 if located is None:   # the failure is recorded at the last point of the branch
                     reason = (f"could not locate the {name} event between {branch.parameter} = "
                               f"{lam_old:.8g} and {lam_new:.8g}")
@@ -379,6 +377,8 @@ class ArclengthContinuation:
                     continue
                 # Continue from the located point, past the sign change (also when the
                 # event was discarded, e.g. a real reciprocal pair of multipliers).
+                if self._closed(branch, start, curve, state, w_event, event_point):
+                    return
                 state = _State(w_event, t_event, event_point)
                 continue
             if not self.valid(branch, point):
@@ -388,10 +388,7 @@ class ArclengthContinuation:
                 curve, w_new = rebuilt
                 t_new = parameter_tangent(curve, w_new, np.sign(t_new[-1]))
             self._accept(branch, point)
-            if closes(start, curve, state.w, w_new, point.arclength):
-                branch.end, branch.end_reason = BranchEnd.CLOSED, (
-                    f"back at its start after an arclength of {point.arclength:.4g}: a closed loop, each of whose "
-                    "points and special points is recorded once")
+            if self._closed(branch, start, curve, state, w_new, point):
                 return
             state = _State(w_new, t_new, point)
             if iterations <= settings.easy_iterations:
@@ -407,6 +404,24 @@ class ArclengthContinuation:
         """Whether the branch ends at its first point (recorded by the subclass): margins
         only fire when they turn negative, so a start already past one would go unnoticed."""
         return False
+
+    def _closed(self, branch, start, curve, state, w_new, point) -> bool:
+        """A closed branch (an isola, or the loop of an unequal-leg walker's period-2 gaits)
+        ends where a step passes its start again, at least four points on: it would
+        otherwise be walked round until its points ran out, its special points re-tagged."""
+        if len(branch.points) < 5 or not closes(start, self.loop_coordinates(curve, state.w, state.point),
+                                                self.loop_coordinates(curve, w_new, point)):
+            return False
+        branch.end, branch.end_reason = BranchEnd.CLOSED, (
+            f"back at its start after {len(branch.points)} points: a closed loop, each of whose points and special "
+            "points is recorded once")
+        return True
+
+    def loop_coordinates(self, curve, w, point):
+        """The coordinates in which a branch is seen to come back to its start (`closes`):
+        w itself here; a subclass whose unknowns change along the branch (remeshed, another
+        phase sequence) gives coordinates that do not (None: not comparable)."""
+        return np.array(w, dtype=float)
 
     def regular(self, point) -> bool:
         """Whether a located point is a regular point of the curve (a subclass may say it
@@ -443,6 +458,22 @@ class ArclengthContinuation:
                  SpecialKind.PHASE_CHANGE: 1}
         changes.sort(key=lambda c: order.get(test_kind(c[0]), 2))
         return changes
+
+    def _earlier_event(self, curve, state, ds, located, name):
+        """A margin (a phase change, lift-off) is handled before the other events of its step;
+        but a multiplier event of the same step that lies before it along the branch (a
+        period doubling 3e-4 deg before a phase change, found by a new user's trial) comes
+        first: it is located between the start of the step and the margin's point, and the
+        margin is met again in the next step.  If it cannot be located, the margin stands."""
+        earlier = [c for c in self._sign_changes(state.point, located[2]) if test_kind(c[0]) not in MARGINS]
+        if not earlier:
+            return located, name
+        other, a_value, b_value = earlier[0]
+        reach = located[2].arclength - state.point.arclength   # b_value is the test at the margin's point
+        found = self._locate(curve, state, reach, other, a_value, b_value) if 0 < reach <= ds else None
+        if found is None or found[2].arclength > located[2].arclength:
+            return located, name
+        return found, other
 
     def _accept(self, branch: Branch, point: BranchPoint):
         branch.points.append(point)

@@ -161,6 +161,13 @@ class Continuation(ArclengthContinuation):
     def regular(self, point) -> bool:
         return point.gait.converged
 
+    def loop_coordinates(self, curve, w, point):
+        """The gait's first state and the scaled parameter: the same whatever the mesh or
+        phase plan of the shooting unknowns (None for a gait that did not converge)."""
+        if not point.gait.converged:
+            return None
+        return np.concatenate([point.gait.state0, [point.parameter / self.scale]])
+
     def across_new_curve(self, branch, curve, w, before, after) -> bool:
         """A border collision: where the phase sequence changes the return map is only
         piecewise smooth, its Jacobian jumps, and a multiplier may jump across the unit

@@ -59,6 +59,12 @@ def _without_timing(rows):
      "is the same problem as point 0: a value repeats"),
     ('base = "{goswami}"\ntask = "continue"\n[task_options]\nparameter = "slope_deg"\nstart = 3.0\nstop = 3.0\n',
      "key 'task_options.stop': 3.0: the same as start"),
+    # 3 and 3.0 are one number, one point (they were two rows of the same problem).
+    ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [3, 3.0]\n',
+     "is the same problem as point 0: a value repeats"),
+    ('base = "{mid}"\ntask = "solve"\n[population]\ncount = 2\n'
+     '"person.mass" = {{distribution = "normal", mean = 80.0, std = 5.0}}\n[[vary]]\nkey = "person.mass"\n'
+     'values = [70.0]\n', "key 'vary[0].key': 'person.mass' is sampled by [population] already"),
 ])
 def test_bad_sweep_files_are_refused_by_name(tmp_path, capsys, text, fragment):
     path = tmp_path / "bad.toml"

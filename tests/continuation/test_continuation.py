@@ -582,10 +582,13 @@ def test_a_closed_branch_of_an_unequal_leg_walker_ends_back_at_its_start():
     legs = {"left": {"mass": 5.0, "length": 1.0, "com_from_ankle": 0.6713, "foot": {"kind": "point"}},
             "right": {"mass": 7.0, "length": 1.0, "com_from_ankle": 0.5786, "foot": {"kind": "point"}}}
     problem = from_dict({"slope_deg": 0.6, "hip_mass": 1.804, "legs": legs}, source="<unequal legs>")
-    branch = continue_gait(problem, "legs.right.mass", 7.0, 20.0, ContinuationSettings(switch_branches=False),
-                           OrbitSettings(period=2, attractor=None))
-    assert branch.end is BranchEnd.CLOSED
-    kinds = [s.kind for s in branch.special]
-    assert kinds == [SpecialKind.NEIMARK_SACKER, SpecialKind.FOLD, SpecialKind.FOLD]
-    assert branch.points[-1].parameter == pytest.approx(7.0, abs=0.1)
-    assert np.max(np.abs(branch.points[-1].gait.state0 - branch.points[0].gait.state0)) < 0.05
+    # From 7 kg; from 6 kg, where the gait is remeshed on the way; from 4.8 kg, next to a
+    # fold, where the step that passes the start is the one that locates the fold.
+    for start in (7.0, 6.0, 4.8):
+        branch = continue_gait(problem, "legs.right.mass", start, 20.0, ContinuationSettings(switch_branches=False),
+                               OrbitSettings(period=2, attractor=None))
+        assert branch.end is BranchEnd.CLOSED, (start, branch.end)
+        kinds = sorted(s.kind.value for s in branch.special)
+        assert kinds == ["Neimark-Sacker", "fold", "fold"], (start, kinds)
+        assert branch.points[-1].parameter == pytest.approx(start, abs=0.2)
+        assert np.max(np.abs(branch.points[-1].gait.state0 - branch.points[0].gait.state0)) < 0.05

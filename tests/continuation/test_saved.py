@@ -316,6 +316,9 @@ def test_a_saved_gait_is_continued_without_its_problem_file(goswami_gait, tmp_pa
     assert branch["from"] == pytest.approx(3.0) and branch["branches"][0]["end"] == "range covered"
     assert main(["continue", "--start", str(path), "--param", "slope_deg", "--to", "3.2", "--set", "hip_mass=3"]) == 2
     assert "with --start alone the problem is the saved gait's" in capsys.readouterr().err
+    # The saved slope comes back from radians as 3.0000000000000004 deg: still an empty range.
+    assert main(["continue", "--start", str(path), "--param", "slope_deg", "--to", "3"]) == 2
+    assert "the range is empty" in capsys.readouterr().err
     saved = tmp_path / "branch.json"
     saved.write_text(out)
     assert main(["continue", "--start", str(saved), "--param", "slope_deg", "--to", "3.2"]) == 2

@@ -347,3 +347,19 @@ def test_a_period_doubling_curve_ends_at_a_border_collision():
     assert len(curve.points) < 20
     last = curve.points[-1]
     assert np.min(np.abs(last.gait.floquet_multipliers + 1)) < 1e-6   # the last point still a period doubling
+
+
+def test_a_period_doubling_just_before_a_phase_change_is_not_lost():
+    """At radius 0.3257 m the multiplier passes smoothly through -1 at 5.5573 deg, 4e-4 deg
+    before the toe phase appears (where it jumps on to -1.49): both in one continuation step.
+    The phase change used to be handled first and the period doubling was never located (a
+    second new user's trial); both are reported, in their order along the branch."""
+    from gaitopt.model.problem import from_dict
+
+    problem = from_dict(ARC_WALKER, source="<arc walker>").with_values({"leg.foot.radius": 0.3257})
+    branch = continue_gait(problem, "slope_deg", 5.3, 5.8, ContinuationSettings(switch_branches=False), PERIOD_1)
+    kinds = [s.kind for s in branch.special]
+    assert kinds[:2] == [SpecialKind.PERIOD_DOUBLING, SpecialKind.PHASE_CHANGE], kinds
+    pd, pc = branch.special[:2]
+    assert pd.parameter < pc.parameter < pd.parameter + 1e-3
+    assert np.min(np.abs(pd.point.gait.floquet_multipliers + 1)) < 1e-6
