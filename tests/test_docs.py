@@ -20,7 +20,7 @@ import pytest
 
 from gaitopt.amputee.stability import jury_margins
 from gaitopt.batch.sweep_files import Task, load_sweep
-from gaitopt.continuation.core import tangent
+from gaitopt.continuation.corrector import tangent
 from gaitopt.continuation.gait_curve import floquet_tests
 from gaitopt.hybrid.pivots import pivot_points
 from gaitopt.hybrid.simulation import integrate_stance, simulate

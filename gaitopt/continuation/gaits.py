@@ -65,14 +65,19 @@ from gaitopt.continuation.core import (
     ArclengthContinuation,
     NextStep,
     StepAction,
-    correct,
-    tangent,
 )
+from gaitopt.continuation.corrector import correct, tangent
 from gaitopt.continuation.gait_curve import (
     GaitCurve,
     floquet_tests,
     physical_tests,
     structure_tests,
+)
+from gaitopt.continuation.multiplier_events import (
+    critical_eigenvector,
+    crossing_words,
+    doubles_its_half,
+    multipliers_text,
 )
 from gaitopt.continuation.parameters import (
     ContinuationParameter,
@@ -179,9 +184,9 @@ class Continuation(ArclengthContinuation):
         outside_old, outside_new = (int(np.sum(np.abs(g.floquet_multipliers) > 1)) for g in (old, new))
         if outside_old == outside_new:
             return False
-        label = (f"at the phase change the multipliers jump from {_multipliers(old)} to {_multipliers(new)} "
+        label = (f"at the phase change the multipliers jump from {multipliers_text(old)} to {multipliers_text(new)} "
                  f"(spectral radius {old.spectral_radius:.4g} to {new.spectral_radius:.4g}): "
-                 f"{_crossing(new if outside_new > outside_old else old)} without passing through it, and the gait "
+                 f"{crossing_words(new if outside_new > outside_old else old)} without passing through it, and the gait "
                  f"{'loses' if outside_new > outside_old else 'gains'} stability (a border collision of the "
                  "piecewise-smooth return map; no branch is switched to)")
         self._special(branch, SpecialKind.BORDER_COLLISION, after.parameter, label, SpecialAction.CONTINUES,
@@ -396,52 +401,6 @@ class Continuation(ArclengthContinuation):
         branch.children.append(child)
         special.action, special.child = SpecialAction.SWITCHED, child
         self._follow_gait(child, doubled, direction)
-
-
-def critical_eigenvector(gait: Gait, value: float) -> np.ndarray:
-    """The eigenvector of the return map (4 x 4) for the multiplier nearest `value`."""
-    system, z = gait.system, gait.z
-    jac = system.monodromy(z, parameter_vector(gait.problem))
-    values, vectors = np.linalg.eig(jac)
-    i = int(np.argmin(np.abs(values - value)))
-    v = np.real(vectors[:, i])
-    return v / np.linalg.norm(v)
-
-
-HALVES_NEAR = 1e-3
-"""How close (max norm of the post-impact states, rad and rad/s) a 2K-step gait's two
-halves must be for `doubles_its_half` to look further: near the period doubling they
-differ as the square root of the parameter's distance from it."""
-
-
-def _multipliers(gait: Gait) -> str:
-    return ", ".join(f"{m.real:.4g}" if abs(m.imag) < 1e-12 else f"{m:.4g}" for m in gait.floquet_multipliers)
-
-
-def _crossing(unstable: Gait) -> str:
-    """Where a multiplier of the gait on the unstable side crossed the unit circle, in words."""
-    mu = unstable.floquet_multipliers[np.argmax(np.abs(unstable.floquet_multipliers))]
-    return ("a complex pair crosses the unit circle" if abs(mu.imag) > 1e-9
-            else f"a multiplier crosses {'-1' if mu.real < 0 else '+1'}")
-
-
-def doubles_its_half(gait: Gait, orbit: OrbitSettings) -> bool:
-    """Is this gait of an even period 2K, at a turn of its branch, the K-step gait at its
-    period doubling (where the 2K-step branch is born, and turns back as its own copy)?
-    Its halves nearly agree, and the K-step gait solved from its first half is there and
-    has a multiplier at -1."""
-    half = gait.period // 2
-    # A K-step gait of different legs has K even (its legs alternate); identical legs any K.
-    if gait.period % 2 or not gait.steps or (half % 2 and not gait.problem.identical_legs):
-        return False
-    first, second = gait.steps[:half], gait.steps[half:]
-    if any(np.max(np.abs(np.array(a.state_start) - np.array(b.state_start))) > HALVES_NEAR
-           for a, b in zip(first, second)):
-        return False
-    guess = guess_from_steps(gait.problem, list(first), orbit)
-    single = solve_from_guess(gait.problem, guess, replace(orbit, period=half, attractor=None))
-    return (single.converged and np.max(np.abs(np.asarray(single.state0) - gait.state0)) < HALVES_NEAR
-            and min(abs(m + 1) for m in single.floquet_multipliers) < 1e-4)
 
 
 def switch_period_doubling(gait: Gait, parameter: ContinuationParameter, base: Problem,
