@@ -195,6 +195,9 @@ def cmd_fit_foot(args) -> int:
     foot = load_keel(args.problem)
     source = Path(args.rollover)
     walker = source.suffix == ".toml"   # a walker: its gait's roll-over points and ground reactions
+    if source.suffix == ".json":
+        raise UsageError(f"--rollover {source}: a saved result; give a measured trial or a walker's problem file "
+                         "(.toml), whose gait fit-foot solves")
     if not walker and args.mass is None:
         raise UsageError("--mass KG is needed with a measured trial")
     bar, close = task_progress(not args.quiet, design_stage_count(foot) + 1, "stages", "fit-foot")

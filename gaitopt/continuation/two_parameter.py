@@ -168,8 +168,15 @@ class SpecialCurveContinuation(Continuation):
                  f"the {self.condition.value} curve ends at the phase change: at {branch.parameter} = "
                  f"{after.parameter:.8g}, {self.pair.first.name} = {after.first:.8g} the multipliers jump off "
                  f"the unit circle (nearest {shown}; a border collision of the piecewise-smooth return map)")
-        self._special(branch, SpecialKind.BORDER_COLLISION, after.parameter, label, SpecialAction.STOPS,
-                      branch.points[-1])
+        point = branch.points[-1]
+        # The phase change here was recorded as continuing on the new sequence: it does not.
+        for special in branch.special:
+            if special.point is point and special.kind is SpecialKind.PHASE_CHANGE:
+                before = f"{special.kind.value}: {special.label} ({special.action.value})"
+                special.action = SpecialAction.STOPS
+                point.labels[:] = [f"{special.kind.value}: {special.label} ({special.action.value})"
+                                   if text == before else text for text in point.labels]
+        self._special(branch, SpecialKind.BORDER_COLLISION, after.parameter, label, SpecialAction.STOPS, point)
         branch.end, branch.end_reason = BranchEnd.STOPPED, label
         return True
 

@@ -20,7 +20,7 @@ from gaitopt.continuation.bordered import (
     bordered_solve,
     closure_shift,
 )
-from gaitopt.continuation.branch import ContinuationSettings, SpecialKind
+from gaitopt.continuation.branch import ContinuationSettings, SpecialAction, SpecialKind
 from gaitopt.continuation.curve_result import SpecialCurve
 from gaitopt.continuation.gaits import continue_gait
 from gaitopt.continuation.parameter_pair import ParameterPair
@@ -344,6 +344,8 @@ def test_a_period_doubling_curve_ends_at_a_border_collision():
     assert kinds.count(SpecialKind.PHASE_CHANGE) == 1 and kinds[-1] is SpecialKind.BORDER_COLLISION
     end = curve.special[-1]
     assert "ends at the phase change" in end.label and curve.end.value == "stopped at a special point"
+    (change,) = [s for s in curve.special if s.kind is SpecialKind.PHASE_CHANGE]
+    assert change.action is end.action is SpecialAction.STOPS    # it said "continues" before
     assert len(curve.points) < 20
     last = curve.points[-1]
     assert np.min(np.abs(last.gait.floquet_multipliers + 1)) < 1e-6   # the last point still a period doubling

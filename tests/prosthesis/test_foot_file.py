@@ -152,3 +152,5 @@ def test_a_point_foot_walker_has_no_rollover_shape_to_fit(capsys):
     assert cli.main(["fit-foot", "feet/esar_1", "--rollover", walker, "--quiet"]) == 2
     (line,) = capsys.readouterr().err.splitlines()
     assert "spans 0 mm along the shank" in line and "no shape to fit a keel to" in line
+    assert cli.main(["fit-foot", "feet/esar_1", "--rollover", "gait.json", "--quiet"]) == 2
+    assert "a saved result; give a measured trial or a walker's problem file" in capsys.readouterr().err
