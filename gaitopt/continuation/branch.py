@@ -148,6 +148,11 @@ class SpecialPoint:
     order of `Branch.all_branches` (set by `Branch.tags` of the first branch)."""
 
     @property
+    def point_label(self) -> str:
+        """The special point as its branch point's label: 'fold: ... (continues)'."""
+        return f"{self.kind.value}: {self.label} ({self.action.value})"
+
+    @property
     def action_text(self) -> str:
         """The action in words, naming the branch switched onto."""
         if self.action is SpecialAction.SWITCHED and self.child is not None:

@@ -421,7 +421,7 @@ class ArclengthContinuation:
         special = SpecialPoint(kind, value, label, action, point, eigenvector)
         branch.special.append(special)
         if point is not None:
-            point.labels.append(f"{kind.value}: {label} ({action.value})")
+            point.labels.append(special.point_label)
         return special
 
 

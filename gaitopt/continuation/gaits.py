@@ -184,10 +184,11 @@ class Continuation(ArclengthContinuation):
         outside_old, outside_new = (int(np.sum(np.abs(g.floquet_multipliers) > 1)) for g in (old, new))
         if outside_old == outside_new:
             return False
+        loses = outside_new > outside_old
         label = (f"at the phase change the multipliers jump from {multipliers_text(old)} to {multipliers_text(new)} "
                  f"(spectral radius {old.spectral_radius:.4g} to {new.spectral_radius:.4g}): "
-                 f"{crossing_words(new if outside_new > outside_old else old)} without passing through it, and the gait "
-                 f"{'loses' if outside_new > outside_old else 'gains'} stability (a border collision of the "
+                 f"{crossing_words(new if loses else old)} without passing through it, and the gait "
+                 f"{'loses' if loses else 'gains'} stability (a border collision of the "
                  "piecewise-smooth return map; no branch is switched to)")
         self._special(branch, SpecialKind.BORDER_COLLISION, after.parameter, label, SpecialAction.CONTINUES,
                       branch.points[-1])

@@ -31,9 +31,14 @@ halves must be for `doubles_its_half` to look further: near the period doubling 
 differ as the square root of the parameter's distance from it."""
 
 
+def multiplier_text(mu: complex, digits: int = 4) -> str:
+    """One multiplier as printed: '-0.7764', or '(0.1+0.2j)' when complex."""
+    return f"{mu.real:.{digits}g}" if abs(mu.imag) < 1e-12 else f"{mu:.{digits}g}"
+
+
 def multipliers_text(gait: Gait) -> str:
     """The multipliers as printed: '-0.7764, -0.3337, 0.1083'."""
-    return ", ".join(f"{m.real:.4g}" if abs(m.imag) < 1e-12 else f"{m:.4g}" for m in gait.floquet_multipliers)
+    return ", ".join(multiplier_text(m) for m in gait.floquet_multipliers)
 
 
 def crossing_words(unstable: Gait) -> str:

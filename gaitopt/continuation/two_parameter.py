@@ -43,6 +43,7 @@ from gaitopt.continuation.core import CONTINUE, STOP
 from gaitopt.continuation.curve_result import CurvePoint, SpecialCurve
 from gaitopt.continuation.gait_curve import physical_tests, structure_tests
 from gaitopt.continuation.gaits import Continuation, continue_gait
+from gaitopt.continuation.multiplier_events import multiplier_text
 from gaitopt.continuation.parameter_pair import ParameterPair
 from gaitopt.continuation.saved import rebuild
 from gaitopt.continuation.special_curve import SpecialPointCurve, locate
@@ -160,7 +161,7 @@ class SpecialCurveContinuation(Continuation):
         mu = np.asarray(after.gait.floquet_multipliers)
         critical = curve.multiplier(w)
         nearest = mu[np.argmin(np.abs(mu - critical))] if len(mu) else complex("nan")
-        shown = f"{nearest.real:.6g}" if abs(nearest.imag) < 1e-12 else f"{nearest:.6g}"
+        shown = multiplier_text(nearest, 6)
         label = (f"the {self.condition.value} curve ends at the phase change: at {branch.parameter} = "
                  f"{after.parameter:.8g}, {self.pair.first.name} = {after.first:.8g} the multipliers jump, and "
                  f"on the new phase sequence the one nearest {critical.real:g} is {shown} (a border collision "
@@ -172,10 +173,9 @@ class SpecialCurveContinuation(Continuation):
         # The phase change here was recorded as continuing on the new sequence: it does not.
         for special in branch.special:
             if special.point is point and special.kind is SpecialKind.PHASE_CHANGE:
-                before = f"{special.kind.value}: {special.label} ({special.action.value})"
+                before = special.point_label
                 special.action = SpecialAction.STOPS
-                point.labels[:] = [f"{special.kind.value}: {special.label} ({special.action.value})"
-                                   if text == before else text for text in point.labels]
+                point.labels[:] = [special.point_label if text == before else text for text in point.labels]
         self._special(branch, SpecialKind.BORDER_COLLISION, after.parameter, label, SpecialAction.STOPS, point)
         branch.end, branch.end_reason = BranchEnd.STOPPED, label
         return True
