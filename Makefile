@@ -12,6 +12,9 @@ install: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e ".[test]"
+	@# An editable install writes no bytecode, and with PYTHONDONTWRITEBYTECODE set (as here)
+	@# every new process compiled gaitopt's modules again (0.1-0.15 s of a cold command)
+	$(BIN)/python -m compileall -q gaitopt
 	touch $(STAMP)
 
 # pytest-xdist workers: JOBS=2 for the 2 cores here (`make test JOBS=auto` uses every core, JOBS=0 runs serially)

@@ -22,6 +22,7 @@ __version__ = "0.1.0"
 
 PUBLIC = {
     "gaitopt.model.problem": ("Problem", "load", "loads"),
+    "gaitopt.base.files": ("OutputError",),
     "gaitopt.model.keys": ("ProblemError",),
     "gaitopt.hybrid.steps": ("Outcome", "Simulation", "SimulationSettings", "Step"),
     "gaitopt.hybrid.simulation": ("default_state", "simulate"),

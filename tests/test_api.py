@@ -39,6 +39,17 @@ GOSWAMI = gaitopt.load("goswami")
                                                     "Problem: solve it first"),
     (lambda: gaitopt.gait_sensitivity(None), TypeError, "gait_sensitivity(gait): the gait must be"),
     (lambda: gaitopt.solve_near(None, GOSWAMI), TypeError, "solve_near(gait, problem): the gait must be"),
+    (lambda: gaitopt.continue_gait(GOSWAMI, None, 3.0, 4.0), TypeError, "the continued parameter is a key, e.g. "
+                                                                         "'slope_deg'"),
+    (lambda: gaitopt.continue_gait(GOSWAMI, "slope_deg", "3", 4.0), TypeError, "continue_gait: start = '3': must "
+                                                                               "be a number"),
+    (lambda: gaitopt.symmetrize(gaitopt.load("amputee_mid"), None), GaitError, "(both at once: both_symmetries)"),
+    (lambda: gaitopt.symmetrize(GOSWAMI, "period"), gaitopt.ProblemError,
+     "the two legs are identical; symmetrize needs an amputee problem"),
+    (lambda: gaitopt.symmetrize(gaitopt.load("amputee_mid"), "period", vary="legs.left.foot.gain"),
+     gaitopt.ProblemError, "varied key 'legs.left.foot.gain': no leg 'left'; legs are physiological, prosthetic"),
+    (lambda: gaitopt.simulate(GOSWAMI, "abcd"), ValueError, "a state is 4 numbers (theta_stance"),
+    (lambda: gaitopt.solve(GOSWAMI).save(Path(__file__).parent), gaitopt.OutputError, "is a folder, not a file"),
 ])
 def test_a_wrong_argument_is_named(call, error, fragment):
     with pytest.raises(error) as raised:
@@ -55,3 +66,9 @@ def test_numpy_numbers_are_numbers_and_the_problem_stays_plain_data():
     json.dumps(problem.raw)
     with pytest.raises(gaitopt.ProblemError, match="slope_deg"):
         gaitopt.load("goswami", {"slope_deg": np.bool_(True)})
+    zero_d = gaitopt.load("goswami", {"slope_deg": np.array(3.5), "hip_mass": np.array(12)})
+    assert type(zero_d.raw["slope_deg"]) is float and type(zero_d.raw["hip_mass"]) is int
+    assert zero_d.slope_deg == 3.5
+    for refused in (np.array([3.5]), np.array(True), np.array("3.5")):
+        with pytest.raises(gaitopt.ProblemError, match="slope_deg"):
+            gaitopt.load("goswami", {"slope_deg": refused})

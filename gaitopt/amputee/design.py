@@ -86,25 +86,25 @@ def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tu
         leg_name = key.leg if key.leg != "leg" else problem.legs[0].name
         leg = legs.get(leg_name)
         if leg is None:
-            raise ProblemError(problem.source, f"--vary '{raw_name}': no leg '{leg_name}'; legs are "
+            raise ProblemError(problem.source, f"varied key '{raw_name}': no leg '{leg_name}'; legs are "
                                f"{', '.join(legs)}")
         parts = key.in_leg.split(".")
         if len(parts) == 2 and parts[0] == "foot":
             if parts[1] not in leg.foot.PARAMETERS:
                 keys = (f"has keys {', '.join(leg.foot.PARAMETERS)}" if leg.foot.PARAMETERS else
                         "has no parameters to vary")
-                raise ProblemError(problem.source, f"--vary '{raw_name}': the {leg.name} foot "
+                raise ProblemError(problem.source, f"varied key '{raw_name}': the {leg.name} foot "
                                    f"({leg.foot.kind.value}) {keys}")
             nominal = float(getattr(leg.foot, parts[1]))
         elif len(parts) == 1 and parts[0] in PROSTHESIS_VARIED and _is_prosthetic(problem, leg.name):
             if parts[0] == "prosthesis_radius_of_gyration" and not problem.person.segments.has_inertia:
-                raise ProblemError(problem.source, f"--vary '{raw_name}': this person's legs are point masses "
+                raise ProblemError(problem.source, f"varied key '{raw_name}': this person's legs are point masses "
                                    "(no radii of gyration in [person])")
             nominal = _prosthesis(problem, leg.name)[parts[0]]
         else:
             allowed = [f"{key.parts[0]}.{leg.name}.{k}" for k in PROSTHESIS_VARIED] if _is_prosthetic(
                 problem, leg.name) else []
-            raise ProblemError(problem.source, f"--vary '{raw_name}': cannot be varied; a leg's varied keys "
+            raise ProblemError(problem.source, f"varied key '{raw_name}': cannot be varied; a leg's varied keys "
                                "are its foot's and, for the prosthetic leg of a [person] problem, "
                                + ", ".join(PROSTHESIS_VARIED) + suggest(str(key), allowed))
         lower, upper = bounds.get(raw_name, DEFAULT_BOUNDS.get(parts[-1], (-math.inf, math.inf)))
@@ -128,7 +128,7 @@ def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tu
                                    f"it must be {rule.allowed()}" + (f" ({rule.unit})" if rule.unit else ""))
         out.append(DesignParameter(str(key), leg.name, key.in_leg, nominal, float(lower), float(upper)))
     if len({p.name for p in out}) != len(out):
-        raise ProblemError(problem.source, "--vary names a parameter twice")
+        raise ProblemError(problem.source, "the varied keys name a parameter twice")
     for name in bounds:
         if name not in {p.name for p in out}:
             varied = [p.name for p in out]

@@ -207,7 +207,8 @@ def _checked_arguments(problem, target, vary, start):
             target = SymmetryTarget(target)
         except ValueError:
             raise GaitError(f"symmetrize: target {target!r} is not one of "
-                            f"{', '.join(repr(t.value) for t in SymmetryTarget)}") from None
+                            f"{', '.join(repr(t.value) for t in SymmetryTarget)} (both at once: "
+                            "both_symmetries)") from None
     vary = (vary,) if isinstance(vary, str) else tuple(vary)
     if not vary:
         raise GaitError("symmetrize: vary names no parameter (give at least one key, e.g. "
@@ -226,11 +227,14 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
     settings = settings or SymmetrySettings()
     started = time.perf_counter()
     check_continuous(problem, "the symmetry NLP")
+    if problem.identical_legs:
+        raise ProblemError(problem.source, "the two legs are identical; symmetrize needs an amputee problem "
+                           "(two different legs)")
     target, vary = _checked_arguments(problem, target, vary, start)
     design = design_parameters(problem, vary, bounds)
     if both and len(design) < 2:   # two equality constraints: one parameter leaves them overdetermined
-        raise GaitError(f"both symmetries at once need at least two varied parameters; --vary names "
-                        f"{len(design)} ({', '.join(d.name for d in design)})")
+        raise GaitError(f"both symmetries at once need at least two varied parameters; {len(design)} "
+                        f"{'is' if len(design) == 1 else 'are'} varied ({', '.join(d.name for d in design)})")
     gait0 = start or _start_gait(problem, settings)
     tell = progress or (lambda what: None)
     tell("the start stride")

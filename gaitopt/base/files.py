@@ -112,6 +112,8 @@ def atomic_path(path):
     path = Path(path)
     if path.is_symlink():
         path = path.resolve()
+    if path.is_dir():   # os.replace would fail only after the work, with IsADirectoryError
+        raise OutputError(f"{path}: '{path}' is a folder, not a file; name a file in it")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         # Hidden, with the target's suffix last (writers that go by the suffix see the right one).

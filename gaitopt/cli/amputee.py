@@ -77,9 +77,6 @@ def parse_bounds(texts) -> dict:
 
 def cmd_symmetrize(args) -> int:
     problem = load_problem(args)
-    if problem.identical_legs:
-        raise UsageError(f"{problem.source}: the two legs are identical; symmetrize needs an amputee "
-                         "problem (two different legs)")
     if args.vary is None:   # both symmetries are two equations: they need two parameters
         args.vary = ",".join(BOTH_VARIED if args.target == "both" else BOTH_VARIED[:1])
     vary = [v.strip() for v in args.vary.split(",") if v.strip()]
@@ -152,5 +149,6 @@ def report(result, args, problem, vary, both: bool) -> None:
             print(ground_contact_line(gait.ground_contact), file=stream)
         if gait.attractor is not None:
             walkable = ("walkable: the walker settles into this stride" if gait.walked else
+                        f"walkability not known: {gait.attractor.sentence(gait)}" if gait.walked is None else
                         f"NOT walkable: {gait.attractor.sentence(gait)}")
             print(f"{walkable} (judged from the default start at these parameters)", file=stream)

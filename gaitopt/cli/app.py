@@ -15,6 +15,7 @@ import argparse
 import errno
 import importlib
 import os
+import re
 import sys
 
 from gaitopt import __version__
@@ -60,27 +61,39 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                     "a walker settles into, its stability, and the prosthetic foot that makes it symmetric.")
     parser.add_argument("--version", action="version", version=f"gaitopt {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=Parser)
-    # `reference` documents every command, so it needs them all.
-    groups = ([name for name, commands in GROUPS.items() if command in commands] if command != "reference"
-              else []) or list(GROUPS)
+    # `reference` documents every command, so it needs them all; `--version` alone needs none.
+    if command == VERSION_ONLY:
+        groups = []
+    else:
+        groups = ([name for name, commands in GROUPS.items() if command in commands] if command != "reference"
+                  else []) or list(GROUPS)
     for name in groups:
         importlib.import_module(f"gaitopt.cli.{name}").register(sub)
     parser.set_defaults(parser=parser)     # `gaitopt reference` documents this parser
     return parser
 
 
+VERSION_ONLY = "--version"
+"""`command_of` a command line that asks for the version only (no command group is imported)."""
+
+
 def command_of(argv: list[str]) -> str | None:
-    """The command word of a command line (its first word that is not an option)."""
-    return next((word for word in argv if not word.startswith("-")), None)
+    """The command word of a command line (its first word that is not an option), or
+    `VERSION_ONLY` for `gaitopt --version`."""
+    word = next((word for word in argv if not word.startswith("-")), None)
+    return VERSION_ONLY if word is None and "--version" in argv and "--help" not in argv and "-h" not in argv \
+        else word
 
 
 def join_negative_values(argv: list[str]) -> list[str]:
-    """Let '--state -0.27,0.27,1.09,0.38' through: argparse would take the value for an
-    option (four separate numbers, '--state -0.27 0.27 1.09 0.38', need no help)."""
+    """Let '--state -0.27,0.27,1.09,0.38' (or '--span -1,0.5') through: argparse would take a
+    comma-separated value that starts with a minus sign for an option (four separate
+    numbers, '--state -0.27 0.27 1.09 0.38', need no help)."""
     joined, i = [], 0
     while i < len(argv):
-        if argv[i] == "--state" and i + 1 < len(argv) and argv[i + 1].startswith("-") and "," in argv[i + 1]:
-            joined.append(f"--state={argv[i + 1]}")
+        if (argv[i].startswith("--") and "=" not in argv[i] and i + 1 < len(argv) and "," in argv[i + 1]
+                and re.match(r"-\.?\d", argv[i + 1])):
+            joined.append(f"{argv[i]}={argv[i + 1]}")
             i += 2
         else:
             joined.append(argv[i])

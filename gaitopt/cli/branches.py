@@ -32,7 +32,7 @@ from gaitopt.continuation.branch import Branch, BranchEnd, ContinuationSettings
 from gaitopt.continuation.gaits import continue_gait
 from gaitopt.continuation.judging import judge_branches
 from gaitopt.continuation.orbit_diagram import orbit_diagram_rows
-from gaitopt.continuation.parameters import continuation_parameter
+from gaitopt.continuation.parameters import continuation_parameter, refused_value
 from gaitopt.continuation.saved import (
     continue_from,
     load_result,
@@ -40,7 +40,6 @@ from gaitopt.continuation.saved import (
     restart,
     saved_words,
 )
-from gaitopt.model.keys import ProblemError
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.settings import OrbitSettings
 
@@ -148,14 +147,11 @@ def _walked_summary(branch: Branch, parameter: str) -> str | None:
 
 def check_range(problem, name: str, ends: dict) -> None:
     """Both ends of the range are values the problem file can take (checked before any work)."""
-    parameter = continuation_parameter(problem, name)
+    parameter = continuation_parameter(problem, name)   # an unknown parameter first
     for option, value in ends.items():
-        try:
-            parameter.problem_at(problem, value)
-        except ProblemError as error:
-            # A ratio or a re-derived key sets other keys: say which value of the parameter it was.
-            through = f"{name} = {value:g} sets " if error.key and error.key != name else ""
-            raise UsageError(f"{option} {value:g}: {through}{error.reason}") from None
+        refused = refused_value(parameter, problem, value)
+        if refused:
+            raise UsageError(f"{option} {value:g}: {refused}")
 
 
 def cmd_continue(args) -> int:
@@ -253,6 +249,7 @@ def _continue_inputs(args, saved_start=None):
         return problem, _saved_start(args, problem, saved_start)
     problem = load_problem(args)
     if args.start_gait is None:
+        continuation_parameter(problem, args.param)   # an unknown --param before a missing --from
         if args.start is None:
             raise UsageError("--from is required (or --start GAIT.json, or --restart BRANCH.json --point LABEL)")
         return problem, None

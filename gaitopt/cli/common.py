@@ -134,8 +134,14 @@ def load_problem(args, warn: bool = True) -> Problem:
         overrides[key] = value
     problem = load(args.problem, overrides)
     if warn:
-        for line in problem.warnings():
-            print(f"gaitopt: warning: {line}", file=sys.stderr)
+        warn_about(problem)
+    return problem
+
+
+def warn_about(problem: Problem) -> Problem:
+    """The problem's plausibility warnings on stderr (a leg in centimetres, ...)."""
+    for line in problem.warnings():
+        print(f"gaitopt: warning: {line}", file=sys.stderr)
     return problem
 
 
@@ -146,16 +152,21 @@ def unwalkable(contact, what: str, status: str = "") -> Failure | None:
     if contact is None or contact.walkable:
         return None
     said = f"solver status: {status}; " if status else ""
+    holds = (["the model holds the stance foot on the slope without slip, which this gait would need the ground "
+              "to do"] if contact.lifts_off or contact.slips else [])
+    if contact.trailing_foot_stays:
+        holds.append("the model's heel strike lets the trailing foot leave the slope without an impulse")
     return Failure(f"{what} is no walk of the model: " + "; ".join(contact.violations())
-                   + f" ({said}the model holds the stance foot on the slope without slip, which this gait "
-                     "would need the ground to do)")
+                   + f" ({said}{'; '.join(holds)})")
 
 
 def ground_contact_line(contact) -> str:
     """A solved gait's `ground_contact` in one line (solve, symmetrize)."""
     return (f"ground contact: least normal reaction {contact.least_normal_reaction:.4g} N "
             f"({contact.least_normal_reaction / contact.body_weight:.3g} of the body weight); friction needed "
-            f"{contact.friction_needed:.4g} (heel strike {contact.impact_friction_needed:.4g})")
+            f"{contact.friction_needed:.4g} (heel strike {contact.impact_friction_needed:.4g}); heel-strike "
+            f"impulse normal {contact.least_impact_normal:.4g} N s; trailing foot leaves at "
+            f"{contact.least_trailing_lift_off:.3g} m/s")
 
 
 def output_file(path: str | None, option: str, suffixes: tuple[str, ...] | None) -> Path | None:

@@ -323,13 +323,21 @@ def gait_headline(gait: Gait, judged: bool = True) -> str:
 
 def walked_over(gait: Gait) -> str:
     """' (the 1-step gait it settles into, walked twice over)' for a K-step gait the walker
-    walks that is a shorter attractor walked K / d times over; '' otherwise."""
+    walks that is a shorter attractor walked K / d times over; ' (a 1-step gait walked 3 times
+    over)' for one that is a shorter gait the walker does not settle into (`least_period`);
+    '' otherwise."""
     attractor = gait.attractor
-    if not (gait.walked and attractor is not None and attractor.period and attractor.period < gait.period):
-        return ""
-    times = gait.period // attractor.period
-    return (f" (the {attractor.period}-step gait it settles into, walked "
-            f"{'twice' if times == 2 else f'{times} times'} over)")
+    if gait.walked and attractor is not None and attractor.period and attractor.period < gait.period:
+        return f" (the {attractor.period}-step gait it settles into, walked {_times(gait, attractor.period)} over)"
+    least = gait.least_period if gait.converged and gait.steps else gait.period
+    if least < gait.period:
+        return f" (a {least}-step gait walked {_times(gait, least)} over: its steps repeat)"
+    return ""
+
+
+def _times(gait: Gait, shorter: int) -> str:
+    times = gait.period // shorter
+    return "twice" if times == 2 else f"{times} times"
 
 
 CONTACT_WORDS = {ContactModel.ROLLING: "", ContactModel.A4_LIMIT: ", A4 limit of the thesis' pivot model",
@@ -471,4 +479,6 @@ def cmd_basin(args) -> int:
     else:
         print(f"{problem.name}: basin of the {gait_headline(gait)}: area {result.area:.4f} of the "
               f"{plane[0]}-{plane[1]} slice; " + ", ".join(f"{k} {v}" for k, v in result.counts().items()))
+        if plot:
+            print(f"basin figure written to {plot}")
     return 0

@@ -196,6 +196,8 @@ def follow_targets(problem, settings, name: str, values, table, json_out: bool, 
         close()
     if json_out:
         print_json({"kind": "powered_continuation", "target": name, "points": rows})
+    elif table is not None and rows:
+        print(f"points written to {table}")
     failed = [r for r in rows if not r["converged"]]
     if failed:
         raise Failure(f"{problem.name}: no verified optimum at {len(failed)} of {len(rows)} points (first at "

@@ -22,6 +22,7 @@ from gaitopt.cli.common import (
     output_file,
     print_json,
     task_progress,
+    warn_about,
 )
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import from_dict, load
@@ -81,22 +82,29 @@ SUBJECT_SLOPE_DEG = 2.0
 """The slope of the default --walker: the thesis' Table 5.3 able walker's (problems/able_72kg.toml)."""
 
 
+def default_walker(args) -> tuple[dict, None, str]:
+    """The walker a roll-over fit is put on without --walker: a person of --mass
+    interpolated in thesis Table 4.1 (`rollover_walker`'s form)."""
+    raw = {"name": f"Walker on the roll-over shape of {Path(args.trial).name}", "slope_deg": SUBJECT_SLOPE_DEG,
+           "person": {"interpolate": "table_4_1", "mass": args.mass}, "leg": {}}
+    return raw, None, f"a {args.mass:g} kg person of thesis Table 4.1 (interpolated)"
+
+
 def rollover_walker(args) -> tuple[dict, str | None, str]:
     """The tables of the --problem walker, the leg whose foot is replaced (None: both) and
     what the walker is, from --walker, --leg and --mass; refused before any work."""
     if args.walker is None:
         if args.leg is not None:
             raise UsageError("--leg: the default walker has identical legs; give --walker with two legs")
-        raw = {"name": f"Walker on the roll-over shape of {Path(args.trial).name}", "slope_deg": SUBJECT_SLOPE_DEG,
-               "person": {"interpolate": "table_4_1", "mass": args.mass}, "leg": {}}
+        raw, leg, who = default_walker(args)
         try:       # the person must be one of the table's: said now, before any file is written
             from_dict(raw, source=f"--problem {args.problem}")
         except ProblemError as error:
             raise UsageError(f"{error}; the walker of --problem is by default a person of --mass interpolated in "
                              "thesis Table 4.1: give --walker PROBLEM (a problem file or a shipped name) to put "
                              "the fit on another person") from None
-        return raw, None, f"a {args.mass:g} kg person of thesis Table 4.1 (interpolated)"
-    walker = load(args.walker)
+        return raw, leg, who
+    walker = warn_about(load(args.walker))
     raw = walker.raw
     legs = list(raw.get("legs", {}))
     if "leg" in raw and args.leg is not None:
@@ -135,12 +143,18 @@ def cmd_rollover(args) -> int:
     if (foot_table or problem_file) and not fit.success:
         raise Failure(f"the {args.kind} fit to the roll-over shape of {args.trial} did not converge "
                       f"({fit.message}): nothing was written")
-    if problem_file:
-        raw, leg, who = walker
+    if foot_table or problem_file:
+        # The walker on the fit must load (a negative hindfoot arc, say, does not): refused here, before
+        # anything is written, and said of the fit, not of a file the user wrote.
+        raw, leg, who = walker or default_walker(args)
         text = walker_toml(raw, fit.foot, leg, f"{who}, on the {args.kind} fit to the roll-over shape of "
                            f"{args.trial}\n(RMS {fit.rms * 1e3:.2f} mm); written by gaitopt rollover.")
-        # The file must load: refused here, before anything is written, not when it is solved.
-        from_dict(tomllib.loads(text), source=str(problem_file))
+        try:
+            from_dict(tomllib.loads(text), source=str(problem_file))
+        except ProblemError as error:
+            raise Failure(f"the {args.kind} fit to the roll-over shape of {args.trial} is no foot gaitopt can "
+                          f"walk on: {error.reason}; nothing was written (another --kind, --min-load or "
+                          "--shape-end may give one)") from None
     written = []
     if plot:
         from gaitopt.plots.prosthesis import rollover_figure
@@ -153,8 +167,11 @@ def cmd_rollover(args) -> int:
     if problem_file:
         write_text(problem_file, text)
         written.append((problem_file, f"a walker on the {args.kind} fit (gaitopt solve {problem_file})"))
+    for line in measured.warnings():
+        print(f"gaitopt: warning: {line}", file=sys.stderr)
     if args.json:
-        print_json({**measured.to_dict(), "written": [str(path) for path, _ in written]})
+        print_json({**measured.to_dict(), "warnings": measured.warnings(),
+                    "written": [str(path) for path, _ in written]})
         return 0
     print(f"{measured.source}: {len(measured.stances)} complete stance phases, body mass {args.mass:g} kg")
     for r in measured.stances:

@@ -57,6 +57,8 @@ class SpecialKind(enum.Enum):
     LIFT_OFF = "lift-off"
     FRICTION = "friction limit"
     SWING_CONTACT = "premature swing-foot contact"
+    TRAILING_CONTACT = "trailing-foot contact"
+    """The trailing foot no longer leaves the slope at heel strike (assumption A2)."""
     RANGE_END = "end of range"
     STEP_FLOOR = "step-size floor"
     FAILURE = "failure"
@@ -80,7 +82,8 @@ class SpecialKind(enum.Enum):
 
 TAG_PREFIXES = {SpecialKind.FOLD: "F", SpecialKind.PERIOD_DOUBLING: "PD", SpecialKind.NEIMARK_SACKER: "NS",
                 SpecialKind.PHASE_CHANGE: "PC", SpecialKind.BORDER_COLLISION: "BC", SpecialKind.LIFT_OFF: "LO", SpecialKind.FRICTION: "FR",
-                SpecialKind.SWING_CONTACT: "SC", SpecialKind.RANGE_END: "EP", SpecialKind.STEP_FLOOR: "SF",
+                SpecialKind.SWING_CONTACT: "SC",
+                SpecialKind.TRAILING_CONTACT: "TC", SpecialKind.RANGE_END: "EP", SpecialKind.STEP_FLOOR: "SF",
                 SpecialKind.FAILURE: "MX", SpecialKind.PERIOD_LIMIT: "PL", SpecialKind.INVALID: "IV",
                 SpecialKind.CURVE_TURN: "TP", SpecialKind.FOLD_FLIP: "LPPD", SpecialKind.RESONANCE_1_1: "R1",
                 SpecialKind.RESONANCE_1_2: "R2", SpecialKind.RESONANCE_1_3: "R3", SpecialKind.RESONANCE_1_4: "R4",
@@ -94,7 +97,8 @@ class BranchEnd(enum.Enum):
     MAX_POINTS = "maximum number of points"
     STOPPED = "stopped at a special point"
     """A special point beyond which the orbit is not a walk of the model (lift-off,
-    friction, premature swing-foot contact) or a locus' free parameter at its bound."""
+    friction, premature swing-foot contact, a trailing foot that stays) or a locus' free
+    parameter at its bound."""
     INVALID = "invalid parameters"
     PHASE_CHANGE = "phase change not set up"
     STEP_FLOOR = "step-size floor"
@@ -108,7 +112,7 @@ class BranchEnd(enum.Enum):
         return self in (BranchEnd.PHASE_CHANGE, BranchEnd.STEP_FLOOR, BranchEnd.FAILURE)
 
 
-STOPPING = {SpecialKind.LIFT_OFF, SpecialKind.FRICTION, SpecialKind.SWING_CONTACT}
+STOPPING = {SpecialKind.LIFT_OFF, SpecialKind.FRICTION, SpecialKind.SWING_CONTACT, SpecialKind.TRAILING_CONTACT}
 
 
 MARGINS = STOPPING | {SpecialKind.PHASE_CHANGE}
@@ -426,6 +430,7 @@ def _attractor_cell(gait: Gait) -> str | None:
 
 TEST_KINDS = {"fold": SpecialKind.FOLD, "turning": SpecialKind.FOLD, "period_doubling": SpecialKind.PERIOD_DOUBLING,
               "neimark_sacker": SpecialKind.NEIMARK_SACKER, "lift_off": SpecialKind.LIFT_OFF,
+              "impact_lift_off": SpecialKind.LIFT_OFF, "trailing_lift_off": SpecialKind.TRAILING_CONTACT,
               "friction": SpecialKind.FRICTION, "swing_contact": SpecialKind.SWING_CONTACT,
               "fold_flip": SpecialKind.FOLD_FLIP, "resonance_1_1": SpecialKind.RESONANCE_1_1,
               "resonance_1_2": SpecialKind.RESONANCE_1_2, "resonance_1_3": SpecialKind.RESONANCE_1_3,

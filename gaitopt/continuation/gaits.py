@@ -42,6 +42,7 @@ on until `max_period` or a step-size floor.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import replace
 from typing import Callable
 
@@ -82,9 +83,12 @@ from gaitopt.continuation.multiplier_events import (
 from gaitopt.continuation.parameters import (
     ContinuationParameter,
     continuation_parameter,
+    refused_value,
 )
 from gaitopt.continuation.period_doubling import switch_period_doubling
 from gaitopt.continuation.strides import as_stride, check_stride_period, leg_changing
+from gaitopt.model.key_paths import plain_number
+from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import Problem, require_problem
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.gait import Gait
@@ -148,10 +152,11 @@ class Continuation(ArclengthContinuation):
         return False
 
     def stops_at_start(self, branch, point) -> bool:
-        """A start gait past lift-off or the friction limit is no walk of the model: the
-        branch stops at it, and says where to start instead."""
+        """A start gait past lift-off, the friction limit or a trailing foot's lift-off is no
+        walk of the model: the branch stops at it, and says where to start instead."""
         lift_off, friction = point.tests.get("lift_off", 1.0), point.tests.get("friction", 1.0)
-        if lift_off >= 0 and friction >= 0:
+        impact, trailing = point.tests.get("impact_lift_off", 1.0), point.tests.get("trailing_lift_off", 1.0)
+        if lift_off >= 0 and friction >= 0 and impact >= 0 and trailing >= 0:
             return False
         problem = point.gait.problem
         if lift_off < 0:
@@ -159,6 +164,15 @@ class Continuation(ArclengthContinuation):
             label = (f"the start gait is no walk of the model: its stance foot's normal ground reaction "
                      f"falls to {lift_off:.3g} of the body weight (the foot would lift off); start where "
                      "it stays positive")
+        elif impact < 0:
+            kind = SpecialKind.LIFT_OFF
+            label = (f"the start gait is no walk of the model: the normal component of its heel strike's "
+                     f"impulse is {impact * problem.total_mass * problem.gravity:.4g} N s (the ground would "
+                     "have to pull the landing foot down); start where it is positive")
+        elif trailing < 0:
+            kind = SpecialKind.TRAILING_CONTACT
+            label = (f"the start gait is no walk of the model: just after its heel strike the trailing foot "
+                     f"moves into the slope at {-trailing:.4g} m/s instead of leaving it; start where it leaves")
         else:
             kind = SpecialKind.FRICTION
             label = (f"the start gait is no walk of the model: it needs a friction coefficient of "
@@ -219,19 +233,26 @@ class Continuation(ArclengthContinuation):
     def handle(self, branch, curve, name, w_event, point, state, t_new) -> NextStep:
         kind = SpecialKind.FOLD if name == "turning" else test_kind(name)
         if kind in STOPPING:
-            return self._stop_at(branch, curve, kind, w_event, point)
+            return self._stop_at(branch, curve, kind, name, w_event, point)
         if kind is SpecialKind.PHASE_CHANGE:
             return self._change_phases(branch, curve, name, w_event, point, t_new)
         return self._multiplier_event(branch, curve, kind, name, w_event, point, t_new)
 
-    def _stop_at(self, branch, curve, kind, w_event, point) -> NextStep:
-        """Lift-off, the friction limit, a premature swing-foot contact: beyond them the
+    def _stop_at(self, branch, curve, kind, name, w_event, point) -> NextStep:
+        """Lift-off (in stance or of the heel strike's impulse), the friction limit, a
+        premature swing-foot contact, a trailing foot that stays on the slope: beyond them the
         orbit is not a walk of the model."""
         if kind is SpecialKind.FRICTION:
             label = ("the friction the stance foot needs reaches the friction coefficient "
                      f"{curve.problem(w_event).friction_coefficient:g}")
+        elif name == "impact_lift_off":
+            label = ("the normal component of the heel strike's impulse reaches zero: the ground would have to "
+                     "pull the landing foot down")
         elif kind is SpecialKind.LIFT_OFF:
             label = "the stance foot's normal ground reaction reaches zero: the foot would lift off"
+        elif kind is SpecialKind.TRAILING_CONTACT:
+            label = ("the trailing foot no longer leaves the slope at heel strike: the impact would take both "
+                     "feet, which the model's heel strike does not")
         else:
             label = "the swing foot reaches the slope ahead of the stance foot before its heel strike"
         self._accept(branch, point)
@@ -446,11 +467,18 @@ def continue_gait(problem: Problem, parameter: str, start: float, stop: float,
                         "are keywords, e.g. continue_gait(problem, 'slope_deg', 3.0, 4.0, max_period=2)")
     require_problem(problem, "continue_gait(problem)")
     settings = with_options(settings, options, "continue_gait")
+    param = continuation_parameter(problem, parameter)
+    start, stop = plain_number(start), plain_number(stop)
+    for name, value in (("start", start), ("stop", stop)):
+        if not isinstance(value, numbers.Real) or isinstance(value, bool):
+            raise TypeError(f"continue_gait: {name} = {value!r}: must be a number (the value of {parameter})")
+        refused = refused_value(param, problem, value) if math.isfinite(value) else None
+        if refused:   # both ends before any work
+            raise ProblemError(problem.source, f"continue_gait: {name} = {value:g}: {refused}", parameter)
     if not (math.isfinite(start) and math.isfinite(stop)) or start == stop:
         raise GaitError(f"continue_gait: the range {parameter} = {start!r} to {stop!r} must be two different "
                         "finite values")
     check_continuous(problem, "continuation")
-    param = continuation_parameter(problem, parameter)
     changing = leg_changing(problem, [(param, start, stop)])
     check_stride_period(orbit, changing)
     first = param.problem_at(problem, start)

@@ -243,6 +243,9 @@ def _rederived(problem: Problem, name: str) -> ContinuationParameter | None:
 
 def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter:
     """The parameter `name`: a problem key (dotted) or one of `DERIVED`."""
+    if not isinstance(name, str):
+        raise TypeError(f"the continued parameter is a key, e.g. 'slope_deg' or 'legs.prosthetic.foot.gain', "
+                        f"not {name!r}")
     names = parameter_names(problem)
     legs = problem.legs
     identical = "leg" in problem.raw
@@ -321,3 +324,15 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
                                f"problem's legs (numeric keys: {', '.join(n.split('.', 1)[1] for n in names if n.startswith(leg_name + '.'))})")
         entries.append(Direct(names.index(column)))
     return ContinuationParameter(name, name, (name,) * len(entries), tuple(entries))
+
+
+def refused_value(parameter: ContinuationParameter, problem: Problem, value: float) -> str | None:
+    """Why `parameter` cannot take `value` in `problem` (the key's own rule; a ratio or a
+    re-derived key names the key it sets), or None if it can."""
+    try:
+        parameter.problem_at(problem, value)
+    except ProblemError as error:
+        name = parameter.name
+        through = f"{name} = {value:g} sets " if error.key and error.key != name else ""
+        return f"{through}{error.reason}"
+    return None

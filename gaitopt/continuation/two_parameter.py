@@ -17,9 +17,10 @@ Test functions along a curve, on the multipliers other than the critical one(s)
 
 Degeneracies of the normal form (cusp, generalised flip, Chenciner) need third
 derivatives and are not detected.  The curve's own turning points in KEY2 are
-reported (TP), and it ends, like a branch, at lift-off, the friction limit or a
-premature swing-foot contact; where the phase structure changes it goes on along the
-new phase sequence.  Every point's gait is verified by an independent simulation.
+reported (TP), and it ends, like a branch, at lift-off, the friction limit, a
+premature swing-foot contact or a trailing foot that no longer leaves the slope; where
+the phase structure changes it goes on along the new phase sequence.  Every point's gait
+is verified by an independent simulation.
 """
 
 from __future__ import annotations

@@ -40,6 +40,10 @@ class GroundContact:
     least_impact_normal: float
     """N s: the least normal component of a heel-strike impulse (negative: the ground would
     have to pull the landing foot)."""
+    least_trailing_lift_off: float
+    """m/s: the least speed at which the trailing foot leaves the slope just after a heel
+    strike (assumption A2: it leaves without an impulse; negative: it would be driven into the
+    slope, an impact on both feet that the model does not have)."""
     friction_coefficient: float | None
     """The problem's coefficient of static friction (None: not checked)."""
     swing_clearance: float
@@ -59,12 +63,17 @@ class GroundContact:
         return self.swing_clearance < 0
 
     @property
+    def trailing_foot_stays(self) -> bool:
+        """The trailing foot does not leave the slope at some heel strike (assumption A2 fails)."""
+        return self.least_trailing_lift_off < 0
+
+    @property
     def walkable(self) -> bool:
         """The stance foot holds: no lift-off and no slip.  (A swing foot that dips through
         the slope is not judged here: like the thesis' walkers, the model lets a knee-less
         swing leg pass the ground near mid-stance; continuation reports where such a dip
         begins ahead of the stance foot, `swing_foot_touches`.)"""
-        return not (self.lifts_off or self.slips)
+        return not (self.lifts_off or self.slips or self.trailing_foot_stays)
 
     def violations(self) -> list[str]:
         """Why the stance foot does not hold, in words (empty when walkable)."""
@@ -76,6 +85,10 @@ class GroundContact:
         if self.least_impact_normal < 0:
             words.append(f"the heel strike's impulse has a normal component of {self.least_impact_normal:.4g} N s: "
                          "the ground would have to pull the landing foot down")
+        if self.trailing_foot_stays:
+            words.append(f"just after a heel strike the trailing foot moves into the slope at "
+                         f"{-self.least_trailing_lift_off:.4g} m/s instead of leaving it: the impact would "
+                         "take both feet, which the model's heel strike does not")
         if self.slips and not self.lifts_off:
             where = "at heel strike" if self.impact_friction_needed >= self.friction_needed else "in stance"
             words.append(f"the feet need a friction coefficient of {self.friction_needed:.4g} ({where}), more "
@@ -86,12 +99,15 @@ class GroundContact:
         """The margins and the verdict as plain data (a saved gait's `ground_contact`;
         an unbounded friction is null in JSON)."""
         return {**dataclasses.asdict(self), "lifts_off": self.lifts_off, "slips": self.slips,
-                "walkable": self.walkable}
+                "trailing_foot_stays": self.trailing_foot_stays, "walkable": self.walkable}
 
     def tests(self) -> dict:
         """Continuation's test functions (docs/theory/continuation.md): each changes sign
         at its limit."""
         tests = {"lift_off": self.least_normal_reaction / self.body_weight,
+                 # N s over N: the impulse's normal component in seconds of the body's weight
+                 "impact_lift_off": self.least_impact_normal / self.body_weight,
+                 "trailing_lift_off": self.least_trailing_lift_off,
                  "swing_contact": self.swing_clearance if np.isfinite(self.swing_clearance) else 1.0}
         if self.friction_coefficient is not None:
             tests["friction"] = self.friction_coefficient - self.friction_needed
@@ -134,20 +150,41 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
         if np.any(earlier):
             clearance = min(clearance, float(heights[:i][earlier].min()))
     # The impulse of each heel strike: the walker's momentum change onto the next step's start.
-    impulses = []
+    impulses, lift_off = [], math.inf
     for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + steps[:1]):
         phase, post, _ = next_phases[0]
         after_segment = integrators[next_stance].phases.segments[phase]
         impulses.append(momentum(model, next_stance, np.asarray(post, dtype=float), after_segment)
                         - momentum(model, stance, before, seg))
+        lift_off = min(lift_off, swing_foot_rise(model, next_stance, np.asarray(post, dtype=float), after_segment))
     impact_normal = min(float(p[1]) for p in impulses)
     impact_ratio = max(abs(float(p[0] / p[1])) if p[1] > 0 else math.inf for p in impulses)
     # Where the normal reaction is not positive, |F_t / F_n| has no bound: no friction holds the foot.
     needed = math.inf if normal <= 0 or impact_normal <= 0 else max(ratio, impact_ratio)
     return GroundContact(least_normal_reaction=normal, body_weight=problem.total_mass * problem.gravity,
                          friction_needed=needed, impact_friction_needed=impact_ratio,
-                         least_impact_normal=impact_normal, friction_coefficient=problem.friction_coefficient,
+                         least_impact_normal=impact_normal, least_trailing_lift_off=lift_off,
+                         friction_coefficient=problem.friction_coefficient,
                          swing_clearance=clearance if math.isfinite(clearance) else math.inf)
+
+
+def along_motion(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """States a small time h ahead of and behind x along its angular velocities, and h: for
+    central differences of positions along the motion."""
+    h = 1e-6 / max(1.0, float(np.max(np.abs(x[2:]))))
+    ahead, behind = x.copy(), x.copy()
+    ahead[:2] += h * x[2:]
+    behind[:2] -= h * x[2:]
+    return ahead, behind, h
+
+
+def swing_foot_rise(model: WalkerModel, stance: int, x: np.ndarray, segment) -> float:
+    """m/s: the rate at which the swing foot's lowest point rises from the slope at state x
+    (the guard's height along the motion).  Just after a heel strike the swing foot is the
+    trailing foot, on the slope: it must rise (assumption A2)."""
+    guard, body, swing = model.numeric(stance)["guard"], model.body(stance), model.foot(1 - stance)
+    ahead, behind, h = along_motion(x)
+    return float((guard(ahead, body, segment, swing)[0][0] - guard(behind, body, segment, swing)[0][0]) / (2 * h))
 
 
 def momentum(model: WalkerModel, stance: int, x: np.ndarray, segment) -> np.ndarray:
@@ -157,10 +194,7 @@ def momentum(model: WalkerModel, stance: int, x: np.ndarray, segment) -> np.ndar
     impulse is its change across the impact, the trailing foot leaving without one
     (assumption A2)."""
     points, body = model.numeric(stance)["points"], model.body(stance)
-    h = 1e-6 / max(1.0, float(np.max(np.abs(x[2:]))))
-    ahead, behind = x.copy(), x.copy()
-    ahead[:2] += h * x[2:]
-    behind[:2] -= h * x[2:]
+    ahead, behind, h = along_motion(x)
     velocity = (points(ahead, body, segment)[0] - points(behind, body, segment)[0]) / (2 * h)
     masses = body[[HIP_MASS, STANCE_MASS, SWING_MASS]]
     return velocity[:, 1:4] @ masses

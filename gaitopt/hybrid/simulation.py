@@ -25,7 +25,9 @@ swing foot emerges at a small inter-leg angle before striking at the large one.
 
 A fall ends the run and is reported, never raised: the hip reaches the slope,
 the stance leg stops and rolls backwards, or no heel strike happens within
-`max_step_time`.
+`max_step_time`.  A step that starts with its stance leg rotating backwards (a state
+given by hand, or an impact that reverses it) is followed on its phase until gravity
+turns it forwards (`roll_back`), or it falls backwards.
 
 (docs/theory/walker.md)"""
 
@@ -36,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gaitopt.hybrid.events import EVENT_FAILED, LEG_FLAT
+from gaitopt.hybrid.events import EVENT_FAILED, LEG_FLAT, PhaseEnd
 from gaitopt.hybrid.integrator import StepIntegrator, run_phase
 from gaitopt.hybrid.pivots import simulate_pivots
 from gaitopt.hybrid.steps import (
@@ -84,8 +86,7 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
     settings = settings or SimulationSettings()
     model = WalkerModel(problem)
     stance = problem.first_stance if stance is None else stance
-    x = np.array(default_state(problem) if state is None else state, dtype=float)
-    check_state(x)
+    x = check_state(default_state(problem) if state is None else state).copy()
     if problem.model is ContactModel.PIVOTS:
         return simulate_pivots(problem, x, steps, stance, settings, record, until_change, lag)
     trajectory = Trajectory() if record else None
@@ -97,8 +98,6 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
 
     for index in range(steps):
         integ = StepIntegrator(model, stance, settings)
-        if x[2] <= 0:
-            return result(Outcome.FELL_BACKWARDS)
         phase = integ.phases.index(x[0])
         visited, starts, durations, t_step = [phase], [x.copy()], [], 0.0
         t_limit = settings.max_step_time * integ.tau
@@ -106,10 +105,16 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
             t_limit = min(t_limit, step_time_limit)
         if trajectory is not None:
             trajectory.append(t_total, x, stance, phase, index)
+        if rolls_backwards(integ, x, phase):
+            # Followed until gravity turns it forwards again, within its phase; else a backward fall.
+            back = roll_back(integ, x, phase, t_limit, trajectory, t_total, index)
+            if back.kind is not None:
+                return result(Outcome.FELL_BACKWARDS, back.message)
+            t_step, x = back.time, back.state
         while True:
             end = run_phase(integ, x, phase, t_limit - t_step, True, trajectory, t_total + t_step, index)
+            durations.append(end.time + (t_step if not durations else 0.0))   # the first, with any roll back
             t_step += end.time
-            durations.append(end.time)
             x = end.state
             if end.kind != EVENT_BOUNDARY:
                 break
@@ -134,6 +139,61 @@ def simulate(problem: Problem, state=None, steps: int = 10, stance: int | None =
         if settled(records, until_change, lag):
             break
     return result(Outcome.WALKED)
+
+
+def rolls_backwards(integ: StepIntegrator, x: np.ndarray, phase: int) -> bool:
+    """Whether the stance leg rolls backwards from state x: it rotates backwards, or it is at
+    rest and gravity starts it backwards (a walker at rest with its hip ahead of the foot
+    falls forwards: a new user's trial found it reported as rolling backwards).  During a
+    step the same fall is the stance rate's downward zero (EVENT_BACKWARDS)."""
+    if x[2] != 0:
+        return x[2] < 0
+    kind = integ.phases.kinds[phase]
+    rates = integ.functions.ode[kind](x, integ.body, integ.phases.segments[phase])
+    return float(rates[2]) <= 0
+
+
+def roll_back(integ: StepIntegrator, x: np.ndarray, phase: int, t_limit: float, trajectory, t_offset: float,
+              index: int) -> PhaseEnd:
+    """A stance leg that starts a step rotating backwards (`rolls_backwards`), followed on its
+    phase until its rate turns forwards (kind None: the step goes on from `state` after
+    `time`), or a backward fall (kind EVENT_BACKWARDS, with `message`): the hip reaches the
+    slope behind, the contact rolls back past the start of its phase (the simulation follows
+    a step's phases forwards only), or the step's time runs out."""
+    h, n = integ.settings.scan_interval * integ.tau, integ.settings.scan_points
+    start = integ.phases.boundaries[phase - 1] if phase > 0 else -LEG_FLAT
+    t = 0.0
+
+    def record(states, dt, upto, last=None):   # the scanned samples 1..upto, then `last` (time, state)
+        if trajectory is None:
+            return
+        for j in range(1, upto + 1):
+            trajectory.append(t_offset + t + j * dt, states[:, j], integ.stance, phase, index)
+        if last is not None:
+            trajectory.append(t_offset + t + last[0], last[1], integ.stance, phase, index)
+
+    while t < t_limit:
+        chunk = min(n * h, t_limit - t)
+        states = integ.scan(x, phase, chunk)
+        table = integ.event_table(states, phase)
+        rate, hip = table[EVENT_BACKWARDS, 0], table[EVENT_HIP, 0]
+        dt = chunk / n
+        for k in range(n):
+            if rate[k] < 0 <= rate[k + 1] or (rate[k] == 0 and k == 0 and rate[1] > 0):
+                tk, xk = integ.locate(states[:, k], phase, EVENT_BACKWARDS, dt, rate[k], rate[k + 1])
+                record(states, dt, k, (k * dt + tk, xk))
+                return PhaseEnd(None, t + k * dt + tk, xk)
+            if hip[k + 1] <= 0 or states[0, k + 1] <= start:
+                record(states, dt, k + 1)
+                where = ("its hip reached the slope behind the foot" if hip[k + 1] <= 0 else
+                         "it rolled back past the start of its stance phase, which the simulation does not follow")
+                return PhaseEnd(EVENT_BACKWARDS, t + (k + 1) * dt, states[:, k + 1],
+                                f"it rotated backwards from the start of the step and {where}")
+        record(states, dt, n)
+        t += chunk
+        x = states[:, -1]
+    return PhaseEnd(EVENT_BACKWARDS, t, x, "it rotated backwards from the start of the step for the whole of "
+                                           "its time")
 
 
 def integrate_stance(problem: Problem, state, duration: float, stance: int | None = None,

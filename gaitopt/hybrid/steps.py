@@ -149,12 +149,18 @@ def check_state(state) -> np.ndarray:
     not: four finite numbers, the stance leg within 90 deg of the slope normal (at 90
     deg the hip is down on the slope) and the swing leg within 180 deg (any pose about
     the hip, once)."""
-    x = np.asarray(state, dtype=float)
+    try:
+        x = np.asarray(state, dtype=float)
+    except (TypeError, ValueError):
+        gait = " (a gait's post-impact state is its state0)" if hasattr(state, "state0") else ""
+        shown = f" {state!r:.40}" if isinstance(state, str) else ""
+        raise ValueError(f"a state is 4 numbers (theta_stance, theta_swing, omega_stance, omega_swing), not "
+                         f"{type(state).__name__}{shown}{gait}") from None
     if x.shape != (4,):
         raise ValueError(f"a state has 4 entries (theta_stance, theta_swing, omega_stance, omega_swing), "
                          f"got {x.size}" + (f" in an array of shape {x.shape}" if x.ndim != 1 else ""))
     if not np.all(np.isfinite(x)):
-        raise ValueError(f"the state {list(x)} is not finite")
+        raise ValueError(f"the state {[float(v) for v in x]} is not finite")
     if abs(x[0]) >= LEG_FLAT:
         raise ValueError(f"the stance leg angle {x[0]:g} rad: at 90 deg or more from the slope normal the hip "
                          "is down on the slope (allowed: |theta_stance| < pi/2)")

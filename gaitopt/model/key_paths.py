@@ -167,6 +167,11 @@ class KeyPath:
                     and self.leg in legs):
                 raise ProblemError(source, f"key '{path}': derived from [person]; set person.* keys or the "
                                    "prosthesis' keys instead", path)
+            holder = [name for name, table in legs.items() if isinstance(table, dict) and "prosthesis_mass" in table]
+            if (isinstance(raw.get("person"), dict) and self.in_leg in {k.name for k in PROSTHESIS_KEYS}
+                    and self.leg in legs and holder and self.leg not in holder):
+                raise ProblemError(source, f"key '{path}': only one leg can be prosthetic, and the file's is "
+                                   f"'{holder[0]}' (set 'legs.{holder[0]}.{self.in_leg}')", path)
             tables = [known for known in known_paths(raw) if known.startswith(path + ".")]
             if tables:   # a table itself: --set takes one value, a key inside it
                 inside = sorted({known[len(path) + 1:].split(".")[0] for known in tables})
@@ -215,9 +220,13 @@ def set_all(raw: dict, overrides: dict[str, Any], source: str) -> None:
 
 
 def plain_number(value: Any) -> Any:
-    """A NumPy scalar as the Python number it is (np.int64(3) -> 3), so that the problem's
-    tables stay plain data (JSON and TOML); anything else as it is."""
+    """A NumPy scalar or 0-d array as the Python number it is (np.int64(3) -> 3,
+    np.array(3.2) -> 3.2), so that the problem's tables stay plain data (JSON and TOML);
+    anything else as it is."""
     if isinstance(value, numbers.Number) and not isinstance(value, (bool, int, float)) and hasattr(value, "item"):
+        return value.item()
+    if getattr(value, "shape", None) == () and hasattr(value, "item") and isinstance(value.item(),
+                                                                                     (numbers.Number, str)):
         return value.item()
     return value
 

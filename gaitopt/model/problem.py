@@ -45,6 +45,9 @@ MASS_RANGE = (1e-100, 1e100)
 """The walker's total mass (kg) for which its mass matrix (products of two masses) stays
 in floating-point range; the equations are the same at any scale inside it."""
 
+CENTIMETRE_LIKE_LENGTH = 10.0
+"""m: a lumped leg longer than this is most likely written in centimetres (a warning)."""
+
 
 @dataclass(frozen=True)
 class Leg:
@@ -90,6 +93,11 @@ class Problem:
         lines = []
         if self.implausible:
             lines.append(f"'{self.name}': outside human ranges: " + "; ".join(self.implausible))
+        if self.person is None:   # a [person]'s lengths are judged in `implausible`
+            long = [leg for leg in self.legs if leg.length > CENTIMETRE_LIKE_LENGTH]
+            if long:
+                lines.append(f"'{self.name}': a leg {long[0].length:g} m long; lengths are in metres (a human leg "
+                             f"is about 0.9 m): centimetres?")
         unread = [key for key in ("pivots", "pivot_impact") if key in self.raw]
         if unread and self.model is not ContactModel.PIVOTS:
             lines.append(f"'{self.name}': " + " and ".join(f"'{key}'" for key in unread) + " are read by "
@@ -204,7 +212,14 @@ def load(path: str | Path, overrides: dict[str, Any] | None = None) -> Problem:
                         f"{type(path).__name__} {path!r}")
     if not str(path).strip():
         raise ProblemError(str(path), "no problem file named: the name is empty")
-    path = resolve(path)
+    written, path = str(path), resolve(path)
+    if written.startswith(("./", ".\\")) and not path.exists():
+        from gaitopt.model.shipped import PROBLEMS
+
+        name = written[2:].removesuffix(".toml")
+        if (PROBLEMS / f"{name}.toml").is_file():
+            raise ProblemError(written, f"no such problem file in this folder ('./' names this folder's file); "
+                               f"the shipped problem is '{name}', written without './'")
     source = str(path)
     raw = read_toml(path)
     raw.setdefault("name", path.stem)

@@ -51,7 +51,8 @@ class AttractorKind(enum.Enum):
     APERIODIC = "aperiodic"
     FALLS = "falls"
     UNDETERMINED = "undetermined"
-    """The simulation of the walk failed (a numerical failure, not a physical outcome)."""
+    """The simulation of the walk failed (a numerical failure, not a physical outcome), or
+    it ended at `max_steps` before it could tell gaits of up to `max_period` steps."""
 
 
 @dataclass(frozen=True)
@@ -328,6 +329,10 @@ def find_attractor(walk: Walk, candidates, solve_period: Callable[[list[Step]], 
             return Attractor(AttractorKind.UNDETERMINED, None, done, f"the simulation of step {done + 1} "
                              f"{walk.ending}", natural), None
         if done >= settings.max_steps:
+            if periods and done < 2 * periods[-1]:
+                # A K-step recurrence needs 2K steps: a shorter walk cannot rule out the longer periods.
+                return Attractor(AttractorKind.UNDETERMINED, None, done, _short_walk_reason(walk, periods, settings),
+                                 natural, settings.max_period), None
             return Attractor(AttractorKind.APERIODIC, None, done, _aperiodic_reason(walk, periods, settings),
                              natural, settings.max_period), None
         if done >= next_check:
@@ -369,20 +374,14 @@ def _recurring_gait(walk: Walk, periods, tried: dict, solve_period, settings: At
 
 def shortest_period(gait, walk: Walk, solve_period):
     """The gait itself, or the gait of the shortest period d dividing its K that it
-    repeats (a K-step solution can be a d-step gait walked K / d times)."""
-    states = [np.array(step.state_start, dtype=float) for step in gait.steps]
-    names = [leg.name for leg in walk.problem.legs]
-    stances = [names.index(step.stance_leg) for step in gait.steps]
-    k = gait.period
-    for d in range(1, k):
-        if k % d or (not walk.problem.identical_legs and d % 2):
+    repeats (a K-step solution can be a d-step gait walked K / d times: `least_period`)."""
+    least = gait.least_period
+    for d in range(least, gait.period, least):   # the repeats: multiples of the least that divide K
+        if gait.period % d:
             continue
-        repeats = all(np.max(np.abs(states[j] - states[(j + d) % k])) < 1e-8 and
-                      (walk.problem.identical_legs or stances[j] == stances[(j + d) % k]) for j in range(k))
-        if repeats:
-            shorter = solve_period(list(gait.steps[:d]))
-            if shorter.converged and shorter.stable:
-                return shorter
+        shorter = solve_period(list(gait.steps[:d]))
+        if shorter.converged and shorter.stable:
+            return shorter
     return gait
 
 
@@ -392,6 +391,15 @@ def _approach_reason(gait, check: Approach, settings: AttractorSettings) -> str:
     return (f"the walk approaches it as its multipliers predict (deviation {check.deviation:.1e}, shrinking "
             f"by {gait.spectral_radius:.3g} per period; mismatch {check.mismatch:.2f} of the deviation over "
             f"{settings.window} periods)")
+
+
+def _short_walk_reason(walk: Walk, periods, settings: AttractorSettings) -> str:
+    done = len(walk.steps)
+    longest = done // 2
+    return (f"its walk ended at max_steps (--max-steps), {done} steps, before it settled onto a stable gait; "
+            f"a walk of {done} steps tells gaits of up to {longest} step{'' if longest == 1 else 's'} only, not "
+            f"of up to {periods[-1]} (max_period): more steps may settle it, and {2 * periods[-1]} or more rule "
+            "out every period")
 
 
 def _aperiodic_reason(walk: Walk, periods, settings: AttractorSettings) -> str:

@@ -61,6 +61,11 @@ class MultiplierStability:
         return bool(self.converged and self.spectral_radius < 1)
 
 
+REPEAT_TOL = 1e-8
+"""rad, rad/s: post-impact states this close are the same point of a gait's cycle
+(`Gait.least_period`; a solve converges to about 1e-11)."""
+
+
 @dataclass(frozen=True)
 class Gait(MultiplierStability):
     """A periodic gait, or the report of a solve that did not find one.
@@ -92,7 +97,7 @@ class Gait(MultiplierStability):
     """What the walker does from the default start (None: not judged)."""
     walked: bool | None = None
     """Whether this gait is the attractor: the walk from the default start settles onto
-    it (None: not judged)."""
+    it (None: not judged, or not known: the walk failed or ended before it could tell)."""
     natural_gait: "Gait | None" = field(default=None, repr=False)
     """When the walker settles into a gait of another period: the gait of the natural
     period (1 step, or a 2-step stride), if it exists; stable or not, it is not walked
@@ -136,6 +141,23 @@ class Gait(MultiplierStability):
     def stride_period(self) -> float:
         """Duration of the whole period (s)."""
         return float(sum(step.step_period for step in self.steps))
+
+    @property
+    def least_period(self) -> int:
+        """The fewest steps d (dividing `period`) after which the gait's post-impact states
+        repeat, with the same stance leg when the legs differ: d < period for a d-step gait
+        walked period / d times over (a K-step solution can be one); `period` otherwise."""
+        k = len(self.steps)
+        states = [np.array(step.state_start, dtype=float) for step in self.steps]
+        legs = [step.stance_leg for step in self.steps]
+        identical = self.problem is not None and self.problem.identical_legs
+        for d in range(1, k):
+            if k % d or (not identical and d % 2):
+                continue
+            if all(np.max(np.abs(states[j] - states[(j + d) % k])) < REPEAT_TOL and
+                   (identical or legs[j] == legs[(j + d) % k]) for j in range(k)):
+                return d
+        return k
 
     @property
     def step_period(self) -> float:

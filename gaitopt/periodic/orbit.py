@@ -20,6 +20,7 @@ from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem, require_problem
 from gaitopt.model.walker import WalkerModel, compiled_model
 from gaitopt.periodic.attractor import (
+    AttractorKind,
     AttractorSettings,
     Walk,
     find_attractor,
@@ -116,7 +117,7 @@ def solve(problem: Problem, settings: OrbitSettings | None = None, progress=None
         first = _natural_gait(problem, period, walk, settings)
     if not first.converged and not walk.fell:   # say what the walk did, too
         first = replace(first, reason=f"{first.reason}; {attractor.sentence()}")
-    return replace(first, attractor=attractor, walked=False)
+    return replace(first, attractor=attractor, walked=None if unknown_walk(attractor, first) else False)
 
 
 def start_walk(problem: Problem, settings: OrbitSettings) -> Walk:
@@ -138,7 +139,13 @@ def judge(gait: Gait, problem: Problem | None = None, settings: OrbitSettings | 
     # The attractor may be this gait solved again, from another point of its cycle, or
     # this gait walked K / d times over: the same orbit either way.
     walked = found is not None and gait.converged and (found is gait or same_orbit(found, gait, problem))
-    return replace(gait, attractor=attractor, walked=walked)
+    return replace(gait, attractor=attractor, walked=None if unknown_walk(attractor, gait) else walked)
+
+
+def unknown_walk(attractor, gait: Gait) -> bool:
+    """Whether the walk cannot say if it settles onto `gait`: it failed or ended too soon to
+    tell (UNDETERMINED), and the gait is stable (an unstable gait is never walked)."""
+    return attractor.kind is AttractorKind.UNDETERMINED and gait.converged and gait.stable
 
 
 def solve_from_steps(problem: Problem, steps, settings: OrbitSettings) -> Gait:

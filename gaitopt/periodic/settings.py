@@ -10,6 +10,7 @@ import numbers
 from dataclasses import dataclass, field
 
 from gaitopt.hybrid.steps import SimulationSettings
+from gaitopt.model.key_paths import plain_number
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.attractor import (
     AttractorSettings,
@@ -80,6 +81,9 @@ class OrbitSettings:
                 except ValueError:
                     raise GaitError(f"OrbitSettings.{name} = {value!r}: one of "
                                     f"{', '.join(repr(choice.value) for choice in kind)}") from None
+        for name in ("period", "max_iter", "settle_steps", "rk_step", "interval", "tol", "verify_tol"):
+            # A NumPy scalar or 0-d array as the Python number it is (kept as plain data).
+            object.__setattr__(self, name, plain_number(getattr(self, name)))
         if self.period is not None and (not _whole(self.period) or self.period < 1):
             raise GaitError(f"period = {self.period!r}: must be an integer >= 1")
         for name in ("max_iter", "settle_steps"):

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import enum
 import math
+import numbers
 from dataclasses import dataclass, field
 
+from gaitopt.model.key_paths import plain_number
 from gaitopt.periodic.settings import GaitError
 
 
@@ -164,8 +166,17 @@ class PoweredSettings:
     """Extra Ipopt options (`ipopt.*`), passed as they are."""
 
     def __post_init__(self):
-        # Names as the command line spells them are accepted from Python too.
-        object.__setattr__(self, "actuators", tuple(_member(Actuator, a, "actuator") for a in self.actuators))
+        # Names as the command line spells them are accepted from Python too, one name or several
+        # ("push_off" is one actuator, not eight letters; "push_off,hip" as on the command line).
+        actuators = parse_actuators(self.actuators) if isinstance(self.actuators, str) else self.actuators
+        object.__setattr__(self, "actuators", tuple(_member(Actuator, a, "actuator") for a in actuators))
+        for name in ("speed", "step_length", "step_period", "max_hip_torque", "max_stance_torque", "max_push_off",
+                     "max_push_off_torque", "push_off_fraction", "swing_clearance", "guess_slope_deg", "intervals",
+                     "starts", "rk_steps", "period"):
+            value = plain_number(getattr(self, name))   # a NumPy scalar or 0-d array as its number
+            if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
+                raise GaitError(f"{name} = {value!r}: must be a number")
+            object.__setattr__(self, name, value)
         object.__setattr__(self, "objective", _member(WorkObjective, self.objective, "objective"))
         if self.symmetry is not None:
             object.__setattr__(self, "symmetry", _member(Symmetry, self.symmetry, "symmetry"))

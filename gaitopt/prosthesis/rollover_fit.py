@@ -205,6 +205,11 @@ def fit_all(x, y) -> dict:
     return {"circle": fit_circle(x, y), "fits": fits}
 
 
+PLAUSIBLE_PEAK_FORCE = (0.7, 2.0)
+"""Body weights: the peak vertical ground reaction of a walking stance lies well inside
+(about 1.1-1.3 at comfortable speed, up to 1.5 fast; 2-3 is running)."""
+
+
 @dataclass(frozen=True)
 class RolloverMeasurement:
     """A trial's roll-over shapes (one per complete stance), pooled and fitted."""
@@ -222,6 +227,15 @@ class RolloverMeasurement:
     def fit(self, kind: FitKind) -> RolloverFit:
         return next(f for f in self.fits if f.kind is kind)
 
+    def warnings(self) -> list[str]:
+        """Plausibility warnings: a peak vertical force far from walking's 1-1.5 body
+        weights says the body mass is not the subject's, in kg (ten times too low, say)."""
+        peak = max(float(r.force[:, 1].max() / r.body_weight) for r in self.stances)
+        if PLAUSIBLE_PEAK_FORCE[0] <= peak <= PLAUSIBLE_PEAK_FORCE[1]:
+            return []
+        return [f"the peak vertical ground reaction is {peak:.3g} body weights for a body mass of {self.mass:g} kg; "
+                f"walking gives about 1-1.5: is the mass the subject's, in kg?"]
+
     def to_dict(self) -> dict:
         return {"trial": self.source, "mass": self.mass, "effective_radius": self.effective_radius,
                 "circle": self.circle, "fits": [f.to_dict() for f in self.fits],
@@ -237,6 +251,7 @@ def measure_rollover(path, mass: float, settings=None) -> RolloverMeasurement:
     """Read a trial, extract the roll-over shape of each complete stance (eq 5.1), pool
     them and fit every foot kind (`gaitopt rollover`)."""
     from gaitopt.prosthesis.gait_data import (
+        STANDARD_GRAVITY,
         TrialError,
         TrialSettings,
         read_trial,
@@ -249,8 +264,12 @@ def measure_rollover(path, mass: float, settings=None) -> RolloverMeasurement:
     x = np.concatenate([r.shape_x for r in stances])
     y = np.concatenate([r.shape_y for r in stances])
     if len(x) < MIN_POINTS:   # e.g. a force column of NaN: no sample gives a centre of pressure
+        forces = trial.force[:, 1][np.isfinite(trial.force[:, 1])]
+        peak = float(forces.max()) / (mass * STANDARD_GRAVITY) if len(forces) else math.nan
+        unit = (f" (the largest vertical force is {peak:.3g} body weights for a body mass of {mass:g} kg: is the "
+                "mass the subject's, in kg?)" if peak < PLAUSIBLE_PEAK_FORCE[0] else "")
         raise TrialError(trial.source, f"{len(x)} roll-over points in {len(stances)} stances, fewer than the "
                          f"{MIN_POINTS} a fit needs: the force samples that give the centre of pressure are "
-                         "missing or below the contact threshold")
+                         f"missing or below the contact threshold{unit}")
     everything = fit_all(x, y)
     return RolloverMeasurement(trial.source, mass, stances, everything["circle"], everything["fits"])

@@ -211,6 +211,18 @@ def _fmt(value, digits=3) -> str:
     return f"{value:.{digits}f}"
 
 
+def impact_limits(sweeps: list[dict]) -> str:
+    """' ...' naming the Fig 4.6 branches that stop where the trailing foot no longer leaves
+    the slope at heel strike (its last gamma), or ''."""
+    stops = [(r["case"], r["branch"], r["gamma"]) for r in sweeps if str(r["special"]).startswith("trailing-foot")]
+    if not stops:
+        return ""
+    where = "; ".join(f"{case}, {branch}, at gamma = {gamma:.4f}" for case, branch, gamma in stops)
+    return ("  A branch also stops where the trailing foot no longer leaves the slope at heel strike "
+            "(trailing-foot contact: beyond it the impact would take both feet, which the model's heel strike "
+            f"does not): {where}.")
+
+
 def write_report(out: Path) -> Path:
     """REPORT.md from the CSV tables of `run_all`: our numbers beside the thesis'."""
     # Long by design: fills one report template from the figure set's tables, in the report's order.
@@ -319,7 +331,7 @@ def write_report(out: Path) -> Path:
               "gamma = 0.73-0.74 and ends where the swing foot touches; the stride found beyond it is "
               "another branch, on which the larger inter-leg angle belongs to the other stance leg.  A "
               "warm-started sweep (an earlier version of this figure) jumped from one to the other without "
-              "showing either end.",
+              "showing either end." + impact_limits(sweeps),
               "* The optimal gains at 17 cm have the thesis' order (inter-leg symmetry needs a larger gain than "
               "step-period symmetry) and its magnitudes to within 15 % and 10 %.  The inter-leg-symmetric "
               "gait at 17 cm is unstable here: a walker cannot settle onto it, which the thesis' simulation "

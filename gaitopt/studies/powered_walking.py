@@ -194,7 +194,15 @@ def write_report(out: Path) -> Path:
                   f"speeds {table[0]['speed']:g}-{table[-1]['speed']:g} ({len(table)} speeds): about a quarter, "
                   "as Kuo found; the ratio follows his 4 cos^4 alpha (alpha half the inter-leg angle) to "
                   f"{max(abs(t['ratio'] / t['kuo_ratio'] - 1) for t in table):.1%}. It is below 4 because "
-                  "the steps are not short: 4 is the limit of small alpha."]
+                  "the steps are not short: 4 is the limit of small alpha. What is left is the optimiser's "
+                  f"mesh, not the physics: the stance torque is constant on each of {PoweredSettings().intervals} "
+                  "intervals, so it cannot be the impulse just after heel strike that Kuo's optimum is, and "
+                  "its work lies above the impulsive value by an amount that falls as the intervals are "
+                  "refined (at speed 0.4 and step length 0.7: 0.0559436 with 20 intervals, 0.0555013 with "
+                  "40, 0.0553318 with 80, against the impulsive (1/2) v-^2 sin^2 2 alpha = 0.0552233; measured "
+                  "once with `gaitopt optimize simplest_walker --set slope_deg=0 --actuators "
+                  "stance_torque,hip_spring --speed 0.4 --step-length 0.7 --ignore-scuffing --intervals N`, "
+                  "not by this study, and an independent re-simulation of these optima gave the same works)."]
     checks = [r for r in comparison if converged(r)]
     if checks:
         push = [abs(float(r["positive_work"]) / float(r["kuo_push_off_work"]) - 1) for r in checks

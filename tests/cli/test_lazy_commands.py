@@ -7,7 +7,8 @@ import importlib
 import subprocess
 import sys
 
-from gaitopt.cli.app import GROUPS, build_parser, command_of
+import gaitopt
+from gaitopt.cli.app import GROUPS, VERSION_ONLY, build_parser, command_of
 
 
 def test_the_group_table_is_what_the_groups_register():
@@ -27,7 +28,16 @@ def test_one_command_parser_and_the_full_one():
     reference = build_parser("reference")   # it documents every command
     assert next(a for a in reference._actions if isinstance(a, argparse._SubParsersAction)).choices.keys() == \
         choices.keys()
-    assert command_of(["--version"]) is None and command_of(["solve", "x.toml", "--json"]) == "solve"
+    assert command_of(["--help"]) is None and command_of(["solve", "x.toml", "--json"]) == "solve"
+    assert command_of(["--version"]) == VERSION_ONLY and command_of(["--version", "--help"]) is None
+
+
+def test_the_version_imports_no_command_group():
+    code = ("import sys\nfrom gaitopt.cli.app import main\nassert main(['--version']) == 0\n"
+            "print('IMPORTED:' + ','.join(m for m in sys.modules if m.startswith('gaitopt.cli.') and "
+            "m.split('.')[2] in " + repr(list(GROUPS)) + "))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert result.stdout.strip().splitlines() == [f"gaitopt {gaitopt.__version__}", "IMPORTED:"]
 
 
 def test_a_solve_imports_no_other_group():

@@ -14,6 +14,7 @@ Expected values:
 """
 
 import csv
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -320,6 +321,73 @@ def test_a_gait_whose_foot_would_lift_off_is_no_walk(capsys):
     assert main(["continue", "goswami", "--param", "slope_deg", "--from", "20", "--to", "12",
                  "--period", "1", "--no-switch", "--judge", "0"]) == 1
     assert "no branch from slope_deg = 20" in capsys.readouterr().err
+
+
+def test_a_branch_stops_where_the_heel_strike_impulse_would_pull_the_foot(monkeypatch):
+    """The ground can only push the landing foot: a branch stops where the least normal
+    component of its heel-strike impulses reaches zero, as at lift-off in stance.  No
+    shipped walker reaches it (the Goswami walker's is +13.6 N s at 3 deg, +40.3 at 20), so
+    the margin is moved by the value it takes at 3.5 deg, found by a direct solve (it grows
+    with the slope): the branch from 4 deg down must stop there, located to the
+    continuation's accuracy, and a branch from 3 deg stops at its start."""
+    from gaitopt.hybrid.ground_contact import GroundContact
+    at = solve(GOSWAMI.with_values({"slope_deg": 3.5})).ground_contact
+    threshold = at.least_impact_normal / at.body_weight
+    assert threshold > 0.05   # s: the real margin is far from zero
+    original = GroundContact.tests
+
+    def moved(self):
+        tests = original(self)
+        assert tests["impact_lift_off"] == self.least_impact_normal / self.body_weight
+        return {**tests, "impact_lift_off": tests["impact_lift_off"] - threshold}
+
+    monkeypatch.setattr(GroundContact, "tests", moved)
+    branch = continue_gait(GOSWAMI, "slope_deg", 4.0, 3.0, ContinuationSettings(switch_branches=False))
+    assert branch.end is BranchEnd.STOPPED
+    (stop,) = [s for s in branch.special if s.kind is SpecialKind.LIFT_OFF]
+    assert stop.parameter == pytest.approx(3.5, abs=1e-6)
+    assert "heel strike's impulse reaches zero" in stop.label
+    assert min(point.parameter for point in branch.points) >= 3.5 - 1e-6
+    start = continue_gait(GOSWAMI, "slope_deg", 3.0, 4.0, ContinuationSettings(switch_branches=False))
+    assert start.end is BranchEnd.STOPPED and len(start.points) == 1
+    assert "the normal component of its heel strike's impulse is" in start.special[0].label
+
+
+def test_the_trailing_foot_leaves_the_slope_as_the_compass_kinematics_say():
+    """Assumption A2: the trailing foot leaves the slope without an impulse as the heel
+    strikes.  For point feet its height above the slope is L cos(theta_st) - L cos(theta_sw)
+    (both angles from the slope's normal), so it rises at L (sin(theta_sw) omega_sw -
+    sin(theta_st) omega_st) just after the impact, +0.393 m/s for the Goswami walker; an
+    independent model (a helper's, rolling kinematics) gave 0.22-0.49 m/s on roll-over feet
+    and the mid amputee, as here."""
+    gait = solve(GOSWAMI)
+    (theta_st, theta_sw, omega_st, omega_sw), length = gait.state0, GOSWAMI.legs[0].length
+    rise = length * (math.sin(theta_sw) * omega_sw - math.sin(theta_st) * omega_st)
+    contact = gait.ground_contact
+    assert contact.least_trailing_lift_off == pytest.approx(rise, rel=1e-8) and rise > 0.3
+    assert not contact.trailing_foot_stays and contact.walkable
+    for name, low, high in (("rollover_gain08", 0.48, 0.50), ("amputee_mid", 0.22, 0.23)):
+        assert low < solve(load(name)).ground_contact.least_trailing_lift_off < high
+    staying = dataclasses.replace(contact, least_trailing_lift_off=-0.01)
+    assert staying.trailing_foot_stays and not staying.walkable and not staying.lifts_off
+    (words,) = staying.violations()
+    assert "the trailing foot moves into the slope at 0.01 m/s" in words
+    assert staying.to_dict()["trailing_foot_stays"] is True
+
+
+def test_a_branch_stops_where_the_trailing_foot_would_stay_on_the_slope(monkeypatch):
+    """The margin moved to its value at 3.5 deg (it grows with the slope, as the impulse's):
+    the branch from 4 deg down stops there (TC), located to the continuation's accuracy."""
+    from gaitopt.hybrid.ground_contact import GroundContact
+    threshold = solve(GOSWAMI.with_values({"slope_deg": 3.5})).ground_contact.least_trailing_lift_off
+    original = GroundContact.tests
+    monkeypatch.setattr(GroundContact, "tests", lambda self: {
+        **original(self), "trailing_lift_off": original(self)["trailing_lift_off"] - threshold})
+    branch = continue_gait(GOSWAMI, "slope_deg", 4.0, 3.0, ContinuationSettings(switch_branches=False))
+    assert branch.end is BranchEnd.STOPPED
+    (stop,) = [s for s in branch.special if s.kind is SpecialKind.TRAILING_CONTACT]
+    assert stop.parameter == pytest.approx(3.5, abs=1e-6) and "TC1" in branch.tags()
+    assert "the trailing foot no longer leaves the slope at heel strike" in stop.label
 
 
 @pytest.mark.parametrize("name, slope, impact_friction", [("goswami", 3.0, 0.246), ("goswami", 8.0, 0.502),

@@ -218,6 +218,50 @@ def test_falls_are_outcomes_not_exceptions():
     assert timed_out.outcome is Outcome.NO_HEEL_STRIKE
 
 
+def test_a_walker_at_rest_falls_the_way_gravity_starts_it():
+    """At rest, the stance leg 0.05 rad past the slope's normal on a 3 deg slope (the hip
+    5.9 deg ahead of the foot, the swing leg hanging): gravity starts it forwards and it falls
+    on its hip; it was reported as rolling backwards, before anything was integrated (a new
+    user's trial; `basin`'s batched walk said it falls on its hip).  At rest 0.2 rad behind
+    (8.5 deg behind the vertical) it does roll backwards; started slowly backwards from the
+    pose ahead, it turns and falls forwards (below)."""
+    ahead = simulate(GOSWAMI, [0.05, 0.0, 0.0, 0.0], 2)
+    assert ahead.outcome is Outcome.FELL_HIP and not ahead.steps
+    assert simulate(GOSWAMI, [-0.2, 0.0, 0.0, 0.0], 2).outcome is Outcome.FELL_BACKWARDS
+    assert simulate(GOSWAMI, [0.05, 0.0, -0.1, 0.0], 2).outcome is Outcome.FELL_HIP
+
+
+def test_a_stance_leg_rotating_backwards_is_followed_until_gravity_turns_it():
+    """From (0.2, -0.2, -0.5, 0) on 3 deg the stance leg rotates backwards, but its hip is
+    ahead of the foot: gravity turns it forwards at 0.1316 s and it falls on its hip at
+    0.946 s (a second new user's own Lagrangian integration: about 0.13 and 0.95 s).  It was
+    reported as rolling backwards before anything was integrated.  The reversal time is
+    checked here against scipy's DOP853 on the same equations with its own event location."""
+    from scipy.integrate import solve_ivp
+
+    run = simulate(GOSWAMI, [0.2, -0.2, -0.5, 0.0], 3, record=True)
+    assert run.outcome is Outcome.FELL_HIP and not run.steps
+    times, states = np.array(run.trajectory.time), np.array(run.trajectory.state)
+    assert np.all(np.diff(times) >= 0)
+    turn = int(np.flatnonzero(states[:, 2] >= 0)[0])
+    integ = StepIntegrator(WalkerModel(GOSWAMI), 0, SimulationSettings())
+    ode, seg = integ.functions.ode[integ.phases.kinds[0]], integ.phases.segments[0]
+
+    def rates(t, x):
+        return np.array(ode(x, integ.body, seg), dtype=float).ravel()
+
+    def reverses(t, x):
+        return x[2]
+    reverses.terminal, reverses.direction = True, 1
+    reference = solve_ivp(rates, (0, 1), [0.2, -0.2, -0.5, 0.0], method="DOP853", rtol=1e-12, atol=1e-12,
+                          events=reverses)
+    assert times[turn] == pytest.approx(reference.t_events[0][0], abs=1e-9)
+    assert times[turn] == pytest.approx(0.1316, abs=1e-4) and times[-1] == pytest.approx(0.946, abs=1e-3)
+    behind = simulate(GOSWAMI, [-0.3, 0.3, -0.3, 0.0], 3)
+    assert behind.outcome is Outcome.FELL_BACKWARDS and "its hip reached the slope behind the foot" in \
+        behind.message
+
+
 def test_simulate_command_json(capsys, monkeypatch, tmp_path):
     monkeypatch.chdir(ROOT)
     csv_path = tmp_path / "steps.csv"

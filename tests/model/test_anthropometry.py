@@ -101,6 +101,19 @@ def test_bad_anthropometry(edit, fragment):
     assert fragment in str(info.value) and str(info.value).startswith("person.toml: ")
 
 
+@pytest.mark.parametrize("key", ["legs.physiological.prosthesis_mass", "legs.physiological.prosthesis_com_height"])
+def test_a_prosthesis_key_set_on_the_other_leg_names_the_prosthetic_one(key):
+    """--set of a prosthesis key on the physiological leg said "unknown key (did you mean
+    legs.prosthetic...)", where the same line in the file says only one leg can be prosthetic."""
+    with pytest.raises(ProblemError) as info:
+        loads(PERSON, {key: 1.0}, source="person.toml")
+    assert f"key '{key}': only one leg can be prosthetic, and the file's is 'prosthetic' (set " \
+           f"'legs.prosthetic.{key.rsplit('.', 1)[1]}')" in str(info.value)
+    in_file = "only one leg can be prosthetic" if key.endswith("mass") else "needs 'legs.physiological.prosthesis_mass'"
+    with pytest.raises(ProblemError, match=in_file):
+        loads(PERSON.replace("[legs.physiological]", f"[legs.physiological]\n{key.rsplit('.', 1)[1]} = 1.0"))
+
+
 def test_interpolation_outside_the_table_is_refused():
     text = "slope_deg = 2.0\n[person]\ninterpolate = \"table_4_1\"\nmass = 120.0\n[leg]\n"
     with pytest.raises(ProblemError, match="outside the tabulated persons of Table 4.1"):

@@ -247,6 +247,19 @@ def test_file_errors(tmp_path):
         load(bad)
 
 
+def test_a_dot_slash_name_is_this_folders_file_and_says_so(tmp_path, monkeypatch):
+    """'./amputee_mid' in a folder without it: the hint suggested 'amputee_mid', the very
+    name refused (Path drops the './'); it now says what './' means (a new user's trial)."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ProblemError) as info:
+        load("./amputee_mid")
+    assert str(info.value) == ("./amputee_mid: no such problem file in this folder ('./' names this folder's "
+                               "file); the shipped problem is 'amputee_mid', written without './'")
+    (tmp_path / "amputee_mid.toml").write_text((ROOT / "problems" / "goswami.toml").read_text())
+    assert load("./amputee_mid").name == load("goswami").name   # the user's own file comes first
+    assert load("amputee_mid").name == load("goswami").name
+
+
 @pytest.mark.parametrize("argv, fragment", [
     (["simulate", "nowhere.toml"], "nowhere.toml: no such problem file"),
     (["simulate", "problems/goswami.toml", "--set", "leg.mas=3"], "did you mean 'leg.mass'"),

@@ -177,6 +177,27 @@ def test_a_light_amputee_does_not_settle():
     assert min(change[k] for k in range(2, 33, 2)) > 1e-4
 
 
+def test_a_walk_too_short_to_tell_is_undetermined_not_aperiodic():
+    """A K-step recurrence needs 2K steps of walk: `--max-steps 2` called the Goswami walker
+    aperiodic ("no gait of up to 32 steps attracts its walk of 2 steps") and said it does
+    not walk its gait, which it settles into by its third step (a new user's trial).  The
+    light amputee, which does not settle (above), is undetermined after 63 steps and
+    aperiodic after 64."""
+    short = solve(GOSWAMI, OrbitSettings(attractor=AttractorSettings(max_steps=2)))
+    assert short.attractor.kind is AttractorKind.UNDETERMINED and short.walked is None
+    assert short.converged and short.period == 1 and short.attractor.steps_simulated == 2
+    assert "a walk of 2 steps tells gaits of up to 1 step only" in short.attractor.reason
+    assert "more steps may settle it, and 64 or more rule out every period" in short.attractor.reason
+    settled = solve(GOSWAMI, OrbitSettings(attractor=AttractorSettings(max_steps=3)))
+    assert settled.attractor.kind is AttractorKind.PERIODIC and settled.walked is True
+    light = winter_problem(50, 1.55, 2.5, 1.4)
+    for max_steps, kind in ((63, AttractorKind.UNDETERMINED), (64, AttractorKind.APERIODIC)):
+        gait = solve(light, OrbitSettings(attractor=AttractorSettings(max_steps=max_steps)))
+        assert gait.attractor.kind is kind and gait.attractor.steps_simulated == max_steps
+        # Its stride is unstable: never walked, whatever the walk's length.
+        assert not gait.stable and gait.walked is False
+
+
 def test_an_amputee_who_falls_is_told_so():
     problem = winter_problem(70, 1.75, 3.0, 1.4)
     gait = solve(problem)

@@ -421,12 +421,18 @@ def test_no_gait_exits_1_with_the_solvers_status(tmp_path, capsys, monkeypatch, 
     assert not list(tmp_path.iterdir())
 
 
-def test_a_simulation_that_ends_at_once_is_one_line_and_nothing_written(tmp_path, capsys):
-    """A start whose stance leg does not rotate forwards ends before its first moment."""
-    assert main(["animate", "goswami", "--simulate", "--state", "0,0,0,0", "--out", str(tmp_path / "w.gif")]) == 1
-    line = one_error_line(capsys.readouterr().err)
-    assert line.startswith("gaitopt: error: nothing to animate: the simulation from the given state ends at once")
-    assert not list(tmp_path.iterdir())
+@pytest.mark.parametrize("state, fall", [("0,0,0,0", "fell: the hip reached the slope"),
+                                         ("-0.3,0.3,-0.3,0", "fell: the stance leg stopped and rolled backwards")])
+def test_a_start_that_falls_at_once_is_drawn_falling(tmp_path, capsys, state, fall):
+    """At rest, the leg normal to a 3 deg slope, the walker falls forwards; rotating backwards
+    with its hip behind the foot, it falls backwards.  Both were 'ends at once, nothing to
+    animate' while a stance leg not rotating forwards was called a backward fall before
+    anything was integrated (a new user's trial); now the fall itself is drawn."""
+    out = tmp_path / "w.gif"
+    assert main(["animate", "goswami", "--simulate", "--state", state, "--out", str(out)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(f"Goswami compass gait: a simulation from the given state ({fall}")
+    assert out.stat().st_size > 0
 
 
 def test_animate_a_simulation_says_what_it_wrote(tmp_path, capsys):
