@@ -2,6 +2,10 @@
 most, loaded once, and their gaits, solved once per session (each test that reads
 one checks its own facts about it)."""
 
+import os
+import shutil
+import tempfile
+
 import pytest
 
 from gaitopt.base.threads import one_blas_thread
@@ -39,8 +43,19 @@ def rollover_gait(rollover):
 
 def pytest_configure(config):
     """The tests run as the command does, on one BLAS thread (gaitopt.base.threads): the
-    same numbers, and pytest-xdist's worker per core does not oversubscribe the cores."""
+    same numbers, and pytest-xdist's worker per core does not oversubscribe the cores.
+
+    Their per-user caches (compiled functions, default starts) are a folder of this run,
+    made by the controller and inherited by its workers and their subprocesses: every
+    search and compile runs once in each test run, never read from an earlier one's."""
     one_blas_thread()
+    if not os.environ.get("PYTEST_XDIST_WORKER"):   # the controller, or a run without xdist
+        os.environ["GAITOPT_CACHE_DIR"] = tempfile.mkdtemp(prefix="gaitopt-test-cache-")
+
+
+def pytest_unconfigure(config):
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        shutil.rmtree(os.environ["GAITOPT_CACHE_DIR"], ignore_errors=True)
 
 
 def pytest_collection_modifyitems(items):

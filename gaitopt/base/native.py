@@ -48,6 +48,7 @@ from pathlib import Path
 import casadi as ca
 
 from gaitopt.base import interrupts
+from gaitopt.base.user_cache import cache_root, switched_off
 
 FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
 """-ffp-contract=off: no fused multiply-add, so that the rounding is the virtual machine's."""
@@ -60,8 +61,6 @@ STALE_BUILD_SECONDS = 3600.0
 
 SELF_CHECKS = 8
 """Random inputs on which a new library must give the virtual machine's numbers."""
-
-OFF = ("0", "false", "off", "no")
 
 
 class NativeSource(enum.Enum):
@@ -89,11 +88,7 @@ class NoNativeCode(Exception):
 
 def cache_folder() -> Path:
     """Where compiled functions are kept (`GAITOPT_CACHE_DIR`/native, else the user's cache)."""
-    chosen = os.environ.get("GAITOPT_CACHE_DIR")
-    if chosen:
-        return Path(chosen) / "native"
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "gaitopt" / "native"
+    return cache_root() / "native"
 
 
 def compiler() -> list[str]:
@@ -113,7 +108,7 @@ def compiler() -> list[str]:
 
 def native(function: ca.Function) -> Native:
     """`function` compiled (or loaded from the cache), else `function` itself."""
-    if os.environ.get("GAITOPT_NATIVE", "").strip().lower() in OFF:
+    if switched_off("GAITOPT_NATIVE"):
         return Native(function, NativeSource.VIRTUAL_MACHINE, "GAITOPT_NATIVE=" + os.environ["GAITOPT_NATIVE"])
     return compiled_once(function)
 

@@ -33,11 +33,13 @@ turns it forwards (`roll_back`), or it falls backwards.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+from gaitopt.base.user_cache import JsonCache
 from gaitopt.hybrid.events import EVENT_FAILED, LEG_FLAT, PhaseEnd
 from gaitopt.hybrid.integrator import StepIntegrator, run_phase
 from gaitopt.hybrid.pivots import simulate_pivots
@@ -271,13 +273,34 @@ def default_state(problem: Problem, settings: SimulationSettings | None = None) 
     return default_start(problem, settings).state
 
 
+START_CACHE = JsonCache("starts", "GAITOPT_START_CACHE")
+"""Default starts found by earlier processes (docs/performance.md#start-cache)."""
+
+
 @functools.lru_cache(maxsize=256)
 def default_start(problem: Problem, settings: SimulationSettings | None = None) -> DefaultStart:
-    """`default_state` with whether a candidate walked (see `DefaultStart`)."""
+    """`default_state` with whether a candidate walked (see `DefaultStart`).
+
+    The search is deterministic, so its answer is kept in a per-user cache
+    (`START_CACHE`) and read back bit for bit by later processes."""
     settings = settings or SimulationSettings()
     if not problem.model.continuous:
         # The pivot model starts where its rolling limit does.
         return default_start(problem.rolling_limit(), settings)
+    # The physics, not the labels: a problem renamed or moved has the same start.
+    inputs = repr((dataclasses.replace(problem, name="", source="", person=None), settings))
+    stored = START_CACHE.get(inputs)
+    if isinstance(stored, dict) and isinstance(stored.get("walked"), bool):
+        state = np.array(stored.get("state"), dtype=float) if isinstance(stored.get("state"), list) else None
+        if state is not None and state.shape == (4,) and np.all(np.isfinite(state)):
+            return DefaultStart(state, stored["walked"])
+    start = search_default_start(problem, settings)
+    START_CACHE.put(inputs, {"state": start.state.tolist(), "walked": start.walked})
+    return start
+
+
+def search_default_start(problem: Problem, settings: SimulationSettings) -> DefaultStart:
+    """The search of `default_state` itself, for a rolling-contact `problem` (no cache)."""
     fallback = None
     for alpha, post in candidate_poses(problem):
         if not np.all(np.isfinite(post)):   # a pose the impact map cannot take (degenerate masses)

@@ -100,18 +100,31 @@ def bench_textbook_route(problem, repeats: int) -> dict:
 
 
 def bench_cold_solve(problem_file, repeats: int) -> dict:
-    """A cold `gaitopt solve PROBLEM`: a new process (imports, model derivation, shooting
-    system, default start, solve, verification), wall time, best of `repeats`."""
+    """A cold `gaitopt solve PROBLEM`, a new process (imports, model derivation, shooting
+    system, default start, solve, verification), wall time, best of `repeats`: with the
+    default start an earlier process left in the per-user cache, against a first process
+    with an empty cache (docs/performance.md#start-cache)."""
+    import os
     import subprocess
     import sys
+    import tempfile
 
     command = [sys.executable, "-m", "gaitopt", "solve", str(problem_file)]
 
-    def run():
-        subprocess.run(command, check=True, capture_output=True)
+    def run(cache: str):
+        subprocess.run(command, check=True, capture_output=True, env={**os.environ, "GAITOPT_CACHE_DIR": cache})
 
-    return {"name": f"cold `gaitopt solve {problem_file.stem}` (a new process, wall)",
-            "seconds": _best(run, repeats)}
+    with tempfile.TemporaryDirectory() as kept:
+        run(kept)   # the earlier process that leaves the start
+        cached = _best(lambda: run(kept), repeats)
+
+        def first():
+            with tempfile.TemporaryDirectory() as empty:
+                run(empty)
+        empty = _best(first, repeats)
+    return {"name": f"cold `gaitopt solve {problem_file.stem}` (a new process, wall): start from an "
+                    "earlier process, against a first process (empty cache)",
+            "direct_s": cached, "baseline_s": empty, "ratio": empty / cached}
 
 
 def run_benchmarks(quick: bool = False) -> dict:
@@ -124,7 +137,7 @@ def run_benchmarks(quick: bool = False) -> dict:
         timings.append(bench_model_build(problem, repeats))
         cases.append(bench_step(problem, repeats))
     for name in ("goswami", "rollover_gain08"):
-        timings.append(bench_cold_solve(PROBLEMS / f"{name}.toml", 1 if quick else 3))
+        cases.append(bench_cold_solve(PROBLEMS / f"{name}.toml", 1 if quick else 3))
     for problem in (goswami, rollover, goswami.with_values({"slope_deg": 4.2})):
         cases.append(bench_direct_solve(problem, repeats))
     cases.append(bench_textbook_route(goswami, repeats))

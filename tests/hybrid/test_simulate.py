@@ -299,3 +299,41 @@ def test_simulate_refuses_a_count_or_leg_it_cannot_take(options, fragment):
     with pytest.raises(ValueError, match=fragment):
         simulate(problem, **{"steps": 1, **options})
     assert simulate(problem, steps=0).steps == ()
+
+
+def test_default_start_from_the_cache_is_the_search_bit_for_bit(tmp_path, monkeypatch):
+    """A later process reads the search's answer (hybrid.simulation.START_CACHE); a
+    renamed problem shares it, another slope does not, and a switched-off cache searches."""
+    import dataclasses
+
+    from gaitopt.hybrid import simulation
+    from gaitopt.hybrid.steps import SimulationSettings
+
+    monkeypatch.setenv("GAITOPT_CACHE_DIR", str(tmp_path))
+    problem = load("rollover_gain08")
+    settings = SimulationSettings()
+    searched = simulation.search_default_start(problem, settings)
+    simulation.default_start.cache_clear()
+    first = simulation.default_start(problem)
+    assert np.array_equal(first.state, searched.state) and first.walked is searched.walked
+    assert len(list((tmp_path / "starts").glob("*.json"))) == 1
+
+    searches = []
+    monkeypatch.setattr(simulation, "search_default_start",
+                        lambda *args: searches.append(args) or searched)
+    simulation.default_start.cache_clear()   # as a new process
+    renamed = dataclasses.replace(problem, name="another name", source="/elsewhere/x.toml")
+    again = simulation.default_start(renamed)
+    assert searches == [] and np.array_equal(again.state, searched.state) and again.walked
+    (stored,) = (tmp_path / "starts").glob("*.json")
+    stored.write_text(stored.read_text().replace('"state": [', '"state": [1.0, '))   # five numbers
+    simulation.default_start.cache_clear()
+    simulation.default_start(problem)
+    assert len(searches) == 1
+    simulation.default_start(dataclasses.replace(problem, slope=problem.slope + 1e-3))
+    assert len(searches) == 2
+    simulation.default_start.cache_clear()
+    monkeypatch.setenv("GAITOPT_START_CACHE", "0")
+    simulation.default_start(problem)
+    assert len(searches) == 3
+    simulation.default_start.cache_clear()
