@@ -27,7 +27,11 @@ GOSWAMI = gaitopt.load("goswami")
     (lambda: gaitopt.optimize("goswami"), TypeError, "optimize(problem)"),
     (lambda: gaitopt.solve(GOSWAMI, tol="1e-9"), GaitError, "OrbitSettings.tol = '1e-9': must be a finite number > 0"),
     (lambda: gaitopt.solve(GOSWAMI, tol=float("nan")), GaitError, "OrbitSettings.tol = nan"),
-    (lambda: gaitopt.solve(GOSWAMI, period=True), GaitError, "period = True: must be an integer >= 1"),
+    (lambda: gaitopt.solve(GOSWAMI, period=True), GaitError, "period = True: must be an integer from 1 to 64"),
+    # The command's cap (--period) is the library's (a solve of 65 steps built its system first).
+    (lambda: gaitopt.solve(GOSWAMI, period=65), GaitError, "period = 65: must be an integer from 1 to 64"),
+    (lambda: gaitopt.continue_gait(GOSWAMI, "slope_deg", 3.0, 4.0, max_period=128), GaitError,
+     "max_period from 1 to 64, got 500 and 128"),
     (lambda: gaitopt.solve(GOSWAMI, max_iter=2.5), GaitError, "OrbitSettings.max_iter = 2.5: must be an integer"),
     (lambda: gaitopt.solve(GOSWAMI, simulation=None), GaitError, "OrbitSettings.simulation = None: must be a "
                                                                  "SimulationSettings"),

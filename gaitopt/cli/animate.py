@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from gaitopt.cli.common import (
-    MAX_PERIOD,
     Failure,
     Interrupted,
     UsageError,
@@ -18,6 +17,7 @@ from gaitopt.cli.common import (
     progress_bar,
     walk_progress,
 )
+from gaitopt.periodic.settings import MAX_PERIOD
 
 MAX_ANIMATED_STEPS = 100
 """--steps: the longest walk drawn (every frame is rendered, and a GIF's are held in memory)."""

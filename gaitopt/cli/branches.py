@@ -12,7 +12,6 @@ import numpy as np
 
 from gaitopt.base.tables import write_csv
 from gaitopt.cli.common import (
-    MAX_PERIOD,
     Failure,
     Interrupted,
     UsageError,
@@ -41,7 +40,7 @@ from gaitopt.continuation.saved import (
     saved_words,
 )
 from gaitopt.periodic.gait import Gait
-from gaitopt.periodic.settings import OrbitSettings
+from gaitopt.periodic.settings import MAX_PERIOD, OrbitSettings
 
 
 def judge_count(text: str) -> int | None:

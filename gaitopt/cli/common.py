@@ -191,10 +191,6 @@ def output_folder(path: str, option: str = "--out") -> Path:
         raise UsageError(str(error)) from None
 
 
-MAX_PERIOD = 64
-"""--period: the longest gait a command solves (a K-step shooting system grows with K;
-the attractor search looks up to 32)."""
-
 MAX_RATE = 100.0
 """--state rates are refused beyond this many times the walker's pendulum rate sqrt(g / L)."""
 

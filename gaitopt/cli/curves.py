@@ -8,7 +8,6 @@ import argparse
 import sys
 
 from gaitopt.cli.common import (
-    MAX_PERIOD,
     Failure,
     Interrupted,
     UsageError,
@@ -27,7 +26,7 @@ from gaitopt.continuation.branch import ContinuationSettings
 from gaitopt.continuation.parameter_pair import ParameterPair
 from gaitopt.continuation.two_parameter import continue_special_point
 from gaitopt.model.keys import ProblemError
-from gaitopt.periodic.settings import OrbitSettings
+from gaitopt.periodic.settings import MAX_PERIOD, OrbitSettings
 
 
 def key_pair(text: str) -> tuple[str, str]:

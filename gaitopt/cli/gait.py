@@ -10,7 +10,6 @@ import numpy as np
 
 from gaitopt.base.tables import write_csv
 from gaitopt.cli.common import (
-    MAX_PERIOD,
     POSITIVE,
     Failure,
     Interrupted,
@@ -37,7 +36,7 @@ from gaitopt.model.keys import ContactModel, key_reference
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.orbit import candidate_search_progress, solve
-from gaitopt.periodic.settings import GaitChoice, OrbitSettings, SolveMethod
+from gaitopt.periodic.settings import MAX_PERIOD, GaitChoice, OrbitSettings, SolveMethod
 
 
 def register(sub) -> None:

@@ -13,7 +13,7 @@ import numpy as np
 
 from gaitopt.base.plain import to_plain
 from gaitopt.periodic.gait import SAVED_FORMAT, Gait, problem_definition
-from gaitopt.periodic.settings import GaitError
+from gaitopt.periodic.settings import MAX_PERIOD, GaitError
 
 
 @dataclass(frozen=True)
@@ -42,8 +42,9 @@ class ContinuationSettings:
         if not 0 < self.min_step <= self.step <= self.max_step:
             raise GaitError(f"continuation steps must satisfy 0 < min_step <= step <= max_step, got "
                             f"{self.min_step}, {self.step}, {self.max_step}")
-        if self.max_points < 1 or self.max_period < 1:
-            raise GaitError("continuation max_points and max_period must be >= 1")
+        if self.max_points < 1 or not 1 <= self.max_period <= MAX_PERIOD:
+            raise GaitError(f"continuation max_points must be >= 1 and max_period from 1 to {MAX_PERIOD}, got "
+                            f"{self.max_points} and {self.max_period}")
 
 
 class SpecialKind(enum.Enum):

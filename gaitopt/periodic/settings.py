@@ -42,6 +42,11 @@ class GaitChoice(enum.Enum):
     SHORT = "short"    # the shortest step period among the gaits found
 
 
+MAX_PERIOD = 64
+"""The longest gait solved, in steps (a K-step shooting system grows with K; the
+attractor search looks up to 32)."""
+
+
 @dataclass(frozen=True)
 class OrbitSettings:
     """Options of the periodic-gait solve.  Times in pendulum times sqrt(L / g)."""
@@ -84,8 +89,8 @@ class OrbitSettings:
         for name in ("period", "max_iter", "settle_steps", "rk_step", "interval", "tol", "verify_tol"):
             # A NumPy scalar or 0-d array as the Python number it is (kept as plain data).
             object.__setattr__(self, name, plain_number(getattr(self, name)))
-        if self.period is not None and (not _whole(self.period) or self.period < 1):
-            raise GaitError(f"period = {self.period!r}: must be an integer >= 1")
+        if self.period is not None and (not _whole(self.period) or not 1 <= self.period <= MAX_PERIOD):
+            raise GaitError(f"period = {self.period!r}: must be an integer from 1 to {MAX_PERIOD}")
         for name in ("max_iter", "settle_steps"):
             if not _whole(getattr(self, name)) or getattr(self, name) < 1:
                 raise GaitError(f"OrbitSettings.{name} = {getattr(self, name)!r}: must be an integer >= 1")
@@ -127,8 +132,8 @@ def check_continuous(problem: Problem, what: str) -> None:
 
 def check_period(problem: Problem, period: int) -> None:
     """Refuse K < 1, and an odd K for different legs (they alternate in stance)."""
-    if period < 1:
-        raise GaitError(f"period {period}: must be >= 1")
+    if not 1 <= period <= MAX_PERIOD:
+        raise GaitError(f"period {period}: must be from 1 to {MAX_PERIOD}")
     if not problem.identical_legs and period % 2:
         raise GaitError(f"period {period} for '{problem.name}': its two legs differ and alternate "
                         "as stance leg, so a periodic gait has an even number of steps (try 2)")

@@ -326,7 +326,7 @@ def test_plain_data_of_the_wrong_shape_is_refused():
         from_plain(OrbitSettings, {"period": 1.5})
     with pytest.raises(PlainDataError, match="OrbitSettings.method: 'fast' is not one of"):
         from_plain(OrbitSettings, {"method": "fast"})
-    with pytest.raises(PlainDataError, match="period = 0: must be an integer >= 1"):
+    with pytest.raises(PlainDataError, match="period = 0: must be an integer from 1 to 64"):
         from_plain(OrbitSettings, {"period": 0})
 
 
