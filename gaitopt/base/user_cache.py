@@ -62,10 +62,13 @@ def code_fingerprint() -> str:
 
 def fingerprint(package: Path) -> str:
     """A hash of the source of every module in `package`, the versions of Python, CasADi
-    and NumPy, and the machine: any edit to any module changes it, so a cached answer
+    and NumPy, and the machine (its name too): any edit to any module changes it, so a cached answer
     never outlives the code that computed it."""
     digest = hashlib.sha256()
-    for part in (sys.version, ca.__version__, np.__version__, platform.machine(), platform.system()):
+    # The host's name too: a home folder shared by a cluster's nodes may meet CPUs whose
+    # libm rounds differently (FMA variants), and an answer is kept only for its own machine.
+    for part in (sys.version, ca.__version__, np.__version__, platform.machine(), platform.system(),
+                 platform.node()):
         digest.update(part.encode() + b"\0")
     for module in sorted(package.rglob("*.py")):
         digest.update(module.relative_to(package).as_posix().encode() + b"\0")
