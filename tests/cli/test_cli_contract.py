@@ -500,10 +500,12 @@ def test_state_as_four_numbers_or_one_with_commas(capsys, goswami_gait):
 @pytest.mark.parametrize("delay", [0.15, 0.5, 1.0])
 def test_ctrl_c_while_the_command_starts_is_one_line(delay):
     """Ctrl-C at any moment after the command has started (while CasADi and NumPy load,
-    or during the solve) exits 130 with one line, never a traceback.  The interpreter's
-    own start-up (before gaitopt's code runs) is the only moment Python itself answers."""
+    or during the work) exits 130 with one line, never a traceback.  The interpreter's
+    own start-up (before gaitopt's code runs) is the only moment Python itself answers.
+    The command is a walk of minutes (not a solve, which the default start's cache can
+    finish within the last delay), so every delay interrupts it."""
     process = subprocess.Popen([sys.executable, "-c", "import gaitopt.cli, sys; sys.exit(gaitopt.cli.main())",
-                                "solve", "goswami", "--period", "16"],
+                                "simulate", "goswami", "--steps", "100000"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(delay)
     process.send_signal(signal.SIGINT)
