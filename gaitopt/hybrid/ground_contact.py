@@ -48,7 +48,8 @@ class GroundContact:
     """The problem's coefficient of static friction (None: not checked)."""
     swing_clearance: float
     """m: the least height of the swing foot above the slope while ahead of the stance
-    foot, before its final descent onto the heel strike (inf: never ahead)."""
+    foot, before its final descent onto the heel strike (inf: never ahead); the continuous
+    motion's, located by `least_swing_clearance`."""
 
     @property
     def lifts_off(self) -> bool:
@@ -126,8 +127,8 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
     step_ends = []   # (stance, state before the heel strike, its segment) per step
     for stance, phases in steps:
         integ = integrators[stance]
-        f, body, swing = integ.functions, integ.body, integ.swing_foot
-        heights, gaps = [], []
+        f, body = integ.functions, integ.body
+        samples, elapsed = [], 0.0
         for phase, start, duration in phases:
             start = np.asarray(start, dtype=float)
             seg = integ.phases.segments[phase]
@@ -137,18 +138,11 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
             normal = min(normal, float(grf[1].min()))
             with np.errstate(divide="ignore", invalid="ignore"):
                 ratio = max(ratio, float(np.nanmax(np.abs(grf[0] / grf[1]))))
-            guard = mapped(f.guard, n)(states, body, seg, swing)[0].reshape(-1, n)
-            heights += list(guard[0]) if not heights else list(guard[0][1:])
-            gaps += list(guard[1]) if not gaps else list(guard[1][1:])
+            piece = swing_samples(integ, phase, states, duration).later(elapsed)
+            samples.append(piece if not samples else piece.without_first())
+            elapsed += duration
         step_ends.append((stance, states[:, -1], seg))
-        heights, gaps = np.array(heights), np.array(gaps)
-        # The final descent onto the heel strike is expected; a dip before it is not.
-        i = len(heights) - 1
-        while i > 0 and heights[i - 1] >= heights[i]:
-            i -= 1
-        earlier = (gaps[:i] > min_gap)
-        if np.any(earlier):
-            clearance = min(clearance, float(heights[:i][earlier].min()))
+        clearance = min(clearance, least_swing_clearance(integ, SwingSamples.joined(samples), min_gap))
     # The impulse of each heel strike: the walker's momentum change onto the next step's start.
     impulses, lift_off = [], math.inf
     for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + steps[:1]):
@@ -166,6 +160,86 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
                          least_impact_normal=impact_normal, least_trailing_lift_off=lift_off,
                          friction_coefficient=problem.friction_coefficient,
                          swing_clearance=clearance if math.isfinite(clearance) else math.inf)
+
+
+ZOOMS = 2
+"""Times the scan grid around the least swing-foot height is refined, each by the scan's
+`scan_points`: 32 x 32 finer than the scan (CVODES at the simulator's tolerances), so the
+clearance is the continuous motion's (to a few nm), not the coarse grid's."""
+
+
+@dataclass(frozen=True)
+class SwingSamples:
+    """The swing foot along a stretch of one step: at times `t` (s from the stretch's
+    start), its height above the slope and its gap ahead of the stance foot (the guard's
+    two components), with the state and phase of each sample (a sample's phase is that of
+    the interval it starts)."""
+
+    t: np.ndarray
+    heights: np.ndarray
+    gaps: np.ndarray
+    states: np.ndarray
+    phases: np.ndarray
+
+    def without_first(self) -> SwingSamples:
+        return SwingSamples(self.t[1:], self.heights[1:], self.gaps[1:], self.states[:, 1:], self.phases[1:])
+
+    def later(self, offset: float) -> SwingSamples:
+        return dataclasses.replace(self, t=self.t + offset)
+
+    @staticmethod
+    def joined(pieces: list[SwingSamples]) -> SwingSamples:
+        """Consecutive pieces (each in the stretch's times, without a repeated sample) as one."""
+        return SwingSamples(np.concatenate([p.t for p in pieces]), np.concatenate([p.heights for p in pieces]),
+                            np.concatenate([p.gaps for p in pieces]),
+                            np.concatenate([p.states for p in pieces], axis=1),
+                            np.concatenate([p.phases for p in pieces]))
+
+
+def swing_samples(integ: StepIntegrator, phase: int, states: np.ndarray, duration: float) -> SwingSamples:
+    """The swing foot at the scan's states of `phase`, spaced evenly over `duration`."""
+    n = states.shape[1]
+    guard = mapped(integ.functions.guard, n)(states, integ.body, integ.phases.segments[phase],
+                                             integ.swing_foot)[0].reshape(-1, n)
+    t = np.linspace(0.0, duration, n) if n > 1 else np.zeros(1)
+    return SwingSamples(t, guard[0], guard[1], states, np.full(n, phase))
+
+
+def least_swing_clearance(integ: StepIntegrator, step: SwingSamples, min_gap: float) -> float:
+    """m: the least height of the swing foot above the slope while it is more than `min_gap`
+    ahead of the stance foot, before its final descent onto the heel strike (inf: never
+    ahead).  The least such height is found on the scan grid, then the grid around it is
+    refined `ZOOMS` times by scanning its two intervals again; where it lies where the foot
+    passes `min_gap` (as it usually does: the knee-less swing foot is lowest beside the
+    stance foot), that crossing is interpolated on the finest grid."""
+    # The final descent onto the heel strike is expected; a dip before it is not.
+    i = len(step.heights) - 1
+    while i > 0 and step.heights[i - 1] >= step.heights[i]:
+        i -= 1
+    descent = step.t[i]
+    ahead = (step.gaps > min_gap) & (np.arange(len(step.t)) < i)
+    if not np.any(ahead):
+        return math.inf
+    samples = step
+    for _ in range(ZOOMS):
+        k = int(np.flatnonzero(ahead)[np.argmin(samples.heights[ahead])])
+        pieces = []
+        for j in (k - 1, k):
+            if 0 <= j < len(samples.t) - 1 and samples.t[j + 1] > samples.t[j]:
+                dt = samples.t[j + 1] - samples.t[j]
+                states = integ.scan(samples.states[:, j], int(samples.phases[j]), dt)
+                piece = swing_samples(integ, int(samples.phases[j]), states, dt).later(samples.t[j])
+                pieces.append(piece if not pieces else piece.without_first())
+        if not pieces:
+            break
+        samples = SwingSamples.joined(pieces)
+        ahead = (samples.gaps > min_gap) & (samples.t < descent)
+    k = int(np.flatnonzero(ahead)[np.argmin(samples.heights[ahead])])
+    least = float(samples.heights[k])
+    if k > 0 and samples.gaps[k - 1] <= min_gap:
+        s = (min_gap - samples.gaps[k - 1]) / (samples.gaps[k] - samples.gaps[k - 1])
+        least = min(least, float(samples.heights[k - 1] + s * (samples.heights[k] - samples.heights[k - 1])))
+    return least
 
 
 def along_motion(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:

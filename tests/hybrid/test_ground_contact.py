@@ -1,0 +1,76 @@
+"""The swing foot's clearance of a gait (hybrid/ground_contact.py) is the continuous
+motion's, not its scan grid's: the independent check of an outside reviewer found it read
+on the 32-point grid of each stance phase, 3.47 mm for the Goswami walker at 3 deg where
+the motion's is 1.50 mm, jumping between 1.1 and 6.5 mm as the slope changed smoothly,
+and +3.0 mm for an unequal-leg walker whose swing foot dips 0.49 mm below the slope."""
+
+import dataclasses
+import math
+
+import pytest
+
+import gaitopt
+import gaitopt.hybrid.ground_contact as ground_contact_module
+from gaitopt.hybrid.ground_contact import ground_contact
+
+UNEQUAL_ARC_FEET = """
+slope_deg = 3.0
+hip_mass = 10.0
+first_stance = "long"
+[legs.long]
+mass = 5.0
+length = 1.0
+com_from_ankle = 0.5
+inertia = 0.04
+[legs.long.foot]
+kind = "arc"
+radius = 0.3
+hindfoot_arc = 0.1
+forefoot_arc = 0.12
+[legs.short]
+mass = 4.5
+length = 0.998
+com_from_ankle = 0.48
+[legs.short.foot]
+kind = "arc"
+radius = 0.25
+hindfoot_arc = 0.08
+forefoot_arc = 0.1
+"""
+
+
+def clearance(gait, scan_points=None):
+    """The gait's swing clearance, on another scan grid if asked."""
+    names = [leg.name for leg in gait.problem.legs]
+    steps = [(names.index(step.stance_leg), list(zip(step.phase_indices, step.phase_states, step.phase_durations)))
+             for step in gait.steps]
+    settings = gait.settings.simulation
+    if scan_points is not None:
+        settings = dataclasses.replace(settings, scan_points=scan_points)
+    return ground_contact(gait.problem, steps, settings).swing_clearance
+
+
+def test_the_clearance_does_not_depend_on_the_scan_grid(monkeypatch):
+    """Refined three times on a 16 times finer grid (a 2^22 times finer sampling than the
+    default one, where the interpolation's error is below 1e-15 m), the clearance moves
+    by less than the default's stated accuracy (a few nm)."""
+    gait = gaitopt.solve(gaitopt.loads(UNEQUAL_ARC_FEET))
+    default = gait.ground_contact.swing_clearance
+    monkeypatch.setattr(ground_contact_module, "ZOOMS", 3)
+    fine = clearance(gait, scan_points=512)
+    assert default == pytest.approx(fine, abs=5e-9)
+    # The unequal-leg walker's swing foot passes 0.49 mm below the slope ahead of the stance foot.
+    assert fine == pytest.approx(-4.9116e-4, abs=1e-8)
+    assert gait.ground_contact.swing_foot_touches
+
+
+def test_the_clearance_varies_smoothly_with_the_slope():
+    """The Goswami walker's clearance over 1.5-3.5 deg lies on a smooth curve (its second
+    differences are a small part of its first); read on the scan grid it jumped by 2 mm."""
+    problem = gaitopt.load("goswami")
+    values = [gaitopt.solve(dataclasses.replace(problem, slope=math.radians(deg))).ground_contact.swing_clearance
+              for deg in (1.5, 2.0, 2.5, 3.0, 3.5)]
+    first = [b - a for a, b in zip(values, values[1:])]
+    second = [b - a for a, b in zip(first, first[1:])]
+    assert all(d > 0 for d in first)
+    assert max(abs(d) for d in second) < 0.05 * min(first)
