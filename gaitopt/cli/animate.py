@@ -123,7 +123,16 @@ def _gait(problem, args):
         raise Failure(f"{problem.name}: no period-{gait.period} gait: {gait.reason} (solver status: {gait.status})")
     from gaitopt.cli.gait import gait_headline, walked_over
 
-    return gait, f"{gait_headline(gait)}{walked_over(gait)}"     # as solve says it
+    return gait, f"{gait_headline(gait)}{walked_over(gait)}{no_walk_of_the_model(gait)}"     # as solve says it
+
+
+def no_walk_of_the_model(gait) -> str:
+    """'; it is no walk of the model: ...' for a gait whose feet would lift off or slip
+    (drawn all the same, as `solve` prints it before it exits 1 saying so)."""
+    contact = gait.ground_contact
+    if contact is None or contact.walkable:
+        return ""
+    return "; it is no walk of the model: " + "; ".join(contact.violations())
 
 
 def _saved(args):
@@ -146,7 +155,7 @@ def _saved(args):
     if isinstance(saved, Gait):
         from gaitopt.cli.gait import gait_headline
 
-        return saved, f"the saved gait: {gait_headline(saved)}"
+        return saved, f"the saved gait: {gait_headline(saved)}{no_walk_of_the_model(saved)}"
     raise UsageError(f"{args.problem}: {saved_words(saved)}, not a gait (animate draws a saved gait or powered "
                      "gait)")
 

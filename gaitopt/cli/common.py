@@ -193,11 +193,16 @@ def output_folder(path: str, option: str = "--out") -> Path:
 
 MAX_RATE = 100.0
 """--state rates are refused beyond this many times the walker's pendulum rate sqrt(g / L)."""
+MAX_START_DEPTH = 1e-3
+"""--state is refused where its trailing (swing) foot starts deeper below the slope than this
+part of the shortest leg's length (1 mm for a 1 m leg): a post-impact state has that foot
+on the slope, and a state typed to a few digits misses it by far less."""
 
 
 def parse_state(given: list[str] | str | None, problem: Problem | None = None):
     """--state: four finite numbers (four arguments, or one with commas), the leg angles
-    within +-pi/2 and (with `problem`) the rates within `MAX_RATE` pendulum rates."""
+    within +-pi/2 and (with `problem`) the rates within `MAX_RATE` pendulum rates and the
+    swing foot not below the slope (`MAX_START_DEPTH`)."""
     if given is None:
         return None
     text = " ".join(given) if isinstance(given, list) else given     # as typed, for the messages
@@ -218,6 +223,13 @@ def parse_state(given: list[str] | str | None, problem: Problem | None = None):
         if max(abs(v) for v in values[2:]) > MAX_RATE * unit:
             raise UsageError(f"--state '{text}': rates beyond {MAX_RATE:g} x the walker's pendulum rate "
                              f"sqrt(g / L) = {unit:.4g} rad/s are outside what the model walks")
+        from gaitopt.hybrid.ground_contact import swing_foot_height
+
+        # The pivot model's feet lie on the rolling feet's shapes (to micrometres).
+        depth = -swing_foot_height(problem.rolling_limit(), values, problem.first_stance)
+        if depth > MAX_START_DEPTH * min(leg.length for leg in problem.legs):
+            raise UsageError(f"--state '{text}': the swing foot starts {1000 * depth:.3g} mm below the slope; a "
+                             "post-impact state has the trailing foot on the slope (its height there is 0)")
     return values
 
 

@@ -43,7 +43,7 @@ from gaitopt.continuation.saved_descriptors import descriptor_mismatch, saved_mi
 from gaitopt.hybrid.steps import Step
 from gaitopt.model.keys import ContactModel, ProblemError
 from gaitopt.model.problem import Problem, from_dict
-from gaitopt.periodic.attractor import Attractor
+from gaitopt.periodic.attractor import Attractor, AttractorKind
 from gaitopt.periodic.gait import SAVED_FORMAT, Gait, describe
 from gaitopt.periodic.orbit import system_for
 from gaitopt.periodic.pivot_gaits import solve_pivot_gait
@@ -198,6 +198,12 @@ def gait_from_data(problem: Problem, data: dict, settings: OrbitSettings | None)
     state0 = np.array(data["state0"], dtype=float)
     if state0.shape != (4,) or not np.all(np.isfinite(state0)):
         raise ValueError(f"state0: expected four finite numbers, got {data['state0']!r}")
+    walked = data["walked"]
+    if walked is not None and not isinstance(walked, bool):
+        raise ValueError(f"walked: expected true, false or null (not judged), got {walked!r}")
+    if walked and not (attractor and attractor.get("kind") == AttractorKind.PERIODIC.value):
+        raise ValueError("walked: true, but the saved attractor (what the walk from the default start does) "
+                         "is no periodic gait for it to be")
     return Gait(problem=problem, converged=bool(data["converged"]), status=data["status"], reason=data["reason"],
                 residual=number(data["residual"]), method=data["method"], iterations=int(data["iterations"]),
                 period=int(data["period"]), steps=steps,
@@ -208,7 +214,7 @@ def gait_from_data(problem: Problem, data: dict, settings: OrbitSettings | None)
                 cost_of_transport=number(data["cost_of_transport"]), solve_time=number(data["solve_time_s"]),
                 saved_sensitivity_norm=_sensitivity(data),
                 monodromy=np.array(data["monodromy"], dtype=float) if data.get("monodromy") else None,
-                attractor=_attractor(attractor) if attractor else None, walked=data["walked"],
+                attractor=_attractor(attractor) if attractor else None, walked=walked,
                 z=np.array(data["z"], dtype=float) if data.get("z") is not None else None,
                 plan=saved_plan(data["plan"]) if data.get("plan") else None,
                 settings=settings)

@@ -46,6 +46,7 @@ from gaitopt.continuation.gait_curve import physical_tests, structure_tests
 from gaitopt.continuation.gaits import Continuation, continue_gait
 from gaitopt.continuation.multiplier_events import multiplier_text
 from gaitopt.continuation.parameter_pair import ParameterPair
+from gaitopt.continuation.parameters import refused_value
 from gaitopt.continuation.saved import rebuild
 from gaitopt.continuation.special_curve import SpecialPointCurve, locate
 from gaitopt.continuation.strides import as_stride, check_stride_period, leg_changing
@@ -235,6 +236,19 @@ def starting_curve(pair: ParameterPair, condition: Condition, gait: Gait, scales
     return curve, w
 
 
+def within_range(parameter, problem: Problem, start: float, end: float) -> float:
+    """`end`, or the value nearest it towards `start` (a value the key takes) that the key
+    takes: a search's reach of +-50 % must not leave the key's range (slope_deg = 30 would
+    reach 45, which is refused)."""
+    if not refused_value(parameter, problem, end):
+        return end
+    good, bad = start, end
+    for _ in range(60):   # bisection to the range's bound, to a double's resolution
+        middle = 0.5 * (good + bad)
+        good, bad = (good, middle) if refused_value(parameter, problem, middle) else (middle, bad)
+    return good
+
+
 def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v2: float,
                          settings: ContinuationSettings, orbit: OrbitSettings, scales, changing=()) -> tuple:
     """The special point in KEY1 near v1 at KEY2 = v2: (curve, w, residual, Jacobian, gait).
@@ -263,16 +277,21 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
         return found
     at_v2 = pair.problem_at(v1, v2)
     candidates, ends = [], []
-    for end in (v1 - reach, v1 + reach):
+    bounds = [within_range(pair.first, at_v2, v1, v1 + sign * reach) for sign in (-1, 1)]
+    for end in bounds:
+        if end == v1:   # v1 is at the end of the key's range
+            continue
         branch = continue_gait(at_v2, k1, v1, end, replace(settings, switch_branches=False),
                                replace(orbit, period=gait.period), max_points=200)
         candidates += [s.point for b in branch.all_branches() for s in b.special
                        if s.kind is kind and s.point is not None and s.point.gait.converged]
         ends.append(f"{branch.points[-1].parameter:.6g} ({branch.ending})" if branch.points else "its start")
     if not candidates:
+        reached = [f"{b:g}" + (" (the end of its range)" if b != v1 + sign * reach else "")
+                   for b, sign in zip(bounds, (-1, 1))]
         raise NoGaitError(f"no {kind.value} on the period-{gait.period} branch through {k1} = {v1:g} at "
-                          f"{pair.second.name} = {v2:g}, followed in {k1} from {v1 - reach:g} to {v1 + reach:g}: it "
-                          f"reaches {ends[0]} and {ends[1]}")
+                          f"{pair.second.name} = {v2:g}, followed in {k1} from {reached[0]} to {reached[1]}: it "
+                          f"reaches {' and '.join(ends)}")
     nearest = min(candidates, key=lambda p: abs(p.parameter - v1))
     found = located(nearest.gait)
     if found is None:

@@ -272,3 +272,16 @@ def momentum(model: WalkerModel, stance: int, x: np.ndarray, segment) -> np.ndar
     velocity = (points(ahead, body, segment)[0] - points(behind, body, segment)[0]) / (2 * h)
     masses = body[[HIP_MASS, STANCE_MASS, SWING_MASS]]
     return velocity[:, 1:4] @ masses
+
+
+def swing_foot_height(problem: Problem, x, stance: int | None = None) -> float:
+    """m: the height above the slope of the swing foot's lowest point at state x (stance
+    leg `stance`, default the problem's `first_stance`): at a post-impact state the
+    trailing foot is on the slope, 0."""
+    model = WalkerModel(problem)
+    stance = problem.first_stance if stance is None else stance
+    x = np.asarray(x, dtype=float)
+    phases = model.phases(stance)
+    segment = phases.segments[min(phases.index(float(x[0])), phases.count - 1)]
+    guard = model.numeric(stance)["guard"]
+    return float(guard(x, model.body(stance), segment, model.foot(1 - stance))[0][0])

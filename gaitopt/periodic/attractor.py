@@ -396,10 +396,12 @@ def _approach_reason(gait, check: Approach, settings: AttractorSettings) -> str:
 def _short_walk_reason(walk: Walk, periods, settings: AttractorSettings) -> str:
     done = len(walk.steps)
     longest = done // 2
-    return (f"its walk ended at max_steps (--max-steps), {done} steps, before it settled onto a stable gait; "
-            f"a walk of {done} steps tells gaits of up to {longest} step{'' if longest == 1 else 's'} only, not "
-            f"of up to {periods[-1]} (max_period): more steps may settle it, and {2 * periods[-1]} or more rule "
-            "out every period")
+    steps = f"{done} step{'' if done == 1 else 's'}"
+    tells = (f"tells gaits of up to {longest} step{'' if longest == 1 else 's'} only" if longest
+             else "tells no gait (a gait of one step needs two steps to show it repeats)")
+    return (f"its walk ended at max_steps (--max-steps), {steps}, before it settled onto a stable gait; "
+            f"a walk of {steps} {tells}, not of up to {periods[-1]} (max_period): more steps may settle it, and "
+            f"{2 * periods[-1]} or more rule out every period")
 
 
 def _aperiodic_reason(walk: Walk, periods, settings: AttractorSettings) -> str:

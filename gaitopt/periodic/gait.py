@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.base.plain import to_plain
+from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.hybrid.ground_contact import GroundContact, ground_contact
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import (
@@ -26,6 +27,7 @@ from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.attractor import (
+    SHRUNK,
     Attractor,
 )
 from gaitopt.periodic.settings import OrbitSettings
@@ -291,6 +293,11 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
         ending = (f"no heel strike within {VERIFY_STEP_TIME:g} times the solved step period, {limit:.3g} s"
                   if check.outcome is Outcome.NO_HEEL_STRIKE and limit < settings.simulation.max_step_time
                   * model.time_scale else check.ending())
+        gap, shortest = min_heel_strike_gap(problem, settings.simulation), min(s.step_length for s in steps)
+        if shortest < SHRUNK * gap:   # (a continuation towards level ground, say)
+            ending += (f"; its shortest step, {shortest:.4g} m, is {'below' if shortest < gap else 'near'} the "
+                       f"minimum heel-strike gap of {gap:.4g} m "
+                       "(min_heel_strike_gap: a touchdown closer to the stance foot is no heel strike)")
         return Gait(converged=False, verification_error=math.inf,
                     reason=solved + f"the independent simulation from the solved state did not complete the "
                     f"period ({ending}): the solution is not a gait", **base)

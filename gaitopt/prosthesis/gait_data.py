@@ -296,6 +296,18 @@ def check_shank(trial: Trial, knee: np.ndarray, ankle: np.ndarray, time: np.ndar
                                        "be in metres")
 
 
+def check_plate(trial: Trial, ankle: np.ndarray, time: np.ndarray) -> None:
+    """Refuse a force plate whose surface is not below the ankle marker in stance (the
+    ankle is centimetres above the sole): a `plate_height` above it (centimetres given as
+    metres, say) puts the centre of pressure above the ankle, a shape no foot has."""
+    above = np.flatnonzero(ankle[:, 1] <= trial.plate_height)
+    if len(above):
+        raise TrialError(trial.source, f"plate_height {trial.plate_height:g} m is not below the ankle marker at "
+                                       f"{len(above)} stance sample(s) (first at t = {time[above[0]]:g} s, the "
+                                       f"ankle at {ankle[above[0], 1]:.4g} m): the force plate's surface lies "
+                                       "below the ankle, and plate_height is in metres")
+
+
 def shank_frame(knee: np.ndarray, ankle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit axes (e_x, e_y) of the shank frame per sample: e_y from the ankle to the
     knee, e_x = e_y turned clockwise (forwards).  Eq 5.1 with e_y = (-sin t, cos t)."""
@@ -348,6 +360,7 @@ def rollover_shape(trial: Trial, stance: Stance, mass: float,
     rows, knee, ankle, force = rows[usable], knee[usable], ankle[usable], force[usable]
     cop = np.column_stack([trial.cop_x[rows], np.full(len(rows), trial.plate_height)])
     check_shank(trial, knee, ankle, trial.time[rows])
+    check_plate(trial, ankle, trial.time[rows])
     e_x, e_y = shank_frame(knee, ankle)
     d = cop - ankle
     time = trial.time[rows]
