@@ -23,7 +23,12 @@ import numpy as np
 from gaitopt.base.files import write_text
 from gaitopt.base.tables import read_csv, write_csv
 from gaitopt.continuation.bordered import Condition
-from gaitopt.continuation.branch import ContinuationSettings, SpecialKind
+from gaitopt.continuation.branch import (
+    BranchEnd,
+    ContinuationSettings,
+    SpecialAction,
+    SpecialKind,
+)
 from gaitopt.continuation.gaits import continue_gait
 from gaitopt.continuation.parameters import continuation_parameter
 from gaitopt.continuation.two_parameter import (
@@ -132,8 +137,11 @@ def branch_rows(part: tuple[Region, float]) -> list[dict]:
         branch = continue_gait(problem, key1, start, end, ContinuationSettings(switch_branches=False),
                                _orbit(region))
         special = {id(s.point): s for s in branch.special if s.kind in (SpecialKind.PERIOD_DOUBLING, SpecialKind.FOLD)}
+        stops = [s for s in branch.special if s.action is SpecialAction.STOPS]
+        end = (f"{branch.end.value}: {stops[-1].kind.value} at {stops[-1].parameter:.6g}"
+               if branch.end is BranchEnd.STOPPED and stops else branch.end.value)
         rows += [{key2: value, "side": side, "period": p.gait.period, key1: p.parameter, "stable": p.gait.stable,
-                  "special": special[id(p)].kind.value if id(p) in special else "", "end": branch.end.value}
+                  "special": special[id(p)].kind.value if id(p) in special else "", "end": end}
                  for p in branch.points]
     return rows
 
@@ -185,7 +193,10 @@ def branch_check(region: Region, row: dict, branches: list[dict]) -> dict:
     located = [b[key1] for b in at if b["special"] == kind]
     same = [v for v in located if abs(v - value) < 1e-4 * max(1.0, abs(value))]
     if not same:
-        return {"branch_" + key1: np.nan, "difference": np.nan, "note": f"no {kind} located there by the branch"}
+        ends = sorted({b["end"] for b in at if b["end"].startswith(BranchEnd.STOPPED.value)})
+        before = f" (its parts end {'; '.join(ends)})" if ends else ""
+        return {"branch_" + key1: np.nan, "difference": np.nan,
+                "note": f"no {kind} located there by the branch{before}"}
     return {"branch_" + key1: same[0], "difference": abs(same[0] - value), "note": ""}
 
 
