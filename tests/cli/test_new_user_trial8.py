@@ -1,4 +1,4 @@
-"""What a ninth new user's trial found at the boundary (a fresh clone, their own inputs):
+"""What a eighth new user's trial found at the boundary (a fresh clone, their own inputs):
 each message or verdict as it now reads, with the reason it changed."""
 
 import json
