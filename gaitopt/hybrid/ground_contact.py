@@ -127,22 +127,19 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
     step_ends = []   # (stance, state before the heel strike, its segment) per step
     for stance, phases in steps:
         integ = integrators[stance]
-        f, body = integ.functions, integ.body
-        samples, elapsed = [], 0.0
+        pieces, elapsed = [], 0.0
         for phase, start, duration in phases:
             start = np.asarray(start, dtype=float)
-            seg = integ.phases.segments[phase]
             states = integ.scan(start, phase, duration) if duration > 0 else start[:, None]
-            n = states.shape[1]
-            grf = mapped(f.ground_reaction, n)(states, body, seg)[0].reshape(-1, n)
-            normal = min(normal, float(grf[1].min()))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = max(ratio, float(np.nanmax(np.abs(grf[0] / grf[1]))))
-            piece = swing_samples(integ, phase, states, duration).later(elapsed)
-            samples.append(piece if not samples else piece.without_first())
+            piece = step_samples(integ, phase, states, duration).later(elapsed)
+            pieces.append(piece if not pieces else piece.without_first())
             elapsed += duration
-        step_ends.append((stance, states[:, -1], seg))
-        clearance = min(clearance, least_swing_clearance(integ, SwingSamples.joined(samples), min_gap))
+        step_ends.append((stance, states[:, -1], integ.phases.segments[phase]))
+        step = StepSamples.joined(pieces)
+        normal = min(normal, extremum(integ, step, lambda s: s.normal, min))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = max(ratio, extremum(integ, step, lambda s: np.abs(s.tangential / s.normal), max))
+        clearance = min(clearance, least_swing_clearance(integ, step, min_gap))
     # The impulse of each heel strike: the walker's momentum change onto the next step's start.
     impulses, lift_off = [], math.inf
     for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + steps[:1]):
@@ -169,43 +166,76 @@ clearance is the continuous motion's (to a few nm), not the coarse grid's."""
 
 
 @dataclass(frozen=True)
-class SwingSamples:
-    """The swing foot along a stretch of one step: at times `t` (s from the stretch's
-    start), its height above the slope and its gap ahead of the stance foot (the guard's
-    two components), with the state and phase of each sample (a sample's phase is that of
-    the interval it starts)."""
+class StepSamples:
+    """A stretch of one step sampled at times `t` (s from the step's start): the states,
+    the phase of each sample (that of the interval it starts), the stance foot's ground
+    reaction (slope frame, N) and the swing foot's height above the slope and gap ahead of
+    the stance foot (the guard's two components, m)."""
 
     t: np.ndarray
-    heights: np.ndarray
-    gaps: np.ndarray
     states: np.ndarray
     phases: np.ndarray
+    tangential: np.ndarray
+    normal: np.ndarray
+    heights: np.ndarray
+    gaps: np.ndarray
 
-    def without_first(self) -> SwingSamples:
-        return SwingSamples(self.t[1:], self.heights[1:], self.gaps[1:], self.states[:, 1:], self.phases[1:])
+    def without_first(self) -> StepSamples:
+        return StepSamples(*(getattr(self, f.name)[..., 1:] for f in dataclasses.fields(self)))
 
-    def later(self, offset: float) -> SwingSamples:
+    def later(self, offset: float) -> StepSamples:
         return dataclasses.replace(self, t=self.t + offset)
 
     @staticmethod
-    def joined(pieces: list[SwingSamples]) -> SwingSamples:
-        """Consecutive pieces (each in the stretch's times, without a repeated sample) as one."""
-        return SwingSamples(np.concatenate([p.t for p in pieces]), np.concatenate([p.heights for p in pieces]),
-                            np.concatenate([p.gaps for p in pieces]),
-                            np.concatenate([p.states for p in pieces], axis=1),
-                            np.concatenate([p.phases for p in pieces]))
+    def joined(pieces: list[StepSamples]) -> StepSamples:
+        """Consecutive pieces (each in the step's times, without a repeated sample) as one."""
+        return StepSamples(*(np.concatenate([getattr(p, f.name) for p in pieces], axis=-1)
+                             for f in dataclasses.fields(StepSamples)))
 
 
-def swing_samples(integ: StepIntegrator, phase: int, states: np.ndarray, duration: float) -> SwingSamples:
-    """The swing foot at the scan's states of `phase`, spaced evenly over `duration`."""
+def step_samples(integ: StepIntegrator, phase: int, states: np.ndarray, duration: float) -> StepSamples:
+    """The scan's states of `phase`, spaced evenly over `duration`, and what is read at them."""
     n = states.shape[1]
-    guard = mapped(integ.functions.guard, n)(states, integ.body, integ.phases.segments[phase],
-                                             integ.swing_foot)[0].reshape(-1, n)
+    segment = integ.phases.segments[phase]
+    grf = mapped(integ.functions.ground_reaction, n)(states, integ.body, segment)[0].reshape(-1, n)
+    guard = mapped(integ.functions.guard, n)(states, integ.body, segment, integ.swing_foot)[0].reshape(-1, n)
     t = np.linspace(0.0, duration, n) if n > 1 else np.zeros(1)
-    return SwingSamples(t, guard[0], guard[1], states, np.full(n, phase))
+    return StepSamples(t, states, np.full(n, phase), grf[0], grf[1], guard[0], guard[1])
 
 
-def least_swing_clearance(integ: StepIntegrator, step: SwingSamples, min_gap: float) -> float:
+def zoomed(integ: StepIntegrator, samples: StepSamples, k: int) -> StepSamples | None:
+    """The two sampling intervals either side of sample k, scanned again on a grid
+    `scan_points` times finer (None: no interval of positive length there)."""
+    pieces = []
+    for j in (k - 1, k):
+        if 0 <= j < len(samples.t) - 1 and samples.t[j + 1] > samples.t[j]:
+            dt = samples.t[j + 1] - samples.t[j]
+            states = integ.scan(samples.states[:, j], int(samples.phases[j]), dt)
+            piece = step_samples(integ, int(samples.phases[j]), states, dt).later(samples.t[j])
+            pieces.append(piece if not pieces else piece.without_first())
+    return StepSamples.joined(pieces) if pieces else None
+
+
+def extremum(integ: StepIntegrator, step: StepSamples, value, pick) -> float:
+    """The least or largest (`pick` = min or max) of `value(samples)` over the step, NaN
+    ignored: on the scan grid, and where that lies inside the step (not at its start or
+    end, where the sample is exact), on the grid refined once around it (a smooth extremum
+    between two samples is then within (dt / 32)^2 of the motion's)."""
+    def best_of(values: np.ndarray) -> tuple[int, float]:
+        k = int(np.nanargmin(values) if pick is min else np.nanargmax(values))
+        return k, float(values[k])
+
+    values = value(step)
+    if np.all(np.isnan(values)):
+        return math.nan
+    k, best = best_of(values)
+    fine = zoomed(integ, step, k) if 0 < k < len(values) - 1 and math.isfinite(best) else None
+    if fine is not None and not np.all(np.isnan(refined := value(fine))):
+        best = pick(best, best_of(refined)[1])
+    return best
+
+
+def least_swing_clearance(integ: StepIntegrator, step: StepSamples, min_gap: float) -> float:
     """m: the least height of the swing foot above the slope while it is more than `min_gap`
     ahead of the stance foot, before its final descent onto the heel strike (inf: never
     ahead).  The least such height is found on the scan grid, then the grid around it is
@@ -222,17 +252,10 @@ def least_swing_clearance(integ: StepIntegrator, step: SwingSamples, min_gap: fl
         return math.inf
     samples = step
     for _ in range(ZOOMS):
-        k = int(np.flatnonzero(ahead)[np.argmin(samples.heights[ahead])])
-        pieces = []
-        for j in (k - 1, k):
-            if 0 <= j < len(samples.t) - 1 and samples.t[j + 1] > samples.t[j]:
-                dt = samples.t[j + 1] - samples.t[j]
-                states = integ.scan(samples.states[:, j], int(samples.phases[j]), dt)
-                piece = swing_samples(integ, int(samples.phases[j]), states, dt).later(samples.t[j])
-                pieces.append(piece if not pieces else piece.without_first())
-        if not pieces:
+        finer = zoomed(integ, samples, int(np.flatnonzero(ahead)[np.argmin(samples.heights[ahead])]))
+        if finer is None:
             break
-        samples = SwingSamples.joined(pieces)
+        samples = finer
         ahead = (samples.gaps > min_gap) & (samples.t < descent)
     k = int(np.flatnonzero(ahead)[np.argmin(samples.heights[ahead])])
     least = float(samples.heights[k])

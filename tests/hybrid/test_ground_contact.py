@@ -7,6 +7,7 @@ and +3.0 mm for an unequal-leg walker whose swing foot dips 0.49 mm below the sl
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 import gaitopt
@@ -74,3 +75,28 @@ def test_the_clearance_varies_smoothly_with_the_slope():
     second = [b - a for a, b in zip(first, first[1:])]
     assert all(d > 0 for d in first)
     assert max(abs(d) for d in second) < 0.05 * min(first)
+
+
+def test_an_extremum_inside_a_step_is_read_on_a_refined_grid(goswami_gait):
+    """The least normal reaction and the largest friction ratio are taken on the scan grid
+    and, where they lie inside the step, on the grid refined once around them: a quantity
+    that peaks midway between two scan samples is read to (dt / 32)^2, not dt^2."""
+    from gaitopt.hybrid.ground_contact import StepSamples, extremum, step_samples
+    from gaitopt.hybrid.integrator import StepIntegrator
+    from gaitopt.model.walker import WalkerModel
+
+    step = goswami_gait.steps[0]
+    integ = StepIntegrator(WalkerModel(goswami_gait.problem), goswami_gait.stance0, goswami_gait.settings.simulation)
+    (phase, start, duration), = zip(step.phase_indices, step.phase_states, step.phase_durations)
+    samples = step_samples(integ, phase, integ.scan(start, phase, duration), duration)
+    assert isinstance(samples, StepSamples) and len(samples.t) == 33
+    dt = samples.t[1] - samples.t[0]
+    peak = samples.t[7] + 0.5 * dt + dt / 64   # s: off both grids
+
+    def bump(s):
+        return -((s.t - peak) / dt) ** 2
+
+    assert float(np.max(bump(samples))) < -0.2
+    assert -(1 / 32) ** 2 <= extremum(integ, samples, bump, max) <= 0
+    # At the step's ends a sample is exact: nothing is refined there.
+    assert extremum(integ, samples, lambda s: s.t, max) == samples.t[-1]
