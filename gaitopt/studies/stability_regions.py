@@ -193,8 +193,8 @@ def branch_check(region: Region, row: dict, branches: list[dict]) -> dict:
     located = [b[key1] for b in at if b["special"] == kind]
     same = [v for v in located if abs(v - value) < 1e-4 * max(1.0, abs(value))]
     if not same:
-        ends = sorted({b["end"] for b in at if b["end"].startswith(BranchEnd.STOPPED.value)})
-        before = f" (its parts end {'; '.join(ends)})" if ends else ""
+        ends = sorted({b["end"].partition(": ")[2] for b in at if b["end"].startswith(BranchEnd.STOPPED.value + ":")})
+        before = f" (its parts stop at: {'; '.join(ends)})" if ends else ""
         return {"branch_" + key1: np.nan, "difference": np.nan,
                 "note": f"no {kind} located there by the branch{before}"}
     return {"branch_" + key1: same[0], "difference": abs(same[0] - value), "note": ""}
@@ -260,8 +260,10 @@ def write_report(out: Path) -> Path:
         missed = [r for r in checks if r["note"].startswith("no ")]
         lines += ["", f"Largest difference {max(compared, default=float('nan')):.1e} over {len(compared)} points "
                   "compared (the branches locate to 1e-8 in the parameter)"
-                  + (f"; {len(missed)} special points of the curve were not located by a branch that reaches "
-                     "them" if missed else "") + ".", ""]
+                  + (f"; {len(missed)} special point{'s' if len(missed) > 1 else ''} of the curves not located "
+                     "by a branch whose parameter range covers it: the branch stops before it along its arclength "
+                     "(where it says), so that stretch of the curve is no walk of the model" if missed else "")
+                  + ".", ""]
         lines += region_notes(region, curves, read_csv(out / f"{region.name}_branches.csv"), checks)
     lines += neimark_sacker_notes()
     return write_text(out / "REPORT.md", "\n".join(lines) + "\n")
@@ -288,7 +290,10 @@ def region_notes(region: Region, curves: list[dict], branches: list[dict], check
     if turns:
         lines.append(f"The fold curve turns back in the forefoot arc at ({turns[0][key1]:.4g}, "
                      f"{turns[0][key2]:.4g} m): the two folds of the S-shaped branch at arc 0.17 m (gains 3.39 and "
-                     "2.55) are one curve meeting in a cusp there; above that arc the branch in the gain has no fold.")
+                     "2.55) are one curve meeting in a cusp there; above that arc the branch in the gain has no fold."
+                     + (" The branch at 0.17 m stops before the second fold, where the table above says "
+                        "why." if any(r["note"].startswith("no ") and r[key2] == 0.17 for r in checks)
+                        else ""))
     unstable = sorted({r[key2] for r in branches} - {r[key2] for r in branches if r["stable"]})
     if unstable:
         lines.append(f"At forefoot arcs {', '.join(f'{v:g}' for v in unstable)} m no stride on the branch is "

@@ -40,3 +40,16 @@ def test_the_command_refuses_bad_input_before_any_work(tmp_path, monkeypatch, ca
     err = capsys.readouterr().err
     assert "Traceback" not in err and len(err.strip().splitlines()) == 3, err
     assert not (tmp_path / "r").exists() or list((tmp_path / "r").iterdir()) == []
+
+
+def test_a_curve_point_the_branch_stops_before_is_said_so():
+    """At forefoot arc 0.17 m the branch in the gain covers the second fold's gain (2.55)
+    on its first sheet but stops at a premature swing-foot contact (2.633) on the way back,
+    before it: the check names where its parts stop instead of "not located"."""
+    region = study.REGIONS[-1]
+    key1, key2 = region.params
+    end = "stopped at a special point: premature swing-foot contact at 2.63294"
+    branches = [{key2: 0.17, key1: g, "special": "fold" if g == 3.39 else "", "end": end} for g in (1.19, 3.39, 2.63)]
+    check = study.branch_check(region, {"curve": 1, key2: 0.17, "curve_" + key1: 2.55}, branches)
+    assert check["note"] == ("no fold located there by the branch (its parts stop at: premature swing-foot contact "
+                             "at 2.63294)")
