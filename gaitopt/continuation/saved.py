@@ -174,7 +174,25 @@ def load_gait(data: dict, source: str) -> Gait:
         _refuse_edits(saved_mismatch(natural, gait.natural_gait.to_dict(standalone=False)),
                       f"{source} (its natural_gait)")
     _refuse_edits(saved_mismatch(data, gait.to_dict()), source)
+    _refuse_edits(walk_verdict_mismatch(gait), source)
     return gait
+
+
+def walk_verdict_mismatch(gait: Gait) -> str | None:
+    """Why a loaded gait's `walked` cannot be what gaitopt judged (None: it can be): a walked
+    gait is stable and repeats the periodic attractor; "not judged" (null) goes with no
+    attractor or one the walk could not determine."""
+    attractor = gait.attractor
+    if gait.walked and not gait.stable:
+        return f"a damaged saved gait (walked: true, but the gait is unstable, spectral radius " \
+               f"{gait.spectral_radius:.6g}: an unstable gait is never walked)"
+    if gait.walked and attractor.period and gait.period % attractor.period:
+        return f"a damaged saved gait (walked: true, but its period of {gait.period} steps is no multiple of " \
+               f"the attractor's, {attractor.period})"
+    if gait.walked is None and attractor is not None and attractor.kind is not AttractorKind.UNDETERMINED:
+        return f"a damaged saved gait (walked: null, not judged, but its attractor was judged: " \
+               f"{attractor.kind.value})"
+    return None
 
 
 def _refuse_edits(mismatch: str | None, source: str) -> None:

@@ -246,7 +246,9 @@ def within_range(parameter, problem: Problem, start: float, end: float) -> float
     for _ in range(60):   # bisection to the range's bound, to a double's resolution
         middle = 0.5 * (good + bad)
         good, bad = (good, middle) if refused_value(parameter, problem, middle) else (middle, bad)
-    return good
+    bound = round(good, 9)   # the bound itself where the range includes it (0, not 2.7e-19)
+    return bound if min(start, good) <= bound <= max(start, good) or not refused_value(parameter, problem, bound) \
+        else good
 
 
 def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v2: float,
@@ -264,10 +266,14 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
         raise NoGaitError(f"no gait at {k1} = {v1:g}, {pair.second.name} = {v2:g}: {gait.reason}")
     gait = as_stride(gait, orbit, list(changing))
 
+    at_v2 = pair.problem_at(v1, v2)
+
     def located(start: Gait):
         curve, w = starting_curve(pair, condition, start, scales, orbit)
         found = locate(curve, w, settings.tol, 4 * settings.max_iterations, reach / 10)
-        if found is None or abs(curve.first_value(found[0]) - v1) > reach:
+        # A root of the augmented equations beyond the key's range is no walker's.
+        if found is None or abs(curve.first_value(found[0]) - v1) > reach or \
+                refused_value(pair.first, at_v2, curve.first_value(found[0])):
             return None
         at = curve.gait(found[0], found[1], found[2])
         return (curve, *found, at) if at.converged and has_critical(curve, found[0], at) else None
@@ -275,7 +281,6 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
     found = located(gait)
     if found is not None:
         return found
-    at_v2 = pair.problem_at(v1, v2)
     candidates, ends = [], []
     bounds = [within_range(pair.first, at_v2, v1, v1 + sign * reach) for sign in (-1, 1)]
     for end in bounds:
@@ -291,7 +296,7 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
                    for b, sign in zip(bounds, (-1, 1))]
         raise NoGaitError(f"no {kind.value} on the period-{gait.period} branch through {k1} = {v1:g} at "
                           f"{pair.second.name} = {v2:g}, followed in {k1} from {reached[0]} to {reached[1]}: it "
-                          f"reaches {' and '.join(ends)}")
+                          f"reaches {' and '.join(ends) if len(set(ends)) > 1 else ends[0] + ' both ways'}")
     nearest = min(candidates, key=lambda p: abs(p.parameter - v1))
     found = located(nearest.gait)
     if found is None:

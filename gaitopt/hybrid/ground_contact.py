@@ -188,9 +188,15 @@ class StepSamples:
 
     @staticmethod
     def joined(pieces: list[StepSamples]) -> StepSamples:
-        """Consecutive pieces (each in the step's times, without a repeated sample) as one."""
-        return StepSamples(*(np.concatenate([getattr(p, f.name) for p in pieces], axis=-1)
-                             for f in dataclasses.fields(StepSamples)))
+        """Consecutive pieces (each in the step's times, without a repeated sample) as one.
+        The last sample of a piece starts the next piece's first interval, so it takes that
+        piece's phase: a refinement from it integrates the next phase's dynamics."""
+        pieces = [p for p in pieces if len(p.t)]
+        joined = StepSamples(*(np.concatenate([getattr(p, f.name) for p in pieces], axis=-1)
+                               for f in dataclasses.fields(StepSamples)))
+        ends = np.cumsum([len(p.t) for p in pieces])
+        joined.phases[ends[:-1] - 1] = [p.phases[0] for p in pieces[1:]]
+        return joined
 
 
 def step_samples(integ: StepIntegrator, phase: int, states: np.ndarray, duration: float) -> StepSamples:

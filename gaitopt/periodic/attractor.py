@@ -192,8 +192,9 @@ class Walk:
         closer to the stance foot is no heel strike (assumption A1), so the walk falls."""
         words = f"in step {len(self.steps) + 1} ({self.ending.removeprefix('fell: ')})"
         gap = min_heel_strike_gap(self.problem, self.settings)
-        if self.steps and self.steps[-1].step_length < SHRUNK * gap:
-            words += (f", after its steps had shrunk to {self.steps[-1].step_length:.4g} m, near the minimum "
+        if self.steps and self.steps[-1].interleg_length < SHRUNK * gap:   # the guard's gap, not the step length
+            words += (f", after its steps had shrunk to {self.steps[-1].interleg_length:.4g} m between the feet, "
+                      "near the minimum "
                       f"heel-strike gap of {gap:.4g} m (min_heel_strike_gap: a touchdown closer to the stance "
                       "foot is no heel strike)")
         return words

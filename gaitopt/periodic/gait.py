@@ -293,10 +293,12 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
         ending = (f"no heel strike within {VERIFY_STEP_TIME:g} times the solved step period, {limit:.3g} s"
                   if check.outcome is Outcome.NO_HEEL_STRIKE and limit < settings.simulation.max_step_time
                   * model.time_scale else check.ending())
-        gap, shortest = min_heel_strike_gap(problem, settings.simulation), min(s.step_length for s in steps)
+        # The gap is the swing foot's distance ahead of the stance contact (the guard's), not
+        # the step length, which adds the roll-over arc.
+        gap, shortest = min_heel_strike_gap(problem, settings.simulation), min(s.interleg_length for s in steps)
         if shortest < SHRUNK * gap:   # (a continuation towards level ground, say)
-            ending += (f"; its shortest step, {shortest:.4g} m, is {'below' if shortest < gap else 'near'} the "
-                       f"minimum heel-strike gap of {gap:.4g} m "
+            ending += (f"; at its heel strike the swing foot is {shortest:.4g} m ahead of the stance foot, "
+                       f"{'below' if shortest < gap else 'near'} the minimum heel-strike gap of {gap:.4g} m "
                        "(min_heel_strike_gap: a touchdown closer to the stance foot is no heel strike)")
         return Gait(converged=False, verification_error=math.inf,
                     reason=solved + f"the independent simulation from the solved state did not complete the "

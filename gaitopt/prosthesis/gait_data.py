@@ -296,16 +296,27 @@ def check_shank(trial: Trial, knee: np.ndarray, ankle: np.ndarray, time: np.ndar
                                        "be in metres")
 
 
-def check_plate(trial: Trial, ankle: np.ndarray, time: np.ndarray) -> None:
-    """Refuse a force plate whose surface is not below the ankle marker in stance (the
-    ankle is centimetres above the sole): a `plate_height` above it (centimetres given as
-    metres, say) puts the centre of pressure above the ankle, a shape no foot has."""
-    above = np.flatnonzero(ankle[:, 1] <= trial.plate_height)
-    if len(above):
-        raise TrialError(trial.source, f"plate_height {trial.plate_height:g} m is not below the ankle marker at "
-                                       f"{len(above)} stance sample(s) (first at t = {time[above[0]]:g} s, the "
-                                       f"ankle at {ankle[above[0], 1]:.4g} m): the force plate's surface lies "
-                                       "below the ankle, and plate_height is in metres")
+FOOT_MARKERS = ("ankle", "heel", "toe")
+"""The markers on the foot: the force plate's surface lies below each of them in stance."""
+
+
+def check_plate(trial: Trial, rows: np.ndarray) -> None:
+    """Refuse a force plate whose surface is not below the foot's markers in stance (the
+    ankle, and the heel and toe markers where the trial has them, centimetres above the
+    sole): a `plate_height` above them (centimetres given as metres, say) puts the centre
+    of pressure inside the foot, a roll-over shape no foot has."""
+    markers = {"ankle": trial.ankle, **{k: v for k, v in trial.markers.items() if k in FOOT_MARKERS}}
+    for name in FOOT_MARKERS:
+        if name not in markers:
+            continue
+        height = markers[name][rows, 1]
+        above = np.flatnonzero(height <= trial.plate_height)
+        if len(above):
+            raise TrialError(trial.source, f"plate_height {trial.plate_height:g} m is not below the {name} marker "
+                                           f"at {len(above)} stance sample(s) (first at t = "
+                                           f"{trial.time[rows][above[0]]:g} s, the {name} at "
+                                           f"{height[above[0]]:.4g} m): the force plate's surface lies below the "
+                                           "foot, and plate_height is in metres")
 
 
 def shank_frame(knee: np.ndarray, ankle: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -360,7 +371,7 @@ def rollover_shape(trial: Trial, stance: Stance, mass: float,
     rows, knee, ankle, force = rows[usable], knee[usable], ankle[usable], force[usable]
     cop = np.column_stack([trial.cop_x[rows], np.full(len(rows), trial.plate_height)])
     check_shank(trial, knee, ankle, trial.time[rows])
-    check_plate(trial, ankle, trial.time[rows])
+    check_plate(trial, rows)
     e_x, e_y = shank_frame(knee, ankle)
     d = cop - ankle
     time = trial.time[rows]

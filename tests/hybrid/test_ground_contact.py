@@ -51,18 +51,24 @@ def clearance(gait, scan_points=None):
     return ground_contact(gait.problem, steps, settings).swing_clearance
 
 
-def test_the_clearance_does_not_depend_on_the_scan_grid(monkeypatch):
+@pytest.mark.parametrize("problem, expected", [
+    # The unequal-leg walker's swing foot passes 0.49 mm below the slope ahead of the stance foot.
+    (gaitopt.loads(UNEQUAL_ARC_FEET), -4.9116e-4),
+    # able_72kg at 2 deg is lowest where a phase ends (heel to parabola): a second trial's
+    # bisection on a 4000-point grid gave 3.2090e-4 m, where a refinement that integrated
+    # the heel phase's dynamics past its end read 2.5035e-4.
+    (gaitopt.load("able_72kg", {"slope_deg": 2.0}), 3.2090e-4)])
+def test_the_clearance_does_not_depend_on_the_scan_grid(monkeypatch, problem, expected):
     """Refined three times on a 16 times finer grid (a 2^22 times finer sampling than the
     default one, where the interpolation's error is below 1e-15 m), the clearance moves
     by less than the default's stated accuracy (a few nm)."""
-    gait = gaitopt.solve(gaitopt.loads(UNEQUAL_ARC_FEET))
+    gait = gaitopt.solve(problem)
     default = gait.ground_contact.swing_clearance
     monkeypatch.setattr(ground_contact_module, "ZOOMS", 3)
     fine = clearance(gait, scan_points=512)
     assert default == pytest.approx(fine, abs=5e-9)
-    # The unequal-leg walker's swing foot passes 0.49 mm below the slope ahead of the stance foot.
-    assert fine == pytest.approx(-4.9116e-4, abs=1e-8)
-    assert gait.ground_contact.swing_foot_touches
+    assert fine == pytest.approx(expected, abs=1e-8)
+    assert gait.ground_contact.swing_foot_touches == (expected < 0)
 
 
 def test_the_clearance_varies_smoothly_with_the_slope():

@@ -264,7 +264,7 @@ def test_a_fall_after_the_steps_shrank_to_the_minimum_gap_says_so():
     walk.extend(3)
     walk.outcome, walk.ending = Outcome.FELL_HIP, Outcome.FELL_HIP.value
     assert walk.fall_words() == "in step 4 (the hip reached the slope)"
-    walk.steps[-1] = replace(walk.steps[-1], step_length=0.02001)
+    walk.steps[-1] = replace(walk.steps[-1], interleg_length=0.02001)
     words = walk.fall_words()
-    assert words.startswith("in step 4 (the hip reached the slope), after its steps had shrunk to 0.02001 m")
+    assert words.startswith("in step 4 (the hip reached the slope), after its steps had shrunk to 0.02001 m between the feet")
     assert "minimum heel-strike gap of 0.02 m" in words
