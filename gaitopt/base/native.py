@@ -30,6 +30,7 @@ else `~/.cache/gaitopt/native`), `CC` (the compiler command; default `cc`, else
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import functools
 import hashlib
@@ -48,7 +49,7 @@ from pathlib import Path
 import casadi as ca
 
 from gaitopt.base import interrupts
-from gaitopt.base.user_cache import cache_root, switched_off
+from gaitopt.base.user_cache import cache_root, prune_folder, switched_off
 
 FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
 """-ffp-contract=off: no fused multiply-add, so that the rounding is the virtual machine's."""
@@ -58,6 +59,11 @@ COMPILE_TIMEOUT = 600.0
 
 STALE_BUILD_SECONDS = 3600.0
 """A build folder this old was left by a process killed while compiling: removed."""
+
+MAX_LIBRARIES = 256
+"""Compiled libraries the cache keeps (about 100 kB each): past it, the least recently
+used half goes (every edit of the generated code, CasADi or the compiler makes libraries of
+its own)."""
 
 SELF_CHECKS = 8
 """Random inputs on which a new library must give the virtual machine's numbers."""
@@ -144,9 +150,12 @@ def _load_checked(name: str, library: Path) -> ca.Function | None:
     if checksum.read_text().strip() != _digest(library):
         return None   # damaged, or replaced by another process's copy: compiled again
     try:
-        return ca.external(name, str(library))
+        loaded = ca.external(name, str(library))
     except RuntimeError:
         return None
+    with contextlib.suppress(OSError):
+        os.utime(library)   # used: the last to be pruned
+    return loaded
 
 
 def _compile(command: list[str], source: str, function: ca.Function, library: Path) -> ca.Function:
@@ -182,6 +191,8 @@ def _compile(command: list[str], source: str, function: ca.Function, library: Pa
         checksum.write_text(_digest(built) + "\n")
         os.replace(checksum, _checksum_file(library))
         os.replace(built, library)   # the loaded library keeps its file (the same inode)
+    # A library another process has loaded keeps its file open, so removing it is safe.
+    prune_folder(folder, ".so", MAX_LIBRARIES, companion=".sha256")
     return loaded
 
 

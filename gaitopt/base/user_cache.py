@@ -146,11 +146,20 @@ class JsonCache:
     def prune(folder: Path, keep: int | None = None) -> None:
         """Remove the least recently used answers of a `folder` that holds more than
         `MAX_ENTRIES`, down to `keep` (half of them)."""
-        keep = MAX_ENTRIES // 2 if keep is None else keep
-        with os.scandir(folder) as entries:
-            files = [entry for entry in entries if entry.name.endswith(".json") and entry.is_file()]
-        if len(files) <= MAX_ENTRIES:
-            return
-        for entry in sorted(files, key=lambda entry: entry.stat().st_mtime)[:len(files) - keep]:
+        prune_folder(folder, ".json", MAX_ENTRIES, keep)
+
+
+def prune_folder(folder: Path, suffix: str, limit: int, keep: int | None = None, companion: str = "") -> None:
+    """Remove the least recently used files ending in `suffix` of a `folder` that holds
+    more than `limit` of them, down to `keep` (half the limit), each with its `companion`
+    (a file of the same name with that ending added, such as a checksum).  A file's
+    modification time is its last use (its readers touch it)."""
+    keep = limit // 2 if keep is None else keep
+    with os.scandir(folder) as entries:
+        files = [entry for entry in entries if entry.name.endswith(suffix) and entry.is_file()]
+    if len(files) <= limit:
+        return
+    for entry in sorted(files, key=lambda entry: entry.stat().st_mtime)[:len(files) - keep]:
+        for path in [entry.path] + ([entry.path + companion] if companion else []):
             with contextlib.suppress(OSError):   # another process pruned it first
-                os.unlink(entry.path)
+                os.unlink(path)

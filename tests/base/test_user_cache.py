@@ -100,3 +100,24 @@ def test_a_full_cache_keeps_its_most_recently_used_half(cache, monkeypatch):
     JsonCache("answers", "GAITOPT_TEST_SWITCH").put("6", [6.0])   # 7 files > 6: down to 3
     kept = [key for key in map(str, range(7)) if cache.get(key) is not None]
     assert kept == ["0", "5", "6"]
+
+
+def test_a_folder_past_its_limit_keeps_its_most_recently_used_files_with_their_companions(tmp_path):
+    """The compiled libraries' cache (base.native) is pruned like the answers: the least
+    recently used half goes, each library with its checksum; other files stay."""
+    import os
+
+    from gaitopt.base.user_cache import prune_folder
+
+    for i in range(6):
+        (tmp_path / f"lib{i}.so").write_text("x")
+        (tmp_path / f"lib{i}.so.sha256").write_text("y")
+        os.utime(tmp_path / f"lib{i}.so", (1000 + i, 1000 + i))
+    (tmp_path / "notes.txt").write_text("z")
+    prune_folder(tmp_path, ".so", 6, companion=".sha256")
+    assert len(list(tmp_path.iterdir())) == 13   # not past the limit: all kept
+    (tmp_path / "lib6.so").write_text("x")
+    prune_folder(tmp_path, ".so", 6, companion=".sha256")
+    # 7 past 6: the newest 3 (half the limit) stay.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["lib4.so", "lib4.so.sha256", "lib5.so", "lib5.so.sha256",
+                                                          "lib6.so", "notes.txt"]
