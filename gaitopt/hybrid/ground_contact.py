@@ -118,8 +118,9 @@ class GroundContact:
 def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> GroundContact:
     """The margins over a period given as `steps`: for each step, (stance leg index,
     [(phase index, state at the phase's start, duration), ...]); each phase is scanned
-    on the simulator's grid, and each heel strike's impulse is taken between the scanned
-    end of its step and the start of the next."""
+    on the simulator's grid and each margin's extremum refined around its grid value
+    (`extremum`, `least_swing_clearance`), and each heel strike's impulse is taken between
+    the scanned end of its step and the start of the next."""
     model = WalkerModel(problem)
     min_gap = min_heel_strike_gap(problem, settings)
     integrators = {stance: StepIntegrator(model, stance, settings) for stance in {stance for stance, _ in steps}}
