@@ -226,7 +226,8 @@ def parse_state(given: list[str] | str | None, problem: Problem | None = None):
         from gaitopt.hybrid.ground_contact import swing_foot_height
 
         # The pivot model's feet lie on the rolling feet's shapes (to micrometres).
-        depth = -swing_foot_height(problem.rolling_limit(), values, problem.first_stance)
+        shapes = problem if problem.model.continuous else problem.rolling_limit()
+        depth = -swing_foot_height(shapes, values, problem.first_stance)
         if depth > MAX_START_DEPTH * min(leg.length for leg in problem.legs):
             raise UsageError(f"--state '{text}': the swing foot starts {1000 * depth:.3g} mm below the slope; a "
                              "post-impact state has the trailing foot on the slope (its height there is 0)")

@@ -186,7 +186,7 @@ def walk_verdict_mismatch(gait: Gait) -> str | None:
     if gait.walked and not gait.stable:
         return f"a damaged saved gait (walked: true, but the gait is unstable, spectral radius " \
                f"{gait.spectral_radius:.6g}: an unstable gait is never walked)"
-    if gait.walked and attractor.period and gait.period % attractor.period:
+    if gait.walked and attractor is not None and attractor.period and gait.period % attractor.period:
         return f"a damaged saved gait (walked: true, but its period of {gait.period} steps is no multiple of " \
                f"the attractor's, {attractor.period})"
     if gait.walked is None and attractor is not None and attractor.kind is not AttractorKind.UNDETERMINED:

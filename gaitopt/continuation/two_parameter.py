@@ -247,8 +247,7 @@ def within_range(parameter, problem: Problem, start: float, end: float) -> float
         middle = 0.5 * (good + bad)
         good, bad = (good, middle) if refused_value(parameter, problem, middle) else (middle, bad)
     bound = round(good, 9)   # the bound itself where the range includes it (0, not 2.7e-19)
-    return bound if min(start, good) <= bound <= max(start, good) or not refused_value(parameter, problem, bound) \
-        else good
+    return good if refused_value(parameter, problem, bound) else bound
 
 
 def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v2: float,
