@@ -388,7 +388,7 @@ def cmd_solve(args) -> int:
     if gait.natural_gait is not None:
         print(f"(also a {gait_headline(gait.natural_gait, judged=False)}: the walk from the default start does "
               "not fall into it)")
-    print(f"{gait_headline(gait)}{walked_over(gait)}; solved by {gait.method} in {gait.iterations} iterations, residual "
+    print(f"{gait_headline(gait)}{walked_over(gait)}; solved by {gait.method} in {counted(gait.iterations, 'iteration')}, residual "
           f"{gait.residual:.1e}, verified by simulation to {gait.verification_error:.1e}")
     print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
           f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7} {'arc m':>7}")

@@ -190,10 +190,26 @@ class KeyPath:
             if not isinstance(child, dict):
                 raise ProblemError(source, f"key '{path}': '{part}' is not a table", path)
             node = child
+        previous = node.get(self.parts[-1])
         node[self.parts[-1]] = value
+        if self.parts[-2:] == ("foot", "kind") and value != previous:
+            drop_other_kinds_keys(node, value)
         # Keys that say the same thing two ways: setting one replaces the other.
         for alternative in ALTERNATIVES.get(self.parts[-1], ()):
             node.pop(alternative, None)
+
+
+def drop_other_kinds_keys(foot: dict, kind: Any) -> None:
+    """A foot table whose kind was set to `kind` without the keys only its old kind has
+    (--set leg.foot.kind=point on a parabola foot), so that a kind can be changed from
+    the command line; an unknown kind is left for the validation to name."""
+    try:
+        kept = {key.name for key in FOOT_KEYS[FootKind(kind)]}
+    except (ValueError, TypeError):
+        return
+    others = {key.name for keys in FOOT_KEYS.values() for key in keys} - kept
+    for name in [name for name in foot if name in others]:
+        del foot[name]
 
 
 def set_all(raw: dict, overrides: dict[str, Any], source: str) -> None:
@@ -217,6 +233,14 @@ def set_all(raw: dict, overrides: dict[str, Any], source: str) -> None:
         given[str(key)] = path
     for path, value in overrides.items():
         set_dotted(raw, path, plain_number(value), source)
+    for path in overrides:   # a foot key given, then dropped by a kind set after it
+        parts = KeyPath.parse(path).parts
+        foot = raw
+        for part in parts[:-1]:
+            foot = foot.get(part, {}) if isinstance(foot, dict) else {}
+        if len(parts) > 1 and parts[-2] == "foot" and isinstance(foot, dict) and parts[-1] not in foot:
+            raise ProblemError(source, f"key '{path}' is not a key of a {foot.get('kind')!r} foot, the kind also "
+                               "given", path)
 
 
 def plain_number(value: Any) -> Any:

@@ -78,7 +78,7 @@ def check_foot(source: str, prefix: str, table: Any, leg_length: float) -> Foot:
     kind = FootKind(kind_value)
     keys = (FOOT_KIND_KEY,) + FOOT_KEYS[kind]
     names = {key.name for key in keys}
-    for name in table:   # a key of another kind of foot: say so (a kind changed by --set leaves them)
+    for name in table:   # a key of another kind of foot (in a file): say so
         kinds = [other.value for other in FootKind if any(key.name == name for key in FOOT_KEYS[other])]
         if name not in names and kinds:
             allowed = f"its keys: {', '.join(sorted(names))}" if len(names) > 1 else "its only key is kind"

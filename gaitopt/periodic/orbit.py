@@ -227,12 +227,33 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
         found = distinct_gaits(problem, period, settings, first_only=True) if problem.model.continuous else []
         return found[0] if found else gait
     found = distinct_gaits(problem, period, settings)
+    for shorter in proper_divisor_periods(problem, period):
+        # A gait of d steps walked K / d times over is a K-step gait too, and an unstable
+        # one is rarely reached from K simulated steps of a candidate start.
+        for gait in distinct_gaits(problem, shorter, settings):
+            lifted = solve_from_steps(problem, repeated_steps(problem, gait.steps, period), settings)
+            if lifted.converged and all(np.max(np.abs(lifted.state0 - other.state0)) > 1e-6 for other in found):
+                found.append(lifted)
     if not found:
         return Gait(problem=problem, converged=False, status="no gait found",
                     reason="no candidate start led to a converged, verified gait", residual=math.inf,
                     method=settings.method.value, iterations=0, period=period)
     key = (lambda g: g.stride_period)
     return max(found, key=key) if settings.gait is GaitChoice.LONG else min(found, key=key)
+
+
+def proper_divisor_periods(problem: Problem, period: int) -> list[int]:
+    """The shorter periods d of gaits that repeat K / d times in a K-step gait."""
+    even = not problem.identical_legs
+    return [d for d in range(1, period) if period % d == 0 and not (even and d % 2)]
+
+
+def repeated_steps(problem: Problem, steps, period: int) -> list:
+    """`steps` repeated to `period` steps, the stance alternating as the walk does (the one
+    step of an identical-leg gait is taken by either leg in turn)."""
+    names = [leg.name for leg in problem.legs]
+    first = names.index(steps[0].stance_leg)
+    return [replace(steps[k % len(steps)], stance_leg=names[(first + k) % 2]) for k in range(period)]
 
 
 _SEARCH_PROGRESS: contextvars.ContextVar = contextvars.ContextVar("candidate_search", default=None)

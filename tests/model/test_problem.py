@@ -178,7 +178,7 @@ def error_of(text, overrides=None):
     (("com_from_ankle = 0.5", "com_from_ankle = -0.1"), "leg.com_from_ankle", ">= 0"),
     (("length = 1.0", "length = -1.0"), "leg.length", "> 0"),
     (("kind = \"point\"", "kind = \"wheel\""), "leg.foot.kind", '"point", "rollover"'),
-    # A key of another kind of foot says whose it is (a kind changed by --set leaves them behind).
+    # A key of another kind of foot says whose it is.
     (("kind = \"point\"", "kind = \"point\"\ngain = 1.0"), "leg.foot.gain",
      "belongs to a parabola foot, and this foot is 'point' (its only key is kind)"),
     (("kind = \"point\"", "kind = \"point\"\ngainn = 1.0"), "leg.foot.gainn", "unknown key"),
@@ -189,6 +189,21 @@ def test_bad_keys(edit, key, fragment):
     message = error_of(GOSWAMI.replace(old, new))
     assert f"'{key}'" in message or key in message
     assert fragment in message
+
+
+def test_setting_a_foot_kind_drops_the_old_kinds_keys():
+    """--set leg.foot.kind=point on a roll-over foot gives a point foot (its shape's keys
+    go with the old kind); a key given with the new kind must be one of its own."""
+    problem = loads(ROLLOVER, {"leg.foot.kind": "point"})
+    assert problem.raw["leg"]["foot"] == {"kind": "point"}
+    arc = {"leg.foot.kind": "arc", "leg.foot.radius": 0.3, "leg.foot.hindfoot_arc": 0.05, "leg.foot.forefoot_arc": 0.1}
+    assert loads(ROLLOVER, arc).raw["leg"]["foot"] == {"kind": "arc", "radius": 0.3, "hindfoot_arc": 0.05,
+                                                       "forefoot_arc": 0.1}
+    assert loads(ROLLOVER, dict(reversed(list(arc.items())))).raw["leg"]["foot"]["radius"] == 0.3
+    for given in ({"leg.foot.hindfoot_gain": 1.0, "leg.foot.kind": "point"},
+                  {"leg.foot.kind": "point", "leg.foot.hindfoot_gain": 1.0}):
+        assert "'leg.foot.hindfoot_gain'" in error_of(ROLLOVER, given)
+    assert "'leg.foot.kind' = 'wheel'" in error_of(ROLLOVER, {"leg.foot.kind": "wheel"})
 
 
 @pytest.mark.parametrize("edit, fragment", [

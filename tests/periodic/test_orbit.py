@@ -141,6 +141,19 @@ def test_simplest_walking_model_gaits():
     assert solve(SIMPLEST, OrbitSettings(gait=GaitChoice.LONG)).state0 == pytest.approx(long.state0, abs=1e-10)
 
 
+def test_a_forced_period_chooses_among_shorter_gaits_walked_over_too():
+    """The short 1-step gait walked twice is a 2-step gait, the shortest one: two simulated
+    steps from a candidate start diverge from it (multiplier 4), so it came only from its
+    own period (the long gait was returned twice)."""
+    short, long = (solve(SIMPLEST, OrbitSettings(gait=choice)) for choice in (GaitChoice.SHORT, GaitChoice.LONG))
+    for choice, one_step in ((GaitChoice.SHORT, short), (GaitChoice.LONG, long)):
+        gait = solve(SIMPLEST, OrbitSettings(period=2, gait=choice))
+        assert gait.converged and gait.period == 2 and gait.least_period == 1
+        assert [s.stance_leg for s in gait.steps] == ["left", "right"]
+        assert [s.step_period for s in gait.steps] == pytest.approx([one_step.step_period] * 2, rel=1e-9)
+        assert max(abs(gait.floquet_multipliers)) == pytest.approx(one_step.spectral_radius ** 2, rel=1e-6)
+
+
 def test_unequal_legs_walk_a_period_two_gait():
     problem = unequal(GOSWAMI)
     gait = solve(problem, OrbitSettings(period=2))
