@@ -204,7 +204,7 @@ def cmd_fit_foot(args) -> int:
         design_stage_count,
         guidelines,
     )
-    from gaitopt.prosthesis.keel import load_keel
+    from gaitopt.prosthesis.keel import KeelEquilibriumError, load_keel
     from gaitopt.prosthesis.reactions import step_reactions
     from gaitopt.prosthesis.rollover_fit import measure_rollover
 
@@ -246,6 +246,8 @@ def cmd_fit_foot(args) -> int:
         interrupts.check()             # the last moment at which nothing is written
     except KeyboardInterrupt:
         raise Interrupted("nothing was written") from None
+    except KeelEquilibriumError as error:
+        raise Failure(f"{foot.source}: {error}; nothing was written") from None
     finally:
         close()
     failed = [s for s in design.stages if s.status not in ("forward solve", "Solve_Succeeded")]

@@ -29,7 +29,7 @@ it costs the NLP nothing in smoothness.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -42,6 +42,7 @@ from gaitopt.prosthesis.keel import (
     keel_functions,
     mass,
     section,
+    solve_static,
 )
 
 
@@ -163,6 +164,13 @@ def fit_stiffness(keel: Keel, cases: list[LoadCase], moduli, settings: FitSettin
     the keel's compiled functions for `settings.kinematics`, if already built."""
     # Long by design: one NLP (equilibrium per load case, stresses, bands, objective) built in the
     # order of the module docstring; its parts share the symbols.
+    if settings.kinematics is BeamKinematics.COROTATIONAL and settings.vary_modulus + settings.vary_thickness:
+        # From the linear fit's answer: started from the start design, Ipopt wandered to the
+        # moduli's lower bound and 300 mm deflections (esar_1: 1000 iterations, no answer);
+        # from the linear answer, 7 iterations.
+        linear = fit_stiffness(keel, cases, moduli, replace(settings, kinematics=BeamKinematics.LINEAR), thickness)
+        if linear.converged:
+            moduli, thickness = linear.moduli, linear.thickness
     functions = functions or keel_functions(keel, settings.kinematics)
     free = functions.free
     names = [part.name for part in keel.parts]
@@ -244,7 +252,7 @@ def fit_stiffness(keel: Keel, cases: list[LoadCase], moduli, settings: FitSettin
     lo_h, hi_h = (b / s for b in settings.thickness_bounds)
     first_part = [groups.index(group) for group in modulus_groups]
     x0 = np.concatenate([moduli0[first_part] / e_ref, thickness0[thickness_elements] / s,
-                         np.zeros(len(cases) * n_free)])
+                         start_displacements(keel, cases, moduli0, thickness0, settings.kinematics, functions) / s])
     lbx = np.concatenate([np.full(len(modulus_groups), lo_e), np.full(len(thickness_elements), lo_h),
                           np.full(len(cases) * n_free, -np.inf)])
     ubx = np.concatenate([np.full(len(modulus_groups), hi_e), np.full(len(thickness_elements), hi_h),
@@ -272,6 +280,18 @@ def fit_stiffness(keel: Keel, cases: list[LoadCase], moduli, settings: FitSettin
     return FitResult(stats["return_status"] == "Solve_Succeeded", stats["return_status"], moduli_fit, thickness_fit,
                      float(np.sqrt(np.mean(np.sum((deformed - targets) ** 2, axis=1)))), stress_ratio,
                      displacements, deformed, int(stats["iter_count"]), at_bounds)
+
+
+def start_displacements(keel: Keel, cases: list[LoadCase], moduli, thickness, kinematics: BeamKinematics,
+                        functions) -> np.ndarray:
+    """The fit's start for the displacements of every case (free dofs, stacked): zero for
+    the linear kinematics (its equilibrium constraints are linear in them), the start
+    design's own equilibrium for the corotational ones, whose NLP from zero displacements
+    under the full loads wandered off to 300 mm deflections and its iteration limit."""
+    if kinematics is BeamKinematics.LINEAR:
+        return np.zeros(len(cases) * len(functions.free))
+    return np.concatenate([solve_static(keel, moduli, thickness, case_load(keel, case), kinematics, functions,
+                                        load_steps=5)[functions.free] for case in cases])
 
 
 # ---------------------------------------------------------------------------
@@ -356,8 +376,6 @@ def deflection_curve(keel: Keel, cases: list[LoadCase], moduli, thickness,
     """The deformed load point of every case for a given design (the thesis' 'deflection
     curve', Figs 5.17-5.21), by a forward solve per case, and the largest extreme-fibre
     stress |N / A| + |M| (h / 2) / I of each part over all cases (Pa)."""
-    from gaitopt.prosthesis.keel import solve_static
-
     functions = functions or keel_functions(keel, kinematics)
     points, stress = [], {part.name: 0.0 for part in keel.parts}
     for case in cases:

@@ -221,6 +221,56 @@ def test_corotational_fit_recovers_the_thickness_profile():
                                rtol=1e-6)
 
 
+def test_corotational_moduli_fit_of_a_shipped_foot(csu_cases):
+    """esar_1 under the measured trial's loads with large-deflection kinematics: the
+    equilibrium's Newton test once asked for residuals below the rounding of its stiff
+    parts' forces (8e-8 N, 'did not converge'), and the fit from the start design ran to
+    Ipopt's iteration limit at 300 mm deflections.  Its answer is no worse than the linear
+    fit's moduli under the same kinematics (an outside reviewer's corotational solve gave
+    4.672 mm there)."""
+    from gaitopt.prosthesis.foot_fit import deflection_curve
+
+    foot = load_keel(FEET / "esar_1.toml")
+    corotational = BeamKinematics.COROTATIONAL
+    settings = FitSettings(vary_modulus=("front_spring", "rear_spring"), max_iter=1000)
+    linear = fit_stiffness(foot.keel, csu_cases, foot.moduli, settings)
+    curve, _ = deflection_curve(foot.keel, csu_cases, linear.moduli, foot.keel.thickness, corotational)
+    at_linear = float(np.sqrt(np.mean(np.sum((curve - [c.target for c in csu_cases]) ** 2, axis=1))))
+    assert at_linear == pytest.approx(4.672e-3, abs=2e-6)
+    fit = fit_stiffness(foot.keel, csu_cases, foot.moduli, FitSettings(vary_modulus=settings.vary_modulus,
+                                                                       max_iter=1000, kinematics=corotational))
+    assert fit.converged, fit.status
+    assert fit.rms <= at_linear + 1e-9
+    np.testing.assert_allclose(fit.moduli, linear.moduli, rtol=0.05)   # 3 mm of deflection apart
+
+
+def test_solve_static_halves_an_increment_that_does_not_converge():
+    """A tip load of 3 EI / L^2 on a cantilever in one increment of at most 8 Newton
+    iterations: Newton from the straight beam does not converge in them, halved
+    increments do and reach the 10-increment answer; a moment that turns the tip past
+    half a turn (beyond the corotational elements' chord angle) is one clear error."""
+    from gaitopt.prosthesis.keel import KeelEquilibriumError
+
+    length, n = 0.2, 16
+    part = Part("sole", np.column_stack([np.linspace(0, length, n + 1), np.zeros(n + 1)]), np.full(n, 0.006), 0.05,
+                "carbon", sole=True)
+    keel = assemble([part], clamp=(0.0, 0.0))
+    stiffness = 50e9 * 0.05 * 0.006**3 / 12
+    load = np.zeros(keel.dofs)
+    load[3 * n + 1] = -3.0 * stiffness / length**2
+    corotational = BeamKinematics.COROTATIONAL
+    with pytest.raises(KeelEquilibriumError):   # no halving below the whole load
+        solve_static(keel, [50e9], keel.thickness, load, corotational, load_steps=1, max_iter=8,
+                     min_increment=1.0)
+    one = solve_static(keel, [50e9], keel.thickness, load, corotational, load_steps=1, max_iter=8)
+    ten = solve_static(keel, [50e9], keel.thickness, load, corotational, load_steps=10)
+    np.testing.assert_allclose(one, ten, atol=1e-12)
+    moment = np.zeros(keel.dofs)
+    moment[3 * n + 2] = 1.5 * np.pi * stiffness / length
+    with pytest.raises(KeelEquilibriumError, match="half a turn"):
+        solve_static(keel, [50e9], keel.thickness, moment, corotational)
+
+
 def test_deflection_curve_stress_is_the_beam_formula():
     """A cantilever sole loaded at its tip: the largest extreme-fibre stress is at the clamp,
     sigma = M c / I = 6 P L / (b h^2) (element end moments are exact for end loads)."""
