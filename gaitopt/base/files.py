@@ -70,6 +70,8 @@ def check_output(path, suffixes: tuple[str, ...] | None = None, what: str | None
     what = what or str(path)
     if path.is_dir():
         raise OutputError(f"{what}: '{path}' is a folder, not a file")
+    if path.exists() and not path.is_file():
+        raise OutputError(f"{what}: '{path}' is {NOT_A_FILE}")
     if suffixes is not None and path.suffix.lower() not in suffixes:
         raise OutputError(f"{what}: the suffix '{path.suffix}' is not one gaitopt writes here; allowed: "
                           + ", ".join(suffixes))
@@ -104,20 +106,28 @@ def check_output_folder(path, what: str | None = None) -> Path:
     return path
 
 
+NOT_A_FILE = "not a regular file (a device, pipe or socket): name a file"
+"""Why an output path that exists as something else is refused: a file written beside it
+and renamed onto it would take its place (/dev/full made a regular file)."""
+
+
 @contextlib.contextmanager
 def atomic_path(path):
     """Yield a temporary path beside `path` (same suffix); on success it is renamed onto
     `path`, on any failure or interruption removed.  A `path` that is a symbolic link is
     written through: the file it points to is replaced, the link stays."""
     path = Path(path)
+    suffix = path.suffix   # the name asked for decides the format, not a link's target's
     if path.is_symlink():
         path = path.resolve()
     if path.is_dir():   # os.replace would fail only after the work, with IsADirectoryError
         raise OutputError(f"{path}: '{path}' is a folder, not a file; name a file in it")
+    if path.exists() and not path.is_file():   # os.replace would put a file in a device's place
+        raise OutputError(f"{path}: '{path}' is {NOT_A_FILE}")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        # Hidden, with the target's suffix last (writers that go by the suffix see the right one).
-        handle, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix, dir=path.parent)
+        # Hidden, with the output's suffix last (writers that go by the suffix see the right one).
+        handle, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix, dir=path.parent)
     except OSError as error:   # a folder that cannot be made or written (a file in the way, /proc, ...)
         check_output(path)      # its words for the common cases
         raise OutputError(f"{path}: cannot write a file there ({error.strerror or error})") from None

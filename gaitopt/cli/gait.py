@@ -34,6 +34,7 @@ from gaitopt.hybrid.steps import STATE_CONVENTION, STEP_COLUMNS, SimulationSetti
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
 from gaitopt.model.keys import ContactModel, key_reference
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
+from gaitopt.periodic.basins import MAX_GRID
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.orbit import candidate_search_progress, solve
 from gaitopt.periodic.settings import MAX_PERIOD, GaitChoice, OrbitSettings, SolveMethod
@@ -81,7 +82,8 @@ def register(sub) -> None:
 
     p = sub.add_parser("basin", help="the basin of attraction of a gait in a 2-D slice (thesis Fig 3.9)")
     add_problem(p)
-    p.add_argument("--grid", type=integer(2), default=41, help="points along each axis (default 41)")
+    p.add_argument("--grid", type=integer(2, MAX_GRID), default=41,
+                   help=f"points along each axis (default 41, at most {MAX_GRID})")
     p.add_argument("--steps", type=integer(1), default=40, help="steps simulated at most per state (default 40)")
     p.add_argument("--plane", default="stance_angle,stance_rate",
                    help="the two varied coordinates of the post-impact state, the rest on the gait "
@@ -478,6 +480,9 @@ def cmd_basin(args) -> int:
     else:
         print(f"{problem.name}: basin of the {gait_headline(gait)}: area {result.area:.4f} of the "
               f"{plane[0]}-{plane[1]} slice; " + ", ".join(f"{k} {v}" for k, v in result.counts().items()))
+        if not gait.stable:
+            print("(an unstable gait attracts no open set of states, so its basin has no area; the counts say "
+                  "where the walks from around it end)")
         if plot:
             print(f"basin figure written to {plot}")
     return 0

@@ -78,9 +78,9 @@ class BatchWalk:
     """The state of n walks advancing together (4 x n states, per walk its stance leg,
     phase, time in the step, steps taken, outcome and recent post-impact states)."""
 
-    def __init__(self, problem, states: np.ndarray, stance: int, settings):
+    def __init__(self, problem, states: np.ndarray, stance: int, settings, attracting: bool = True):
         model = WalkerModel(problem)
-        self.settings = settings
+        self.settings, self.attracting = settings, attracting
         self.n = n = len(states)
         self.x = np.array(states, dtype=float).T.copy()
         self.stance = np.full(n, stance)
@@ -197,8 +197,13 @@ class BatchWalk:
         on_gait = np.zeros(self.n, dtype=bool)
         for leg, g in gait_states:
             on_gait |= (self.stance == leg) & (np.max(np.abs(self.x.T - g), axis=1) < tol)
-        self.outcome[strike & on_gait] = BasinOutcome.CONVERGED
-        done = strike & ~on_gait & (self.steps >= self.settings.steps)
+        if self.attracting:
+            self.outcome[strike & on_gait] = BasinOutcome.CONVERGED
+            done = strike & ~on_gait & (self.steps >= self.settings.steps)
+        else:   # an unstable gait: a walk still on it at the end is undecided, not a repeating walk
+            done = strike & (self.steps >= self.settings.steps)
+            self.outcome[done & on_gait] = BasinOutcome.UNDECIDED
+            done &= ~on_gait
         if done.any():
             repeats = np.array([np.max(np.abs(self.history[:, 0] - self.history[:, p]), axis=1) < tol
                                 for p in range(1, HISTORY)])          # (8, n); NaN compares False
@@ -208,14 +213,16 @@ class BatchWalk:
 
 
 def simulate_batch(problem, states: np.ndarray, stance: int, gait_states: list[tuple[int, np.ndarray]],
-                   settings) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                   settings, attracting: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Simulate `states` (n x 4, all starting in single support on leg `stance`) and
     classify them: CONVERGED onto one of `gait_states` ((stance leg, post-impact
     state) pairs), OTHER (a repeating walk), a fall, or UNDECIDED after
     `settings.steps` steps (`settings`: dt, tol, steps, max_step_time, as
-    `periodic.basins.BasinSettings`).  Returns outcome, period, steps taken and the
-    last post-impact state (n x 4, NaN before the first heel strike)."""
-    walk = BatchWalk(problem, states, stance, settings)
+    `periodic.basins.BasinSettings`).  With `attracting` False (an unstable gait) no
+    walk converges: each is followed to its end, and one still on the gait then is
+    UNDECIDED.  Returns outcome, period, steps taken and the last post-impact state
+    (n x 4, NaN before the first heel strike)."""
+    walk = BatchWalk(problem, states, stance, settings, attracting)
     ev0 = walk.events(walk.x)
     while walk.active.any():
         interrupts.check()

@@ -6,7 +6,9 @@ gait's first post-impact state, the other two stay on the gait (default: stance
 angle against stance angular rate, as Schwab and Wisse 2001 and the thesis draw
 it).  Every state is simulated for up to `steps` steps and classified:
 
-* CONVERGED: a post-impact state within `tol` (max norm) of the gait's;
+* CONVERGED: a post-impact state within `tol` (max norm) of the gait's (for a stable
+  gait only: an unstable one attracts no open set, its basin has no area, and the walks
+  from around it are followed to where they end);
 * OTHER: not the gait, but the last post-impact states repeat with period P <= 8
   to `tol` (another attractor; its period is recorded);
 * FELL_BACKWARDS / FELL_HIP / NO_HEEL_STRIKE: how the walker fell;
@@ -31,10 +33,15 @@ from gaitopt.periodic.gait import Gait
 COORDINATES = ("stance_angle", "swing_angle", "stance_rate", "swing_rate")
 
 
+MAX_GRID = 1001
+"""The most points along an axis of a slice: a million walks (a 1001-point grid of the
+Goswami walker takes hours on two cores; 100 000 asked for 300 GB)."""
+
+
 @dataclass(frozen=True)
 class BasinSettings:
     grid: int = 41
-    """Points along each axis of the slice."""
+    """Points along each axis of the slice (2 to `MAX_GRID`)."""
     steps: int = 40
     """Steps simulated at most per state."""
     plane: tuple[str, str] = ("stance_angle", "stance_rate")
@@ -55,8 +62,8 @@ class BasinSettings:
                 raise ValueError(f"BasinSettings.plane: {name!r} is not one of {', '.join(COORDINATES)}")
         if len(set(self.plane)) != 2:
             raise ValueError("BasinSettings.plane needs two different coordinates")
-        if self.grid < 2 or self.steps < 1 or not self.dt > 0 or not self.tol > 0:
-            raise ValueError("BasinSettings: grid >= 2, steps >= 1, dt > 0 and tol > 0")
+        if not 2 <= self.grid <= MAX_GRID or self.steps < 1 or not self.dt > 0 or not self.tol > 0:
+            raise ValueError(f"BasinSettings: grid from 2 to {MAX_GRID}, steps >= 1, dt > 0 and tol > 0")
 
 
 @dataclass(frozen=True)
@@ -101,17 +108,18 @@ def basin(gait: Gait, settings: BasinSettings = BasinSettings(), client=None, pr
     states = np.tile(centre, (settings.grid * settings.grid, 1))
     gx, gy = np.meshgrid(axis_x, axis_y)
     states[:, i], states[:, j] = gx.ravel(), gy.ravel()
-    gait_states = gait_points(gait)
+    gait_states = gait_points(gait)   # converged onto only if the gait is stable (module docstring)
     chunks = [states[k:k + settings.chunk] for k in range(0, len(states), settings.chunk)]
     if client is None:
         results = []
         for chunk in chunks:
-            results.append(simulate_batch(gait.problem, chunk, gait.stance0, gait_states, settings))
+            results.append(simulate_batch(gait.problem, chunk, gait.stance0, gait_states, settings, gait.stable))
             if progress is not None:
                 progress(len(results), len(chunks))
     else:
-        futures = [client.submit(simulate_batch, gait.problem, c, gait.stance0, gait_states, settings, pure=False,
-                                 retries=3) for c in chunks]
+        # An unstable gait attracts no open set: a walk that passes within `tol` of it leaves again.
+        futures = [client.submit(simulate_batch, gait.problem, c, gait.stance0, gait_states, settings, gait.stable,
+                                 pure=False, retries=3) for c in chunks]
         from distributed import as_completed
 
         finished = {}

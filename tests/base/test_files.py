@@ -76,3 +76,36 @@ def test_an_empty_output_file_is_refused(empty):
 
     with pytest.raises(OutputError, match="--out: an empty path; name a file"):
         check_output(empty, what="--out")
+
+
+def test_a_link_to_a_device_or_pipe_is_refused_not_replaced(tmp_path):
+    """A new user's trial (as root): `--save full.json`, a link to /dev/full, made /dev/full
+    a regular file, and a link to a FIFO did the same to the FIFO: the file written beside
+    the target was renamed onto it.  Both checks refuse it, before and at the write."""
+    import os
+
+    from gaitopt.base.files import check_output
+
+    pipe = tmp_path / "pipe"
+    os.mkfifo(pipe)
+    link = tmp_path / "out.csv"
+    link.symlink_to(pipe)
+    for path in (pipe, link):
+        with pytest.raises(OutputError, match="not a regular file"):
+            check_output(path, (".csv",))
+        with pytest.raises(OutputError, match="not a regular file"):
+            write_text(path, "text")
+    assert pipe.is_fifo() and sorted(p.name for p in tmp_path.iterdir()) == ["out.csv", "pipe"]
+
+
+def test_a_link_to_a_file_without_suffix_is_written_in_the_links_format(tmp_path):
+    """`animate --out walk.gif`, a link to a file without a suffix, was an internal error: the
+    temporary file took the target's (empty) suffix, which the GIF writer did not know."""
+    target = tmp_path / "target_noext"
+    target.write_text("old")
+    link = tmp_path / "walk.gif"
+    link.symlink_to(target)
+    with atomic_path(link) as tmp:
+        assert tmp.suffix == ".gif" and tmp.parent == tmp_path
+        tmp.write_text("new")
+    assert target.read_text() == "new" and link.is_symlink()

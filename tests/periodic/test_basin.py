@@ -56,6 +56,20 @@ def test_past_the_period_doubling_the_walker_finds_the_period_two_attractor():
     assert np.all(result.outcome == BasinOutcome.OTHER) and np.all(result.period == 2)
 
 
+def test_an_unstable_gait_has_no_basin_area():
+    """An odd grid puts the unstable period-one gait itself at the centre (a new user's
+    trial: area 0.0123 from that point alone, 'converged' at its first heel strike): no
+    walk converges onto an unstable gait, the centre, still on it after 60 steps, is
+    undecided, and the walks around it end on the period-two attractor."""
+    problem = load("problems/goswami.toml", {"slope_deg": 4.5})
+    gait = solve(problem, OrbitSettings(period=1))
+    assert gait.converged and not gait.stable
+    result = basin(gait, BasinSettings(grid=3, steps=60, span=(0.002, 0.01)))
+    assert result.area == 0.0 and result.outcome[1, 1] == BasinOutcome.UNDECIDED
+    others = np.delete(result.outcome.ravel(), 4)
+    assert np.all(others == BasinOutcome.OTHER) and np.all(np.delete(result.period.ravel(), 4) == 2)
+
+
 def test_dask_chunks_give_the_serial_basin_bit_for_bit():
     from distributed import Client
 
