@@ -193,7 +193,8 @@ RENAMED = {"person.total_mass": "person.mass"}
 
 PROSTHESIS_KEYS: tuple[Key, ...] = (
     Key("prosthesis_mass", "kg", "With [person]: this leg is the thigh plus a prosthetic lower leg of "
-        "this mass.", default=None, low=0, low_open=True),
+        "this mass (with person.interpolate only Table 4.1's 1.4 kg, whose ratios are interpolated).",
+        default=None, low=0, low_open=True),
     Key("prosthesis_com_height", "m", "Height of the prosthetic lower leg's centre of mass (default: "
         "0.7385 x the calf's, the rule behind thesis Table 4.1).", default=None, low=0),
     Key("prosthesis_radius_of_gyration", "m", "Radius of gyration of the prosthetic lower leg about its "

@@ -8,6 +8,7 @@ import copy
 from typing import Any
 
 from gaitopt.model.anthropometry import (
+    TABLE_4_1_PROSTHESIS_MASS,
     AnthropometryError,
     Segments,
     Walker,
@@ -133,6 +134,22 @@ def check_foot_shape(source: str, prefix: str, foot: Foot, leg_length: float) ->
                            "allowed: tangent angles below 90 deg", prefix)
 
 
+def check_table_4_1_prosthesis(source: str, prosthesis: dict, prefix: str) -> None:
+    """Table 4.1's interpolated persons wear its 1.4 kg prosthesis (the thesis interpolates
+    their ratios nu and gamma): another prosthesis mass, or its centre of mass or radius of
+    gyration, would be ignored, so it is refused."""
+    mass = prosthesis.get("prosthesis_mass")
+    if mass is not None and mass != TABLE_4_1_PROSTHESIS_MASS:
+        raise ProblemError(source, f"key '{prefix}prosthesis_mass' = {mass!r}: with person.interpolate the prosthetic "
+                           f"leg is Table 4.1's, with its {TABLE_4_1_PROSTHESIS_MASS:g} kg prosthesis (interpolated "
+                           "in nu and gamma); give that mass, or the person's segments or height for another "
+                           "prosthesis", f"{prefix}prosthesis_mass")
+    for key in ("prosthesis_com_height", "prosthesis_radius_of_gyration"):
+        if prosthesis.get(key) is not None:
+            raise ProblemError(source, f"key '{prefix}{key}': not with person.interpolate (Table 4.1's "
+                               "prosthetic leg is interpolated as a whole); remove it", f"{prefix}{key}")
+
+
 def person_walker(source: str, values: dict, prosthesis: dict | None, written=(),
                   prosthesis_leg: str = "") -> tuple[Walker, list[str]]:
     """The lumped walker of a validated [person] table (`written`: the keys the file gives;
@@ -154,6 +171,7 @@ def person_walker(source: str, values: dict, prosthesis: dict | None, written=()
     extra = prosthesis or {}
     try:
         if route == "interpolate":
+            check_table_4_1_prosthesis(source, extra, prosthesis_leg)
             return interpolated(values["mass"], prosthesis is not None), []
         derived: tuple = ()
         if route == "height":

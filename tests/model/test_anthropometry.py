@@ -120,6 +120,23 @@ def test_interpolation_outside_the_table_is_refused():
         loads(text)
 
 
+def test_interpolated_amputee_takes_only_table_4_1s_prosthesis():
+    """Table 4.1's persons are interpolated with their 1.4 kg prosthesis (its ratios nu
+    and gamma): a new user's trial gave 0.5, 3 and 6 kg and got the same 9.3 kg prosthetic
+    leg each time, silently.  Another mass, or the prosthesis' centre of mass or radius of
+    gyration, is refused; 1.4 kg is the interpolation itself."""
+    text = ("slope_deg = 2.0\nfirst_stance = \"physiological\"\n[person]\ninterpolate = \"table_4_1\"\n"
+            "mass = 80.0\n[legs.physiological]\n[legs.prosthetic]\nprosthesis_mass = 1.4\n")
+    tabulated = loads(text)
+    assert tabulated.legs[1].mass < tabulated.legs[0].mass
+    for key, value, fragment in (("prosthesis_mass", 3.0, "Table 4.1's, with its 1.4 kg prosthesis"),
+                                 ("prosthesis_com_height", 0.2, "not with person.interpolate"),
+                                 ("prosthesis_radius_of_gyration", 0.05, "not with person.interpolate")):
+        with pytest.raises(ProblemError, match=fragment) as error:
+            loads(text, {f"legs.prosthetic.{key}": value})
+        assert f"'legs.prosthetic.{key}'" in str(error.value)
+
+
 def test_describe_command(capsys, monkeypatch):
     monkeypatch.chdir(ROOT)
     assert main(["describe", "problems/amputee_mid.toml", "--json"]) == 0
