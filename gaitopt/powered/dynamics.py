@@ -27,7 +27,9 @@ from gaitopt.hybrid.rk import rk_step
 from gaitopt.model.shapes import SEGMENT_SIZE, SegmentKind, foot_geometry
 from gaitopt.model.walker import (
     BODY_SIZE,
+    GRAVITY,
     HIP_MASS,
+    SLOPE,
     STANCE_COM,
     STANCE_INERTIA,
     STANCE_LENGTH,
@@ -64,6 +66,26 @@ def actuated_ode(kind: SegmentKind) -> ca.Function:
     generalised = ca.vertcat(u[1] - hip, hip)
     rhs = ca.vertcat(x[2:], solve2(mass_matrix, force + generalised - bias))
     return ca.Function(f"actuated_{kind.value}", [x, body, seg, u], [rhs], ["x", "body", "seg", "u"], ["dx"])
+
+
+@functools.lru_cache(maxsize=None)
+def actuated_normal_reaction(kind: SegmentKind) -> ca.Function:
+    """(x, body, seg, u) -> the ground's force on the stance foot normal to the slope (N)
+    under the torques u: the walker's mass times its centre of mass' acceleration, less
+    its weight (a torque from the ground is a couple, which adds no force)."""
+    x = ca.SX.sym("x", 4)
+    body = ca.SX.sym("body", BODY_SIZE)
+    seg = ca.SX.sym("seg", SEGMENT_SIZE)
+    u = ca.SX.sym("u", CONTROL_SIZE)
+    kin = kinematics(x[:2], body, seg)
+    masses = (body[HIP_MASS], body[STANCE_MASS], body[SWING_MASS])
+    total = masses[0] + masses[1] + masses[2]
+    com = (masses[0] * kin.hip + masses[1] * kin.stance_com + masses[2] * kin.swing_com) / total
+    com_velocity = ca.jacobian(com, x[:2]) @ x[2:]
+    acceleration = ca.jacobian(com_velocity, x) @ actuated_ode(kind)(x, body, seg, u)
+    normal = total * (acceleration[1] + body[GRAVITY] * ca.cos(body[SLOPE]))
+    return ca.Function(f"normal_reaction_{kind.value}", [x, body, seg, u], [normal],
+                       ["x", "body", "seg", "u"], ["F_normal"])
 
 
 @functools.lru_cache(maxsize=None)

@@ -32,6 +32,11 @@ def required_height(gap, clearance: float, shorter: float, min_gap: float, tanh=
     return (clearance + CLEARANCE_MARGIN * shorter) * tanh((gap - min_gap) / (CLEARANCE_RAMP * shorter))
 
 
+NORMAL_FORCE_MARGIN = 0.01
+"""The least normal force of the ground on the stance foot at the NLP's substeps, in body
+weights (a torque that pulls the foot off the ground is no walk of the model)."""
+
+
 CLEARANCE_RAMP = 0.05
 """How far ahead of the heel-strike gap (in shorter-leg lengths) the swing clearance is
 reached (a tanh ramp)."""
@@ -60,7 +65,7 @@ def scales(system, problem) -> np.ndarray:
 class PoweredNLP:
     """The NLP of one powered system and settings structure (built once, solved often)."""
 
-    def __init__(self, system, problem, settings: PoweredSettings, ahead: tuple[int, ...]):
+    def __init__(self, system, problem, settings: PoweredSettings, ahead: tuple[int, ...], pressed: bool = False):
         self.system = system
         w_hat = ca.MX.sym("w", system.n_w)
         self.scale = scales(system, problem)
@@ -110,7 +115,13 @@ class PoweredNLP:
         nodes = system.node_clearances[:, list(ahead)] if ahead else ca.MX(2, 0)
         # (A margin of 1e-4 leg lengths keeps the foot off the ground between the points too.)
         lift = nodes[0, :] - required_height(nodes[1, :], clearance, shorter, min_gap, ca.tanh)
-        ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T))
+        # With `pressed`: the stance foot pressed on the ground at the Runge-Kutta substeps, by a
+        # margin that keeps it pressed between them (the independent simulation checks it
+        # throughout).  Only asked for where an optimum without it lifts the foot off: on the
+        # nearly massless legs of the simplest walker the constraint's huge gradients stall Ipopt.
+        force = (system.normal_reactions / (problem.total_mass * problem.gravity) - NORMAL_FORCE_MARGIN
+                 if pressed else ca.MX(0, 1))
+        ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T, force))
         n_gap = system.gaps.size1()
         g.append(ineq)
         lbg.append(np.concatenate([np.full(n_gap, min_gap), np.zeros(ineq.size1() - n_gap)]))
@@ -220,6 +231,7 @@ class StopOnInterrupt(ca.Callback):
 
 
 @functools.lru_cache(maxsize=8)
-def powered_nlp(system, problem, settings: PoweredSettings, ahead: tuple[int, ...]) -> PoweredNLP:
+def powered_nlp(system, problem, settings: PoweredSettings, ahead: tuple[int, ...],
+                pressed: bool = False) -> PoweredNLP:
     """The (cached) NLP: building Ipopt's structures costs more than a warm solve."""
-    return PoweredNLP(system, problem, settings, ahead)
+    return PoweredNLP(system, problem, settings, ahead, pressed)

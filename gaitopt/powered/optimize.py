@@ -87,22 +87,30 @@ def judge_open_loop(gait: PoweredGait, settings: OpenLoopSettings | None = None)
 
 
 def solve_from(problem: Problem, settings: PoweredSettings, plan, w0, p, min_gap: float, began: float):
-    """The gait from the start w0, verified.  Where a power changes sign within a substep
-    (the NLP's positive work is not the simulated one) the substeps are halved and the NLP
-    solved again from its answer, up to `MAX_RK_STEPS` a shooting interval."""
-    w = w0
+    """The gait from the start w0, verified.  Where the optimum's torques pull the stance foot
+    off the ground, the NLP is solved again from it with the foot kept pressed.  Where a
+    power changes sign within a substep (the NLP's positive work is not the simulated one),
+    or the stance foot's normal force dips to zero between substeps, the substeps are
+    halved and the NLP solved again from its answer, up to `MAX_RK_STEPS` a shooting
+    interval."""
+    w, pressed = w0, False
     while True:
         system = powered_system(*structure_of(problem), plan, settings.actuators)
-        w, stats, objective = solve_nlp(system, problem, settings, p, w, min_gap)
+        w, stats, objective = solve_nlp(system, problem, settings, p, w, min_gap, pressed)
         status = str(stats["return_status"])
         base = dict(problem=problem, settings=settings, status=status, iterations=int(stats["iter_count"]),
                     objective=objective, period=len(plan), w=w, plan=plan)
         if not stats["success"]:
             return PoweredGait(converged=False, verdict=Verdict.NLP_FAILED,
-                               reason=f"Ipopt did not solve the NLP ({status})",
+                               reason=f"Ipopt did not solve the NLP ({status})" + (
+                                   "; it was solved again with the stance foot kept pressed on the ground, as the "
+                                   "optimum without that pulls the foot off it" if pressed else ""),
                                solve_time=time.perf_counter() - began, **base)
         gait = describe(system, w, p, min_gap, began, base)
-        if gait.verdict is not Verdict.WORK_UNRESOLVED or 2 * settings.rk_steps > MAX_RK_STEPS:
+        if gait.verdict is Verdict.LIFTS_OFF and not pressed:
+            pressed = True   # the same grid again, now keeping the stance foot pressed
+            continue
+        if gait.verdict not in REFINED or 2 * settings.rk_steps > MAX_RK_STEPS:
             return gait
         settings = dataclasses.replace(settings, rk_steps=2 * settings.rk_steps)
         plan = powered_plan(plan, None, settings.rk_steps)
@@ -111,11 +119,16 @@ def solve_from(problem: Problem, settings: PoweredSettings, plan, w0, p, min_gap
 MAX_RK_STEPS = 16
 """The finest substeps `solve_from` refines to, per shooting interval."""
 
+REFINED = (Verdict.WORK_UNRESOLVED, Verdict.LIFTS_OFF)
+"""What finer substeps can mend: a power changing sign within one, the stance foot's normal
+force dipping to zero between them."""
 
-def solve_nlp(system, problem: Problem, settings: PoweredSettings, p, w0, min_gap: float):
+
+def solve_nlp(system, problem: Problem, settings: PoweredSettings, p, w0, min_gap: float, pressed: bool = False):
     """(w, Ipopt's stats, objective) from w0.  The swing foot is kept above the ground at
     the nodes where it is ahead of the stance contact; which nodes those are depends on the
-    answer, so the NLP is solved again from the answer until they no longer change."""
+    answer, so the NLP is solved again from the answer until they no longer change.
+    `pressed`: the stance foot's normal force kept positive too (`PoweredNLP`)."""
     targets = {name: getattr(settings, name) for name in ("speed", "step_length", "step_period")}
 
     def ahead_of(w):
@@ -124,7 +137,8 @@ def solve_nlp(system, problem: Problem, settings: PoweredSettings, p, w0, min_ga
     ahead, w = ahead_of(w0), w0
     for _ in range(ROUNDS):
         interrupts.check()
-        w, stats, objective = powered_nlp(system, problem, target_free(settings), ahead).solve(w, p, targets)
+        w, stats, objective = powered_nlp(system, problem, target_free(settings), ahead, pressed).solve(w, p,
+                                                                                                     targets)
         interrupts.check()
         now = ahead_of(w)
         if not stats["success"] or now == ahead:
@@ -231,6 +245,11 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
                 work_per_step={a.value: v for a, v in nlp_work.items()},
                 positive_work_per_step_nlp=float(np.mean([sum(s.positive_work.values()) for s in steps])),
                 solve_time=time.perf_counter() - began)
+    if check.lifted:
+        return PoweredGait(converged=False, verdict=Verdict.LIFTS_OFF,
+                           reason=f"the independent simulation of the controls: {check.reason}, between the "
+                           f"NLP's substeps ({settings.rk_steps} an interval), where it keeps the foot pressed; "
+                           "use more intervals", **base)
     if not check.ok:
         return PoweredGait(converged=False, verdict=Verdict.SIMULATION_FAILED,
                            reason=f"the independent simulation of the controls failed: "

@@ -27,7 +27,7 @@ import numpy as np
 from gaitopt.model.walker import BODY_SIZE, step_functions, swap_roles
 from gaitopt.periodic.shooting import PhasePlan, StepPlan, return_map_jacobian
 from gaitopt.powered.actuators import TORQUES, Actuator
-from gaitopt.powered.dynamics import actuated_substeps, powered_heel_strike
+from gaitopt.powered.dynamics import actuated_normal_reaction, actuated_substeps, powered_heel_strike
 
 
 class Layout:
@@ -88,9 +88,13 @@ class PoweredSystem:
         self.w_symbol, self.p_symbol = w, p
         self._functions = {}
         equations, spacing, gaps, margins, clearances, self.steps = [], [], [], [], [], []
+        self._reactions = []
         for k, step in enumerate(plan):
             self.steps.append(self._add_step(k, step, w, feet, p[:BODY_SIZE], equations, spacing, gaps,
                                              margins, clearances))
+        # The ground's normal force on the stance foot at every Runge-Kutta substep (N):
+        # the torques must not pull the foot off the ground.
+        self.normal_reactions = ca.vertcat(*self._reactions)
         self.equations = ca.vertcat(*equations)
         self.spacing = ca.vertcat(*spacing) if spacing else ca.MX(0, 1)
         self.gaps = ca.vertcat(*gaps)
@@ -129,6 +133,8 @@ class PoweredSystem:
                 u = self.control_vector(w, cols)
                 states = ca.horzcat(x, substeps(x, body, seg, u, h))
                 x_end = states[:, -1]
+                reaction = actuated_normal_reaction(phase.kind)
+                self._reactions += [reaction(states[:, m], body, seg, u) for m in range(phase.rk_steps + 1)]
                 # The swing foot's height and gap at the interval's start (but the step's first)
                 # and at its Runge-Kutta substeps: where the NLP may keep it above the ground.
                 # Not in the step's last interval, where it comes down to strike.

@@ -21,7 +21,7 @@ from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.model.shapes import SEGMENT_SIZE
 from gaitopt.model.walker import BODY_SIZE, WalkerModel, step_functions, swap_roles
 from gaitopt.powered.actuators import Actuator
-from gaitopt.powered.dynamics import actuated_ode, powered_heel_strike
+from gaitopt.powered.dynamics import actuated_normal_reaction, actuated_ode, powered_heel_strike
 
 RTOL = 1e-12
 ATOL = 1e-12
@@ -46,6 +46,8 @@ class Replay:
     fell: bool = False
     """The walker did not reach a phase's end or heel strike (it stalled, fell back, or
     the swing foot never came down ahead): a physical outcome, not a numerical failure."""
+    lifted: bool = False
+    """The stance foot's normal force reached zero (the torques pull it off the ground)."""
     samples: dict | None = None
     """With `record`: time (s, from the start), state, stance leg, phase and step of the
     samples (the `WalkGeometry` inputs, gaitopt.plots.walker)."""
@@ -117,13 +119,22 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
 
                     def ahead(y):
                         return True
+                def lift_off(t, y, u=u, seg=seg, reaction=actuated_normal_reaction(phase.kind), body=body):
+                    return float(reaction(y[:4], body, seg, u))
+                lift_off.direction, lift_off.terminal = -1, False
+
                 n = len(u_named)
                 y0 = np.concatenate([x, np.zeros(2 * n)])
-                sol = solve_ivp(rhs, (0, span), y0, method="DOP853", rtol=RTOL, atol=ATOL, events=[event],
-                                dense_output=record)
+                if lift_off(0.0, y0) < 0:
+                    return Replay(False, f"the stance foot lifts off at the start of interval {i + 1} of step {k + 1} "
+                                  f"(the ground would pull on it with {-lift_off(0.0, y0):.4g} N)", np.inf, work,
+                                  positive, np.array(periods), fell=True, lifted=True)
+                sol = solve_ivp(rhs, (0, span), y0, method="DOP853", rtol=RTOL, atol=ATOL,
+                                events=[event, lift_off], dense_output=record)
                 if not sol.success:
                     return Replay(False, f"the simulation stopped: {sol.message}", np.inf, work, positive,
                                   np.array(periods))
+
                 ends = [(t, y) for t, y in zip(sol.t_events[0], sol.y_events[0]) if t > 0 and ahead(y)]
                 early = bool(ends) and not final and not (scuffing and last_phase)
                 if early and strict:
@@ -138,6 +149,11 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                     t_end, y_end = ends[0]
                 else:
                     y_end, t_end = sol.y[:, -1], sol.t[-1]
+                lifts = [t for t in sol.t_events[1] if t < t_end]
+                if lifts:
+                    return Replay(False, f"the stance foot lifts off in interval {i + 1} of step {k + 1}, "
+                                  f"{lifts[0]:.4g} s after its start (the normal force of the ground reaches "
+                                  "zero)", np.inf, work, positive, np.array(periods), fell=True, lifted=True)
                 if record:
                     # Each step's last sample is its heel strike (drawn before the swap).
                     times = np.linspace(0, t_end, SAMPLES + 1)

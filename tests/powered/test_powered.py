@@ -272,3 +272,46 @@ def test_a_return_after_transient_growth_says_so():
     assert "after growing to 2.4e-04" in sentence and "shrinking x0.9966 a period" in sentence
     plain = OpenLoopWalk(WalkKind.RETURNS, 3, (1.0e-4, 5e-5, 2e-5, 1e-5), 0.01).sentence()
     assert plain == "returns to the gait (deviation 1.0e-04 -> 1.0e-05 in 3 periods)"
+
+
+def test_the_stance_foot_stays_on_the_ground():
+    """A new user's trial: the hip alone on 5 deg, a 0.3 m step in 0.6 s: the least-work
+    torques pulled the stance foot off the ground (the normal force reached -2.5 body
+    weights), and the gait was reported verified.  The independent simulation now watches
+    the normal force; the optimum that pulls is solved again with the foot kept pressed, and
+    along every interval (sampled on its own DOP853 integration) the force stays positive.
+    The force at zero torque is the passive model's ground reaction."""
+    from scipy.integrate import solve_ivp
+
+    from gaitopt.model.walker import BODY_SIZE, WalkerModel, step_functions
+    from gaitopt.powered.dynamics import actuated_normal_reaction, actuated_ode
+    from gaitopt.powered.optimize import solve_nlp
+    from gaitopt.powered.system import system_of
+
+    problem = load("goswami", {"slope_deg": 5.0})
+    passive = solve(problem)
+    model = WalkerModel(problem)
+    x, body, phases = passive.state0, model.body(0), model.phases(0)
+    zero_torque = actuated_normal_reaction(phases.kinds[0])(x, body, phases.segments[0], [0, 0, 0])
+    assert float(zero_torque) == pytest.approx(float(model.functions(0).ground_reaction(x, body, phases.segments[0])[1]),
+                                               rel=1e-12)
+    gait = optimize(problem, actuators=(Actuator.HIP,), step_length=0.3, step_period=0.6, intervals=10)
+    assert gait.converged, gait.reason
+    system, p = system_of(gait), parameter_vector(problem)
+    pulled, _, _ = solve_nlp(system, problem, gait.settings, p, gait.w, min_heel_strike_gap(problem, OrbitSettings().simulation))
+    assert replay(system, problem, pulled, p, 0.0).lifted
+    w = np.asarray(gait.w)
+    f = step_functions(*system.structures)
+    _, segs = f.stance_phases(p[BODY_SIZE:BODY_SIZE + system.foot_sizes[0]])
+    least = np.inf
+    for k, j, _, cols in system.interval_columns():
+        phase = system.plan[k].phases[j]
+        seg = np.array(segs)[phase.phase]
+        u = np.array(system.control_vector(w, cols), dtype=float).ravel()
+        ode, reaction = actuated_ode(phase.kind), actuated_normal_reaction(phase.kind)
+        run = solve_ivp(lambda t, y: np.array(ode(y, p[:BODY_SIZE], seg, u), dtype=float).ravel(),
+                        (0, w[cols.duration]), w[cols.node], method="DOP853", rtol=1e-11, atol=1e-11,
+                        dense_output=True)
+        least = min(least, min(float(reaction(run.sol(t), p[:BODY_SIZE], seg, u))
+                               for t in np.linspace(0, w[cols.duration], 41)))
+    assert 0 < least < 0.05 * problem.total_mass * problem.gravity   # pressed, and the limit is active
