@@ -71,6 +71,13 @@ def optimize(problem: Problem, settings: PoweredSettings | None = None, start: P
         if held[1]["success"]:
             starts.append(held[0])
     gaits = [solve_from(problem, settings, plan, w, p, min_gap, began) for w in starts]
+    own = problem.slope_deg
+    if not any(g.converged for g in gaits) and start is None and 0 < own <= 10 and own != settings.guess_slope_deg:
+        # The phase sequence is the guess slope's: on the problem's own slope the gait may visit
+        # others (rollover_gain08 on 2 deg: heel and toe phases its 1 deg gait has not).
+        own_plan, own_start = passive_start(problem, dataclasses.replace(settings, guess_slope_deg=own), period)
+        if own_plan != plan:
+            gaits.append(solve_from(problem, settings, own_plan, own_start, p, min_gap, began))
     good = [g for g in gaits if g.converged]
     best = min(good, key=lambda g: g.objective) if good else gaits[0]
     if best.converged and settings.open_loop is not None:

@@ -141,6 +141,17 @@ def test_no_actuators_is_the_passive_gait(name):
     assert passive.stable and gait.open_loop_walk.kind is WalkKind.RETURNS, gait.open_loop_walk.sentence()
 
 
+def test_no_actuators_with_the_default_guess_slope_is_the_passive_gait():
+    """A new user's trial: `optimize rollover_gain08 --actuators none` was infeasible; the
+    default guess slope's (1 deg) gait rolls on the parabola alone, the 2 deg gait on the
+    heel and toe too, and the phase sequence is held.  The problem's own slope's passive
+    gait is the start then."""
+    problem = load("rollover_gain08")
+    gait = optimize(problem, actuators=())
+    assert gait.converged, gait.reason
+    assert np.max(np.abs(gait.state0 - solve(problem, attractor=None).state0)) < 1e-8
+
+
 def test_open_loop_walk_follows_the_multipliers(kuo_gaits):
     """The open-loop walk from a perturbed start goes as the exact multipliers say: it
     departs when the spectral radius exceeds 1 (else returns), and its mismatch with the linearised return
