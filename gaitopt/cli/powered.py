@@ -190,7 +190,8 @@ def follow_targets(problem, settings, name: str, values, table, json_out: bool, 
             if table is not None:
                 write_csv(table, rows, list(dict.fromkeys(k for row in rows for k in row)))
     except KeyboardInterrupt:
-        where = f"; the {len(rows)} points found are in {table}" if table is not None and rows else ""
+        found = "the point found is" if len(rows) == 1 else f"the {len(rows)} points found are"
+        where = f"; {found} in {table}" if table is not None and rows else ""
         raise Interrupted(f"stopped after {len(rows)} of {len(values)} points{where}") from None
     finally:
         close()

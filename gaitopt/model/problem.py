@@ -289,7 +289,7 @@ def from_dict(raw: dict, source: str = "") -> Problem:
         problem = from_dict(lumped, source)
         return replace(problem, raw=raw, person=walker, implausible=implausible)
     top = {k: v for k, v in raw.items() if k not in ("leg", "legs")}
-    values = check_table(source, "", top, TOP_KEYS)
+    values = check_table(source, "", top, TOP_KEYS, subtables=("leg", "legs", "person"))
     if values["hip_mass"] is None:
         raise ProblemError(source, "missing key 'hip_mass': Point mass at the hip (upper body). Must be "
                            "a number > 0 (kg), or give a [person] table", "hip_mass")

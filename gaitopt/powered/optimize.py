@@ -191,6 +191,10 @@ def passive_start(problem: Problem, settings: PoweredSettings, period: int):
                           f"from ({gait.reason}); set guess_slope_deg (--guess-slope-deg) to a slope the "
                           "walker walks down")
     plan = powered_plan(gait.plan, settings.intervals, settings.rk_steps)
+    if problem.identical_legs and plan[0].stance != problem.first_stance:
+        # Either leg may take the settled walk's first step; the problem's first stance leg
+        # takes the powered gait's (the same equations for identical legs).
+        plan = tuple(dataclasses.replace(step, stance=(problem.first_stance + k) % 2) for k, step in enumerate(plan))
     nodes, durations, _ = unknown_layout(gait.plan)
     p = parameter_vector(slope)
     w = []
