@@ -27,7 +27,11 @@ import numpy as np
 from gaitopt.model.walker import BODY_SIZE, step_functions, swap_roles
 from gaitopt.periodic.shooting import PhasePlan, StepPlan, return_map_jacobian
 from gaitopt.powered.actuators import TORQUES, Actuator
-from gaitopt.powered.dynamics import actuated_normal_reaction, actuated_substeps, powered_heel_strike
+from gaitopt.powered.dynamics import (
+    actuated_normal_reaction,
+    actuated_substeps,
+    powered_heel_strike,
+)
 
 
 class Layout:

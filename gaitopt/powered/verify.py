@@ -21,7 +21,11 @@ from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.model.shapes import SEGMENT_SIZE
 from gaitopt.model.walker import BODY_SIZE, WalkerModel, step_functions, swap_roles
 from gaitopt.powered.actuators import Actuator
-from gaitopt.powered.dynamics import actuated_normal_reaction, actuated_ode, powered_heel_strike
+from gaitopt.powered.dynamics import (
+    actuated_normal_reaction,
+    actuated_ode,
+    powered_heel_strike,
+)
 
 RTOL = 1e-12
 ATOL = 1e-12
