@@ -204,7 +204,8 @@ def cmd_fit_foot(args) -> int:
         design_stage_count,
         guidelines,
     )
-    from gaitopt.prosthesis.keel import KeelEquilibriumError, load_keel
+    from gaitopt.prosthesis.keel import load_keel
+    from gaitopt.prosthesis.keel_statics import KeelEquilibriumError
     from gaitopt.prosthesis.reactions import step_reactions
     from gaitopt.prosthesis.rollover_fit import measure_rollover
 

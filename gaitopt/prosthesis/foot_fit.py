@@ -42,8 +42,9 @@ from gaitopt.prosthesis.keel import (
     keel_functions,
     mass,
     section,
-    solve_static,
+    snap_to_catalogue,
 )
+from gaitopt.prosthesis.keel_statics import solve_static
 
 
 @dataclass(frozen=True)
@@ -165,9 +166,8 @@ def fit_stiffness(keel: Keel, cases: list[LoadCase], moduli, settings: FitSettin
     # Long by design: one NLP (equilibrium per load case, stresses, bands, objective) built in the
     # order of the module docstring; its parts share the symbols.
     if settings.kinematics is BeamKinematics.COROTATIONAL and settings.vary_modulus + settings.vary_thickness:
-        # From the linear fit's answer: started from the start design, Ipopt wandered to the
-        # moduli's lower bound and 300 mm deflections (esar_1: 1000 iterations, no answer);
-        # from the linear answer, 7 iterations.
+        # From the linear fit's answer (esar_1: 7 iterations; from the start design, Ipopt's
+        # limit at the moduli's lower bound and 300 mm deflections).
         linear = fit_stiffness(keel, cases, moduli, replace(settings, kinematics=BeamKinematics.LINEAR), thickness)
         if linear.converged:
             moduli, thickness = linear.moduli, linear.thickness
@@ -284,10 +284,8 @@ def fit_stiffness(keel: Keel, cases: list[LoadCase], moduli, settings: FitSettin
 
 def start_displacements(keel: Keel, cases: list[LoadCase], moduli, thickness, kinematics: BeamKinematics,
                         functions) -> np.ndarray:
-    """The fit's start for the displacements of every case (free dofs, stacked): zero for
-    the linear kinematics (its equilibrium constraints are linear in them), the start
-    design's own equilibrium for the corotational ones, whose NLP from zero displacements
-    under the full loads wandered off to 300 mm deflections and its iteration limit."""
+    """The fit's start for every case's displacements (free dofs, stacked): zero (linear
+    kinematics), or the start design's own equilibrium (corotational)."""
     if kinematics is BeamKinematics.LINEAR:
         return np.zeros(len(cases) * len(functions.free))
     return np.concatenate([solve_static(keel, moduli, thickness, case_load(keel, case), kinematics, functions,
@@ -391,19 +389,6 @@ def deflection_curve(keel: Keel, cases: list[LoadCase], moduli, thickness,
             peak = abs(n) / area + max(abs(m1), abs(m2)) * thickness[e] / (2 * inertia)
             stress[part.name] = max(stress[part.name], peak)
     return np.array(points), stress
-
-
-def snap_to_catalogue(keel: Keel, moduli, materials: dict, groups) -> dict[str, str]:
-    """For each fitted group, the catalogue material of its initial material's family
-    nearest in log modulus to the fitted modulus."""
-    chosen = {}
-    for group in groups:
-        part = next(p for p, part in enumerate(keel.parts) if part.group == group)
-        family = materials[keel.parts[part].material].family
-        names = [n for n, m in materials.items() if m.family == family] or list(materials)
-        log_e = np.log([materials[n].youngs_modulus for n in names])
-        chosen[group] = names[int(np.argmin(np.abs(log_e - np.log(moduli[part]))))]
-    return chosen
 
 
 # ---------------------------------------------------------------------------

@@ -27,8 +27,8 @@ from gaitopt.prosthesis.keel import (
     assemble,
     load_keel,
     load_materials,
-    solve_static,
 )
+from gaitopt.prosthesis.keel_statics import solve_static
 from gaitopt.studies import chapter5
 
 
@@ -249,7 +249,7 @@ def test_solve_static_halves_an_increment_that_does_not_converge():
     iterations: Newton from the straight beam does not converge in them, halved
     increments do and reach the 10-increment answer; a moment that turns the tip past
     half a turn (beyond the corotational elements' chord angle) is one clear error."""
-    from gaitopt.prosthesis.keel import KeelEquilibriumError
+    from gaitopt.prosthesis.keel_statics import KeelEquilibriumError
 
     length, n = 0.2, 16
     part = Part("sole", np.column_stack([np.linspace(0, length, n + 1), np.zeros(n + 1)]), np.full(n, 0.006), 0.05,

@@ -12,9 +12,9 @@ from gaitopt.prosthesis.keel import (
     full_stiffness,
     nodal_load,
     section,
-    solve_static,
     strain_energy,
 )
+from gaitopt.prosthesis.keel_statics import solve_static
 
 E, WIDTH, THICK = 50e9, 0.05, 0.006   # carbon-fibre-like spring, SI
 AREA, INERTIA = section(THICK, WIDTH)
