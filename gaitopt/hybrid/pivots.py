@@ -428,12 +428,13 @@ def simulate_pivots(problem: Problem, state, steps: int, stance: int | None,
     t_total = 0.0
     stances = {}
 
-    def result(outcome):
-        return Simulation(problem, tuple(records), outcome, x, stance, trajectory)
+    def result(outcome, message=""):
+        return Simulation(problem, tuple(records), outcome, x, stance, trajectory, message)
 
     for index in range(steps):
         if x[2] <= 0:
-            return result(Outcome.FELL_BACKWARDS)
+            return result(Outcome.FELL_BACKWARDS, "the stance leg starts the step at rest or rotating backwards, "
+                          "which the pivot model does not follow (its pivots are crossed forwards only)")
         if stance not in stances:
             stances[stance] = PivotStance(model, stance, settings)
         walker = stances[stance]
