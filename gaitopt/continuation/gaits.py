@@ -92,7 +92,7 @@ from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import Problem, require_problem
 from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.gait import Gait
-from gaitopt.periodic.guesses import guess_from_steps
+from gaitopt.periodic.guesses import finer_plan, guess_from_steps, phase_sequence
 from gaitopt.periodic.orbit import solve, system_for
 from gaitopt.periodic.settings import (
     GaitError,
@@ -413,16 +413,22 @@ class Continuation(ArclengthContinuation):
         return new_curve, w_new, tangent(jac, hint)
 
     def _remesh(self, curve: GaitCurve, w, point: BranchPoint):
-        """Rebuild the shooting intervals for the current phase durations (accuracy)."""
+        """Rebuild the shooting intervals for the current phase durations (accuracy): never
+        fewer Runge-Kutta steps in a phase than before, twice as many where the new durations
+        ask for no more, and kept only if the error estimate falls."""
         gait = point.gait
         problem = curve.problem(w)
         guess = guess_from_steps(problem, list(gait.steps), self.orbit)
-        if [tuple(p.phase for p in s.phases) for s in guess.plan] != \
-                [tuple(p.phase for p in s.phases) for s in curve.system.plan]:
+        if phase_sequence(guess.plan) != phase_sequence(curve.system.plan):
             return None
-        system = system_for(problem, guess.plan, self.orbit)
-        result = system.newton(guess.z, parameter_vector(problem), self.orbit.tol, 10)
-        if not result.success:
+        plan = finer_plan(guess.plan, curve.system.plan)
+        if plan is None:
+            return None
+        guess = guess_from_steps(problem, list(gait.steps), self.orbit, plan=plan)
+        system = system_for(problem, plan, self.orbit)
+        p = parameter_vector(problem)
+        result = system.newton(guess.z, p, self.orbit.tol, 10)
+        if not result.success or not system.integration_error_value(result.z, p) < gait.integration_error:
             return None
         return curve.with_system(system, result.z, w)
 

@@ -5,7 +5,7 @@ candidate starts (docs/theory/periodic-gaits.md)."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -63,6 +63,29 @@ def guess_from_steps(problem: Problem, steps: list[Step], settings: OrbitSetting
 def phase_sequence(plan: tuple[StepPlan, ...]) -> tuple:
     """(stance leg, phase indices) per step: what a plan visits, without its mesh."""
     return tuple((step.stance, tuple(phase.phase for phase in step.phases)) for step in plan)
+
+
+MAX_REMESH_RK_STEPS = 64
+"""The most Runge-Kutta steps per shooting interval a remesh refines to (`finer_plan`)."""
+
+
+def finer_plan(new: tuple, old: tuple):
+    """`new` (a plan for the current phase durations) with at least `old`'s Runge-Kutta
+    steps in every phase (a remesh once made a phase coarser: 3 x 4 steps to 4 x 2, and
+    the branch ended in a false verification failure), or `old` with its steps doubled
+    where `new` asks for no more than it has; None when there is nothing finer to give."""
+    def at_least(ours, theirs):
+        rk = ours.rk_steps
+        while ours.intervals * rk < theirs.intervals * theirs.rk_steps:
+            rk *= 2
+        return replace(ours, rk_steps=rk)
+
+    plan = tuple(replace(step, phases=tuple(at_least(a, b) for a, b in zip(step.phases, before.phases)))
+                 for step, before in zip(new, old))
+    if plan == old:
+        plan = tuple(replace(step, phases=tuple(replace(ph, rk_steps=min(2 * ph.rk_steps, MAX_REMESH_RK_STEPS))
+                                                for ph in step.phases)) for step in old)
+    return None if plan == old else plan
 
 
 def settled_guess(problem: Problem, period: int, settle_tol: float,

@@ -720,3 +720,44 @@ def test_a_closed_branch_of_an_unequal_leg_walker_ends_back_at_its_start():
         assert kinds == ["Neimark-Sacker", "fold", "fold"], (start, kinds)
         assert branch.points[-1].parameter == pytest.approx(start, abs=0.2)
         assert np.max(np.abs(branch.points[-1].gait.state0 - branch.points[0].gait.state0)) < 0.05
+
+
+LIGHT_HIP_ARC_FEET = """
+name = "light hip on arc feet (an outside reviewer's walker)"
+slope_deg = 3.0
+hip_mass = 1.5
+[leg]
+mass = 5.0
+length = 1.0
+com_from_ankle = 0.572
+[leg.foot]
+kind = "arc"
+radius = 0.2
+hindfoot_arc = 0.3
+forefoot_arc = 0.3
+"""
+
+
+def test_a_remesh_never_makes_the_mesh_coarser():
+    """An outside reviewer's walker continued in its hip mass from 0.4 to 0.1 kg: a remesh
+    (integration error 1.1e-9 > 1e-10) once went from 3 intervals of 4 Runge-Kutta steps to
+    4 of 2, and the branch ended in a verification 'failure' at 0.397 kg where `solve`
+    verifies the stable gait to 1e-9; the reviewer's own model follows it to 0.1 kg and
+    below.  A remeshed phase keeps at least its steps, and the branch covers the range."""
+    from gaitopt.model.problem import loads
+    from gaitopt.periodic.guesses import finer_plan
+    from gaitopt.periodic.shooting import PhasePlan, StepPlan
+
+    problem = loads(LIGHT_HIP_ARC_FEET)
+    branch = continue_gait(problem, "hip_mass", 0.4, 0.1, ContinuationSettings(switch_branches=False))
+    assert branch.points[-1].parameter == pytest.approx(0.1, abs=1e-12), branch.end_reason
+    totals = [sum(ph.intervals * ph.rk_steps for step in p.gait.system.plan for ph in step.phases)
+              for p in branch.points]
+    assert totals == sorted(totals) and totals[-1] > totals[0]   # 12 steps, then 16, then 32
+    assert branch.points[-1].gait.integration_error < 1e-11 and branch.points[-1].gait.verification_error < 1e-9
+    kind = branch.points[0].gait.system.plan[0].phases[0].kind
+    old = (StepPlan(0, (PhasePlan(0, kind, 3, 4),)),)
+    assert finer_plan((StepPlan(0, (PhasePlan(0, kind, 4, 2),)),), old)[0].phases[0] == PhasePlan(0, kind, 4, 4)
+    assert finer_plan(old, old)[0].phases[0] == PhasePlan(0, kind, 3, 8)
+    top = (StepPlan(0, (PhasePlan(0, kind, 3, 64),)),)
+    assert finer_plan(top, top) is None
