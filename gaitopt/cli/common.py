@@ -151,13 +151,14 @@ def unwalkable(contact, what: str, status: str = "") -> Failure | None:
     `status` the solver's, if the line should say it."""
     if contact is None or contact.walkable:
         return None
-    said = f"solver status: {status}; " if status else ""
+    said = [f"solver status: {status}"] if status else []
     holds = (["the model holds the stance foot on the slope without slip, which this gait would need the ground "
               "to do"] if contact.lifts_off or contact.slips else [])
     if contact.trailing_foot_stays:
         holds.append("the model's heel strike lets the trailing foot leave the slope without an impulse")
+    notes = "; ".join(said + holds)
     return Failure(f"{what} is no walk of the model: " + "; ".join(contact.violations())
-                   + f" ({said}{'; '.join(holds)})")
+                   + (f" ({notes})" if notes else ""))
 
 
 def ground_contact_line(contact) -> str:

@@ -60,6 +60,8 @@ class SpecialKind(enum.Enum):
     SWING_CONTACT = "premature swing-foot contact"
     TRAILING_CONTACT = "trailing-foot contact"
     """The trailing foot no longer leaves the slope at heel strike (assumption A2)."""
+    STANCE_STOPS = "stance leg stops"
+    """The stance leg's angular rate reaches zero within a step: it would fall backwards."""
     RANGE_END = "end of range"
     STEP_FLOOR = "step-size floor"
     FAILURE = "failure"
@@ -84,7 +86,7 @@ class SpecialKind(enum.Enum):
 TAG_PREFIXES = {SpecialKind.FOLD: "F", SpecialKind.PERIOD_DOUBLING: "PD", SpecialKind.NEIMARK_SACKER: "NS",
                 SpecialKind.PHASE_CHANGE: "PC", SpecialKind.BORDER_COLLISION: "BC", SpecialKind.LIFT_OFF: "LO", SpecialKind.FRICTION: "FR",
                 SpecialKind.SWING_CONTACT: "SC",
-                SpecialKind.TRAILING_CONTACT: "TC", SpecialKind.RANGE_END: "EP", SpecialKind.STEP_FLOOR: "SF",
+                SpecialKind.TRAILING_CONTACT: "TC", SpecialKind.STANCE_STOPS: "ST", SpecialKind.RANGE_END: "EP", SpecialKind.STEP_FLOOR: "SF",
                 SpecialKind.FAILURE: "MX", SpecialKind.PERIOD_LIMIT: "PL", SpecialKind.INVALID: "IV",
                 SpecialKind.CURVE_TURN: "TP", SpecialKind.FOLD_FLIP: "LPPD", SpecialKind.RESONANCE_1_1: "R1",
                 SpecialKind.RESONANCE_1_2: "R2", SpecialKind.RESONANCE_1_3: "R3", SpecialKind.RESONANCE_1_4: "R4",
@@ -113,7 +115,8 @@ class BranchEnd(enum.Enum):
         return self in (BranchEnd.PHASE_CHANGE, BranchEnd.STEP_FLOOR, BranchEnd.FAILURE)
 
 
-STOPPING = {SpecialKind.LIFT_OFF, SpecialKind.FRICTION, SpecialKind.SWING_CONTACT, SpecialKind.TRAILING_CONTACT}
+STOPPING = {SpecialKind.LIFT_OFF, SpecialKind.FRICTION, SpecialKind.SWING_CONTACT, SpecialKind.TRAILING_CONTACT,
+            SpecialKind.STANCE_STOPS}
 
 
 MARGINS = STOPPING | {SpecialKind.PHASE_CHANGE}
@@ -433,6 +436,7 @@ TEST_KINDS = {"fold": SpecialKind.FOLD, "turning": SpecialKind.FOLD, "period_dou
               "neimark_sacker": SpecialKind.NEIMARK_SACKER, "lift_off": SpecialKind.LIFT_OFF,
               "impact_lift_off": SpecialKind.LIFT_OFF, "trailing_lift_off": SpecialKind.TRAILING_CONTACT,
               "friction": SpecialKind.FRICTION, "swing_contact": SpecialKind.SWING_CONTACT,
+              "stance_stops": SpecialKind.STANCE_STOPS,
               "fold_flip": SpecialKind.FOLD_FLIP, "resonance_1_1": SpecialKind.RESONANCE_1_1,
               "resonance_1_2": SpecialKind.RESONANCE_1_2, "resonance_1_3": SpecialKind.RESONANCE_1_3,
               "resonance_1_4": SpecialKind.RESONANCE_1_4, "fold_neimark_sacker": SpecialKind.FOLD_NEIMARK_SACKER,

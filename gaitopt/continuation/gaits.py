@@ -253,6 +253,8 @@ class Continuation(ArclengthContinuation):
         elif kind is SpecialKind.TRAILING_CONTACT:
             label = ("the trailing foot no longer leaves the slope at heel strike: the impact would take both "
                      "feet, which the model's heel strike does not")
+        elif kind is SpecialKind.STANCE_STOPS:
+            label = "the stance leg's angular rate reaches zero within a step: it stops and would fall backwards"
         else:
             label = "the swing foot reaches the slope ahead of the stance foot before its heel strike"
         self._accept(branch, point)

@@ -1,7 +1,8 @@
 """Whether a periodic motion is a walk of the model at all: the stance foot's normal
 ground reaction stays positive (no lift-off), the friction it needs stays within the
 problem's `friction_coefficient`, and the swing foot stays above the slope ahead of the
-stance foot until its heel strike (docs/theory/continuation.md#physical-limits).
+stance foot until its heel strike, and the stance leg keeps rotating forwards
+(docs/theory/continuation.md#physical-limits).
 
 The model holds the stance foot on the ground and lets it roll without slip
 (assumptions A1-A2 of docs/theory/walker.md); these margins say where that holds.  The
@@ -50,6 +51,9 @@ class GroundContact:
     """m: the least height of the swing foot above the slope while ahead of the stance
     foot, before its final descent onto the heel strike (inf: never ahead); the continuous
     motion's, located by `least_swing_clearance`."""
+    least_stance_rate: float = math.inf
+    """rad/s: the least angular rate of the stance leg within a step (zero: it stops, and
+    the simulator's walk falls backwards there)."""
 
     @property
     def lifts_off(self) -> bool:
@@ -69,12 +73,18 @@ class GroundContact:
         return self.least_trailing_lift_off < 0
 
     @property
+    def stance_stops(self) -> bool:
+        """The stance leg's rate falls to zero within a step: the model's backward fall (the
+        simulator's grid can miss a dip of micro-radians per second between its samples)."""
+        return self.least_stance_rate <= 0
+
+    @property
     def walkable(self) -> bool:
-        """The stance foot holds: no lift-off and no slip.  (A swing foot that dips through
+        """The stance foot holds: no lift-off and no slip, and the stance leg never stops.  (A swing foot that dips through
         the slope is not judged here: like the thesis' walkers, the model lets a knee-less
         swing leg pass the ground near mid-stance; continuation reports where such a dip
         begins ahead of the stance foot, `swing_foot_touches`.)"""
-        return not (self.lifts_off or self.slips or self.trailing_foot_stays)
+        return not (self.lifts_off or self.slips or self.trailing_foot_stays or self.stance_stops)
 
     def violations(self) -> list[str]:
         """Why the stance foot does not hold, in words (empty when walkable)."""
@@ -90,6 +100,9 @@ class GroundContact:
             words.append(f"just after a heel strike the trailing foot moves into the slope at "
                          f"{-self.least_trailing_lift_off:.4g} m/s instead of leaving it: the impact would "
                          "take both feet, which the model's heel strike does not")
+        if self.stance_stops:
+            words.append(f"the stance leg's angular rate falls to {self.least_stance_rate:.3g} rad/s within a step: "
+                         "it stops, where the model's walk falls backwards")
         if self.slips and not self.lifts_off:
             where = "at heel strike" if self.impact_friction_needed >= self.friction_needed else "in stance"
             words.append(f"the feet need a friction coefficient of {self.friction_needed:.4g} ({where}), more "
@@ -100,7 +113,8 @@ class GroundContact:
         """The margins and the verdict as plain data (a saved gait's `ground_contact`;
         an unbounded friction is null in JSON)."""
         return {**dataclasses.asdict(self), "lifts_off": self.lifts_off, "slips": self.slips,
-                "trailing_foot_stays": self.trailing_foot_stays, "walkable": self.walkable}
+                "trailing_foot_stays": self.trailing_foot_stays, "stance_stops": self.stance_stops,
+                "walkable": self.walkable}
 
     def tests(self) -> dict:
         """Continuation's test functions (docs/theory/continuation.md): each changes sign
@@ -109,7 +123,8 @@ class GroundContact:
                  # N s over N: the impulse's normal component in seconds of the body's weight
                  "impact_lift_off": self.least_impact_normal / self.body_weight,
                  "trailing_lift_off": self.least_trailing_lift_off,
-                 "swing_contact": self.swing_clearance if np.isfinite(self.swing_clearance) else 1.0}
+                 "swing_contact": self.swing_clearance if np.isfinite(self.swing_clearance) else 1.0,
+                 "stance_stops": self.least_stance_rate}
         if self.friction_coefficient is not None:
             tests["friction"] = self.friction_coefficient - self.friction_needed
         return tests
@@ -124,7 +139,7 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
     model = WalkerModel(problem)
     min_gap = min_heel_strike_gap(problem, settings)
     integrators = {stance: StepIntegrator(model, stance, settings) for stance in {stance for stance, _ in steps}}
-    normal, ratio, clearance = np.inf, 0.0, np.inf
+    normal, ratio, clearance, rate = np.inf, 0.0, np.inf, np.inf
     step_ends = []   # (stance, state before the heel strike, its segment) per step
     for stance, phases in steps:
         integ = integrators[stance]
@@ -141,6 +156,8 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = max(ratio, extremum(integ, step, lambda s: np.abs(s.tangential / s.normal), max))
         clearance = min(clearance, least_swing_clearance(integ, step, min_gap))
+        # Twice refined: its zero is a limit continuation locates (once: 5e-7 rad/s off).
+        rate = min(rate, extremum(integ, step, lambda s: s.states[2], min, zooms=2))
     # The impulse of each heel strike: the walker's momentum change onto the next step's start.
     impulses, lift_off = [], math.inf
     for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + steps[:1]):
@@ -157,7 +174,8 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
                          friction_needed=needed, impact_friction_needed=impact_ratio,
                          least_impact_normal=impact_normal, least_trailing_lift_off=lift_off,
                          friction_coefficient=problem.friction_coefficient,
-                         swing_clearance=clearance if math.isfinite(clearance) else math.inf)
+                         swing_clearance=clearance if math.isfinite(clearance) else math.inf,
+                         least_stance_rate=rate)
 
 
 ZOOMS = 2
@@ -223,11 +241,11 @@ def zoomed(integ: StepIntegrator, samples: StepSamples, k: int) -> StepSamples |
     return StepSamples.joined(pieces) if pieces else None
 
 
-def extremum(integ: StepIntegrator, step: StepSamples, value, pick) -> float:
+def extremum(integ: StepIntegrator, step: StepSamples, value, pick, zooms: int = 1) -> float:
     """The least or largest (`pick` = min or max) of `value(samples)` over the step, NaN
     ignored: on the scan grid, and where that lies inside the step (not at its start or
-    end, where the sample is exact), on the grid refined once around it (a smooth extremum
-    between two samples is then within (dt / 32)^2 of the motion's)."""
+    end, where the sample is exact), on the grid refined `zooms` times around it (a smooth
+    extremum between two samples is then within (dt / 32^zooms)^2 of the motion's)."""
     def best_of(values: np.ndarray) -> tuple[int, float]:
         k = int(np.nanargmin(values) if pick is min else np.nanargmax(values))
         return k, float(values[k])
@@ -236,9 +254,14 @@ def extremum(integ: StepIntegrator, step: StepSamples, value, pick) -> float:
     if np.all(np.isnan(values)):
         return math.nan
     k, best = best_of(values)
-    fine = zoomed(integ, step, k) if 0 < k < len(values) - 1 and math.isfinite(best) else None
-    if fine is not None and not np.all(np.isnan(refined := value(fine))):
-        best = pick(best, best_of(refined)[1])
+    samples = step
+    for _ in range(zooms):
+        fine = zoomed(integ, samples, k) if 0 < k < len(values) - 1 and math.isfinite(best) else None
+        if fine is None or np.all(np.isnan(values := value(fine))):
+            break
+        samples = fine
+        k, found = best_of(values)
+        best = pick(best, found)
     return best
 
 

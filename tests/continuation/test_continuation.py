@@ -761,3 +761,46 @@ def test_a_remesh_never_makes_the_mesh_coarser():
     assert finer_plan(old, old)[0].phases[0] == PhasePlan(0, kind, 3, 8)
     top = (StepPlan(0, (PhasePlan(0, kind, 3, 64),)),)
     assert finer_plan(top, top) is None
+
+
+STOPPING_WALKER = """
+name = "a light hip (an outside reviewer's walker)"
+slope_deg = 3.0
+hip_mass = 12.0
+[leg]
+mass = 4.0
+length = 0.9
+com_from_ankle = 0.4
+[leg.foot]
+kind = "point"
+"""
+
+
+def test_the_stance_leg_stopping_is_a_located_limit():
+    """An outside reviewer's walker continued in its hip mass from 12 kg down: the stance
+    leg's least rate within a step falls to zero (below it the model's walk falls
+    backwards) and the branch ended in a verification 'failure' at 0.974 kg.  It now stops
+    at a located ST point, where an independent DOP853 integration of the step (1e-13,
+    200 001 samples) finds the least rate zero to 1e-8 rad/s (the rate changes by
+    1.7e-1 rad/s per kg there); just past it the gait is no walk of the model."""
+    from scipy.integrate import solve_ivp
+
+    from gaitopt.continuation.branch import SpecialKind
+    from gaitopt.model.problem import loads
+    from gaitopt.model.walker import WalkerModel
+
+    problem = loads(STOPPING_WALKER)
+    branch = continue_gait(problem, "hip_mass", 12.0, 0.3, ContinuationSettings(switch_branches=False))
+    stop = branch.special[-1]
+    assert stop.kind is SpecialKind.STANCE_STOPS and stop.kind.tag_prefix == "ST"
+    at = problem.with_values({"hip_mass": stop.parameter})
+    gait = solve(at, period=1, attractor=None)
+    model = WalkerModel(at)
+    functions, body, phases = model.functions(0), model.body(0), model.phases(0)
+    run = solve_ivp(lambda t, y: np.array(functions.ode[phases.kinds[0]](y, body, phases.segments[0])).ravel(),
+                    (0, gait.steps[0].step_period), gait.state0, method="DOP853", rtol=1e-13, atol=1e-13,
+                    dense_output=True)
+    least = run.sol(np.linspace(0, gait.steps[0].step_period, 200001))[2].min()
+    assert abs(least) < 1e-8
+    past = solve(problem.with_values({"hip_mass": stop.parameter - 1e-4}), period=1, attractor=None)
+    assert past.converged and not past.ground_contact.walkable and past.ground_contact.stance_stops
