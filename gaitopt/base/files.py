@@ -68,6 +68,13 @@ def check_output(path, suffixes: tuple[str, ...] | None = None, what: str | None
         raise OutputError(f"{(what or 'the output file').strip()}: an empty path; name a file")
     path = Path(path)
     what = what or str(path)
+    if path.is_symlink():   # the file written is the link's target: its folder must take it
+        try:
+            target = path.resolve(strict=False)
+        except (RuntimeError, OSError):   # Python 3.11-3.12: RuntimeError; 3.13: OSError
+            raise OutputError(f"{what}: '{path}' is a loop of symbolic links; name a file") from None
+        if target != path:
+            check_output(target, None, what)
     if path.is_dir():
         raise OutputError(f"{what}: '{path}' is a folder, not a file")
     if path.exists() and not path.is_file():
@@ -119,7 +126,10 @@ def atomic_path(path):
     path = Path(path)
     suffix = path.suffix   # the name asked for decides the format, not a link's target's
     if path.is_symlink():
-        path = path.resolve()
+        try:
+            path = path.resolve()
+        except (RuntimeError, OSError):
+            raise OutputError(f"{path}: a loop of symbolic links; name a file") from None
     if path.is_dir():   # os.replace would fail only after the work, with IsADirectoryError
         raise OutputError(f"{path}: '{path}' is a folder, not a file; name a file in it")
     if path.exists() and not path.is_file():   # os.replace would put a file in a device's place

@@ -232,8 +232,16 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
         # one is rarely reached from K simulated steps of a candidate start.
         for gait in distinct_gaits(problem, shorter, settings):
             lifted = solve_from_steps(problem, repeated_steps(problem, gait.steps, period), settings)
-            if lifted.converged and all(np.max(np.abs(lifted.state0 - other.state0)) > 1e-6 for other in found):
+            if not lifted.converged:
+                continue
+            same = [i for i, other in enumerate(found) if np.max(np.abs(lifted.state0 - other.state0)) <= 1e-6]
+            if not same:
                 found.append(lifted)
+            elif lifted.least_period < found[same[0]].least_period:
+                # The same gait, its repeated steps on one mesh: it repeats to rounding, where a
+                # K-step solution from K simulated steps (a mesh of its own for each) differed by
+                # 4e-8 beside a multiplier near 1 and was taken for a period-doubled gait.
+                found[same[0]] = lifted
     if not found:
         return Gait(problem=problem, converged=False, status="no gait found",
                     reason="no candidate start led to a converged, verified gait", residual=math.inf,

@@ -109,3 +109,20 @@ def test_a_link_to_a_file_without_suffix_is_written_in_the_links_format(tmp_path
         assert tmp.suffix == ".gif" and tmp.parent == tmp_path
         tmp.write_text("new")
     assert target.read_text() == "new" and link.is_symlink()
+
+
+def test_a_loop_of_links_and_a_link_into_a_file_are_refused_before_the_work(tmp_path):
+    """A new user's trial: a loop of links was an internal error after the work, and a link
+    whose target's folder is a file passed the check made before it."""
+    from gaitopt.base.files import check_output
+
+    (tmp_path / "a.json").symlink_to(tmp_path / "b.json")
+    (tmp_path / "b.json").symlink_to(tmp_path / "a.json")
+    (tmp_path / "real.csv").write_text("x")
+    (tmp_path / "bad.json").symlink_to(tmp_path / "real.csv" / "x.json")
+    with pytest.raises(OutputError, match="a loop of symbolic links"):
+        check_output(tmp_path / "a.json", (".json",))
+    with pytest.raises(OutputError, match="a loop of symbolic links"):
+        write_text(tmp_path / "a.json", "text")
+    with pytest.raises(OutputError, match="is not a folder"):
+        check_output(tmp_path / "bad.json", (".json",))

@@ -154,6 +154,16 @@ def test_a_forced_period_chooses_among_shorter_gaits_walked_over_too():
         assert max(abs(gait.floquet_multipliers)) == pytest.approx(one_step.spectral_radius ** 2, rel=1e-6)
 
 
+def test_a_forced_period_of_a_stride_walked_twice_is_that_stride():
+    """A new user's trial: `solve amputee_mid --period 4 --gait short` said the stride had
+    period-doubled: the 4-step solution from four simulated steps (a mesh for each) repeats
+    only to 4e-8 beside its multiplier near 1, above the repeat tolerance.  The 2-step
+    stride solved on one repeated mesh is that gait, and it repeats."""
+    gait = solve(load(ROOT / "problems" / "amputee_mid.toml"), OrbitSettings(period=4, gait=GaitChoice.SHORT))
+    assert gait.converged and gait.period == 4 and gait.least_period == 2
+    assert gait.walked and gait.attractor.period == 2
+
+
 def test_unequal_legs_walk_a_period_two_gait():
     problem = unequal(GOSWAMI)
     gait = solve(problem, OrbitSettings(period=2))
