@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import sys
 
 import numpy as np
@@ -240,8 +241,12 @@ def report(gait) -> None:
         print(f"hip spring stiffness {gait.hip_stiffness:.6g} N m/rad", file=out)
     for limit in gait.active_limits:
         print(f"note: at a limit: {limit}", file=out)
-    print(f"positive work per step {gait.positive_work_per_step:.6g} J (simulated; NLP "
-          f"{gait.positive_work_per_step_nlp:.6g} J), cost of transport {gait.cost_of_transport:.6g}", file=out)
+    simulated = math.isfinite(gait.positive_work_per_step)   # not when the simulation failed
+    if simulated:
+        print(f"positive work per step {gait.positive_work_per_step:.6g} J (simulated; NLP "
+              f"{gait.positive_work_per_step_nlp:.6g} J), cost of transport {gait.cost_of_transport:.6g}", file=out)
+    else:
+        print(f"positive work per step (NLP) {gait.positive_work_per_step_nlp:.6g} J: not simulated", file=out)
     stability = "stable" if gait.stable else "UNSTABLE"
     multipliers = ", ".join(f"{v.real:.6f}{v.imag:+.6f}i" if v.imag else f"{v.real:.6f}"
                             for v in gait.floquet_multipliers)
@@ -250,5 +255,6 @@ def report(gait) -> None:
         size = gait.settings.open_loop.perturbation
         print(f"open-loop walk from the gait with its rates perturbed by {size:g} rad/s: "
               f"{gait.open_loop_walk.sentence()}", file=out)
-    print(f"independent simulation of the controls: back to the first state within {gait.verification_error:.1e}",
-          file=out)
+    if simulated:
+        print(f"independent simulation of the controls: back to the first state within "
+              f"{gait.verification_error:.1e}", file=out)

@@ -44,7 +44,7 @@ from gaitopt.prosthesis.keel import (
     section,
     snap_to_catalogue,
 )
-from gaitopt.prosthesis.keel_statics import solve_static
+from gaitopt.prosthesis.keel_statics import KeelEquilibriumError, solve_static
 
 
 @dataclass(frozen=True)
@@ -467,7 +467,10 @@ def design_foot(problem, cases: list[LoadCase], check: bool = True, progress=Non
     functions = keel_functions(keel, kinematics)  # built once for every stage and fit below
 
     def stage(name, moduli, thickness, names, status="forward solve", at_bounds=()):
-        curve, stress = deflection_curve(keel, cases, moduli, thickness, kinematics, functions)
+        try:
+            curve, stress = deflection_curve(keel, cases, moduli, thickness, kinematics, functions)
+        except KeelEquilibriumError as error:
+            raise KeelEquilibriumError(f"the {name} design ({kinematics.value} kinematics): {error}") from None
         rms = float(np.sqrt(np.mean(np.sum((curve - targets) ** 2, axis=1))))
         if progress is not None:
             progress(name)
