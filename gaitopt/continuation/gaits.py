@@ -25,18 +25,14 @@ trial point corrected onto the branch, to 1e-8 in the parameter:
   same at the end of the step, including the contact reaching an end of the
   roll-over shape (the heel or toe pivot appearing).  The branch continues: the
   shooting system is rebuilt for the new phase sequence at the located point;
-* lift-off: the least normal ground reaction over the period through zero;
-* friction: the largest |F_t / F_n| through `friction_coefficient`, if given;
-* the swing foot reaching the slope ahead of the stance foot before its heel
-  strike (with the guard armed), i.e. a premature heel strike.
-  The last three end the branch: beyond them the orbit is not a walk of the
-  model.
+* the physical limits, which end the branch (beyond them the orbit is not a walk
+  of the model): lift-off, friction, a premature swing-foot contact, the trailing
+  foot staying, the stance leg stopping (`hybrid.ground_contact`).
 
 At a period doubling the branch can be switched onto the period-2K branch: the
-period-2K shooting system is solved slightly past the bifurcation, on its
-unstable side, from the K-step gait pushed along the critical eigenvector, with
-Newton deflated by the doubled K-step gait; the new branch is continued, and so
-on until `max_period` or a step-size floor.
+period-2K system is solved slightly past it, on its unstable side, from the K-step
+gait pushed along the critical eigenvector, with Newton deflated by the doubled
+K-step gait; the new branch is continued, up to `max_period` or a step-size floor.
 """
 
 from __future__ import annotations
@@ -152,11 +148,11 @@ class Continuation(ArclengthContinuation):
         return False
 
     def stops_at_start(self, branch, point) -> bool:
-        """A start gait past lift-off, the friction limit or a trailing foot's lift-off is no
-        walk of the model: the branch stops at it, and says where to start instead."""
+        """A start gait past a physical limit is no walk of the model: the branch stops at it."""
         lift_off, friction = point.tests.get("lift_off", 1.0), point.tests.get("friction", 1.0)
         impact, trailing = point.tests.get("impact_lift_off", 1.0), point.tests.get("trailing_lift_off", 1.0)
-        if lift_off >= 0 and friction >= 0 and impact >= 0 and trailing >= 0:
+        stops = point.tests.get("stance_stops", 1.0)
+        if lift_off >= 0 and friction >= 0 and impact >= 0 and trailing >= 0 and stops >= -1e-8:
             return False
         problem = point.gait.problem
         if lift_off < 0:
@@ -173,6 +169,10 @@ class Continuation(ArclengthContinuation):
             kind = SpecialKind.TRAILING_CONTACT
             label = (f"the start gait is no walk of the model: just after its heel strike the trailing foot "
                      f"moves into the slope at {-trailing:.4g} m/s instead of leaving it; start where it leaves")
+        elif stops < -1e-8:   # (a restart from a located ST point lies within rounding of zero)
+            kind, label = SpecialKind.STANCE_STOPS, (f"the start gait is no walk of the model: its stance leg's "
+                                                     f"rate falls to {stops:.3g} rad/s (it stops); start where "
+                                                     "it stays positive")
         else:
             kind = SpecialKind.FRICTION
             label = (f"the start gait is no walk of the model: it needs a friction coefficient of "

@@ -804,3 +804,7 @@ def test_the_stance_leg_stopping_is_a_located_limit():
     assert abs(least) < 1e-8
     past = solve(problem.with_values({"hip_mass": stop.parameter - 1e-4}), period=1, attractor=None)
     assert past.converged and not past.ground_contact.walkable and past.ground_contact.stance_stops
+    beyond = continue_gait(problem.with_values({"hip_mass": stop.parameter - 1e-4}), "hip_mass",
+                           stop.parameter - 1e-4, 0.5, ContinuationSettings(switch_branches=False))
+    assert len(beyond.points) == 1 and beyond.special[-1].kind is SpecialKind.STANCE_STOPS
+    assert "the start gait is no walk of the model" in beyond.end_reason
