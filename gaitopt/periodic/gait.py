@@ -68,6 +68,21 @@ REPEAT_TOL = 1e-8
 (`Gait.least_period`; a solve converges to about 1e-11)."""
 
 
+def repeat_period(steps, identical_legs: bool) -> int:
+    """The fewest steps d (dividing len(steps)) after which the steps' post-impact states
+    repeat to `REPEAT_TOL`, with the same stance leg when the legs differ."""
+    k = len(steps)
+    states = [np.array(step.state_start, dtype=float) for step in steps]
+    legs = [step.stance_leg for step in steps]
+    for d in range(1, k):
+        if k % d or (not identical_legs and d % 2):
+            continue
+        if all(np.max(np.abs(states[j] - states[(j + d) % k])) < REPEAT_TOL and
+               (identical_legs or legs[j] == legs[(j + d) % k]) for j in range(k)):
+            return d
+    return k
+
+
 @dataclass(frozen=True)
 class Gait(MultiplierStability):
     """A periodic gait, or the report of a solve that did not find one.
@@ -149,17 +164,7 @@ class Gait(MultiplierStability):
         """The fewest steps d (dividing `period`) after which the gait's post-impact states
         repeat, with the same stance leg when the legs differ: d < period for a d-step gait
         walked period / d times over (a K-step solution can be one); `period` otherwise."""
-        k = len(self.steps)
-        states = [np.array(step.state_start, dtype=float) for step in self.steps]
-        legs = [step.stance_leg for step in self.steps]
-        identical = self.problem is not None and self.problem.identical_legs
-        for d in range(1, k):
-            if k % d or (not identical and d % 2):
-                continue
-            if all(np.max(np.abs(states[j] - states[(j + d) % k])) < REPEAT_TOL and
-                   (identical or legs[j] == legs[(j + d) % k]) for j in range(k)):
-                return d
-        return k
+        return repeat_period(self.steps, self.problem is not None and self.problem.identical_legs)
 
     @property
     def step_period(self) -> float:
@@ -283,13 +288,16 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
     # A true gait's heel strikes come at its solved step periods (to ~1e-10); a root that
     # is no gait can send the simulation on a long fall, which need not be followed to the end.
     limit = VERIFY_STEP_TIME * max(s.step_period for s in steps)
+    # A d-step gait walked K / d times over is checked over its d steps: the orbit is theirs,
+    # and over K steps an unstable one's error grows like rho^K past verify_tol.
+    repeat = repeat_period(steps, problem.identical_legs)
     try:
-        check = simulate(problem, state0, period, stance=stance0, settings=settings.simulation,
+        check = simulate(problem, state0, repeat, stance=stance0, settings=settings.simulation,
                          step_time_limit=limit)
     except ValueError as error:   # a root outside the walker's states (e.g. the hip below the ankle)
         return Gait(converged=False, verification_error=math.inf,
                     reason=solved + f"its first state is not a walker's: {error}", **base)
-    if len(check.steps) < period:
+    if len(check.steps) < repeat:
         ending = (f"no heel strike within {VERIFY_STEP_TIME:g} times the solved step period, {limit:.3g} s"
                   if check.outcome is Outcome.NO_HEEL_STRIKE and limit < settings.simulation.max_step_time
                   * model.time_scale else check.ending())
@@ -307,7 +315,7 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
     base["verification_error"] = error
     if error > settings.verify_tol:
         phases_sim = [s.phases for s in check.steps]
-        phases_gait = [s.phases for s in steps]
+        phases_gait = [s.phases for s in steps[:repeat]]
         why = (f"its phase sequence differs: {phases_sim} against {phases_gait}"
                if phases_sim != phases_gait else "it returns elsewhere")
         if error <= BORDERLINE * settings.verify_tol and phases_sim == phases_gait:
@@ -317,7 +325,7 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
             verdict = f"more than verify_tol {settings.verify_tol:g}: the solution is not a physical gait"
         shown = f"{error:.6e}" if error < 1.01 * settings.verify_tol else f"{error:.2e}"   # not "1.00e-08 beyond 1e-08"
         return Gait(converged=False, reason=solved + f"the independent simulation from the solved state misses "
-                    f"it by {shown} after {period} steps ({why}), {verdict}", **base)
+                    f"it by {shown} after {repeat} steps ({why}), {verdict}", **base)
     # Multipliers: exact Jacobian, with the flow direction at the start removed.
     f0 = model.functions(stance0)
     first = system.plan[0].phases[0]
