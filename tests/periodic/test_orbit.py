@@ -154,6 +154,19 @@ def test_a_forced_period_chooses_among_shorter_gaits_walked_over_too():
         assert max(abs(gait.floquet_multipliers)) == pytest.approx(one_step.spectral_radius ** 2, rel=1e-6)
 
 
+@pytest.mark.parametrize("period", [5, 8])
+def test_a_gait_walked_over_is_verified_over_its_own_steps(period):
+    """A second trial: `--period 8 --gait short` still gave the long gait: the short gait's
+    8-step copy missed the verification by rho^8 times its rounding (rho = 4 a step)
+    against the absolute verify_tol.  A d-step gait walked K / d times over is verified
+    over its d steps, and its K-step copy is the short gait with the multipliers' powers."""
+    short = solve(SIMPLEST, OrbitSettings(gait=GaitChoice.SHORT))
+    gait = solve(SIMPLEST, OrbitSettings(period=period, gait=GaitChoice.SHORT))
+    assert gait.converged and gait.least_period == 1 and gait.verification_error < 1e-10
+    assert [s.step_period for s in gait.steps] == pytest.approx([short.step_period] * period, rel=1e-9)
+    assert gait.spectral_radius == pytest.approx(short.spectral_radius ** period, rel=1e-6)
+
+
 def test_a_forced_period_of_a_stride_walked_twice_is_that_stride():
     """A new user's trial: `solve amputee_mid --period 4 --gait short` said the stride had
     period-doubled: the 4-step solution from four simulated steps (a mesh for each) repeats
