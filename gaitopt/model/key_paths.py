@@ -213,7 +213,7 @@ def drop_other_kinds_keys(foot: dict, kind: Any) -> None:
 
 
 def set_all(raw: dict, overrides: dict[str, Any], source: str) -> None:
-    """Set several dotted keys (`set_dotted`, in order).  Setting one of two keys that say
+    """Set several dotted keys (`set_dotted`, in order, a foot's kind first).  Setting one of two keys that say
     the same thing two ways replaces the other (--set leg.inertia on a file that gives
     leg.radius_of_gyration); setting both at once is refused, as in a file."""
     if not isinstance(overrides, Mapping):
@@ -231,16 +231,11 @@ def set_all(raw: dict, overrides: dict[str, Any], source: str) -> None:
                 raise ProblemError(source, f"keys '{given[other]}' and '{path}' both given: they say the same "
                                    "thing two ways; give one", path)
         given[str(key)] = path
-    for path, value in overrides.items():
+    # A foot's kind first: setting it drops its old kind's keys, and the keys given with it
+    # are then set on the new kind (one that is not its own is named by the validation).
+    kinds_first = sorted(overrides.items(), key=lambda item: not str(item[0]).endswith("foot.kind"))
+    for path, value in kinds_first:
         set_dotted(raw, path, plain_number(value), source)
-    for path in overrides:   # a foot key given, then dropped by a kind set after it
-        parts = KeyPath.parse(path).parts
-        foot = raw
-        for part in parts[:-1]:
-            foot = foot.get(part, {}) if isinstance(foot, dict) else {}
-        if len(parts) > 1 and parts[-2] == "foot" and isinstance(foot, dict) and parts[-1] not in foot:
-            raise ProblemError(source, f"key '{path}' is not a key of a {foot.get('kind')!r} foot, the kind also "
-                               "given", path)
 
 
 def plain_number(value: Any) -> Any:
