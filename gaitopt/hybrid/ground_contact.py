@@ -53,7 +53,8 @@ class GroundContact:
     motion's, located by `least_swing_clearance`."""
     least_stance_rate: float = math.inf
     """rad/s: the least angular rate of the stance leg within a step (zero: it stops, and
-    the simulator's walk falls backwards there)."""
+    the simulator's walk falls backwards there); the continuous motion's near zero
+    (`least_stance_rate`)."""
 
     @property
     def lifts_off(self) -> bool:
@@ -156,8 +157,7 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = max(ratio, extremum(integ, step, lambda s: np.abs(s.tangential / s.normal), max))
         clearance = min(clearance, least_swing_clearance(integ, step, min_gap))
-        # Twice refined: its zero is a limit continuation locates (once: 5e-7 rad/s off).
-        rate = min(rate, extremum(integ, step, lambda s: s.states[2], min, zooms=2))
+        rate = min(rate, least_stance_rate(integ, step))
     # The impulse of each heel strike: the walker's momentum change onto the next step's start.
     impulses, lift_off = [], math.inf
     for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + steps[:1]):
@@ -263,6 +263,22 @@ def extremum(integ: StepIntegrator, step: StepSamples, value, pick, zooms: int =
         k, found = best_of(values)
         best = pick(best, found)
     return best
+
+
+NEAR_STOP = 0.01
+"""Below this share of a step's largest stance rate its least is refined (`least_stance_rate`)."""
+
+
+def least_stance_rate(integ: StepIntegrator, step: StepSamples) -> float:
+    """rad/s: the least stance rate of a step.  Near zero, a limit continuation locates, it
+    is refined twice (once left it 5e-7 rad/s off); further from it the grid's least, within
+    about 1e-4 of the step's largest rate (dt / tau = 1/64), does not change sign and saves a
+    continuation point a tenth of its time."""
+    rates = step.states[2]
+    least = float(np.nanmin(rates))
+    if least >= NEAR_STOP * float(np.nanmax(np.abs(rates))):
+        return least
+    return extremum(integ, step, lambda s: s.states[2], min, zooms=2)
 
 
 def least_swing_clearance(integ: StepIntegrator, step: StepSamples, min_gap: float) -> float:
