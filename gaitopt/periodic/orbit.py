@@ -234,7 +234,7 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
             lifted = solve_from_steps(problem, repeated_steps(problem, gait.steps, period), settings)
             if not lifted.converged:
                 continue
-            same = [i for i, other in enumerate(found) if np.max(np.abs(lifted.state0 - other.state0)) <= 1e-6]
+            same = [i for i, other in enumerate(found) if same_start(lifted, other)]
             if not same:
                 found.append(lifted)
             elif lifted.least_period < found[same[0]].least_period:
@@ -248,6 +248,11 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
                     method=settings.method.value, iterations=0, period=period)
     key = (lambda g: g.stride_period)
     return max(found, key=key) if settings.gait is GaitChoice.LONG else min(found, key=key)
+
+
+def same_start(gait: Gait, other: Gait) -> bool:
+    """Whether two solved gaits start from the same post-impact state (to 1e-6): one gait."""
+    return bool(np.max(np.abs(gait.state0 - other.state0)) <= 1e-6)
 
 
 def proper_divisor_periods(problem: Problem, period: int) -> list[int]:
@@ -300,7 +305,7 @@ def distinct_gaits(problem: Problem, period: int, settings: OrbitSettings,
             guess = guess_from_steps(problem, steps, settings, plan=same[0].system.plan)
         deflate = [g.z for g in same if g.system.plan == guess.plan]
         gait = solve_from_guess(problem, guess, settings, deflate=deflate)
-        if gait.converged and all(np.max(np.abs(gait.state0 - other.state0)) > 1e-6 for other in found):
+        if gait.converged and not any(same_start(gait, other) for other in found):
             found.append(gait)
             if first_only:
                 break
