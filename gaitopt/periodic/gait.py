@@ -288,33 +288,42 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
     # A true gait's heel strikes come at its solved step periods (to ~1e-10); a root that
     # is no gait can send the simulation on a long fall, which need not be followed to the end.
     limit = VERIFY_STEP_TIME * max(s.step_period for s in steps)
-    # A d-step gait walked K / d times over is checked over its d steps: the orbit is theirs,
-    # and over K steps an unstable one's error grows like rho^K past verify_tol.
+    # Each step is simulated from its own solved start and must end at the next one's: a
+    # K-step simulation from state0 alone would carry an unstable gait's error, growing like
+    # rho per step, past verify_tol.  A d-step gait walked K / d times over is checked over
+    # its d steps (the orbit is theirs).
     repeat = repeat_period(steps, problem.identical_legs)
-    try:
-        check = simulate(problem, state0, repeat, stance=stance0, settings=settings.simulation,
-                         step_time_limit=limit)
-    except ValueError as error:   # a root outside the walker's states (e.g. the hip below the ankle)
-        return Gait(converged=False, verification_error=math.inf,
-                    reason=solved + f"its first state is not a walker's: {error}", **base)
-    if len(check.steps) < repeat:
-        ending = (f"no heel strike within {VERIFY_STEP_TIME:g} times the solved step period, {limit:.3g} s"
-                  if check.outcome is Outcome.NO_HEEL_STRIKE and limit < settings.simulation.max_step_time
-                  * model.time_scale else check.ending())
-        # The gap is the swing foot's distance ahead of the stance contact (the guard's), not
-        # the step length, which adds the roll-over arc.
-        gap, shortest = min_heel_strike_gap(problem, settings.simulation), min(s.interleg_length for s in steps)
-        if shortest < SHRUNK * gap:   # (a continuation towards level ground, say)
-            ending += (f"; at its heel strike the swing foot is {shortest:.4g} m ahead of the stance foot, "
-                       f"{'below' if shortest < gap else 'near'} the minimum heel-strike gap of {gap:.4g} m "
-                       "(min_heel_strike_gap: a touchdown closer to the stance foot is no heel strike)")
-        return Gait(converged=False, verification_error=math.inf,
-                    reason=solved + f"the independent simulation from the solved state did not complete the "
-                    f"period ({ending}): the solution is not a gait", **base)
-    error = float(np.max(np.abs(check.final_state - state0)))
+    error, simulated = 0.0, []
+    for k in range(repeat):
+        start = np.array(steps[k].state_start, dtype=float)
+        try:
+            check = simulate(problem, start, 1, stance=system.plan[k].stance, settings=settings.simulation,
+                             step_time_limit=limit)
+        except ValueError as failure:   # a root outside the walker's states (e.g. the hip below the ankle)
+            return Gait(converged=False, verification_error=math.inf,
+                        reason=solved + f"its state at the start of step {k + 1} is not a walker's: {failure}",
+                        **base)
+        if not check.steps:
+            ending = (f"no heel strike within {VERIFY_STEP_TIME:g} times the solved step period, {limit:.3g} s"
+                      if check.outcome is Outcome.NO_HEEL_STRIKE and limit < settings.simulation.max_step_time
+                      * model.time_scale else check.ending())
+            # The gap is the swing foot's distance ahead of the stance contact (the guard's), not
+            # the step length, which adds the roll-over arc.
+            gap, shortest = min_heel_strike_gap(problem, settings.simulation), min(s.interleg_length for s in steps)
+            if shortest < SHRUNK * gap:   # (a continuation towards level ground, say)
+                ending += (f"; at its heel strike the swing foot is {shortest:.4g} m ahead of the stance foot, "
+                           f"{'below' if shortest < gap else 'near'} the minimum heel-strike gap of {gap:.4g} m "
+                           "(min_heel_strike_gap: a touchdown closer to the stance foot is no heel strike)")
+            where = f" of step {k + 1}" if len(steps) > 1 else ""
+            return Gait(converged=False, verification_error=math.inf,
+                        reason=solved + f"the independent simulation from the solved state{where} did not complete "
+                        f"the step ({ending}): the solution is not a gait", **base)
+        simulated.append(check.steps[0])
+        following = np.array(steps[k + 1].state_start, dtype=float) if k + 1 < repeat else state0
+        error = max(error, float(np.max(np.abs(check.final_state - following))))
     base["verification_error"] = error
     if error > settings.verify_tol:
-        phases_sim = [s.phases for s in check.steps]
+        phases_sim = [s.phases for s in simulated]
         phases_gait = [s.phases for s in steps[:repeat]]
         why = (f"its phase sequence differs: {phases_sim} against {phases_gait}"
                if phases_sim != phases_gait else "it returns elsewhere")
@@ -324,8 +333,9 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
         else:
             verdict = f"more than verify_tol {settings.verify_tol:g}: the solution is not a physical gait"
         shown = f"{error:.6e}" if error < 1.01 * settings.verify_tol else f"{error:.2e}"   # not "1.00e-08 beyond 1e-08"
+        over = f"over its {repeat} steps, each from its solved start" if repeat > 1 else "after its step"
         return Gait(converged=False, reason=solved + f"the independent simulation from the solved state misses "
-                    f"it by {shown} after {repeat} steps ({why}), {verdict}", **base)
+                    f"it by {shown} {over} ({why}), {verdict}", **base)
     # Multipliers: exact Jacobian, with the flow direction at the start removed.
     f0 = model.functions(stance0)
     first = system.plan[0].phases[0]

@@ -64,7 +64,8 @@ class OrbitSettings:
     """Converged when every shooting equation holds to this (rad, rad/s, s)."""
     max_iter: int = 50
     verify_tol: float = 1e-8
-    """The independent simulation must return to the first state within this."""
+    """The independent simulation of each step from its solved first state must end within
+    this of the next step's (of the first state, after the last step)."""
     settle_tols: tuple[float, ...] = (math.inf, 1e-3, 1e-9)
     """Initial guesses, tried in turn until one solves: the period simulated from
     the default start after settling until the heel-strike state repeats to

@@ -328,6 +328,31 @@ def test_a_borderline_verification_miss_is_not_called_unphysical(goswami_gait):
     assert f"misses it by {error:.6e}" in close.reason
 
 
+def test_a_strongly_unstable_gait_is_verified_step_by_step(rollover):
+    """Each step of the verification starts from its own solved state: the roll-over
+    walker's 8-step gait at 7.2 deg (spectral radius about 7500, found on the slope branch's
+    period-8 part) is verified, though one simulation of all 8 steps from its first state
+    carries the integration error, growing like rho, to about 3e-7 (beyond the borderline
+    1e-6 at 7.5 deg: continuation branches ended there in false verification failures)."""
+    from dataclasses import replace
+
+    problem = replace(rollover, slope=math.radians(7.2))
+    gait = solve(problem, period=8)
+    assert gait.converged, gait.reason
+    assert gait.period == 8 and gait.spectral_radius > 1e3
+    settings = gait.settings
+    # The verification's number is the largest miss of a simulated step at its solved successor.
+    misses = []
+    for k, step in enumerate(gait.steps):
+        run = simulate(problem, step.state_start, 1, stance=gait.plan[k].stance, settings=settings.simulation)
+        following = gait.steps[(k + 1) % gait.period].state_start
+        misses.append(float(np.max(np.abs(run.final_state - np.array(following)))))
+    assert max(misses) == gait.verification_error < settings.verify_tol
+    whole = simulate(problem, gait.state0, 8, stance=gait.stance0, settings=settings.simulation)
+    assert [s.phases for s in whole.steps] == [s.phases for s in gait.steps]
+    assert np.max(np.abs(whole.final_state - gait.state0)) > 10 * settings.verify_tol
+
+
 @pytest.mark.parametrize("foot", [{"kind": "arc", "radius": 0.4, "hindfoot_arc": 0.0, "forefoot_arc": 0.0},
                                   {"kind": "rollover", "hindfoot_gain": 1.0, "forefoot_gain": 1.0,
                                    "hindfoot_length": 0.0, "forefoot_length": 0.0}], ids=["arc", "rollover"])
