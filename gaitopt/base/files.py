@@ -61,6 +61,16 @@ def _probe(folder: Path, what: str) -> None:
     os.unlink(probe)
 
 
+def _nameable(path: Path, what: str) -> None:
+    """An OutputError for a path the system cannot even look up (a name too long, say)."""
+    try:
+        os.lstat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        pass
+    except OSError as error:
+        raise OutputError(f"{what}: {error.strerror or error}") from None
+
+
 def check_output(path, suffixes: tuple[str, ...] | None = None, what: str | None = None) -> Path:
     """`path` as a Path if a file can be written there (its folder exists and takes
     files, the suffix is one the writer knows), else an OutputError naming it."""
@@ -68,6 +78,7 @@ def check_output(path, suffixes: tuple[str, ...] | None = None, what: str | None
         raise OutputError(f"{(what or 'the output file').strip()}: an empty path; name a file")
     path = Path(path)
     what = what or str(path)
+    _nameable(path, what)
     if path.is_symlink():   # the file written is the link's target: its folder must take it
         try:
             target = path.resolve(strict=False)
@@ -104,6 +115,7 @@ def check_output_folder(path, what: str | None = None) -> Path:
                           "this one)")
     path = Path(path)
     what = what or str(path)
+    _nameable(path, what)
     if path.exists() and not path.is_dir():
         raise OutputError(f"{what}: '{path}' exists and is not a folder")
     if not path.exists() and path.suffix.lower() in FILE_SUFFIXES:

@@ -9,6 +9,7 @@ regular `pip install .` installs them as package data beside the modules
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1]
@@ -45,6 +46,12 @@ def resolve(path) -> Path:
     or "sweeps/population", the shipped file of that name if there is one; else `path`
     unchanged (its reader then reports it missing)."""
     written, path = str(path), Path(path)
+    try:
+        os.lstat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        pass
+    except OSError:   # a name the system cannot take (too long, say): its reader reports why
+        return path
     if not written.strip() or path.is_file() or path.is_symlink():   # a broken link is the user's, reported
         return path
     with_suffix = Path(f"{path}.toml")

@@ -126,3 +126,21 @@ def test_a_loop_of_links_and_a_link_into_a_file_are_refused_before_the_work(tmp_
         write_text(tmp_path / "a.json", "text")
     with pytest.raises(OutputError, match="is not a folder"):
         check_output(tmp_path / "bad.json", (".json",))
+
+
+def test_a_name_too_long_for_the_system_is_bad_input_naming_the_option(tmp_path, capsys):
+    """A new user's trial: a 300-character file name (the system's limit is 255) exited 1 as
+    if a disk were full, without naming the option; as an output or a problem file it is
+    bad input (exit 2), named."""
+    from gaitopt.base.files import check_output
+    from gaitopt.cli import main
+
+    long = tmp_path / ("a" * 300 + ".png")
+    with pytest.raises(OutputError, match="--plot .*File name too long"):
+        check_output(long, (".png",), what=f"--plot {long}")
+    with pytest.raises(OutputError, match="File name too long"):
+        check_output_folder(tmp_path / ("b" * 300))
+    assert main(["solve", "goswami", "--plot", str(long)]) == 2
+    assert "--plot" in capsys.readouterr().err
+    assert main(["check", str(tmp_path / ("c" * 300 + ".toml"))]) == 2
+    assert "cannot read the problem file (File name too long)" in capsys.readouterr().err
