@@ -93,8 +93,10 @@ def join_negative_values(argv: list[str]) -> list[str]:
     while i < len(argv):
         if (argv[i].startswith("--") and "=" not in argv[i] and i + 1 < len(argv) and "," in argv[i + 1]
                 and re.match(r"-\.?\d", argv[i + 1])):
-            joined.append(f"{argv[i]}={argv[i + 1]}")
-            i += 2
+            option, value, i = argv[i], argv[i + 1], i + 2
+            while value.endswith(",") and i < len(argv):   # typed with spaces: '-0.27, 0.27, 1.09, 0.38'
+                value, i = value + argv[i], i + 1
+            joined.append(f"{option}={value}")
         else:
             joined.append(argv[i])
             i += 1

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 import threading
 import time
@@ -208,7 +209,7 @@ def parse_state(given: list[str] | str | None, problem: Problem | None = None):
         return None
     text = " ".join(given) if isinstance(given, list) else given     # as typed, for the messages
     try:
-        values = [float(v) for v in ",".join(text.split()).split(",")]
+        values = [float(v) for v in re.split(r"\s*,\s*|\s+", text.strip())]
     except ValueError:
         raise UsageError(f"--state '{text}': expected four numbers theta_stance theta_swing omega_stance "
                          "omega_swing (separated by spaces or commas)") from None

@@ -303,7 +303,15 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
                            "problem key (slope_deg, hip_mass, gravity, a leg or foot key) or "
                            + ", ".join(DERIVED))
     leg_names = [leg.name for leg in legs]
+
+    def numeric_keys(leg_name: str) -> str:
+        return ", ".join(n.split(".", 1)[1] for n in names if n.startswith(leg_name + "."))
+
     if key.leg != "leg" and identical:
+        if f"{leg_names[0]}.{key.in_leg}" not in names:   # no such key under [leg] either: no suggestion
+            raise ProblemError(problem.source, f"--param '{name}': this problem's legs are identical ([leg]), "
+                               f"and '{key.in_leg}' is not a numeric key of its legs (numeric keys: "
+                               f"{numeric_keys(leg_names[0])})")
         raise ProblemError(problem.source, f"--param '{name}': this problem's legs are identical ([leg]): "
                            f"name the key 'leg.{key.in_leg}'")
     if key.leg != "leg" and key.leg not in leg_names:
@@ -321,7 +329,7 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
                                f"{leg.foot.kind.value} foot, which has no parameters to continue")
         if column not in names:
             raise ProblemError(problem.source, f"--param '{name}': '{rest}' is not a numeric key of this "
-                               f"problem's legs (numeric keys: {', '.join(n.split('.', 1)[1] for n in names if n.startswith(leg_name + '.'))})")
+                               f"problem's legs (numeric keys: {numeric_keys(leg_name)})")
         entries.append(Direct(names.index(column)))
     return ContinuationParameter(name, name, (name,) * len(entries), tuple(entries))
 

@@ -495,6 +495,13 @@ def test_state_as_four_numbers_or_one_with_commas(capsys, goswami_gait):
     assert separate["steps"][0]["step_period"] == pytest.approx(goswami_gait.step_period, rel=1e-9)
     assert main(["simulate", "goswami", "--state", *numbers[:3]]) == 2
     assert "expected four numbers, got 3" in capsys.readouterr().err
+    # Commas and spaces, as the message allows (a new user's trial), quoted or not.
+    for state in (", ".join(numbers), [f"{v}," for v in numbers[:3]] + numbers[3:]):
+        given = [state] if isinstance(state, str) else state
+        assert main(["simulate", "goswami", "--steps", "1", "--json", "--state", *given]) == 0
+        assert json.loads(capsys.readouterr().out) == separate
+    assert main(["simulate", "goswami", "--state", ",,".join(numbers)]) == 2
+    assert "separated by spaces or commas" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("delay", [0.15, 0.5, 1.0])
