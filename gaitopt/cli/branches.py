@@ -39,6 +39,7 @@ from gaitopt.continuation.saved import (
     restart,
     saved_words,
 )
+from gaitopt.model.key_paths import differing_keys
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.settings import MAX_PERIOD, OrbitSettings
 
@@ -277,10 +278,14 @@ def _same_problem(given, saved, key: str, path: str) -> None:
     """Refuse a saved result of another problem than PROBLEM (the continued key aside)."""
     parameter = continuation_parameter(given, key)
     value = parameter.value(saved)
-    difference = problem_difference(saved, parameter.problem_at(given, value))
+    at_value = parameter.problem_at(given, value)
+    difference = problem_difference(saved, at_value)
     if difference:
+        # In the file's keys where the tables show it (slope_deg, person.height), else the walker's field.
+        keys = [k for k in differing_keys(saved.raw, at_value.raw) if not k.startswith(f"{key} =")]
+        shown = "; ".join(keys[:3]) + ("; ..." if len(keys) > 3 else "") if keys else difference
         raise UsageError(f"{path}: saved for another problem than {given.source or given.name}, beyond {key} "
-                         f"({difference}, saved against given)")
+                         f"({shown}, saved against given)")
 
 
 def _follow_branches(problem, args, start=None):

@@ -5,6 +5,7 @@ suggestions for a misspelt one (docs/problem-files.md)."""
 from __future__ import annotations
 
 import difflib
+import math
 import numbers
 import tomllib
 from collections.abc import Mapping
@@ -257,3 +258,41 @@ def set_dotted(raw: dict, path: str, value: Any, source: str) -> None:
     except ValueError:
         raise ProblemError(source, f"unknown key '{path}'", path) from None
     key.set(raw, value, source)
+
+
+MISSING = object()
+"""A key one of two tables lacks (`differing_keys`)."""
+
+
+def differing_keys(a: dict, b: dict, rel: float = 1e-12) -> list[str]:
+    """The dotted keys whose values differ between two problem-file tables, in words as
+    the file writes them ('slope_deg = 3 against 3.1'; 'absent' for a key one lacks);
+    the problem's name is not compared, numbers are equal to `rel`."""
+    def flat(table: dict, prefix: str = "") -> dict:
+        out = {}
+        for key, value in table.items():
+            path = f"{prefix}{key}"
+            out.update(flat(value, path + ".") if isinstance(value, dict) else {path: value})
+        return out
+
+    def same(x, y) -> bool:
+        both_numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (x, y))
+        return math.isclose(x, y, rel_tol=rel, abs_tol=rel) if both_numbers else x == y
+
+    def default(path: str):   # a top-level or leg key's default, which an absent key takes
+        *table, name = path.split(".")
+        keys = TOP_KEYS if not table else LEG_KEYS if table[0] in ("leg", "legs") and table[-1] != "foot" else ()
+        return next((k.default for k in keys if k.name == name), MISSING)
+
+    left, right = flat(a), flat(b)
+    both, one = [], []
+    for path in sorted(set(left) | set(right)):
+        x, y = left.get(path, MISSING), right.get(path, MISSING)
+        if path == "name" or (x is not MISSING and y is not MISSING and same(x, y)):
+            continue
+        if MISSING in (x, y) and same(default(path), y if x is MISSING else x):
+            continue   # written in one file as its default, left out in the other: the same walker
+        (one if MISSING in (x, y) else both).append(
+            f"{path} = {'absent' if x is MISSING else repr(x)} against {'absent' if y is MISSING else repr(y)}")
+    return both + one
+

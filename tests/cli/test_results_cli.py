@@ -200,7 +200,7 @@ def test_a_gait_solved_from_another_folder_starts_a_continuation(capsys, monkeyp
     assert status == 0 and not err and "range covered" in out
     status, _, err = run(capsys, "continue", "point.toml", "--set", "hip_mass=12", "--param", "slope_deg", "--to",
                          "3.05", "--start", "p.json", *QUICK)
-    assert status == 2 and len(err) == 1 and "hip_mass = 10.0 against 12.0" in err[0]
+    assert status == 2 and len(err) == 1 and "hip_mass = 10.0 against 12," in err[0]
 
 
 @pytest.mark.parametrize("argv, fragment", [
@@ -213,7 +213,12 @@ def test_a_gait_solved_from_another_folder_starts_a_continuation(capsys, monkeyp
     (["continue", "rollover_gain08", "--param", "slope_deg", "--to", "4", "--start", "{gait}"],
      "saved for another problem than"),
     (["continue", "goswami", "--set", "hip_mass=12", "--param", "slope_deg", "--to", "4", "--start", "{gait}"],
-     "hip_mass = 10.0 against 12.0"),
+     "hip_mass = 10.0 against 12,"),
+    # In the file's keys, as written (a new user's trial: 'slope = 0.0523... against 0.0541...' in radians).
+    (["continue", "goswami", "--set", "slope_deg=3.1", "--param", "leg.mass", "--to", "6", "--start", "{gait}"],
+     "(slope_deg = 3.0 against 3.1, saved against given)"),
+    (["continue", "rollover_gain08", "--param", "slope_deg", "--to", "4", "--start", "{gait}"],
+     "leg.foot.kind = 'point' against 'rollover'"),
     (["continue", "goswami", "--param", "slope_deg", "--from", "4", "--to", "5", "--start", "{gait}"],
      "the gait is at slope_deg = 3, not --from 4"),
     (["continue", "goswami", "--param", "slope_deg", "--to", "5", "--start", "{gait}", "--period", "2"],

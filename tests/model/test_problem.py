@@ -335,3 +335,14 @@ def test_two_overrides_that_say_the_same_thing_two_ways_are_refused():
         load("goswami", {"leg.inertia": 0.2}).with_values({"leg.inertia": 0.1, "leg.radius_of_gyration": 0.3})
     assert load("goswami", {"leg.inertia": 0.2}).with_values({"leg.radius_of_gyration": 0.3}).legs[0].inertia == \
         pytest.approx(5.0 * 0.3 ** 2)
+
+
+def test_differing_keys_are_the_files_own_a_default_written_out_is_no_difference():
+    from gaitopt.model.key_paths import differing_keys
+
+    a = {"name": "a", "slope_deg": 3.0, "gravity": 9.81, "leg": {"mass": 5, "foot": {"kind": "point"}}}
+    b = {"name": "b", "slope_deg": 3.1, "leg": {"mass": 5.0, "foot": {"kind": "arc", "radius": 0.3}}}
+    assert differing_keys(a, b) == ["leg.foot.kind = 'point' against 'arc'", "slope_deg = 3.0 against 3.1",
+                                    "leg.foot.radius = absent against 0.3"]
+    assert differing_keys(a, dict(a, gravity=1.0)) == ["gravity = 9.81 against 1.0"]
+    assert differing_keys({"gravity": 1.0}, {}) == ["gravity = 1.0 against absent"]
