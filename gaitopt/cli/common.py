@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 import sys
 import threading
@@ -169,6 +170,19 @@ def ground_contact_line(contact) -> str:
             f"{contact.friction_needed:.4g} (heel strike {contact.impact_friction_needed:.4g}); heel-strike "
             f"impulse normal {contact.least_impact_normal:.4g} N s; trailing foot leaves at "
             f"{contact.least_trailing_lift_off:.3g} m/s")
+
+
+def distinct_files(*named: tuple[str, str | Path | None]) -> None:
+    """Refuse two (option, path) pairs that name one file: an output written over another
+    output or over an input would lose it (links followed; paths not given are skipped)."""
+    seen: dict[str, str] = {}
+    for option, path in named:
+        if path is None:
+            continue
+        real = os.path.realpath(path)
+        if real in seen:
+            raise UsageError(f"{option} {path}: the same file as {seen[real]}; name another file")
+        seen[real] = f"{option} {path}" if option else str(path)
 
 
 def output_file(path: str | None, option: str, suffixes: tuple[str, ...] | None) -> Path | None:

@@ -16,6 +16,7 @@ from gaitopt.cli.common import (
     Interrupted,
     UsageError,
     add_quiet,
+    distinct_files,
     figure_file,
     integer,
     number,
@@ -130,6 +131,8 @@ def cmd_rollover(args) -> int:
     plot = figure_file(args.plot)
     foot_table = output_file(args.foot_table, "--foot-table", (".toml",))
     problem_file = output_file(args.problem, "--problem", (".toml",))
+    distinct_files(("the trial", args.trial), ("--foot-table", foot_table), ("--problem", problem_file),
+                   ("--plot", plot))
     walker = rollover_walker(args) if problem_file else None
     settings = TrialSettings(filter_cutoff=args.filter, min_load=args.min_load,
                              shape_end=ShapeEnd(args.shape_end), plate_height=args.plate_height)
@@ -195,6 +198,7 @@ def cmd_fit_foot(args) -> int:
     """Fit a keel's stiffness profile to a roll-over shape under its ground reactions."""
     from gaitopt.base import interrupts
     from gaitopt.base.files import write_text
+    from gaitopt.model.shipped import resolve
     from gaitopt.periodic.orbit import solve
     from gaitopt.prosthesis.foot_file import fitted_foot_toml
     from gaitopt.prosthesis.foot_fit import (
@@ -210,6 +214,8 @@ def cmd_fit_foot(args) -> int:
     from gaitopt.prosthesis.rollover_fit import measure_rollover
 
     out = output_file(args.out, "--out", (".toml",))
+    distinct_files(("the keel problem", resolve(args.problem)), ("the roll-over source", resolve(args.rollover)),
+                   ("--out", out))
     foot = load_keel(args.problem)
     source = Path(args.rollover)
     walker = source.suffix == ".toml"   # a walker: its gait's roll-over points and ground reactions
