@@ -273,7 +273,7 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
                                       (retry, f"the restart from the bracketing gait: {retry and retry.status}"),
                                       (result, f"where the symmetry NLP stopped: {result.status}")],
                                      _start_result(problem, gait0, design, target, settings, started, both),
-                                     target, both, settings.tol)
+                                     target, both, settings.tol, all(within(d) for d in design))
     at = ", ".join(f"{name.rsplit('.', 1)[-1]} {value:.4g}" for name, value in closest.parameters.items())
     what = ("both symmetries (equal inter-leg angles and equal step periods)" if both
             else f"{target.value} symmetry")
@@ -286,13 +286,21 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
 def _start_result(problem, gait0: Gait, design, target, settings, started, both: bool) -> SymmetryResult:
     """The start gait, at the problem's own foot, as a result that is not symmetric."""
     constraint = symmetry_residual(gait0.system, target, gait0.z, parameter_vector(gait0.problem), both)
+    outside = [f"{d.name} {d.nominal:g} not in [{d.lower:g}, {d.upper:g}]" for d in design if not within(d)]
+    status = "the problem's own foot" + (f", outside the bounds ({'; '.join(outside)})" if outside else "")
     return SymmetryResult(problem=problem, target=target, objective=settings.objective, converged=False,
-                          status="the problem's own foot", reason="", parameters={d.name: float(d.nominal) for d in design},
+                          status=status, reason="", parameters={d.name: float(d.nominal) for d in design},
                           gait=gait0, asymmetry=asymmetry(gait0), constraint=constraint, closest=True,
                           solve_time=time.perf_counter() - started, both=both)
 
 
-def _least_asymmetric(tried, start: SymmetryResult, target: SymmetryTarget, both: bool, tol: float):
+def within(parameter) -> bool:
+    """Whether a varied parameter's value in the problem lies within its bounds."""
+    return parameter.lower <= parameter.nominal <= parameter.upper
+
+
+def _least_asymmetric(tried, start: SymmetryResult, target: SymmetryTarget, both: bool, tol: float,
+                      start_within: bool = True):
     """(result, how it was found) of least asymmetry among the gaits the solves ended at that
     the independent simulation verified, and the start gait (for both symmetries: equal
     inter-leg angles first, then the least step-period difference); of those within `tol` of
@@ -307,7 +315,9 @@ def _least_asymmetric(tried, start: SymmetryResult, target: SymmetryTarget, both
         return (False, abs(a.difference(target)))
 
     verified = [(r, how) for r, how in tried if r is not None and r.gait is not None and r.gait.converged
-                and r.asymmetry is not None] + [(start, start.status)]
+                and r.asymmetry is not None]
+    if not verified or start_within:   # the problem's own foot, if outside --bounds, only for want of another
+        verified.append((start, start.status))
     least = min(size(r) for r, _ in verified)
     result, how = next((r, how) for r, how in verified if size(r)[0] == least[0] and size(r)[1] <= least[1] + tol)
     return replace(result, closest=True), how

@@ -273,3 +273,18 @@ def test_the_closest_gait_of_a_failed_symmetry_solve_is_a_verified_gait():
     assert abs(result.asymmetry.period_difference) <= abs(asymmetry(start).period_difference) + 1e-12
     assert f"step-period asymmetry {result.asymmetry.period_difference:+.3e} s" in result.reason
     assert result.constraint == pytest.approx(result.asymmetry.period_difference, abs=1e-9)
+
+
+def test_the_closest_gait_lies_within_the_bounds_or_says_it_does_not(mid):
+    """A new user's trial: `--bounds` that leave out the problem's own foot reported that
+    foot (gain 1.5, outside 3.0-3.2) as the closest gait, saying nothing of the bounds.
+    A verified gait within them comes first; the own foot only for want of one, named so."""
+    key = "legs.prosthetic.foot.gain"
+    result = symmetrize(mid, SymmetryTarget.PERIOD, bounds={key: (3.0, 3.2)})
+    assert not result.converged and result.closest and result.gait.converged
+    assert 3.0 <= result.parameters[key] <= 3.2
+    assert "outside the bounds" not in result.reason
+    # Ipopt stopped at once (no iterate solves the shooting equations): the own foot, named so.
+    for_want = symmetrize(mid, SymmetryTarget.PERIOD, bounds={key: (3.0, 3.2)}, settings=SymmetrySettings(max_iter=0))
+    assert for_want.parameters[key] == 1.5
+    assert f"(the problem's own foot, outside the bounds ({key} 1.5 not in [3, 3.2]))" in for_want.reason
