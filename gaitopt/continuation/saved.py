@@ -159,15 +159,21 @@ def saved_plan(plan) -> tuple:
     return tuple(from_plain(StepPlan, step, "plan") for step in plan)
 
 
+OLD_SUMMARY = frozenset({"period", "converged", "stable", "spectral_radius", "step_period", "walked"})
+"""The natural gait as a gaitopt before 2026-12-24 saved it (a summary, loaded as none)."""
+
+
 def load_gait(data: dict, source: str) -> Gait:
     """A saved gait, rebuilt and verified (module docstring)."""
     problem = saved_problem(data, source)
     settings = from_plain(OrbitSettings, data["settings"], "settings") if data.get("settings") else OrbitSettings()
     if not data["converged"]:
-        raise SavedResultError(f"{source}: the report of a solve that found no gait ({data.get('reason')}), "
-                               "not a gait to load")
-    gait = rebuild(gait_from_data(problem, data, settings), source)
+        why = f" ({data['reason']})" if data.get("reason") else ""
+        raise SavedResultError(f"{source}: the report of a solve that found no gait{why}, not a gait to load")
     natural = data.get("natural_gait")
+    if natural is not None and not (isinstance(natural, dict) and ("z" in natural or OLD_SUMMARY <= natural.keys())):
+        raise SavedResultError(f"{source}: natural_gait is neither a saved gait nor null: edited by hand?")
+    gait = rebuild(gait_from_data(problem, data, settings), source)
     if isinstance(natural, dict) and "z" in natural:   # (a gaitopt before 2026-12-24 saved a summary only)
         gait = replace(gait, natural_gait=rebuild(gait_from_data(problem, natural, settings),
                                                   f"{source} (its natural_gait)"))
@@ -216,6 +222,9 @@ def gait_from_data(problem: Problem, data: dict, settings: OrbitSettings | None)
     state0 = np.array(data["state0"], dtype=float)
     if state0.shape != (4,) or not np.all(np.isfinite(state0)):
         raise ValueError(f"state0: expected four finite numbers, got {data['state0']!r}")
+    z = np.array(data["z"], dtype=float) if data.get("z") is not None else None
+    if z is not None and not np.all(np.isfinite(z)):
+        raise ValueError("z: the shooting unknowns hold a number that is not finite")
     walked = data["walked"]
     if walked is not None and not isinstance(walked, bool):
         raise ValueError(f"walked: expected true, false or null (not judged), got {walked!r}")
@@ -233,7 +242,7 @@ def gait_from_data(problem: Problem, data: dict, settings: OrbitSettings | None)
                 saved_sensitivity_norm=_sensitivity(data),
                 monodromy=np.array(data["monodromy"], dtype=float) if data.get("monodromy") else None,
                 attractor=_attractor(attractor) if attractor else None, walked=walked,
-                z=np.array(data["z"], dtype=float) if data.get("z") is not None else None,
+                z=z,
                 plan=saved_plan(data["plan"]) if data.get("plan") else None,
                 settings=settings)
 

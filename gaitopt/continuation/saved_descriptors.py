@@ -16,10 +16,10 @@ about 1e-10)."""
 
 NOT_DESCRIPTORS = frozenset({"problem", "source", "status", "reason", "residual", "method", "iterations",
                              "solve_time_s", "verification_error", "integration_error", "attractor", "walked",
-                             "natural_gait", "monodromy", "plan", "z", "kind", "format", "versions",
+                             "natural_gait", "plan", "z", "kind", "format", "versions",
                              "problem_definition", "settings", "state_convention"})
-"""A saved gait's keys that are not its descriptors: how it was solved (its verification and
-integration errors are measured again), the judgement of the walk (kept as saved: it is not
+"""A saved gait's keys that are not its descriptors: how it was solved (its residual, method,
+iterations and solve time; its verification and integration errors are measured again), the judgement of the walk (kept as saved: it is not
 simulated again), the natural gait (checked on its own) and the data it is rebuilt from."""
 
 

@@ -141,6 +141,11 @@ def _saved(gait, tmp_path, change):
     (lambda d: d.update(stance0="right"), "first stance leg 'right' are not those of the gait it solves to"),
     (lambda d: d.update(stance0="middle"), "stance0 'middle' is not one of its problem's legs, left or right"),
     (lambda d: d.update(state0=None), "state0: expected four finite numbers, got None"),
+    # ... and the monodromy matrix, a junk natural gait, a NaN among the unknowns (a tenth trial)
+    (lambda d: d["monodromy"][0].__setitem__(0, 100.0), "its saved monodromy[0][0] = 100.0 is "),
+    (lambda d: d.update(natural_gait={"foo": 1}), "natural_gait is neither a saved gait nor null"),
+    (lambda d: d.update(z=[math.nan, *d["z"][1:]]), "z: the shooting unknowns hold a number that is not finite"),
+    (lambda d: d.update(converged=False, reason=""), "the report of a solve that found no gait, not a gait"),
 ])
 def test_a_file_that_is_not_the_saved_gait_is_refused(goswami_gait, tmp_path, change, fragment):
     path = _saved(goswami_gait, tmp_path, change)
