@@ -62,6 +62,9 @@ class SpecialKind(enum.Enum):
     """The trailing foot no longer leaves the slope at heel strike (assumption A2)."""
     STANCE_STOPS = "stance leg stops"
     """The stance leg's angular rate reaches zero within a step: it would fall backwards."""
+    STRIKE_GRAZES = "grazing heel strike"
+    """The swing foot meets the slope at its heel strike without descending onto it: beyond,
+    it rises to the slope out of its dip through it, which is no heel strike."""
     RANGE_END = "end of range"
     STEP_FLOOR = "step-size floor"
     FAILURE = "failure"
@@ -86,7 +89,8 @@ class SpecialKind(enum.Enum):
 TAG_PREFIXES = {SpecialKind.FOLD: "F", SpecialKind.PERIOD_DOUBLING: "PD", SpecialKind.NEIMARK_SACKER: "NS",
                 SpecialKind.PHASE_CHANGE: "PC", SpecialKind.BORDER_COLLISION: "BC", SpecialKind.LIFT_OFF: "LO", SpecialKind.FRICTION: "FR",
                 SpecialKind.SWING_CONTACT: "SC",
-                SpecialKind.TRAILING_CONTACT: "TC", SpecialKind.STANCE_STOPS: "ST", SpecialKind.RANGE_END: "EP", SpecialKind.STEP_FLOOR: "SF",
+                SpecialKind.TRAILING_CONTACT: "TC", SpecialKind.STANCE_STOPS: "ST", SpecialKind.STRIKE_GRAZES: "GZ",
+                SpecialKind.RANGE_END: "EP", SpecialKind.STEP_FLOOR: "SF",
                 SpecialKind.FAILURE: "MX", SpecialKind.PERIOD_LIMIT: "PL", SpecialKind.INVALID: "IV",
                 SpecialKind.CURVE_TURN: "TP", SpecialKind.FOLD_FLIP: "LPPD", SpecialKind.RESONANCE_1_1: "R1",
                 SpecialKind.RESONANCE_1_2: "R2", SpecialKind.RESONANCE_1_3: "R3", SpecialKind.RESONANCE_1_4: "R4",
@@ -116,10 +120,25 @@ class BranchEnd(enum.Enum):
 
 
 STOPPING = {SpecialKind.LIFT_OFF, SpecialKind.FRICTION, SpecialKind.SWING_CONTACT, SpecialKind.TRAILING_CONTACT,
-            SpecialKind.STANCE_STOPS}
+            SpecialKind.STANCE_STOPS, SpecialKind.STRIKE_GRAZES}
 
 
 MARGINS = STOPPING | {SpecialKind.PHASE_CHANGE}
+
+STOP_LABELS = {
+    "impact_lift_off": "the normal component of the heel strike's impulse reaches zero: the ground would have to "
+                       "pull the landing foot down",
+    SpecialKind.LIFT_OFF: "the stance foot's normal ground reaction reaches zero: the foot would lift off",
+    SpecialKind.TRAILING_CONTACT: "the trailing foot no longer leaves the slope at heel strike: the impact would take "
+                                  "both feet, which the model's heel strike does not",
+    SpecialKind.STANCE_STOPS: "the stance leg's angular rate reaches zero within a step: it stops and would fall "
+                              "backwards",
+    SpecialKind.STRIKE_GRAZES: "the swing foot meets the slope at its heel strike without descending onto it: "
+                               "beyond, it would rise to the slope out of its dip through it, which is no heel strike",
+    SpecialKind.SWING_CONTACT: "the swing foot reaches the slope ahead of the stance foot before its heel strike",
+}
+"""Why a branch stops at a physical limit, by its kind (the heel strike's lift-off by its
+test's name; the friction limit names its coefficient where it is met)."""
 
 
 @dataclass
@@ -436,7 +455,7 @@ TEST_KINDS = {"fold": SpecialKind.FOLD, "turning": SpecialKind.FOLD, "period_dou
               "neimark_sacker": SpecialKind.NEIMARK_SACKER, "lift_off": SpecialKind.LIFT_OFF,
               "impact_lift_off": SpecialKind.LIFT_OFF, "trailing_lift_off": SpecialKind.TRAILING_CONTACT,
               "friction": SpecialKind.FRICTION, "swing_contact": SpecialKind.SWING_CONTACT,
-              "stance_stops": SpecialKind.STANCE_STOPS,
+              "stance_stops": SpecialKind.STANCE_STOPS, "strike_grazes": SpecialKind.STRIKE_GRAZES,
               "fold_flip": SpecialKind.FOLD_FLIP, "resonance_1_1": SpecialKind.RESONANCE_1_1,
               "resonance_1_2": SpecialKind.RESONANCE_1_2, "resonance_1_3": SpecialKind.RESONANCE_1_3,
               "resonance_1_4": SpecialKind.RESONANCE_1_4, "fold_neimark_sacker": SpecialKind.FOLD_NEIMARK_SACKER,

@@ -401,7 +401,7 @@ class ArclengthContinuation:
         if "turning" in names and "fold" in names:
             changes = [c for c in changes if c[0] != "fold"]  # one fold, located by the turn
         order = {SpecialKind.SWING_CONTACT: 0, SpecialKind.LIFT_OFF: 0, SpecialKind.FRICTION: 0,
-                 SpecialKind.TRAILING_CONTACT: 0, SpecialKind.STANCE_STOPS: 0,
+                 SpecialKind.TRAILING_CONTACT: 0, SpecialKind.STANCE_STOPS: 0, SpecialKind.STRIKE_GRAZES: 0,
                  SpecialKind.PHASE_CHANGE: 1}
         changes.sort(key=lambda c: order.get(test_kind(c[0]), 2))
         return changes

@@ -46,6 +46,7 @@ import numpy as np
 
 from gaitopt.base.options import with_options
 from gaitopt.continuation.branch import (
+    STOP_LABELS,
     STOPPING,
     Branch,
     BranchEnd,
@@ -98,6 +99,10 @@ from gaitopt.periodic.settings import (
 )
 from gaitopt.periodic.shooting import PhasePlan, StepPlan, parameter_vector
 
+NEAR_GRAZING = 0.05
+"""m/s: a heel strike descending slower than this is said to be near grazing where a
+verification fails (1 cm/s turns 1e-12 m of height into 1e-10 s of strike time)."""
+
 GENUINE_TOL = 1e-3
 """How near -1 (+1) a multiplier must lie where a period doubling (fold) is located; a located
 event lies within about 1e-8 of it, and a jump of the multipliers at a phase change far from it."""
@@ -143,6 +148,10 @@ class Continuation(ArclengthContinuation):
         last = branch.points[-1]
         reason = (f"the next gait, at {branch.parameter} = {point.parameter:.8g}, failed its verification "
                   f"without a detected event: {point.gait.reason}")
+        speed = point.tests.get("strike_grazes", math.inf)
+        if 0 < speed < NEAR_GRAZING:   # (the strike time, and so the simulation's end, is ill-conditioned there)
+            reason += (f"; its swing foot descends onto the slope at only {1000 * speed:.3g} mm/s at a heel strike, "
+                       "near a grazing strike (GZ), where the strike time amplifies the integration error")
         self._special(branch, SpecialKind.FAILURE, last.parameter, reason, SpecialAction.STOPS, last)
         branch.end, branch.end_reason = BranchEnd.FAILURE, reason
         return False
@@ -245,18 +254,8 @@ class Continuation(ArclengthContinuation):
         if kind is SpecialKind.FRICTION:
             label = ("the friction the stance foot needs reaches the friction coefficient "
                      f"{curve.problem(w_event).friction_coefficient:g}")
-        elif name == "impact_lift_off":
-            label = ("the normal component of the heel strike's impulse reaches zero: the ground would have to "
-                     "pull the landing foot down")
-        elif kind is SpecialKind.LIFT_OFF:
-            label = "the stance foot's normal ground reaction reaches zero: the foot would lift off"
-        elif kind is SpecialKind.TRAILING_CONTACT:
-            label = ("the trailing foot no longer leaves the slope at heel strike: the impact would take both "
-                     "feet, which the model's heel strike does not")
-        elif kind is SpecialKind.STANCE_STOPS:
-            label = "the stance leg's angular rate reaches zero within a step: it stops and would fall backwards"
         else:
-            label = "the swing foot reaches the slope ahead of the stance foot before its heel strike"
+            label = STOP_LABELS["impact_lift_off" if name == "impact_lift_off" else kind]
         self._accept(branch, point)
         self._special(branch, kind, curve.value(w_event), label, SpecialAction.STOPS, point)
         branch.end, branch.end_reason = BranchEnd.STOPPED, label

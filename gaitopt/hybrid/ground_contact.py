@@ -55,6 +55,10 @@ class GroundContact:
     """rad/s: the least angular rate of the stance leg within a step (zero: it stops, and
     the simulator's walk falls backwards there); the continuous motion's near zero
     (`least_stance_rate`)."""
+    least_strike_speed: float = math.inf
+    """m/s: the least speed at which the swing foot's lowest point descends onto the slope
+    at a heel strike (zero: the strike grazes the slope; negative: the foot reaches it from
+    below, rising out of its dip through the slope, which is no heel strike of the model)."""
 
     @property
     def lifts_off(self) -> bool:
@@ -80,12 +84,19 @@ class GroundContact:
         return self.least_stance_rate <= 0
 
     @property
+    def strike_grazes(self) -> bool:
+        """A heel strike at which the swing foot does not descend onto the slope: it rises to
+        it out of its dip through the slope (the simulator sees no heel strike there)."""
+        return self.least_strike_speed <= 0
+
+    @property
     def walkable(self) -> bool:
         """The stance foot holds: no lift-off and no slip, and the stance leg never stops.  (A swing foot that dips through
         the slope is not judged here: like the thesis' walkers, the model lets a knee-less
         swing leg pass the ground near mid-stance; continuation reports where such a dip
         begins ahead of the stance foot, `swing_foot_touches`.)"""
-        return not (self.lifts_off or self.slips or self.trailing_foot_stays or self.stance_stops)
+        return not (self.lifts_off or self.slips or self.trailing_foot_stays or self.stance_stops
+                    or self.strike_grazes)
 
     def violations(self) -> list[str]:
         """Why the stance foot does not hold, in words (empty when walkable)."""
@@ -104,6 +115,9 @@ class GroundContact:
         if self.stance_stops:
             words.append(f"the stance leg's angular rate falls to {self.least_stance_rate:.3g} rad/s within a step: "
                          "it stops, where the model's walk falls backwards")
+        if self.strike_grazes:
+            words.append(f"at a heel strike the swing foot rises onto the slope at {-self.least_strike_speed:.3g} m/s "
+                         "out of its dip through it instead of descending onto it: no heel strike of the model")
         if self.slips and not self.lifts_off:
             where = "at heel strike" if self.impact_friction_needed >= self.friction_needed else "in stance"
             words.append(f"the feet need a friction coefficient of {self.friction_needed:.4g} ({where}), more "
@@ -115,7 +129,7 @@ class GroundContact:
         an unbounded friction is null in JSON)."""
         return {**dataclasses.asdict(self), "lifts_off": self.lifts_off, "slips": self.slips,
                 "trailing_foot_stays": self.trailing_foot_stays, "stance_stops": self.stance_stops,
-                "walkable": self.walkable}
+                "strike_grazes": self.strike_grazes, "walkable": self.walkable}
 
     def tests(self) -> dict:
         """Continuation's test functions (docs/theory/continuation.md): each changes sign
@@ -125,7 +139,7 @@ class GroundContact:
                  "impact_lift_off": self.least_impact_normal / self.body_weight,
                  "trailing_lift_off": self.least_trailing_lift_off,
                  "swing_contact": self.swing_clearance if np.isfinite(self.swing_clearance) else 1.0,
-                 "stance_stops": self.least_stance_rate}
+                 "stance_stops": self.least_stance_rate, "strike_grazes": self.least_strike_speed}
         if self.friction_coefficient is not None:
             tests["friction"] = self.friction_coefficient - self.friction_needed
         return tests
@@ -160,6 +174,7 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
         rate = min(rate, least_stance_rate(integ, step))
     # The impulse of each heel strike: the walker's momentum change onto the next step's start.
     impulses, lift_off = [], math.inf
+    strike = min(-swing_foot_rise(model, stance, before, seg) for stance, before, seg in step_ends)
     for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + steps[:1]):
         phase, post, _ = next_phases[0]
         after_segment = integrators[next_stance].phases.segments[phase]
@@ -175,7 +190,7 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
                          least_impact_normal=impact_normal, least_trailing_lift_off=lift_off,
                          friction_coefficient=problem.friction_coefficient,
                          swing_clearance=clearance if math.isfinite(clearance) else math.inf,
-                         least_stance_rate=rate)
+                         least_stance_rate=rate, least_strike_speed=strike)
 
 
 ZOOMS = 2
@@ -324,7 +339,7 @@ def along_motion(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
 def swing_foot_rise(model: WalkerModel, stance: int, x: np.ndarray, segment) -> float:
     """m/s: the rate at which the swing foot's lowest point rises from the slope at state x
     (the guard's height along the motion).  Just after a heel strike the swing foot is the
-    trailing foot, on the slope: it must rise (assumption A2)."""
+    trailing foot, on the slope: it must rise (assumption A2); just before one it must fall."""
     guard, body, swing = model.numeric(stance)["guard"], model.body(stance), model.foot(1 - stance)
     ahead, behind, h = along_motion(x)
     return float((guard(ahead, body, segment, swing)[0][0] - guard(behind, body, segment, swing)[0][0]) / (2 * h))

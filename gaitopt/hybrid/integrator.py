@@ -178,6 +178,32 @@ class StepIntegrator:
         gap = float(guard(x, self.body, self.phases.segments[phase], self.swing_foot)[0][1])
         return gap > self.min_gap
 
+    def hidden_peak(self, x_left, phase, which, h, rate_left, rate_right):
+        """(time, state, value) of the peak of event `which` in [0, h] after x_left, where
+        it rises at the left end and falls at the right (its rate's zero, by the Illinois
+        method): a function below zero at both scan points can still cross zero twice
+        between them (the swing foot emerging from its dip through the slope and striking
+        within one scan interval)."""
+        lo, hi, r_lo, r_hi = 0.0, h, rate_left, rate_right
+        kept = 0   # which end the last two steps kept (Illinois: halve its rate the second time)
+        for _ in range(100):
+            t = (lo * r_hi - hi * r_lo) / (r_hi - r_lo)
+            if not lo < t < hi:
+                t = 0.5 * (lo + hi)
+            x = self.near(x_left, phase, t)
+            value, rate = self.event_value(x, phase, which)
+            if rate == 0 or hi - lo < self.settings.event_time_tol:
+                break
+            if rate > 0:
+                lo, r_lo = t, rate
+                r_hi = r_hi / 2 if kept == 1 else r_hi
+                kept = 1
+            else:
+                hi, r_hi = t, rate
+                r_lo = r_lo / 2 if kept == -1 else r_lo
+                kept = -1
+        return t, x, value
+
     def locate(self, x_left, phase, which, h, v_left, v_right):
         """Time in [0, h] after x_left where event `which` is zero (Newton + bisection)."""
         lo, hi = 0.0, h
@@ -240,6 +266,12 @@ def _integrate_phase(integ: StepIntegrator, x0, phase: int, t_left: float, stop_
         candidates = np.zeros(n, dtype=bool)
         for which in watched:
             candidates |= crossed(which, table[which, 0, :-1], table[which, 0, 1:])
+        # The guard below the slope at two scan points, rising then falling between them:
+        # its peak may lie above (an emergence and a heel strike within one interval).
+        guard, guard_rate = table[EVENT_GUARD, 0], table[EVENT_GUARD, 1]
+        hidden = ((guard[:-1] <= 0) & (guard[1:] <= 0) & (guard_rate[:-1] > 0) & (guard_rate[1:] < 0)
+                  if stop_on_guard else np.zeros(n, dtype=bool))
+        candidates |= hidden
         candidates[k_flat:k_flat + 1] = True
         for k in map(int, np.flatnonzero(candidates)):
             if k == k_flat:   # when the leg reached 90 deg, by interpolation: earlier events still count
@@ -247,9 +279,17 @@ def _integrate_phase(integ: StepIntegrator, x0, phase: int, t_left: float, stop_
                 found = PhaseEnd(EVENT_HIP, (k + (LEG_FLAT - a) / (b - a)) * dt, states[:, k + 1])
             for which in watched:
                 v0, v1 = table[which, 0, k], table[which, 0, k + 1]
-                if not crossed(which, v0, v1):
+                if which == EVENT_GUARD and hidden[k]:
+                    t_peak, x_peak, v_peak = integ.hidden_peak(states[:, k], phase, which, dt, guard_rate[k],
+                                                               guard_rate[k + 1])
+                    if v_peak <= 0:
+                        continue
+                    tk, xk = integ.locate(x_peak, phase, which, dt - t_peak, v_peak, v1)
+                    tk += t_peak
+                elif not crossed(which, v0, v1):
                     continue
-                tk, xk = integ.locate(states[:, k], phase, which, dt, v0, v1)
+                else:
+                    tk, xk = integ.locate(states[:, k], phase, which, dt, v0, v1)
                 if which == EVENT_GUARD and not integ.armed(xk, phase):
                     continue
                 if found is None or k * dt + tk < found.time:

@@ -22,6 +22,9 @@ mid-stance it comes back up ahead of the stance foot.  Neither the dip nor the
 emergence is a heel strike; with this rule both gaits of the simplest walking
 model (Garcia et al. 1998) are found, the short-period one included, whose
 swing foot emerges at a small inter-leg angle before striking at the large one.
+An emergence and a strike within one scan interval leave the guard below the slope
+at both scan points: where its rate rises at one and falls at the next, its peak is
+located and, if above the slope, the strike is found from it.
 
 A fall ends the run and is reported, never raised: the hip reaches the slope,
 the stance leg stops and rolls backwards, or no heel strike happens within

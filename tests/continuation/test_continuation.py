@@ -808,3 +808,60 @@ def test_the_stance_leg_stopping_is_a_located_limit():
                            stop.parameter - 1e-4, 0.5, ContinuationSettings(switch_branches=False))
     assert len(beyond.points) == 1 and beyond.special[-1].kind is SpecialKind.STANCE_STOPS
     assert "the start gait is no walk of the model" in beyond.end_reason
+
+
+def test_a_grazing_heel_strike_is_a_located_limit():
+    """The mid amputee's period-2 stride with a 28 cm prosthetic forefoot arc, continued up
+    in the prosthetic gain: the swing foot emerges from its dip through the slope ever later,
+    until its emergence and its heel strike meet (GZ, the swing foot's descent speed at the
+    strike through zero).  Beyond, the shooting equations still solve, with the foot rising
+    onto the slope, which is no heel strike: an independent simulation (a scan 64 times
+    finer) sees the strike just before GZ and none just after.  Near GZ the strike time is
+    ill-conditioned (a millimetre per second of descent turns 1e-12 m of height into 1e-9 s),
+    so the points are verified to 1e-6 here (the default 1e-8 ends the branch at 3.67)."""
+    from gaitopt.continuation.branch import SpecialKind
+    from gaitopt.hybrid.simulation import simulate
+    from gaitopt.hybrid.steps import SimulationSettings
+
+    key = "legs.prosthetic.foot.gain"
+    problem = load("amputee_mid").with_values({"legs.prosthetic.foot.forefoot_arc": 0.28, key: 1.84})
+    orbit = OrbitSettings(verify_tol=1e-6)
+    branch = continue_gait(problem, key, 1.84, 4.0, ContinuationSettings(switch_branches=False), orbit)
+    stop = branch.special[-1]
+    assert stop.kind is SpecialKind.STRIKE_GRAZES and stop.kind.tag_prefix == "GZ"
+    assert abs(branch.points[-1].tests["strike_grazes"]) < 1e-6
+    fine = SimulationSettings(scan_interval=1 / 4096)
+    last = branch.points[-2].gait
+    for offset, same in ((-2e-3, True), (2e-3, False)):
+        near = solve_near(last, problem.with_values({key: stop.parameter + offset}), orbit)
+        assert near.residual < 1e-10 and near.converged is same   # the shooting equations solve on both sides
+        runs = [simulate(near.problem, step.state_start, 1, stance=near.plan[j].stance, settings=fine)
+                for j, step in enumerate(near.steps)]
+        ends = [abs(run.steps[0].step_period - step.step_period) if run.steps else math.inf
+                for run, step in zip(runs, near.steps)]
+        # Before GZ every simulated step strikes at its solved time; beyond it one does not.
+        assert (max(ends) < 1e-6) is same, (offset, ends)
+    # With the default verify_tol the branch ends in a borderline verification failure before GZ, said to be near it.
+    default = continue_gait(problem, key, 1.84, 4.0, ContinuationSettings(switch_branches=False))
+    assert default.end is BranchEnd.FAILURE and default.points[-1].parameter < stop.parameter
+    assert "near a grazing strike (GZ)" in default.end_reason
+
+
+def test_a_doubling_whose_new_gait_is_small_is_switched_onto():
+    """A new user's trial: the Goswami walker continued in its leg inertia from 0 met its
+    third period doubling at 0.37698 kg m^2 and failed to switch (pushes of 3e-3 and more
+    along the eigenvector are larger than the period-8 gait born there), though started at
+    0.3 it switched.  Smaller pushes come last now; the period-8 gait it finds is the one
+    the walker walks at 0.38 (solved independently from the default start)."""
+    from gaitopt.continuation.branch import SpecialAction
+
+    branch = continue_gait(load("goswami"), "leg.inertia", 0.0, 0.5)
+    doublings = [s for b in branch.all_branches() for s in b.special if s.kind.tag_prefix == "PD"]
+    assert all(s.action is SpecialAction.SWITCHED for s in doublings[:3])
+    (eight,) = [b for b in branch.all_branches() if b.period == 8]
+    walked = solve(load("goswami").with_values({"leg.inertia": 0.38}))
+    assert walked.converged and walked.period == 8 and walked.walked
+    nearest = min(eight.points, key=lambda p: abs(p.parameter - 0.38)).gait
+    again = solve_near(nearest, walked.problem)
+    assert sorted(s.step_period for s in again.steps) == pytest.approx(sorted(s.step_period for s in walked.steps),
+                                                                      abs=1e-8)

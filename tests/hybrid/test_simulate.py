@@ -337,3 +337,28 @@ def test_default_start_from_the_cache_is_the_search_bit_for_bit(tmp_path, monkey
     simulation.default_start(problem)
     assert len(searches) == 3
     simulation.default_start.cache_clear()
+
+
+def test_a_heel_strike_just_after_the_swing_foot_emerges_is_found_within_one_scan_interval():
+    """The mid amputee with a 28 cm prosthetic forefoot arc at prosthetic gain 1.8665 (an
+    8-step gait of its continuation in the gain): the physiological swing foot rises out of
+    its dip through the slope and strikes it some 0.5 ms later, both between two scan
+    points 4.8 ms apart, where it is below the slope.  The scan missed the strike and the
+    walk fell (the hip reached the slope); the guard's rate, rising at one scan point and
+    falling at the next, now has its peak located, and above the slope the strike is found
+    from it: the step period of a scan 64 times finer, on which both crossings are seen."""
+    from gaitopt.hybrid.ground_contact import swing_foot_height
+
+    problem = load("amputee_mid").with_values({"legs.prosthetic.foot.forefoot_arc": 0.28,
+                                               "legs.prosthetic.foot.gain": 1.8665418})
+    state = [-0.1127957682482926, 0.38278703313352036, 1.1729611857952476, 0.5323351055860029]
+    run = simulate(problem, state, 1, stance=0, record=True)
+    assert run.outcome is Outcome.WALKED and len(run.steps) == 1
+    fine = simulate(problem, state, 1, stance=0, settings=SimulationSettings(scan_interval=1 / 4096))
+    # The strike grazes (the foot descends at about 1 mm/s): its time is sensitive to 1e-12 m of height.
+    assert run.steps[0].step_period == pytest.approx(fine.steps[0].step_period, abs=1e-7)
+    times = np.array(run.trajectory.time)
+    strike = run.steps[0].step_period
+    before = [x for t, x in zip(times, run.trajectory.state) if strike - 1 / 64 * 0.31 < t < strike - 1e-12]
+    # The last scan point before the strike is below the slope, like the one after it.
+    assert swing_foot_height(problem, before[-1], 0) < 0
