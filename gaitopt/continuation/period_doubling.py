@@ -35,7 +35,8 @@ def switch_period_doubling(gait: Gait, parameter: ContinuationParameter, base: P
     value = parameter.value(gait.problem)
     eigenvector = critical_eigenvector(gait, -1.0)
     for side in (direction, -direction):
-        for offset in (1e-3, 3e-3, 1e-2):
+        # Smaller offsets last: in a cascade the next doubling can lie within 1e-3 of the range.
+        for offset in (1e-3, 3e-3, 1e-2, 3e-4, 1e-4):
             found = _doubled_gait(gait, parameter, base, value, side * offset * scale, eigenvector, orbit)
             if found is not None:
                 return found
@@ -53,7 +54,7 @@ def _doubled_gait(gait: Gait, parameter: ContinuationParameter, base: Problem, v
     v = critical_eigenvector(single, -1.0)
     if np.dot(v, eigenvector) < 0:
         v = -v
-    for amplitude in (1e-2, 3e-2, 3e-3):
+    for amplitude in (1e-2, 3e-2, 3e-3, 1e-3, 3e-4):   # the smaller last: a new gait of small size
         run = simulate(problem, single.state0 + amplitude * v, 2 * gait.period, stance=single.stance0,
                        settings=orbit.simulation)
         if len(run.steps) < 2 * gait.period:
