@@ -215,6 +215,10 @@ part of the shortest leg's length (1 mm for a 1 m leg): a post-impact state has 
 on the slope, and a state typed to a few digits misses it by far less."""
 
 
+NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(inf|infinity|nan)", re.IGNORECASE)
+"""A number as --state takes it (no digit separators: '1_0' is no 10 typed by mistake)."""
+
+
 def parse_state(given: list[str] | str | None, problem: Problem | None = None):
     """--state: four finite numbers (four arguments, or one with commas), the leg angles
     within +-pi/2 and (with `problem`) the rates within `MAX_RATE` pendulum rates and the
@@ -223,7 +227,10 @@ def parse_state(given: list[str] | str | None, problem: Problem | None = None):
         return None
     text = " ".join(given) if isinstance(given, list) else given     # as typed, for the messages
     try:
-        values = [float(v) for v in re.split(r"\s*,\s*|\s+", text.strip())]
+        words = re.split(r"\s*,\s*|\s+", text.strip())
+        if not all(NUMBER.fullmatch(word) for word in words):   # float() also takes '1_0' and 'nan'
+            raise ValueError
+        values = [float(v) for v in words]
     except ValueError:
         raise UsageError(f"--state '{text}': expected four numbers theta_stance theta_swing omega_stance "
                          "omega_swing (separated by spaces or commas)") from None

@@ -500,8 +500,9 @@ def test_state_as_four_numbers_or_one_with_commas(capsys, goswami_gait):
         given = [state] if isinstance(state, str) else state
         assert main(["simulate", "goswami", "--steps", "1", "--json", "--state", *given]) == 0
         assert json.loads(capsys.readouterr().out) == separate
-    assert main(["simulate", "goswami", "--state", ",,".join(numbers)]) == 2
-    assert "separated by spaces or commas" in capsys.readouterr().err
+    for typo in (",,".join(numbers), ",".join([*numbers[:3], "1_0"])):   # float() took '1_0' for 10
+        assert main(["simulate", "goswami", "--state", typo]) == 2
+        assert "separated by spaces or commas" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("delay", [0.15, 0.5, 1.0])
