@@ -232,6 +232,10 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
                            "(two different legs)")
     target, vary = _checked_arguments(problem, target, vary, start)
     design = design_parameters(problem, vary, bounds)
+    clipped = start is None and not all(within(d) for d in design)
+    if clipped:   # bounds that leave out the problem's own foot: the search starts within them
+        problem = problem_at(problem, design, [min(max(d.nominal, d.lower), d.upper) for d in design])
+        design = design_parameters(problem, vary, bounds)
     if both and len(design) < 2:   # two equality constraints: one parameter leaves them overdetermined
         raise GaitError(f"both symmetries at once need at least two varied parameters; {len(design)} "
                         f"{'is' if len(design) == 1 else 'are'} varied ({', '.join(d.name for d in design)})")
@@ -277,7 +281,8 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
     at = ", ".join(f"{name.rsplit('.', 1)[-1]} {value:.4g}" for name, value in closest.parameters.items())
     what = ("both symmetries (equal inter-leg angles and equal step periods)" if both
             else f"{target.value} symmetry")
-    why = (f"no gait with {what} found from the problem's foot (Ipopt: {result.status}: "
+    origin = "the problem's foot, clipped into the bounds," if clipped else "the problem's foot"
+    why = (f"no gait with {what} found from {origin} (Ipopt: {result.status}: "
            f"{IPOPT_MEANING.get(result.status, 'it stopped without an answer')}); the closest verified gait found "
            f"({how}): {_asymmetry_words(closest, target, both)}, at {at}")
     return _judged(replace(closest, converged=False, optimal=False, reason=why, status=result.status), settings, tell)

@@ -275,16 +275,18 @@ def test_the_closest_gait_of_a_failed_symmetry_solve_is_a_verified_gait():
     assert result.constraint == pytest.approx(result.asymmetry.period_difference, abs=1e-9)
 
 
-def test_the_closest_gait_lies_within_the_bounds_or_says_it_does_not(mid):
-    """A new user's trial: `--bounds` that leave out the problem's own foot reported that
-    foot (gain 1.5, outside 3.0-3.2) as the closest gait, saying nothing of the bounds.
-    A verified gait within them comes first; the own foot only for want of one, named so."""
+def test_bounds_that_leave_out_the_problems_foot_are_searched_from_within(mid):
+    """New users' trials: `--bounds` that leave out the problem's own foot reported that foot
+    (gain 1.5, outside 3.0-3.2) as the closest gait, and found no inter-leg-symmetric gait in
+    0.3-0.48 where one lies at gain 0.397 (found from gain 0.45 without bounds): the search
+    starts at the problem's foot clipped into the bounds."""
     key = "legs.prosthetic.foot.gain"
-    result = symmetrize(mid, SymmetryTarget.PERIOD, bounds={key: (3.0, 3.2)})
-    assert not result.converged and result.closest and result.gait.converged
-    assert 3.0 <= result.parameters[key] <= 3.2
-    assert "outside the bounds" not in result.reason
-    # Ipopt stopped at once (no iterate solves the shooting equations): the own foot, named so.
-    for_want = symmetrize(mid, SymmetryTarget.PERIOD, bounds={key: (3.0, 3.2)}, settings=SymmetrySettings(max_iter=0))
-    assert for_want.parameters[key] == 1.5
-    assert f"(the problem's own foot, outside the bounds ({key} 1.5 not in [3, 3.2]))" in for_want.reason
+    inside = symmetrize(mid, SymmetryTarget.INTERLEG, bounds={key: (0.3, 0.48)})
+    free = symmetrize(mid.with_values({key: 0.45}), SymmetryTarget.INTERLEG)
+    assert inside.converged and free.converged
+    assert 0.3 <= inside.parameters[key] <= 0.48
+    assert inside.parameters[key] == pytest.approx(free.parameters[key], abs=1e-8)
+    closest = symmetrize(mid, SymmetryTarget.PERIOD, bounds={key: (3.0, 3.2)})
+    assert not closest.converged and closest.closest and closest.gait.converged
+    assert 3.0 - 1e-9 <= closest.parameters[key] <= 3.2 + 1e-9   # (Ipopt relaxes its bounds by 1e-8 relative)
+    assert "found from the problem's foot, clipped into the bounds," in closest.reason
