@@ -44,7 +44,7 @@ from gaitopt.continuation.core import CONTINUE, STOP
 from gaitopt.continuation.curve_result import CurvePoint, SpecialCurve
 from gaitopt.continuation.gait_curve import physical_tests, structure_tests
 from gaitopt.continuation.gaits import Continuation, continue_gait
-from gaitopt.continuation.multiplier_events import multiplier_text
+from gaitopt.continuation.multiplier_events import doubles_its_half, multiplier_text
 from gaitopt.continuation.parameter_pair import ParameterPair
 from gaitopt.continuation.parameters import refused_value
 from gaitopt.continuation.saved import rebuild
@@ -255,8 +255,8 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
     """The special point in KEY1 near v1 at KEY2 = v2: (curve, w, residual, Jacobian, gait).
 
     Newton on the augmented system from the gait at v1, KEY1's steps at most a tenth of
-    the reach (+-50 % of v1, at least +-0.5); if it does not converge within the reach
-    onto a verified gait, a one-parameter continuation from v1 in KEY1 (both ways over
+    the reach (+-50 % of v1, at least +-0.5); if it does not converge within one such step
+    of v1 onto a verified gait, a one-parameter continuation from v1 in KEY1 (both ways over
     the reach) finds the nearest special point of the kind, from which Newton starts again.
     `changing`: the parameters that make identical legs differ (the gait is then a stride)."""
     gait = solve(pair.problem_at(v1, v2), orbit if orbit.period is None else replace(orbit, attractor=None))
@@ -267,17 +267,20 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
 
     at_v2 = pair.problem_at(v1, v2)
 
-    def located(start: Gait):
+    def located(start: Gait, near: float, within: float):
         curve, w = starting_curve(pair, condition, start, scales, orbit)
         found = locate(curve, w, settings.tol, 4 * settings.max_iterations, reach / 10)
         # A root of the augmented equations beyond the key's range is no walker's.
-        if found is None or abs(curve.first_value(found[0]) - v1) > reach or \
+        if found is None or abs(curve.first_value(found[0]) - near) > within or \
                 refused_value(pair.first, at_v2, curve.first_value(found[0])):
             return None
         at = curve.gait(found[0], found[1], found[2])
         return (curve, *found, at) if at.converged and has_critical(curve, found[0], at) else None
 
-    found = located(gait)
+    # Newton from the gait at v1 is trusted within one of its steps only: farther, it can land
+    # on another gait's point (a new user's trial: 1.3 deg away, where the gait walked at v1
+    # has its own 0.39 deg away); the continuation of that gait finds its nearest.
+    found = located(gait, v1, reach / 10)
     if found is not None:
         return found
     candidates, ends = [], []
@@ -287,8 +290,10 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
             continue
         branch = continue_gait(at_v2, k1, v1, end, replace(settings, switch_branches=False),
                                replace(orbit, period=gait.period), max_points=200)
+        # (a 2K-step branch meeting the K-step gait it doubles marks that gait's doubling, not its own)
         candidates += [s.point for b in branch.all_branches() for s in b.special
-                       if s.kind is kind and s.point is not None and s.point.gait.converged]
+                       if s.kind is kind and s.point is not None and s.point.gait.converged
+                       and not doubles_its_half(s.point.gait, orbit)]
         ends.append(f"{branch.points[-1].parameter:.6g} ({branch.ending})" if branch.points else "its start")
     if not candidates:
         reached = [f"{b:g}" + (" (the end of its range)" if b != v1 + sign * reach else "")
@@ -297,7 +302,7 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
                           f"{pair.second.name} = {v2:g}, followed in {k1} from {reached[0]} to {reached[1]}: it "
                           f"reaches {' and '.join(ends) if len(set(ends)) > 1 else ends[0] + ' both ways'}")
     nearest = min(candidates, key=lambda p: abs(p.parameter - v1))
-    found = located(nearest.gait)
+    found = located(nearest.gait, nearest.parameter, reach / 10)
     if found is None:
         raise NoGaitError(f"the {kind.value} at {k1} = {nearest.parameter:.8g} found by continuation does not "
                           "solve the augmented system onto a verified gait")

@@ -365,3 +365,20 @@ def test_a_period_doubling_just_before_a_phase_change_is_not_lost():
     pd, pc = branch.special[:2]
     assert pd.parameter < pc.parameter < pd.parameter + 1e-3
     assert np.min(np.abs(pd.point.gait.floquet_multipliers + 1)) < 1e-6
+
+
+def test_the_point_located_is_the_start_gaits_own_nearest(goswami):
+    """A new user's trial: started 0.39 deg below its gait's period doubling, Newton on the
+    augmented system went 1.3 deg on, to another gait's.  It is trusted within one of its
+    steps now; farther, the start gait's branch is continued to its nearest point of the
+    kind, and where a 2K-step branch meets the K-step gait it doubles (the Goswami walker's
+    period-2 gait at 4.39 deg, started from 4.5 deg) that is the K-step gait's doubling, not
+    its own: its own is at 4.9141 deg, where the one-parameter branch switched onto period 4."""
+    from gaitopt.continuation.two_parameter import locate_special_point
+
+    pair = ParameterPair.of(goswami, "slope_deg", "mass_ratio")
+    _, w, _, _, gait = locate_special_point(pair, Condition.PERIOD_DOUBLING, 4.5, 2.0, ContinuationSettings(),
+                                            OrbitSettings(), (1.0, 1.0))
+    branch = continue_gait(goswami, "slope_deg", 4.5, 5.0, max_period=2)
+    (own,) = [s for s in branch.special if s.kind is SpecialKind.PERIOD_DOUBLING]
+    assert gait.period == 2 and pair.first.value(gait.problem) == pytest.approx(own.parameter, abs=1e-7)
