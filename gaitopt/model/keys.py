@@ -97,11 +97,15 @@ class Key:
 
     def check(self, source: str, path: str, value: Any) -> Any:
         """The value converted to this key's type, or a ProblemError."""
-        def fail():
+        def fail(hint=""):
             raise ProblemError(source, f"key '{path}' = {value!r}: must be {self.allowed()}"
-                               + (f" ({self.unit})" if self.unit else ""), path)
+                               + (f" ({self.unit})" if self.unit else "") + hint, path)
 
         if self.type is str:
+            if not isinstance(value, str) and not self.choices and isinstance(value, (int, float)):
+                # TOML (and --set, which reads TOML) takes 5 for a number: a name of digits is quoted.
+                fail(f"; write it quoted, {path.rsplit('.', 1)[-1]} = \"{value}\" (on the command line: "
+                     f"--set '{path}=\"{value}\"')")
             if not isinstance(value, str) or (self.choices and value not in self.choices):
                 fail()
             return value

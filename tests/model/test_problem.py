@@ -251,6 +251,9 @@ def test_bad_overrides():
     assert "did you mean 'leg.foot.forefoot_gain'" in error_of(ROLLOVER, {"leg.foot.forefoot_gian": 1})
     assert "'leg.foot.forefoot_gain' = -1" in error_of(ROLLOVER, {"leg.foot.forefoot_gain": -1})
     assert "unknown key 'leg.mass'" in error_of(TWO_LEGS, {"leg.mass": 1.0})
+    # A name of digits is read as a number (a new user's trial): the message says how to quote it.
+    assert """must be a string; write it quoted, name = "5" (on the command line: --set 'name="5"')""" in \
+        error_of(ROLLOVER, {"name": 5})
 
 
 def test_file_errors(tmp_path):
