@@ -160,10 +160,11 @@ def solve_from_steps(problem: Problem, steps, settings: OrbitSettings) -> Gait:
 def _natural_gait(problem: Problem, period: int, walk: Walk, settings: OrbitSettings) -> Gait:
     """The natural-period gait when the walk's first steps did not give it: from the
     walk's last steps, else from the candidate starts of `default_state`."""
+    last = None
     if len(walk.steps) >= period:
-        gait = solve_from_steps(problem, walk.last_steps(period, problem.first_stance), settings)
-        if gait.converged:
-            return gait
+        last = solve_from_steps(problem, walk.last_steps(period, problem.first_stance), settings)
+        if last.converged:
+            return last
     if problem.model.continuous:
         found = distinct_gaits(problem, period, settings, first_only=True)
         if found:
@@ -171,6 +172,8 @@ def _natural_gait(problem: Problem, period: int, walk: Walk, settings: OrbitSett
     why = (f"the walk from the default start {_fall_words(walk)}" if walk.fell
            else "neither the walk's steps nor the candidate starts of the default state lead to a converged, "
                 "verified gait")
+    if last is not None and last.residual < settings.tol:   # solved, but no gait: say why (a gap too short, say)
+        why += f"; from the walk's last steps {last.reason}"
     return Gait(problem=problem, converged=False, status="no gait found", reason=why,
                 residual=math.inf, method=settings.method.value, iterations=0, period=period)
 

@@ -435,3 +435,16 @@ def test_the_candidate_search_reports_its_progress():
     before = len(said)
     distinct_gaits(GOSWAMI, 1, OrbitSettings(), first_only=True)   # outside it: nothing said
     assert len(said) == before
+
+
+def test_a_gait_whose_steps_are_shorter_than_the_heel_strike_gap_is_said_to_be(goswami):
+    """A new user's trial at 0.0001 deg: the walk's steps shrink towards the period-1 gait,
+    whose swing foot lands 17 mm ahead of the stance foot, short of the 20 mm minimum
+    heel-strike gap; `solve` said only that the walk did not settle (aperiodic).  The
+    solution from the walk's last steps and why it is no gait are now said too."""
+    from dataclasses import replace
+
+    gait = solve(replace(goswami, slope=math.radians(1e-4)))
+    assert not gait.converged
+    assert "from the walk's last steps the shooting equations are solved" in gait.reason
+    assert "below the minimum heel-strike gap of 0.02 m" in gait.reason
