@@ -22,6 +22,7 @@ import contextlib
 import os
 import signal
 import threading
+import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -120,11 +121,25 @@ def parallel_parts(*groups: list[StagePart], workers: int | None = None,
     return by_group
 
 
+ORPHAN_CHECK = 1.0
+"""Seconds between a worker's checks that the process that started it is still there."""
+
+
 def _start_worker() -> None:
-    """A worker ignores Ctrl-C (the main process handles it) and keeps BLAS to one thread
-    (a worker per core: `one_blas_thread`)."""
+    """A worker ignores Ctrl-C (the main process handles it), keeps BLAS to one thread
+    (a worker per core: `one_blas_thread`) and ends when the main process is gone (killed,
+    say: a worker waiting for its next part would otherwise wait for ever, holding its
+    memory, gigabytes after a figure set's continuations)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     one_blas_thread()
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(ORPHAN_CHECK)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="gaitopt-orphan-watch", daemon=True).start()
 
 
 def parallel_map(function: Callable[[Item], Result], items: Iterable[Item], workers: int | None = None,

@@ -157,3 +157,39 @@ def test_a_ctrl_c_to_the_whole_group_while_the_workers_start_is_an_interrupt(tmp
                           timeout=120, start_new_session=True)
     assert done.returncode == 130, done.stderr
     assert "Traceback" not in done.stderr
+
+
+KILLED_MAIN = """
+import time
+from gaitopt.studies.parallel import parallel_map
+if __name__ == "__main__":
+    parallel_map(time.sleep, [30.0] * 4, workers=2)
+"""
+
+
+def test_the_workers_end_when_the_main_process_is_killed(tmp_path):
+    """A figure set killed (SIGKILL, or SIGTERM, which Python does not clean up after) left
+    its two workers waiting for their next part for ever, 2 GB each: a worker now ends
+    within about `ORPHAN_CHECK` seconds of the main process."""
+    import subprocess
+    import sys
+
+    import psutil
+
+    script = tmp_path / "killed_main.py"
+    script.write_text(KILLED_MAIN)
+    main = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    workers = []
+    while time.monotonic() < deadline and len(workers) < 2:
+        time.sleep(0.2)
+        workers = [p for p in psutil.Process(main.pid).children(recursive=True)
+                   if "spawn_main" in " ".join(p.cmdline())]
+    assert len(workers) == 2
+    time.sleep(2.0)   # (their initializers have run: they sleep in their parts)
+    main.kill()
+    main.wait()
+    gone, alive = psutil.wait_procs(workers, timeout=15)
+    for process in alive:   # not to leave them behind if the test fails
+        process.kill()
+    assert not alive
