@@ -99,10 +99,6 @@ from gaitopt.periodic.settings import (
 )
 from gaitopt.periodic.shooting import PhasePlan, StepPlan, parameter_vector
 
-NEAR_GRAZING = 0.05
-"""m/s: a heel strike descending slower than this is said to be near grazing where a
-verification fails (1 cm/s turns 1e-12 m of height into 1e-10 s of strike time)."""
-
 GENUINE_TOL = 1e-3
 """How near -1 (+1) a multiplier must lie where a period doubling (fold) is located; a located
 event lies within about 1e-8 of it, and a jump of the multipliers at a phase change far from it."""
@@ -148,10 +144,6 @@ class Continuation(ArclengthContinuation):
         last = branch.points[-1]
         reason = (f"the next gait, at {branch.parameter} = {point.parameter:.8g}, failed its verification "
                   f"without a detected event: {point.gait.reason}")
-        speed = point.tests.get("strike_grazes", math.inf)
-        if 0 < speed < NEAR_GRAZING:   # (the strike time, and so the simulation's end, is ill-conditioned there)
-            reason += (f"; its swing foot descends onto the slope at only {1000 * speed:.3g} mm/s at a heel strike, "
-                       "near a grazing strike (GZ), where the strike time amplifies the integration error")
         self._special(branch, SpecialKind.FAILURE, last.parameter, reason, SpecialAction.STOPS, last)
         branch.end, branch.end_reason = BranchEnd.FAILURE, reason
         return False

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -252,6 +252,12 @@ def problem_definition(problem: Problem) -> dict:
     return {"name": problem.name, "source": problem.source, "raw": problem.raw}
 
 
+FINER = {"tol": 1e-14, "scan": 4}
+"""A second verification where the first missed on the same phases (by at most BORDERLINE**2
+times verify_tol): CVODES' tolerances, and
+its scan grid this many times finer (near a grazing heel strike, at 0.5 mm/s of descent,
+the first missed by 7.5e-7, at 1e-14 alone by 1.6e-8, with both by 1.5e-9)."""
+
 VERIFY_STEP_TIME = 1.5
 """The verification's simulated steps may last this many times the solved step period."""
 
@@ -293,38 +299,56 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
     # rho per step, past verify_tol.  A d-step gait walked K / d times over is checked over
     # its d steps (the orbit is theirs).
     repeat = repeat_period(steps, problem.identical_legs)
-    error, simulated = 0.0, []
-    for k in range(repeat):
-        start = np.array(steps[k].state_start, dtype=float)
-        try:
-            check = simulate(problem, start, 1, stance=system.plan[k].stance, settings=settings.simulation,
-                             step_time_limit=limit)
-        except ValueError as failure:   # a root outside the walker's states (e.g. the hip below the ankle)
-            return Gait(converged=False, verification_error=math.inf,
-                        reason=solved + f"its state at the start of step {k + 1} is not a walker's: {failure}",
-                        **base)
-        if not check.steps:
-            ending = (f"no heel strike within {VERIFY_STEP_TIME:g} times the solved step period, {limit:.3g} s"
-                      if check.outcome is Outcome.NO_HEEL_STRIKE and limit < settings.simulation.max_step_time
-                      * model.time_scale else check.ending())
-            # The gap is the swing foot's distance ahead of the stance contact (the guard's), not
-            # the step length, which adds the roll-over arc.
-            gap, shortest = min_heel_strike_gap(problem, settings.simulation), min(s.interleg_length for s in steps)
-            if shortest < SHRUNK * gap:   # (a continuation towards level ground, say)
-                ending += (f"; at its heel strike the swing foot is {shortest:.4g} m ahead of the stance foot, "
-                           f"{'below' if shortest < gap else 'near'} the minimum heel-strike gap of {gap:.4g} m "
-                           "(min_heel_strike_gap: a touchdown closer to the stance foot is no heel strike)")
-            where = f" of step {k + 1}" if len(steps) > 1 else ""
-            return Gait(converged=False, verification_error=math.inf,
-                        reason=solved + f"the independent simulation from the solved state{where} did not complete "
-                        f"the step ({ending}): the solution is not a gait", **base)
-        simulated.append(check.steps[0])
-        following = np.array(steps[k + 1].state_start, dtype=float) if k + 1 < repeat else state0
-        error = max(error, float(np.max(np.abs(check.final_state - following))))
+
+    def run_steps(simulation):
+        """(the largest miss of a step at its successor, the simulated steps), or the
+        failed Gait of a step that is not a walker's or does not complete."""
+        error, simulated = 0.0, []
+        for k in range(repeat):
+            start = np.array(steps[k].state_start, dtype=float)
+            try:
+                check = simulate(problem, start, 1, stance=system.plan[k].stance, settings=simulation,
+                                 step_time_limit=limit)
+            except ValueError as failure:   # a root outside the walker's states (e.g. the hip below the ankle)
+                return Gait(converged=False, verification_error=math.inf,
+                            reason=solved + f"its state at the start of step {k + 1} is not a walker's: {failure}",
+                            **base)
+            if not check.steps:
+                ending = (f"no heel strike within {VERIFY_STEP_TIME:g} times the solved step period, {limit:.3g} s"
+                          if check.outcome is Outcome.NO_HEEL_STRIKE and limit < settings.simulation.max_step_time
+                          * model.time_scale else check.ending())
+                # The gap is the swing foot's distance ahead of the stance contact (the guard's), not
+                # the step length, which adds the roll-over arc.
+                gap, shortest = min_heel_strike_gap(problem, settings.simulation), min(s.interleg_length for s in steps)
+                if shortest < SHRUNK * gap:   # (a continuation towards level ground, say)
+                    ending += (f"; at its heel strike the swing foot is {shortest:.4g} m ahead of the stance foot, "
+                               f"{'below' if shortest < gap else 'near'} the minimum heel-strike gap of {gap:.4g} m "
+                               "(min_heel_strike_gap: a touchdown closer to the stance foot is no heel strike)")
+                where = f" of step {k + 1}" if len(steps) > 1 else ""
+                return Gait(converged=False, verification_error=math.inf,
+                            reason=solved + f"the independent simulation from the solved state{where} did not complete "
+                            f"the step ({ending}): the solution is not a gait", **base)
+            simulated.append(check.steps[0])
+            following = np.array(steps[k + 1].state_start, dtype=float) if k + 1 < repeat else state0
+            error = max(error, float(np.max(np.abs(check.final_state - following))))
+        return error, simulated
+
+    outcome = run_steps(settings.simulation)
+    if isinstance(outcome, Gait):
+        return outcome
+    error, simulated = outcome
+    phases_sim, phases_gait = [s.phases for s in simulated], [s.phases for s in steps[:repeat]]
+    if settings.verify_tol < error <= BORDERLINE**2 * settings.verify_tol and phases_sim == phases_gait:
+        # A miss on the same phases can be the verifier's own error (a heel strike near grazing,
+        # whose time amplifies it): simulated once more, finer (`FINER`; a gross miss is not).
+        simulation = settings.simulation
+        finer = run_steps(replace(simulation, rtol=FINER["tol"], atol=FINER["tol"],
+                                  scan_interval=simulation.scan_interval / FINER["scan"]))
+        if not isinstance(finer, Gait) and finer[0] < error:
+            error, simulated = finer
     base["verification_error"] = error
     if error > settings.verify_tol:
         phases_sim = [s.phases for s in simulated]
-        phases_gait = [s.phases for s in steps[:repeat]]
         why = (f"its phase sequence differs: {phases_sim} against {phases_gait}"
                if phases_sim != phases_gait else "it returns elsewhere")
         if error <= BORDERLINE * settings.verify_tol and phases_sim == phases_gait:

@@ -814,26 +814,28 @@ def test_a_grazing_heel_strike_is_a_located_limit():
     """The mid amputee's period-2 stride with a 28 cm prosthetic forefoot arc, continued up
     in the prosthetic gain: the swing foot emerges from its dip through the slope ever later,
     until its emergence and its heel strike meet (GZ, the swing foot's descent speed at the
-    strike through zero).  Beyond, the shooting equations still solve, with the foot rising
-    onto the slope, which is no heel strike: an independent simulation (a scan 64 times
-    finer) sees the strike just before GZ and none just after.  Near GZ the strike time is
-    ill-conditioned (a millimetre per second of descent turns 1e-12 m of height into 1e-9 s),
-    so the points are verified to 1e-6 here (the default 1e-8 ends the branch at 3.67)."""
+    strike through zero; an outside reviewer's DOP853 model put it at 3.8154533).  Beyond,
+    the shooting equations still solve, with the foot rising onto the slope, which is no
+    heel strike: an independent simulation (a scan 64 times finer) sees the solved strike
+    just before GZ and not just after.  Near GZ the strike time is ill-conditioned (a
+    millimetre per second of descent turns 1e-12 m of height into 1e-9 s): the branch
+    ended in borderline verification failures at gain 3.67 until a borderline miss was
+    simulated again at tolerances a hundred times finer."""
     from gaitopt.continuation.branch import SpecialKind
     from gaitopt.hybrid.simulation import simulate
     from gaitopt.hybrid.steps import SimulationSettings
 
     key = "legs.prosthetic.foot.gain"
     problem = load("amputee_mid").with_values({"legs.prosthetic.foot.forefoot_arc": 0.28, key: 1.84})
-    orbit = OrbitSettings(verify_tol=1e-6)
-    branch = continue_gait(problem, key, 1.84, 4.0, ContinuationSettings(switch_branches=False), orbit)
+    branch = continue_gait(problem, key, 1.84, 4.0, ContinuationSettings(switch_branches=False))
     stop = branch.special[-1]
     assert stop.kind is SpecialKind.STRIKE_GRAZES and stop.kind.tag_prefix == "GZ"
+    assert stop.parameter == pytest.approx(3.8154533, abs=1e-6)
     assert abs(branch.points[-1].tests["strike_grazes"]) < 1e-6
     fine = SimulationSettings(scan_interval=1 / 4096)
     last = branch.points[-2].gait
     for offset, same in ((-2e-3, True), (2e-3, False)):
-        near = solve_near(last, problem.with_values({key: stop.parameter + offset}), orbit)
+        near = solve_near(last, problem.with_values({key: stop.parameter + offset}))
         assert near.residual < 1e-10 and near.converged is same   # the shooting equations solve on both sides
         runs = [simulate(near.problem, step.state_start, 1, stance=near.plan[j].stance, settings=fine)
                 for j, step in enumerate(near.steps)]
@@ -841,10 +843,6 @@ def test_a_grazing_heel_strike_is_a_located_limit():
                 for run, step in zip(runs, near.steps)]
         # Before GZ every simulated step strikes at its solved time; beyond it one does not.
         assert (max(ends) < 1e-6) is same, (offset, ends)
-    # With the default verify_tol the branch ends in a borderline verification failure before GZ, said to be near it.
-    default = continue_gait(problem, key, 1.84, 4.0, ContinuationSettings(switch_branches=False))
-    assert default.end is BranchEnd.FAILURE and default.points[-1].parameter < stop.parameter
-    assert "near a grazing strike (GZ)" in default.end_reason
 
 
 def test_a_doubling_whose_new_gait_is_small_is_switched_onto():

@@ -307,25 +307,31 @@ def test_bench_reports_comparisons(monkeypatch):
 
 def test_a_borderline_verification_miss_is_not_called_unphysical(goswami_gait):
     """A miss within 100 x verify_tol (same phases) missed the tolerance; a gross miss is
-    not a physical gait (a period-8 branch stopped at 1.04e-08 against 1e-8)."""
+    not a physical gait (a period-8 branch stopped at 1.04e-08 against 1e-8).  A miss up to
+    BORDERLINE**2 x verify_tol is simulated again, finer (FINER), and that miss is the one
+    reported; a grosser one is not."""
     from dataclasses import replace
 
     from gaitopt.periodic.gait import BORDERLINE, describe
     from gaitopt.periodic.shooting import SolverReport
 
     gait = goswami_gait
-    error = gait.verification_error
-    assert 0 < error < 1e-9
+    coarse = gait.verification_error
+    assert 0 < coarse < 1e-9
     report = SolverReport(gait.z, True, "converged", gait.residual, 1, "test")
-    for tol, words, not_words in [(error / 2, "beyond the verification tolerance verify_tol", "not a physical"),
-                                  (error / (10 * BORDERLINE), "the solution is not a physical gait", "borderline")]:
+    finer = describe(gait.problem, gait.system, report, replace(gait.settings, verify_tol=coarse / 10),
+                     0.0).verification_error
+    assert 0 < finer < coarse
+    for tol, error, words, not_words in [
+            (finer / 2, finer, "beyond the verification tolerance verify_tol", "not a physical"),
+            (coarse / (10 * BORDERLINE**2), coarse, "the solution is not a physical gait", "borderline")]:
         again = describe(gait.problem, gait.system, report, replace(gait.settings, verify_tol=tol), 0.0)
         assert not again.converged and again.status == "verification failed"
         assert f"misses it by {error:.2e}" in again.reason and words in again.reason
         assert not_words not in again.reason and f"{tol:g}" in again.reason
     # A miss within 1 % of the tolerance is printed with the digits that show it beyond it.
-    close = describe(gait.problem, gait.system, report, replace(gait.settings, verify_tol=error / 1.001), 0.0)
-    assert f"misses it by {error:.6e}" in close.reason
+    close = describe(gait.problem, gait.system, report, replace(gait.settings, verify_tol=finer / 1.001), 0.0)
+    assert f"misses it by {finer:.6e}" in close.reason
 
 
 def test_a_strongly_unstable_gait_is_verified_step_by_step(rollover):
