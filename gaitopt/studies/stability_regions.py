@@ -307,8 +307,8 @@ def region_notes(region: Region, curves: list[dict], branches: list[dict], check
                 lines.append(f"The {name} symmetry locus of Fig 4.7 (results/ch4) is walkable (its stride stable) "
                              + (f"for forefoot arcs {min(stable):.3g} to {max(stable):.3g} m" if stable else "nowhere")
                              + f" of the {min(every):.3g} to {max(every):.3g} m it spans.")
-    lines.append("Where a branch ends without a special point, the walk of the model ends there (a premature "
-                 "swing-foot contact, or a lift-off): the shading stops with it.")
+    lines.append("Where a branch ends without a special point drawn, the walk of the model ends there (a premature "
+                 "swing-foot contact, a lift-off, or a grazing heel strike): the shading stops with it.")
     return [" ".join(lines), ""]
 
 
