@@ -26,6 +26,7 @@ import numpy as np
 from gaitopt.base.plain import PlainDataError, from_plain
 from gaitopt.continuation.bordered import Condition
 from gaitopt.continuation.branch import (
+    STOPPING,
     Branch,
     BranchEnd,
     BranchPoint,
@@ -420,7 +421,21 @@ def restart(branch: Branch, point: str, target: float, parameter: str | None = N
     The restarted branch is named as in the saved file (`restart_name`), and its tags
     number on after the saved file's (PD4 after PD1-PD3), so the two never share one."""
     owner, start, special = branch.point_at(point)
-    gait = rebuild(start.gait, f"point {point}")
+    limit = special is not None and special.kind in STOPPING
+    index = next((i for i, p in enumerate(owner.points) if p is start), 0)
+    # Beyond a physical limit the orbit is no walk of the model: a restart goes back only.
+    if limit and (parameter or branch.parameter) == branch.parameter and index > 0 and \
+            np.sign(target - start.parameter) == np.sign(start.parameter - owner.points[index - 1].parameter):
+        raise GaitError(f"--to {target:g}: beyond {point} ({special.kind.value} at {branch.parameter} = "
+                        f"{start.parameter:.8g}) the orbit is no walk of the model; restart the other way")
+    try:
+        gait = rebuild(start.gait, f"point {point}")
+    except SavedResultError as error:
+        if not limit:
+            raise
+        raise SavedResultError(f"{error}; {point} lies on its limit ({special.kind.value}), where the simulation "
+                               f"need not verify it: restart from the point before it, {owner.name}:"
+                               f"{max(index - 1, 0)}") from None
     key = parameter or branch.parameter
     base = branch.points[0].gait.problem if key == branch.parameter else gait.problem
     param = continuation_parameter(base, key)

@@ -357,3 +357,17 @@ def test_a_saved_gait_is_continued_without_its_problem_file(goswami_gait, tmp_pa
     saved.write_text(out)
     assert main(["continue", "--start", str(saved), "--param", "slope_deg", "--to", "3.2"]) == 2
     assert "a saved branch, not a gait (restart from one of its points" in capsys.readouterr().err
+
+
+def test_a_restart_from_a_physical_limit_goes_back_only():
+    """A new user's trial: a restart from TC1 (the Goswami walker's trailing foot no longer
+    leaving the slope, 12.300968 deg) on towards 20 deg took one step and reported a TC2
+    where nothing is zero.  Beyond the limit the orbit is no walk of the model: that way is
+    refused; back from it the branch goes on."""
+    branch = continue_gait(gaitopt.load("goswami"), "slope_deg", 3.0, 20.0, switch_branches=False)
+    (stop,) = [s for s in branch.special if s.kind is SpecialKind.TRAILING_CONTACT]
+    with pytest.raises(GaitError, match=r"beyond TC1 \(trailing-foot contact at slope_deg = 12.30"):
+        restart(branch, "TC1", 20.0)
+    back = restart(branch, "TC1", 12.1)
+    assert back.end is BranchEnd.RANGE_COVERED and back.points[0].parameter == pytest.approx(stop.parameter)
+    assert not [s for s in back.special if s.kind is SpecialKind.TRAILING_CONTACT]
