@@ -276,7 +276,7 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
     closest, how = _least_asymmetric([(closest, f"the least-asymmetry NLP: {closest.status}"),
                                       (retry, f"the restart from the bracketing gait: {retry and retry.status}"),
                                       (result, f"where the symmetry NLP stopped: {result.status}")],
-                                     _start_result(problem, gait0, design, target, settings, started, both),
+                                     _start_result(problem, gait0, design, target, settings, started, both, clipped),
                                      target, both, settings.tol, all(within(d) for d in design))
     at = ", ".join(f"{name.rsplit('.', 1)[-1]} {value:.4g}" for name, value in closest.parameters.items())
     what = ("both symmetries (equal inter-leg angles and equal step periods)" if both
@@ -288,12 +288,14 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
     return _judged(replace(closest, converged=False, optimal=False, reason=why, status=result.status), settings, tell)
 
 
-def _start_result(problem, gait0: Gait, design, target, settings, started, both: bool) -> SymmetryResult:
-    """The start gait, at the problem's own foot, as a result that is not symmetric."""
+def _start_result(problem, gait0: Gait, design, target, settings, started, both, clipped=False) -> SymmetryResult:
+    """The start gait, at the problem's own foot (`clipped` into the bounds), as a result that is not symmetric."""
     constraint = symmetry_residual(gait0.system, target, gait0.z, parameter_vector(gait0.problem), both)
     outside = [f"{d.name} {d.nominal:g} not in [{d.lower:g}, {d.upper:g}]" for d in design if not within(d)]
-    status = "the problem's own foot" + (f", outside the bounds ({'; '.join(outside)})" if outside else "")
+    status = ("the problem's foot clipped into the bounds" if clipped else "the problem's own foot") + (
+        f", outside the bounds ({'; '.join(outside)})" if outside else "")
     return SymmetryResult(problem=problem, target=target, objective=settings.objective, converged=False,
+                          at_bounds=tuple(d.name for d in design if d.nominal in (d.lower, d.upper)),
                           status=status, reason="", parameters={d.name: float(d.nominal) for d in design},
                           gait=gait0, asymmetry=asymmetry(gait0), constraint=constraint, closest=True,
                           solve_time=time.perf_counter() - started, both=both)

@@ -290,3 +290,7 @@ def test_bounds_that_leave_out_the_problems_foot_are_searched_from_within(mid):
     assert not closest.converged and closest.closest and closest.gait.converged
     assert 3.0 - 1e-9 <= closest.parameters[key] <= 3.2 + 1e-9   # (Ipopt relaxes its bounds by 1e-8 relative)
     assert "found from the problem's foot, clipped into the bounds," in closest.reason
+    # With Ipopt stopped at once, the closest is the clipped foot, named so and at its bound.
+    start = symmetrize(mid, SymmetryTarget.PERIOD, bounds={key: (3.0, 3.2)}, settings=SymmetrySettings(max_iter=0))
+    assert start.parameters[key] == 3.0 and start.at_bounds == (key,)
+    assert "(the problem's foot clipped into the bounds)" in start.reason
