@@ -337,8 +337,9 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
     if isinstance(outcome, Gait):
         return outcome
     error, simulated = outcome
-    phases_sim, phases_gait = [s.phases for s in simulated], [s.phases for s in steps[:repeat]]
-    if settings.verify_tol < error <= BORDERLINE**2 * settings.verify_tol and phases_sim == phases_gait:
+    phases_gait = [s.phases for s in steps[:repeat]]
+    if settings.verify_tol < error <= BORDERLINE**2 * settings.verify_tol and \
+            [s.phases for s in simulated] == phases_gait:
         # A miss on the same phases can be the verifier's own error (a heel strike near grazing,
         # whose time amplifies it): simulated once more, finer (`FINER`; a gross miss is not).
         simulation = settings.simulation
@@ -347,8 +348,8 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
         if not isinstance(finer, Gait) and finer[0] < error:
             error, simulated = finer
     base["verification_error"] = error
+    phases_sim = [s.phases for s in simulated]
     if error > settings.verify_tol:
-        phases_sim = [s.phases for s in simulated]
         why = (f"its phase sequence differs: {phases_sim} against {phases_gait}"
                if phases_sim != phases_gait else "it returns elsewhere")
         if error <= BORDERLINE * settings.verify_tol and phases_sim == phases_gait:
