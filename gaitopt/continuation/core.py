@@ -155,7 +155,13 @@ class ArclengthContinuation:
         s = (self.target - state.point.parameter) / rate if rate else -1.0
         if not s > 0:
             return None
-        predicted = state.w + s * state.t
+        return self._solve_at_target(curve, state.w + s * state.t, state.t, state.point.arclength + s)
+
+    def _solve_at_target(self, curve, guess, direction, arclength):
+        """Newton from `guess` with the parameter fixed at the end of the range; (w, t, point)
+        or None.  The located end (regula falsi on the arclength) is within locate_tol of
+        --to on either side; the branch's last point is the end itself."""
+        predicted = guess.copy()
         predicted[-1] = self.target / self.scale
         fixed = np.zeros(curve.n + 1)
         fixed[-1] = 1.0
@@ -163,8 +169,8 @@ class ArclengthContinuation:
             w, _, residual, jac = correct(curve, predicted, fixed, self.settings.tol, self.settings.max_iterations)
             if w is None:
                 return None
-            t = tangent(jac, state.t)
-            return self._point(curve, w, residual, state.point.arclength + s, t, jac)
+            t = tangent(jac, direction)
+            return w, t, self._point(curve, w, residual, arclength, t, jac)
         except (ProblemError, TangentError, _LeftValidRange):
             return None
 
@@ -259,8 +265,8 @@ class ArclengthContinuation:
             trial = self._correct_at(curve, state, ds)
             if trial is None and self._refused and self._passes_target(curve, state, ds):
                 end = self._at_target(curve, state)   # the values past the end are refused, the end is not
-                if end is not None and not self._sign_changes(state.point, end):
-                    self._range_end(branch, end)
+                if end is not None and not self._sign_changes(state.point, end[2]):
+                    self._range_end(branch, end[2])
                     return
             if trial is None:
                 ds *= settings.shrink
@@ -281,6 +287,8 @@ class ArclengthContinuation:
             if (lam_new - self.target) * (lam_old - self.target) < 0 or lam_new == self.target:
                 end = self._locate(curve, state, ds, None, lam_old - self.target, lam_new - self.target,
                                    target=self.target)
+                if end is not None:
+                    end = self._solve_at_target(curve, end[0], end[1], end[2].arclength) or end
                 # Events in the same interval count only if they come before the end.
                 if end is not None:
                     events = self._sign_changes(state.point, end[2])

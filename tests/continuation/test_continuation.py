@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from gaitopt.cli import main
 from gaitopt.continuation.branch import (
@@ -863,3 +865,17 @@ def test_a_doubling_whose_new_gait_is_small_is_switched_onto():
     again = solve_near(nearest, walked.problem)
     assert sorted(s.step_period for s in again.steps) == pytest.approx(sorted(s.step_period for s in walked.steps),
                                                                       abs=1e-8)
+
+
+@settings(max_examples=25, deadline=None)
+@given(stop=st.floats(0.3, 3.0), step=st.floats(0.02, 0.3))
+def test_the_branch_ends_on_the_end_of_its_range(stop, step):
+    """z^3 + z = lambda from lambda = 0: the last point lies on --to itself, not only within the
+    locating tolerance of it (regula falsi stops within 1e-8 of it, on either side; a run of the
+    trial's ended 3e-5 past it)."""
+    curve = AlgebraicCurve(lambda z, lam: np.array([z[0] ** 3 + z[0] - lam]),
+                           lambda z, lam: np.array([[3 * z[0] ** 2 + 1, -1.0]]), 1)
+    branch = continue_curve(curve, [0.0], 0.0, stop, ContinuationSettings(step=step, max_step=2 * step))
+    assert branch.end is BranchEnd.RANGE_COVERED
+    last = branch.points[-1]
+    assert last.parameter == pytest.approx(stop, rel=1e-15, abs=0)
