@@ -229,6 +229,12 @@ def report(gait) -> None:
         return
     print(f"speed {gait.speed:.6f} m/s, step length {gait.step_length:.6f} m, step period {gait.step_period:.6f} s",
           file=out)
+    least = gait.least_period
+    if least < gait.period:
+        times = "twice" if gait.period == 2 * least else f"{gait.period // least} times"
+        hint = (f"; --guess-slope-deg {problem.slope_deg:g} starts from the passive {gait.period}-step gait of "
+                "the problem's slope, where it has one" if not gait.actuators and problem.slope_deg > 0 else "")
+        print(f"note: its {gait.period} steps repeat: a {least}-step gait walked {times} over{hint}", file=out)
     for k, step in enumerate(gait.steps):
         works = ", ".join(f"{name} {value:.6g} J" for name, value in step.work.items()) or "none"
         push = f", push-off impulse {step.push_off_impulse:.6g} N s" if "push_off" in step.work else ""

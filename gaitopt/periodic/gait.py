@@ -68,16 +68,19 @@ REPEAT_TOL = 1e-8
 (`Gait.least_period`; a solve converges to about 1e-11)."""
 
 
-def repeat_period(steps, identical_legs: bool) -> int:
+def repeat_period(steps, identical_legs: bool, states=None, tol: float = REPEAT_TOL) -> int:
     """The fewest steps d (dividing len(steps)) after which the steps' post-impact states
-    repeat to `REPEAT_TOL`, with the same stance leg when the legs differ."""
+    repeat to `tol`, with the same stance leg when the legs differ.  `states`: the vectors
+    compared instead (a powered step's heel-strike state with its controls, say)."""
     k = len(steps)
-    states = [np.array(step.state_start, dtype=float) for step in steps]
+    states = [np.array(step.state_start if states is None else states[j], dtype=float).ravel()
+              for j, step in enumerate(steps)]
     legs = [step.stance_leg for step in steps]
     for d in range(1, k):
         if k % d or (not identical_legs and d % 2):
             continue
-        if all(np.max(np.abs(states[j] - states[(j + d) % k])) < REPEAT_TOL and
+        if all(states[j].shape == states[(j + d) % k].shape and
+               np.max(np.abs(states[j] - states[(j + d) % k]), initial=0.0) < tol and
                (identical_legs or legs[j] == legs[(j + d) % k]) for j in range(k)):
             return d
     return k

@@ -16,7 +16,7 @@ from gaitopt.base.files import write_text
 from gaitopt.continuation.saved import SavedResultError, saved_problem
 from gaitopt.model.problem import Problem
 from gaitopt.model.shapes import SegmentKind
-from gaitopt.periodic.gait import MultiplierStability, problem_definition
+from gaitopt.periodic.gait import MultiplierStability, problem_definition, repeat_period
 from gaitopt.periodic.shooting import PhasePlan, StepPlan
 from gaitopt.powered.actuators import (
     Actuator,
@@ -130,6 +130,14 @@ class PoweredGait(MultiplierStability):
         return {name: work / self.step_period for name, work in self.work_per_step.items()} if self.steps else {}
 
     @property
+    def least_period(self) -> int:
+        """The fewest steps d (dividing `period`) after which the steps repeat (their states
+        before heel strike, push-off impulses and torques, to `REPEAT_TOL`): d < period for
+        a d-step gait walked period / d times over, `period` otherwise."""
+        return repeat_period(self.steps, self.problem.identical_legs, [_repeating(step) for step in self.steps],
+                             REPEAT_TOL)
+
+    @property
     def collision_loss_per_step(self) -> float:
         return float(np.mean([s.collision_loss for s in self.steps])) if self.steps else math.nan
 
@@ -181,6 +189,18 @@ class PoweredGait(MultiplierStability):
     def save(self, path) -> Path:
         """Write `to_json` to `path` (checked like every output)."""
         return write_text(path, self.to_json() + "\n")
+
+
+REPEAT_TOL = 1e-7
+"""rad, rad/s, N s, N m: powered steps this close are the same step of the gait's cycle
+(`PoweredGait.least_period`; Ipopt's tolerance is 1e-9 on the NLP's scaled unknowns)."""
+
+
+def _repeating(step: PoweredStep) -> np.ndarray:
+    """What must repeat for two powered steps to be the same: the state before heel strike,
+    the push-off impulse and the torques."""
+    torques = [np.ravel(step.controls[name]) for name in sorted(step.controls)]
+    return np.concatenate([np.ravel(step.heel_strike_state), [step.push_off_impulse], *torques])
 
 
 def _num(value):
