@@ -178,12 +178,12 @@ class StepIntegrator:
         gap = float(guard(x, self.body, self.phases.segments[phase], self.swing_foot)[0][1])
         return gap > self.min_gap
 
-    def hidden_peak(self, x_left, phase, which, h, rate_left, rate_right):
-        """(time, state, value) of the peak of event `which` in [0, h] after x_left, where
-        it rises at the left end and falls at the right (its rate's zero, by the Illinois
-        method): a function below zero at both scan points can still cross zero twice
-        between them (the swing foot emerging from its dip through the slope and striking
-        within one scan interval)."""
+    def hidden_extremum(self, x_left, phase, which, h, rate_left, rate_right):
+        """(time, state, value) of the peak or trough of event `which` in [0, h] after x_left,
+        where its rate changes sign between the ends (its zero, by the Illinois method): a
+        function of one sign at both scan points can still cross zero twice between them (a
+        swing foot emerging from its dip through the slope and striking within one scan
+        interval; one dipping through the slope and out again, a strike at the first crossing)."""
         lo, hi, r_lo, r_hi = 0.0, h, rate_left, rate_right
         kept = 0   # which end the last two steps kept (Illinois: halve its rate the second time)
         for _ in range(100):
@@ -194,7 +194,7 @@ class StepIntegrator:
             value, rate = self.event_value(x, phase, which)
             if rate == 0 or hi - lo < self.settings.event_time_tol:
                 break
-            if rate > 0:
+            if np.sign(rate) == np.sign(r_lo):
                 lo, r_lo = t, rate
                 r_hi = r_hi / 2 if kept == 1 else r_hi
                 kept = 1
@@ -266,11 +266,13 @@ def _integrate_phase(integ: StepIntegrator, x0, phase: int, t_left: float, stop_
         candidates = np.zeros(n, dtype=bool)
         for which in watched:
             candidates |= crossed(which, table[which, 0, :-1], table[which, 0, 1:])
-        # The guard below the slope at two scan points, rising then falling between them:
-        # its peak may lie above (an emergence and a heel strike within one interval).
+        # The guard below the slope at two scan points, rising then falling between them: its
+        # peak may lie above (an emergence and a heel strike within one interval); above at
+        # both, falling then rising: its trough may lie below (a strike, and out again).
         guard, guard_rate = table[EVENT_GUARD, 0], table[EVENT_GUARD, 1]
-        hidden = ((guard[:-1] <= 0) & (guard[1:] <= 0) & (guard_rate[:-1] > 0) & (guard_rate[1:] < 0)
-                  if stop_on_guard else np.zeros(n, dtype=bool))
+        peaks = (guard[:-1] <= 0) & (guard[1:] <= 0) & (guard_rate[:-1] > 0) & (guard_rate[1:] < 0)
+        troughs = (guard[:-1] > 0) & (guard[1:] > 0) & (guard_rate[:-1] < 0) & (guard_rate[1:] > 0)
+        hidden = (peaks | troughs) if stop_on_guard else np.zeros(n, dtype=bool)
         candidates |= hidden
         candidates[k_flat:k_flat + 1] = True
         for k in map(int, np.flatnonzero(candidates)):
@@ -280,12 +282,15 @@ def _integrate_phase(integ: StepIntegrator, x0, phase: int, t_left: float, stop_
             for which in watched:
                 v0, v1 = table[which, 0, k], table[which, 0, k + 1]
                 if which == EVENT_GUARD and hidden[k]:
-                    t_peak, x_peak, v_peak = integ.hidden_peak(states[:, k], phase, which, dt, guard_rate[k],
-                                                               guard_rate[k + 1])
-                    if v_peak <= 0:
+                    t_turn, x_turn, v_turn = integ.hidden_extremum(states[:, k], phase, which, dt, guard_rate[k],
+                                                                   guard_rate[k + 1])
+                    if peaks[k] and v_turn > 0:   # the strike after the peak
+                        tk, xk = integ.locate(x_turn, phase, which, dt - t_turn, v_turn, v1)
+                        tk += t_turn
+                    elif troughs[k] and v_turn <= 0:   # the strike before the trough
+                        tk, xk = integ.locate(states[:, k], phase, which, t_turn, v0, v_turn)
+                    else:
                         continue
-                    tk, xk = integ.locate(x_peak, phase, which, dt - t_peak, v_peak, v1)
-                    tk += t_peak
                 elif not crossed(which, v0, v1):
                     continue
                 else:

@@ -15,8 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import quad
 
+import gaitopt
 from gaitopt.cli import main
 from gaitopt.hybrid.integrator import StepIntegrator
 from gaitopt.hybrid.reference import reference_step
@@ -362,3 +365,56 @@ def test_a_heel_strike_just_after_the_swing_foot_emerges_is_found_within_one_sca
     before = [x for t, x in zip(times, run.trajectory.state) if strike - 1 / 64 * 0.31 < t < strike - 1e-12]
     # The last scan point before the strike is below the slope, like the one after it.
     assert swing_foot_height(problem, before[-1], 0) < 0
+
+
+def test_a_swing_foot_dipping_through_the_slope_between_two_scan_points_strikes():
+    """The mirror of the emergence above: the Goswami walker from a perturbed post-impact
+    state whose swing leg barely reaches the slope ahead (found by comparing coarse and fine
+    scans over 400 random states).  On a scan grid of a quarter pendulum time the swing foot
+    is above the slope at the scan points on both sides of its dip through it: the scan
+    missed the strike and the walk fell.  The guard's trough, falling at one scan point and
+    rising at the next, is now located, and below the slope the strike is found before it:
+    the step period of a scan 256 times finer."""
+    from gaitopt.hybrid.ground_contact import swing_foot_height
+
+    problem = load("goswami")
+    state = [-0.3323962832110594, 0.236867347409803, 1.0707704859654716, -0.095001862623045]
+    coarse = SimulationSettings(scan_interval=1 / 4)
+    run = simulate(problem, state, 1, settings=coarse, record=True)
+    assert run.outcome is Outcome.WALKED and len(run.steps) == 1
+    fine = simulate(problem, state, 1, settings=SimulationSettings(scan_interval=1 / 1024))
+    assert run.steps[0].step_period == pytest.approx(fine.steps[0].step_period, abs=1e-10)
+    strike = run.steps[0].step_period
+    times = np.array(run.trajectory.time)
+    before = [x for t, x in zip(times, run.trajectory.state) if t < strike - 1e-12]
+    assert swing_foot_height(problem, before[-1], 0) > 0
+    # The scan point after the strike, had the stance gone on through it, is above the slope too.
+    h = times[1] - times[0]   # the trajectory holds the scan points
+    after = (math.floor(strike / h) + 1) * h
+    through, _ = integrate_stance(problem, state, after)
+    assert through.time[-1] == pytest.approx(after) and swing_foot_height(problem, through.state[-1], 0) > 0
+
+
+@pytest.fixture(scope="module")
+def goswami_state():
+    problem = load("goswami")
+    return problem, np.array(gaitopt.solve(problem).state0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(offset=st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4))
+def test_the_first_step_does_not_depend_on_the_scan_grid(goswami_state, offset):
+    """From post-impact states about the Goswami gait's (offsets up to 0.05 rad in the angles,
+    0.3 and 0.5 rad/s in the rates), a scan grid of a quarter pendulum time (64 times the
+    default's spacing) and one of 1/1024 give the same first step: its outcome, and its step
+    period to CVODES' accuracy over it (the grids restart CVODES at other times: steps of 2 s
+    differ by 1.3e-9 s).  Every event between two scan points of the coarse grid must be
+    found as on the fine one, hidden crossings included: a missed one changes the outcome or
+    moves the step's end by a good part of a scan interval."""
+    problem, state0 = goswami_state
+    state = state0 + np.array(offset) * [0.05, 0.05, 0.3, 0.5]
+    coarse = simulate(problem, state, 1, settings=SimulationSettings(scan_interval=1 / 4))
+    fine = simulate(problem, state, 1, settings=SimulationSettings(scan_interval=1 / 1024))
+    assert coarse.outcome is fine.outcome
+    if fine.steps:
+        assert coarse.steps[0].step_period == pytest.approx(fine.steps[0].step_period, abs=1e-8)
