@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 
 from gaitopt.amputee.asymmetry import Objective, SymmetryTarget
@@ -14,6 +15,7 @@ from gaitopt.amputee.symmetrize import (
     symmetrize,
 )
 from gaitopt.cli.common import (
+    NUMBER,
     Failure,
     Interrupted,
     UsageError,
@@ -65,13 +67,16 @@ def parse_bounds(texts) -> dict:
         low, sep2, high = rest.partition(":")
         if not (sep and sep2):
             raise UsageError(f"--bounds '{text}': expected KEY=LOW:HIGH")
-        try:
-            bounds[key.strip()] = (float(low), float(high))
-        except ValueError:
+        if not (NUMBER.fullmatch(low.strip()) and NUMBER.fullmatch(high.strip())):
             raise UsageError(f"--bounds '{text}': expected KEY=LOW:HIGH (SI units), e.g. "
-                             "legs.prosthetic.foot.gain=0.5:4") from None
+                             "legs.prosthetic.foot.gain=0.5:4")
+        if math.isnan(float(low)) or math.isnan(float(high)):
+            raise UsageError(f"--bounds '{text}': LOW and HIGH must be numbers (-inf and inf for none)")
         if not float(low) < float(high):
             raise UsageError(f"--bounds '{text}': LOW must be below HIGH")
+        if key.strip() in bounds:
+            raise UsageError(f"--bounds '{text}': {key.strip()} is bounded twice")
+        bounds[key.strip()] = (float(low), float(high))
     return bounds
 
 

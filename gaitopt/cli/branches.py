@@ -227,10 +227,13 @@ def _continue_inputs(args, saved_start=None):
             raise UsageError(f"--restart {args.restart}: the saved branch has no points")
         _, point, _ = saved.point_at(args.point)
         base = saved.points[0].gait.problem
-        if args.problem is not None:
-            _same_problem(load_problem(args), base, saved.parameter, args.restart)
         if args.param is None:
             args.param = saved.parameter
+        fixed = [text for text in args.set or [] if text.partition("=")[0].strip() in (saved.parameter, args.param)]
+        if fixed:   # it would be ignored: the point's own value is the start
+            raise UsageError(f"--set {fixed[0]}: a restart starts at its point's {saved.parameter}; leave it out")
+        if args.problem is not None:
+            _same_problem(load_problem(args), base, saved.parameter, args.restart)
         if args.start is not None:
             raise UsageError("--restart starts at its --point: leave out --from")
         problem = base if args.param == saved.parameter else point.gait.problem

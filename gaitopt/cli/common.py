@@ -92,14 +92,17 @@ def integer(minimum: int, maximum: int | None = None):
     return parse
 
 
+NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(inf|infinity|nan)", re.IGNORECASE)
+"""A number as the options take it (no digit separators: '1_0' is no 10 typed by mistake)."""
+
+
 def number(low: float | None = None, high: float | None = None, low_open: bool = False,
            high_open: bool = False):
     """An argparse type: a finite number within the bounds given."""
     def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+        if not NUMBER.fullmatch(text.strip()):   # float() also takes '1_0'
+            raise argparse.ArgumentTypeError(f"'{text}' is not a number")
+        value = float(text)
         if not math.isfinite(value):
             raise argparse.ArgumentTypeError(f"{text} is not a finite number")
         if low is not None and (value < low or (low_open and value == low)):
@@ -213,10 +216,6 @@ MAX_START_DEPTH = 1e-3
 """--state is refused where its trailing (swing) foot starts deeper below the slope than this
 part of the shortest leg's length (1 mm for a 1 m leg): a post-impact state has that foot
 on the slope, and a state typed to a few digits misses it by far less."""
-
-
-NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(inf|infinity|nan)", re.IGNORECASE)
-"""A number as --state takes it (no digit separators: '1_0' is no 10 typed by mistake)."""
 
 
 def parse_state(given: list[str] | str | None, problem: Problem | None = None):

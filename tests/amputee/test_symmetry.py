@@ -204,6 +204,11 @@ def test_symmetrize_command(capsys):
     (["--vary", "left.foot.gain"], "name a leg's key as the problem file does, 'legs.physiological.<key>'"),
     (["--vary", "legs.left.foot.gain"], "no leg 'left'; legs are physiological, prosthetic"),
     (["--bounds", "legs.prosthetic.foot.gain=3"], "LOW:HIGH"),
+    # new users' trials: NaN was "LOW must be below HIGH", a key bounded twice kept the last
+    (["--bounds", "legs.prosthetic.foot.gain=1:nan"], "LOW and HIGH must be numbers"),
+    (["--bounds", "legs.prosthetic.foot.gain=1_0:20"], "LOW:HIGH (SI units)"),
+    (["--bounds", "legs.prosthetic.foot.gain=0.5:4", "--bounds", "legs.prosthetic.foot.gain=1:2"],
+     "legs.prosthetic.foot.gain is bounded twice"),
     (["--stability-margin", "1.5"], "argument --stability-margin: 1.5 must be < 1"),
 ])
 def test_symmetrize_bad_input(capsys, args, fragment):

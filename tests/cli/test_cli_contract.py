@@ -650,3 +650,11 @@ def test_a_range_end_a_ratio_cannot_take_names_the_ratio_and_the_key_it_sets(cap
                  "--to", "mass_ratio=-1", "--kind", "period-doubling"]) == 2
     assert one_error_line(capsys.readouterr().err) == ("gaitopt: error: --to: mass_ratio = -1 sets key 'hip_mass' "
                                                        "= -5.0: must be a number > 0 (kg)")
+
+
+@pytest.mark.parametrize("argv", [["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "1_0"],
+                                  ["optimize", "goswami", "--speed", "0_5"]])
+def test_a_number_option_refuses_digit_separators(argv, capsys):
+    """float() reads '1_0' as 10: a number option takes the numbers --state takes."""
+    assert main(argv) == 2
+    assert "is not a number" in one_error_line(capsys.readouterr().err)

@@ -231,6 +231,9 @@ def test_a_gait_solved_from_another_folder_starts_a_continuation(capsys, monkeyp
     (["continue", "--restart", "{branch}", "--point", "PD1", "--to", "4.6", "--set", "hip_mass=9"],
      "--set changes PROBLEM"),
     (["continue", "--restart", "{branch}", "--point", "PD1", "--to", "4.6", "--period", "2"], "--period: a restart"),
+    # A new user's trial: the continued key set beside a restart was ignored.
+    (["continue", "goswami", "--restart", "{branch}", "--point", "PD1", "--to", "4.6", "--set", "slope_deg=4"],
+     "--set slope_deg=4: a restart starts at its point's slope_deg"),
     (["continue", "goswami", "--param", "slope_deg", "--to", "4"], "--from is required"),
     (["continue", "--restart", "{branch}", "--point", "PD1", "--to", "4", "--csv", "{missing_folder}/x.csv"],
      "there is no folder"),
