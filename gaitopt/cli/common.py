@@ -245,14 +245,21 @@ def parse_state(given: list[str] | str | None, problem: Problem | None = None):
         if max(abs(v) for v in values[2:]) > MAX_RATE * unit:
             raise UsageError(f"--state '{text}': rates beyond {MAX_RATE:g} x the walker's pendulum rate "
                              f"sqrt(g / L) = {unit:.4g} rad/s are outside what the model walks")
-        from gaitopt.hybrid.ground_contact import swing_foot_height
+        from gaitopt.hybrid.ground_contact import swing_foot_place
 
         # The pivot model's feet lie on the rolling feet's shapes (to micrometres).
         shapes = problem if problem.model.continuous else problem.rolling_limit()
-        depth = -swing_foot_height(shapes, values, problem.first_stance)
-        if depth > MAX_START_DEPTH * min(leg.length for leg in problem.legs):
-            raise UsageError(f"--state '{text}': the swing foot starts {1000 * depth:.3g} mm below the slope; a "
+        height, ahead = swing_foot_place(shapes, values, problem.first_stance)
+        shortest = min(leg.length for leg in problem.legs)
+        if -height > MAX_START_DEPTH * shortest:
+            raise UsageError(f"--state '{text}': the swing foot starts {-1000 * height:.3g} mm below the slope; a "
                              "post-impact state has the trailing foot on the slope (its height there is 0)")
+        if abs(height) <= MAX_START_DEPTH * shortest and ahead > 0:
+            # The state at heel strike, before the impact: nothing would carry the leading foot
+            # onto the slope again, and the walk falls at once.
+            raise UsageError(f"--state '{text}': the swing foot is on the slope {100 * ahead:.3g} cm ahead of the "
+                             "stance foot, as before a heel strike; a post-impact state has the trailing foot "
+                             "on the slope behind it (solve --json gives one as state0)")
     return values
 
 

@@ -362,10 +362,17 @@ def swing_foot_height(problem: Problem, x, stance: int | None = None) -> float:
     """m: the height above the slope of the swing foot's lowest point at state x (stance
     leg `stance`, default the problem's `first_stance`): at a post-impact state the
     trailing foot is on the slope, 0."""
+    return swing_foot_place(problem, x, stance)[0]
+
+
+def swing_foot_place(problem: Problem, x, stance: int | None = None) -> tuple[float, float]:
+    """m: (height above the slope, distance ahead of the stance contact along it) of the
+    swing foot's lowest point at state x: the heel-strike guard's two parts."""
     model = WalkerModel(problem)
     stance = problem.first_stance if stance is None else stance
     x = np.asarray(x, dtype=float)
     phases = model.phases(stance)
     segment = phases.segments[min(phases.index(float(x[0])), phases.count - 1)]
     guard = model.numeric(stance)["guard"]
-    return float(guard(x, model.body(stance), segment, model.foot(1 - stance))[0][0])
+    height, ahead = np.ravel(guard(x, model.body(stance), segment, model.foot(1 - stance))[0])[:2]
+    return float(height), float(ahead)

@@ -150,6 +150,8 @@ def test_a_problem_file_that_is_not_utf8_is_one_line(tmp_path, capsys):
 @pytest.mark.parametrize("state, fragment", [
     ("nan,0,1,1", "must be finite"), ("0.1,-0.1,inf,1", "must be finite"),
     ("1e300,0,1,1", "within +-pi/2"), ("0.1,-0.1,1e10,1e10", "pendulum rate"), ("1,2", "four numbers"),
+    # the Goswami gait's heel-strike pose (before the impact): the walk fell at once, 0 steps
+    ("0.27102868,-0.27102868,1.0,0.5", "the swing foot is on the slope 53.5 cm ahead of the stance foot"),
 ])
 def test_a_state_that_is_not_a_walker_state_is_refused(state, fragment, capsys):
     assert main(["simulate", "goswami", "--state", state]) == 2
