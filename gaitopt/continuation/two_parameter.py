@@ -294,7 +294,7 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
         candidates += [s.point for b in branch.all_branches() for s in b.special
                        if s.kind is kind and s.point is not None and s.point.gait.converged
                        and not doubles_its_half(s.point.gait, orbit)]
-        ends.append(f"{branch.points[-1].parameter:.6g} ({branch.ending})" if branch.points else "its start")
+        ends.append(_reached(branch, gait.period))
     if not candidates:
         reached = [f"{b:g}" + (" (the end of its range)" if b != v1 + sign * reach else "")
                    for b, sign in zip(bounds, (-1, 1))]
@@ -307,6 +307,18 @@ def locate_special_point(pair: ParameterPair, condition: Condition, v1: float, v
         raise NoGaitError(f"the {kind.value} at {k1} = {nearest.parameter:.8g} found by continuation does not "
                           "solve the augmented system onto a verified gait")
     return found
+
+
+def _reached(branch, period: int) -> str:
+    """Where a branch of the K-step gait ended, for the message of a point not found."""
+    if not branch.points:
+        return "its start"
+    last, value = (branch.special[-1] if branch.special else None), branch.points[-1].parameter
+    if last is not None and last.kind is SpecialKind.PERIOD_DOUBLING and last.action is SpecialAction.STOPS:
+        half = period // 2   # the doubled branch met the gait it doubles: that gait's point, not its own
+        return (f"{value:.6g} (where it meets the period-{half} gait it doubles: that gait's period doubling, "
+                f"followed with period {half}, --period {half})")
+    return f"{value:.6g} ({branch.ending})"
 
 
 def continue_special_point(problem: Problem, kind: Condition | str, params: tuple[str, str],

@@ -216,6 +216,18 @@ def test_no_special_point_to_start_from_is_exit_1_naming_where_it_was_searched(c
            "to 4.5: it reaches 1.5 (range covered) and 4.5 (range covered)" in err
 
 
+def test_a_doubled_branch_ending_where_it_is_born_names_the_gait_it_doubles(capsys):
+    """The period-2 gait at 4.45 deg, followed down in the mass ratio, meets the period-1 gait
+    it doubles at 1.837 (that gait's period doubling: at mass_ratio 2 it lies at 4.3909 deg,
+    results/regions) and up to 3 has no doubling of its own; the message said only 'period
+    doubling' of where it ended (a new user's trial)."""
+    code, _, err = run(capsys, "continue2", "goswami", "--kind", "period-doubling", "--params", "mass_ratio,slope_deg",
+                       "--start", "mass_ratio=2,slope_deg=4.45", "--to", "slope_deg=4.6", "--period", "2")
+    assert code == 1 and len(err.strip().splitlines()) == 1, err
+    assert "it reaches 1.83728 (where it meets the period-1 gait it doubles: that gait's period doubling, followed " \
+           "with period 1, --period 1) and 3 (range covered)" in err
+
+
 def test_the_command_writes_the_curve(capsys, tmp_path):
     code, out, _ = run(capsys, "continue2", "goswami", "--kind", "period-doubling", "--params", "slope_deg,mass_ratio",
                        "--start", "slope_deg=4.35,mass_ratio=2", "--to", "mass_ratio=1.9", "--period", "1",
