@@ -53,8 +53,8 @@ from gaitopt.amputee.asymmetry import (
     asymmetry,
     symmetry_function,
 )
+from gaitopt.amputee.bracketing import bracketing_start
 from gaitopt.amputee.design import (
-    DesignParameter,
     design_parameters,
     problem_at,
 )
@@ -65,7 +65,8 @@ from gaitopt.model.problem import Problem, require_problem
 from gaitopt.periodic.attractor import AttractorSettings
 from gaitopt.periodic.gait import Gait, describe, integration_error
 from gaitopt.periodic.guesses import guess_from_steps
-from gaitopt.periodic.orbit import judge, solve, solve_near, system_for
+from gaitopt.periodic.orbit import judge, solve, system_for
+from gaitopt.periodic.phase_changes import replanned
 from gaitopt.periodic.settings import (
     GaitError,
     NoGaitError,
@@ -250,7 +251,8 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
         return _judged(replace(result, both=both), settings, tell)
     if _meets(result, settings, both):
         return _judged(_accepted(result, design, both, f"Ipopt: {result.status}"), settings, tell)
-    bracket = None if both or len(design) != 1 else _bracketing_start(problem, design[0], target, settings, gait0)
+    bracket = None if both or len(design) != 1 else bracketing_start(problem, design[0], target, settings.orbit,
+                                                                          gait0)
     retry = None
     if bracket is not None:
         # A second start where the asymmetry is known to change sign nearby: the NLP from
@@ -383,51 +385,6 @@ def _judged(result: SymmetryResult, settings: SymmetrySettings, progress=None) -
     return replace(result, gait=judge(result.gait, settings=orbit))
 
 
-def _bracketing_start(problem: Problem, design: "DesignParameter", target: SymmetryTarget,
-                      settings: SymmetrySettings, gait0: Gait, factor: float = 1.25, steps: int = 8):
-    """(value, gait) next to the sign change of the asymmetry nearest the nominal value of
-    one design parameter, or None: gaits at nominal x factor^k, k = 1 ... steps, in both
-    directions within the bounds (each warm-started from its neighbour), the thesis'
-    sweep used only to find a start for the NLP."""
-    try:
-        difference0 = asymmetry(gait0).difference(target)
-    except GaitError:   # a start gait without an even number of steps
-        return None
-    sign0 = np.sign(difference0)
-    nominal = design.nominal if design.nominal != 0 else design.scale
-    walks = []
-    for direction in (1, -1):
-        values = [nominal * factor ** (direction * k) for k in range(1, steps + 1)]
-        walks.append([v for v in values if design.lower <= v <= design.upper])
-    found = []   # (distance of the sign change from the nominal, value, gait)
-    for values in walks:
-        previous, previous_value = gait0, design.nominal
-        previous_difference = difference0
-        for value in values:
-            if found and abs(value - design.nominal) > found[0][0]:
-                break   # any sign change further on is further from the nominal than the one found
-            try:
-                candidate = problem_at(problem, (design,), [value])
-            except ProblemError:   # beyond the key's valid range (an arc longer than a quarter circle)
-                break
-            gait = solve_near(previous, candidate, settings.orbit)
-            if not gait.converged:
-                gait = solve(candidate, settings.orbit)
-            if not gait.converged:
-                break
-            difference = asymmetry(gait).difference(target)
-            if np.sign(difference) != sign0:
-                # the end of the bracket whose gait is closer to symmetric
-                closer = (value, gait) if abs(difference) <= abs(previous_difference) else (previous_value, previous)
-                found.append((abs(value - design.nominal), *closer))
-                break
-            previous, previous_value, previous_difference = gait, value, difference
-    if not found:
-        return None
-    _, value, gait = min(found, key=lambda item: item[0])
-    return value, gait
-
-
 # A gait whose shooting intervals integrate less accurately than this is re-meshed.
 REMESH_ERROR = 1e-10
 
@@ -436,7 +393,9 @@ def _solve_remeshed(problem, system, z0, v0, margin0, design, target, settings, 
                     both: bool = False, least_squares: bool = False, closest: bool = False,
                     progress=None) -> SymmetryResult:
     """Solve the NLP; where the answer's durations outgrow the shooting mesh of the
-    start, re-mesh from the answer and solve again (at most three times)."""
+    start, re-mesh from the answer, and where Ipopt stops on the edge of the start's
+    phase plan (a phase of no duration), re-plan there; and solve again (three times
+    at most)."""
     for _ in range(3):
         nlp = symmetry_nlp(problem, system, design, target, settings, least_squares, both,
                            nodes_ahead(problem, system, design, settings, z0, v0))
@@ -445,6 +404,11 @@ def _solve_remeshed(problem, system, z0, v0, margin0, design, target, settings, 
             progress(f"{'closest gait' if closest else 'symmetry'} NLP: {stats['return_status']}")
         result = _result(problem, system, design, target, settings, z, v, stats, started, closest, both)
         gait = result.gait
+        moved = None if result.converged or gait is None else replanned(
+            gait.problem, system, z, parameter_vector(gait.problem), settings.orbit)
+        if moved is not None:   # stopped on the edge of its phase plan: the gait may lie on the next plan's
+            (system, z0), v0 = moved, v
+            continue
         if gait is None or not gait.steps:
             return result
         error = gait.integration_error

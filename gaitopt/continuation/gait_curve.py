@@ -11,8 +11,8 @@ import numpy as np
 from gaitopt.continuation.parameters import ContinuationParameter
 from gaitopt.hybrid.ground_contact import ground_contact
 from gaitopt.model.problem import Problem
-from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.gait import Gait, describe
+from gaitopt.periodic.phase_changes import phase_margins
 from gaitopt.periodic.settings import OrbitSettings
 from gaitopt.periodic.shooting import ShootingSystem, SolverReport, parameter_vector
 
@@ -80,26 +80,9 @@ def floquet_tests(gait: Gait) -> dict:
 
 
 def structure_tests(curve: GaitCurve, w) -> dict:
-    """Margins that vanish when a phase of a step vanishes or a new one appears."""
-    system, z = curve.system, curve.z(w)
-    problem = curve.problem(w)
-    model = WalkerModel(problem)
-    ends = system.step_end_states(z, curve.p(w))
-    tests = {}
-    for k, step in enumerate(system.plan):
-        phases = model.phases(step.stance)
-        bounds, count = phases.boundaries, phases.count
-        first, last = step.phases[0].phase, step.phases[-1].phase
-        theta_start = z[system.node_index[k][0][0]]
-        theta_end = ends[0, k]
-        if len(step.phases) > 1:
-            tests[f"{k}:first_vanishes"] = z[system.duration_index[k][0]]
-            tests[f"{k}:last_vanishes"] = z[system.duration_index[k][-1]]
-        if first > 0:
-            tests[f"{k}:previous_appears"] = theta_start - bounds[first - 1]
-        if last < count - 1:
-            tests[f"{k}:next_appears"] = bounds[last] - theta_end
-    return tests
+    """Margins that vanish when a phase of a step vanishes or a new one appears
+    (`periodic.phase_changes.phase_margins`)."""
+    return phase_margins(curve.problem(w), curve.system, curve.z(w), curve.p(w))
 
 
 def physical_tests(curve: GaitCurve, w) -> dict:

@@ -91,13 +91,14 @@ from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.guesses import finer_plan, guess_from_steps, phase_sequence
 from gaitopt.periodic.orbit import solve, system_for
+from gaitopt.periodic.phase_changes import changed_phases
 from gaitopt.periodic.settings import (
     GaitError,
     NoGaitError,
     OrbitSettings,
     check_continuous,
 )
-from gaitopt.periodic.shooting import PhasePlan, StepPlan, parameter_vector
+from gaitopt.periodic.shooting import parameter_vector
 
 GENUINE_TOL = 1e-3
 """How near -1 (+1) a multiplier must lie where a period doubling (fold) is located; a located
@@ -360,46 +361,12 @@ class Continuation(ArclengthContinuation):
         return f"{text}, {leg} stance"
 
     def _replan(self, curve: GaitCurve, w, name, direction):
-        step_index, what = name.split(":")
-        k = int(step_index)
-        system = curve.system
-        plan = list(system.plan)
-        step = plan[k]
-        phases = list(step.phases)
-        z = curve.z(w)
-        model = WalkerModel(curve.problem(w))
-        kinds = model.phases(step.stance).kinds
-        blocks = []  # per step, per phase: (interval nodes, duration)
-        for kk, st in enumerate(system.plan):
-            blocks.append([([z[i:i + 4] for i in system.node_index[kk][j]], z[system.duration_index[kk][j]])
-                           for j in range(len(st.phases))])
-        ends = system.step_end_states(z, curve.p(w))
-        if what == "first_vanishes":
-            phases.pop(0)
-            blocks[k].pop(0)
-        elif what == "last_vanishes":
-            phases.pop()
-            blocks[k].pop()
-        elif what == "previous_appears":
-            new = phases[0].phase - 1
-            phases.insert(0, PhasePlan(new, kinds[new], 1, 1))
-            blocks[k].insert(0, ([blocks[k][0][0][0]], 0.0))
-        else:
-            new = phases[-1].phase + 1
-            phases.append(PhasePlan(new, kinds[new], 1, 1))
-            blocks[k].append(([ends[:, k]], 0.0))
-        plan[k] = StepPlan(step.stance, tuple(phases))
-        z_new = []
-        for per in blocks:
-            for nodes, duration in per:
-                for node in nodes:
-                    z_new.extend(node)
-                z_new.append(duration)
+        plan, z_new = changed_phases(curve.problem(w), curve.system, curve.z(w), curve.p(w), name)
         try:
-            new_system = system_for(curve.problem(w), tuple(plan), self.orbit)
+            new_system = system_for(curve.problem(w), plan, self.orbit)
         except RuntimeError:
             return None
-        new_curve, w_new = curve.with_system(new_system, np.array(z_new), w)
+        new_curve, w_new = curve.with_system(new_system, z_new, w)
         _, jac = new_curve.terms(w_new)
         hint = np.zeros(new_curve.n + 1)
         hint[-1] = direction[-1]

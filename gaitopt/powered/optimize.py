@@ -35,6 +35,7 @@ from gaitopt.powered.actuators import (
     Actuator,
     OpenLoopSettings,
     PoweredSettings,
+    WorkObjective,
 )
 from gaitopt.powered.nlp import powered_nlp
 from gaitopt.powered.result import PoweredGait, PoweredStep, Verdict
@@ -243,6 +244,7 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
             heel_strike_state=[float(v) for v in strike],
             work={a.value: float(np.sum(works[a])) for a in system.working},
             positive_work={a.value: float(np.sum(np.maximum(works[a], 0))) for a in system.working},
+            positive_work_nlp={a.value: float(np.sum(np.maximum(works[a], 0))) for a in system.working},
             controls={a.value: [float(w[cols.controls[m]]) for cols in intervals]
                       for m, a in enumerate(system.torques)},
             interval_durations=[[float(w[c.duration]) for c in phase] for phase in system.columns[k]]))
@@ -265,6 +267,10 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
         return PoweredGait(converged=False, verdict=Verdict.SIMULATION_FAILED,
                            reason=f"the independent simulation of the controls failed: "
                            f"{check.reason}", **base)
+    # Each step's positive work is the simulated power's (the NLP's count stays beside it).
+    steps = tuple(dataclasses.replace(step, positive_work={a.value: float(v) for a, v in simulated.items()})
+                  for step, simulated in zip(steps, check.step_positive_work))
+    base = dict(base, steps=steps)
     work_error = max([abs(check.work[a] - v) / max(1.0, abs(v)) for a, v in nlp_work.items()] or [0.0])
     positive = float(sum(check.positive_work.values()))
     length = float(np.mean(descriptors[2]))
@@ -290,9 +296,14 @@ def active_limits(system, settings: PoweredSettings, w, p, min_gap: float) -> tu
     step the model allows) and the actuators' bounds."""
     out = []
     if np.any(system.values("gaps", w, p) <= min_gap * (1 + 1e-6) + 1e-12):
+        # What could move it, of what the settings do not already ask (an outside check: the
+        # cost of transport as the objective was still named as the way out).
+        ways = [way for way, asked in (("a step-length target", settings.step_length is not None),
+                                       ("the cost of transport as the objective",
+                                        settings.objective is WorkObjective.COST_OF_TRANSPORT)) if not asked]
         out.append(f"a heel strike lands at the least gap ahead of the stance contact ({min_gap:g} m, "
-                   "min_heel_strike_gap): the shortest step the model allows; a step-length target or the cost "
-                   "of transport moves it")
+                   "min_heel_strike_gap): the shortest step the model allows"
+                   + (f"; {' or '.join(ways)} may move it" if ways else ""))
     bounds = {Actuator.HIP: settings.max_hip_torque, Actuator.STANCE_TORQUE: settings.max_stance_torque,
               Actuator.PUSH_OFF_TORQUE: settings.max_push_off_torque}
     for m, a in enumerate(system.torques):

@@ -63,9 +63,12 @@ class PoweredStep:
     collision_loss: float    # J, kinetic energy the collision takes after the push
     heel_strike_state: list  # the state before the push-off and the collision (rad, rad/s)
     work: dict               # actuator name -> net work in this step (J)
-    positive_work: dict      # actuator name -> positive work in this step (J), interval by interval
+    positive_work: dict      # actuator name -> positive work in this step (J): the simulated power's
     controls: dict           # torque actuator name -> the interval torques (N m)
     interval_durations: list  # s, per stance phase
+    positive_work_nlp: dict = field(default_factory=dict)
+    """The NLP's count of `positive_work`, interval by interval (the simulation's differs where a
+    power changes sign within a substep; a gait whose totals differ by 1 % is not verified)."""
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,8 @@ class Replay:
     samples: dict | None = None
     """With `record`: time (s, from the start), state, stance leg, phase and step of the
     samples (the `WalkGeometry` inputs, gaitopt.plots.walker)."""
+    step_positive_work: tuple = ()
+    """Per step of the plan: Actuator -> its positive work in that step (J), from the power."""
 
 
 def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = False,
@@ -76,10 +78,11 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
     feet = (np.asarray(p[BODY_SIZE:BODY_SIZE + sizes[0]]), np.asarray(p[BODY_SIZE + sizes[0]:]))
     work = {a: 0.0 for a in system.working}
     positive = {a: 0.0 for a in system.working}
-    periods = []
+    periods, per_step = [], []
     samples = {"time": [], "state": [], "stance": [], "phase": [], "step": []} if record else None
     clock = 0.0
     for k, step in enumerate(system.plan):
+        before = dict(positive)
         s = step.stance
         f = step_functions(system.structures[s], system.structures[1 - s])
         body = body0 if s == 0 else np.array(swap_roles(body0.tolist()), dtype=float).ravel()
@@ -182,10 +185,12 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
             positive[Actuator.PUSH_OFF] += max(float(push_work), 0.0)
         x = np.array(x_plus, dtype=float).ravel()
         periods.append(elapsed)
+        per_step.append({a: positive[a] - before[a] for a in positive})
     steps = len(system.plan)
     error = float(np.max(np.abs(x - x0)))
     return Replay(True, "", error, {a: v / steps for a, v in work.items()},
-                  {a: v / steps for a, v in positive.items()}, np.array(periods), x, samples=samples)
+                  {a: v / steps for a, v in positive.items()}, np.array(periods), x, samples=samples,
+                  step_positive_work=tuple(per_step))
 
 
 def schedule_refusal(system, problem, w) -> str:

@@ -170,6 +170,26 @@ def test_a_stalled_nlp_is_restarted_next_to_the_sign_change():
     assert abs(result.asymmetry.period_difference) < 1e-10 and result.gait.verification_error < 1e-8
 
 
+@pytest.mark.parametrize("arc", [0.198, 0.20, 0.21])
+def test_a_symmetric_gait_on_another_phase_plan_is_found(arc):
+    """An outside check's case: the mid person's period-symmetric stride at forefoot arcs
+    of 0.196-0.215 m has its prosthetic step strike on the parabola, 0.1958 m ahead, before
+    the toe phase (its own model: gain 0.88927, periodic to 2.4e-11).  The start stride has
+    the toe phase, and Ipopt squeezed it to no duration and stopped infeasible; the NLP is
+    solved again on the plan without it.  Past the toe's start (arc 0.22 and more) it is
+    the same stride, which gaitopt found before."""
+    problem = load(MID).with_values({"legs.prosthetic.foot.forefoot_arc": arc})
+    result = symmetrize(problem, SymmetryTarget.PERIOD)
+    assert result.converged, result.reason
+    assert result.parameters["legs.prosthetic.foot.gain"] == pytest.approx(0.88927, abs=1e-5)
+    assert abs(result.asymmetry.period_difference) < 1e-10 and result.gait.verification_error < 1e-8
+    prosthetic = [step for step in result.gait.plan if step.stance == 1][0]
+    assert [phase.kind.value for phase in prosthetic.phases] == ["pivot", "parabola"]
+    wider = symmetrize(load(MID).with_values({"legs.prosthetic.foot.forefoot_arc": 0.25}), SymmetryTarget.PERIOD)
+    assert wider.parameters["legs.prosthetic.foot.gain"] == pytest.approx(
+        result.parameters["legs.prosthetic.foot.gain"], abs=1e-8)
+
+
 def test_locus_point_matches_a_one_parameter_solve(mid, mid_stride):
     first = symmetrize(mid, SymmetryTarget.PERIOD, ("legs.prosthetic.foot.gain",), start=mid_stride)
     locus = symmetry_locus(mid, SymmetryTarget.PERIOD, stop=0.2, both_ways=False, start_result=first,
@@ -265,13 +285,19 @@ def test_the_closest_gait_of_a_failed_symmetry_solve_is_a_verified_gait():
     shooting equations were not solved (the simulation missed it by 0.98): asymmetry
     -0.105 s at gain 3.375, where the problem's own foot walks at -0.057 s and the gait at
     gain 3.375 at -0.373 s.  The closest reported is a verified gait, no more asymmetric
-    than the start."""
+    than the start.  (Without bounds, the symmetric stride at gain 0.8476 is found since the
+    NLP is solved again on the plan without the prosthetic toe phase that Ipopt squeezed to
+    nothing: it strikes before the toe; strongly unstable, spectral radius 295.  The bounds
+    1-4 leave it out.)"""
     foot = {"kind": "parabola", "gain": 1.5, "hindfoot_arc": 0.03}
     problem = from_dict({"name": "amputee 1.80 m 90 kg", "slope_deg": 2.0, "first_stance": "physiological",
                          "person": {"height": 1.8, "mass": 90.0},
                          "legs": {"physiological": {"foot": {**foot, "forefoot_arc": 0.14}},
                                   "prosthetic": {"prosthesis_mass": 2.0, "foot": {**foot, "forefoot_arc": 0.17}}}})
-    result = symmetrize(problem, SymmetryTarget.PERIOD)
+    found = symmetrize(problem, SymmetryTarget.PERIOD)
+    assert found.converged and found.parameters["legs.prosthetic.foot.gain"] == pytest.approx(0.84756, abs=1e-4)
+    assert abs(found.asymmetry.period_difference) < 1e-10 and found.gait.verification_error < 1e-8
+    result = symmetrize(problem, SymmetryTarget.PERIOD, bounds={"legs.prosthetic.foot.gain": (1.0, 4.0)})
     assert not result.converged and result.closest
     assert result.gait.converged and result.gait.verification_error < 1e-8
     start = solve(problem, OrbitSettings(period=2))
