@@ -172,7 +172,11 @@ def ground_contact_line(contact) -> str:
             f"({contact.least_normal_reaction / contact.body_weight:.3g} of the body weight); friction needed "
             f"{contact.friction_needed:.4g} (heel strike {contact.impact_friction_needed:.4g}); heel-strike "
             f"impulse normal {contact.least_impact_normal:.4g} N s; trailing foot leaves at "
-            f"{contact.least_trailing_lift_off:.3g} m/s")
+            f"{contact.least_trailing_lift_off:.3g} m/s"
+            # A knee-less swing foot passing through the slope is followed (assumption A1), but
+            # said: a new user's walker passed 10 mm below it, beyond the heel-strike gap.
+            + (f"; the swing foot passes {-1000 * contact.swing_clearance:.3g} mm below the slope ahead of the "
+               "stance foot (scuffing, which the model ignores: assumption A1)" if contact.swing_foot_touches else ""))
 
 
 def distinct_files(*named: tuple[str, str | Path | None]) -> None:

@@ -22,15 +22,17 @@ import scipy.linalg
 
 from gaitopt.base import interrupts
 from gaitopt.hybrid.events import min_heel_strike_gap
+from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.model.feet import end_positions
 from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem, require_problem
-from gaitopt.model.walker import BODY_SIZE, swap_roles
+from gaitopt.model.walker import BODY_SIZE, WalkerModel, swap_roles
 from gaitopt.periodic.interval_maps import numeric_interval_map
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import GaitError, NoGaitError, OrbitSettings
 from gaitopt.periodic.shooting import parameter_vector, unknown_layout
 from gaitopt.powered.actuators import (
+    LEG_ACTUATORS,
     TORQUES,
     Actuator,
     OpenLoopSettings,
@@ -367,6 +369,24 @@ def check_problem(problem: Problem, settings: PoweredSettings, period: int) -> N
     if settings.unpowered_legs and period < 2:
         raise GaitError(f"unpowered_legs {', '.join(settings.unpowered_legs)}: a 1-step gait has one stance leg, "
                         "so every step would lose its push-off; set a period of 2 (a stride)")
+    legs = set(dict.fromkeys(names))
+    dead = [a.value for a in settings.actuators if a in LEG_ACTUATORS and legs <= set(settings.unpowered_legs)]
+    if dead:
+        raise GaitError(f"unpowered_legs: every leg is unpowered, so {', '.join(dead)} acts on no step (leave "
+                        f"{'it' if len(dead) == 1 else 'them'} out of the actuators)")
+    # A bound or setting of an actuator that is not there changes nothing: said, not ignored.
+    for name, actuator in (("max_hip_torque", Actuator.HIP), ("max_stance_torque", Actuator.STANCE_TORQUE),
+                           ("max_push_off", Actuator.PUSH_OFF), ("max_push_off_torque", Actuator.PUSH_OFF_TORQUE),
+                           ("push_off_fraction", Actuator.PUSH_OFF_TORQUE)):
+        given = getattr(settings, name) != getattr(PoweredSettings, name)   # not the default
+        if given and actuator not in settings.actuators:
+            raise GaitError(f"{name}: there is no {actuator.value} actuator (actuators: "
+                            f"{', '.join(a.value for a in settings.actuators) or 'none'})")
+    limit = SimulationSettings().max_step_time * WalkerModel(problem).time_scale
+    if settings.step_period is not None and settings.step_period > limit:   # the mean: some step is longer
+        raise GaitError(f"step_period {settings.step_period:g} s: longer than the simulation that verifies the "
+                        f"gait follows a step ({limit:.3g} s, max_step_time = {SimulationSettings().max_step_time:g} "
+                        "pendulum times)")
     targets = [name for name in ("speed", "step_length", "step_period") if getattr(settings, name) is not None]
     if not settings.actuators and targets:
         raise GaitError(f"{', '.join(targets)}: a passive gait is fixed by its problem; targets need actuators")

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq, minimize_scalar
 
 from gaitopt.base import interrupts
 from gaitopt.hybrid.steps import SimulationSettings
@@ -57,6 +58,46 @@ class Replay:
     samples (the `WalkGeometry` inputs, gaitopt.plots.walker)."""
     step_positive_work: tuple = ()
     """Per step of the plan: Actuator -> its positive work in that step (J), from the power."""
+
+
+DIP_SAMPLES = 8
+"""Samples of the dense output within each of DOP853's steps where `least_on` looks for the
+least normal force (an outside check found a dip to -0.12 N within one step 3.4 ms long
+whose ends were both above zero)."""
+
+
+def least_on(sol, t_end: float, value) -> tuple[float, float]:
+    """(time, value) of the least of `value(t, y)` over [0, t_end] of a dense solve_ivp
+    solution: sampled `DIP_SAMPLES` times within each of its steps, then refined by Brent's
+    method between the samples either side of the least."""
+    steps = np.concatenate([sol.t[sol.t < t_end], [t_end]])
+    times = np.unique(np.concatenate([np.linspace(a, b, DIP_SAMPLES + 1) for a, b in zip(steps[:-1], steps[1:])]
+                                     or [np.array([0.0, t_end])]))
+    values = np.array([value(t, sol.sol(t)) for t in times])
+    k = int(np.argmin(values))
+    lo, hi = times[max(k - 1, 0)], times[min(k + 1, len(times) - 1)]
+    if hi > lo:
+        found = minimize_scalar(lambda t: value(t, sol.sol(t)), bounds=(lo, hi), method="bounded",
+                                options={"xatol": 1e-12 * max(1.0, t_end)})
+        if found.fun < values[k]:
+            return float(found.x), float(found.fun)
+    return float(times[k]), float(values[k])
+
+
+def _zeros(sol, event, span) -> list[float]:
+    """The times in `span` where `event` of the dense solution `sol` crosses zero upwards."""
+    times = np.linspace(span[0], min(span[1], sol.t[-1]), 64 * max(len(sol.t), 1))
+    values = np.array([event(t, sol.sol(t)) for t in times])
+    return [float(t) for t, a, b in zip(times[1:], values[:-1], values[1:]) if a < 0 <= b]
+
+
+def first_zero_of_dip(sol, t_end: float, value) -> list[float]:
+    """[the time where `value` first reaches zero] if its least over [0, t_end] (`least_on`)
+    is below zero while it is above at the start, else []."""
+    t_least, least = least_on(sol, t_end, value)
+    if not least < 0 or not value(0.0, sol.sol(0.0)) > 0:
+        return [t_least] if least < 0 else []
+    return [float(brentq(lambda t: value(t, sol.sol(t)), 0.0, t_least, xtol=1e-14))]
 
 
 def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = False,
@@ -137,7 +178,7 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                                   f"(the ground would pull on it with {-lift_off(0.0, y0):.4g} N)", np.inf, work,
                                   positive, np.array(periods), fell=True, lifted=True)
                 sol = solve_ivp(rhs, (0, span), y0, method="DOP853", rtol=RTOL, atol=ATOL,
-                                events=[event, lift_off], dense_output=record)
+                                events=[event, lift_off], dense_output=True)
                 if not sol.success:
                     return Replay(False, f"the simulation stopped: {sol.message}", np.inf, work, positive,
                                   np.array(periods))
@@ -151,12 +192,20 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                 if final or early:
                     if not ends:
                         what = "heel strike" if last_phase else "the phase's end"
+                        # The NLP asks for the swing foot on the slope at the step's end, not for
+                        # its coming down onto it: say so where it rises onto the slope instead.
+                        rising = last_phase and any(ahead(sol.sol(t)) and -0.5 * h < t - h < OVERRUN * h
+                                                    for t in _zeros(sol, event, (0.0, span)))
+                        why = (": the swing foot rises onto the slope there, out of its dip through it, which is "
+                               "no heel strike of the model" if rising else "")
                         return Replay(False, f"no {what} in step {k + 1} within {OVERRUN:.0%} of its planned "
-                                      "phase", np.inf, work, positive, np.array(periods), fell=True)
+                                      f"phase{why}", np.inf, work, positive, np.array(periods), fell=True)
                     t_end, y_end = ends[0]
                 else:
                     y_end, t_end = sol.y[:, -1], sol.t[-1]
                 lifts = [t for t in sol.t_events[1] if t < t_end]
+                if not lifts:   # a dip through zero between two of DOP853's steps has no sign change at them
+                    lifts = first_zero_of_dip(sol, t_end, lift_off)
                 if lifts:
                     return Replay(False, f"the stance foot lifts off in interval {i + 1} of step {k + 1}, "
                                   f"{lifts[0]:.4g} s after its start (the normal force of the ground reaches "

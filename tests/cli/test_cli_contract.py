@@ -660,3 +660,19 @@ def test_a_number_option_refuses_digit_separators(argv, capsys):
     """float() reads '1_0' as 10: a number option takes the numbers --state takes."""
     assert main(argv) == 2
     assert "is not a number" in one_error_line(capsys.readouterr().err)
+
+
+def test_a_swing_foot_passing_below_the_slope_ahead_is_said(tmp_path, capsys):
+    """A new user's unequal-leg walker (legs 1.0 and 0.99 m, point feet, 2.5 deg): its
+    period-2 gait's swing foot passes 10 mm below the slope beyond the heel-strike gap, which
+    the model follows (scuffing, assumption A1) and `solve` printed nowhere but in its JSON."""
+    leg = 'mass = 5.0\ncom_from_ankle = 0.5\n[legs.{0}.foot]\nkind = "point"\n'
+    (tmp_path / "unequal.toml").write_text(
+        'name = "unequal legs"\nslope_deg = 2.5\nhip_mass = 10.0\n[legs.long]\nlength = 1.0\n' + leg.format("long")
+        + '[legs.short]\nlength = 0.99\n' + leg.format("short"))
+    assert main(["solve", str(tmp_path / "unequal.toml"), "--json"]) == 0
+    clearance = json.loads(capsys.readouterr().out)["ground_contact"]["swing_clearance"]
+    assert -0.011 < clearance < -0.009
+    assert main(["solve", str(tmp_path / "unequal.toml")]) == 0
+    out = capsys.readouterr().out
+    assert f"the swing foot passes {-1000 * clearance:.3g} mm below the slope ahead of the stance foot" in out

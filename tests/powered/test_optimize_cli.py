@@ -70,6 +70,13 @@ def test_text_report(capsys):
     (["goswami", "--set", "slope_deg=0", "--unpowered", "left"], "period of 2"),
     (["goswami", "--unpowered", "nobody"], "nobody is not a leg of Goswami compass gait (legs: left, right)"),
     (["goswami", "--actuators", "push_off,,hip"], "empty name"),
+    # a new user's trial: options of actuators that are not there ran as if not given; a step
+    # period beyond what the verification simulates was solved first, then refused
+    (["goswami", "--actuators", "push_off", "--max-hip-torque", "5"], "max_hip_torque: there is no hip actuator"),
+    (["goswami", "--push-off-fraction", "0.5"], "push_off_fraction: there is no push_off_torque actuator"),
+    (["amputee_mid", "--set", "slope_deg=0", "--unpowered", "prosthetic", "--unpowered", "physiological"],
+     "every leg is unpowered, so push_off acts on no step"),
+    (["goswami", "--set", "slope_deg=0", "--step-period", "10"], "step_period 10 s: longer than the simulation"),
 ])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -244,3 +251,13 @@ def test_a_period_2_gait_that_is_one_step_twice_says_so(capsys):
     assert losses[1] - losses[0] > 1.0
     assert main(args[:-1] + ["--guess-slope-deg", "5"]) == 0
     assert "repeat" not in capsys.readouterr().out
+
+
+def test_an_optimum_whose_swing_foot_rises_onto_the_slope_says_so(capsys):
+    """A new user's trial: on level ground with a 50 ms step period the optimum takes the
+    least step (the heel-strike gap), its swing foot coming up onto the slope out of its dip
+    through it at the step's end; the simulation finds no heel strike (the foot does not come
+    down onto the slope) and now says why."""
+    assert main(["optimize", "goswami", "--set", "slope_deg=0", "--step-period", "0.05", "--quiet"]) == 1
+    err = one_error_line(capsys.readouterr().err)
+    assert "no heel strike in step 1" in err and "the swing foot rises onto the slope there" in err

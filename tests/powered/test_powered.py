@@ -326,3 +326,23 @@ def test_the_stance_foot_stays_on_the_ground():
         least = min(least, min(float(reaction(run.sol(t), p[:BODY_SIZE], seg, u))
                                for t in np.linspace(0, w[cols.duration], 41)))
     assert 0 < least < 0.05 * problem.total_mass * problem.gravity   # pressed, and the limit is active
+
+
+def test_a_normal_force_dipping_through_zero_between_integration_steps_is_a_lift_off():
+    """A new user's powered amputee gait (level ground, 1 m/s, passive prosthesis, equal step
+    periods) was reported verified, yet in the first interval of its second step the stance
+    foot's normal force falls from +0.42 N to -0.12 N 0.6 ms in and is back at 20 N by the
+    interval's end: DOP853 took three steps there, positive at each, and its event saw no
+    sign change.  The dense output, sampled within each step and refined around its least
+    value, finds the dip (the trial's own 2001-point sampling: -0.12 N at 0.6 ms)."""
+    from pathlib import Path
+
+    from gaitopt.powered.saved import load_powered, system_of
+
+    saved = load_powered(Path(__file__).parent.parent / "data" / "powered_dip.json", verify=False)
+    problem = saved.problem
+    check = replay(system_of(saved), problem, saved.w, parameter_vector(problem),
+                   min_heel_strike_gap(problem, OrbitSettings().simulation))
+    assert not check.ok and check.lifted
+    # its zero, before the least of -0.12 N
+    assert "lifts off in interval 1 of step 2, 0.0003226 s after its start" in check.reason
