@@ -113,6 +113,9 @@ def cmd_optimize(args) -> int:
         gait = optimize(problem, settings)
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (optimize writes its result only when it has it)") from None
+    if problem.friction_coefficient is not None:   # a new user's trial: it was ignored without a word
+        print(f"gaitopt: warning: optimize does not check the friction the powered gait needs; "
+              f"friction_coefficient = {problem.friction_coefficient:g} is not applied", file=sys.stderr)
     if save is not None:
         gait.save(save)
     if args.json:

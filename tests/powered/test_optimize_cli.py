@@ -261,3 +261,11 @@ def test_an_optimum_whose_swing_foot_rises_onto_the_slope_says_so(capsys):
     assert main(["optimize", "goswami", "--set", "slope_deg=0", "--step-period", "0.05", "--quiet"]) == 1
     err = one_error_line(capsys.readouterr().err)
     assert "no heel strike in step 1" in err and "the swing foot rises onto the slope there" in err
+
+
+def test_a_friction_coefficient_the_optimisation_does_not_apply_is_said(capsys):
+    """A new user's trial: `optimize` ran with friction_coefficient = 0.05 (the Goswami
+    walker's passive gait needs 0.274) and said nothing about it."""
+    assert main(["optimize", *KUO, "--set", "friction_coefficient=0.05", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: optimize does not check the friction" in err and "friction_coefficient = 0.05" in err
