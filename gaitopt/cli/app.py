@@ -114,7 +114,9 @@ def main(argv: list[str] | None = None) -> int:
         # The parser imports the command's group (CasADi, ...): a Ctrl-C there stops it too.
         with interrupts.deferred():
             argv = join_negative_values(sys.argv[1:] if argv is None else argv)
-            args = build_parser(command_of(argv)).parse_args(argv)
+            args, extras = build_parser(command_of(argv)).parse_known_args(argv)
+            if extras:   # named by the command's own help, where its options are
+                Parser(prog=f"gaitopt {args.command}").error(f"unrecognized arguments: {' '.join(extras)}")
             if sys.stdout is None:   # started with stdout closed (`>&-`): print() would drop every line
                 _error("the standard output is closed: nothing could be printed (redirect it to a file or "
                        "/dev/null instead)")

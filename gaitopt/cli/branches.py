@@ -107,6 +107,7 @@ def register(sub) -> None:
     p.add_argument("--csv", metavar="FILE", help="write FILE (.csv): one row per point and step, with state0 "
                    "and the versions (columns and units: docs/problem-files.md); with --json as well")
     p.add_argument("--plot", metavar="FILE", help="write the bifurcation diagram (step period; PNG (300 dpi), PDF or SVG by the file's suffix)")
+    add_quiet(p)
     p.set_defaults(run=cmd_continue)
 
     p = sub.add_parser("orbit-diagram", help="brute-force bifurcation diagram by simulation")
@@ -297,7 +298,7 @@ def _follow_branches(problem, args, start=None):
     settings = ContinuationSettings(switch_branches=not args.no_switch, max_period=args.max_period,
                                     max_points=args.max_points, step=min(args.step, 0.05),
                                     max_step=max(args.step, 0.05))
-    bar = progress_bar(not args.json, unit=" points")
+    bar = progress_bar(not (args.json or args.quiet), unit=" points")
     holder: dict = {}
 
     def on_point(branch, point):

@@ -12,6 +12,7 @@ from gaitopt.cli.common import (
     Interrupted,
     UsageError,
     add_problem,
+    add_quiet,
     counted,
     figure_file,
     integer,
@@ -76,6 +77,7 @@ def register(sub) -> None:
                    "of the critical pair, the multipliers and the step descriptors")
     p.add_argument("--plot", metavar="FILE", help="write the curve in the (KEY1, KEY2) plane (PNG (300 dpi), PDF "
                    "or SVG by the file's suffix)")
+    add_quiet(p)
     p.set_defaults(run=cmd_continue2)
 
 
@@ -116,7 +118,7 @@ def cmd_continue2(args) -> int:
     settings = ContinuationSettings(switch_branches=False, max_points=args.max_points, step=min(args.step, 0.05),
                                     max_step=max(args.step, 0.05))
     orbit = OrbitSettings(period=args.period)
-    bar = progress_bar(not args.json, unit=" points")
+    bar = progress_bar(not (args.json or args.quiet), unit=" points")
     holder: dict = {}
     key1, key2 = pair.names
 

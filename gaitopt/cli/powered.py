@@ -177,7 +177,7 @@ def continue_saved(gait, args, table) -> int:
         raise UsageError(f"--from {start:g} --to {end:g}: the range is empty")
     settings = dataclasses.replace(gait.settings, period=gait.period)
     return follow_targets(gait.problem, settings, name, np.linspace(start, end, args.points or 11), table,
-                          args.json, quiet=False, start=gait)
+                          args.json, quiet=args.quiet, start=gait)
 
 
 def follow_targets(problem, settings, name: str, values, table, json_out: bool, quiet: bool, start=None) -> int:

@@ -676,3 +676,13 @@ def test_a_swing_foot_passing_below_the_slope_ahead_is_said(tmp_path, capsys):
     assert main(["solve", str(tmp_path / "unequal.toml")]) == 0
     out = capsys.readouterr().out
     assert f"the swing foot passes {-1000 * clearance:.3g} mm below the slope ahead of the stance foot" in out
+
+
+@pytest.mark.parametrize("argv, hint", [(["solve", "goswami", "--bogus"], "gaitopt solve: error: unrecognized "
+                                         "arguments: --bogus (see 'gaitopt solve --help')"),
+                                        (["continue", "goswami", "--to", "4", "--from", "3", "--quiet", "x"],
+                                         "(see 'gaitopt continue --help')")])
+def test_an_unknown_argument_points_to_the_commands_help(argv, hint, capsys):
+    """A new user's trial: 'see gaitopt --help' named the command list, not the options."""
+    assert main(argv) == 2
+    assert hint in one_error_line(capsys.readouterr().err)
