@@ -194,6 +194,8 @@ class Gait(MultiplierStability):
             "iterations": self.iterations,
             "period": self.period,
             "steps": [step.as_dict() for step in self.steps],
+            "step_period": self.step_period if self.steps else None,
+            "stride_period": self.stride_period if self.steps else None,
             "floquet_multipliers": [[float(v.real), float(v.imag)] for v in self.floquet_multipliers],
             "spectral_radius": self.spectral_radius if self.converged else None,
             "stable": self.stable,

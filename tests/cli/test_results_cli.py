@@ -325,3 +325,13 @@ def test_every_column_of_every_table_is_in_the_data_dictionary(tmp_path, capsys)
         assert_documented([c for c in columns if not (name == "orbit" and c == "slope_deg")])
     assert next(csv.reader(tables["orbit"].open()))[0] == "slope_deg"       # <PARAM>, documented
     assert documented("<PARAM>", dictionary()) == "the key's"
+
+
+def test_the_saved_gait_has_the_step_and_stride_periods_the_docs_list(capsys):
+    """docs/problem-files.md lists `step_period` (mean over the period) and `stride_period`
+    among the saved gait's fields; a new user's trial found neither."""
+    status, out, _ = run(capsys, "solve", "amputee_mid", "--json")
+    data = json.loads(out)
+    periods = [step["step_period"] for step in data["steps"]]
+    assert status == 0 and data["stride_period"] == pytest.approx(sum(periods), rel=1e-15)
+    assert data["step_period"] == pytest.approx(sum(periods) / len(periods), rel=1e-15)
