@@ -32,12 +32,6 @@ def required_height(gap, clearance: float, shorter: float, min_gap: float, tanh=
     return (clearance + CLEARANCE_MARGIN * shorter) * tanh((gap - min_gap) / (CLEARANCE_RAMP * shorter))
 
 
-GAP_MARGIN = 1e-8
-"""m: how far beyond the least heel-strike gap the NLP keeps a heel strike.  The simulation
-that verifies the gait counts a strike only beyond that gap, and its states differ from the
-NLP's by about 1e-10: an optimum on the least gap (0.01999999999 m, within Ipopt's constraint
-tolerance) failed its check as "no heel strike"."""
-
 NORMAL_FORCE_MARGIN = 0.01
 """The least normal force of the ground on the stance foot at the NLP's substeps, in body
 weights (a torque that pulls the foot off the ground is no walk of the model)."""
@@ -130,7 +124,7 @@ class PoweredNLP:
         ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T, force))
         n_gap = system.gaps.size1()
         g.append(ineq)
-        lbg.append(np.concatenate([np.full(n_gap, min_gap + GAP_MARGIN), np.zeros(ineq.size1() - n_gap)]))
+        lbg.append(np.concatenate([np.full(n_gap, min_gap), np.zeros(ineq.size1() - n_gap)]))
         ubg.append(np.full(ineq.size1(), np.inf))
         if terms:
             g.append(slack - ca.vertcat(*[t for _, t in terms]) / work_unit)

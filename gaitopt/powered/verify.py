@@ -60,6 +60,12 @@ class Replay:
     """Per step of the plan: Actuator -> its positive work in that step (J), from the power."""
 
 
+GAP_TOL = 1e-9
+"""m: a heel strike this close below the least gap counts.  The NLP holds its strikes at the
+least gap to its constraint tolerance: an optimum there (0.01999999999 m) failed its check as
+"no heel strike".  (Holding the NLP's strikes 1e-8 m beyond the gap instead sent one of
+results/powered's optima from a verified gait to Ipopt's iteration limit.)"""
+
 DIP_SAMPLES = 8
 """Samples of the dense output within each of DOP853's steps where `least_on` looks for the
 least normal force (an outside check found a dip to -0.12 N within one step 3.4 ms long
@@ -159,7 +165,8 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                     event.direction, event.terminal = -1, False
 
                     def ahead(y, seg=seg, f=f, body=body, swing=feet[1 - s]):
-                        return float(np.array(f.guard(y[:4], body, seg, swing), dtype=float).ravel()[1]) > min_gap
+                        gap = float(np.array(f.guard(y[:4], body, seg, swing), dtype=float).ravel()[1])
+                        return gap > min_gap - GAP_TOL
                 else:
                     def event(t, y, bound=float(bounds[phase.phase])):
                         return y[0] - bound
