@@ -174,7 +174,9 @@ def cmd_continue(args) -> int:
     problem, start = _continue_inputs(args, saved)
     # A saved gait's value may come back from radians in its last bit (3.0000000000000004 deg).
     if math.isclose(args.start, args.stop, rel_tol=1e-12, abs_tol=1e-12):
-        raise UsageError(f"--from {args.start:g} --to {args.stop:g}: the range is empty")
+        where = (f"the restart's point {args.point} is at {args.param} = {args.start:g}" if args.restart
+                 else f"--from {args.start:g}")
+        raise UsageError(f"{where}, --to {args.stop:g}: the range is empty")
     check_range(problem, args.param, {"--from": args.start, "--to": args.stop})
     root, interrupted = _follow_branches(problem, args, start)
     if csv_path:

@@ -79,10 +79,9 @@ def written_since(folder: Path, before: dict[Path, int]) -> Interrupted:
 def integer(minimum: int, maximum: int | None = None):
     """An argparse type: an integer >= minimum (and <= maximum)."""
     def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"'{text}' is not an integer") from None
+        if not re.fullmatch(r"[+-]?[0-9]+", text.strip()):   # int() also takes '1_0' and other scripts' digits
+            raise argparse.ArgumentTypeError(f"'{text}' is not an integer")
+        value = int(text)
         if value < minimum:
             raise argparse.ArgumentTypeError(f"{value} must be >= {minimum}")
         if maximum is not None and value > maximum:
@@ -92,7 +91,7 @@ def integer(minimum: int, maximum: int | None = None):
     return parse
 
 
-NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?|[+-]?(inf|infinity|nan)", re.IGNORECASE)
+NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?|[+-]?(inf|infinity|nan)", re.IGNORECASE)
 """A number as the options take it (no digit separators: '1_0' is no 10 typed by mistake)."""
 
 

@@ -7,6 +7,7 @@ about gaits: `gaits.Continuation` adds them."""
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -98,6 +99,7 @@ class ArclengthContinuation:
         self.settings, self.scale, self.target = settings, scale, target
         self.on_point = on_point or (lambda branch, point: None)
         self._refused = None  # why the last trial's parameters were refused, if they were
+        self.origin = None    # where the range starts: the first branch's start
 
     # hooks
     def evaluate(self, curve, w, residual, arclength, jacobian=None) -> BranchPoint:
@@ -162,7 +164,7 @@ class ArclengthContinuation:
         or None.  The located end (regula falsi on the arclength) is within locate_tol of
         --to on either side; the branch's last point is the end itself."""
         predicted = guess.copy()
-        predicted[-1] = self.target / self.scale
+        predicted[-1] = scaled(self.target, self.scale)
         fixed = np.zeros(curve.n + 1)
         fixed[-1] = 1.0
         try:
@@ -183,6 +185,22 @@ class ArclengthContinuation:
         self._accept(branch, point)
         self._special(branch, SpecialKind.RANGE_END, self.target, f"the end of the range, "
                       f"{branch.parameter} = {self.target:g}", SpecialAction.STOPS, branch.points[-1])
+        branch.end, branch.end_reason = BranchEnd.RANGE_COVERED, branch.special[-1].label
+
+    def _at_or_past_end(self, value: float) -> bool:
+        """On the end of the range (within locate_tol) or past it, seen from its start: a
+        doubled branch born past --to, or an event located on --to, goes no further (a trial's
+        doubled branch ran from 4.3923 to 12.3 deg for --to 4.392)."""
+        tol = self.settings.locate_tol * max(1.0, abs(self.target))
+        return self.origin is not None and ((value - self.target) * (self.origin - self.target) < 0
+                                            or abs(value - self.target) <= tol)
+
+    def _ends_at(self, branch: Branch, point: BranchPoint) -> None:
+        """The branch ends at its last point, accepted already, on or past the range's end."""
+        past = "" if abs(point.parameter - self.target) <= self.settings.locate_tol * max(1.0, abs(self.target)) \
+            else f" (this branch's point at {point.parameter:.8g} lies past it)"
+        self._special(branch, SpecialKind.RANGE_END, self.target, f"the end of the range, "
+                      f"{branch.parameter} = {self.target:g}{past}", SpecialAction.STOPS, point)
         branch.end, branch.end_reason = BranchEnd.RANGE_COVERED, branch.special[-1].label
 
     def _locate(self, curve, state: _State, ds, name, a_value, b_value, target=None):
@@ -226,6 +244,8 @@ class ArclengthContinuation:
         return after or best
 
     def follow(self, branch: Branch, curve, w, direction: float, residual: float = 0.0):
+        if self.origin is None:
+            self.origin = curve.value(w)
         try:
             self._follow(branch, curve, w, direction, residual)
         except TangentError as error:   # a numerical failure, at the last point accepted
@@ -251,6 +271,9 @@ class ArclengthContinuation:
         state = _State(w, t, self._point(curve, w, residual, 0.0, t))
         self._accept(branch, state.point)
         if self.stops_at_start(branch, state.point):
+            return
+        if self._at_or_past_end(state.point.parameter):   # a branch switched onto on or past --to
+            self._ends_at(branch, state.point)
             return
         start = self.loop_coordinates(curve, w, state.point)
         ds = settings.step
@@ -327,6 +350,11 @@ class ArclengthContinuation:
                 # Continue from the located point, past the sign change (also when the
                 # event was discarded, e.g. a real reciprocal pair of multipliers).
                 if self._closed(branch, start, curve, state, w_event, event_point):
+                    return
+                if self._at_or_past_end(event_point.parameter):
+                    if not branch.points or branch.points[-1] is not event_point:   # an event passed by
+                        self._accept(branch, event_point)
+                    self._ends_at(branch, event_point)
                     return
                 state = _State(w_event, t_event, event_point)
                 continue
@@ -445,29 +473,12 @@ class ArclengthContinuation:
         return special
 
 
-class AlgebraicCurve:
-    """F(z, lambda) = 0 given as a CasADi-free pair of functions (tests, examples)."""
-
-    def __init__(self, residual, jacobian, n: int, scale: float = 1.0):
-        self.residual, self.jacobian, self.n, self.scale = residual, jacobian, n, scale
-
-    def value(self, w) -> float:
-        return float(w[-1] * self.scale)
-
-    def terms(self, w):
-        jac = np.array(self.jacobian(w[:-1], self.value(w)), dtype=float)
-        jac[:, -1] *= self.scale
-        return np.asarray(self.residual(w[:-1], self.value(w)), dtype=float), jac
-
-    def feasible(self, w) -> bool:
-        return True
-
-
-def continue_curve(curve, z0, lambda0: float, target: float,
-                   settings: ContinuationSettings = ContinuationSettings()) -> Branch:
-    """Continue a solution (z0, lambda0) of any `AlgebraicCurve`-like curve towards `target`."""
-    runner = ArclengthContinuation(settings, curve.scale, target)
-    branch = Branch("lambda", 1)
-    w0 = np.concatenate([np.asarray(z0, dtype=float), [lambda0 / curve.scale]])
-    runner.follow(branch, curve, w0, np.sign(target - lambda0))
-    return branch
+def scaled(value: float, scale: float) -> float:
+    """The scaled parameter x with x * scale == value where a float near value / scale has it
+    (value / scale alone can miss by an ulp: a branch from 3 to 3.3 ended at 3.3000000000000003)."""
+    x = value / scale
+    for _ in range(4):
+        if x * scale == value:
+            break
+        x = np.nextafter(x, math.inf if (value - x * scale) / scale > 0 else -math.inf)
+    return float(x if x * scale == value else value / scale)

@@ -63,6 +63,7 @@ from gaitopt.continuation.core import (
     ArclengthContinuation,
     NextStep,
     StepAction,
+    scaled,
 )
 from gaitopt.continuation.corrector import correct, tangent
 from gaitopt.continuation.gait_curve import (
@@ -100,6 +101,10 @@ from gaitopt.periodic.settings import (
 )
 from gaitopt.periodic.shooting import parameter_vector
 
+START_MARGIN_TOL = 1e-8
+"""A start gait's physical margins (`physical_tests`) may lie this far below zero and still
+count as a walk: the rounding of a located limit's point, from which a branch is restarted."""
+
 GENUINE_TOL = 1e-3
 """How near -1 (+1) a multiplier must lie where a period doubling (fold) is located; a located
 event lies within about 1e-8 of it, and a jump of the multipliers at a phase change far from it."""
@@ -126,7 +131,10 @@ class Continuation(ArclengthContinuation):
 
     def _follow_gait(self, branch, gait: Gait, direction: float):
         curve = GaitCurve(self.base, self.parameter, gait.system, self.scale, self.orbit)
-        w = np.concatenate([gait.z, [self.parameter.value(gait.problem) / self.scale]])
+        # The first branch from --from itself (the gait's slope in radians read back in degrees is
+        # 3.0000000000000004 for 3); a switched branch from where it is born.
+        value = self.start_value if gait is self.start else self.parameter.value(gait.problem)
+        w = np.concatenate([gait.z, [scaled(value, self.scale)]])
         self.follow(branch, curve, w, direction, gait.residual)
 
     def evaluate(self, curve, w, residual, arclength, jacobian=None) -> BranchPoint:
@@ -154,24 +162,27 @@ class Continuation(ArclengthContinuation):
         lift_off, friction = point.tests.get("lift_off", 1.0), point.tests.get("friction", 1.0)
         impact, trailing = point.tests.get("impact_lift_off", 1.0), point.tests.get("trailing_lift_off", 1.0)
         stops = point.tests.get("stance_stops", 1.0)
-        if lift_off >= 0 and friction >= 0 and impact >= 0 and trailing >= 0 and stops >= -1e-8:
+        # A restart from a located limit (LO, TC, ST, ...) lies within rounding of its zero, on
+        # either side of it: -6.5e-11 m/s at TC1 of the Goswami walker.
+        tol = START_MARGIN_TOL
+        if lift_off >= -tol and friction >= -tol and impact >= -tol and trailing >= -tol and stops >= -tol:
             return False
         problem = point.gait.problem
-        if lift_off < 0:
+        if lift_off < -tol:
             kind = SpecialKind.LIFT_OFF
             label = (f"the start gait is no walk of the model: its stance foot's normal ground reaction "
                      f"falls to {lift_off:.3g} of the body weight (the foot would lift off); start where "
                      "it stays positive")
-        elif impact < 0:
+        elif impact < -tol:
             kind = SpecialKind.LIFT_OFF
             label = (f"the start gait is no walk of the model: the normal component of its heel strike's "
                      f"impulse is {impact * problem.total_mass * problem.gravity:.4g} N s (the ground would "
                      "have to pull the landing foot down); start where it is positive")
-        elif trailing < 0:
+        elif trailing < -tol:
             kind = SpecialKind.TRAILING_CONTACT
             label = (f"the start gait is no walk of the model: just after its heel strike the trailing foot "
                      f"moves into the slope at {-trailing:.4g} m/s instead of leaving it; start where it leaves")
-        elif stops < -1e-8:   # (a restart from a located ST point lies within rounding of zero)
+        elif stops < -tol:
             kind, label = SpecialKind.STANCE_STOPS, (f"the start gait is no walk of the model: its stance leg's "
                                                      f"rate falls to {stops:.3g} rad/s (it stops); start where "
                                                      "it stays positive")

@@ -181,6 +181,8 @@ class PoweredSettings:
         if self.symmetry is not None:
             object.__setattr__(self, "symmetry", _member(Symmetry, self.symmetry, "symmetry"))
         object.__setattr__(self, "unpowered_legs", tuple(self.unpowered_legs))
+        if len(set(self.unpowered_legs)) != len(self.unpowered_legs):
+            raise GaitError("unpowered_legs: each leg may be named once")
         if len(set(self.actuators)) != len(self.actuators):
             raise GaitError("actuators: each may be named once")
         for name in ("speed", "step_length", "step_period"):

@@ -153,6 +153,7 @@ class PoweredGait(MultiplierStability):
             "reason": self.reason,
             "iterations": self.iterations, "objective": s.objective.value, "objective_value": _num(self.objective),
             "actuators": [a.value for a in s.actuators], "period": self.period,
+            "least_period": self.least_period if self.steps else None,
             "targets": {"speed": s.speed, "step_length": s.step_length, "step_period": s.step_period},
             "settings": {"intervals": s.intervals, "rk_steps": s.rk_steps, "max_hip_torque": _num(s.max_hip_torque),
                          "max_stance_torque": _num(s.max_stance_torque), "max_push_off": _num(s.max_push_off),

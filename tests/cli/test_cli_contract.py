@@ -654,12 +654,18 @@ def test_a_range_end_a_ratio_cannot_take_names_the_ratio_and_the_key_it_sets(cap
                                                        "= -5.0: must be a number > 0 (kg)")
 
 
-@pytest.mark.parametrize("argv", [["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "1_0"],
-                                  ["optimize", "goswami", "--speed", "0_5"]])
-def test_a_number_option_refuses_digit_separators(argv, capsys):
-    """float() reads '1_0' as 10: a number option takes the numbers --state takes."""
+@pytest.mark.parametrize("argv, words", [
+    (["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "1_0"], "is not a number"),
+    (["optimize", "goswami", "--speed", "0_5"], "is not a number"),
+    (["optimize", "goswami", "--step-length", "\uff13"], "is not a number"),   # a full-width 3
+    (["simulate", "goswami", "--steps", "1_0"], "'1_0' is not an integer"),
+    (["simulate", "goswami", "--steps", "\u0661\u0660"], "is not an integer"),   # Arabic-Indic 10
+])
+def test_a_number_option_refuses_digit_separators(argv, words, capsys):
+    """float() and int() read '1_0' as 10, and other scripts' digits as digits: a number
+    option takes the numbers --state takes (new users' trials)."""
     assert main(argv) == 2
-    assert "is not a number" in one_error_line(capsys.readouterr().err)
+    assert words in one_error_line(capsys.readouterr().err)
 
 
 def test_a_swing_foot_passing_below_the_slope_ahead_is_said(tmp_path, capsys):

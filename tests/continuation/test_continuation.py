@@ -25,6 +25,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from gaitopt.cli import main
+from gaitopt.continuation.algebraic import AlgebraicCurve, continue_curve
 from gaitopt.continuation.branch import (
     Branch,
     BranchEnd,
@@ -34,9 +35,7 @@ from gaitopt.continuation.branch import (
 )
 from gaitopt.continuation.core import (
     CONTINUE,
-    AlgebraicCurve,
     ArclengthContinuation,
-    continue_curve,
 )
 from gaitopt.continuation.gait_curve import GaitCurve, physical_tests
 from gaitopt.continuation.gaits import continue_gait
@@ -878,4 +877,23 @@ def test_the_branch_ends_on_the_end_of_its_range(stop, step):
     branch = continue_curve(curve, [0.0], 0.0, stop, ContinuationSettings(step=step, max_step=2 * step))
     assert branch.end is BranchEnd.RANGE_COVERED
     last = branch.points[-1]
-    assert last.parameter == pytest.approx(stop, rel=1e-15, abs=0)
+    assert last.parameter == stop and branch.points[0].parameter == 0.0   # exactly: a trial's was 1 ulp off
+
+
+@pytest.mark.parametrize("stop", [4.392, "PD"])
+def test_no_branch_goes_past_the_end_of_the_range(stop, goswami_branch):
+    """New users' trials: with --to 4.392, just past the Goswami walker's period doubling
+    (4.3909), the period-2 branch born there starts past --to (4.3923) and was followed to
+    12.3 deg with its own doublings; with --to on the doubling itself, located 5e-15 past it,
+    the period-1 branch went on to 12.3 without its end.  Every branch now ends on or at
+    its first point past --to, and the first branch's last point is --to itself."""
+    pd = next(s.parameter for s in goswami_branch.special if s.kind is SpecialKind.PERIOD_DOUBLING)
+    stop = pd if stop == "PD" else stop
+    root = continue_gait(load("goswami"), "slope_deg", 3.0, stop, ContinuationSettings(max_points=80))
+    assert root.end is BranchEnd.RANGE_COVERED and root.points[0].parameter == 3.0
+    # (on the doubling, the branch ends at it: located within 1e-8 of --to)
+    assert root.points[-1].parameter == (stop if stop != pd else pytest.approx(stop, abs=1e-8))
+    for branch in root.all_branches():
+        beyond = [p.parameter for p in branch.points if p.parameter > stop + 1e-8]
+        assert len(beyond) <= (1 if branch is not root else 0), (branch.name, beyond)
+        assert branch.end is BranchEnd.RANGE_COVERED, (branch.name, branch.end_reason)

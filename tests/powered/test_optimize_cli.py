@@ -77,6 +77,7 @@ def test_text_report(capsys):
     (["amputee_mid", "--set", "slope_deg=0", "--unpowered", "prosthetic", "--unpowered", "physiological"],
      "every leg is unpowered, so push_off acts on no step"),
     (["goswami", "--set", "slope_deg=0", "--step-period", "10"], "step_period 10 s: longer than the simulation"),
+    (["amputee_mid", "--unpowered", "prosthetic", "--unpowered", "prosthetic"], "each leg may be named once"),
 ])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -245,8 +246,10 @@ def test_a_period_2_gait_that_is_one_step_twice_says_so(capsys):
     assert losses[0] == pytest.approx(losses[1], rel=1e-9)
     assert main(args[:-1]) == 0
     assert "its 2 steps repeat: a 1-step gait walked twice over; --guess-slope-deg 5" in capsys.readouterr().out
+    assert twice["least_period"] == 1
     assert main(args + ["--guess-slope-deg", "5"]) == 0
     doubled = json.loads(capsys.readouterr().out)
+    assert doubled["least_period"] == 2
     losses = sorted(step["collision_loss"] for step in doubled["steps"])
     assert losses[1] - losses[0] > 1.0
     assert main(args[:-1] + ["--guess-slope-deg", "5"]) == 0
