@@ -183,9 +183,7 @@ class ArclengthContinuation:
 
     def _range_end(self, branch: Branch, point: BranchPoint) -> None:
         self._accept(branch, point)
-        self._special(branch, SpecialKind.RANGE_END, self.target, f"the end of the range, "
-                      f"{branch.parameter} = {self.target:g}", SpecialAction.STOPS, branch.points[-1])
-        branch.end, branch.end_reason = BranchEnd.RANGE_COVERED, branch.special[-1].label
+        self._ends_at(branch, point)
 
     def _at_or_past_end(self, value: float) -> bool:
         """On the end of the range (within locate_tol) or past it, seen from its start: a
