@@ -141,6 +141,9 @@ def continue_targets(problem, settings, args, table) -> int:
         end = number(0, low_open=True)(text)
     except argparse.ArgumentTypeError as error:
         raise UsageError(f"--continue-to {args.continue_to}: {error}") from None
+    if end == start:   # it would solve the one point args.points times
+        raise UsageError(f"--continue-to {args.continue_to}: the range is empty (--{name.replace('_', '-')} "
+                         f"is {start:g})")
     return follow_targets(problem, settings, name, np.linspace(start, end, args.points), table, args.json,
                           args.quiet)
 

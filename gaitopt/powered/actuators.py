@@ -183,6 +183,9 @@ class PoweredSettings:
         object.__setattr__(self, "unpowered_legs", tuple(self.unpowered_legs))
         if len(set(self.unpowered_legs)) != len(self.unpowered_legs):
             raise GaitError("unpowered_legs: each leg may be named once")
+        if self.ignore_scuffing and self.swing_clearance:
+            raise GaitError(f"swing_clearance {self.swing_clearance:g} m with ignore_scuffing: the swing foot then "
+                            "keeps no clearance (leave one of them out)")
         if len(set(self.actuators)) != len(self.actuators):
             raise GaitError("actuators: each may be named once")
         for name in ("speed", "step_length", "step_period"):

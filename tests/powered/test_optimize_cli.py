@@ -78,6 +78,8 @@ def test_text_report(capsys):
      "every leg is unpowered, so push_off acts on no step"),
     (["goswami", "--set", "slope_deg=0", "--step-period", "10"], "step_period 10 s: longer than the simulation"),
     (["amputee_mid", "--unpowered", "prosthetic", "--unpowered", "prosthetic"], "each leg may be named once"),
+    (["goswami", "--ignore-scuffing", "--swing-clearance", "0.01"], "with ignore_scuffing: the swing foot"),
+    (["goswami", "--speed", "0.6", "--continue-to", "speed=0.6"], "the range is empty (--speed is 0.6)"),
 ])
 def test_bad_input_is_one_line_exit_2(args, words, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
