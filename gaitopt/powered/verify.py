@@ -90,7 +90,7 @@ def least_on(sol, t_end: float, value) -> tuple[float, float]:
     return float(times[k]), float(values[k])
 
 
-def _zeros(sol, event, span) -> list[float]:
+def _upward_zeros(sol, event, span) -> list[float]:
     """The times in `span` where `event` of the dense solution `sol` crosses zero upwards."""
     times = np.linspace(span[0], min(span[1], sol.t[-1]), 64 * max(len(sol.t), 1))
     values = np.array([event(t, sol.sol(t)) for t in times])
@@ -202,7 +202,7 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                         # The NLP asks for the swing foot on the slope at the step's end, not for
                         # its coming down onto it: say so where it rises onto the slope instead.
                         rising = last_phase and any(ahead(sol.sol(t)) and -0.5 * h < t - h < OVERRUN * h
-                                                    for t in _zeros(sol, event, (0.0, span)))
+                                                    for t in _upward_zeros(sol, event, (0.0, span)))
                         why = (": the swing foot rises onto the slope there, out of its dip through it, which is "
                                "no heel strike of the model" if rising else "")
                         return Replay(False, f"no {what} in step {k + 1} within {OVERRUN:.0%} of its planned "
