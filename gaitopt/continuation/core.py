@@ -189,14 +189,16 @@ class ArclengthContinuation:
         """On the end of the range (within locate_tol) or past it, seen from its start: a
         doubled branch born past --to, or an event located on --to, goes no further (a trial's
         doubled branch ran from 4.3923 to 12.3 deg for --to 4.392)."""
-        tol = self.settings.locate_tol * max(1.0, abs(self.target))
         return self.origin is not None and ((value - self.target) * (self.origin - self.target) < 0
-                                            or abs(value - self.target) <= tol)
+                                            or self._on_end(value))
+
+    def _on_end(self, value: float) -> bool:
+        """Within locate_tol (relative beyond 1) of the end of the range."""
+        return abs(value - self.target) <= self.settings.locate_tol * max(1.0, abs(self.target))
 
     def _ends_at(self, branch: Branch, point: BranchPoint) -> None:
         """The branch ends at its last point, accepted already, on or past the range's end."""
-        past = "" if abs(point.parameter - self.target) <= self.settings.locate_tol * max(1.0, abs(self.target)) \
-            else f" (this branch's point at {point.parameter:.8g} lies past it)"
+        past = "" if self._on_end(point.parameter) else f" (this branch's point at {point.parameter:.8g} lies past it)"
         self._special(branch, SpecialKind.RANGE_END, self.target, f"the end of the range, "
                       f"{branch.parameter} = {self.target:g}{past}", SpecialAction.STOPS, point)
         branch.end, branch.end_reason = BranchEnd.RANGE_COVERED, branch.special[-1].label

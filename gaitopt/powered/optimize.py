@@ -238,6 +238,8 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
         push, loss, *strike = np.array(terms["impact"][k](w, p)).ravel()
         intervals = [cols for kk, _, _, cols in system.interval_columns() if kk == k]
         works = {a: np.array(terms["work"][k][a](w, p), dtype=float).ravel() for a in system.working}
+        # (replaced by the simulated power's once the simulation has run, below)
+        nlp_positive = {a.value: float(np.sum(np.maximum(works[a], 0))) for a in system.working}
         steps.append(PoweredStep(
             stance_leg=problem.legs[step.stance].name, step_period=float(descriptors[0, k]),
             step_length=float(descriptors[2, k]), inter_leg_angle=float(descriptors[1, k]),
@@ -245,8 +247,7 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
             push_off_work=float(push) if system.push_off else 0.0, collision_loss=float(loss),
             heel_strike_state=[float(v) for v in strike],
             work={a.value: float(np.sum(works[a])) for a in system.working},
-            positive_work={a.value: float(np.sum(np.maximum(works[a], 0))) for a in system.working},
-            positive_work_nlp={a.value: float(np.sum(np.maximum(works[a], 0))) for a in system.working},
+            positive_work=nlp_positive, positive_work_nlp=nlp_positive,
             controls={a.value: [float(w[cols.controls[m]]) for cols in intervals]
                       for m, a in enumerate(system.torques)},
             interval_durations=[[float(w[c.duration]) for c in phase] for phase in system.columns[k]]))
