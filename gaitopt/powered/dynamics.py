@@ -89,6 +89,22 @@ def actuated_normal_reaction(kind: SegmentKind) -> ca.Function:
 
 
 @functools.lru_cache(maxsize=None)
+def strike_rate(kind: SegmentKind, guard: ca.Function) -> ca.Function:
+    """(x, body, seg, swing_foot, u) -> the rate (m/s) at which the swing foot's height
+    above the slope (`guard`'s first output) changes under the torques u: negative where
+    the foot comes down, as a heel strike must (the simulation's event falls through 0)."""
+    x = ca.SX.sym("x", 4)
+    body = ca.SX.sym("body", BODY_SIZE)
+    seg = ca.SX.sym("seg", SEGMENT_SIZE)
+    swing_params = ca.SX.sym("swing_foot", guard.size1_in(3))
+    u = ca.SX.sym("u", CONTROL_SIZE)
+    height = guard(x, body, seg, swing_params)[0]
+    rate = ca.jtimes(height, x, actuated_ode(kind)(x, body, seg, u))
+    return ca.Function(f"strike_rate_{kind.value}", [x, body, seg, swing_params, u], [rate],
+                       ["x", "body", "seg", "swing_foot", "u"], ["rate"])
+
+
+@functools.lru_cache(maxsize=None)
 def actuated_substeps(kind: SegmentKind, steps: int) -> ca.Function:
     """(x, body, seg, u, T) -> the states after each of the `steps` 8th-order Runge-Kutta
     steps of an interval of duration T with u held (4 x steps; the last column is the

@@ -37,6 +37,12 @@ NORMAL_FORCE_MARGIN = 0.01
 weights (a torque that pulls the foot off the ground is no walk of the model)."""
 
 
+STRIKE_RATE_MARGIN = 1e-4
+"""The least speed (leg lengths per pendulum time) at which the swing foot comes down onto
+the slope at heel strike: a foot that touches it tangentially, or rises onto it, strikes
+no heel in the independent simulation."""
+
+
 CLEARANCE_RAMP = 0.05
 """How far ahead of the heel-strike gap (in shorter-leg lengths) the swing clearance is
 reached (a tanh ramp)."""
@@ -121,7 +127,8 @@ class PoweredNLP:
         # nearly massless legs of the simplest walker the constraint's huge gradients stall Ipopt.
         force = (system.normal_reactions / (problem.total_mass * problem.gravity) - NORMAL_FORCE_MARGIN
                  if pressed else ca.MX(0, 1))
-        ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T, force))
+        coming_down = -system.strike_rates / np.sqrt(problem.gravity * shorter) - STRIKE_RATE_MARGIN
+        ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T, force, coming_down))
         n_gap = system.gaps.size1()
         g.append(ineq)
         lbg.append(np.concatenate([np.full(n_gap, min_gap), np.zeros(ineq.size1() - n_gap)]))

@@ -31,6 +31,7 @@ from gaitopt.powered.dynamics import (
     actuated_normal_reaction,
     actuated_substeps,
     powered_heel_strike,
+    strike_rate,
 )
 
 
@@ -92,13 +93,16 @@ class PoweredSystem:
         self.w_symbol, self.p_symbol = w, p
         self._functions = {}
         equations, spacing, gaps, margins, clearances, self.steps = [], [], [], [], [], []
-        self._reactions = []
+        self._reactions, self._strike_rates = [], []
         for k, step in enumerate(plan):
             self.steps.append(self._add_step(k, step, w, feet, p[:BODY_SIZE], equations, spacing, gaps,
                                              margins, clearances))
         # The ground's normal force on the stance foot at every Runge-Kutta substep (N):
         # the torques must not pull the foot off the ground.
         self.normal_reactions = ca.vertcat(*self._reactions)
+        # The rate of the swing foot's height at each step's heel strike (m/s): it must come
+        # down onto the slope there (out of a dip through the slope it would rise onto it).
+        self.strike_rates = ca.vertcat(*self._strike_rates)
         self.equations = ca.vertcat(*equations)
         self.spacing = ca.vertcat(*spacing) if spacing else ca.MX(0, 1)
         self.gaps = ca.vertcat(*gaps)
@@ -165,6 +169,7 @@ class PoweredSystem:
                     if self.push_off:
                         work[Actuator.PUSH_OFF].append(push_work)
                     equations.append(guard[0])
+                    self._strike_rates.append(strike_rate(phase.kind, f.guard)(x_end, body, seg, swing_foot, u))
                     equations.append(x_plus - w[self.columns[(k + 1) % len(self.plan)][0][0].node])
                     gaps.append(guard[1])
                     if last_phase < segs.size1() - 1:

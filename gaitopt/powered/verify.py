@@ -90,11 +90,15 @@ def least_on(sol, t_end: float, value) -> tuple[float, float]:
     return float(times[k]), float(values[k])
 
 
-def _upward_zeros(sol, event, span) -> list[float]:
-    """The times in `span` where `event` of the dense solution `sol` crosses zero upwards."""
+def zero_crossings(sol, event, span, direction: int) -> list[float]:
+    """The times in `span` where `event` of the dense solution `sol` crosses zero upwards
+    (`direction` 1) or downwards (-1), on 64 samples a step of the solution, each refined by
+    Brent's method: a crossing and its return between two of DOP853's steps have no sign
+    change at them, which is all solve_ivp's events look at."""
     times = np.linspace(span[0], min(span[1], sol.t[-1]), 64 * max(len(sol.t), 1))
-    values = np.array([event(t, sol.sol(t)) for t in times])
-    return [float(t) for t, a, b in zip(times[1:], values[:-1], values[1:]) if a < 0 <= b]
+    values = np.array([direction * event(t, sol.sol(t)) for t in times])
+    return [float(brentq(lambda t: event(t, sol.sol(t)), a, b, xtol=1e-14))
+            for a, b, fa, fb in zip(times[:-1], times[1:], values[:-1], values[1:]) if fa < 0 <= fb]
 
 
 def first_zero_of_dip(sol, t_end: float, value) -> list[float]:
@@ -191,6 +195,10 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                                   np.array(periods))
 
                 ends = [(t, y) for t, y in zip(sol.t_events[0], sol.y_events[0]) if t > 0 and ahead(y)]
+                if last_phase and final:   # and the strikes between DOP853's steps (a bump above the slope)
+                    hidden = [(t, sol.sol(t)) for t in zero_crossings(sol, event, (0.0, span), -1)
+                              if t > 0 and ahead(sol.sol(t)) and not any(abs(t - e) < 1e-9 for e, _ in ends)]
+                    ends = sorted(ends + hidden, key=lambda end: end[0])
                 early = bool(ends) and not final and not (scuffing and last_phase)
                 if early and strict:
                     what = "heel strike" if last_phase else "the phase's end"
@@ -202,7 +210,7 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                         # The NLP asks for the swing foot on the slope at the step's end, not for
                         # its coming down onto it: say so where it rises onto the slope instead.
                         rising = last_phase and any(ahead(sol.sol(t)) and -0.5 * h < t - h < OVERRUN * h
-                                                    for t in _upward_zeros(sol, event, (0.0, span)))
+                                                    for t in zero_crossings(sol, event, (0.0, span), 1))
                         why = (": the swing foot rises onto the slope there, out of its dip through it, which is "
                                "no heel strike of the model" if rising else "")
                         return Replay(False, f"no {what} in step {k + 1} within {OVERRUN:.0%} of its planned "

@@ -258,14 +258,23 @@ def test_a_period_2_gait_that_is_one_step_twice_says_so(capsys):
     assert "repeat" not in capsys.readouterr().out
 
 
-def test_an_optimum_whose_swing_foot_rises_onto_the_slope_says_so(capsys):
+def test_an_optimum_at_the_least_step_comes_down_onto_the_slope(capsys):
     """A new user's trial: on level ground with a 50 ms step period the optimum takes the
-    least step (the heel-strike gap), its swing foot coming up onto the slope out of its dip
-    through it at the step's end; the simulation finds no heel strike (the foot does not come
-    down onto the slope) and now says why."""
-    assert main(["optimize", "goswami", "--set", "slope_deg=0", "--step-period", "0.05", "--quiet"]) == 1
-    err = one_error_line(capsys.readouterr().err)
-    assert "no heel strike in step 1" in err and "the swing foot rises onto the slope there" in err
+    least step (the heel-strike gap).  Its swing foot came up onto the slope out of its dip
+    through it at the step's end, which the simulation rightly took for no heel strike; the
+    NLP now asks for the foot coming down at the strike (`STRIKE_RATE_MARGIN`), and the
+    optimum is a verified gait at the least gap, said so.  Kuo's walker at 0.3 m/s (the
+    least-work step is the least step): its foot, under the slope through the swing, rises
+    8e-8 m above it and comes down within one of DOP853's steps, a heel strike that the
+    simulation's events alone did not see (Ipopt stops at its acceptable level there, the
+    objective 6e-6 J flat, 4e-6 m short of the gap)."""
+    assert main(["optimize", "goswami", "--set", "slope_deg=0", "--step-period", "0.05", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "locally optimal powered gait" in out and "at a limit: a heel strike lands at the least gap" in out
+    kuo = ["optimize", "simplest_walker", "--set", "slope_deg=0", "--speed", "0.3", "--ignore-scuffing", "--json"]
+    assert main(kuo) == 0
+    gait = json.loads(capsys.readouterr().out)
+    assert gait["converged"] and gait["steps"][0]["step_length"] == pytest.approx(0.02, abs=1e-5)
 
 
 def test_a_friction_coefficient_the_optimisation_does_not_apply_is_said(capsys):

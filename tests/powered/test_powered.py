@@ -346,3 +346,49 @@ def test_a_normal_force_dipping_through_zero_between_integration_steps_is_a_lift
     assert not check.ok and check.lifted
     # its zero, before the least of -0.12 N
     assert "lifts off in interval 1 of step 2, 0.0003226 s after its start" in check.reason
+
+
+def test_the_strike_rate_is_the_height_change_along_the_motion():
+    """`strike_rate` (the NLP's heel-strike condition) against the swing foot's height along
+    a DOP853 integration of the actuated ODE, by a central difference (h = 1e-5 s: the
+    difference's error, h^2 times the third derivative, is about 1e-10 m/s), at a state of
+    the Goswami walker and of the roll-over walker, under torques."""
+    from scipy.integrate import solve_ivp
+
+    from gaitopt.model.walker import WalkerModel
+    from gaitopt.powered.dynamics import actuated_ode, strike_rate
+
+    for name in ("goswami", "rollover_gain08"):
+        problem = load(name)
+        gait = solve(problem)
+        model = WalkerModel(problem)
+        body, phases = model.body(0), model.phases(0)
+        f, swing = model.functions(0), model.foot(1)
+        kind, seg = phases.kinds[0], phases.segments[0]
+        u = np.array([0.3, -0.2, 1.5])
+        ode = actuated_ode(kind)
+        x0 = np.asarray(gait.state0, dtype=float) + np.array([0.0, 0.0, 0.05, -0.1])
+        run = solve_ivp(lambda t, y: np.array(ode(y, body, seg, u), dtype=float).ravel(), (0, 0.1), x0,
+                        method="DOP853", rtol=1e-13, atol=1e-13, dense_output=True)
+        height = lambda t: float(f.guard(run.sol(t), body, seg, swing)[0])
+        t, h = 0.05, 1e-5
+        expected = (height(t + h) - height(t - h)) / (2 * h)
+        rate = float(strike_rate(kind, f.guard)(run.sol(t), body, seg, swing, u))
+        assert rate == pytest.approx(expected, abs=1e-8)
+        assert abs(rate) > 1e-3
+
+
+def test_a_crossing_between_integration_steps_is_found():
+    """`zero_crossings` on a dense solution whose two steps straddle a bump above zero (no
+    sign change at 0, 0.3, 0.6 or 1): the bump 0.0025 - (t - 0.45)^2 rises through zero at
+    0.40 and comes down at 0.50, to Brent's tolerance."""
+    from types import SimpleNamespace
+
+    from gaitopt.powered.verify import zero_crossings
+
+    sol = SimpleNamespace(t=np.array([0.0, 0.3, 0.6, 1.0]), sol=lambda t: np.array([0.0025 - (t - 0.45) ** 2]))
+    event = lambda t, y: float(y[0])
+    assert all(event(t, sol.sol(t)) < 0 for t in sol.t)
+    assert zero_crossings(sol, event, (0.0, 1.0), 1) == pytest.approx([0.40], abs=1e-12)
+    assert zero_crossings(sol, event, (0.0, 1.0), -1) == pytest.approx([0.50], abs=1e-12)
+    assert zero_crossings(sol, event, (0.6, 1.0), -1) == []
