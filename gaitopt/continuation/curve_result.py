@@ -28,6 +28,18 @@ class CurvePoint(BranchPoint):
     angle: float = math.nan
     """The critical pair's angle (rad): 0 on a fold curve, pi on a period-doubling curve."""
 
+    @property
+    def stable_beside_critical(self) -> bool:
+        """Every multiplier but the critical one (the two at +-angle on a Neimark-Sacker
+        curve) inside the unit circle: the gait is stable on one side of the curve.  The
+        gait's own `stable` on the curve is decided by rounding (its critical multiplier is
+        on the unit circle to 1e-13)."""
+        m = np.asarray(self.gait.floquet_multipliers)
+        if not self.gait.converged or not len(m):
+            return False
+        critical = {int(np.argmin(np.abs(m - np.exp(1j * sign * self.angle)))) for sign in (1, -1)}
+        return bool(all(abs(value) < 1 for i, value in enumerate(m) if i not in critical))
+
 
 @dataclass
 class SpecialCurve(Branch):
@@ -54,7 +66,7 @@ class SpecialCurve(Branch):
         for index, point in enumerate(self.points):
             gait = point.gait
             row = {"point": index, self.first_parameter: point.first, self.parameter: point.parameter,
-                   "angle": point.angle, "period": gait.period, "stable": gait.stable,
+                   "angle": point.angle, "period": gait.period, "stable_beside_critical": point.stable_beside_critical,
                    "spectral_radius": gait.spectral_radius}
             for i, value in enumerate(gait.floquet_multipliers, 1):
                 row[f"multiplier_{i}_re"], row[f"multiplier_{i}_im"] = float(value.real), float(value.imag)
@@ -90,7 +102,7 @@ class SpecialCurve(Branch):
             "points": [{k1: p.first, k2: p.parameter, "angle": p.angle,
                         "multipliers": [[float(m.real), float(m.imag)] for m in p.gait.floquet_multipliers],
                         "state0": [float(v) for v in p.gait.state0], "period": p.gait.period,
-                        "stable": p.gait.stable, "arclength": p.arclength, "tests": dict(p.tests),
+                        "stable_beside_critical": p.stable_beside_critical, "arclength": p.arclength, "tests": dict(p.tests),
                         "labels": list(p.labels), "gait": p.gait.to_dict(standalone=False)}
                        for p in self.points],
             "special_points": [{"tag": s.tag, "kind": s.kind.value, k1: s.point.first if s.point else None,

@@ -75,6 +75,31 @@ def test_every_point_of_the_curve_has_its_multiplier_at_minus_one_and_a_verified
     # The slope of the period doubling rises as the hip grows lighter (Goswami et al. 1998, Fig. 9).
     slopes = [p.first for p in pd_curve.points]
     assert np.all(np.diff(slopes) > 0)
+    # Its gait is stable but for the multiplier at -1 (the others about -0.3 and 0.1, as an
+    # outside check's own model found), though `stable` reads that one's rounding: an
+    # outside check found it False at 15 of 60 rows of results/regions.
+    assert all(p.stable_beside_critical for p in pd_curve.points)
+    rows = pd_curve.to_rows()
+    assert all(row["stable_beside_critical"] for row in rows) and "stable" not in rows[0]
+
+
+def test_stable_beside_critical_leaves_out_the_critical_multipliers_only():
+    """A point whose critical multipliers (at +-angle on the unit circle) are left out of its
+    stability, and no other: a pair at +-1 rad, a real -1 and a multiplier 1.02 outside."""
+    from types import SimpleNamespace
+
+    from gaitopt.continuation.curve_result import CurvePoint
+
+    def point(multipliers, angle):
+        gait = SimpleNamespace(floquet_multipliers=np.array(multipliers, dtype=complex), converged=True)
+        return CurvePoint(1.0, gait, 0.0, {}, [], first=2.0, angle=angle)
+
+    pair = [np.exp(1j * (1 + 1e-13)), np.exp(-1j)]
+    assert point(pair + [0.5], 1.0).stable_beside_critical
+    assert not point(pair + [1.02], 1.0).stable_beside_critical
+    assert point([-1 - 1e-13, 0.3, 0.1], np.pi).stable_beside_critical
+    assert not point([-1 + 1e-13, -1.02, 0.1], np.pi).stable_beside_critical
+    assert not point([1 + 1e-13, 0.9999999, 1.5], 0.0).stable_beside_critical
 
 
 def test_the_curve_reloads_and_its_json_has_the_documented_keys(pd_curve, tmp_path):
