@@ -162,7 +162,9 @@ def _saved(args):
 
 def _simulation(problem, state, steps: int):
     """The recorded simulation of `steps` steps from `state` (default: the default start)."""
+    from gaitopt.hybrid.ground_contact import walk_contact
     from gaitopt.hybrid.simulation import default_start, simulate
+    from gaitopt.hybrid.steps import SimulationSettings
 
     if state is None:
         start = default_start(problem)
@@ -178,4 +180,7 @@ def _simulation(problem, state, steps: int):
         raise Failure(f"nothing to animate: the simulation from {where} ends at once ({run.ending()}; the "
                       "stance leg must rotate forwards, omega_stance > 0)")
     ending = "walked" if not run.outcome.ended_early else run.ending()
+    contact = walk_contact(problem, run.steps, SimulationSettings())
+    if contact is not None and not contact.walkable:   # drawn all the same, as for a solved gait
+        ending += "; it is no walk of the model: " + "; ".join(contact.violations())
     return run, f"a simulation from {where} ({ending})"

@@ -156,7 +156,7 @@ def unwalkable(contact, what: str, status: str = "") -> Failure | None:
     if contact is None or contact.walkable:
         return None
     said = [f"solver status: {status}"] if status else []
-    holds = (["the model holds the stance foot on the slope without slip, which this gait would need the ground "
+    holds = (["the model holds the stance foot on the slope without slip, which this motion would need the ground "
               "to do"] if contact.lifts_off or contact.slips else [])
     if contact.trailing_foot_stays:
         holds.append("the model's heel strike lets the trailing foot leave the slope without an impulse")

@@ -29,6 +29,7 @@ from gaitopt.cli.common import (
     unwalkable,
     walk_progress,
 )
+from gaitopt.hybrid.ground_contact import walk_contact
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import STATE_CONVENTION, STEP_COLUMNS, SimulationSettings
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
@@ -59,7 +60,9 @@ def register(sub) -> None:
     p.add_argument("--state", nargs="+", metavar="X", help="post-impact state: four numbers theta_st theta_sw "
                    "omega_st omega_sw (rad, rad/s), or the same joined by commas; default: the documented "
                    "default start")
-    p.add_argument("--json", action="store_true", help="print the step table as JSON")
+    p.add_argument("--json", action="store_true", help="print the step table as JSON, with the walk's "
+                   "ground_contact (its steps' margins, as solve gives a gait's); the command exits 1 after the "
+                   "table where the stance foot would lift off or slip, which is no walk of the model")
     p.add_argument("--csv", metavar="FILE", help="also write the step table to FILE (.csv)")
     p.set_defaults(run=cmd_simulate)
 
@@ -268,6 +271,8 @@ def cmd_simulate(args) -> int:
         write_csv(csv_path, rows, STEP_COLUMNS)
     if interrupted and outcome is None:
         raise Interrupted("no step was finished; nothing was written")
+    # Whether the walk is one of the model: the stance foot held, as solve asks of a gait.
+    contact = None if interrupted else walk_contact(problem, steps, SimulationSettings())
     if args.json:
         print_json({
             "problem": problem.name, "source": problem.source,
@@ -277,6 +282,7 @@ def cmd_simulate(args) -> int:
             "final_state": [float(v) for v in final_state],
             "final_stance_leg": problem.legs[final_stance].name,
             "state_convention": STATE_CONVENTION,
+            "ground_contact": contact.to_dict() if contact is not None else None,
         })
     else:
         ending = "interrupted" if interrupted else outcome.value + (f" ({message})" if message else "")
@@ -300,6 +306,9 @@ def cmd_simulate(args) -> int:
     if outcome.failed:
         raise Failure(f"{problem.name}: the simulation failed in step {len(steps) + 1}: {outcome.value}"
                       + (f" ({message})" if message else ""))
+    no_walk = unwalkable(contact, f"{problem.name}: the walk of {counted(len(steps), 'step')} above")
+    if no_walk is not None:
+        raise no_walk
     return 0
 
 

@@ -145,12 +145,14 @@ class GroundContact:
         return tests
 
 
-def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> GroundContact:
+def ground_contact(problem: Problem, steps, settings: SimulationSettings, periodic: bool = True) -> GroundContact:
     """The margins over a period given as `steps`: for each step, (stance leg index,
     [(phase index, state at the phase's start, duration), ...]); each phase is scanned
     on the simulator's grid and each margin's extremum refined around its grid value
     (`extremum`, `least_swing_clearance`), and each heel strike's impulse is taken between
-    the scanned end of its step and the start of the next."""
+    the scanned end of its step and the start of the next (the last step's onto the first
+    of a period; not `periodic`: a walk's steps, whose last heel strike has no next step
+    here)."""
     model = WalkerModel(problem)
     min_gap = min_heel_strike_gap(problem, settings)
     integrators = {stance: StepIntegrator(model, stance, settings) for stance in {stance for stance, _ in steps}}
@@ -175,14 +177,14 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
     # The impulse of each heel strike: the walker's momentum change onto the next step's start.
     impulses, lift_off = [], math.inf
     strike = min(-swing_foot_rise(model, stance, before, seg) for stance, before, seg in step_ends)
-    for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + steps[:1]):
+    for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + (steps[:1] if periodic else [])):
         phase, post, _ = next_phases[0]
         after_segment = integrators[next_stance].phases.segments[phase]
         impulses.append(momentum(model, next_stance, np.asarray(post, dtype=float), after_segment)
                         - momentum(model, stance, before, seg))
         lift_off = min(lift_off, swing_foot_rise(model, next_stance, np.asarray(post, dtype=float), after_segment))
-    impact_normal = min(float(p[1]) for p in impulses)
-    impact_ratio = max(abs(float(p[0] / p[1])) if p[1] > 0 else math.inf for p in impulses)
+    impact_normal = min((float(p[1]) for p in impulses), default=math.inf)
+    impact_ratio = max((abs(float(p[0] / p[1])) if p[1] > 0 else math.inf for p in impulses), default=0.0)
     # Where the normal reaction is not positive, |F_t / F_n| has no bound: no friction holds the foot.
     needed = math.inf if normal <= 0 or impact_normal <= 0 else max(ratio, impact_ratio)
     return GroundContact(least_normal_reaction=normal, body_weight=problem.total_mass * problem.gravity,
@@ -191,6 +193,22 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings) -> Gro
                          friction_coefficient=problem.friction_coefficient,
                          swing_clearance=clearance if math.isfinite(clearance) else math.inf,
                          least_stance_rate=rate, least_strike_speed=strike)
+
+
+def stance_phases(problem: Problem, steps) -> list:
+    """`ground_contact`'s steps of `Step` records: (stance leg index, [(phase index, state at
+    its start, duration), ...]) each."""
+    names = [leg.name for leg in problem.legs]
+    return [(names.index(step.stance_leg), list(zip(step.phase_indices, step.phase_states, step.phase_durations)))
+            for step in steps]
+
+
+def walk_contact(problem: Problem, steps, settings: SimulationSettings) -> GroundContact | None:
+    """`ground_contact` over a simulated walk's `steps` (`Step` records, in order; the heel
+    strikes between them), or None without a step or its phases' states (the pivot model)."""
+    if not steps or any(not step.phase_states for step in steps):
+        return None
+    return ground_contact(problem, stance_phases(problem, steps), settings, periodic=False)
 
 
 ZOOMS = 2

@@ -14,7 +14,7 @@ import numpy as np
 
 from gaitopt.base.plain import to_plain
 from gaitopt.hybrid.events import min_heel_strike_gap
-from gaitopt.hybrid.ground_contact import GroundContact, ground_contact
+from gaitopt.hybrid.ground_contact import GroundContact, ground_contact, stance_phases
 from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import (
     STATE_CONVENTION,
@@ -152,10 +152,8 @@ class Gait(MultiplierStability):
         if not self.converged or self.problem.model is ContactModel.PIVOTS or \
                 any(not step.phase_states for step in self.steps):
             return None
-        names = [leg.name for leg in self.problem.legs]
-        steps = [(names.index(step.stance_leg), list(zip(step.phase_indices, step.phase_states,
-                                                         step.phase_durations))) for step in self.steps]
-        return ground_contact(self.problem, steps, (self.settings or OrbitSettings()).simulation)
+        return ground_contact(self.problem, stance_phases(self.problem, self.steps),
+                              (self.settings or OrbitSettings()).simulation)
 
     @property
     def stride_period(self) -> float:

@@ -5,6 +5,7 @@ the motion's is 1.50 mm, jumping between 1.1 and 6.5 mm as the slope changed smo
 and +3.0 mm for an unequal-leg walker whose swing foot dips 0.49 mm below the slope."""
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -12,7 +13,7 @@ import pytest
 
 import gaitopt
 import gaitopt.hybrid.ground_contact as ground_contact_module
-from gaitopt.hybrid.ground_contact import ground_contact
+from gaitopt.hybrid.ground_contact import ground_contact, stance_phases
 
 UNEQUAL_ARC_FEET = """
 slope_deg = 3.0
@@ -42,9 +43,7 @@ forefoot_arc = 0.1
 
 def clearance(gait, scan_points=None):
     """The gait's swing clearance, on another scan grid if asked."""
-    names = [leg.name for leg in gait.problem.legs]
-    steps = [(names.index(step.stance_leg), list(zip(step.phase_indices, step.phase_states, step.phase_durations)))
-             for step in gait.steps]
+    steps = stance_phases(gait.problem, gait.steps)
     settings = gait.settings.simulation
     if scan_points is not None:
         settings = dataclasses.replace(settings, scan_points=scan_points)
@@ -106,3 +105,46 @@ def test_an_extremum_inside_a_step_is_read_on_a_refined_grid(goswami_gait):
     assert -(1 / 32) ** 2 <= extremum(integ, samples, bump, max) <= 0
     # At the step's ends a sample is exact: nothing is refined there.
     assert extremum(integ, samples, lambda s: s.t, max) == samples.t[-1]
+
+
+@pytest.mark.parametrize("name", ["goswami", "rollover_gain08"])
+def test_a_walk_on_its_gait_has_the_gaits_margins(name):
+    """`walk_contact` over three simulated steps from a gait's own start: the same stance
+    phases and heel strikes as the gait's period (its `ground_contact`), to the simulation's
+    tolerance, the heel strikes between the steps taken only (a walk has no last one)."""
+    from gaitopt.hybrid.ground_contact import walk_contact
+    from gaitopt.hybrid.simulation import simulate
+    from gaitopt.hybrid.steps import SimulationSettings
+
+    problem = gaitopt.load(name)
+    gait = gaitopt.solve(problem)
+    run = simulate(problem, gait.state0, 3 * gait.period, stance=gait.stance0)
+    walk, period = walk_contact(problem, run.steps, SimulationSettings()), gait.ground_contact
+    for field in ("least_normal_reaction", "friction_needed", "least_impact_normal", "least_trailing_lift_off",
+                  "swing_clearance", "least_stance_rate", "least_strike_speed"):
+        assert getattr(walk, field) == pytest.approx(getattr(period, field), rel=1e-7, abs=1e-9), field
+    assert walk.walkable
+    assert walk_contact(problem, run.steps[:1], SimulationSettings()).least_impact_normal == math.inf
+    assert walk_contact(problem, (), SimulationSettings()) is None
+
+
+def test_a_simulated_walk_whose_foot_would_lift_off_exits_1(capsys, tmp_path):
+    """A new user's simulation from the Goswami walker's 20 deg gait printed "walked" while its
+    stance foot needs the ground to pull it down (-27.16 N, as the gait's own check says):
+    the step table is printed, then one line saying it is no walk of the model, exit 1."""
+    from gaitopt.cli.app import main
+
+    steep = gaitopt.load("goswami", {"slope_deg": 20.0})
+    gait = gaitopt.solve(steep, period=1)
+    state = ",".join(repr(float(v)) for v in gait.state0)
+    assert main(["simulate", "goswami", "--set", "slope_deg=20", "--state", state, "--steps", "2"]) == 1
+    captured = capsys.readouterr()
+    assert "2 steps, walked" in captured.out
+    (line,) = captured.err.splitlines()
+    assert "the walk of 2 steps above is no walk of the model" in line and "-27.16 N" in line
+    # animate draws it all the same, saying so (it said "walked")
+    assert main(["animate", "goswami", "--set", "slope_deg=20", "--simulate", "--steps", "1", "--state", state,
+                 "--fps", "5", "--dpi", "30", "--out", str(tmp_path / "walk.gif")]) == 0
+    assert "(walked; it is no walk of the model: the stance foot's normal" in capsys.readouterr().out
+    assert main(["simulate", "goswami", "--steps", "2", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["ground_contact"]["walkable"]
