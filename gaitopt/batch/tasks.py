@@ -32,7 +32,27 @@ def _solve_row(problem: Problem, options: dict) -> dict:
     return row
 
 
+def no_walk(gait) -> dict:
+    """The row's status and reason for a gait whose stance foot would lift off or slip (as
+    `gaitopt solve` exits 1 for it: no walk of the model), else {}."""
+    contact = gait.ground_contact
+    if contact is None or contact.walkable:
+        return {}
+    return {"status": "failed", "reason": "the gait is no walk of the model: " + "; ".join(contact.violations())}
+
+
+def _contact_columns(gait) -> dict:
+    """Whether the stance foot holds (`Gait.ground_contact`; None for the pivot model)."""
+    contact = gait.ground_contact
+    if contact is None:
+        return {"walkable": None, "least_normal_reaction": math.nan, "friction_needed": math.nan}
+    return {"walkable": bool(contact.walkable), "least_normal_reaction": float(contact.least_normal_reaction),
+            "friction_needed": float(contact.friction_needed)}
+
+
 def _gait_columns(gait) -> dict:
+    """The gait's descriptors, multipliers, attractor judgement and ground contact; a gait
+    that is no walk of the model makes its row failed (`no_walk`)."""
     row = {"stable": bool(gait.stable), "spectral_radius": float(gait.spectral_radius),
            "step_period": float(gait.step_period), "period": int(gait.period),
            "multipliers_re": json.dumps([float(v.real) for v in gait.floquet_multipliers]),
@@ -44,7 +64,8 @@ def _gait_columns(gait) -> dict:
            # What the walker does from its default start, and whether this gait is it.
            "walked": gait.walked,
            "attractor": gait.attractor.kind.value if gait.attractor else None,
-           "attractor_period": gait.attractor.period if gait.attractor else None}
+           "attractor_period": gait.attractor.period if gait.attractor else None,
+           **_contact_columns(gait), **no_walk(gait)}
     if len(gait.steps) % 2 == 0 and len({s.stance_leg for s in gait.steps}) == 2:
         from gaitopt.amputee.asymmetry import asymmetry
 
@@ -93,7 +114,9 @@ def _basin_row(problem: Problem, options: dict) -> dict:
     gait = solve(problem)
     row = {"status": "converged" if gait.converged else "failed", "reason": gait.reason,
            "residual": float(gait.residual)}
-    if gait.converged:
+    if gait.converged and no_walk(gait):   # no basin of a motion the model does not have
+        row.update(_gait_columns(gait))
+    elif gait.converged:
         settings = BasinSettings(grid=options.get("grid", 21), steps=options.get("steps", 30),
                                  plane=tuple(options.get("plane", ("stance_angle", "stance_rate"))),
                                  span=tuple(options.get("span", (0.1, 0.5))))

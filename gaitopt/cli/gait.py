@@ -89,8 +89,9 @@ def register(sub) -> None:
                    help=f"points along each axis (default 41, at most {MAX_GRID})")
     p.add_argument("--steps", type=integer(1), default=40, help="steps simulated at most per state (default 40)")
     p.add_argument("--plane", default="stance_angle,stance_rate",
-                   help="the two varied coordinates of the post-impact state, the rest on the gait "
-                        "(default stance_angle,stance_rate)")
+                   help="the two varied coordinates of the post-impact state (default stance_angle,stance_rate); "
+                        "a rate not varied stays on the gait, the leg angle not varied is solved so that the "
+                        "trailing foot is on the slope, as after every heel strike")
     p.add_argument("--span", default="0.1,0.5", help="half-widths along the two axes (rad, rad/s; default 0.1,0.5)")
     p.add_argument("--plot", metavar="FILE", help="write the basin figure (PNG (300 dpi), PDF or SVG by the file's suffix)")
     p.add_argument("--workers", type=integer(0), default=0,
@@ -454,6 +455,9 @@ def cmd_basin(args) -> int:
         raise UsageError(f"--span {args.span!r}: the half-widths must be finite and > 0")
     if len(set(plane)) != 2:
         raise UsageError(f"--plane {args.plane!r}: two different coordinates")
+    if {"stance_angle", "swing_angle"} == set(plane):
+        raise UsageError(f"--plane {args.plane!r}: a post-impact state has the trailing foot on the slope, which "
+                         "ties the two leg angles together; vary one angle and a rate")
     settings = BasinSettings(grid=args.grid, steps=args.steps, plane=plane, span=span)
     problem = load_problem(args)
     bar = progress_bar(not (args.json or args.quiet), total=args.grid * args.grid, unit="states",

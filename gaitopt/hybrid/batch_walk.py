@@ -45,6 +45,9 @@ class BasinOutcome(enum.IntEnum):
     FELL_HIP = 3
     NO_HEEL_STRIKE = 4
     UNDECIDED = 5
+    NO_POSE = 6
+    """A grid state of a basin's slice where the trailing foot cannot be on the slope: no
+    post-impact state, not walked (`periodic.basins`)."""
 
 
 def rk4(ode, x, body, seg, h):

@@ -394,3 +394,28 @@ def swing_foot_place(problem: Problem, x, stance: int | None = None) -> tuple[fl
     guard = model.numeric(stance)["guard"]
     height, ahead = np.ravel(guard(x, model.body(stance), segment, model.foot(1 - stance))[0])[:2]
     return float(height), float(ahead)
+
+
+def trailing_foot_on_slope(problem: Problem, x, stance: int, angle: int, tol: float = 1e-13) -> np.ndarray | None:
+    """The state x with its leg angle `angle` (0 stance, 1 swing) solved so that the swing
+    foot's lowest point is on the slope (height 0, the trailing foot of a post-impact
+    state), from x's own value by the secant method; None where it does not converge
+    within 40 iterations or leaves +-pi/2 (no such pose near x)."""
+    x = np.array(x, dtype=float)
+
+    def height(value):
+        y = x.copy()
+        y[angle] = value
+        return swing_foot_place(problem, y, stance)[0]
+
+    a, b = x[angle], x[angle] + 1e-4
+    fa, fb = height(a), height(b)
+    for _ in range(40):
+        if abs(fb) <= tol:
+            x[angle] = b
+            return x
+        if fb == fa or not abs(b) < np.pi / 2:
+            return None
+        a, b, fa = b, b - fb * (b - a) / (fb - fa), fb
+        fb = height(b)
+    return None

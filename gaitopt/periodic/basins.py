@@ -2,9 +2,14 @@
 
 A grid of initial post-impact states in a 2-D slice around the gait: two named
 coordinates of the state (`COORDINATES`) vary over `span` either side of the
-gait's first post-impact state, the other two stay on the gait (default: stance
-angle against stance angular rate, as Schwab and Wisse 2001 and the thesis draw
-it).  Every state is simulated for up to `steps` steps and classified:
+gait's first post-impact state, a rate not in the plane stays on the gait (default:
+stance angle against stance angular rate, as Schwab and Wisse 2001 and the thesis draw
+it).  A post-impact state has the trailing (swing) foot on the slope, so the leg
+angle not in the plane is solved from that (for point feet and equal legs the swing
+angle is minus the stance angle): a slice in both angles would hold states no impact
+leaves, and is refused.  A grid state with no such pose near it is NO_POSE, outside
+the walks (`Basin.area` counts the poses only).  Every state is simulated for up to
+`steps` steps and classified:
 
 * CONVERGED: a post-impact state within `tol` (max norm) of the gait's (for a stable
   gait only: an unstable one attracts no open set, its basin has no area, and the walks
@@ -28,6 +33,7 @@ import numpy as np
 
 from gaitopt.base import interrupts
 from gaitopt.hybrid.batch_walk import BasinOutcome, simulate_batch
+from gaitopt.hybrid.ground_contact import trailing_foot_on_slope
 from gaitopt.periodic.gait import Gait
 
 COORDINATES = ("stance_angle", "swing_angle", "stance_rate", "swing_rate")
@@ -79,8 +85,10 @@ class Basin:
 
     @property
     def area(self) -> float:
-        """The fraction of the slice that converges to the gait: a robustness descriptor."""
-        return float(np.mean(self.outcome == BasinOutcome.CONVERGED))
+        """The fraction of the slice's post-impact states (its poses: not NO_POSE) that
+        converges to the gait: a robustness descriptor."""
+        posed = self.outcome != BasinOutcome.NO_POSE
+        return float(np.mean(self.outcome[posed] == BasinOutcome.CONVERGED)) if posed.any() else 0.0
 
     def counts(self) -> dict[str, int]:
         return {o.name.lower(): int(np.sum(self.outcome == o)) for o in BasinOutcome}
@@ -95,12 +103,26 @@ def gait_points(gait: Gait) -> list[tuple[int, np.ndarray]]:
             for leg in (legs or (names.index(step.stance_leg),))]
 
 
+def post_impact_states(gait: Gait, states: np.ndarray, plane: tuple[str, str]) -> tuple[np.ndarray, np.ndarray]:
+    """(the states with a pose, which of `states` have one): each state's leg angle not in
+    `plane` solved so that its trailing foot is on the slope (`trailing_foot_on_slope`)."""
+    free = [COORDINATES.index(name) for name in ("stance_angle", "swing_angle") if name not in plane]
+    if len(free) != 1:   # the angles stay the gait's: its pose
+        return states, np.ones(len(states), dtype=bool)
+    solved = [trailing_foot_on_slope(gait.problem, x, gait.stance0, free[0]) for x in states]
+    posed = np.array([x is not None for x in solved], dtype=bool)
+    return np.array([x for x in solved if x is not None]).reshape(-1, states.shape[1]), posed
+
+
 def basin(gait: Gait, settings: BasinSettings = BasinSettings(), client=None, progress=None) -> Basin:
     """The basin of attraction of a converged gait in a 2-D slice (module docstring);
     chunks of the grid run on `client` (a Dask client) if given, else here.
     `progress(done, total)` is called as each chunk of the grid is done."""
     if not gait.converged:
         raise ValueError(f"no basin of an unconverged gait: {gait.reason}")
+    if {"stance_angle", "swing_angle"} <= set(settings.plane):
+        raise ValueError("a basin slice in both leg angles holds poses no heel strike leaves (a post-impact state "
+                         "has the trailing foot on the slope): vary one angle and a rate")
     centre = np.array(gait.state0, dtype=float)
     i, j = (COORDINATES.index(name) for name in settings.plane)
     axis_x = centre[i] + np.linspace(-settings.span[0], settings.span[0], settings.grid)
@@ -108,6 +130,7 @@ def basin(gait: Gait, settings: BasinSettings = BasinSettings(), client=None, pr
     states = np.tile(centre, (settings.grid * settings.grid, 1))
     gx, gy = np.meshgrid(axis_x, axis_y)
     states[:, i], states[:, j] = gx.ravel(), gy.ravel()
+    states, posed = post_impact_states(gait, states, settings.plane)
     gait_states = gait_points(gait)   # converged onto only if the gait is stable (module docstring)
     chunks = [states[k:k + settings.chunk] for k in range(0, len(states), settings.chunk)]
     if client is None:
@@ -131,8 +154,11 @@ def basin(gait: Gait, settings: BasinSettings = BasinSettings(), client=None, pr
                 if progress is not None:
                     progress(done, len(chunks))
         results = [finished[future.key] for future in futures]
-    outcome = np.concatenate([r[0] for r in results]).reshape(settings.grid, settings.grid)
-    period = np.concatenate([r[1] for r in results]).reshape(settings.grid, settings.grid)
-    steps = np.concatenate([r[2] for r in results]).reshape(settings.grid, settings.grid)
+    outcome = np.full(len(posed), int(BasinOutcome.NO_POSE))
+    period, steps = np.zeros(len(posed), dtype=int), np.zeros(len(posed), dtype=int)
+    outcome[posed] = np.concatenate([r[0] for r in results])
+    period[posed] = np.concatenate([r[1] for r in results])
+    steps[posed] = np.concatenate([r[2] for r in results])
+    outcome, period, steps = (a.reshape(settings.grid, settings.grid) for a in (outcome, period, steps))
     return Basin(gait.problem.name, settings.plane, axis_x, axis_y, outcome, period, steps,
                  (float(centre[i]), float(centre[j])))

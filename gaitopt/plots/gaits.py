@@ -127,16 +127,19 @@ def basin_figure(result, path=None, *, ax=None) -> Figure:
 
     from gaitopt.hybrid.batch_walk import BasinOutcome
 
-    colours = ["tab:green", "tab:blue", "0.85", "0.65", "0.45", "tab:orange"]
+    colours = ["tab:green", "tab:blue", "0.85", "0.65", "0.45", "tab:orange", "white"]
     fig, ax = figure_and_axes(ax, figsize=(6.2, 5))
     ax.pcolormesh(result.axis_x, result.axis_y, result.outcome, cmap=ListedColormap(colours), vmin=-0.5,
                   vmax=len(BasinOutcome) - 0.5, shading="nearest")
     ax.plot(*result.gait_point, "k*", ms=12, label="the gait")
-    handles = [proxy(Line2D([], [], ls="none", marker="s", color=colour,
+    handles = [proxy(Line2D([], [], ls="none", marker="s", color=colour, markeredgecolor="0.3",
                             label=f"{outcome.name.lower().replace('_', ' ')} ({np.sum(result.outcome == outcome)})"))
-               for outcome, colour in zip(BasinOutcome, colours)]
+               for outcome, colour in zip(BasinOutcome, colours)
+               if outcome is not BasinOutcome.NO_POSE or np.any(result.outcome == outcome)]
     ax.set_xlabel(axis_label(result.plane[0]))
     ax.set_ylabel(axis_label(result.plane[1]))
-    ax.set_title(f"{result.problem_name}: basin area {result.area:.3f} of the slice", fontsize=TITLE_SIZE)
+    solved = [name for name in ("stance_angle", "swing_angle") if name not in result.plane]
+    pose = f"\n({axis_label(solved[0]).split(' (')[0]} solved: the trailing foot on the slope)" if len(solved) == 1 else ""
+    ax.set_title(f"{result.problem_name}: basin area {result.area:.3f} of the slice{pose}", fontsize=TITLE_SIZE)
     finish(ax, extra=handles, loc="best")
     return saved(fig, path)

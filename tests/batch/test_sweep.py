@@ -270,3 +270,21 @@ def test_a_shipped_file_named_without_its_folder_is_suggested(tmp_path, capsys, 
     code = cli.main(args + (["--out", str(tmp_path / "out")] if args[0] == "sweep" else []))
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and f"a shipped one is named '{shipped_name}'" in err[0]
+
+
+def test_a_gait_that_is_no_walk_of_the_model_is_a_failed_row(tmp_path):
+    """A new user's sweep in slope reported the Goswami walker's 40 deg gait converged, whose
+    stance foot needs the ground to pull it down (-134.7 N; `gaitopt solve` exits 1 for it):
+    its row is failed, saying why, with the gait's columns and its ground contact."""
+    path = tmp_path / "steep.toml"
+    path.write_text(f'base = "{ROOT / "problems" / "goswami.toml"}"\ntask = "solve"\n'
+                    '[[vary]]\nkey = "slope_deg"\nvalues = [3.0, 40.0]\n')
+    sweep = load_sweep(path)
+    rows = {r["param.slope_deg"]: r for r in run_batch(list(sweep.points), sweep.task, sweep.options)}
+    assert rows[3.0]["status"] == "converged" and rows[3.0]["walkable"] is True
+    assert rows[3.0]["least_normal_reaction"] == pytest.approx(135.656, abs=1e-3)   # solve's ground contact line
+    steep = rows[40.0]
+    assert steep["status"] == "failed" and steep["walkable"] is False
+    assert steep["reason"].startswith("the gait is no walk of the model: the stance foot's normal ground reaction "
+                                      "falls to -134.7 N")
+    assert steep["spectral_radius"] > 1 and steep["least_normal_reaction"] < 0

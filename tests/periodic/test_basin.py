@@ -9,7 +9,7 @@ import pytest
 from gaitopt import cli
 from gaitopt.hybrid.batch_walk import BasinOutcome, simulate_batch
 from gaitopt.hybrid.simulation import simulate
-from gaitopt.model.problem import load
+from gaitopt.model.problem import load, loads
 from gaitopt.periodic.basins import BasinSettings, basin, gait_points
 from gaitopt.periodic.orbit import solve
 from gaitopt.periodic.settings import OrbitSettings
@@ -146,3 +146,33 @@ def test_basin_area_is_a_sweep_descriptor(tmp_path):
     sweep = load_sweep(path)
     rows = run_batch(list(sweep.points), sweep.task, sweep.options)
     assert all(r["status"] == "converged" and 0 <= r["basin_area"] <= 1 for r in rows)
+
+
+def test_the_slice_holds_post_impact_states_only():
+    """A new user's trial: the slice in stance angle held the swing angle at the gait's, so
+    that its states had the trailing foot 14.6 mm (stance -0.05 rad) or 31.5 mm (-0.1 rad)
+    below the slope, which no heel strike leaves (`simulate --state` refuses them).  The
+    swing angle is now solved: for point feet and equal legs it is minus the stance angle
+    (the feet symmetric about the hip's foot point); the roll-over walker's trailing foot
+    is on the slope to the secant's tolerance.  A pose no leg reaches (a shorter swing leg
+    under a vertical stance leg) has none; both angles in the plane are refused."""
+    from gaitopt.hybrid.ground_contact import swing_foot_height, trailing_foot_on_slope
+    from gaitopt.periodic.basins import post_impact_states
+
+    for name in ("goswami", "rollover_gain08"):
+        problem = load(f"problems/{name}.toml")
+        gait = solve(problem)
+        states = gait.state0 + np.array([[d, 0.0, r, 0.0] for d in (-0.1, -0.05, 0.05, 0.1) for r in (-0.3, 0.3)])
+        posed, ok = post_impact_states(gait, states, ("stance_angle", "stance_rate"))
+        assert ok.all() and np.array_equal(posed[:, [0, 2, 3]], states[:, [0, 2, 3]])
+        for x in posed:
+            assert abs(swing_foot_height(problem, x, gait.stance0)) < 1e-12
+        if name == "goswami":
+            assert np.allclose(posed[:, 1], -posed[:, 0], rtol=0, atol=1e-12)
+    short_swing = loads('slope_deg = 3.0\nhip_mass = 10.0\nfirst_stance = "long"\n'
+                        '[legs.long]\nmass = 5.0\nlength = 1.0\ncom_from_ankle = 0.5\n'
+                        '[legs.short]\nmass = 5.0\nlength = 0.9\ncom_from_ankle = 0.45\n')
+    assert trailing_foot_on_slope(short_swing, [0.0, 0.0, 1.0, 0.0], 0, 1) is None
+    gait = solve(load("problems/goswami.toml"))
+    with pytest.raises(ValueError, match="both leg angles"):
+        basin(gait, BasinSettings(grid=2, plane=("stance_angle", "swing_angle")))
