@@ -126,7 +126,7 @@ class TrialSettings:
 
 def _header_and_rows(path: Path) -> tuple[list[str], list[list[str]]]:
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        lines = path.read_text(encoding="utf-8-sig").splitlines()   # a spreadsheet's byte-order mark is no name
     except OSError as error:
         raise TrialError(path, f"cannot read the trial: {error.strerror or error}") from None
     except UnicodeDecodeError as error:
@@ -347,6 +347,9 @@ class RolloverData:
     in_shape: np.ndarray        # bool: the samples that make the roll-over shape (TrialSettings)
     body_weight: float          # N
     missing: int                # samples of the stance left out for a missing value
+    mirrored: bool = False
+    """The subject walked towards -X in this stance (its centre of pressure ran backwards in
+    the shank frame): the stance is read in its mirror image, x forwards as ever."""
 
     @property
     def shape_x(self) -> np.ndarray:
@@ -372,8 +375,6 @@ def rollover_shape(trial: Trial, stance: Stance, mass: float,
     cop = np.column_stack([trial.cop_x[rows], np.full(len(rows), trial.plate_height)])
     check_shank(trial, knee, ankle, trial.time[rows])
     check_plate(trial, rows)
-    e_x, e_y = shank_frame(knee, ankle)
-    d = cop - ankle
     time = trial.time[rows]
     stance_time = (time - stance.time_start) / stance.duration
     weight = mass * STANDARD_GRAVITY
@@ -381,12 +382,45 @@ def rollover_shape(trial: Trial, stance: Stance, mass: float,
     if settings.shape_end is ShapeEnd.SECOND_FORCE_PEAK and np.any(stance_time >= 0.5):
         late = np.flatnonzero(stance_time >= 0.5)
         in_shape &= np.arange(len(rows)) <= late[np.argmax(force[late, 1])]
+    e_x, e_y = shank_frame(knee, ankle)
+    x = np.sum((cop - ankle) * e_x, axis=1)
+    # The centre of pressure runs from heel to toe, forwards in the shank frame (whose x is
+    # forwards for a walk towards +X; on a treadmill the lab's X of it runs backwards with
+    # the belt): running backwards, the subject walks towards -X, and the stance is read in
+    # its mirror image (X, the horizontal force).
+    mirrored = np.count_nonzero(in_shape) > 1 and x[in_shape][-1] < x[in_shape][0]
+    if mirrored:
+        flip = np.array([-1.0, 1.0])
+        knee, ankle, force, cop = knee * flip, ankle * flip, force * flip, cop * flip
+        e_x, e_y = shank_frame(knee, ankle)
+    d = cop - ankle
+    x, y = np.sum(d * e_x, axis=1), np.sum(d * e_y, axis=1)
+    check_centre_of_pressure(trial, x[in_shape], y[in_shape], time[in_shape])
     return RolloverData(
-        trial.source, stance, time, stance_time,
-        x=np.sum(d * e_x, axis=1), y=np.sum(d * e_y, axis=1), force=force,
+        trial.source, stance, time, stance_time, x=x, y=y, force=force,
         force_shank=np.column_stack([np.sum(force * e_x, axis=1), np.sum(force * e_y, axis=1)]),
         shank_angle=np.arctan2(-e_y[:, 0], e_y[:, 1]), cop_x=cop[:, 0], in_shape=in_shape,
-        body_weight=weight, missing=int(np.count_nonzero(~usable)))
+        body_weight=weight, missing=int(np.count_nonzero(~usable)), mirrored=bool(mirrored))
+
+
+MAX_COP_DISTANCE = 0.35
+"""m: how far from the ankle marker a foot's centre of pressure can be (a foot is 0.2-0.3 m
+long, the ankle over its back third)."""
+
+
+def check_centre_of_pressure(trial: Trial, x: np.ndarray, y: np.ndarray, time: np.ndarray) -> None:
+    """Refuse a roll-over shape whose centre of pressure lies where no foot is: further
+    than `MAX_COP_DISTANCE` from the ankle marker (a moment in N mm, the force in kN, X and
+    Y swapped)."""
+    if not len(x):
+        return
+    distance = np.hypot(x, y)
+    far = int(np.argmax(distance))
+    if distance[far] > MAX_COP_DISTANCE:
+        raise TrialError(trial.source, f"the centre of pressure is {distance[far]:.4g} m from the ankle marker at "
+                                       f"t = {time[far]:g} s (a foot's is within {MAX_COP_DISTANCE:g} m of it): "
+                                       "moment_z must be in N m, the forces in N and the coordinates in metres, "
+                                       "X along the walkway and Y up")
 
 
 def trial_rollovers(trial: Trial, mass: float, settings: TrialSettings = TrialSettings()) -> list[RolloverData]:

@@ -231,16 +231,19 @@ class RolloverMeasurement:
         """Plausibility warnings: a peak vertical force far from walking's 1-1.5 body
         weights says the body mass is not the subject's, in kg (ten times too low, say)."""
         peak = max(float(r.force[:, 1].max() / r.body_weight) for r in self.stances)
+        out = [f"stance {r.stance.time_start:.3f}-{r.stance.time_stop:.3f} s walks towards -X (its centre of "
+               "pressure runs from the toe to the heel in the shank frame): read in its mirror image" for r in self.stances if r.mirrored]
         if PLAUSIBLE_PEAK_FORCE[0] <= peak <= PLAUSIBLE_PEAK_FORCE[1]:
-            return []
-        return [f"the peak vertical ground reaction is {peak:.3g} body weights for a body mass of {self.mass:g} kg; "
-                f"walking gives about 1-1.5: is the mass the subject's, in kg?"]
+            return out
+        return out + [f"the peak vertical ground reaction is {peak:.3g} body weights for a body mass of "
+                      f"{self.mass:g} kg; walking gives about 1-1.5: is the mass the subject's, in kg?"]
 
     def to_dict(self) -> dict:
         return {"trial": self.source, "mass": self.mass, "effective_radius": self.effective_radius,
                 "circle": self.circle, "fits": [f.to_dict() for f in self.fits],
                 "stances": [{"time_start": r.stance.time_start, "time_stop": r.stance.time_stop,
                              "duration": r.stance.duration, "samples": len(r.x), "missing": r.missing,
+                             "mirrored": r.mirrored,
                              "shape_samples": int(np.count_nonzero(r.in_shape)),
                              "shape_x_range": [float(r.shape_x.min()), float(r.shape_x.max())],
                              "peak_vertical_force_bw": float(r.force[:, 1].max() / r.body_weight)}

@@ -233,3 +233,61 @@ def test_a_fit_that_did_not_converge_is_not_written(tmp_path, capsys, monkeypatc
     (line,) = capsys.readouterr().err.splitlines()
     assert "the arc fit" in line and "did not converge (stopped): nothing was written" in line
     assert not out.exists()
+
+
+def _edited_rocker(tmp_path, name, edit, header="time knee_x knee_y ankle_x ankle_y force_x force_y moment_z"):
+    """The rocker trial with its columns (time, knee, ankle, force, moment) edited."""
+    rocker_trial(tmp_path / "rocker.txt")
+    columns = edit(np.loadtxt(tmp_path / "rocker.txt", comments="%").T)
+    path = tmp_path / name
+    np.savetxt(path, np.column_stack(columns), fmt="%.15g", header=header, comments="% ")
+    return path
+
+
+def test_a_trial_walking_towards_minus_x_is_read_in_its_mirror_image(tmp_path, capsys):
+    """A new user's trial: the rocker walked towards -X (X, F_x and M_z of every sample
+    negated) gave the foot with heel and toe swapped, without a word.  Its centre of
+    pressure runs backwards in the shank frame (not in the lab: the CSU trial's, on a
+    treadmill, runs backwards along X with the belt); the stance is read in its mirror
+    image, the shape the +X trial's to the file's digits, and a warning says so."""
+    settings = TrialSettings(shape_end=ShapeEnd.STANCE_END, min_load=0.05)
+
+    def mirror(c):
+        t, kx, ky, ax, ay, fx, fy, m = c
+        return [t, -kx, ky, -ax, ay, -fx, fy, -m]
+
+    (ahead,) = trial_rollovers(read_trial(_edited_rocker(tmp_path, "ahead.txt", lambda c: list(c)), settings), 70.0,
+                               settings)
+    (back,) = trial_rollovers(read_trial(_edited_rocker(tmp_path, "back.txt", mirror), settings), 70.0, settings)
+    assert back.mirrored and not ahead.mirrored
+    np.testing.assert_allclose(back.x, ahead.x, atol=1e-12)
+    np.testing.assert_allclose(back.y, ahead.y, atol=1e-12)
+    np.testing.assert_allclose(back.shank_angle, ahead.shank_angle, atol=1e-12)
+    assert cli.main(["rollover", str(tmp_path / "back.txt"), "--mass", "70", "--shape-end", "stance_end"]) == 0
+    assert "walks towards -X (its centre of pressure runs from the toe to the heel in the shank frame): read in " \
+        "its mirror image" in capsys.readouterr().err
+    assert not any(shape.mirrored for shape in trial_rollovers(read_trial(TRIAL), MASS))
+
+
+@pytest.mark.parametrize("name, edit", [
+    ("newton_mm.txt", lambda c: [*c[:7], 1000 * c[7]]),                        # M_z in N mm
+    ("plate_origin.txt", lambda c: [*c[:7], c[7] + 1.0 * c[6]]),      # M_z about a plate corner 1 m back
+])
+def test_a_centre_of_pressure_no_foot_has_is_refused(tmp_path, capsys, name, edit):
+    """A new user's trial: the moment in N mm put the centre of pressure 300 m from the
+    ankle, and the command fitted a foot to it (effective radius 90 m, exit 0); so would a
+    moment about a plate origin a metre from the markers' origin.  A foot's centre of
+    pressure lies within 0.35 m of its ankle marker (`MAX_COP_DISTANCE`)."""
+    path = _edited_rocker(tmp_path, name, edit)
+    assert cli.main(["rollover", str(path), "--mass", "70"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "m from the ankle marker" in line and "moment_z must be in N m, the forces in N" in line
+
+
+def test_a_byte_order_mark_is_no_part_of_the_first_column_name(tmp_path):
+    """A spreadsheet's UTF-8 export begins with a byte-order mark: it read as part of the
+    name 'time' ("missing columns: time ... the header has \\ufefftime")."""
+    path = _edited_rocker(tmp_path, "plain.txt", lambda c: list(c))
+    marked = tmp_path / "marked.txt"
+    marked.write_bytes(b"\xef\xbb\xbf" + path.read_bytes().lstrip(b"% "))
+    np.testing.assert_array_equal(read_trial(marked).cop_x, read_trial(path).cop_x)
