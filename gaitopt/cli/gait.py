@@ -307,8 +307,7 @@ def cmd_simulate(args) -> int:
     if outcome.failed:
         raise Failure(f"{problem.name}: the simulation failed in step {len(steps) + 1}: {outcome.value}"
                       + (f" ({message})" if message else ""))
-    no_walk = unwalkable(contact, f"{problem.name}: the walk of {counted(len(steps), 'step')} above")
-    if no_walk is not None:
+    if (no_walk := unwalkable(contact, f"{problem.name}: the walk of {counted(len(steps), 'step')} above")) is not None:
         raise no_walk
     return 0
 

@@ -45,6 +45,7 @@ from gaitopt.prosthesis.keel import (
     snap_to_catalogue,
 )
 from gaitopt.prosthesis.keel_statics import KeelEquilibriumError, solve_static
+from gaitopt.prosthesis.sole import sole_polyline, sole_weights, zero_slope_point
 
 
 @dataclass(frozen=True)
@@ -99,39 +100,6 @@ class FitResult:
     deformed: np.ndarray         # (cases, 2) the deformed load points
     iterations: int
     at_bounds: tuple[BoundHit, ...] = ()   # the fitted values that ended at a bound
-
-
-def sole_weights(keel: Keel, x: float) -> tuple[int, int, float]:
-    """The sole element under shank-frame x: of the sole parts' elements spanning x, the
-    lowest there; its nodes a, b and the weight w of b (x = (1 - w) X_a + w X_b).
-    Beyond the sole's ends, its end element (clamped to the end)."""
-    best = None
-    candidates = [(int(a), int(b)) for e, (a, b) in enumerate(keel.elements)
-                  if keel.parts[keel.element_part[e]].sole]
-    for a, b in candidates:
-        xa, xb = keel.nodes[a, 0], keel.nodes[b, 0]
-        if min(xa, xb) - 1e-12 <= x <= max(xa, xb) + 1e-12 and xa != xb:
-            w = (x - xa) / (xb - xa)
-            y = (1 - w) * keel.nodes[a, 1] + w * keel.nodes[b, 1]
-            if best is None or y < best[0]:
-                best = (y, a, b, float(w))
-    if best is None:  # beyond the sole: its nearest end node
-        nodes = sorted({n for pair in candidates for n in pair}, key=lambda n: keel.nodes[n, 0])
-        end = nodes[0] if x < keel.nodes[nodes[0], 0] else nodes[-1]
-        pair = next(p for p in candidates if end in p)
-        return pair[0], pair[1], 0.0 if pair[0] == end else 1.0
-    return best[1], best[2], best[3]
-
-
-def sole_polyline(keel: Keel, samples: int = 200) -> np.ndarray:
-    """The undeformed sole (the lower envelope of the sole parts), sampled in x."""
-    nodes = keel.sole_nodes()
-    xs = np.linspace(keel.nodes[nodes, 0].min(), keel.nodes[nodes, 0].max(), samples)
-    points = []
-    for x in xs:
-        a, b, w = sole_weights(keel, x)
-        points.append((1 - w) * keel.nodes[a] + w * keel.nodes[b])
-    return np.array(points)
 
 
 def case_load(keel: Keel, case: LoadCase) -> np.ndarray:
@@ -315,9 +283,9 @@ def cases_from_gait(reaction, keel: Keel) -> list[LoadCase]:
     own origin; it is placed so that its zero-slope point lies on the undeformed sole,
     where the pylon stands and deflection is least (guideline 2)."""
     x, y = reaction.rollover_x, reaction.rollover_y
-    zero = int(np.argmin(y))
-    a, b, w = sole_weights(keel, float(x[zero]))
-    offset = (1 - w) * keel.nodes[a, 1] + w * keel.nodes[b, 1] - y[zero]
+    zero_x, zero_y = zero_slope_point(x, y)
+    a, b, w = sole_weights(keel, zero_x)
+    offset = (1 - w) * keel.nodes[a, 1] + w * keel.nodes[b, 1] - zero_y
     forces = reaction.shank_force * reaction.body_weight
     return [LoadCase(float(xi), (float(f[0]), float(f[1])), (float(xi), float(yi + offset)))
             for xi, yi, f in zip(x, y, forces)]
@@ -352,7 +320,7 @@ MIN_ROLLOVER_SPAN = 1e-3
 
 
 def guidelines(keel: Keel, cases: list[LoadCase]) -> Guidelines:
-    """Guideline 2: the zero-slope point of the target (a quadratic through the targets);
+    """Guideline 2: the zero-slope point of the targets (`zero_slope_point`);
     guideline 3: the sole's arc length against the targets' (sorted by x).  A ValueError
     for load cases whose roll-over points span less than `MIN_ROLLOVER_SPAN` (a point foot)."""
     span = float(np.ptp([c.target[0] for c in cases])) if cases else 0.0
@@ -360,8 +328,7 @@ def guidelines(keel: Keel, cases: list[LoadCase]) -> Guidelines:
         raise ValueError(f"its roll-over shape spans {span * 1e3:.3g} mm along the shank (a point foot's is a "
                          f"point; at least {MIN_ROLLOVER_SPAN * 1e3:g} mm): no shape to fit a keel to")
     targets = np.array(sorted(c.target for c in cases))
-    a, b, _ = np.polyfit(targets[:, 0], targets[:, 1], 2)
-    zero_slope = -b / (2 * a)
+    zero_slope = zero_slope_point(targets[:, 0], targets[:, 1])[0]
     sole = sole_polyline(keel)
     length = float(np.sum(np.hypot(*np.diff(sole, axis=0).T)))
     target_length = float(np.sum(np.hypot(*np.diff(targets, axis=0).T)))

@@ -7,6 +7,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from gaitopt import cli
 from gaitopt.model.keys import ProblemError
@@ -19,7 +21,6 @@ from gaitopt.prosthesis.foot_fit import (
     fit_stiffness,
     guidelines,
     load_point,
-    sole_weights,
 )
 from gaitopt.prosthesis.keel import (
     BeamKinematics,
@@ -29,6 +30,7 @@ from gaitopt.prosthesis.keel import (
     load_materials,
 )
 from gaitopt.prosthesis.keel_statics import solve_static
+from gaitopt.prosthesis.sole import sole_weights, zero_slope_point
 from gaitopt.studies import chapter5
 
 
@@ -283,3 +285,19 @@ def test_deflection_curve_stress_is_the_beam_formula():
     curve, stress = deflection_curve(keel, [LoadCase(length, (0.0, force), (length, 0.0))], [50e9], keel.thickness)
     assert stress["sole"] == pytest.approx(6 * force * length / (b * h**2), rel=1e-10)
     assert curve[0, 1] == pytest.approx(force * length**3 / (3 * 50e9 * b * h**3 / 12), rel=1e-10)
+
+
+@given(radius=st.floats(0.2, 0.6), centre=st.floats(-0.02, 0.03), heel=st.floats(0.03, 0.08),
+       toe=st.floats(0.1, 0.3), samples=st.integers(20, 120))
+@settings(max_examples=100, deadline=None)
+def test_the_zero_slope_point_of_a_circle_is_under_its_centre(radius, centre, heel, toe, samples):
+    """An outside check: a circle of radius 0.35 m under x = 0, from the heel 5 cm behind
+    to the toe 20-30 cm ahead, had its zero-slope point at 3.7-17 mm from a quadratic
+    through the whole shape.  On any such sampled circle it is under the centre, to the
+    local quadratic's error (the circle's quartic term over the 2 cm window, (2 cm)^3 / R^2
+    at most, 0.2 mm at R = 0.2 m), and its height the circle's lowest."""
+    x = np.linspace(centre - heel, centre + min(toe, 0.8 * radius), samples)
+    y = 0.2 - np.sqrt(radius ** 2 - (x - centre) ** 2)
+    zero_x, zero_y = zero_slope_point(x, y)
+    assert abs(zero_x - centre) <= 0.02 ** 3 / radius ** 2
+    assert zero_y == pytest.approx(0.2 - radius, abs=1e-5)
