@@ -71,7 +71,8 @@ def scales(system, problem) -> np.ndarray:
 class PoweredNLP:
     """The NLP of one powered system and settings structure (built once, solved often)."""
 
-    def __init__(self, system, problem, settings: PoweredSettings, ahead: tuple[int, ...], pressed: bool = False):
+    def __init__(self, system, problem, settings: PoweredSettings, ahead: tuple[int, ...], pressed: bool = False,
+                 descending: bool = False):
         self.system = system
         w_hat = ca.MX.sym("w", system.n_w)
         self.scale = scales(system, problem)
@@ -127,7 +128,11 @@ class PoweredNLP:
         # nearly massless legs of the simplest walker the constraint's huge gradients stall Ipopt.
         force = (system.normal_reactions / (problem.total_mass * problem.gravity) - NORMAL_FORCE_MARGIN
                  if pressed else ca.MX(0, 1))
-        coming_down = -system.strike_rates / np.sqrt(problem.gravity * shorter) - STRIKE_RATE_MARGIN
+        # With `descending`: the swing foot coming down onto the slope at each heel strike.
+        # Only asked for where an optimum without it rises onto the slope (it changes Ipopt's
+        # path: one of Kuo's stance-torque optima ran to the iteration limit with it).
+        coming_down = (-system.strike_rates / np.sqrt(problem.gravity * shorter) - STRIKE_RATE_MARGIN
+                       if descending else ca.MX(0, 1))
         ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T, force, coming_down))
         n_gap = system.gaps.size1()
         g.append(ineq)
@@ -239,6 +244,6 @@ class StopOnInterrupt(ca.Callback):
 
 @functools.lru_cache(maxsize=8)
 def powered_nlp(system, problem, settings: PoweredSettings, ahead: tuple[int, ...],
-                pressed: bool = False) -> PoweredNLP:
+                pressed: bool = False, descending: bool = False) -> PoweredNLP:
     """The (cached) NLP: building Ipopt's structures costs more than a warm solve."""
-    return PoweredNLP(system, problem, settings, ahead, pressed)
+    return PoweredNLP(system, problem, settings, ahead, pressed, descending)

@@ -102,11 +102,12 @@ def solve_from(problem: Problem, settings: PoweredSettings, plan, w0, p, min_gap
     power changes sign within a substep (the NLP's positive work is not the simulated one),
     or the stance foot's normal force dips to zero between substeps, the substeps are
     halved and the NLP solved again from its answer, up to `MAX_RK_STEPS` a shooting
-    interval."""
-    w, pressed = w0, False
+    interval.  Where the swing foot rises onto the slope at a step's end (no heel strike of
+    the model), it is solved again with the foot coming down there."""
+    w, pressed, descending = w0, False, False
     while True:
         system = powered_system(*structure_of(problem), plan, settings.actuators)
-        w, stats, objective = solve_nlp(system, problem, settings, p, w, min_gap, pressed)
+        w, stats, objective = solve_nlp(system, problem, settings, p, w, min_gap, pressed, descending)
         status = str(stats["return_status"])
         base = dict(problem=problem, settings=settings, status=status, iterations=int(stats["iter_count"]),
                     objective=objective, period=len(plan), w=w, plan=plan)
@@ -119,6 +120,9 @@ def solve_from(problem: Problem, settings: PoweredSettings, plan, w0, p, min_gap
         gait = describe(system, w, p, min_gap, began, base)
         if gait.verdict is Verdict.LIFTS_OFF and not pressed:
             pressed = True   # the same grid again, now keeping the stance foot pressed
+            continue
+        if gait.verdict is Verdict.STRIKE_RISES and not descending:
+            descending = True   # the same grid again, the swing foot coming down at heel strike
             continue
         if gait.verdict not in REFINED or 2 * settings.rk_steps > MAX_RK_STEPS:
             return gait
@@ -134,11 +138,13 @@ REFINED = (Verdict.WORK_UNRESOLVED, Verdict.LIFTS_OFF)
 force dipping to zero between them."""
 
 
-def solve_nlp(system, problem: Problem, settings: PoweredSettings, p, w0, min_gap: float, pressed: bool = False):
+def solve_nlp(system, problem: Problem, settings: PoweredSettings, p, w0, min_gap: float, pressed: bool = False,
+              descending: bool = False):
     """(w, Ipopt's stats, objective) from w0.  The swing foot is kept above the ground at
     the nodes where it is ahead of the stance contact; which nodes those are depends on the
     answer, so the NLP is solved again from the answer until they no longer change.
-    `pressed`: the stance foot's normal force kept positive too (`PoweredNLP`)."""
+    `pressed`: the stance foot's normal force kept positive too; `descending`: the swing
+    foot coming down at heel strike (`PoweredNLP`)."""
     targets = {name: getattr(settings, name) for name in ("speed", "step_length", "step_period")}
 
     def ahead_of(w):
@@ -147,8 +153,8 @@ def solve_nlp(system, problem: Problem, settings: PoweredSettings, p, w0, min_ga
     ahead, w = ahead_of(w0), w0
     for _ in range(ROUNDS):
         interrupts.check()
-        w, stats, objective = powered_nlp(system, problem, target_free(settings), ahead, pressed).solve(w, p,
-                                                                                                     targets)
+        nlp = powered_nlp(system, problem, target_free(settings), ahead, pressed, descending)
+        w, stats, objective = nlp.solve(w, p, targets)
         interrupts.check()
         now = ahead_of(w)
         if not stats["success"] or now == ahead:
@@ -267,7 +273,7 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
                            f"NLP's substeps ({settings.rk_steps} an interval), where it keeps the foot pressed; "
                            "use more intervals", **base)
     if not check.ok:
-        return PoweredGait(converged=False, verdict=Verdict.SIMULATION_FAILED,
+        return PoweredGait(converged=False, verdict=Verdict.STRIKE_RISES if check.rising else Verdict.SIMULATION_FAILED,
                            reason=f"the independent simulation of the controls failed: "
                            f"{check.reason}", **base)
     # Each step's positive work is the simulated power's (the NLP's count stays beside it).

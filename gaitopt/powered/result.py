@@ -41,6 +41,9 @@ class Verdict(enum.Enum):
     """It followed them but did not come back to the first state, or gave other works."""
     WORK_UNRESOLVED = "work_unresolved"
     """A power changes sign within a substep: the NLP's positive work is not the true one."""
+    STRIKE_RISES = "strike_rises"
+    """The simulation found no heel strike: the swing foot rises onto the slope at a step's
+    end, out of its dip through it (the model's heel strike is the foot coming down)."""
     LIFTS_OFF = "lifts_off"
     """The ground's normal force on the stance foot reaches zero between the NLP's substeps
     (where the NLP keeps it above 1 % of the weight): the torques would pull the foot up."""

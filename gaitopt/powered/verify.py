@@ -53,6 +53,9 @@ class Replay:
     the swing foot never came down ahead): a physical outcome, not a numerical failure."""
     lifted: bool = False
     """The stance foot's normal force reached zero (the torques pull it off the ground)."""
+    rising: bool = False
+    """No heel strike: the swing foot rises onto the slope at the step's end, out of its dip
+    through it, where the model's heel strike is the foot coming down onto it."""
     samples: dict | None = None
     """With `record`: time (s, from the start), state, stance leg, phase and step of the
     samples (the `WalkGeometry` inputs, gaitopt.plots.walker)."""
@@ -214,7 +217,8 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                         why = (": the swing foot rises onto the slope there, out of its dip through it, which is "
                                "no heel strike of the model" if rising else "")
                         return Replay(False, f"no {what} in step {k + 1} within {OVERRUN:.0%} of its planned "
-                                      f"phase{why}", np.inf, work, positive, np.array(periods), fell=True)
+                                      f"phase{why}", np.inf, work, positive, np.array(periods), fell=True,
+                                      rising=rising)
                     t_end, y_end = ends[0]
                 else:
                     y_end, t_end = sol.y[:, -1], sol.t[-1]
