@@ -46,7 +46,8 @@ def register(sub) -> None:
                    help="with --simulate: the post-impact start, four numbers theta_st theta_sw omega_st "
                         "omega_sw (rad, rad/s), or the same joined by commas")
     p.add_argument("--fps", type=number(1, 60), default=20.0, help="frames per second of walking time, "
-                   "1 to 60 (the animation plays in real time)")
+                   "1 to 60 (the animation plays in real time; a GIF is written at the nearest rate of 100 / n "
+                   "frames a second, at most 50)")
     p.add_argument("--dpi", type=number(20, 300), default=80.0,
                    help="resolution of the frames, 20 to 300 dots per inch (80 makes a GIF of a few hundred kB)")
     add_quiet(p)
@@ -80,7 +81,13 @@ def cmd_animate(args) -> int:
     if problem.model is ContactModel.PIVOTS:
         raise UsageError(f"{problem.name}: animate draws the rolling contact model; this problem sets "
                          "model = \"pivots\" (use --set model=rolling)")
-    from gaitopt.plots.animation import animate, frame_times, gait_steps, too_large
+    from gaitopt.plots.animation import (
+        animate,
+        frame_rate,
+        frame_times,
+        gait_steps,
+        too_large,
+    )
     from gaitopt.plots.walker import walk_of
 
     try:
@@ -93,7 +100,8 @@ def cmd_animate(args) -> int:
     refusal = too_large(walk, out, args.fps, args.dpi)
     if refusal:
         raise UsageError(refusal)
-    frames = len(frame_times(walk, args.fps))
+    fps = frame_rate(out, args.fps)
+    frames = len(frame_times(walk, fps))
     bar = progress_bar(not args.quiet, total=frames, unit="frames", desc=f"writing {out.name}")
     try:
         animate(walk, out, fps=args.fps, dpi=args.dpi,
@@ -104,7 +112,9 @@ def cmd_animate(args) -> int:
         if bar is not None:
             bar.close()
     print(f"{problem.name}: {what}")
-    print(f"{counted(walk.steps, 'step')} drawn, {walk.duration:.2f} s at {args.fps:g} fps: {frames} frames "
+    rate = f"{fps:.3g} fps" + (f" (a GIF's frame delays are whole hundredths of a second; {args.fps:g} asked)"
+                               if fps != args.fps else "")
+    print(f"{counted(walk.steps, 'step')} drawn, {walk.duration:.2f} s at {rate}: {frames} frames "
           f"written to {out} ({out.stat().st_size / 1e3:.0f} kB)")
     return 0
 

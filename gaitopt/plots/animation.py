@@ -86,6 +86,20 @@ FINAL_FRAME_TOL = 1e-9
 """s: a walk's final instant closer than this to the last regular frame is that frame."""
 
 
+GIF_MIN_DELAY = 2
+"""Hundredths of a second: the shortest frame delay a GIF plays as written (a GIF's delays
+are whole hundredths, and browsers show shorter ones as 10)."""
+
+
+def frame_rate(path, fps: float) -> float:
+    """The frame rate an animation at `fps` is written with: a GIF's is 100 / n frames a
+    second for a whole n >= `GIF_MIN_DELAY` (the nearest; 60 fps is written at 50, 30 at
+    33.3), so that it plays in real time; a video's is `fps`."""
+    if Path(path).suffix.lower() != ".gif":
+        return float(fps)
+    return 100.0 / max(GIF_MIN_DELAY, round(100.0 / fps))
+
+
 def frame_times(walk: WalkGeometry, fps: float) -> np.ndarray:
     """Frame instants: every 1 / fps seconds from the walk's start, and the walk's final
     instant as the last frame (a fall, or the last heel strike, is always drawn; the last
@@ -101,8 +115,9 @@ def frame_times(walk: WalkGeometry, fps: float) -> np.ndarray:
 def too_large(walk: WalkGeometry, path, fps: float, dpi: float) -> str:
     """Why the animation of `walk` at `fps` and `dpi` is more than `animate` draws ("" if
     it is not): more than `MAX_FRAMES` frames, or a GIF of more than `MAX_GIF_MEGAPIXELS`."""
+    fps = frame_rate(path, fps)
     frames = len(frame_times(walk, fps))
-    what = f"{walk.steps} steps of {walk.duration:.1f} s at {fps:g} fps are {frames} frames"
+    what = f"{walk.steps} steps of {walk.duration:.1f} s at {fps:.3g} fps are {frames} frames"
     if frames > MAX_FRAMES:
         return f"{what}, more than the {MAX_FRAMES} animate draws: draw fewer steps or lower the frame rate"
     if Path(path).suffix.lower() == ".gif":
@@ -122,7 +137,8 @@ def animate(subject, path, steps: int | None = None, fps: float = 20.0, dpi: flo
     `subject` is a converged `Gait` (`steps` steps of it, default `DEFAULT_STEPS`
     rounded up to whole periods, one period simulated and repeated) or a `Simulation`
     run with `record=True` (its first `steps` steps, default all).  Frames are `fps`
-    per second of walking time, so the animation plays in real time; each is the pose
+    per second of walking time (a GIF's the nearest `frame_rate` it can play), so the
+    animation plays in real time; each is the pose
     at its instant, the state interpolated within a step of the event-resolved
     trajectory.  `progress(done, total)` is called after each frame.  The file is
     written atomically: a failure or Ctrl-C leaves nothing behind.
@@ -130,6 +146,7 @@ def animate(subject, path, steps: int | None = None, fps: float = 20.0, dpi: flo
     path = check_animation_path(path)
     if not (fps > 0 and math.isfinite(fps)):
         raise ValueError(f"fps = {fps!r}: must be a finite number > 0")
+    fps = frame_rate(path, fps)
     if steps is not None and steps < 1:
         raise ValueError(f"steps = {steps!r}: must be >= 1")
     walk = walk_of(subject, gait_steps(subject, steps) if isinstance(subject, Gait) else steps)

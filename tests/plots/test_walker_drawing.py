@@ -304,13 +304,38 @@ def test_the_gif_has_a_frame_every_one_over_fps_seconds(goswami_gait, tmp_path):
     calls = []
     assert animation.animate(goswami_gait, out, steps=1, fps=fps, dpi=30,
                              progress=lambda done, total: calls.append((done, total))) == out
-    # every 1 / fps from the start, and the step's final instant (its heel strike) last
+    # every 1 / fps from the start (a GIF's nearest rate, 100 / 12 fps), and the step's final
+    # instant (its heel strike) last
+    fps = animation.frame_rate(out, fps)
+    assert fps == 100 / 12
     regular = math.floor(goswami_gait.step_period * fps) + 1
     expected = regular + ((regular - 1) / fps < goswami_gait.step_period - 1e-9)
     with Image.open(out) as gif:
         assert gif.n_frames == expected
     assert calls[-1] == (expected, expected)
     assert [p.name for p in tmp_path.iterdir()] == ["walk.gif"]      # no temporary file left
+
+
+def test_a_gif_plays_in_real_time_at_any_frame_rate_asked(goswami_gait, tmp_path):
+    """A new user's trial: a 60 fps GIF was written with 10 ms frames (a GIF's delays are
+    whole hundredths of a second), 1.6 times too fast, and browsers show delays under 20 ms
+    as 100 ms.  A GIF is written at the nearest 100 / n frames a second, n >= 2: its frames
+    last 1 / that each, the walk's time to within the last frame's; an MP4 keeps the rate."""
+    from PIL import Image
+
+    assert [animation.frame_rate("w.gif", f) for f in (60, 50, 30, 20, 7)] == \
+        pytest.approx([50, 50, 100 / 3, 20, 100 / 14])
+    assert animation.frame_rate("w.mp4", 60) == 60
+    out = animation.animate(goswami_gait, tmp_path / "fast.gif", steps=1, fps=60, dpi=20)
+    with Image.open(out) as gif:
+        delays = []
+        for k in range(gif.n_frames):
+            gif.seek(k)
+            delays.append(gif.info["duration"])
+    assert set(delays) == {20}
+    # frame k is shown at k / 50 s, the last (the heel strike, at most one frame after the one
+    # before it) for a frame's time after it
+    assert 0 <= sum(delays) / 1000 - goswami_gait.step_period <= 0.04 + 1e-9
 
 
 def test_frame_times_are_evenly_spaced_and_end_at_the_walks_end(unequal_walk):
@@ -339,12 +364,13 @@ def test_more_than_animate_draws_is_refused_before_drawing(goswami_gait, tmp_pat
     assert animation.too_large(walk, tmp_path / "w.gif", 20, 80) == ""
     frames = animation.MAX_FRAMES + 1
     assert "more than the" in animation.too_large(walk, tmp_path / "w.mp4", frames / walk.duration, 80)
-    # the same frames at 300 dpi: too many pixels for a GIF (held in memory), not for an MP4
-    fps = 0.9 * animation.MAX_FRAMES / walk.duration
-    assert "megapixels" in animation.too_large(walk, tmp_path / "w.gif", fps, 300)
-    assert animation.too_large(walk, tmp_path / "w.mp4", fps, 300) == ""
+    # 16 steps at 50 fps and 300 dpi: too many pixels for a GIF (held in memory), not for an MP4
+    walk = WalkGeometry.from_gait(goswami_gait, 16)
+    assert len(animation.frame_times(walk, 50)) < animation.MAX_FRAMES
+    assert "megapixels" in animation.too_large(walk, tmp_path / "w.gif", 50, 300)
+    assert animation.too_large(walk, tmp_path / "w.mp4", 50, 300) == ""
     with pytest.raises(ValueError, match="megapixels"):
-        animation.animate(walk, tmp_path / "w.gif", fps=fps, dpi=300)
+        animation.animate(walk, tmp_path / "w.gif", fps=50, dpi=300)
     assert not list(tmp_path.iterdir())
 
 
