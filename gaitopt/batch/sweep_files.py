@@ -81,6 +81,9 @@ class Point:
     index: int = 0
     """The point's place in the sweep, from 0: persons, then the varied values in the
     order of the file (the tables' column `point`)."""
+    warnings: tuple[str, ...] = ()
+    """Its problem's plausibility warnings (`Problem.warnings`: a person outside human
+    ranges, a leg in centimetres), as the other commands print them."""
 
 
 @dataclass(frozen=True)
@@ -92,6 +95,14 @@ class Sweep:
     batch_size: int
     points: tuple[Point, ...]
     base_source: str
+
+    def warnings(self, shown: int = 3) -> list[str]:
+        """The points' plausibility warnings, each with its point: the first `shown`, then
+        how many more points have some."""
+        warned = [(p, line) for p in self.points for line in p.warnings]
+        lines = [f"point {p.index} ({p.values}): {line}" for p, line in warned[:shown]]
+        rest = len({p.index for p, _ in warned[shown:]} - {p.index for p, _ in warned[:shown]})
+        return lines + ([f"and {rest} more points with warnings like these"] if rest else [])
 
     def batches(self, todo) -> list[list[Point]]:
         todo = list(todo)
@@ -344,7 +355,7 @@ def _points(source, base_raw: dict, people: list, columns: list, task: Task, opt
             set_dotted(point_raw, key, value, source)
             values[key] = value
         try:
-            from_dict(copy.deepcopy(point_raw), source=f"{source} point {index}")
+            problem = from_dict(copy.deepcopy(point_raw), source=f"{source} point {index}")
         except ProblemError as error:
             raise ProblemError(source, f"point {index} ({values}): {error.reason}", error.key) from None
         key = point_key(point_raw, task, options)
@@ -352,5 +363,5 @@ def _points(source, base_raw: dict, people: list, columns: list, task: Task, opt
             raise ProblemError(source, f"point {index} ({values}) is the same problem as point {first[key]}: "
                                "a value repeats", "vary")
         first[key] = index
-        points.append(Point(key, values, point_raw, index))
+        points.append(Point(key, values, point_raw, index, tuple(problem.warnings())))
     return points

@@ -102,13 +102,17 @@ def local_cluster(workers: int):
 
     # Ctrl-C is the client's to handle (it shuts the cluster down and keeps the finished
     # batches): worker processes started while SIGINT is ignored inherit that.  The
-    # cluster's own warnings (tasks cancelled by the shutdown, say) are silenced too.
+    # cluster's own logs are silenced too: tasks cancelled by the shutdown, and a worker's
+    # heartbeat meeting the closed scheduler as the cluster shuts down (a new user's trial
+    # saw its CommClosedError traceback, logged at ERROR, after a sweep that succeeded).  A
+    # failure that matters reaches the client: a point's error is its row, a lost worker
+    # Dask's KilledWorker.
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                             dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
-                            silence_logs=logging.ERROR)
+                            silence_logs=logging.CRITICAL)
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)

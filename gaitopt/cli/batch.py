@@ -54,6 +54,8 @@ def register(sub) -> None:
 def cmd_sweep(args) -> int:
     out = output_folder(args.out)
     sweep = load_sweep(args.sweep)
+    for line in sweep.warnings():
+        print(f"gaitopt: warning: {line}", file=sys.stderr)
     bars = []
 
     def progress(done, failed, total):

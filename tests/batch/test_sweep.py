@@ -288,3 +288,24 @@ def test_a_gait_that_is_no_walk_of_the_model_is_a_failed_row(tmp_path):
     assert steep["reason"].startswith("the gait is no walk of the model: the stance foot's normal ground reaction "
                                       "falls to -134.7 N")
     assert steep["spectral_radius"] > 1 and steep["least_normal_reaction"] < 0
+
+
+def test_a_point_outside_human_ranges_is_warned_of_as_solve_warns(tmp_path, capsys):
+    """A new user's trial: a sweep of person.height over [1.7, 170] ran without the warning
+    that `solve` and `describe` print for a 170 m person (centimetres given as metres):
+    each warned point is named, the first three, then how many more."""
+    base = tmp_path / "person.toml"
+    base.write_text('name = "tall"\nslope_deg = 2.0\n[person]\nheight = 1.8\nmass = 80.0\n[leg.foot]\n'
+                    'kind = "parabola"\ngain = 1.5\nhindfoot_arc = 0.03\nforefoot_arc = 0.14\n')
+    path = tmp_path / "heights.toml"
+    path.write_text(f'base = "{base}"\ntask = "solve"\n[[vary]]\nkey = "person.height"\n'
+                    'values = [1.7, 170.0, 171.0, 172.0, 173.0]\n')
+    sweep = load_sweep(path)
+    assert [p.warnings != () for p in sweep.points] == [False, True, True, True, True]
+    lines = sweep.warnings()
+    assert lines[0].startswith("point 1 ({'person.height': 170.0}): 'tall': outside human ranges: leg length")
+    assert len(lines) == 4 and lines[-1] == "and 1 more points with warnings like these"
+    path.write_text(f'base = "{base}"\ntask = "solve"\n[[vary]]\nkey = "person.height"\nvalues = [1.7, 170.0]\n')
+    assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
+    (line,) = [line for line in capsys.readouterr().err.splitlines() if line.startswith("gaitopt: warning")]
+    assert "point 1 ({'person.height': 170.0}): 'tall': outside human ranges" in line
