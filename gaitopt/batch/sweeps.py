@@ -163,6 +163,13 @@ def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, work
 
     out = Path(out)
     dataset = read_dataset_files(out, columns=["key", "status"]) if out.exists() else Dataset((), ())
+    # A folder of other files (`--out /`, a project's folder) is no dataset: its batches
+    # would be mixed into it (a new user's trial wrote three into /).
+    others = sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.is_dir() else []
+    if others and not batch_files(out) and not dataset.corrupt:
+        raise SweepFolderError(f"{out} holds {len(others)} files and folders ({', '.join(others[:3])}"
+                               f"{', ...' if len(others) > 3 else ''}) and no sweep's batches: give a new or empty "
+                               "folder, or a sweep's dataset to resume")
     # Rows of other points (another sweep, or this one before its file changed) would be
     # mixed into this sweep's dataset unnoticed.
     foreign = dataset.keys() - {p.key for p in sweep.points}

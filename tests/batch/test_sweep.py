@@ -262,6 +262,26 @@ def test_an_output_folder_of_another_sweep_is_refused_before_any_work(tmp_path, 
     assert report.skipped == 2 and report.computed == 0
 
 
+def test_a_folder_of_other_files_is_no_dataset(tmp_path, capsys):
+    """A new user's trial: `sweep ... --out /` wrote its batches into /: a folder of other
+    files and no batches is refused in one line before any work, nothing written; an empty
+    folder, or a dataset with a report's figures beside its batches, is taken."""
+    sweep = slope_sweep(tmp_path, count=2, batch_size=2)
+    busy = tmp_path / "project"
+    busy.mkdir()
+    for name in ("notes.txt", "data.csv", "figures", "paper.tex"):
+        (busy / name).write_text("") if "." in name else (busy / name).mkdir()
+    assert cli.main(["sweep", str(sweep), "--out", str(busy)]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "holds 4 files and folders (data.csv, figures, notes.txt, ...) and no sweep's batches" in line
+    assert sorted(p.name for p in busy.iterdir()) == ["data.csv", "figures", "notes.txt", "paper.tex"]
+    out = tmp_path / "out"
+    out.mkdir()
+    assert run_sweep(load_sweep(sweep), out, workers=1).computed == 2
+    (out / "map.png").write_text("")
+    assert run_sweep(load_sweep(sweep), out, workers=1).skipped == 2
+
+
 @pytest.mark.parametrize("args, shipped_name", [(["sweep", "tutorial"], "sweeps/tutorial"),
                                                 (["check", "esar_1"], "feet/esar_1")])
 def test_a_shipped_file_named_without_its_folder_is_suggested(tmp_path, capsys, args, shipped_name):
