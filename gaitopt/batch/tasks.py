@@ -71,6 +71,8 @@ def _gait_columns(gait) -> dict:
 
         a = asymmetry(gait)
         row.update(interleg_difference=float(a.interleg_difference), period_difference=float(a.period_difference))
+    elif gait.problem.identical_legs and gait.period == 1:   # each leg's step is the other's: no asymmetry
+        row.update(interleg_difference=0.0, period_difference=0.0)
     return row
 
 

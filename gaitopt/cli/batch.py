@@ -108,7 +108,7 @@ def cmd_sweep_report(args) -> int:
     rows = _read_sweep(args.dir)
     target = output_folder(args.dir if args.out is None else args.out)
     rows = sorted(rows, key=lambda r: r["key"])
-    print(f"wrote {write_csv(target / 'points.csv', rows)}")
+    print(f"wrote {export_table(target / 'points.csv', rows)}")   # the table sweep-export writes
     for path in sweep_figures(rows, target):
         print(f"wrote {path}")
     return 0
@@ -128,11 +128,18 @@ def _read_sweep(folder: str):
     return dataset.rows
 
 
+def export_table(target, rows):
+    """Write a sweep's rows as its table (`export_rows`: in point order, a column per
+    multiplier); returns the path."""
+    rows = export_rows(rows)
+    columns = list(dict.fromkeys(k for row in rows for k in row))
+    return write_csv(target, rows, [c for c in columns if not c.endswith("_version")])
+
+
 def cmd_sweep_export(args) -> int:
     target = output_file(args.csv, "--csv", (".csv",))
-    rows = export_rows(_read_sweep(args.dataset))
-    columns = list(dict.fromkeys(k for row in rows for k in row))
-    write_csv(target, rows, [c for c in columns if not c.endswith("_version")])
+    rows = _read_sweep(args.dataset)
+    export_table(target, rows)
     failed = sum(r.get("status") != "converged" for r in rows)
     print(f"{len(rows)} points ({failed} failed) written to {target}")
     return 0

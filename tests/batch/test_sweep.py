@@ -329,3 +329,27 @@ def test_a_point_outside_human_ranges_is_warned_of_as_solve_warns(tmp_path, caps
     assert cli.main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
     (line,) = [line for line in capsys.readouterr().err.splitlines() if line.startswith("gaitopt: warning")]
     assert "point 1 ({'person.height': 170.0}): 'tall': outside human ranges" in line
+
+
+def test_the_reports_table_is_the_exported_one_and_identical_legs_have_no_asymmetry(tmp_path, capsys):
+    """A new user's trial: `sweep-report`'s points.csv was in batch order with the multipliers
+    as JSON lists (sweep-export writes them in point order, a column each), and a period-1
+    gait of identical legs had no asymmetry columns, so it vanished from the asymmetry maps:
+    its step is each leg's, the differences 0."""
+    import csv
+
+    from gaitopt.batch.dataset import write_batch
+
+    sweep = load_sweep(slope_sweep(tmp_path, count=3, batch_size=1))
+    out = tmp_path / "out"
+    out.mkdir()
+    rows = run_batch(sweep.points, sweep.task, sweep.options)
+    for row in reversed(rows):   # the batches of a sweep finish in any order
+        write_batch(out, [row])
+    assert all(r["interleg_difference"] == 0.0 and r["period_difference"] == 0.0 for r in rows)
+    assert cli.main(["sweep-report", str(out), "--out", str(tmp_path / "report")]) == 0
+    assert cli.main(["sweep-export", str(out), "--csv", str(tmp_path / "export.csv")]) == 0
+    capsys.readouterr()
+    table = list(csv.DictReader(open(tmp_path / "report" / "points.csv")))
+    assert [int(r["point"]) for r in table] == [0, 1, 2] and "multiplier_1_re" in table[0]
+    assert table == list(csv.DictReader(open(tmp_path / "export.csv")))
