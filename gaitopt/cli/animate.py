@@ -114,7 +114,9 @@ def cmd_animate(args) -> int:
     print(f"{problem.name}: {what}")
     rate = f"{fps:.3g} fps" + (f" (a GIF's frame delays are whole hundredths of a second; {args.fps:g} asked)"
                                if fps != args.fps else "")
-    print(f"{counted(walk.steps, 'step')} drawn, {walk.duration:.2f} s at {rate}: {frames} frames "
+    fell = args.simulate and getattr(subject, "fell", False)   # the falling step drawn too, not a step taken
+    drawn = f"{counted(len(subject.steps), 'step')} and the fall" if fell else counted(walk.steps, "step")
+    print(f"{drawn} drawn, {walk.duration:.2f} s at {rate}: {frames} frames "
           f"written to {out} ({out.stat().st_size / 1e3:.0f} kB)")
     return 0
 

@@ -29,14 +29,14 @@ from gaitopt.periodic.settings import GaitError, NoGaitError
 from gaitopt.prosthesis.gait_data import TrialError
 
 GROUPS = {
-    "gait": ("check", "describe", "keys", "simulate", "solve", "basin"),
+    "gait": ("check", "describe", "keys", "simulate", "solve"),
     "animate": ("animate",),
     "branches": ("continue", "orbit-diagram"),
     "curves": ("continue2",),
     "amputee": ("symmetrize",),
     "powered": ("optimize",),
     "prosthesis": ("rollover", "fit-foot"),
-    "batch": ("sweep", "sweep-report", "sweep-export"),
+    "batch": ("sweep", "sweep-report", "sweep-export", "basin"),
     "studies": ("figures-ch3", "figures-ch4", "figures-ch5", "critical-values", "stability-regions", "powered-study", "pivot-study", "reference",
                 "bench"),
 }

@@ -1,10 +1,14 @@
 """Batch work: sweep (a sweep file's points on Dask, resumable), sweep-report and
-sweep-export (docs/reference/commands.md)."""
+sweep-export, and basin (a basin of attraction's grid of walks, on Dask if asked)
+(docs/reference/commands.md)."""
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from gaitopt.base.tables import write_csv
 from gaitopt.batch.dataset import done_keys, export_rows, read_dataset_files
@@ -15,7 +19,12 @@ from gaitopt.cli.common import (
     Failure,
     Interrupted,
     UsageError,
+    add_problem,
+    add_quiet,
+    counted,
+    figure_file,
     integer,
+    load_problem,
     output_file,
     output_folder,
     print_json,
@@ -49,6 +58,28 @@ def register(sub) -> None:
     p.add_argument("--csv", required=True, metavar="FILE",
                    help="the table to write (.csv; columns and units: docs/problem-files.md)")
     p.set_defaults(run=cmd_sweep_export)
+
+    from gaitopt.periodic.basins import MAX_GRID
+
+    p = sub.add_parser("basin", help="the basin of attraction of a gait in a 2-D slice (thesis Fig 3.9)")
+    add_problem(p)
+    p.add_argument("--grid", type=integer(2, MAX_GRID), default=41,
+                   help=f"points along each axis (default 41, at most {MAX_GRID})")
+    p.add_argument("--steps", type=integer(1), default=40, help="steps simulated at most per state (default 40)")
+    p.add_argument("--plane", default="stance_angle,stance_rate",
+                   help="the two varied coordinates of the post-impact state (default stance_angle,stance_rate); "
+                        "a rate not varied stays on the gait, the leg angle not varied is solved so that the "
+                        "trailing foot is on the slope, as after every heel strike")
+    p.add_argument("--span", default="0.1,0.5", help="half-widths along the two axes (rad, rad/s; default 0.1,0.5)")
+    p.add_argument("--plot", metavar="FILE", help="write the basin figure (PNG (300 dpi), PDF or SVG by the file's suffix)")
+    p.add_argument("--workers", type=integer(0), default=0,
+                   help="run the chunks on a local Dask cluster of N workers")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the chunks on this Dask scheduler")
+    p.add_argument("--connect-timeout", type=POSITIVE, default=10.0, metavar="S",
+                   help="give up on a scheduler that does not answer, or has no workers, within S seconds")
+    p.add_argument("--json", action="store_true")
+    add_quiet(p)
+    p.set_defaults(run=cmd_basin)
 
 
 def cmd_sweep(args) -> int:
@@ -93,7 +124,7 @@ def cmd_sweep(args) -> int:
     if args.json:
         print_json(summary)
     else:
-        print(f"{sweep.name}: {report.total} points, {report.skipped} already in {out}, {report.computed} "
+        print(f"{sweep.name}: {counted(report.total, 'point')}, {report.skipped} already in {out}, {report.computed} "
               f"computed ({report.failed} failed) in {report.seconds:.1f} s"
               + (f", peak memory of a worker {report.peak_worker_memory_mb:.0f} MB"
                  if report.peak_worker_memory_mb == report.peak_worker_memory_mb else ""))
@@ -141,5 +172,72 @@ def cmd_sweep_export(args) -> int:
     rows = _read_sweep(args.dataset)
     export_table(target, rows)
     failed = sum(r.get("status") != "converged" for r in rows)
-    print(f"{len(rows)} points ({failed} failed) written to {target}")
+    print(f"{counted(len(rows), 'point')} ({failed} failed) written to {target}")
+    return 0
+
+
+def cmd_basin(args) -> int:
+    from gaitopt.cli.gait import gait_headline
+    from gaitopt.periodic.basins import COORDINATES, BasinSettings, basin
+    from gaitopt.periodic.orbit import solve
+
+    plot = figure_file(args.plot)
+    plane = tuple(v.strip() for v in args.plane.split(","))
+    try:
+        span = tuple(float(v) for v in args.span.split(","))
+    except ValueError:
+        raise UsageError(f"--span {args.span!r}: two numbers, the half-widths along the plane's axes") from None
+    if len(plane) != 2 or any(p not in COORDINATES for p in plane) or len(span) != 2:
+        raise UsageError(f"--plane {args.plane!r} --span {args.span!r}: two of {', '.join(COORDINATES)} and two "
+                         "half-widths")
+    if not all(np.isfinite(span)) or min(span) <= 0:
+        raise UsageError(f"--span {args.span!r}: the half-widths must be finite and > 0")
+    if len(set(plane)) != 2:
+        raise UsageError(f"--plane {args.plane!r}: two different coordinates")
+    if any(name.endswith("_angle") and width >= math.pi / 2 for name, width in zip(plane, span)):
+        raise UsageError(f"--span {args.span!r}: a leg angle's half-width must be below pi/2 rad (a leg within "
+                         "+-pi/2 of the slope normal)")
+    if {"stance_angle", "swing_angle"} == set(plane):
+        raise UsageError(f"--plane {args.plane!r}: a post-impact state has the trailing foot on the slope, which "
+                         "ties the two leg angles together; vary one angle and a rate")
+    settings = BasinSettings(grid=args.grid, steps=args.steps, plane=plane, span=span)
+    problem = load_problem(args)
+    bar = progress_bar(not (args.json or args.quiet), total=args.grid * args.grid, unit="states",
+                       desc="basin")
+
+    def progress(done: int, total: int) -> None:   # chunks done -> states simulated
+        bar.update(min(done * settings.chunk, bar.total) - bar.n)
+    try:
+        gait = solve(problem)
+        if not gait.converged:
+            raise Failure(f"{problem.name}: no gait to draw the basin of: {gait.reason}")
+        if args.scheduler or args.workers:
+            from gaitopt.batch.sweeps import dask_client
+
+            with dask_client(args.scheduler, args.workers or 2, args.connect_timeout) as client:
+                result = basin(gait, settings, client, progress if bar else None)
+        else:
+            result = basin(gait, settings, progress=progress if bar else None)
+    except KeyboardInterrupt:
+        raise Interrupted("nothing was written (the basin is written when it is complete)") from None
+    finally:
+        if bar is not None:
+            bar.close()
+    if plot:
+        from gaitopt.plots.gaits import basin_figure
+
+        basin_figure(result, plot)
+    summary = {"problem": problem.name, "plane": list(plane), "grid": args.grid, "steps": args.steps,
+               "gait_period": gait.period, "gait_walked": gait.walked,
+               "area": result.area, "counts": result.counts()}
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"{problem.name}: basin of the {gait_headline(gait)}: area {result.area:.4f} of the "
+              f"{plane[0]}-{plane[1]} slice; " + ", ".join(f"{k} {v}" for k, v in result.counts().items()))
+        if not gait.stable:
+            print("(an unstable gait attracts no open set of states, so its basin has no area; the counts say "
+                  "where the walks from around it end)")
+        if plot:
+            print(f"basin figure written to {plot}")
     return 0

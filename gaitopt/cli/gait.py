@@ -1,4 +1,4 @@
-"""Commands on one walker: check, describe, keys, simulate, solve, basin
+"""Commands on one walker: check, describe, keys, simulate, solve
 (docs/reference/commands.md)."""
 
 from __future__ import annotations
@@ -10,13 +10,10 @@ import numpy as np
 
 from gaitopt.base.tables import write_csv
 from gaitopt.cli.common import (
-    POSITIVE,
     Failure,
     Interrupted,
-    UsageError,
     add_max_steps,
     add_problem,
-    add_quiet,
     counted,
     figure_file,
     ground_contact_line,
@@ -35,7 +32,6 @@ from gaitopt.hybrid.steps import STATE_CONVENTION, STEP_COLUMNS, SimulationSetti
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
 from gaitopt.model.keys import ContactModel, key_reference
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
-from gaitopt.periodic.basins import MAX_GRID
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.orbit import candidate_search_progress, solve
 from gaitopt.periodic.settings import MAX_PERIOD, GaitChoice, OrbitSettings, SolveMethod
@@ -82,26 +78,6 @@ def register(sub) -> None:
     p.add_argument("--plot", metavar="FILE", help="write the phase plane and, beside it, the walker at heel "
                    "strike, mid-stance and toe-off (PNG (300 dpi), PDF or SVG by the file's suffix)")
     p.set_defaults(run=cmd_solve)
-
-    p = sub.add_parser("basin", help="the basin of attraction of a gait in a 2-D slice (thesis Fig 3.9)")
-    add_problem(p)
-    p.add_argument("--grid", type=integer(2, MAX_GRID), default=41,
-                   help=f"points along each axis (default 41, at most {MAX_GRID})")
-    p.add_argument("--steps", type=integer(1), default=40, help="steps simulated at most per state (default 40)")
-    p.add_argument("--plane", default="stance_angle,stance_rate",
-                   help="the two varied coordinates of the post-impact state (default stance_angle,stance_rate); "
-                        "a rate not varied stays on the gait, the leg angle not varied is solved so that the "
-                        "trailing foot is on the slope, as after every heel strike")
-    p.add_argument("--span", default="0.1,0.5", help="half-widths along the two axes (rad, rad/s; default 0.1,0.5)")
-    p.add_argument("--plot", metavar="FILE", help="write the basin figure (PNG (300 dpi), PDF or SVG by the file's suffix)")
-    p.add_argument("--workers", type=integer(0), default=0,
-                   help="run the chunks on a local Dask cluster of N workers")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the chunks on this Dask scheduler")
-    p.add_argument("--connect-timeout", type=POSITIVE, default=10.0, metavar="S",
-                   help="give up on a scheduler that does not answer, or has no workers, within S seconds")
-    p.add_argument("--json", action="store_true")
-    add_quiet(p)
-    p.set_defaults(run=cmd_basin)
 
 
 # ---------------------------------------------------------------------------
@@ -433,68 +409,4 @@ def cmd_solve(args) -> int:
         print(f"phase plane{drawn} written to {plot}")
     if no_walk:
         raise no_walk
-    return 0
-
-
-# ---------------------------------------------------------------------------
-
-def cmd_basin(args) -> int:
-    from gaitopt.periodic.basins import COORDINATES, BasinSettings, basin
-
-    plot = figure_file(args.plot)
-    plane = tuple(v.strip() for v in args.plane.split(","))
-    try:
-        span = tuple(float(v) for v in args.span.split(","))
-    except ValueError:
-        raise UsageError(f"--span {args.span!r}: two numbers, the half-widths along the plane's axes") from None
-    if len(plane) != 2 or any(p not in COORDINATES for p in plane) or len(span) != 2:
-        raise UsageError(f"--plane {args.plane!r} --span {args.span!r}: two of {', '.join(COORDINATES)} and two "
-                         "half-widths")
-    if not all(np.isfinite(span)) or min(span) <= 0:
-        raise UsageError(f"--span {args.span!r}: the half-widths must be finite and > 0")
-    if len(set(plane)) != 2:
-        raise UsageError(f"--plane {args.plane!r}: two different coordinates")
-    if {"stance_angle", "swing_angle"} == set(plane):
-        raise UsageError(f"--plane {args.plane!r}: a post-impact state has the trailing foot on the slope, which "
-                         "ties the two leg angles together; vary one angle and a rate")
-    settings = BasinSettings(grid=args.grid, steps=args.steps, plane=plane, span=span)
-    problem = load_problem(args)
-    bar = progress_bar(not (args.json or args.quiet), total=args.grid * args.grid, unit="states",
-                       desc="basin")
-
-    def progress(done: int, total: int) -> None:   # chunks done -> states simulated
-        bar.update(min(done * settings.chunk, bar.total) - bar.n)
-    try:
-        gait = solve(problem)
-        if not gait.converged:
-            raise Failure(f"{problem.name}: no gait to draw the basin of: {gait.reason}")
-        if args.scheduler or args.workers:
-            from gaitopt.batch.sweeps import dask_client
-
-            with dask_client(args.scheduler, args.workers or 2, args.connect_timeout) as client:
-                result = basin(gait, settings, client, progress if bar else None)
-        else:
-            result = basin(gait, settings, progress=progress if bar else None)
-    except KeyboardInterrupt:
-        raise Interrupted("nothing was written (the basin is written when it is complete)") from None
-    finally:
-        if bar is not None:
-            bar.close()
-    if plot:
-        from gaitopt.plots.gaits import basin_figure
-
-        basin_figure(result, plot)
-    summary = {"problem": problem.name, "plane": list(plane), "grid": args.grid, "steps": args.steps,
-               "gait_period": gait.period, "gait_walked": gait.walked,
-               "area": result.area, "counts": result.counts()}
-    if args.json:
-        print_json(summary)
-    else:
-        print(f"{problem.name}: basin of the {gait_headline(gait)}: area {result.area:.4f} of the "
-              f"{plane[0]}-{plane[1]} slice; " + ", ".join(f"{k} {v}" for k, v in result.counts().items()))
-        if not gait.stable:
-            print("(an unstable gait attracts no open set of states, so its basin has no area; the counts say "
-                  "where the walks from around it end)")
-        if plot:
-            print(f"basin figure written to {plot}")
     return 0

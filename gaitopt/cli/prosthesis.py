@@ -16,6 +16,7 @@ from gaitopt.cli.common import (
     Interrupted,
     UsageError,
     add_quiet,
+    counted,
     distinct_files,
     figure_file,
     integer,
@@ -176,7 +177,7 @@ def cmd_rollover(args) -> int:
         print_json({**measured.to_dict(), "warnings": measured.warnings(),
                     "written": [str(path) for path, _ in written]})
         return 0
-    print(f"{measured.source}: {len(measured.stances)} complete stance phases, body mass {args.mass:g} kg")
+    print(f"{measured.source}: {counted(len(measured.stances), 'complete stance phase')}, body mass {args.mass:g} kg")
     for r in measured.stances:
         print(f"  stance {r.stance.time_start:.3f}-{r.stance.time_stop:.3f} s: {len(r.x)} samples "
               f"({r.missing} missing), roll-over shape from {int(r.in_shape.sum())}, x "

@@ -420,7 +420,8 @@ def check_centre_of_pressure(trial: Trial, x: np.ndarray, y: np.ndarray, time: n
         raise TrialError(trial.source, f"the centre of pressure is {distance[far]:.4g} m from the ankle marker at "
                                        f"t = {time[far]:g} s (a foot's is within {MAX_COP_DISTANCE:g} m of it): "
                                        "moment_z must be in N m, the forces in N and the coordinates in metres, "
-                                       "X along the walkway and Y up")
+                                       "X along the walkway and Y up, and plate_height the plate's surface in "
+                                       "the markers' frame")
 
 
 def trial_rollovers(trial: Trial, mass: float, settings: TrialSettings = TrialSettings()) -> list[RolloverData]:

@@ -205,6 +205,13 @@ def fit_all(x, y) -> dict:
     return {"circle": fit_circle(x, y), "fits": fits}
 
 
+PLAUSIBLE_STANCE = (0.2, 5.0)
+"""s: the stance durations `RolloverMeasurement.warnings` lets pass (walking's are 0.4-1.5 s)."""
+
+MID_STANCE_END = 0.55
+"""A roll-over shape ending before this fraction of its stance ends at its second force
+peak only where the force has none (`RolloverMeasurement.warnings`)."""
+
 PLAUSIBLE_PEAK_FORCE = (0.7, 2.0)
 """Body weights: the peak vertical ground reaction of a walking stance lies well inside
 (about 1.1-1.3 at comfortable speed, up to 1.5 fast; 2-3 is running)."""
@@ -229,10 +236,24 @@ class RolloverMeasurement:
 
     def warnings(self) -> list[str]:
         """Plausibility warnings: a peak vertical force far from walking's 1-1.5 body
-        weights says the body mass is not the subject's, in kg (ten times too low, say)."""
+        weights says the body mass is not the subject's, in kg (ten times too low, say); a
+        stance far from walking's 0.4-1.5 s, a time not in seconds; a shape that ends at
+        mid-stance, a vertical force with no second peak; a stance read mirrored."""
         peak = max(float(r.force[:, 1].max() / r.body_weight) for r in self.stances)
-        out = [f"stance {r.stance.time_start:.3f}-{r.stance.time_stop:.3f} s walks towards -X (its centre of "
-               "pressure runs from the toe to the heel in the shank frame): read in its mirror image" for r in self.stances if r.mirrored]
+        out = []
+        for r in self.stances:
+            when = f"stance {r.stance.time_start:.3f}-{r.stance.time_stop:.3f} s"
+            if r.mirrored:
+                out.append(f"{when} walks towards -X (its centre of pressure runs from the toe to the heel in the "
+                           "shank frame): read in its mirror image")
+            if not PLAUSIBLE_STANCE[0] <= r.stance.duration <= PLAUSIBLE_STANCE[1]:
+                out.append(f"{when} lasts {r.stance.duration:.4g} s; a walking stance lasts about 0.4-1.5 s: is the "
+                           "time in seconds?")
+            late = r.stance_time[r.in_shape]
+            if len(late) and late.max() < MID_STANCE_END:
+                out.append(f"{when}: the roll-over shape ends at {late.max():.0%} of the stance, where the vertical "
+                           "force's peak in its second half is its first sample there (a force with one hump); "
+                           "--shape-end stance_end takes the shape to the stance's end")
         if PLAUSIBLE_PEAK_FORCE[0] <= peak <= PLAUSIBLE_PEAK_FORCE[1]:
             return out
         return out + [f"the peak vertical ground reaction is {peak:.3g} body weights for a body mass of "

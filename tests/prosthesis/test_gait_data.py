@@ -291,3 +291,18 @@ def test_a_byte_order_mark_is_no_part_of_the_first_column_name(tmp_path):
     marked = tmp_path / "marked.txt"
     marked.write_bytes(b"\xef\xbb\xbf" + path.read_bytes().lstrip(b"% "))
     np.testing.assert_array_equal(read_trial(marked).cop_x, read_trial(path).cop_x)
+
+
+def test_a_time_in_milliseconds_and_a_force_of_one_hump_are_warned_of(tmp_path):
+    """A new user's trial: a time column in ms (stances of 680 s) and a vertical force of one
+    hump (the shape silently ended at mid-stance, its second-half peak at the half's first
+    sample) passed without a word.  The rocker's force is one hump, sin(pi s); the CSU
+    trial has neither warning."""
+    plain = measure_rollover(_edited_rocker(tmp_path, "plain.txt", lambda c: list(c)), 70.0)
+    (hump,) = plain.warnings()
+    assert "the roll-over shape ends at 51% of the stance" in hump and "--shape-end stance_end" in hump
+    slow = measure_rollover(_edited_rocker(tmp_path, "ms.txt", lambda c: [1000 * c[0], *c[1:]]), 70.0,
+                            TrialSettings(shape_end=ShapeEnd.STANCE_END))
+    (time_unit,) = slow.warnings()
+    assert "lasts 960 s; a walking stance lasts about 0.4-1.5 s: is the time in seconds?" in time_unit
+    assert measure_rollover(TRIAL, MASS).warnings() == []
