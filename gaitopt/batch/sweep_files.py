@@ -4,6 +4,7 @@ keyed by the hash of its resolved problem and task (docs/theory/sweeps.md)."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import enum
 import hashlib
@@ -11,6 +12,7 @@ import itertools
 import json
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -228,6 +230,7 @@ def load_sweep(path) -> Sweep:
     """Read and validate a sweep file (module docstring); every point's problem is
     resolved and validated here, so a bad point is refused before anything runs.  A
     shipped sweep is found by name ("sweeps/population")."""
+    from gaitopt.model.shipped import problem as shipped_problem
     from gaitopt.model.shipped import resolve
 
     path = resolve(path)
@@ -255,7 +258,11 @@ def load_sweep(path) -> Sweep:
     if not all(isinstance(table, dict) for table in raw.get("vary", [])):
         raise _error(source, "vary", "each [[vary]] entry must be a table")
     rng = np.random.default_rng(seed)
-    base_path = (path.parent / raw["base"]).resolve()
+    # Beside the sweep file (".toml" may be left out), else a shipped problem by name ("amputee_mid").
+    base_path = resolve(path.parent / raw["base"]).resolve()
+    if not base_path.exists() and not Path(raw["base"]).is_absolute() and not raw["base"].startswith((".", "~")):
+        with contextlib.suppress(FileNotFoundError, OSError):
+            base_path = shipped_problem(raw["base"])
     base = load(base_path, raw.get("set", {}))
     _check_task_keys(source, base, task, options)
     people = _people(source, raw.get("population"), base, rng)

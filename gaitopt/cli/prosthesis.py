@@ -218,7 +218,7 @@ def cmd_fit_foot(args) -> int:
     distinct_files(("the keel problem", resolve(args.problem)), ("the roll-over source", resolve(args.rollover)),
                    ("--out", out))
     foot = load_keel(args.problem)
-    source = Path(args.rollover)
+    source = resolve(args.rollover)     # a shipped walker by name too ("amputee_mid")
     walker = source.suffix == ".toml"   # a walker: its gait's roll-over points and ground reactions
     if source.suffix == ".json":
         raise UsageError(f"--rollover {source}: a saved result; give a measured trial or a walker's problem file "

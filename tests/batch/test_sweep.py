@@ -353,3 +353,16 @@ def test_the_reports_table_is_the_exported_one_and_identical_legs_have_no_asymme
     table = list(csv.DictReader(open(tmp_path / "report" / "points.csv")))
     assert [int(r["point"]) for r in table] == [0, 1, 2] and "multiplier_1_re" in table[0]
     assert table == list(csv.DictReader(open(tmp_path / "export.csv")))
+
+
+def test_a_shipped_problem_is_a_base_by_name(tmp_path):
+    """A new user's trial: `base = "amputee_mid"` was looked for beside the sweep file only.
+    A file there comes first; a name that is neither is reported beside the sweep file."""
+    path = tmp_path / "named.toml"
+    path.write_text('base = "amputee_mid"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [2.0]\n')
+    assert Path(load_sweep(path).base_source) == (ROOT / "problems" / "amputee_mid.toml").resolve()
+    (tmp_path / "amputee_mid.toml").write_text((ROOT / "problems" / "goswami.toml").read_text())
+    assert Path(load_sweep(path).base_source) == (tmp_path / "amputee_mid.toml").resolve()
+    path.write_text('base = "no_such_walker"\ntask = "solve"\n')
+    with pytest.raises(ProblemError, match=str(tmp_path / "no_such_walker")):
+        load_sweep(path)

@@ -154,3 +154,14 @@ def test_a_point_foot_walker_has_no_rollover_shape_to_fit(capsys):
     assert "spans 0 mm along the shank" in line and "no shape to fit a keel to" in line
     assert cli.main(["fit-foot", "feet/esar_1", "--rollover", "gait.json", "--quiet"]) == 2
     assert "a saved result; give a measured trial or a walker's problem file" in capsys.readouterr().err
+
+
+def test_shipped_walkers_are_found_by_name_and_a_walker_is_no_keel(capsys):
+    """A new user's trial: `fit-foot ... --rollover amputee_mid` took the name for a trial
+    file ("--mass KG is needed"), and `fit-foot goswami` said "key 'gravity': unknown"."""
+    code = cli.main(["fit-foot", "feet/esar_1", "--rollover", "amputee_mid", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "guideline 3" in err and "--mass" not in err   # the walker's gait was solved
+    assert cli.main(["fit-foot", "goswami", "--rollover", "amputee_mid"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "a walker's problem file, not a keel's foot file" in line
