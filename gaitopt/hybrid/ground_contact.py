@@ -398,9 +398,10 @@ def swing_foot_place(problem: Problem, x, stance: int | None = None) -> tuple[fl
 
 def trailing_foot_on_slope(problem: Problem, x, stance: int, angle: int, tol: float = 1e-13) -> np.ndarray | None:
     """The state x with its leg angle `angle` (0 stance, 1 swing) solved so that the swing
-    foot's lowest point is on the slope (height 0, the trailing foot of a post-impact
-    state), from x's own value by the secant method; None where it does not converge
-    within 40 iterations or leaves +-pi/2 (no such pose near x)."""
+    foot's lowest point is on the slope (height 0) behind the stance contact, the trailing
+    foot of a post-impact state, from x's own value by the secant method; None where it does
+    not converge within 40 iterations, leaves +-pi/2 or puts the foot ahead (no such pose
+    near x)."""
     x = np.array(x, dtype=float)
 
     def height(value):
@@ -413,7 +414,7 @@ def trailing_foot_on_slope(problem: Problem, x, stance: int, angle: int, tol: fl
     for _ in range(40):
         if abs(fb) <= tol:
             x[angle] = b
-            return x
+            return x if swing_foot_place(problem, x, stance)[1] <= 0 else None
         if fb == fa or not abs(b) < np.pi / 2:
             return None
         a, b, fa = b, b - fb * (b - a) / (fb - fa), fb
