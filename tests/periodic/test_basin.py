@@ -173,6 +173,9 @@ def test_the_slice_holds_post_impact_states_only():
                         '[legs.long]\nmass = 5.0\nlength = 1.0\ncom_from_ankle = 0.5\n'
                         '[legs.short]\nmass = 5.0\nlength = 0.9\ncom_from_ankle = 0.45\n')
     assert trailing_foot_on_slope(short_swing, [0.0, 0.0, 1.0, 0.0], 0, 1) is None
+    # a stance leg past the normal: the foot on the slope at minus its angle is ahead of it,
+    # a pose before a heel strike, none after one
+    assert trailing_foot_on_slope(load("problems/goswami.toml"), [0.03, -0.27, 1.0, 0.3], 0, 1) is None
     gait = solve(load("problems/goswami.toml"))
     with pytest.raises(ValueError, match="both leg angles"):
         basin(gait, BasinSettings(grid=2, plane=("stance_angle", "swing_angle")))
