@@ -19,6 +19,7 @@ import numpy as np
 from gaitopt.model.key_paths import set_dotted, suggest
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import from_dict, load, read_toml
+from gaitopt.periodic.basins import COORDINATES
 
 
 class Task(enum.Enum):
@@ -64,7 +65,10 @@ OPTION_RULES = {
     "stop": (lambda v: _is_number(v), "a number"),
     "grid": (_count(2), "an integer >= 2"),
     "steps": (_count(1), "an integer >= 1"),
-    "plane": (lambda v: _strings(v) and len(v) == 2 and len(set(v)) == 2, "two different coordinate names"),
+    "plane": (lambda v: _strings(v) and len(v) == 2 and len(set(v)) == 2 and set(v) <= set(COORDINATES)
+              and set(v) != {"stance_angle", "swing_angle"},
+              f"two different names of {', '.join(COORDINATES)}, not both angles (a post-impact state's "
+              "trailing foot on the slope ties them together)"),
     "span": (lambda v: isinstance(v, list) and len(v) == 2 and all(_is_number(x) and x > 0 for x in v),
              "two half-widths > 0"),
 }

@@ -29,6 +29,7 @@ from gaitopt.cli.common import (
     output_folder,
     print_json,
     progress_bar,
+    unwalkable,
 )
 
 
@@ -211,6 +212,9 @@ def cmd_basin(args) -> int:
         gait = solve(problem)
         if not gait.converged:
             raise Failure(f"{problem.name}: no gait to draw the basin of: {gait.reason}")
+        if (no_walk := unwalkable(gait.ground_contact, f"{problem.name}: the period-{gait.period} gait, whose "
+                                  "basin this would be,")) is not None:
+            raise no_walk   # as solve exits 1 for it, and a sweep's basin row fails
         if args.scheduler or args.workers:
             from gaitopt.batch.sweeps import dask_client
 

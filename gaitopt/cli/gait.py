@@ -31,6 +31,7 @@ from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import STATE_CONVENTION, STEP_COLUMNS, SimulationSettings
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
 from gaitopt.model.keys import ContactModel, key_reference
+from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.orbit import candidate_search_progress, solve
@@ -219,6 +220,20 @@ def cmd_keys(args) -> int:
 
 # ---------------------------------------------------------------------------
 
+def falling_lift_off(problem, start, stance: int) -> tuple[float, float] | None:
+    """(s, N): when and how low the stance foot's normal ground reaction is least over the
+    recorded samples of the step a walk falls in, simulated again from its start; None for
+    the pivot model."""
+    if not problem.model.continuous:
+        return None
+    run = simulate(problem, start, 1, stance=stance, record=True)
+    model = WalkerModel(problem)
+    reaction, body, segments = model.functions(stance).ground_reaction, model.body(stance), model.phases(stance).segments
+    values = [(t, float(reaction(x, body, segments[phase])[1]))
+              for t, x, phase in zip(run.trajectory.time, run.trajectory.state, run.trajectory.phase)]
+    return min(values, key=lambda v: v[1]) if values else None
+
+
 def cmd_simulate(args) -> int:
     csv_path = output_file(args.csv, "--csv", (".csv",))
     parse_state(args.state)
@@ -248,8 +263,11 @@ def cmd_simulate(args) -> int:
         write_csv(csv_path, rows, STEP_COLUMNS)
     if interrupted and outcome is None:
         raise Interrupted("no step was finished; nothing was written")
-    # Whether the walk is one of the model: the stance foot held, as solve asks of a gait.
+    # Whether the walk is one of the model: the stance foot held, as solve asks of a gait
+    # (and in the step it falls in, where the foot may leave the ground before the fall).
     contact = None if interrupted else walk_contact(problem, steps, SimulationSettings())
+    fall = (falling_lift_off(problem, steps[-1].state_after if steps else state, final_stance)
+            if not interrupted and outcome.fell else None)
     if args.json:
         print_json({
             "problem": problem.name, "source": problem.source,
@@ -260,9 +278,13 @@ def cmd_simulate(args) -> int:
             "final_stance_leg": problem.legs[final_stance].name,
             "state_convention": STATE_CONVENTION,
             "ground_contact": contact.to_dict() if contact is not None else None,
+            "falling_step_least_normal_reaction": fall[1] if fall else None,
         })
     else:
         ending = "interrupted" if interrupted else outcome.value + (f" ({message})" if message else "")
+        if fall and fall[1] < 0:   # a fall's last moments often pull on the foot; at once, the fall is not the model's
+            ending += (f"; in that step the stance foot's normal ground reaction reaches {fall[1]:.4g} N {fall[0]:.3g} s "
+                       "in: the foot would leave the ground there, which the model does not let it")
         print(f"{problem.name}: {counted(len(steps), 'step')}, {ending}")
         print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
               f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7}")
@@ -285,6 +307,7 @@ def cmd_simulate(args) -> int:
                       + (f" ({message})" if message else ""))
     if (no_walk := unwalkable(contact, f"{problem.name}: the walk of {counted(len(steps), 'step')} above")) is not None:
         raise no_walk
+
     return 0
 
 

@@ -35,6 +35,10 @@ from gaitopt.model.walker import (
 HISTORY = 9
 """Post-impact states remembered per walk: periods up to HISTORY - 1 are recognised."""
 
+APPROACH_MARGIN = 1e-3
+"""A repeating walk is still closing in on the gait where its distance to it falls by more
+than this times `tol` each period (`BatchWalk.approaching`)."""
+
 
 class BasinOutcome(enum.IntEnum):
     """How one walk of a batch ended."""
@@ -211,8 +215,30 @@ class BatchWalk:
             repeats = np.array([np.max(np.abs(self.history[:, 0] - self.history[:, p]), axis=1) < tol
                                 for p in range(1, HISTORY)])          # (8, n); NaN compares False
             found = np.where(repeats.any(axis=0), np.argmax(repeats, axis=0) + 1, 0)
+            # A walk still closing in on the gait, stride after stride, repeats to `tol` too
+            # when it converges slowly (a multiplier 0.998: a new user's trial): undecided.
+            found[self.approaching(gait_states, found)] = 0
             self.outcome[done] = np.where(found[done] > 0, BasinOutcome.OTHER, BasinOutcome.UNDECIDED)
             self.period[done] = found[done]
+
+    def approaching(self, gait_states, period: np.ndarray) -> np.ndarray:
+        """Walks repeating with `period` (0: none) whose distance to the gait (its nearest
+        post-impact state of the same stance leg) fell over every `period` strikes
+        remembered, by more than `APPROACH_MARGIN` times `tol`: converging slowly onto
+        the gait, not repeating on another orbit (whose distance stays, to rounding)."""
+        distance = np.full((self.n, HISTORY), np.inf)
+        for k in range(HISTORY):   # the k-th last strike: its stance alternates back in time
+            stance = self.stance if k % 2 == 0 else 1 - self.stance
+            for leg, g in gait_states:
+                here = np.max(np.abs(self.history[:, k] - g), axis=1)
+                distance[:, k] = np.where(stance == leg, np.fmin(distance[:, k], here), distance[:, k])
+        out = np.zeros(self.n, dtype=bool)
+        margin = APPROACH_MARGIN * self.settings.tol
+        for p in set(period[period > 0].tolist()):
+            walks = period == p
+            out[walks] = np.all([distance[walks, k] < distance[walks, k + p] - margin
+                                 for k in range(HISTORY - p)], axis=0)
+        return out
 
 
 def simulate_batch(problem, states: np.ndarray, stance: int, gait_states: list[tuple[int, np.ndarray]],

@@ -145,14 +145,14 @@ class GroundContact:
         return tests
 
 
-def ground_contact(problem: Problem, steps, settings: SimulationSettings, periodic: bool = True) -> GroundContact:
+def ground_contact(problem: Problem, steps, settings: SimulationSettings, after=None) -> GroundContact:
     """The margins over a period given as `steps`: for each step, (stance leg index,
     [(phase index, state at the phase's start, duration), ...]); each phase is scanned
     on the simulator's grid and each margin's extremum refined around its grid value
     (`extremum`, `least_swing_clearance`), and each heel strike's impulse is taken between
-    the scanned end of its step and the start of the next (the last step's onto the first
-    of a period; not `periodic`: a walk's steps, whose last heel strike has no next step
-    here)."""
+    the scanned end of its step and the start of the next: the last step's onto the first
+    of a period, or, for a walk's steps, onto `after` (the stance leg index and the
+    post-impact state after the last step)."""
     model = WalkerModel(problem)
     min_gap = min_heel_strike_gap(problem, settings)
     integrators = {stance: StepIntegrator(model, stance, settings) for stance in {stance for stance, _ in steps}}
@@ -177,14 +177,19 @@ def ground_contact(problem: Problem, steps, settings: SimulationSettings, period
     # The impulse of each heel strike: the walker's momentum change onto the next step's start.
     impulses, lift_off = [], math.inf
     strike = min(-swing_foot_rise(model, stance, before, seg) for stance, before, seg in step_ends)
-    for (stance, before, seg), (next_stance, next_phases) in zip(step_ends, steps[1:] + (steps[:1] if periodic else [])):
-        phase, post, _ = next_phases[0]
-        after_segment = integrators[next_stance].phases.segments[phase]
+    starts = [(next_stance, *next_phases[0][:2]) for next_stance, next_phases in steps[1:]]
+    if after is None:
+        starts.append((steps[0][0], *steps[0][1][0][:2]))
+    else:
+        phases = model.phases(after[0])
+        starts.append((after[0], min(phases.index(float(after[1][0])), phases.count - 1), after[1]))
+    for (stance, before, seg), (next_stance, phase, post) in zip(step_ends, starts):
+        after_segment = model.phases(next_stance).segments[phase]
         impulses.append(momentum(model, next_stance, np.asarray(post, dtype=float), after_segment)
                         - momentum(model, stance, before, seg))
         lift_off = min(lift_off, swing_foot_rise(model, next_stance, np.asarray(post, dtype=float), after_segment))
-    impact_normal = min((float(p[1]) for p in impulses), default=math.inf)
-    impact_ratio = max((abs(float(p[0] / p[1])) if p[1] > 0 else math.inf for p in impulses), default=0.0)
+    impact_normal = min(float(p[1]) for p in impulses)
+    impact_ratio = max(abs(float(p[0] / p[1])) if p[1] > 0 else math.inf for p in impulses)
     # Where the normal reaction is not positive, |F_t / F_n| has no bound: no friction holds the foot.
     needed = math.inf if normal <= 0 or impact_normal <= 0 else max(ratio, impact_ratio)
     return GroundContact(least_normal_reaction=normal, body_weight=problem.total_mass * problem.gravity,
@@ -205,10 +210,12 @@ def stance_phases(problem: Problem, steps) -> list:
 
 def walk_contact(problem: Problem, steps, settings: SimulationSettings) -> GroundContact | None:
     """`ground_contact` over a simulated walk's `steps` (`Step` records, in order; the heel
-    strikes between them), or None without a step or its phases' states (the pivot model)."""
+    strikes that end them, the last onto its `state_after`), or None without a step or its
+    phases' states (the pivot model)."""
     if not steps or any(not step.phase_states for step in steps):
         return None
-    return ground_contact(problem, stance_phases(problem, steps), settings, periodic=False)
+    phases = stance_phases(problem, steps)
+    return ground_contact(problem, phases, settings, after=(1 - phases[-1][0], steps[-1].state_after))
 
 
 ZOOMS = 2
@@ -398,10 +405,11 @@ def swing_foot_place(problem: Problem, x, stance: int | None = None) -> tuple[fl
 
 def trailing_foot_on_slope(problem: Problem, x, stance: int, angle: int, tol: float = 1e-13) -> np.ndarray | None:
     """The state x with its leg angle `angle` (0 stance, 1 swing) solved so that the swing
-    foot's lowest point is on the slope (height 0) behind the stance contact, the trailing
-    foot of a post-impact state, from x's own value by the secant method; None where it does
-    not converge within 40 iterations, leaves +-pi/2 or puts the foot ahead (no such pose
-    near x)."""
+    foot's lowest point is on the slope (height 0) behind the stance contact by at least
+    the heel-strike gap, the trailing foot of a post-impact state; by the secant method
+    from minus the other leg's angle (the answer for point feet and equal legs).  None where
+    it does not converge within 40 iterations, leaves +-pi/2, or puts the foot ahead or on
+    the stance foot (the legs together): no post-impact pose."""
     x = np.array(x, dtype=float)
 
     def height(value):
@@ -409,12 +417,14 @@ def trailing_foot_on_slope(problem: Problem, x, stance: int, angle: int, tol: fl
         y[angle] = value
         return swing_foot_place(problem, y, stance)[0]
 
-    a, b = x[angle], x[angle] + 1e-4
+    a = -x[1 - angle]
+    b = a + 1e-4
     fa, fb = height(a), height(b)
     for _ in range(40):
         if abs(fb) <= tol:
             x[angle] = b
-            return x if swing_foot_place(problem, x, stance)[1] <= 0 else None
+            behind = -swing_foot_place(problem, x, stance)[1]
+            return x if behind >= min_heel_strike_gap(problem, SimulationSettings()) else None
         if fb == fa or not abs(b) < np.pi / 2:
             return None
         a, b, fa = b, b - fb * (b - a) / (fb - fa), fb

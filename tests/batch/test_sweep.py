@@ -48,6 +48,9 @@ def _without_timing(rows):
      "did you mean 'leg.inertia'?"),
     ('base = "{mid}"\ntask = "solve"\n[population]\ncount = 2\n'
      'mass = {{distribution = "uniform", low = 60.0, high = 90.0}}\n', "did you mean 'person.mass'?"),
+    # A basin of both leg angles holds no post-impact states (refused by `basin` too).
+    ('base = "{goswami}"\ntask = "basin"\n[task_options]\nplane = ["stance_angle", "swing_angle"]\n',
+     "not both angles"),
     # Found by a new user's trial: each of these ran, and lost points or the typo silently.
     ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0]\nvaluse = [1]\n',
      "key 'vary[0].valuse': not a key of a [[vary]] table with values"),

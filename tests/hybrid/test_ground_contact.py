@@ -111,7 +111,8 @@ def test_an_extremum_inside_a_step_is_read_on_a_refined_grid(goswami_gait):
 def test_a_walk_on_its_gait_has_the_gaits_margins(name):
     """`walk_contact` over three simulated steps from a gait's own start: the same stance
     phases and heel strikes as the gait's period (its `ground_contact`), to the simulation's
-    tolerance, the heel strikes between the steps taken only (a walk has no last one)."""
+    tolerance; one step alone has the gait's heel strike too, onto its own post-impact
+    state (an outside trial: a walk's last strike was not judged)."""
     from gaitopt.hybrid.ground_contact import walk_contact
     from gaitopt.hybrid.simulation import simulate
     from gaitopt.hybrid.steps import SimulationSettings
@@ -124,7 +125,9 @@ def test_a_walk_on_its_gait_has_the_gaits_margins(name):
                   "swing_clearance", "least_stance_rate", "least_strike_speed"):
         assert getattr(walk, field) == pytest.approx(getattr(period, field), rel=1e-7, abs=1e-9), field
     assert walk.walkable
-    assert walk_contact(problem, run.steps[:1], SimulationSettings()).least_impact_normal == math.inf
+    one = walk_contact(problem, run.steps[:1], SimulationSettings())
+    for field in ("least_impact_normal", "impact_friction_needed", "least_trailing_lift_off"):
+        assert getattr(one, field) == pytest.approx(getattr(period, field), rel=1e-7, abs=1e-9), field
     assert walk_contact(problem, (), SimulationSettings()) is None
 
 
@@ -148,3 +151,32 @@ def test_a_simulated_walk_whose_foot_would_lift_off_exits_1(capsys, tmp_path):
     assert "(walked; it is no walk of the model: the stance foot's normal" in capsys.readouterr().out
     assert main(["simulate", "goswami", "--steps", "2", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["ground_contact"]["walkable"]
+
+
+def test_the_last_heel_strike_of_a_walk_is_judged(capsys):
+    """An outside trial: one step on 8 deg whose heel strike needs friction 0.502 (its own
+    model; the step itself 0.36) passed a friction_coefficient of 0.45: the walk's last
+    strike was not judged.  It is, onto the step's post-impact state."""
+    from gaitopt.cli.app import main
+
+    state = "-0.35003955663295533,0.35003955663304426,1.5343662857174052,0.2838650916226478"
+    args = ["simulate", "goswami", "--set", "slope_deg=8", "--set", "friction_coefficient=0.45", "--steps", "1",
+            "--state", state]
+    assert main(args) == 1
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "friction coefficient of 0.5023 (at heel strike)" in line
+
+
+def test_a_fall_whose_stance_foot_would_leave_the_ground_says_so(capsys):
+    """An outside trial: from (-0.27, 0.27, 5, 0) the stance leg swings so fast that the
+    ground would have to pull the foot down at once (-210.5 N at t = 0 in its own model),
+    and simulate said only "fell: the hip reached the slope".  The fall is still the
+    simulation's answer (exit 0); the line says where the foot would leave the ground."""
+    from gaitopt.cli.app import main
+
+    args = ["simulate", "goswami", "--steps", "2", "--state", "-0.27,0.27,5,0"]
+    assert main(args) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert "0 steps, fell: the hip reached the slope; in that step the stance foot's normal ground reaction" in first
+    assert main(args + ["--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["falling_step_least_normal_reaction"] < -210.5

@@ -175,7 +175,30 @@ def test_the_slice_holds_post_impact_states_only():
     assert trailing_foot_on_slope(short_swing, [0.0, 0.0, 1.0, 0.0], 0, 1) is None
     # a stance leg past the normal: the foot on the slope at minus its angle is ahead of it,
     # a pose before a heel strike, none after one
-    assert trailing_foot_on_slope(load("problems/goswami.toml"), [0.03, -0.27, 1.0, 0.3], 0, 1) is None
+    goswami = load("problems/goswami.toml")
+    assert trailing_foot_on_slope(goswami, [0.03, -0.27, 1.0, 0.3], 0, 1) is None
+    # an outside trial: from the gait's swing angle the secant found the legs together for a
+    # stance angle >= 0 (the trailing foot on the stance foot) and nothing at -1.2 rad
+    assert trailing_foot_on_slope(goswami, [0.1, 0.27, 1.0, 0.3], 0, 1) is None
+    assert trailing_foot_on_slope(goswami, [-1.2, 0.27, 1.0, 0.3], 0, 1)[1] == pytest.approx(1.2, abs=1e-12)
+    assert trailing_foot_on_slope(goswami, [0.3, -0.2, 1.0, 0.3], 0, 0) is None
     gait = solve(load("problems/goswami.toml"))
     with pytest.raises(ValueError, match="both leg angles"):
         basin(gait, BasinSettings(grid=2, plane=("stance_angle", "swing_angle")))
+
+
+def test_a_walk_closing_in_slowly_on_the_gait_is_no_other_attractor():
+    """An outside trial: the mid amputee's stride (multiplier 0.9985) from a state of a basin
+    slice repeated with period 4 to the tolerance after 40 steps and was called another
+    attractor, though 600 steps of the event-resolved simulation close in on the stride at
+    its multiplier.  A repeating walk whose distance to the gait falls every period is
+    undecided; past the Goswami walker's doubling the period-2 walks are still other."""
+    problem = load("problems/amputee_mid.toml")
+    gait = solve(problem)
+    state = np.array([[-0.30896224, 0.41599892, 1.18592129, -0.43219975]])
+    outcome, period, _, _ = simulate_batch(problem, state, gait.stance0, gait_points(gait), BasinSettings())
+    assert outcome[0] == BasinOutcome.UNDECIDED and period[0] == 0
+    long = simulate(problem, state[0], 200, stance=gait.stance0)
+    first, last = (np.max(np.abs(np.array(long.steps[k].state_after) - gait.steps[0].state_start))
+                   for k in (41, 199))
+    assert last < first   # closing in (its multiplier per stride: 0.9985)
