@@ -114,8 +114,8 @@ def cmd_optimize(args) -> int:
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (optimize writes its result only when it has it)") from None
     if problem.friction_coefficient is not None:   # a new user's trial: it was ignored without a word
-        print(f"gaitopt: warning: optimize does not check the friction the powered gait needs; "
-              f"friction_coefficient = {problem.friction_coefficient:g} is not applied", file=sys.stderr)
+        print(f"gaitopt: warning: the optimisation does not bound the friction the powered gait needs; "
+              f"friction_coefficient = {problem.friction_coefficient:g} is checked on its answer", file=sys.stderr)
     if save is not None:
         gait.save(save)
     if args.json:
@@ -124,6 +124,11 @@ def cmd_optimize(args) -> int:
         report(gait)
     if not gait.converged:
         raise Failure(f"{problem.name}: no optimal powered gait: {gait.reason}")
+    mu = problem.friction_coefficient
+    if mu is not None and gait.friction_needed > mu:   # as solve exits 1 for a passive gait that slips
+        raise Failure(f"{problem.name}: the optimal powered gait is no walk of the model: its stance foot needs a "
+                      f"friction coefficient of {gait.friction_needed:.4g}, more than the problem's "
+                      f"friction_coefficient {mu:g}: it would slip")
     return 0
 
 
@@ -270,3 +275,6 @@ def report(gait) -> None:
     if simulated:
         print(f"independent simulation of the controls: back to the first state within "
               f"{gait.verification_error:.1e}", file=out)
+    if math.isfinite(gait.friction_needed):
+        print(f"friction needed in stance {gait.friction_needed:.4g} (the heel strikes' impulses not judged; the "
+              "optimisation does not bound it)", file=out)

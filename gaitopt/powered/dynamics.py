@@ -68,11 +68,10 @@ def actuated_ode(kind: SegmentKind) -> ca.Function:
     return ca.Function(f"actuated_{kind.value}", [x, body, seg, u], [rhs], ["x", "body", "seg", "u"], ["dx"])
 
 
-@functools.lru_cache(maxsize=None)
-def actuated_normal_reaction(kind: SegmentKind) -> ca.Function:
-    """(x, body, seg, u) -> the ground's force on the stance foot normal to the slope (N)
-    under the torques u: the walker's mass times its centre of mass' acceleration, less
-    its weight (a torque from the ground is a couple, which adds no force)."""
+def _ground_force(kind: SegmentKind):
+    """(x, body, seg, u, the ground's force on the stance foot along and normal to the slope)
+    under the torques u, as SX: the walker's mass times its centre of mass' acceleration,
+    less its weight (a torque from the ground is a couple, which adds no force)."""
     x = ca.SX.sym("x", 4)
     body = ca.SX.sym("body", BODY_SIZE)
     seg = ca.SX.sym("seg", SEGMENT_SIZE)
@@ -83,9 +82,29 @@ def actuated_normal_reaction(kind: SegmentKind) -> ca.Function:
     com = (masses[0] * kin.hip + masses[1] * kin.stance_com + masses[2] * kin.swing_com) / total
     com_velocity = ca.jacobian(com, x[:2]) @ x[2:]
     acceleration = ca.jacobian(com_velocity, x) @ actuated_ode(kind)(x, body, seg, u)
+    # gravity in the slope frame: (g sin(slope), -g cos(slope)), the slope falling along +x
+    tangential = total * (acceleration[0] - body[GRAVITY] * ca.sin(body[SLOPE]))
     normal = total * (acceleration[1] + body[GRAVITY] * ca.cos(body[SLOPE]))
+    return x, body, seg, u, tangential, normal
+
+
+@functools.lru_cache(maxsize=None)
+def actuated_normal_reaction(kind: SegmentKind) -> ca.Function:
+    """(x, body, seg, u) -> the ground's force on the stance foot normal to the slope (N)
+    under the torques u (`_ground_force`)."""
+    x, body, seg, u, _, normal = _ground_force(kind)
     return ca.Function(f"normal_reaction_{kind.value}", [x, body, seg, u], [normal],
                        ["x", "body", "seg", "u"], ["F_normal"])
+
+
+@functools.lru_cache(maxsize=None)
+def actuated_ground_reaction(kind: SegmentKind) -> ca.Function:
+    """(x, body, seg, u) -> the ground's force on the stance foot (N), [along the slope,
+    normal to it], under the torques u (`_ground_force`): the friction the foot needs is
+    |F_t / F_n|."""
+    x, body, seg, u, tangential, normal = _ground_force(kind)
+    return ca.Function(f"ground_reaction_{kind.value}", [x, body, seg, u], [ca.vertcat(tangential, normal)],
+                       ["x", "body", "seg", "u"], ["F"])
 
 
 @functools.lru_cache(maxsize=None)

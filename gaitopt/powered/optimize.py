@@ -283,7 +283,8 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
     work_error = max([abs(check.work[a] - v) / max(1.0, abs(v)) for a, v in nlp_work.items()] or [0.0])
     positive = float(sum(check.positive_work.values()))
     length = float(np.mean(descriptors[2]))
-    base = dict(base, verification_error=check.closure_error, positive_work_per_step=positive,
+    base = dict(base, verification_error=check.closure_error, friction_needed=check.friction_needed,
+                positive_work_per_step=positive,
                 cost_of_transport=positive / (problem.total_mass * problem.gravity * length))
     positive_nlp = base["positive_work_per_step_nlp"]
     if abs(positive - positive_nlp) > POSITIVE_WORK_TOL * max(abs(positive), abs(positive_nlp)):

@@ -102,6 +102,10 @@ class PoweredGait(MultiplierStability):
     positive_work_per_step_nlp: float = math.nan
     cost_of_transport: float = math.nan
     verification_error: float = math.nan
+    friction_needed: float = math.nan
+    """The least coefficient of static friction that holds the stance foot in stance, from
+    the verifying simulation (`verify.Replay.friction_needed`; the heel strikes' impulses
+    are not judged, and the NLP does not bound it)."""
     solve_time: float = math.nan
     hip_stiffness: float | None = None
     """The optimised hip spring's stiffness (N m/rad; None without `hip_spring`)."""
@@ -176,7 +180,8 @@ class PoweredGait(MultiplierStability):
             "cost_of_transport": _num(self.cost_of_transport),
             "floquet_multipliers": [[_num(m.real), _num(m.imag)] for m in self.floquet_multipliers],
             "spectral_radius": _num(self.spectral_radius), "stable": self.stable,
-            "verification_error": _num(self.verification_error), "solve_time": _num(self.solve_time),
+            "verification_error": _num(self.verification_error), "friction_needed": _num(self.friction_needed),
+            "solve_time": _num(self.solve_time),
             "hip_stiffness": self.hip_stiffness, "active_limits": list(self.active_limits),
             "open_loop_walk": None if self.open_loop_walk is None else self.open_loop_walk.to_dict(),
             # A failed solve's state may be NaN: null in JSON, NaN again when read.
@@ -268,6 +273,7 @@ def powered_from_dict(data, source: str = "<data>") -> PoweredGait:
             positive_work_per_step_nlp=_float(data["positive_work_per_step_nlp"]),
             cost_of_transport=_float(data["cost_of_transport"]),
             verification_error=_float(data["verification_error"]), solve_time=_float(data["solve_time"]),
+            friction_needed=_float(data.get("friction_needed")),   # a file written before it came: NaN
             hip_stiffness=data["hip_stiffness"], active_limits=tuple(data["active_limits"]),
             open_loop_walk=None if walk is None else OpenLoopWalk.from_dict(walk),
             w=None if data["w"] is None else np.array(data["w"], dtype=float),

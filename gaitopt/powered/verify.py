@@ -11,6 +11,7 @@ shooting system's fixed-step maps or its interval-wise work is used.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,7 @@ from gaitopt.model.shapes import SEGMENT_SIZE
 from gaitopt.model.walker import BODY_SIZE, WalkerModel, step_functions, swap_roles
 from gaitopt.powered.actuators import Actuator
 from gaitopt.powered.dynamics import (
+    actuated_ground_reaction,
     actuated_normal_reaction,
     actuated_ode,
     powered_heel_strike,
@@ -61,6 +63,10 @@ class Replay:
     samples (the `WalkGeometry` inputs, gaitopt.plots.walker)."""
     step_positive_work: tuple = ()
     """Per step of the plan: Actuator -> its positive work in that step (J), from the power."""
+    friction_needed: float = math.nan
+    """The largest |F_t / F_n| of the ground's force on the stance foot over the stance
+    phases (`least_on` of its negative on the dense output): the least coefficient of
+    static friction that holds it there (the heel strikes' impulses are not judged)."""
 
 
 GAP_TOL = 1e-9
@@ -134,7 +140,7 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
     positive = {a: 0.0 for a in system.working}
     periods, per_step = [], []
     samples = {"time": [], "state": [], "stance": [], "phase": [], "step": []} if record else None
-    clock = 0.0
+    clock, friction = 0.0, 0.0
     for k, step in enumerate(system.plan):
         before = dict(positive)
         s = step.stance
@@ -225,6 +231,11 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                 lifts = [t for t in sol.t_events[1] if t < t_end]
                 if not lifts:   # a dip through zero between two of DOP853's steps has no sign change at them
                     lifts = first_zero_of_dip(sol, t_end, lift_off)
+                if not lifts:
+                    def slip(t, y, u=u, seg=seg, force=actuated_ground_reaction(phase.kind), body=body):
+                        tangential, normal = np.array(force(y[:4], body, seg, u), dtype=float).ravel()
+                        return -abs(tangential / normal)
+                    friction = max(friction, -least_on(sol, t_end, slip)[1])
                 if lifts:
                     return Replay(False, f"the stance foot lifts off in interval {i + 1} of step {k + 1}, "
                                   f"{lifts[0]:.4g} s after its start (the normal force of the ground reaches "
@@ -258,7 +269,7 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
     error = float(np.max(np.abs(x - x0)))
     return Replay(True, "", error, {a: v / steps for a, v in work.items()},
                   {a: v / steps for a, v in positive.items()}, np.array(periods), x, samples=samples,
-                  step_positive_work=tuple(per_step))
+                  step_positive_work=tuple(per_step), friction_needed=friction)
 
 
 def schedule_refusal(system, problem, w) -> str:

@@ -5,6 +5,7 @@ contract (exit 2 bad input, 1 no gait with the solver's status, one line on stde
 import contextlib
 import io
 import json
+import math
 
 import pytest
 
@@ -271,15 +272,28 @@ def test_an_optimum_at_the_least_step_comes_down_onto_the_slope(capsys):
     assert main(["optimize", "goswami", "--set", "slope_deg=0", "--step-period", "0.05", "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "locally optimal powered gait" in out and "at a limit: a heel strike lands at the least gap" in out
+    # an outside trial's own replay of the controls: its stance foot needs friction 2.05
+    assert "friction needed in stance 2.04" in out or "friction needed in stance 2.05" in out
+    assert main(["optimize", "goswami", "--set", "slope_deg=0", "--step-period", "0.05", "--quiet",
+                 "--set", "friction_coefficient=1.0"]) == 1
+    assert "its stance foot needs a friction coefficient of 2.0" in capsys.readouterr().err
     kuo = ["optimize", "simplest_walker", "--set", "slope_deg=0", "--speed", "0.3", "--ignore-scuffing", "--json"]
     assert main(kuo) == 0
     gait = json.loads(capsys.readouterr().out)
     assert gait["converged"] and gait["steps"][0]["step_length"] == pytest.approx(0.02, abs=1e-5)
 
 
-def test_a_friction_coefficient_the_optimisation_does_not_apply_is_said(capsys):
+def test_a_friction_coefficient_is_checked_on_the_optimum(capsys):
     """A new user's trial: `optimize` ran with friction_coefficient = 0.05 (the Goswami
-    walker's passive gait needs 0.274) and said nothing about it."""
-    assert main(["optimize", *KUO, "--set", "friction_coefficient=0.05", "--quiet"]) == 0
-    err = capsys.readouterr().err
-    assert "warning: optimize does not check the friction" in err and "friction_coefficient = 0.05" in err
+    walker's passive gait needs 0.274) and said nothing about it; an outside trial found
+    optima needing friction 2-9.  The NLP does not bound it (said so); the optimum's stance
+    friction, from its verifying simulation, is checked and reported.  Kuo's walker pushes
+    on its nearly massless stance leg along it: |F_t / F_n| is largest at the step's end,
+    tan of half the inter-leg angle there (to the legs' mass, 1e-3)."""
+    assert main(["optimize", *KUO, "--set", "friction_coefficient=0.05", "--quiet"]) == 1
+    warning, error = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert "the optimisation does not bound the friction" in warning and "friction_coefficient = 0.05" in warning
+    assert "its stance foot needs a friction coefficient of 0.204" in error and "it would slip" in error
+    assert main(["optimize", *KUO, "--set", "friction_coefficient=0.3", "--quiet", "--json"]) == 0
+    gait = json.loads(capsys.readouterr().out)
+    assert gait["friction_needed"] == pytest.approx(math.tan(gait["steps"][0]["inter_leg_angle"] / 2), rel=1e-3)

@@ -136,6 +136,13 @@ def test_no_actuators_is_the_passive_gait(name):
     assert np.sort(np.abs(gait.floquet_multipliers)) == pytest.approx(
         np.sort(np.abs(passive.floquet_multipliers)), abs=1e-7)
     assert gait.positive_work_per_step == 0
+    # The friction the stance foot needs is the passive gait's over its stance phases (an
+    # outside trial found optima needing 2-9; the impacts' part is not judged here).
+    contact = passive.ground_contact
+    if contact.friction_needed > contact.impact_friction_needed:
+        assert gait.friction_needed == pytest.approx(contact.friction_needed, rel=1e-6)
+    else:
+        assert gait.friction_needed <= contact.friction_needed * (1 + 1e-6)
     # The passive gaits are stable: the open-loop walk (the passive walk here) comes back
     # at the rate of their multipliers.
     assert passive.stable and gait.open_loop_walk.kind is WalkKind.RETURNS, gait.open_loop_walk.sentence()
