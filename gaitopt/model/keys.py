@@ -114,7 +114,9 @@ class Key:
         if self.type is int and not isinstance(value, numbers.Integral):
             fail()
         number = self.type(value)
-        if not math.isfinite(number) or not self.admits(number):
+        if not math.isfinite(number):
+            fail("; a finite one")
+        if not self.admits(number):
             fail()
         return number
 

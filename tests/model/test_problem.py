@@ -147,6 +147,9 @@ def test_overrides_are_applied_and_validated():
     assert problem.with_values({"hip_mass": 12.0}).hip_mass == 12.0
     with pytest.raises(ProblemError, match="hip_mass.*must be a number > 0"):
         problem.with_values({"hip_mass": -1})
+    # inf is > 0: what it is not is finite (an outside trial read "must be a number > 0")
+    with pytest.raises(ProblemError, match=r"'friction_coefficient' = inf: must be a number > 0; a finite one"):
+        problem.with_values({"friction_coefficient": float("inf")})
 
 
 def test_parse_override():
