@@ -173,11 +173,14 @@ HUMAN_RANGES = {
     "mass": (20.0, 250.0, "kg"),
     "leg_length": (0.5, 1.3, "m"),
     "leg_mass_fraction": (0.10, 0.25, ""),
+    "mass_for_leg_length": (39.0, 250.0, "kg/m^2"),
 }
 """Ranges outside which a person is implausible (a warning, not an error): total mass
 from a young child to severe obesity; leg length (floor to hip) from a child to the
 tallest adults; one leg's share of the body mass (Winter 2009, Table 4.1: 0.161; de
-Leva 1996: 0.199 male, 0.209 female)."""
+Leva 1996: 0.199 male, 0.209 female); the mass over the leg length squared, a body mass
+index of 11-70 with the hip at 0.530 of the height (Winter 2009, Fig 4.1): 1 m and 240
+kg, or 2.3 m and 25 kg, pass the first two each."""
 
 
 def plausibility(person: Segments, prosthesis_mass: float | None = None,
@@ -186,9 +189,12 @@ def plausibility(person: Segments, prosthesis_mass: float | None = None,
     for a plausible person.  Such a person still makes a walker."""
     found = []
     values = {"mass": person.mass, "leg_length": person.leg_length,
-              "leg_mass_fraction": person.leg_mass / person.mass}
+              "leg_mass_fraction": person.leg_mass / person.mass,
+              "mass_for_leg_length": person.mass / person.leg_length**2}
     words = {"mass": "body mass", "leg_length": "leg length",
-             "leg_mass_fraction": "one leg's share of the body mass"}
+             "leg_mass_fraction": "one leg's share of the body mass",
+             "mass_for_leg_length": f"a body mass of {person.mass:.3g} kg for a leg {person.leg_length:.3g} m long: "
+                                    "mass over leg length squared"}
     for name, value in values.items():
         low, high, unit = HUMAN_RANGES[name]
         if not low <= value <= high:

@@ -149,3 +149,16 @@ def test_masses_the_floating_point_equations_cannot_carry_are_one_line(text):
     """Products of masses in the mass matrix under- or overflow outside 1e-100 .. 1e100 kg."""
     with pytest.raises(ProblemError, match="would under- or overflow"):
         loads(text)
+
+
+@pytest.mark.parametrize("height, mass, warned", [(1.0, 240.0, True), (2.3, 25.0, True), (1.8, 80.0, False),
+                                                  (1.5, 45.0, False), (2.2, 150.0, False), (1.2, 25.0, False)])
+def test_a_mass_no_person_of_that_height_has_is_warned_of(height, mass, warned):
+    """An outside trial: a 1.0 m, 240 kg person and a 2.3 m, 25 kg one passed without a word,
+    each mass and height human on its own; mass over leg length squared (a body mass index
+    of 11-70) is judged too.  Plausible people of either extreme are not warned of."""
+    from gaitopt.model.problem import loads
+
+    problem = loads(f'slope_deg = 2.0\n[person]\nheight = {height}\nmass = {mass}\n[leg.foot]\nkind = "parabola"\n'
+                    'gain = 1.5\nhindfoot_arc = 0.03\nforefoot_arc = 0.14\n')
+    assert any("mass over leg length squared" in line for line in problem.warnings()) is warned
