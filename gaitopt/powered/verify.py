@@ -231,15 +231,15 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                 lifts = [t for t in sol.t_events[1] if t < t_end]
                 if not lifts:   # a dip through zero between two of DOP853's steps has no sign change at them
                     lifts = first_zero_of_dip(sol, t_end, lift_off)
-                if not lifts:
-                    def slip(t, y, u=u, seg=seg, force=actuated_ground_reaction(phase.kind), body=body):
-                        tangential, normal = np.array(force(y[:4], body, seg, u), dtype=float).ravel()
-                        return -abs(tangential / normal)
-                    friction = max(friction, -least_on(sol, t_end, slip)[1])
                 if lifts:
                     return Replay(False, f"the stance foot lifts off in interval {i + 1} of step {k + 1}, "
                                   f"{lifts[0]:.4g} s after its start (the normal force of the ground reaches "
                                   "zero)", np.inf, work, positive, np.array(periods), fell=True, lifted=True)
+
+                def slip(t, y, u=u, seg=seg, force=actuated_ground_reaction(phase.kind), body=body):
+                    tangential, normal = np.array(force(y[:4], body, seg, u), dtype=float).ravel()
+                    return -abs(tangential / normal)
+                friction = max(friction, -least_on(sol, t_end, slip)[1])   # the friction the foot needs
                 if record:
                     # Each step's last sample is its heel strike (drawn before the swap).
                     times = np.linspace(0, t_end, SAMPLES + 1)
