@@ -221,17 +221,24 @@ def cmd_keys(args) -> int:
 # ---------------------------------------------------------------------------
 
 def falling_lift_off(problem, start, stance: int) -> tuple[float, float] | None:
-    """(s, N): when and how low the stance foot's normal ground reaction is least over the
+    """(s, N): when the stance foot's normal ground reaction first reaches zero (0 if it
+    starts below it; between two samples, interpolated) and how low it gets, over the
     recorded samples of the step a walk falls in, simulated again from its start; None for
-    the pivot model."""
+    the pivot model or a reaction that stays positive."""
     if not problem.model.continuous:
         return None
     run = simulate(problem, start, 1, stance=stance, record=True)
     model = WalkerModel(problem)
     reaction, body, segments = model.functions(stance).ground_reaction, model.body(stance), model.phases(stance).segments
-    values = [(t, float(reaction(x, body, segments[phase])[1]))
-              for t, x, phase in zip(run.trajectory.time, run.trajectory.state, run.trajectory.phase)]
-    return min(values, key=lambda v: v[1]) if values else None
+    times = np.array(run.trajectory.time)
+    normal = np.array([float(reaction(x, body, segments[phase])[1])
+                       for x, phase in zip(run.trajectory.state, run.trajectory.phase)])
+    below = np.flatnonzero(normal < 0)
+    if not len(below):
+        return None
+    k = int(below[0])
+    t = times[k] if k == 0 else times[k - 1] + (times[k] - times[k - 1]) * normal[k - 1] / (normal[k - 1] - normal[k])
+    return float(t - times[0]), float(normal.min())
 
 
 def cmd_simulate(args) -> int:
@@ -278,13 +285,13 @@ def cmd_simulate(args) -> int:
             "final_stance_leg": problem.legs[final_stance].name,
             "state_convention": STATE_CONVENTION,
             "ground_contact": contact.to_dict() if contact is not None else None,
-            "falling_step_least_normal_reaction": fall[1] if fall else None,
+            "falling_step_lift_off": {"time": fall[0], "least_normal_reaction": fall[1]} if fall else None,
         })
     else:
         ending = "interrupted" if interrupted else outcome.value + (f" ({message})" if message else "")
-        if fall and fall[1] < 0:   # a fall's last moments often pull on the foot; at once, the fall is not the model's
-            ending += (f"; in that step the stance foot's normal ground reaction reaches {fall[1]:.4g} N {fall[0]:.3g} s "
-                       "in: the foot would leave the ground there, which the model does not let it")
+        if fall:   # a fall's last moments often pull on the foot; at once, the fall is not the model's
+            ending += (f"; in that step the stance foot's normal ground reaction reaches zero {fall[0]:.3g} s in "
+                       f"(and {fall[1]:.4g} N): the foot would leave the ground there, which the model does not let it")
         print(f"{problem.name}: {counted(len(steps), 'step')}, {ending}")
         print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
               f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7}")

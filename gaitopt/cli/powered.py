@@ -124,11 +124,10 @@ def cmd_optimize(args) -> int:
         report(gait)
     if not gait.converged:
         raise Failure(f"{problem.name}: no optimal powered gait: {gait.reason}")
-    mu = problem.friction_coefficient
-    if mu is not None and gait.friction_needed > mu:   # as solve exits 1 for a passive gait that slips
+    if gait.slips:   # as solve exits 1 for a passive gait that slips
         raise Failure(f"{problem.name}: the optimal powered gait is no walk of the model: its stance foot needs a "
                       f"friction coefficient of {gait.friction_needed:.4g}, more than the problem's "
-                      f"friction_coefficient {mu:g}: it would slip")
+                      f"friction_coefficient {problem.friction_coefficient:g}: it would slip")
     return 0
 
 

@@ -156,9 +156,10 @@ def basin(gait: Gait, settings: BasinSettings = BasinSettings(), client=None, pr
         results = [finished[future.key] for future in futures]
     outcome = np.full(len(posed), int(BasinOutcome.NO_POSE))
     period, steps = np.zeros(len(posed), dtype=int), np.zeros(len(posed), dtype=int)
-    outcome[posed] = np.concatenate([r[0] for r in results])
-    period[posed] = np.concatenate([r[1] for r in results])
-    steps[posed] = np.concatenate([r[2] for r in results])
+    if results:   # a slice may hold no post-impact state at all: every point no_pose
+        outcome[posed] = np.concatenate([r[0] for r in results])
+        period[posed] = np.concatenate([r[1] for r in results])
+        steps[posed] = np.concatenate([r[2] for r in results])
     outcome, period, steps = (a.reshape(settings.grid, settings.grid) for a in (outcome, period, steps))
     return Basin(gait.problem.name, settings.plane, axis_x, axis_y, outcome, period, steps,
                  (float(centre[i]), float(centre[j])))

@@ -122,6 +122,13 @@ class PoweredGait(MultiplierStability):
         return self.settings.actuators
 
     @property
+    def slips(self) -> bool:
+        """The stance foot needs more friction than the problem's `friction_coefficient`
+        (False without one): no walk of the model, as for a passive gait."""
+        mu = self.problem.friction_coefficient
+        return mu is not None and self.friction_needed > mu
+
+    @property
     def step_period(self) -> float:
         return float(np.mean([s.step_period for s in self.steps])) if self.steps else math.nan
 
@@ -181,6 +188,7 @@ class PoweredGait(MultiplierStability):
             "floquet_multipliers": [[_num(m.real), _num(m.imag)] for m in self.floquet_multipliers],
             "spectral_radius": _num(self.spectral_radius), "stable": self.stable,
             "verification_error": _num(self.verification_error), "friction_needed": _num(self.friction_needed),
+            "friction_coefficient": self.problem.friction_coefficient, "slips": self.slips,
             "solve_time": _num(self.solve_time),
             "hip_stiffness": self.hip_stiffness, "active_limits": list(self.active_limits),
             "open_loop_walk": None if self.open_loop_walk is None else self.open_loop_walk.to_dict(),

@@ -177,6 +177,13 @@ def test_a_fall_whose_stance_foot_would_leave_the_ground_says_so(capsys):
     args = ["simulate", "goswami", "--steps", "2", "--state", "-0.27,0.27,5,0"]
     assert main(args) == 0
     first = capsys.readouterr().out.splitlines()[0]
-    assert "0 steps, fell: the hip reached the slope; in that step the stance foot's normal ground reaction" in first
+    assert "0 steps, fell: the hip reached the slope; in that step the stance foot's normal ground reaction " \
+        "reaches zero 0 s in" in first
     assert main(args + ["--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["falling_step_least_normal_reaction"] < -210.5
+    fall = json.loads(capsys.readouterr().out)["falling_step_lift_off"]
+    assert fall["time"] == 0 and fall["least_normal_reaction"] < -210.5
+    # a second trial: from (-0.3, 0.3, 3, 0) the reaction starts at +30.5 N and crosses zero
+    # about 0.234 s in (its own sampling), least (-84 N) at 0.39 s: the crossing is said
+    assert main(["simulate", "goswami", "--steps", "5", "--state", "-0.3,0.3,3.0,0.0", "--json"]) == 0
+    fall = json.loads(capsys.readouterr().out)["falling_step_lift_off"]
+    assert fall["time"] == pytest.approx(0.234, abs=0.01) and fall["least_normal_reaction"] < -83

@@ -183,6 +183,9 @@ def test_the_slice_holds_post_impact_states_only():
     assert trailing_foot_on_slope(goswami, [-1.2, 0.27, 1.0, 0.3], 0, 1)[1] == pytest.approx(1.2, abs=1e-12)
     assert trailing_foot_on_slope(goswami, [0.3, -0.2, 1.0, 0.3], 0, 0) is None
     gait = solve(load("problems/goswami.toml"))
+    # a slice of no post-impact state at all (a third trial: an internal error)
+    empty = basin(gait, BasinSettings(grid=2, steps=5, plane=("stance_angle", "swing_rate"), span=(1.5, 0.1)))
+    assert np.all(empty.outcome == BasinOutcome.NO_POSE) and empty.area == 0.0
     with pytest.raises(ValueError, match="both leg angles"):
         basin(gait, BasinSettings(grid=2, plane=("stance_angle", "swing_angle")))
 

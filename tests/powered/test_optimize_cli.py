@@ -294,6 +294,10 @@ def test_a_friction_coefficient_is_checked_on_the_optimum(capsys):
     warning, error = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert "the optimisation does not bound the friction" in warning and "friction_coefficient = 0.05" in warning
     assert "its stance foot needs a friction coefficient of 0.204" in error and "it would slip" in error
+    assert main(["optimize", *KUO, "--set", "friction_coefficient=0.1", "--quiet", "--json"]) == 1
+    slipping = json.loads(capsys.readouterr().out)   # the JSON says why it exits 1 (a third trial)
+    assert slipping["slips"] is True and slipping["friction_coefficient"] == 0.1
     assert main(["optimize", *KUO, "--set", "friction_coefficient=0.3", "--quiet", "--json"]) == 0
     gait = json.loads(capsys.readouterr().out)
+    assert gait["slips"] is False
     assert gait["friction_needed"] == pytest.approx(math.tan(gait["steps"][0]["inter_leg_angle"] / 2), rel=1e-3)
