@@ -27,7 +27,7 @@ from gaitopt.cli.common import (
     walk_progress,
 )
 from gaitopt.hybrid.ground_contact import walk_contact
-from gaitopt.hybrid.simulation import simulate
+from gaitopt.hybrid.simulation import default_start, simulate
 from gaitopt.hybrid.steps import STATE_CONVENTION, STEP_COLUMNS, SimulationSettings
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
 from gaitopt.model.keys import ContactModel, key_reference
@@ -246,6 +246,11 @@ def cmd_simulate(args) -> int:
     parse_state(args.state)
     problem = load_problem(args)
     state = parse_state(args.state, problem)
+    if state is None:   # the default start, saying when no candidate walked (as solve and animate do)
+        start = default_start(problem)
+        state = start.state
+        if start.note:
+            print(f"gaitopt: warning: {start.note}", file=sys.stderr)
     steps, outcome, final_state, final_stance, message = [], None, state, None, ""
     bar = progress_bar(not args.json, total=args.steps, unit="steps")
     interrupted = False

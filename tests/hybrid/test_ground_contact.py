@@ -187,3 +187,14 @@ def test_a_fall_whose_stance_foot_would_leave_the_ground_says_so(capsys):
     assert main(["simulate", "goswami", "--steps", "5", "--state", "-0.3,0.3,3.0,0.0", "--json"]) == 0
     fall = json.loads(capsys.readouterr().out)["falling_step_lift_off"]
     assert fall["time"] == pytest.approx(0.234, abs=0.01) and fall["least_normal_reaction"] < -83
+
+
+def test_simulate_says_when_the_default_start_is_the_fallback(capsys):
+    """A third trial: on 5.5 deg no candidate pose of the default start walks, and simulate
+    fell from the fallback start without a word (solve and animate say so)."""
+    from gaitopt.cli.app import main
+
+    assert main(["simulate", "goswami", "--set", "slope_deg=5.5", "--steps", "2"]) == 0
+    assert "warning: no candidate pose of the default start walks 12 steps" in capsys.readouterr().err
+    assert main(["simulate", "goswami", "--steps", "2"]) == 0
+    assert capsys.readouterr().err == ""
