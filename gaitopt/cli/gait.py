@@ -26,12 +26,11 @@ from gaitopt.cli.common import (
     unwalkable,
     walk_progress,
 )
-from gaitopt.hybrid.ground_contact import walk_contact
+from gaitopt.hybrid.ground_contact import falling_lift_off, walk_contact
 from gaitopt.hybrid.simulation import default_start, simulate
 from gaitopt.hybrid.steps import STATE_CONVENTION, STEP_COLUMNS, SimulationSettings
 from gaitopt.model.anthropometry import PROSTHESIS_COM_FRACTION
 from gaitopt.model.keys import ContactModel, key_reference
-from gaitopt.model.walker import WalkerModel
 from gaitopt.periodic.attractor import AttractorKind, AttractorSettings
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.orbit import candidate_search_progress, solve
@@ -219,27 +218,6 @@ def cmd_keys(args) -> int:
 
 
 # ---------------------------------------------------------------------------
-
-def falling_lift_off(problem, start, stance: int) -> tuple[float, float] | None:
-    """(s, N): when the stance foot's normal ground reaction first reaches zero (0 if it
-    starts below it; between two samples, interpolated) and how low it gets, over the
-    recorded samples of the step a walk falls in, simulated again from its start; None for
-    the pivot model or a reaction that stays positive."""
-    if not problem.model.continuous:
-        return None
-    run = simulate(problem, start, 1, stance=stance, record=True)
-    model = WalkerModel(problem)
-    reaction, body, segments = model.functions(stance).ground_reaction, model.body(stance), model.phases(stance).segments
-    times = np.array(run.trajectory.time)
-    normal = np.array([float(reaction(x, body, segments[phase])[1])
-                       for x, phase in zip(run.trajectory.state, run.trajectory.phase)])
-    below = np.flatnonzero(normal < 0)
-    if not len(below):
-        return None
-    k = int(below[0])
-    t = times[k] if k == 0 else times[k - 1] + (times[k] - times[k - 1]) * normal[k - 1] / (normal[k - 1] - normal[k])
-    return float(t - times[0]), float(normal.min())
-
 
 def cmd_simulate(args) -> int:
     csv_path = output_file(args.csv, "--csv", (".csv",))

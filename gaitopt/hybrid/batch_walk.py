@@ -201,9 +201,7 @@ class BatchWalk:
         self.history[strike] = np.roll(self.history[strike], 1, axis=1)
         self.history[strike, 0] = self.x.T[strike]
         tol = self.settings.tol
-        on_gait = np.zeros(self.n, dtype=bool)
-        for leg, g in gait_states:
-            on_gait |= (self.stance == leg) & (np.max(np.abs(self.x.T - g), axis=1) < tol)
+        on_gait = gait_distance(self.x.T, self.stance, gait_states) < tol
         if self.attracting:
             self.outcome[strike & on_gait] = BasinOutcome.CONVERGED
             done = strike & ~on_gait & (self.steps >= self.settings.steps)
@@ -226,12 +224,9 @@ class BatchWalk:
         post-impact state of the same stance leg) fell over every `period` strikes
         remembered, by more than `APPROACH_MARGIN` times `tol`: converging slowly onto
         the gait, not repeating on another orbit (whose distance stays, to rounding)."""
-        distance = np.full((self.n, HISTORY), np.inf)
-        for k in range(HISTORY):   # the k-th last strike: its stance alternates back in time
-            stance = self.stance if k % 2 == 0 else 1 - self.stance
-            for leg, g in gait_states:
-                here = np.max(np.abs(self.history[:, k] - g), axis=1)
-                distance[:, k] = np.where(stance == leg, np.fmin(distance[:, k], here), distance[:, k])
+        # the k-th last strike: its stance leg alternates back in time
+        distance = np.column_stack([gait_distance(self.history[:, k], self.stance if k % 2 == 0 else 1 - self.stance,
+                                                  gait_states) for k in range(HISTORY)])
         out = np.zeros(self.n, dtype=bool)
         margin = APPROACH_MARGIN * self.settings.tol
         for p in set(period[period > 0].tolist()):
@@ -239,6 +234,16 @@ class BatchWalk:
             out[walks] = np.all([distance[walks, k] < distance[walks, k + p] - margin
                                  for k in range(HISTORY - p)], axis=0)
         return out
+
+
+def gait_distance(states: np.ndarray, stance: np.ndarray, gait_states) -> np.ndarray:
+    """Max-norm distance of each post-impact state (n x 4, its stance leg in `stance`) to the
+    nearest of `gait_states` ((stance leg, state) pairs) of the same stance leg (inf: none;
+    NaN states, not yet struck, are inf too)."""
+    distance = np.full(len(states), np.inf)
+    for leg, g in gait_states:
+        distance = np.where(stance == leg, np.fmin(distance, np.max(np.abs(states - g), axis=1)), distance)
+    return distance
 
 
 def simulate_batch(problem, states: np.ndarray, stance: int, gait_states: list[tuple[int, np.ndarray]],

@@ -19,6 +19,7 @@ import numpy as np
 from gaitopt.base.evaluation import mapped
 from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.hybrid.integrator import StepIntegrator
+from gaitopt.hybrid.simulation import simulate
 from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.model.problem import Problem
 from gaitopt.model.walker import HIP_MASS, STANCE_MASS, SWING_MASS, WalkerModel
@@ -216,6 +217,27 @@ def walk_contact(problem: Problem, steps, settings: SimulationSettings) -> Groun
         return None
     phases = stance_phases(problem, steps)
     return ground_contact(problem, phases, settings, after=(1 - phases[-1][0], steps[-1].state_after))
+
+
+def falling_lift_off(problem: Problem, start, stance: int) -> tuple[float, float] | None:
+    """(s, N): when the stance foot's normal ground reaction first reaches zero (0 if it
+    starts below it; between two samples, interpolated) and how low it gets, over the
+    recorded samples of the step a walk falls in, simulated again from its start; None for
+    the pivot model or a reaction that stays positive."""
+    if not problem.model.continuous:
+        return None
+    run = simulate(problem, start, 1, stance=stance, record=True)
+    model = WalkerModel(problem)
+    reaction, body, segments = model.functions(stance).ground_reaction, model.body(stance), model.phases(stance).segments
+    times = np.array(run.trajectory.time)
+    normal = np.array([float(reaction(x, body, segments[phase])[1])
+                       for x, phase in zip(run.trajectory.state, run.trajectory.phase)])
+    below = np.flatnonzero(normal < 0)
+    if not len(below):
+        return None
+    k = int(below[0])
+    t = times[k] if k == 0 else times[k - 1] + (times[k] - times[k - 1]) * normal[k - 1] / (normal[k - 1] - normal[k])
+    return float(t - times[0]), float(normal.min())
 
 
 ZOOMS = 2
