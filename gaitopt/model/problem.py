@@ -157,6 +157,15 @@ class Problem:
         return from_dict(raw, source=self.source)
 
 
+NOT_A_PROBLEM_FILE = {
+    "sweep file": "a problem file, not a sweep file: a sweep file names its problem as `base` and what it varies "
+                  "(docs/reference/keys.md, sweep-file keys)",
+    "foot file": "a walker's problem file, not a keel's foot file (problems/feet/*.toml: parts and a clamp); a "
+                 "walker is fit-foot's --rollover",
+}
+"""What `read_toml` says where a walker's problem file is given as another kind of file."""
+
+
 def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dict:
     """A TOML file's tables, or a ProblemError naming the file: missing, unreadable,
     malformed, or (with `allowed`) a top-level key not in `allowed`."""
@@ -185,9 +194,8 @@ def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dic
         raise ProblemError(source, f"malformed TOML: {error}") from None
     unknown = sorted(set(raw) - set(allowed)) if allowed is not None else []
     if unknown:
-        if what == "sweep file" and any(key in raw for key in ("leg", "legs", "person", "slope_deg")):
-            raise ProblemError(source, "a problem file, not a sweep file: a sweep file names its problem as "
-                               "`base` and what it varies (docs/reference/keys.md, sweep-file keys)", unknown[0])
+        if what in NOT_A_PROBLEM_FILE and any(key in raw for key in ("leg", "legs", "person", "slope_deg")):
+            raise ProblemError(source, NOT_A_PROBLEM_FILE[what], unknown[0])
         raise ProblemError(source, f"key '{unknown[0]}': unknown; allowed: {', '.join(sorted(allowed))}", unknown[0])
     return raw
 

@@ -386,10 +386,6 @@ def load_keel(path, materials_path=None) -> KeelProblem:
     or a shipped one by name ("feet/esar_1")."""
     path = shipped.resolve(path)
     source = str(path)
-    raw = read_toml(path, "foot file")
-    if not raw.keys() & (set(KEEL_KEYS) - {"name"}) and raw.keys() & {"leg", "legs", "person", "slope_deg", "model"}:
-        raise ProblemError(source, "a walker's problem file, not a keel's foot file (problems/feet/*.toml: "
-                           "parts and a clamp); a walker is fit-foot's --rollover")
     raw = read_toml(path, "foot file", KEEL_KEYS)
     for key in ("clamp", "parts"):
         if key not in raw:
