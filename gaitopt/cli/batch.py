@@ -131,6 +131,10 @@ def cmd_sweep(args) -> int:
                  if report.peak_worker_memory_mb == report.peak_worker_memory_mb else ""))
     if report.computed and report.failed == report.computed and report.skipped == 0:
         raise Failure(f"{sweep.name}: every point failed (their reasons are in the 'reason' column of {out})")
+    if report.computed == 0 and report.total and not read_dataset_files(out, columns=["key", "status"]).keys(False):
+        # A run again over a dataset of failed rows only: still no solution (--retry-failed computes them again).
+        raise Failure(f"{sweep.name}: every point failed in an earlier run (their reasons are in the 'reason' "
+                      f"column of {out}; --retry-failed computes them again)")
     return 0
 
 

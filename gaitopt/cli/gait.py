@@ -57,8 +57,9 @@ def register(sub) -> None:
                    "omega_st omega_sw (rad, rad/s), or the same joined by commas; default: the documented "
                    "default start")
     p.add_argument("--json", action="store_true", help="print the step table as JSON, with the walk's "
-                   "ground_contact (its steps' margins, as solve gives a gait's); the command exits 1 after the "
-                   "table where the stance foot would lift off or slip, which is no walk of the model")
+                   "ground_contact (its steps' margins, as solve gives a gait's; null for the pivot model, which "
+                   "is not judged); the command exits 1 after the table where the stance foot would lift off or "
+                   "slip, which is no walk of the model")
     p.add_argument("--csv", metavar="FILE", help="also write the step table to FILE (.csv)")
     p.set_defaults(run=cmd_simulate)
 
@@ -219,6 +220,10 @@ def cmd_keys(args) -> int:
 
 # ---------------------------------------------------------------------------
 
+PIVOTS_NOT_JUDGED = ("ground contact: not judged for the pivot model (its stance foot passes from pivot to pivot "
+                     "at discrete transitions; model = \"a4_limit\" or \"rolling\" judges lift-off and slip)")
+
+
 def cmd_simulate(args) -> int:
     csv_path = output_file(args.csv, "--csv", (".csv",))
     parse_state(args.state)
@@ -282,6 +287,8 @@ def cmd_simulate(args) -> int:
             print(f"{i:4d} {step.stance_leg:>13} {step.step_period:10.6f} {step.interleg_angle:10.6f} "
                   f"{step.step_length:9.5f} {step.velocity:9.5f} {step.energy:11.5f} "
                   f"{step.hindfoot_length_used:7.4f} {step.forefoot_length_used:7.4f}")
+        if problem.model is ContactModel.PIVOTS and not interrupted:
+            print(PIVOTS_NOT_JUDGED)
         lag = 1 if problem.identical_legs else 2   # different legs repeat a stride, not a step
         if len(steps) > lag:
             change = np.max(np.abs(np.array(steps[-1].state_end) - np.array(steps[-1 - lag].state_end)))
@@ -401,6 +408,8 @@ def cmd_solve(args) -> int:
     print(f"cost of transport: {gait.cost_of_transport:.6f} (sin(slope) = {np.sin(problem.slope):.6f})")
     if contact is not None:
         print(ground_contact_line(contact))
+    elif problem.model is ContactModel.PIVOTS:   # no stance phases to judge: impulsive pivots
+        print(PIVOTS_NOT_JUDGED)
     if problem.model is ContactModel.PIVOTS:   # the norm needs the linearisation of a shooting system
         print("gait sensitivity norm: not computed for the pivot model (its gait is settled by simulation; "
               "model = \"a4_limit\" gives it for the limit)")

@@ -112,7 +112,8 @@ def rollover_walker(args) -> tuple[dict, str | None, str]:
     if "leg" in raw and args.leg is not None:
         raise UsageError(f"--leg {args.leg}: {args.walker} has identical legs ([leg]); give no --leg")
     if legs and args.leg not in legs:
-        raise UsageError(f"--leg: {args.walker} has two legs ({', '.join(legs)}); name the one whose foot is the fit")
+        given = "--leg:" if args.leg is None else f"--leg {args.leg}: not a leg of {args.walker};"
+        raise UsageError(f"{given} {args.walker} has two legs ({', '.join(legs)}); name the one whose foot is the fit")
     return raw, args.leg, f"{walker.name} ({walker.source})"
 
 

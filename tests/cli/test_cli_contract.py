@@ -375,6 +375,9 @@ def test_a_sweep_in_which_every_point_failed_exits_1(tmp_path, capsys):
     sweep = small_sweep(tmp_path, "[0.0, 0.0001, 2]", "[task_options]\nmax_steps = 20")
     assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--workers", "1"]) == 1
     assert "every point failed" in capsys.readouterr().err
+    # Run again, nothing is computed and there is still no gait: exit 1 all the same.
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--workers", "1"]) == 1
+    assert "every point failed in an earlier run" in capsys.readouterr().err
 
 
 def test_retry_failed_recomputes_the_failed_points_and_keeps_one_row_each(tmp_path, monkeypatch):

@@ -314,7 +314,11 @@ def test_commands_accept_the_pivot_model(capsys, monkeypatch):
     assert main(["simulate", "problems/rollover_gain08.toml", "--set", "model=pivots", "--set", "pivots=30",
                  "--set", "pivot_impact=thesis", "--steps", "2", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["outcome"] == "walked" and len(out["steps"]) == 2
+    assert out["outcome"] == "walked" and len(out["steps"]) == 2 and out["ground_contact"] is None
+    # Its stance foot is not judged, and the text says so rather than leaving the line out.
+    for command in ("solve", "simulate"):
+        assert main([command, "problems/rollover_gain08.toml", "--set", "model=pivots", "--set", "pivots=30"]) == 0
+        assert "ground contact: not judged for the pivot model" in capsys.readouterr().out
     assert main(["check", "problems/goswami.toml", "--set", "pivots=1"]) == 2
     assert "'pivots' = 1" in capsys.readouterr().err
     assert SimulationSettings().rtol == 1e-12

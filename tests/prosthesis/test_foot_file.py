@@ -138,6 +138,9 @@ def test_rollover_problem_on_a_two_legged_walker_needs_the_leg(tmp_path, capsys)
     code = cli.main(["rollover", str(TRIAL), "--mass", str(TRIAL_MASS), "--problem", str(walker),
                      "--walker", "amputee_mid"])
     assert code == 2 and "name the one whose foot is the fit" in capsys.readouterr().err and not walker.exists()
+    code = cli.main(["rollover", str(TRIAL), "--mass", str(TRIAL_MASS), "--problem", str(walker),
+                     "--walker", "amputee_mid", "--leg", "nosuch"])
+    assert code == 2 and "--leg nosuch: not a leg of amputee_mid" in capsys.readouterr().err
     assert cli.main(["rollover", str(TRIAL), "--mass", str(TRIAL_MASS), "--problem", str(walker),
                      "--walker", "amputee_mid", "--leg", "prosthetic"]) == 0
     problem = gaitopt.load(walker)
