@@ -78,7 +78,9 @@ def register(sub) -> None:
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the chunks on this Dask scheduler")
     p.add_argument("--connect-timeout", type=POSITIVE, default=10.0, metavar="S",
                    help="give up on a scheduler that does not answer, or has no workers, within S seconds")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true",
+                   help="print the slice as one JSON object: its axes (rad, rad/s), the gait's point, the area and "
+                        "counts, and every state's outcome, attractor period and steps, one row per value of axis_y")
     add_quiet(p)
     p.set_defaults(run=cmd_basin)
 
@@ -235,9 +237,8 @@ def cmd_basin(args) -> int:
         from gaitopt.plots.gaits import basin_figure
 
         basin_figure(result, plot)
-    summary = {"problem": problem.name, "plane": list(plane), "grid": args.grid, "steps": args.steps,
-               "gait_period": gait.period, "gait_walked": gait.walked,
-               "area": result.area, "counts": result.counts()}
+    summary = {"problem": problem.name, "grid": args.grid, "steps": args.steps,
+               "gait_period": gait.period, "gait_walked": gait.walked, **result.to_dict()}
     if args.json:
         print_json(summary)
     else:

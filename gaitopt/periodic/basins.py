@@ -93,6 +93,16 @@ class Basin:
     def counts(self) -> dict[str, int]:
         return {o.name.lower(): int(np.sum(self.outcome == o)) for o in BasinOutcome}
 
+    def to_dict(self) -> dict:
+        """The slice as plain data (`gaitopt basin --json`): its axes (rad for an angle,
+        rad/s for a rate), the gait's point, and every state's outcome and steps by row
+        (one row per value of `axis_y`, one column per value of `axis_x`)."""
+        return {"plane": list(self.plane), "axis_x": self.axis_x.tolist(), "axis_y": self.axis_y.tolist(),
+                "gait_point": [float(v) for v in self.gait_point], "area": self.area, "counts": self.counts(),
+                "outcome": [[BasinOutcome(int(v)).name.lower() for v in row] for row in self.outcome],
+                "attractor_period": self.period.astype(int).tolist(),
+                "steps_taken": self.steps_taken.astype(int).tolist()}
+
 
 def gait_points(gait: Gait) -> list[tuple[int, np.ndarray]]:
     """The gait's post-impact states with their stance leg; with identical legs a state

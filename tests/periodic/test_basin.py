@@ -130,6 +130,14 @@ def test_basin_command(capsys, tmp_path):
     code = cli.main(["basin", "problems/goswami.toml", "--grid", "4", "--steps", "10", "--json", "--plot", str(plot)])
     out = json.loads(capsys.readouterr().out)
     assert code == 0 and 0 <= out["area"] <= 1 and sum(out["counts"].values()) == 16 and plot.stat().st_size > 0
+    # The slice itself: axes spanning the default half-widths about the gait's point, an
+    # outcome per state (rows along axis_y) that the counts add up.
+    assert out["plane"] == ["stance_angle", "stance_rate"]
+    for axis, centre, half in [(out["axis_x"], out["gait_point"][0], 0.1), (out["axis_y"], out["gait_point"][1], 0.5)]:
+        assert len(axis) == 4 and axis[0] == pytest.approx(centre - half) and axis[-1] == pytest.approx(centre + half)
+    flat = [name for row in out["outcome"] for name in row]
+    assert len(out["outcome"]) == 4 and {k: flat.count(k) for k in out["counts"]} == out["counts"]
+    assert np.shape(out["steps_taken"]) == np.shape(out["attractor_period"]) == (4, 4)
     assert cli.main(["basin", "problems/goswami.toml", "--plane", "stance_angle,elbow"]) == 2
     assert "elbow" in capsys.readouterr().err
 

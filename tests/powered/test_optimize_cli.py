@@ -236,27 +236,28 @@ def test_a_failed_optimisation_is_saved_and_read_back(tmp_path, capsys):
         load_result(path)
 
 
-def test_a_period_2_gait_that_is_one_step_twice_says_so(capsys):
+def test_a_period_2_gait_that_is_one_step_twice_says_so(capsys, tmp_path):
     """Past the Goswami walker's period doubling (4.39 deg) the passive walker has the
     1-step gait (unstable, multiplier -1.54) and the 2-step gait born there; from the 1 deg
     guess, whose only 2-step gait is its 1-step gait twice, the passive optimum is the
     1-step gait twice over (equal collision losses), and the report says so; from the
-    problem's own slope it is the 2-step gait (its two steps lose 9.7 and 11.8 J)."""
-    args = ["optimize", "goswami", "--set", "slope_deg=5", "--actuators", "none", "--period", "2", "--json"]
+    problem's own slope it is the 2-step gait (its two steps lose 9.7 and 11.8 J).  The
+    text and the saved JSON of one run each (the saved form is --json's)."""
+    args = ["optimize", "goswami", "--set", "slope_deg=5", "--actuators", "none", "--period", "2",
+            "--save", str(tmp_path / "twice.json")]
     assert main(args) == 0
-    twice = json.loads(capsys.readouterr().out)
+    assert "its 2 steps repeat: a 1-step gait walked twice over; --guess-slope-deg 5" in capsys.readouterr().out
+    twice = json.loads((tmp_path / "twice.json").read_text())
     losses = [step["collision_loss"] for step in twice["steps"]]
     assert losses[0] == pytest.approx(losses[1], rel=1e-9)
-    assert main(args[:-1]) == 0
-    assert "its 2 steps repeat: a 1-step gait walked twice over; --guess-slope-deg 5" in capsys.readouterr().out
     assert twice["least_period"] == 1
+    args[-1] = str(tmp_path / "doubled.json")
     assert main(args + ["--guess-slope-deg", "5"]) == 0
-    doubled = json.loads(capsys.readouterr().out)
+    assert "repeat" not in capsys.readouterr().out
+    doubled = json.loads((tmp_path / "doubled.json").read_text())
     assert doubled["least_period"] == 2
     losses = sorted(step["collision_loss"] for step in doubled["steps"])
     assert losses[1] - losses[0] > 1.0
-    assert main(args[:-1] + ["--guess-slope-deg", "5"]) == 0
-    assert "repeat" not in capsys.readouterr().out
 
 
 def test_an_optimum_at_the_least_step_comes_down_onto_the_slope(capsys):
