@@ -67,11 +67,16 @@ class RolloverFit:
     points: int
     success: bool
     message: str
+    at_bound: tuple[str, ...] = ()
+    """The fit's unknowns that end on a bound that only limits its search (`SEARCH_LIMITS`), in
+    words with their value ("forefoot_gain = 200 m (its upper bound)"): the shape does not
+    determine them."""
 
     def to_dict(self) -> dict:
         return {"kind": self.kind.value, "foot": self.foot, "depth": self.depth, "rms": self.rms,
                 "max_residual": self.max_residual, "effective_radius": self.effective_radius,
-                "points": self.points, "success": self.success, "message": self.message}
+                "points": self.points, "success": self.success, "message": self.message,
+                "at_bound": list(self.at_bound)}
 
     def toml(self, table: str = "leg.foot") -> str:
         """The foot as a problem file's table, with a comment on where the leg ends."""
@@ -100,6 +105,17 @@ def _structure(kind: FitKind, foot: dict) -> tuple:
     if kind is FitKind.ROLLOVER:
         return (FootKind.ROLLOVER.value, foot["midfoot_length"] > 0)
     return (FootKind(kind.value).value,)
+
+
+SEARCH_LIMITS = {FitKind.ARC: (("radius", False, True),),
+                 FitKind.PARABOLA: (("gain", True, True), ("vertex_offset", True, True)),
+                 FitKind.ROLLOVER: (("hindfoot_gain", True, True), ("midfoot_gain", True, True),
+                                    ("forefoot_gain", True, True), (None, False, False), (None, False, False),
+                                    ("midfoot_vertex_offset", True, True))}
+"""The unknowns of each kind's least squares (all in m, in the order of its vector) and
+whether each of their lower and upper bounds only limits the search (`RolloverFit.at_bound`).
+The others are the foot's own: an arc reaching the farthest point, the midfoot's ends
+(S2 and S3, unnamed) holding the ankle and at least 1 mm from either end of the shape."""
 
 
 def _arc_foot(v, x_min, x_max) -> dict:
@@ -178,9 +194,13 @@ def fit_rollover(x, y, kind: FitKind) -> RolloverFit:
     shape = rollover_profile(kind, foot, x)
     depth = float(np.mean(y - shape))
     r = shape + depth - y
+    at_bound = tuple(f"{name} = {value:.4g} m (its {'lower' if side < 0 else 'upper'} bound)"
+                     for (name, *limits), value, side in zip(SEARCH_LIMITS[kind], fit.x, fit.active_mask)
+                     if side and limits[int(side > 0)])
     return RolloverFit(kind, {k: (float(v) if not isinstance(v, str) else v) for k, v in foot.items()},
                        depth, float(np.sqrt(np.mean(r**2))), float(np.max(np.abs(r))),
-                       _effective_radius(kind, foot, x_min, x_max), len(x), bool(fit.success), fit.message)
+                       _effective_radius(kind, foot, x_min, x_max), len(x), bool(fit.success), fit.message,
+                       at_bound)
 
 
 def _effective_radius(kind: FitKind, foot: dict, x_min: float, x_max: float) -> float:
@@ -238,7 +258,8 @@ class RolloverMeasurement:
         """Plausibility warnings: a peak vertical force far from walking's 1-1.5 body
         weights says the body mass is not the subject's, in kg (ten times too low, say); a
         stance far from walking's 0.4-1.5 s, a time not in seconds; a shape that ends at
-        mid-stance, a vertical force with no second peak; a stance read mirrored."""
+        mid-stance, a vertical force with no second peak; a stance read mirrored; a fit that
+        ends on a bound of its search (`RolloverFit.at_bound`)."""
         peak = max(float(r.force[:, 1].max() / r.body_weight) for r in self.stances)
         out = []
         for r in self.stances:
@@ -254,6 +275,11 @@ class RolloverMeasurement:
                 out.append(f"{when}: the roll-over shape ends at {late.max():.0%} of the stance, where the vertical "
                            "force's peak in its second half is its first sample there (a force with one hump); "
                            "--shape-end stance_end takes the shape to the stance's end")
+        for fit in self.fits:
+            if fit.at_bound:
+                out.append(f"the {fit.kind.value} fit ends on a bound of its search: {', '.join(fit.at_bound)}; the "
+                           "shape does not determine "
+                           + ("it" if len(fit.at_bound) == 1 else "them") + " (a segment too straight to fit)")
         if PLAUSIBLE_PEAK_FORCE[0] <= peak <= PLAUSIBLE_PEAK_FORCE[1]:
             return out
         return out + [f"the peak vertical ground reaction is {peak:.3g} body weights for a body mass of "

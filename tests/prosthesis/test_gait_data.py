@@ -91,6 +91,21 @@ def test_fits_reproduce_a_shape_of_their_own_kind(kind, foot):
     if kind is FitKind.PARABOLA:
         assert fit.foot["gain"] == pytest.approx(0.6, rel=1e-7)
         assert fit.foot["vertex_offset"] == pytest.approx(0.012, abs=1e-8)
+    assert fit.at_bound == ()
+
+
+def test_a_fit_that_ends_on_a_bound_of_its_search_is_warned_of():
+    """A forefoot that is straight (a line beyond the ankle's parabola) has no gain: the
+    three-parabola fit stops at the search's upper bound of 200 m, and says so; the
+    midfoot's ends at their least extents are the foot's own constraints, not warned of."""
+    x = np.linspace(-0.04, 0.2, 90)
+    y = np.where(x < 0.05, x**2 / (2 * 0.4), 0.05**2 / 0.8 + (x - 0.05) * 0.05 / 0.4) - 0.09
+    fit = fit_rollover(x, y, FitKind.ROLLOVER)
+    assert fit.at_bound == ("forefoot_gain = 200 m (its upper bound)",)
+    assert fit.foot["forefoot_gain"] == pytest.approx(200.0, rel=1e-12)
+    warned = measure_rollover(TRIAL, MASS, TrialSettings(filter_cutoff=6, shape_end=ShapeEnd.STANCE_END)).warnings()
+    assert any("rollover fit ends on a bound of its search: forefoot_gain = 200 m" in w for w in warned)
+    assert not any("bound" in w for w in measure_rollover(TRIAL, MASS).warnings())
 
 
 def test_real_trial_stances_missing_samples_and_shape():
