@@ -125,9 +125,9 @@ def cmd_optimize(args) -> int:
     if not gait.converged:
         raise Failure(f"{problem.name}: no optimal powered gait: {gait.reason}")
     if gait.slips:   # as solve exits 1 for a passive gait that slips
-        raise Failure(f"{problem.name}: the optimal powered gait is no walk of the model: its stance foot needs a "
-                      f"friction coefficient of {gait.friction_needed:.4g}, more than the problem's "
-                      f"friction_coefficient {problem.friction_coefficient:g}: it would slip")
+        raise Failure(f"{problem.name}: the optimal powered gait is no walk of the model: its feet need a "
+                      f"friction coefficient of {gait.friction_needed:.4g} ({gait.friction_place}), more than the "
+                      f"problem's friction_coefficient {problem.friction_coefficient:g}: they would slip")
     return 0
 
 
@@ -275,5 +275,5 @@ def report(gait) -> None:
         print(f"independent simulation of the controls: back to the first state within "
               f"{gait.verification_error:.1e}", file=out)
     if math.isfinite(gait.friction_needed):
-        print(f"friction needed in stance {gait.friction_needed:.4g} (the heel strikes' impulses not judged; the "
-              "optimisation does not bound it)", file=out)
+        print(f"friction needed {gait.friction_needed:.4g} ({gait.friction_place}; the optimisation does not "
+              "bound it)", file=out)

@@ -167,9 +167,13 @@ def push_off_work(x, body, seg, impulse):
 
 @functools.lru_cache(maxsize=None)
 def powered_heel_strike(stance_structure: tuple, swing_structure: tuple) -> ca.Function:
-    """(x, body, seg, swing_foot, P) -> (x+, push-off work, collision loss, seg+): heel
-    strike at x preceded by the push-off impulse P (N s) along the trailing leg.  The
-    collision loss is the kinetic energy the collision takes, after the push (J)."""
+    """(x, body, seg, swing_foot, P) -> (x+, push-off work, collision loss, seg+, ground
+    impulses): heel strike at x preceded by the push-off impulse P (N s) along the trailing
+    leg.  The collision loss is the kinetic energy the collision takes, after the push (J).
+    The ground impulses (slope frame, N s: tangential and normal rows; the leading foot's
+    column, then the trailing foot's) are those of the linear-momentum balance: the trailing
+    foot's is the push, the leading foot's the rest of the momentum's change, the trailing
+    foot leaving without one of its own (assumption A2)."""
     swing = foot_geometry(swing_structure)
     x = ca.SX.sym("x", 4)
     body = ca.SX.sym("body", BODY_SIZE)
@@ -184,6 +188,14 @@ def powered_heel_strike(stance_structure: tuple, swing_structure: tuple) -> ca.F
     before = mechanical_energy(x[:2], x[2:], weightless, seg)
     after = mechanical_energy(x_plus[:2], x_plus[2:], swap_roles(weightless), seg_sw)
     loss = before + work - after
+    leading = linear_momentum(x_plus, swap_roles(body), seg_sw) - linear_momentum(x, body, seg) - hip_impulse
     return ca.Function("powered_heel_strike", [x, body, seg, swing_params, impulse],
-                       [x_plus, work, loss, seg_sw], ["x", "body", "seg", "swing_foot", "P"],
-                       ["x_plus", "work", "collision_loss", "seg_plus"])
+                       [x_plus, work, loss, seg_sw, ca.horzcat(leading, hip_impulse)],
+                       ["x", "body", "seg", "swing_foot", "P"],
+                       ["x_plus", "work", "collision_loss", "seg_plus", "ground_impulses"])
+
+
+def linear_momentum(x, body, seg):
+    """The walker's linear momentum (slope frame, kg m/s) at x on the stance segment."""
+    v_hip, v_stance, v_swing = point_velocities(x, body, seg)
+    return body[HIP_MASS] * v_hip + body[STANCE_MASS] * v_stance + body[SWING_MASS] * v_swing

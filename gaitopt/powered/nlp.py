@@ -43,6 +43,12 @@ the slope at heel strike: a foot that touches it tangentially, or rises onto it,
 no heel in the independent simulation."""
 
 
+IMPACT_NORMAL_MARGIN = 1e-3
+"""The least normal component of the ground's impulse on the leading foot at a heel strike,
+in units of M sqrt(g L) (the momentum of the walker at a pendulum's speed), where the NLP
+asks for it (`landing`)."""
+
+
 CLEARANCE_RAMP = 0.05
 """How far ahead of the heel-strike gap (in shorter-leg lengths) the swing clearance is
 reached (a tanh ramp)."""
@@ -72,7 +78,7 @@ class PoweredNLP:
     """The NLP of one powered system and settings structure (built once, solved often)."""
 
     def __init__(self, system, problem, settings: PoweredSettings, ahead: tuple[int, ...], pressed: bool = False,
-                 descending: bool = False):
+                 descending: bool = False, landing: bool = False):
         self.system = system
         w_hat = ca.MX.sym("w", system.n_w)
         self.scale = scales(system, problem)
@@ -133,7 +139,12 @@ class PoweredNLP:
         # path: one of Kuo's stance-torque optima ran to the iteration limit with it).
         coming_down = (-system.strike_rates / np.sqrt(problem.gravity * shorter) - STRIKE_RATE_MARGIN
                        if descending else ca.MX(0, 1))
-        ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T, force, coming_down))
+        # With `landing`: each collision pressing the leading foot on the ground.  Only asked
+        # for where an optimum without it would need the ground to pull (a push-off that
+        # launches the walker), so that the optima that do not are found as before.
+        pressing = (system.impact_normals / (problem.total_mass * np.sqrt(problem.gravity * shorter))
+                    - IMPACT_NORMAL_MARGIN if landing else ca.MX(0, 1))
+        ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T, force, coming_down, pressing))
         n_gap = system.gaps.size1()
         g.append(ineq)
         lbg.append(np.concatenate([np.full(n_gap, min_gap), np.zeros(ineq.size1() - n_gap)]))
@@ -244,6 +255,6 @@ class StopOnInterrupt(ca.Callback):
 
 @functools.lru_cache(maxsize=8)
 def powered_nlp(system, problem, settings: PoweredSettings, ahead: tuple[int, ...],
-                pressed: bool = False, descending: bool = False) -> PoweredNLP:
+                pressed: bool = False, descending: bool = False, landing: bool = False) -> PoweredNLP:
     """The (cached) NLP: building Ipopt's structures costs more than a warm solve."""
-    return PoweredNLP(system, problem, settings, ahead, pressed, descending)
+    return PoweredNLP(system, problem, settings, ahead, pressed, descending, landing)

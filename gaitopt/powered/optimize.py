@@ -103,11 +103,13 @@ def solve_from(problem: Problem, settings: PoweredSettings, plan, w0, p, min_gap
     or the stance foot's normal force dips to zero between substeps, the substeps are
     halved and the NLP solved again from its answer, up to `MAX_RK_STEPS` a shooting
     interval.  Where the swing foot rises onto the slope at a step's end (no heel strike of
-    the model), it is solved again with the foot coming down there."""
-    w, pressed, descending = w0, False, False
+    the model), it is solved again with the foot coming down there; where a heel strike would
+    need the ground to pull the leading foot down (a push-off that launches the walker), with
+    the leading foot pressed on it by the collision."""
+    w, pressed, descending, landing = w0, False, False, False
     while True:
         system = powered_system(*structure_of(problem), plan, settings.actuators)
-        w, stats, objective = solve_nlp(system, problem, settings, p, w, min_gap, pressed, descending)
+        w, stats, objective = solve_nlp(system, problem, settings, p, w, min_gap, pressed, descending, landing)
         status = str(stats["return_status"])
         base = dict(problem=problem, settings=settings, status=status, iterations=int(stats["iter_count"]),
                     objective=objective, period=len(plan), w=w, plan=plan)
@@ -124,6 +126,9 @@ def solve_from(problem: Problem, settings: PoweredSettings, plan, w0, p, min_gap
         if gait.verdict is Verdict.STRIKE_RISES and not descending:
             descending = True   # the same grid again, the swing foot coming down at heel strike
             continue
+        if gait.verdict is Verdict.IMPACT_PULLS and not landing:
+            landing = True   # the same grid again, each collision pressing the leading foot down
+            continue
         if gait.verdict not in REFINED or 2 * settings.rk_steps > MAX_RK_STEPS:
             return gait
         settings = dataclasses.replace(settings, rk_steps=2 * settings.rk_steps)
@@ -139,12 +144,13 @@ force dipping to zero between them."""
 
 
 def solve_nlp(system, problem: Problem, settings: PoweredSettings, p, w0, min_gap: float, pressed: bool = False,
-              descending: bool = False):
+              descending: bool = False, landing: bool = False):
     """(w, Ipopt's stats, objective) from w0.  The swing foot is kept above the ground at
     the nodes where it is ahead of the stance contact; which nodes those are depends on the
     answer, so the NLP is solved again from the answer until they no longer change.
     `pressed`: the stance foot's normal force kept positive too; `descending`: the swing
-    foot coming down at heel strike (`PoweredNLP`)."""
+    foot coming down at heel strike; `landing`: each collision's impulse pressing the leading
+    foot on the ground (`PoweredNLP`)."""
     targets = {name: getattr(settings, name) for name in ("speed", "step_length", "step_period")}
 
     def ahead_of(w):
@@ -153,7 +159,7 @@ def solve_nlp(system, problem: Problem, settings: PoweredSettings, p, w0, min_ga
     ahead, w = ahead_of(w0), w0
     for _ in range(ROUNDS):
         interrupts.check()
-        nlp = powered_nlp(system, problem, target_free(settings), ahead, pressed, descending)
+        nlp = powered_nlp(system, problem, target_free(settings), ahead, pressed, descending, landing)
         w, stats, objective = nlp.solve(w, p, targets)
         interrupts.check()
         now = ahead_of(w)
@@ -272,6 +278,9 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
                            reason=f"the independent simulation of the controls: {check.reason}, between the "
                            f"NLP's substeps ({settings.rk_steps} an interval), where it keeps the foot pressed; "
                            "use more intervals", **base)
+    if check.pulled:
+        return PoweredGait(converged=False, verdict=Verdict.IMPACT_PULLS,
+                           reason=f"the independent simulation of the controls: {check.reason}", **base)
     if not check.ok:
         return PoweredGait(converged=False, verdict=Verdict.STRIKE_RISES if check.rising else Verdict.SIMULATION_FAILED,
                            reason=f"the independent simulation of the controls failed: "
@@ -284,6 +293,7 @@ def describe(system, w, p, min_gap: float, began: float, base: dict) -> PoweredG
     positive = float(sum(check.positive_work.values()))
     length = float(np.mean(descriptors[2]))
     base = dict(base, verification_error=check.closure_error, friction_needed=check.friction_needed,
+                impact_friction_needed=check.impact_friction_needed,
                 positive_work_per_step=positive,
                 cost_of_transport=positive / (problem.total_mass * problem.gravity * length))
     positive_nlp = base["positive_work_per_step_nlp"]

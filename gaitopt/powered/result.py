@@ -47,6 +47,9 @@ class Verdict(enum.Enum):
     LIFTS_OFF = "lifts_off"
     """The ground's normal force on the stance foot reaches zero between the NLP's substeps
     (where the NLP keeps it above 1 % of the weight): the torques would pull the foot up."""
+    IMPACT_PULLS = "impact_pulls"
+    """A heel strike would need the ground to pull the leading foot down (the normal
+    component of its impulse is not positive): the push-off launches the walker."""
 
 
 KIND = "powered_gait"
@@ -103,9 +106,12 @@ class PoweredGait(MultiplierStability):
     cost_of_transport: float = math.nan
     verification_error: float = math.nan
     friction_needed: float = math.nan
-    """The least coefficient of static friction that holds the stance foot in stance, from
-    the verifying simulation (`verify.Replay.friction_needed`; the heel strikes' impulses
-    are not judged, and the NLP does not bound it)."""
+    """The least coefficient of static friction that holds the feet, in stance and at the
+    heel strikes' impulses, from the verifying simulation (`verify.Replay.friction_needed`;
+    the NLP does not bound it)."""
+    impact_friction_needed: float = math.nan
+    """Its part at the heel strikes: the largest |P_t / P_n| of the ground's impulses on the
+    leading foot and, with a push-off, on the trailing foot (`verify.Replay`)."""
     solve_time: float = math.nan
     hip_stiffness: float | None = None
     """The optimised hip spring's stiffness (N m/rad; None without `hip_spring`)."""
@@ -123,10 +129,16 @@ class PoweredGait(MultiplierStability):
 
     @property
     def slips(self) -> bool:
-        """The stance foot needs more friction than the problem's `friction_coefficient`
+        """The feet need more friction than the problem's `friction_coefficient`
         (False without one): no walk of the model, as for a passive gait."""
         mu = self.problem.friction_coefficient
         return mu is not None and self.friction_needed > mu
+
+    @property
+    def friction_place(self) -> str:
+        """Where the feet need `friction_needed`: "at heel strike" or "in stance" (the words
+        of the passive gait's `GroundContact`)."""
+        return "at heel strike" if self.impact_friction_needed >= self.friction_needed else "in stance"
 
     @property
     def step_period(self) -> float:
@@ -188,6 +200,7 @@ class PoweredGait(MultiplierStability):
             "floquet_multipliers": [[_num(m.real), _num(m.imag)] for m in self.floquet_multipliers],
             "spectral_radius": _num(self.spectral_radius), "stable": self.stable,
             "verification_error": _num(self.verification_error), "friction_needed": _num(self.friction_needed),
+            "impact_friction_needed": _num(self.impact_friction_needed),
             "friction_coefficient": self.problem.friction_coefficient, "slips": self.slips,
             "solve_time": _num(self.solve_time),
             "hip_stiffness": self.hip_stiffness, "active_limits": list(self.active_limits),
@@ -282,6 +295,7 @@ def powered_from_dict(data, source: str = "<data>") -> PoweredGait:
             cost_of_transport=_float(data["cost_of_transport"]),
             verification_error=_float(data["verification_error"]), solve_time=_float(data["solve_time"]),
             friction_needed=_float(data.get("friction_needed")),   # a file written before it came: NaN
+            impact_friction_needed=_float(data.get("impact_friction_needed")),
             hip_stiffness=data["hip_stiffness"], active_limits=tuple(data["active_limits"]),
             open_loop_walk=None if walk is None else OpenLoopWalk.from_dict(walk),
             w=None if data["w"] is None else np.array(data["w"], dtype=float),

@@ -93,7 +93,7 @@ class PoweredSystem:
         self.w_symbol, self.p_symbol = w, p
         self._functions = {}
         equations, spacing, gaps, margins, clearances, self.steps = [], [], [], [], [], []
-        self._reactions, self._strike_rates = [], []
+        self._reactions, self._strike_rates, self._impact_normals = [], [], []
         for k, step in enumerate(plan):
             self.steps.append(self._add_step(k, step, w, feet, p[:BODY_SIZE], equations, spacing, gaps,
                                              margins, clearances))
@@ -103,6 +103,9 @@ class PoweredSystem:
         # The rate of the swing foot's height at each step's heel strike (m/s): it must come
         # down onto the slope there (out of a dip through the slope it would rise onto it).
         self.strike_rates = ca.vertcat(*self._strike_rates)
+        # The normal component of the ground's impulse on the leading foot at each heel strike
+        # (N s): the collision must press it on the ground (a push-off can launch the walker).
+        self.impact_normals = ca.vertcat(*self._impact_normals)
         self.equations = ca.vertcat(*equations)
         self.spacing = ca.vertcat(*spacing) if spacing else ca.MX(0, 1)
         self.gaps = ca.vertcat(*gaps)
@@ -165,10 +168,11 @@ class PoweredSystem:
                 else:
                     guard = f.guard(x_end, body, seg, swing_foot)
                     impulse = w[self.impulse_columns[k]] if self.push_off else 0
-                    x_plus, push_work, loss, _ = strike(x_end, body, seg, swing_foot, impulse)
+                    x_plus, push_work, loss, _, grounds = strike(x_end, body, seg, swing_foot, impulse)
                     if self.push_off:
                         work[Actuator.PUSH_OFF].append(push_work)
                     equations.append(guard[0])
+                    self._impact_normals.append(grounds[1, 0])
                     self._strike_rates.append(strike_rate(phase.kind, f.guard)(x_end, body, seg, swing_foot, u))
                     equations.append(x_plus - w[self.columns[(k + 1) % len(self.plan)][0][0].node])
                     gaps.append(guard[1])

@@ -19,6 +19,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
 from gaitopt.base import interrupts
+from gaitopt.hybrid.ground_contact import swing_foot_rise
 from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.model.shapes import SEGMENT_SIZE
 from gaitopt.model.walker import BODY_SIZE, WalkerModel, step_functions, swap_roles
@@ -58,15 +59,22 @@ class Replay:
     rising: bool = False
     """No heel strike: the swing foot rises onto the slope at the step's end, out of its dip
     through it, where the model's heel strike is the foot coming down onto it."""
+    pulled: bool = False
+    """A heel strike would need the ground to pull the leading foot down (the normal
+    component of its impulse is not positive)."""
     samples: dict | None = None
     """With `record`: time (s, from the start), state, stance leg, phase and step of the
     samples (the `WalkGeometry` inputs, gaitopt.plots.walker)."""
     step_positive_work: tuple = ()
     """Per step of the plan: Actuator -> its positive work in that step (J), from the power."""
     friction_needed: float = math.nan
-    """The largest |F_t / F_n| of the ground's force on the stance foot over the stance
-    phases (`least_on` of its negative on the dense output): the least coefficient of
-    static friction that holds it there (the heel strikes' impulses are not judged)."""
+    """The least coefficient of static friction that holds the feet: the largest |F_t / F_n|
+    of the ground's force on the stance foot over the stance phases (`least_on` of its
+    negative on the dense output) and of the heel strikes' impulses (`impact_friction_needed`)."""
+    impact_friction_needed: float = math.nan
+    """The largest |P_t / P_n| of the ground's impulses at the heel strikes: on the leading
+    foot (the momentum's change less the push) and on the trailing foot (the push-off, along
+    the trailing leg)."""
 
 
 GAP_TOL = 1e-9
@@ -133,6 +141,7 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
     x = start.copy() if x0 is None else np.array(x0, dtype=float)
     x0 = start
 
+    model = WalkerModel(problem)
     body0 = np.asarray(p[:BODY_SIZE], dtype=float)
     sizes = system.foot_sizes
     feet = (np.asarray(p[BODY_SIZE:BODY_SIZE + sizes[0]]), np.asarray(p[BODY_SIZE + sizes[0]:]))
@@ -140,7 +149,7 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
     positive = {a: 0.0 for a in system.working}
     periods, per_step = [], []
     samples = {"time": [], "state": [], "stance": [], "phase": [], "step": []} if record else None
-    clock, friction = 0.0, 0.0
+    clock, friction, impact_friction = 0.0, 0.0, 0.0
     for k, step in enumerate(system.plan):
         before = dict(positive)
         s = step.stance
@@ -257,8 +266,23 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
                 if early:
                     break
         impulse = float(w[system.impulse_columns[k]]) if system.push_off else 0.0
-        x_plus, push_work, _, _ = powered_heel_strike(system.structures[s], system.structures[1 - s])(
-            x, body, seg, feet[1 - s], impulse)
+        x_plus, push_work, _, seg_plus, grounds = powered_heel_strike(
+            system.structures[s], system.structures[1 - s])(x, body, seg, feet[1 - s], impulse)
+        leading, push = np.array(grounds, dtype=float).T
+        if not leading[1] > 0:
+            return Replay(False, f"the heel strike of step {k + 1} would need the ground to pull the leading foot "
+                          f"down (the normal component of its impulse is {leading[1]:.4g} N s): the walker "
+                          "would leave the ground", np.inf, work, positive, np.array(periods), fell=True,
+                          pulled=True)
+        rise = swing_foot_rise(model, 1 - s, np.array(x_plus, dtype=float).ravel(), np.array(seg_plus).ravel())
+        if not rise > 0:   # assumption A2, as the passive gait's `least_trailing_lift_off`
+            return Replay(False, f"just after the heel strike of step {k + 1} the trailing foot moves into the "
+                          f"slope at {-rise:.4g} m/s instead of leaving it: the impact would take both feet, "
+                          "which the model's heel strike does not", np.inf, work, positive, np.array(periods),
+                          fell=True)
+        # The friction the impulses need: the leading foot's, and the trailing foot's push.
+        impact_friction = max(impact_friction, abs(leading[0] / leading[1]),
+                              abs(push[0] / push[1]) if impulse > 0 else 0.0)
         if system.push_off:
             work[Actuator.PUSH_OFF] += float(push_work)
             positive[Actuator.PUSH_OFF] += max(float(push_work), 0.0)
@@ -269,7 +293,8 @@ def replay(system, problem, w, p, min_gap: float, x0=None, scuffing: bool = Fals
     error = float(np.max(np.abs(x - x0)))
     return Replay(True, "", error, {a: v / steps for a, v in work.items()},
                   {a: v / steps for a, v in positive.items()}, np.array(periods), x, samples=samples,
-                  step_positive_work=tuple(per_step), friction_needed=friction)
+                  step_positive_work=tuple(per_step), friction_needed=max(friction, impact_friction),
+                  impact_friction_needed=impact_friction)
 
 
 def schedule_refusal(system, problem, w) -> str:

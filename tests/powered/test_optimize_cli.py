@@ -273,11 +273,13 @@ def test_an_optimum_at_the_least_step_comes_down_onto_the_slope(capsys):
     assert main(["optimize", "goswami", "--set", "slope_deg=0", "--step-period", "0.05", "--quiet"]) == 0
     out = capsys.readouterr().out
     assert "locally optimal powered gait" in out and "at a limit: a heel strike lands at the least gap" in out
-    # an outside trial's own replay of the controls: its stance foot needs friction 2.05
-    assert "friction needed in stance 2.04" in out or "friction needed in stance 2.05" in out
+    # An outside trial's own replay of the controls: its stance foot needs friction 2.05; the
+    # heel strike of so short a step (legs nearly upright, the collision taking mostly the
+    # horizontal momentum) needs more, 9.88.
+    assert "friction needed 9.88" in out and "(at heel strike;" in out
     assert main(["optimize", "goswami", "--set", "slope_deg=0", "--step-period", "0.05", "--quiet",
                  "--set", "friction_coefficient=1.0"]) == 1
-    assert "its stance foot needs a friction coefficient of 2.0" in capsys.readouterr().err
+    assert "its feet need a friction coefficient of 9.88" in capsys.readouterr().err
     kuo = ["optimize", "simplest_walker", "--set", "slope_deg=0", "--speed", "0.3", "--ignore-scuffing", "--json"]
     assert main(kuo) == 0
     gait = json.loads(capsys.readouterr().out)
@@ -287,14 +289,15 @@ def test_an_optimum_at_the_least_step_comes_down_onto_the_slope(capsys):
 def test_a_friction_coefficient_is_checked_on_the_optimum(capsys):
     """A new user's trial: `optimize` ran with friction_coefficient = 0.05 (the Goswami
     walker's passive gait needs 0.274) and said nothing about it; an outside trial found
-    optima needing friction 2-9.  The NLP does not bound it (said so); the optimum's stance
-    friction, from its verifying simulation, is checked and reported.  Kuo's walker pushes
-    on its nearly massless stance leg along it: |F_t / F_n| is largest at the step's end,
-    tan of half the inter-leg angle there (to the legs' mass, 1e-3)."""
+    optima needing friction 2-9.  The NLP does not bound it (said so); the optimum's
+    friction, in stance and at the heel strikes, from its verifying simulation, is checked
+    and reported.  Kuo's walker pushes on its nearly massless stance leg along it: |F_t / F_n|
+    is largest at the step's end, tan of half the inter-leg angle there, and the push-off and
+    the collision act along the legs, with the same ratio (to the legs' mass, 1e-3)."""
     assert main(["optimize", *KUO, "--set", "friction_coefficient=0.05", "--quiet"]) == 1
     warning, error = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert "the optimisation does not bound the friction" in warning and "friction_coefficient = 0.05" in warning
-    assert "its stance foot needs a friction coefficient of 0.204" in error and "it would slip" in error
+    assert "its feet need a friction coefficient of 0.204" in error and "they would slip" in error
     assert main(["optimize", *KUO, "--set", "friction_coefficient=0.1", "--quiet", "--json"]) == 1
     slipping = json.loads(capsys.readouterr().out)   # the JSON says why it exits 1 (a third trial)
     assert slipping["slips"] is True and slipping["friction_coefficient"] == 0.1
@@ -302,3 +305,4 @@ def test_a_friction_coefficient_is_checked_on_the_optimum(capsys):
     gait = json.loads(capsys.readouterr().out)
     assert gait["slips"] is False
     assert gait["friction_needed"] == pytest.approx(math.tan(gait["steps"][0]["inter_leg_angle"] / 2), rel=1e-3)
+    assert gait["impact_friction_needed"] == pytest.approx(gait["friction_needed"], rel=1e-3)

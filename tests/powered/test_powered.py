@@ -25,7 +25,7 @@ from gaitopt.powered.actuators import (
 )
 from gaitopt.powered.dynamics import push_off_work
 from gaitopt.powered.optimize import judge_open_loop, optimize
-from gaitopt.powered.system import powered_system
+from gaitopt.powered.system import powered_system, system_of
 from gaitopt.powered.verify import replay
 from gaitopt.powered.walk import OpenLoopWalk, WalkKind
 
@@ -136,13 +136,12 @@ def test_no_actuators_is_the_passive_gait(name):
     assert np.sort(np.abs(gait.floquet_multipliers)) == pytest.approx(
         np.sort(np.abs(passive.floquet_multipliers)), abs=1e-7)
     assert gait.positive_work_per_step == 0
-    # The friction the stance foot needs is the passive gait's over its stance phases (an
-    # outside trial found optima needing 2-9; the impacts' part is not judged here).
+    # The friction the feet need is the passive gait's, in stance and at the heel strike: the
+    # powered heel strike's impulse (symbolic momentum) against the passive gait's (central
+    # differences of the scanned motion's positions).
     contact = passive.ground_contact
-    if contact.friction_needed > contact.impact_friction_needed:
-        assert gait.friction_needed == pytest.approx(contact.friction_needed, rel=1e-6)
-    else:
-        assert gait.friction_needed <= contact.friction_needed * (1 + 1e-6)
+    assert gait.friction_needed == pytest.approx(contact.friction_needed, rel=1e-6)
+    assert gait.impact_friction_needed == pytest.approx(contact.impact_friction_needed, rel=1e-6)
     # The passive gaits are stable: the open-loop walk (the passive walk here) comes back
     # at the rate of their multipliers.
     assert passive.stable and gait.open_loop_walk.kind is WalkKind.RETURNS, gait.open_loop_walk.sentence()
@@ -184,6 +183,16 @@ def test_level_walking_with_real_legs(goswami):
     assert gait.work_per_step["push_off"] > 0
     assert gait.cost_of_transport == pytest.approx(
         gait.positive_work_per_step / (problem.total_mass * problem.gravity * gait.step_length))
+    # Assumption A2 at the powered heel strike: the trailing foot leaves the slope.  Walked from
+    # the gait's start with the swing leg turning back at 3 rad/s, the collision would drive it
+    # into the slope instead, and the simulation says so.
+    system, p = system_of(gait), parameter_vector(problem)
+    backwards = np.array(gait.state0, dtype=float)
+    backwards[3] = -3.0
+    run = replay(system, problem, gait.w, p, min_heel_strike_gap(problem, OrbitSettings().simulation),
+                 x0=backwards, strict=False)
+    assert not run.ok and run.fell and not run.pulled
+    assert "just after the heel strike of step 1 the trailing foot moves into the slope at" in run.reason
 
 
 def numpy_push_off_work(x, body, impulse, direction):
@@ -227,6 +236,59 @@ def test_push_off_work_is_the_kinetic_energy_added(th_st, th_sw, w_st, w_sw, imp
     assert np.array(vector).ravel() == pytest.approx(impulse * direction, abs=1e-12)
     expected = numpy_push_off_work(x, body, impulse, direction)
     assert float(work) == pytest.approx(expected, rel=1e-10, abs=1e-12 * max(1.0, body[GRAVITY]))
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-0.45, -0.02), st.floats(0.02, 0.45), st.floats(0.2, 2.0), st.floats(-2.0, 2.0),
+       st.floats(0.0, 30.0), st.floats(0.05, 0.5), st.floats(0.0, 0.3))
+def test_the_heel_strike_impulses_balance_the_momentum(th_st, th_sw, w_st, w_sw, impulse, leg_mass, inertia):
+    """The ground's impulses at a powered heel strike (`powered_heel_strike`, CasADi) against
+    the change of the point masses' momentum written in numpy from the definition, for point
+    feet and any body: the push P along the trailing leg (contact to hip) and the leading
+    foot's impulse, the rest of the change, P_lead = sum m (v+ - v-) - P e."""
+    from gaitopt.powered.dynamics import powered_heel_strike
+
+    problem = load("goswami")
+    body = parameter_vector(problem)[:11].copy()
+    body[STANCE_MASS] = body[SWING_MASS] = leg_mass * body[HIP_MASS]
+    body[9] = body[10] = inertia
+    m_h, m_st, l_st, a_st, m_sw, l_sw, a_sw = (body[k] for k in (2, 3, 4, 5, 6, 7, 8))
+    x = np.array([th_st, th_sw, w_st, w_sw])
+    seg = problem.legs[0].foot.phases().segments[0]
+    structure = problem.legs[0].foot.structure
+    x_plus, _, _, _, grounds = powered_heel_strike(structure, structure)(x, body, seg, [], impulse)
+    x_plus, (leading, push) = np.array(x_plus).ravel(), np.array(grounds).T
+
+    def de(t):   # d e_y / d theta, e_y = (sin, cos) in the slope frame
+        return np.array([np.cos(t), -np.sin(t)])
+
+    def momentum(th_a, th_b, w_a, w_b, m_a, l_a, c_a, m_b, l_b, c_b):
+        """Leg a in stance about its point foot, leg b swinging from the hip."""
+        v_hip = l_a * w_a * de(th_a)
+        return m_h * v_hip + m_a * c_a * w_a * de(th_a) + m_b * (v_hip - (l_b - c_b) * w_b * de(th_b))
+
+    before = momentum(th_st, th_sw, w_st, w_sw, m_st, l_st, a_st, m_sw, l_sw, a_sw)
+    after = momentum(*x_plus, m_sw, l_sw, a_sw, m_st, l_st, a_st)   # the legs' roles swapped
+    direction = np.array([np.sin(th_st), np.cos(th_st)])
+    scale = 1e-12 * max(1.0, impulse, np.max(np.abs(before)))
+    assert push == pytest.approx(impulse * direction, abs=scale)
+    assert leading == pytest.approx(after - before - impulse * direction, abs=scale)
+
+
+def test_a_push_that_would_lift_the_walker_off_the_ground_is_no_gait(kuo_gaits):
+    """The optimal push of Kuo's walker, ten times over: the collision would need the ground to
+    pull the leading foot down (the walker would leave the ground), and the verification says
+    so; the optimum itself is held at both feet by impulses along the legs."""
+    gait = kuo_gaits["push"]
+    system, p = system_of(gait), parameter_vector(gait.problem)
+    w = np.array(gait.w, dtype=float)
+    column = system.impulse_columns[0]
+    assert w[column] > 0
+    w[column] *= 10
+    check = replay(system, gait.problem, w, p, 0.0, scuffing=True)
+    assert not check.ok and "would need the ground to pull the leading foot down" in check.reason
+    assert check.fell and not check.lifted
+    assert gait.impact_friction_needed == pytest.approx(math.tan(gait.steps[0].inter_leg_angle / 2), rel=1e-3)
 
 
 def test_settings_refuse_bad_values():
@@ -341,18 +403,44 @@ def test_a_normal_force_dipping_through_zero_between_integration_steps_is_a_lift
     foot's normal force falls from +0.42 N to -0.12 N 0.6 ms in and is back at 20 N by the
     interval's end: DOP853 took three steps there, positive at each, and its event saw no
     sign change.  The dense output, sampled within each step and refined around its least
-    value, finds the dip (the trial's own 2001-point sampling: -0.12 N at 0.6 ms)."""
+    value, finds the dip (the trial's own 2001-point sampling: -0.12 N at 0.6 ms).
+
+    The same gait's first heel strike needs the ground to pull the leading foot down (its
+    push-off of 17 N s launches the walker), which the verification now finds first: the dip
+    is looked for on the interval's own integration, from the NLP's node."""
     from pathlib import Path
 
+    from scipy.integrate import solve_ivp
+
+    from gaitopt.model.walker import BODY_SIZE, step_functions, swap_roles
+    from gaitopt.powered.dynamics import actuated_normal_reaction, actuated_ode
     from gaitopt.powered.saved import load_powered, system_of
+    from gaitopt.powered.verify import ATOL, RTOL, first_zero_of_dip
 
     saved = load_powered(Path(__file__).parent.parent / "data" / "powered_dip.json", verify=False)
-    problem = saved.problem
-    check = replay(system_of(saved), problem, saved.w, parameter_vector(problem),
-                   min_heel_strike_gap(problem, OrbitSettings().simulation))
-    assert not check.ok and check.lifted
+    problem, system, w = saved.problem, system_of(saved), np.asarray(saved.w, dtype=float)
+    p = parameter_vector(problem)
+    check = replay(system, problem, w, p, min_heel_strike_gap(problem, OrbitSettings().simulation))
+    assert not check.ok and check.pulled and "heel strike of step 1 would need the ground to pull" in check.reason
+    # The NLP's own value of that impulse (its Runge-Kutta states; what `landing` constrains)
+    # is the verification's -2.358 N s, and the second strike's is positive.
+    first, second = system.values("impact_normals", w, p).ravel()
+    assert f"is {first:.4g} N s" in check.reason and second > 0
+    step, cols = system.plan[1], system.columns[1][0][0]
+    body = p[:BODY_SIZE] if step.stance == 0 else np.array(swap_roles(list(p[:BODY_SIZE])), dtype=float).ravel()
+    sizes = system.foot_sizes
+    foot = p[BODY_SIZE:BODY_SIZE + sizes[0]] if step.stance == 0 else p[BODY_SIZE + sizes[0]:]
+    _, segs = step_functions(system.structures[step.stance], system.structures[1 - step.stance]).stance_phases(foot)
+    seg = np.array(segs)[step.phases[0].phase]
+    u = np.array(system.control_vector(w, cols), dtype=float).ravel()
+    ode, reaction = actuated_ode(step.phases[0].kind), actuated_normal_reaction(step.phases[0].kind)
+    h = float(w[cols.duration])
+    sol = solve_ivp(lambda t, y: np.array(ode(y, body, seg, u), dtype=float).ravel(), (0, h), w[cols.node],
+                    method="DOP853", rtol=RTOL, atol=ATOL, dense_output=True)
+    assert all(float(reaction(y, body, seg, u)) > 0 for y in sol.y.T)   # positive at every step of DOP853
     # its zero, before the least of -0.12 N
-    assert "lifts off in interval 1 of step 2, 0.0003226 s after its start" in check.reason
+    (zero,) = first_zero_of_dip(sol, h, lambda t, y: float(reaction(y, body, seg, u)))
+    assert zero == pytest.approx(0.0003226, abs=1e-7)
 
 
 def test_the_strike_rate_is_the_height_change_along_the_motion():
