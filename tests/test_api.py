@@ -52,6 +52,10 @@ GOSWAMI = gaitopt.load("goswami")
      "the two legs are identical; symmetrize needs an amputee problem"),
     (lambda: gaitopt.symmetrize(gaitopt.load("amputee_mid"), "period", vary="legs.left.foot.gain"),
      gaitopt.ProblemError, "varied key 'legs.left.foot.gain': no leg 'left'; legs are physiological, prosthetic"),
+    # an outside trial: 'leg.' varied the first (physiological) leg, silently, and found no gait
+    (lambda: gaitopt.symmetrize(gaitopt.load("amputee_mid"), "period", vary="leg.foot.gain"),
+     gaitopt.ProblemError, "varied key 'leg.foot.gain': this problem's legs differ: name the leg, "
+                           "'legs.physiological.foot.gain' or 'legs.prosthetic.foot.gain'"),
     (lambda: gaitopt.simulate(GOSWAMI, "abcd"), ValueError, "a state is 4 numbers (theta_stance"),
     (lambda: gaitopt.solve(GOSWAMI).save(Path(__file__).parent), gaitopt.OutputError, "is a folder, not a file"),
 ])

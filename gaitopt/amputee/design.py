@@ -83,6 +83,9 @@ def design_parameters(problem: Problem, names, bounds: dict | None = None) -> tu
     out = []
     for raw_name in names:
         key = full_key(problem, raw_name)
+        if key.leg == "leg" and not problem.identical_legs:   # it named the first leg, silently
+            raise ProblemError(problem.source, f"varied key '{raw_name}': this problem's legs differ: name the "
+                               "leg, " + " or ".join(f"'legs.{leg}.{key.in_leg}'" for leg in legs))
         leg_name = key.leg if key.leg != "leg" else problem.legs[0].name
         leg = legs.get(leg_name)
         if leg is None:

@@ -74,7 +74,7 @@ def register(sub) -> None:
     p.add_argument("--span", default="0.1,0.5", help="half-widths along the two axes (rad, rad/s; default 0.1,0.5)")
     p.add_argument("--plot", metavar="FILE", help="write the basin figure (PNG (300 dpi), PDF or SVG by the file's suffix)")
     p.add_argument("--workers", type=integer(0), default=0,
-                   help="run the chunks on a local Dask cluster of N workers")
+                   help="run the chunks on a local Dask cluster of N workers (default 0: in this process)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run the chunks on this Dask scheduler")
     p.add_argument("--connect-timeout", type=POSITIVE, default=10.0, metavar="S",
                    help="give up on a scheduler that does not answer, or has no workers, within S seconds")
@@ -228,6 +228,12 @@ def cmd_basin(args) -> int:
                 result = basin(gait, settings, client, progress if bar else None)
         else:
             result = basin(gait, settings, progress=progress if bar else None)
+    except SchedulerError as error:   # as sweep says it (an outside trial: an internal error)
+        raise Failure(str(error)) from None
+    except ValueError as error:   # an address Dask cannot parse
+        if args.scheduler:
+            raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
+        raise
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (the basin is written when it is complete)") from None
     finally:

@@ -54,8 +54,8 @@ class GroundContact:
     motion's, located by `least_swing_clearance`."""
     least_stance_rate: float = math.inf
     """rad/s: the least angular rate of the stance leg within a step (zero: it stops, and
-    the simulator's walk falls backwards there); the continuous motion's near zero
-    (`least_stance_rate`)."""
+    the simulator's walk falls backwards there); the continuous motion's near zero, the scan
+    grid's least (within about 1e-3 of the largest rate) further from it (`least_stance_rate`)."""
     least_strike_speed: float = math.inf
     """m/s: the least speed at which the swing foot's lowest point descends onto the slope
     at a heel strike (zero: the strike grazes the slope; negative: the foot reaches it from
@@ -333,9 +333,10 @@ NEAR_STOP = 0.01
 
 def least_stance_rate(integ: StepIntegrator, step: StepSamples) -> float:
     """rad/s: the least stance rate of a step.  Near zero, a limit continuation locates, it
-    is refined twice (once left it 5e-7 rad/s off); further from it the grid's least, within
-    about 1e-4 of the step's largest rate (dt / tau = 1/64), does not change sign and saves a
-    continuation point a tenth of its time."""
+    is refined twice (once left it 5e-7 rad/s off); further from it the scan grid's least
+    (32 intervals a phase) is kept: within about 1e-3 of the step's largest rate (an outside
+    check: 0.41747 for the motion's 0.41702 rad/s, the Goswami gait at 3 deg), it does not
+    change sign and saves a continuation point a tenth of its time."""
     rates = step.states[2]
     least = float(np.nanmin(rates))
     if least >= NEAR_STOP * float(np.nanmax(np.abs(rates))):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import enum
 import math
 import numbers
+import unicodedata
 from dataclasses import dataclass
 from typing import Any
 
@@ -108,6 +109,8 @@ class Key:
                      f"--set '{path}=\"{value}\"')")
             if not isinstance(value, str) or (self.choices and value not in self.choices):
                 fail()
+            if any(unicodedata.category(c) == "Cc" for c in value):   # a newline would split the one-line messages
+                fail("; on one line, without control characters")
             return value
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             fail()

@@ -196,6 +196,8 @@ def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dic
     if unknown:
         if what in NOT_A_PROBLEM_FILE and any(key in raw for key in ("leg", "legs", "person", "slope_deg")):
             raise ProblemError(source, NOT_A_PROBLEM_FILE[what], unknown[0])
+        if other := other_kind_of_file(raw, what):   # the materials catalogue given as a foot file, say
+            raise ProblemError(source, f"not a {what}: {other}", unknown[0])
         raise ProblemError(source, f"key '{unknown[0]}': unknown; allowed: {', '.join(sorted(allowed))}", unknown[0])
     return raw
 
@@ -267,21 +269,24 @@ def check_leg(source: str, prefix: str, name: str, table: Any) -> Leg:
 
 OTHER_FILES = (
     (("parts",), "a keel file (its [[parts]] are a prosthetic foot's beams), which `gaitopt fit-foot KEEL "
-     "--rollover ...` reads"),
-    (("base", "task"), "a sweep file, which `gaitopt sweep` reads"),
+     "--rollover ...` reads", "foot file"),
+    (("base", "task"), "a sweep file, which `gaitopt sweep` reads", "sweep file"),
 )
-"""The other kinds of TOML file gaitopt ships, by the keys that mark them."""
+"""The other kinds of TOML file gaitopt ships: the keys that mark them, the words for them, and
+what `read_toml` calls them when it reads one."""
 
 
-def other_kind_of_file(raw: dict) -> str:
-    """What kind of shipped file `raw` is, if it is no problem file ('' if it may be one)."""
-    if any(key in raw for key in ("leg", "legs", "person", "slope_deg")):
+def other_kind_of_file(raw: dict, reading: str = "problem file") -> str:
+    """What other kind of shipped file `raw` is than the `reading` kind (`read_toml`'s
+    `what`), if it is one ('' if it may be the kind read)."""
+    if reading == "problem file" and any(key in raw for key in ("leg", "legs", "person", "slope_deg")):
         return ""
-    for keys, words in OTHER_FILES:
-        if all(key in raw for key in keys):
+    for keys, words, kind in OTHER_FILES:
+        if kind != reading and all(key in raw for key in keys):
             return words
     tables = [table for key, table in raw.items() if key != "name"]   # `load` names every file
-    if tables and all(isinstance(table, dict) and "youngs_modulus" in table for table in tables):
+    if reading != "materials catalogue" and tables and all(isinstance(table, dict) and "youngs_modulus" in table
+                                                           for table in tables):
         return "a materials catalogue (the keel files' materials)"
     return ""
 
@@ -315,7 +320,7 @@ def from_dict(raw: dict, source: str = "") -> Problem:
         tables = raw["legs"]
         if not isinstance(tables, dict) or len(tables) != 2:
             count = len(tables) if isinstance(tables, dict) else 0
-            raise ProblemError(source, f"'legs' has {count} leg tables: exactly two "
+            raise ProblemError(source, f"'legs' has {count} leg table{'' if count == 1 else 's'}: exactly two "
                                "[legs.<name>] tables are needed", "legs")
         legs = tuple(check_leg(source, f"legs.{name}", name, table) for name, table in tables.items())
     total = values["hip_mass"] + legs[0].mass + legs[1].mass

@@ -31,6 +31,7 @@ differentiable for the stiffness fit (`foot_fit`).  Units SI.
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -327,6 +328,24 @@ def mass(keel: Keel, materials: dict[str, Material], thickness, chosen: dict | N
                      for e, p in enumerate(keel.element_part)))
 
 
+def finite_numbers(source, key: str, value, what: str) -> np.ndarray:
+    """A file's `value` as a float array, or a ProblemError naming `key`: numbers only (not
+    strings or booleans), each finite, in a regular shape."""
+    def numbers(v):
+        return all(numbers(x) for x in v) if isinstance(v, list) else (
+            isinstance(v, (int, float)) and not isinstance(v, bool))
+
+    array = None
+    if numbers(value):
+        try:
+            array = np.asarray(value, dtype=float)
+        except ValueError:   # a ragged list
+            array = None
+    if array is None or not np.all(np.isfinite(array)):
+        raise ProblemError(source, f"key '{key}' = {value!r}: {what}, finite numbers", key)
+    return array
+
+
 def _part(source, index, table, materials) -> Part:
     where = f"parts[{index}]"
     unknown = set(table) - set(PART_KEYS)
@@ -343,18 +362,19 @@ def _part(source, index, table, materials) -> Part:
     if table["material"] not in materials:
         raise ProblemError(source, f"key '{where}.material' = {table['material']!r}: not in the catalogue; "
                            f"known: {', '.join(sorted(materials))}", f"{where}.material")
-    points = np.asarray(table["centreline"], dtype=float)
+    points = finite_numbers(source, f"{where}.centreline", table["centreline"], PART_KEYS["centreline"])
     if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2:
         raise ProblemError(source, f"key '{where}.centreline': {PART_KEYS['centreline']}", f"{where}.centreline")
     elements = table.get("elements", 10)
-    if not (isinstance(elements, int) and elements >= 1):
+    if not (isinstance(elements, int) and not isinstance(elements, bool) and elements >= 1):
         raise ProblemError(source, f"key '{where}.elements' = {elements!r}: {PART_KEYS['elements']}",
                            f"{where}.elements")
     width = table["width"]
-    if not (isinstance(width, (int, float)) and width > 0):
+    if not (isinstance(width, (int, float)) and not isinstance(width, bool) and 0 < width < math.inf):
         raise ProblemError(source, f"key '{where}.width' = {width!r}: {PART_KEYS['width']}", f"{where}.width")
-    thickness = np.atleast_1d(np.asarray(table.get("thickness", 1.0), dtype=float))
-    if len(thickness) not in (1, len(points)) or np.any(thickness <= 0):
+    thickness = np.atleast_1d(finite_numbers(source, f"{where}.thickness", table.get("thickness", 1.0),
+                                             PART_KEYS["thickness"]))
+    if thickness.ndim != 1 or len(thickness) not in (1, len(points)) or np.any(thickness <= 0):
         raise ProblemError(source, f"key '{where}.thickness' = {table['thickness']!r}: {PART_KEYS['thickness']}, "
                            "all > 0", f"{where}.thickness")
     # Each straight piece of the centreline gets elements in proportion to its length (at
@@ -369,15 +389,17 @@ def _part(source, index, table, materials) -> Part:
     profile = thickness if len(thickness) > 1 else np.full(len(points), thickness[0])
     values = np.interp((s[1:] + s[:-1]) / 2, arc, profile)
     if "element_thickness" in table:
-        try:
-            given = np.asarray(table["element_thickness"], dtype=float)
-        except (TypeError, ValueError):
-            given = np.array([-1.0])
+        given = finite_numbers(source, f"{where}.element_thickness", table["element_thickness"],
+                               PART_KEYS["element_thickness"])
         if given.shape != values.shape or np.any(given <= 0):
             raise ProblemError(source, f"key '{where}.element_thickness': {len(values)} values > 0 (m), one per "
                                f"element of this centreline, not {given.size}", f"{where}.element_thickness")
         values = given
-    return Part(str(name), nodes, values, float(width), table["material"], bool(table.get("sole", False)),
+    for key, kind in (("name", str), ("component", str), ("sole", bool)):
+        if key in table and not isinstance(table[key], kind):   # "false" is no boolean
+            raise ProblemError(source, f"key '{where}.{key}' = {table[key]!r}: {PART_KEYS[key]}, "
+                               f"{'a string' if kind is str else 'true or false'}", f"{where}.{key}")
+    return Part(str(name), nodes, values, float(width), table["material"], table.get("sole", False),
                 str(table.get("component", "")))
 
 
@@ -390,12 +412,20 @@ def load_keel(path, materials_path=None) -> KeelProblem:
     for key in ("clamp", "parts"):
         if key not in raw:
             raise ProblemError(source, f"missing key '{key}'", key)
+    for key in ("name", "materials"):
+        if key in raw and not isinstance(raw[key], str):
+            raise ProblemError(source, f"key '{key}' = {raw[key]!r}: a string", key)
+    if not (isinstance(raw["parts"], list) and raw["parts"] and all(isinstance(t, dict) for t in raw["parts"])):
+        raise ProblemError(source, "key 'parts': one [[parts]] table per part", "parts")
     catalogue = materials_path or (path.parent / raw["materials"] if "materials" in raw else MATERIALS)
     materials = load_materials(catalogue)
     parts = [_part(source, i, table, materials) for i, table in enumerate(raw["parts"])]
     if not any(part.sole for part in parts):
         raise ProblemError(source, "no part has sole = true: the loads need a sole", "parts")
-    clamp = np.asarray(raw["clamp"], dtype=float)
+    clamp = finite_numbers(source, "clamp", raw["clamp"], "[x, y] of the clamped node in the shank frame (m)")
+    if clamp.shape != (2,):
+        raise ProblemError(source, f"key 'clamp' = {raw['clamp']!r}: [x, y] of the clamped node in the shank "
+                           "frame (m)", "clamp")
     keel = assemble(parts, clamp)
     if np.hypot(*(keel.nodes[keel.clamped[0]] - clamp)) > 1e-9:
         raise ProblemError(source, f"key 'clamp' = {raw['clamp']!r}: not a node of any part (the clamp is at "
@@ -419,10 +449,13 @@ def load_keel(path, materials_path=None) -> KeelProblem:
     for key in ("thickness_bounds", "modulus_bounds"):
         if key in fit:
             bounds = fit[key]
-            if not (isinstance(bounds, list) and len(bounds) == 2 and 0 < bounds[0] < bounds[1]):
+            if not (isinstance(bounds, list) and len(bounds) == 2
+                    and 0 < finite_numbers(source, f"fit.{key}", bounds, FIT_KEYS[key])[0] < bounds[1]):
                 raise ProblemError(source, f"key 'fit.{key}' = {bounds!r}: {FIT_KEYS[key]}, 0 < low < high",
                                    f"fit.{key}")
-    if not (isinstance(fit.get("smoothness", 1.0), (int, float)) and fit.get("smoothness", 1.0) >= 0):
+    smoothness = fit.get("smoothness", 1.0)
+    if not (isinstance(smoothness, (int, float)) and not isinstance(smoothness, bool)
+            and 0 <= smoothness < math.inf):
         raise ProblemError(source, f"key 'fit.smoothness' = {fit['smoothness']!r}: {FIT_KEYS['smoothness']}",
                            "fit.smoothness")
     return KeelProblem(source, raw.get("name", path.stem), keel, materials, fit, raw, Path(catalogue).resolve())

@@ -341,6 +341,12 @@ def test_a_scheduler_where_nothing_listens_fails_within_the_timeout(tmp_path, ca
                  "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "1"])
     assert code == 1 and time.perf_counter() - started < 30
     assert f"the Dask scheduler at tcp://127.0.0.1:{port} does not answer" in one_error_line(capsys.readouterr().err)
+    # basin says it as sweep does (an outside trial: an internal error), and a bad address is bad input
+    assert main(["basin", "goswami", "--grid", "3", "--scheduler", f"tcp://127.0.0.1:{port}",
+                 "--connect-timeout", "1"]) == 1
+    assert f"the Dask scheduler at tcp://127.0.0.1:{port} does not answer" in one_error_line(capsys.readouterr().err)
+    assert main(["basin", "goswami", "--grid", "3", "--scheduler", "garbage"]) == 2
+    assert "--scheduler garbage: missing port number" in one_error_line(capsys.readouterr().err)
 
 
 def test_a_scheduler_without_workers_fails_with_a_message(tmp_path, capsys):

@@ -246,10 +246,15 @@ def test_layout_errors():
     assert "not both" in error_of(GOSWAMI + "\n[legs.a]\nmass = 1\n")
     assert "missing key 'leg'" in error_of("slope_deg = 1\nhip_mass = 1\n")
     three = TWO_LEGS + "\n[legs.third]\nmass = 1.0\nlength = 1.0\ncom_from_ankle = 0.5\n"
-    assert "exactly two" in error_of(three)
+    assert "has 3 leg tables: exactly two" in error_of(three)
+    assert "'legs' has 1 leg table: exactly two" in error_of("slope_deg = 1\nhip_mass = 1\n[legs.a]\nmass = 1.0\n")
 
 
 def test_bad_overrides():
+    # A name with a newline split the one-line messages (an outside trial): on one line.
+    assert "key 'name' = 'a\\nb': must be a string; on one line, without control characters" in \
+        error_of(GOSWAMI, {"name": "a\nb"})
+    assert loads(GOSWAMI, {"name": "Gait é☃"}, source="walker.toml").name == "Gait é☃"   # any printable text
     assert "unknown key 'leg.foot.forefoot_gian'" in error_of(ROLLOVER, {"leg.foot.forefoot_gian": 1})
     assert "did you mean 'leg.foot.forefoot_gain'" in error_of(ROLLOVER, {"leg.foot.forefoot_gian": 1})
     assert "'leg.foot.forefoot_gain' = -1" in error_of(ROLLOVER, {"leg.foot.forefoot_gain": -1})

@@ -171,6 +171,18 @@ def test_catalogue_holds_the_thesis_tables():
      "not joined to the clamped part"),
     (lambda t: t.replace('vary_thickness = ["front_spring_forefoot"]', 'vary_thickness = ["front_spring"]'),
      "key 'fit.vary_thickness' names 'front_spring'"),
+    # An outside trial: NaN and inf ran the whole fit (CasADi's NaN warnings, RMS nan), a
+    # string or a ragged list was an internal error, and sole = "false" counted as true.
+    (lambda t: t.replace("thickness = 0.006", "thickness = nan"), "key 'parts[3].thickness' = nan"),
+    (lambda t: t.replace("thickness = 0.006", 'thickness = "thick"'), "key 'parts[3].thickness' = 'thick'"),
+    (lambda t: t.replace("width = 0.05", "width = inf", 1), "key 'parts[0].width' = inf"),
+    (lambda t: t.replace("clamp = [0.01, 0.12]", "clamp = [nan, 0.12]"), "key 'clamp' = [nan, 0.12]"),
+    (lambda t: t.replace("clamp = [0.01, 0.12]", 'clamp = "top"'), "key 'clamp' = 'top'"),
+    (lambda t: t.replace("centreline = [[0.01, 0.0], [-0.005, -0.03]]", "centreline = [[0.01, 0.0], [nan, -0.03]]"),
+     "centreline' = [[0.01, 0.0], [nan, -0.03]]"),
+    (lambda t: t.replace("centreline = [[0.01, 0.0], [-0.005, -0.03]]", "centreline = [[0.01, 0.0], [-0.005]]"),
+     "centreline' = [[0.01, 0.0], [-0.005]]"),
+    (lambda t: t.replace("sole = true", 'sole = "false"'), "sole' = 'false': true if the part's underside"),
 ])
 def test_bad_foot_files_are_refused_by_name(tmp_path, capsys, edit, fragment):
     path = tmp_path / "foot.toml"
@@ -301,3 +313,14 @@ def test_the_zero_slope_point_of_a_circle_is_under_its_centre(radius, centre, he
     zero_x, zero_y = zero_slope_point(x, y)
     assert abs(zero_x - centre) <= 0.02 ** 3 / radius ** 2
     assert zero_y == pytest.approx(0.2 - radius, abs=1e-5)
+
+
+def test_another_kind_of_file_given_as_a_foot_file_is_named(capsys):
+    """An outside trial: the materials catalogue given to fit-foot was refused for its first
+    material's name ("key 'aluminium_thesis': unknown"); it is said what the file is, as
+    solve says it of the same file."""
+    assert cli.main(["fit-foot", "feet/materials", "--rollover", "amputee_mid"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.endswith("materials.toml: not a foot file: a materials catalogue (the keel files' materials)")
+    assert cli.main(["fit-foot", "sweeps/population", "--rollover", "amputee_mid"]) == 2
+    assert "not a foot file: a sweep file, which `gaitopt sweep` reads" in capsys.readouterr().err
