@@ -79,8 +79,8 @@ def main(argv=None):
         gain = result.parameters["legs.prosthetic.foot.gain"]
         print(f"{target.value}_symmetric_gain_m = {gain:.5f}")
         show(f"  {target.value}-symmetric foot", result.asymmetry)
-        instead = "" if result.walkable else f" (at that gain {result.gait.attractor.sentence(result.gait)})"
-        print(f"  walkable: {result.walkable}{instead}")
+        instead = "" if result.walked else f" (at that gain {result.gait.attractor.sentence(result.gait)})"
+        print(f"  walked: {result.walked}{instead}")
 
     own = gaitopt.loads(OWN_PERSON)
     for leg in own.legs:

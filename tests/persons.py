@@ -88,3 +88,16 @@ radius = 0.4
 hindfoot_arc = 0.02
 forefoot_arc = 0.12
 """, source="arc_amputee.toml")
+
+
+TRIAL_AMPUTEE = ('name = "amputee from height"\nslope_deg = 2.0\nfirst_stance = "physiological"\n'
+                 "[person]\nheight = {height}\nmass = 82.0\n[legs.physiological.foot]\n" + FOOT_TABLE
+                 + "[legs.prosthetic]\nprosthesis_mass = 1.6\nprosthesis_com_height = 0.22\n[legs.prosthetic.foot]\n"
+                 + FOOT_TABLE.replace("forefoot_arc = 0.14", "forefoot_arc = 0.16"))
+"""A new user's amputee from height and mass (the [person] table's segment data), its
+physiological foot the thesis' and its prosthetic forefoot 2 cm longer."""
+
+
+def trial_amputee(height: float = 1.78) -> Problem:
+    """`TRIAL_AMPUTEE` of `height` (m)."""
+    return loads(TRIAL_AMPUTEE.format(height=height), source="<trial amputee>")

@@ -57,6 +57,8 @@ GOSWAMI = gaitopt.load("goswami")
      gaitopt.ProblemError, "varied key 'leg.foot.gain': this problem's legs differ: name the leg, "
                            "'legs.physiological.foot.gain' or 'legs.prosthetic.foot.gain'"),
     (lambda: gaitopt.simulate(GOSWAMI, "abcd"), ValueError, "a state is 4 numbers (theta_stance"),
+    (lambda: gaitopt.asymmetry(gaitopt.solve(GOSWAMI)), GaitError, "asymmetry compares the two legs' steps: this "
+                                                                   "walker's legs are identical and its gait has 1 step"),
     (lambda: gaitopt.solve(GOSWAMI).save(Path(__file__).parent), gaitopt.OutputError, "is a folder, not a file"),
 ])
 def test_a_wrong_argument_is_named(call, error, fragment):

@@ -290,7 +290,7 @@ def test_symmetrize_on_a_drawn_amputee_gives_an_answer_or_says_why_not(raw):
         return
     if result.converged:
         assert abs(result.asymmetry.period_difference) <= 1e-10 and result.gait.converged
-        assert result.walkable in (True, False)
+        assert result.walked in (True, False)
     else:
         assert result.reason
 

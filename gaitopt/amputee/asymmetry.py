@@ -109,6 +109,10 @@ def asymmetry(gait: Gait) -> Asymmetry:
         raise GaitError(f"asymmetry of an unconverged gait: {gait.reason}")
     names = tuple(leg.name for leg in gait.problem.legs)
     steps = gait.steps
+    if gait.problem.identical_legs and len(steps) % 2:   # an outside trial: it spoke of steps only
+        raise GaitError(f"asymmetry compares the two legs' steps: this walker's legs are identical and its gait "
+                        f"has {len(steps)} step{'s' if len(steps) > 1 else ''} (solve an even period, e.g. "
+                        "period=2, to compare its steps)")
     if len(steps) % 2:
         raise GaitError(f"asymmetry needs an even number of steps, the gait has {len(steps)}")
     per_leg = {name: {"interleg_angle": [], "step_period": [], "step_length": []} for name in names}

@@ -93,7 +93,7 @@ class SymmetrySettings:
     """The stride solves (the start gait and the re-described answers; not judged)."""
     attractor: AttractorSettings | None = field(default_factory=AttractorSettings)
     """How the answer is judged against the walk from the default start (is the
-    symmetric stride walkable?); None: not judged."""
+    symmetric stride walked, `SymmetryResult.walked`?); None: not judged."""
 
     def __post_init__(self):
         if self.stability_margin is not None and not 0 <= self.stability_margin < 1:
@@ -132,8 +132,9 @@ class SymmetryResult:
     for no answer."""
 
     @property
-    def walkable(self) -> bool | None:
-        """Is the answer's stride the gait the walker settles into from the default start?"""
+    def walked(self) -> bool | None:
+        """Is the answer's stride the gait the walker settles into from the default start?
+        (`Gait.walked` of its gait; `GroundContact.walkable` is whether its feet hold.)"""
         return self.gait.walked if self.gait is not None else None
 
     def to_dict(self) -> dict:
@@ -142,7 +143,7 @@ class SymmetryResult:
             "problem": self.problem.name, "source": self.problem.source,
             "target": "both" if self.both else self.target.value, "objective": self.objective.value,
             "converged": self.converged, "optimal": self.optimal, "closest": self.closest,
-            "status": self.status, "walkable": self.walkable,
+            "status": self.status, "walked": self.walked,
             "attractor": gait.attractor.to_dict() if gait is not None and gait.attractor else None,
             "reason": self.reason, "parameters": self.parameters, "at_bounds": list(self.at_bounds),
             "constraint": self.constraint, "iterations": self.iterations, "solve_time_s": self.solve_time,
@@ -283,7 +284,7 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
     at = ", ".join(f"{name.rsplit('.', 1)[-1]} {value:.4g}" for name, value in closest.parameters.items())
     what = ("both symmetries (equal inter-leg angles and equal step periods)" if both
             else f"{target.value} symmetry")
-    origin = "the problem's foot, clipped into the bounds," if clipped else "the problem's foot"
+    origin = "the problem's foot clipped into the bounds" if clipped else "the problem's foot"
     why = (f"no gait with {what} found from {origin} (Ipopt: {result.status}: "
            f"{IPOPT_MEANING.get(result.status, 'it stopped without an answer')}); the closest verified gait found "
            f"({how}): {_asymmetry_words(closest, target, both)}, at {at}")
@@ -460,5 +461,10 @@ def _result(problem, system, design, target, settings, z, v, stats, started, clo
     if not ok:
         reason = (gait.reason if not gait.converged else
                   f"Ipopt: {stats['return_status']}; symmetry residual {constraint:.2e}")
+    # Ipopt's acceptable level is no certified optimum where parameters are left free (an outside
+    # trial: Solved_To_Acceptable_Level was reported optimal, the same status with a stability
+    # margin not, by `_accepted`).
+    free = len(design) > (2 if both else 1)
+    optimal = stats["return_status"] == "Solve_Succeeded" or not free
     return SymmetryResult(converged=ok, reason=reason, gait=gait, asymmetry=asym, constraint=constraint,
-                          closest=closest, solve_time=time.perf_counter() - started, **base)
+                          closest=closest, solve_time=time.perf_counter() - started, optimal=optimal, **base)

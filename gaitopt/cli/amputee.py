@@ -153,7 +153,7 @@ def report(result, args, problem, vary, both: bool) -> None:
         if gait.ground_contact is not None:
             print(ground_contact_line(gait.ground_contact), file=stream)
         if gait.attractor is not None:
-            walkable = ("walkable: the walker settles into this stride" if gait.walked else
-                        f"walkability not known: {gait.attractor.sentence(gait)}" if gait.walked is None else
-                        f"NOT walkable: {gait.attractor.sentence(gait)}")
-            print(f"{walkable} (judged from the default start at these parameters)", file=stream)
+            walked = ("walked: the walker settles into this stride" if gait.walked else
+                      f"walked not known: {gait.attractor.sentence(gait)}" if gait.walked is None else
+                      f"NOT walked: {gait.attractor.sentence(gait)}")
+            print(f"{walked} (judged from the default start at these parameters)", file=stream)

@@ -44,7 +44,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("describe", help="the derived walker and the thesis' ratios mu, beta, nu, gamma")
     add_problem(p)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the walker and its ratios as one JSON object")
     p.set_defaults(run=cmd_describe)
 
     p = sub.add_parser("keys", help="list every problem-file key with unit, default and range")
@@ -72,7 +72,8 @@ def register(sub) -> None:
                    help="auto: Newton's method, Ipopt if it fails (default)")
     p.add_argument("--gait", choices=[g.value for g in GaitChoice], default="stable",
                    help="which gait of the period when there are several: the one simulation settles to "
-                   "(default), or the longest or shortest step period found")
+                   "(default; where the walk falls, the stable one of least spectral radius that the "
+                   "default state's candidate starts lead to), or the longest or shortest step period found")
     add_max_steps(p, "find the gait the walker settles into before calling its walk aperiodic")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object: the saved gait "
                    "(gaitopt.load_result, continue --start read it)")
@@ -397,6 +398,9 @@ def cmd_solve(args) -> int:
               "not fall into it)")
     print(f"{gait_headline(gait)}{walked_over(gait)}; solved by {gait.method} in {counted(gait.iterations, 'iteration')}, residual "
           f"{gait.residual:.1e}, verified by simulation to {gait.verification_error:.1e}")
+    if attractor is not None and attractor.kind is AttractorKind.FALLS and not gait.stable and args.period is None:
+        print(f"(another period-{gait.period} gait may be stable: --period {gait.period} --gait stable searches the "
+              "default state's candidate starts for one)")
     print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
           f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7} {'arc m':>7}")
     for i, step in enumerate(gait.steps, 1):

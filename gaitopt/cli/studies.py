@@ -69,7 +69,8 @@ def register(sub) -> None:
     p.set_defaults(run=cmd_reference)
 
     p = sub.add_parser("bench", help="time gaitopt's methods against the obvious alternatives")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true",
+                   help="print every case as JSON: its times (s), the ratio and its checks, keyed by the case")
     p.add_argument("--quick", action="store_true",
                    help="fewer repetitions, and smaller continuation and locus cases")
     p.set_defaults(run=cmd_bench)

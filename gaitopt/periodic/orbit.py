@@ -215,7 +215,7 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
                 # and the natural one agree.
                 gait = _falling_walk_gait(problem, period, settings)
                 if gait.converged:
-                    return gait
+                    return gait if gait.stable else stable_candidate(problem, period, settings) or gait
                 return Gait(problem=problem, converged=False, status="no initial guess", reason=why,
                             residual=math.inf, method=settings.method.value, iterations=0, period=period)
             gait = solve_from_guess(problem, guess, settings)
@@ -251,6 +251,18 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
                     method=settings.method.value, iterations=0, period=period)
     key = (lambda g: g.stride_period)
     return max(found, key=key) if settings.gait is GaitChoice.LONG else min(found, key=key)
+
+
+def stable_candidate(problem: Problem, period: int, settings: OrbitSettings) -> Gait | None:
+    """The stable gait of `period` steps of least spectral radius that the candidate starts
+    of `default_state` lead to (None if none does): the stable gait asked for where the walk
+    from the default start falls and the gait its steps gave is unstable (an outside trial: a
+    stable stride 0.2 mm of body height from one whose start walks it).  Not searched where
+    the walk settles: onto a gait of another period, say, past a period doubling."""
+    if not problem.model.continuous:
+        return None
+    stable = [gait for gait in distinct_gaits(problem, period, settings) if gait.stable]
+    return min(stable, key=lambda gait: gait.spectral_radius, default=None)
 
 
 def same_start(gait: Gait, other: Gait) -> bool:

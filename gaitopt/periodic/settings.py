@@ -37,7 +37,8 @@ class SolveMethod(enum.Enum):
 class GaitChoice(enum.Enum):
     """Which gait to return when a problem has several."""
 
-    STABLE = "stable"  # the gait the walker falls into from the default start
+    STABLE = "stable"  # the gait the walker falls into from the default start (where the walk
+    # falls: the stable gait of least spectral radius the candidate starts lead to, `stable_candidate`)
     LONG = "long"      # the longest step period among the gaits found
     SHORT = "short"    # the shortest step period among the gaits found
 

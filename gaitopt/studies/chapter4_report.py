@@ -197,12 +197,18 @@ def inertia_lines(rows: list[dict]) -> list[str]:
             f"{_fmt(spun['inertia_physiological'])} and {_fmt(spun['inertia_prosthetic'])} kg m^2 about their "
             f"centres of mass) moves the stride at 2 deg with the 17 cm forefoot arc from spectral radius "
             f"{_fmt(point['spectral_radius'])} to {_fmt(spun['spectral_radius'])} (stable: {point['stable']} -> "
-            f"{spun['stable']}), the inter-leg angle difference from {_fmt(point['interleg_difference'])} to "
+            f"{spun['stable']}; the stable gait the walk from the default start settles onto: "
+            f"{_walked(point)} -> {_walked(spun)}), the inter-leg angle difference from {_fmt(point['interleg_difference'])} to "
             f"{_fmt(spun['interleg_difference'])} rad, the step-period difference from "
             f"{_fmt(point['period_difference'])} to {_fmt(spun['period_difference'])} s, and the symmetric "
             f"prosthetic gains from {_fmt(point['interleg_symmetric_gain'])} (inter-leg) and "
             f"{_fmt(point['period_symmetric_gain'])} m (period) to {_fmt(spun['interleg_symmetric_gain'])} and "
             f"{_fmt(spun['period_symmetric_gain'])} m.  The thesis' conclusions are those of its point-mass model."]
+
+
+def _walked(row: dict) -> str:
+    """'period 2' or 'none' (the walk falls, or settles onto no stable gait)."""
+    return f"period {int(row['walked_period'])}" if finite(row.get("walked_period")) else "none"
 
 
 def _fmt(value, digits=3) -> str:

@@ -5,9 +5,10 @@ import json
 import casadi as ca
 import numpy as np
 import pytest
+from persons import trial_amputee
 
 from gaitopt import cli
-from gaitopt.amputee.asymmetry import SymmetryTarget, asymmetry
+from gaitopt.amputee.asymmetry import Objective, SymmetryTarget, asymmetry
 from gaitopt.amputee.loci import symmetry_locus
 from gaitopt.amputee.stability import jury_margins
 from gaitopt.amputee.symmetrize import SymmetrySettings, both_symmetries, symmetrize
@@ -106,9 +107,9 @@ def test_symmetry_solve_holds_and_the_plain_solve_agrees(mid, mid_stride, target
     # Walkable: the answer's stride is the gait the walk from the default start settles
     # onto, as the plain solve at that gain judges it; an unstable stride never is.
     if result.gait.stable:
-        assert result.walkable is plain.walked is not None
+        assert result.walked is plain.walked is not None
     else:
-        assert result.walkable is False and result.gait.attractor is not None
+        assert result.walked is False and result.gait.attractor is not None
 
 
 def test_stability_margin_constraint_is_met_and_active(mid, mid_stride):
@@ -256,6 +257,20 @@ def test_an_answer_ipopt_calls_infeasible_but_verification_accepts_is_an_answer(
     np.testing.assert_allclose(plain.state0, result.gait.state0, atol=1e-9)
 
 
+def test_an_acceptable_level_with_parameters_free_is_not_called_optimal():
+    """A new user's amputee from height and mass, period symmetry with the gain and the
+    forefoot arc free and the stability margin as the objective: Ipopt stops at its
+    acceptable level on a stride of spectral radius 1.46 (stable period-symmetric strides
+    exist: with the gain alone, 0.27).  It was reported optimal; the same status with a
+    stability margin was not.  Not certified optimal, and the command says so."""
+    person = trial_amputee()
+    result = symmetrize(person, SymmetryTarget.PERIOD, vary=("legs.prosthetic.foot.gain",
+                                                             "legs.prosthetic.foot.forefoot_arc"),
+                        settings=SymmetrySettings(objective=Objective.STABILITY, attractor=None))
+    assert result.converged and result.status == "Solved_To_Acceptable_Level"
+    assert not result.optimal and abs(result.asymmetry.period_difference) < 1e-9
+
+
 @pytest.mark.parametrize("arguments, fragment", [
     ({"target": "periodd"}, "target 'periodd' is not one of 'interleg', 'period'"),
     ({"target": "period", "vary": ()}, "vary names no parameter"),
@@ -320,7 +335,7 @@ def test_bounds_that_leave_out_the_problems_foot_are_searched_from_within(mid):
     closest = symmetrize(mid, SymmetryTarget.PERIOD, bounds={key: (3.0, 3.2)})
     assert not closest.converged and closest.closest and closest.gait.converged
     assert 3.0 - 1e-9 <= closest.parameters[key] <= 3.2 + 1e-9   # (Ipopt relaxes its bounds by 1e-8 relative)
-    assert "found from the problem's foot, clipped into the bounds," in closest.reason
+    assert "found from the problem's foot clipped into the bounds (Ipopt:" in closest.reason
     # With Ipopt stopped at once, the closest is the clipped foot, named so and at its bound.
     start = symmetrize(mid, SymmetryTarget.PERIOD, bounds={key: (3.0, 3.2)}, settings=SymmetrySettings(max_iter=0))
     assert start.parameters[key] == 3.0 and start.at_bounds == (key,)

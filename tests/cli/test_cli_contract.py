@@ -332,6 +332,14 @@ def small_sweep(tmp_path, grid="[2.0, 3.0, 4]", options=""):
     return path
 
 
+def test_a_branch_without_a_stable_point_says_so(capsys):
+    """An outside trial: the summary of stable and walked points was left out when no point
+    is stable (past the Goswami walker's period doubling, on its period-1 branch)."""
+    assert main(["continue", "goswami", "--param", "slope_deg", "--from", "4.5", "--to", "4.6", "--no-switch",
+                 "--period", "1", "--quiet"]) == 0
+    assert capsys.readouterr().out.splitlines()[-1] == "    no stable point"
+
+
 def test_a_scheduler_where_nothing_listens_fails_within_the_timeout(tmp_path, capsys):
     with socket.socket() as probe:          # a port nobody listens on
         probe.bind(("127.0.0.1", 0))
@@ -479,7 +487,7 @@ def test_symmetrize_both_says_what_was_asked_and_fails_in_one_line(capsys):
     assert "no gait with both symmetries" in one_error_line(captured.err)
     assert main(argv) == 1
     captured = capsys.readouterr()
-    assert "NO symmetric gait; the closest found" in captured.out and "walkable" in captured.out
+    assert "NO symmetric gait; the closest found" in captured.out and "walked" in captured.out
     assert "no gait with both symmetries" in one_error_line(captured.err)
 
 

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 import pytest
-from persons import winter_problem
+from persons import TRIAL_AMPUTEE, trial_amputee, winter_problem
 
 from gaitopt.hybrid.simulation import default_state, simulate
 from gaitopt.hybrid.steps import SimulationSettings, Step
@@ -268,3 +268,28 @@ def test_a_fall_after_the_steps_shrank_to_the_minimum_gap_says_so():
     words = walk.fall_words()
     assert words.startswith("in step 4 (the hip reached the slope), after its steps had shrunk to 0.02001 m between the feet")
     assert "minimum heel-strike gap of 0.02 m" in words
+
+
+def test_the_stable_gait_asked_for_is_found_where_the_default_start_misses_its_basin(tmp_path, capsys):
+    """A new user's amputee from height and mass (1.785 m, 82 kg): the walk from the default
+    start falls in step 5, and the stride from its first steps is unstable (spectral radius
+    2.57), while continuation in height passes a stable stride there (0.978), which a walk
+    from its own state keeps.  `--period 2 --gait stable` returns that one (not walked);
+    the plain solve keeps the documented gait of the walk's steps."""
+    person = trial_amputee(1.785)
+    natural = solve(person)
+    assert natural.attractor.kind is AttractorKind.FALLS and not natural.stable and natural.walked is False
+    stable = solve(person, period=2)
+    assert stable.converged and stable.stable and stable.walked is False
+    assert stable.spectral_radius == pytest.approx(0.978, abs=1e-3)
+    run = simulate(person, stable.state0, 20, stance=stable.stance0)
+    assert len(run.steps) == 20 and not run.outcome.ended_early
+    strides = np.array([step.state_start for step in run.steps[::2]], dtype=float)   # every stride's start
+    assert np.max(np.abs(strides - stable.state0)) < 1e-6
+    # the command says where to look
+    from gaitopt.cli import main
+
+    path = tmp_path / "amputee.toml"
+    path.write_text(TRIAL_AMPUTEE.format(height=1.785))
+    assert main(["solve", str(path)]) == 0
+    assert "(another period-2 gait may be stable: --period 2 --gait stable searches" in capsys.readouterr().out
