@@ -53,6 +53,7 @@ population reuses a few dozen of them rather than building one per point.
 from __future__ import annotations
 
 import contextlib
+import gc
 import math
 import time
 from dataclasses import dataclass, field
@@ -138,7 +139,17 @@ def dask_client(scheduler: str | None = None, workers: int = 2, connect_timeout:
         try:
             client = Client(scheduler, timeout=connect_timeout)
         except OSError as error:
-            raise SchedulerError(f"the Dask scheduler at {scheduler} does not answer ({error})") from None
+            failure = SchedulerError(f"the Dask scheduler at {scheduler} does not answer ({error})")
+        except ValueError as error:   # an address Dask cannot parse
+            failure = ValueError(str(error))
+        else:
+            failure = None
+        if failure is not None:
+            # The half-made Client closes its event loop when it is collected: here, not within a
+            # later LocalCluster's start, where its __del__ took Dask's loop lock again and a
+            # test run hung.  (The new exceptions hold no traceback into its frames.)
+            gc.collect()
+            raise failure
         with client:
             try:
                 client.wait_for_workers(1, timeout=connect_timeout)

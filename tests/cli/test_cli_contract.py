@@ -357,6 +357,28 @@ def test_a_scheduler_where_nothing_listens_fails_within_the_timeout(tmp_path, ca
     assert "--scheduler garbage: missing port number" in one_error_line(capsys.readouterr().err)
 
 
+def test_a_scheduler_that_cannot_be_reached_leaves_no_client_behind():
+    """A test run hung: the half-made Client of a scheduler that did not answer was collected
+    within the next test's LocalCluster start, and its __del__ took Dask's loop lock again.
+    dask_client collects it where it fails, so none is left for later."""
+    import gc
+
+    from distributed import Client
+
+    from gaitopt.batch.sweeps import SchedulerError, dask_client
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    gc.collect()
+    before = sum(isinstance(o, Client) for o in gc.get_objects())
+    for address, error in ((f"tcp://127.0.0.1:{port}", SchedulerError), ("garbage", ValueError)):
+        with pytest.raises(error):
+            with dask_client(address, connect_timeout=1):
+                pass
+        assert sum(isinstance(o, Client) for o in gc.get_objects()) == before, address
+
+
 def test_a_scheduler_without_workers_fails_with_a_message(tmp_path, capsys):
     from distributed import LocalCluster
 
