@@ -154,6 +154,6 @@ def report(result, args, problem, vary, both: bool) -> None:
             print(ground_contact_line(gait.ground_contact), file=stream)
         if gait.attractor is not None:
             walked = ("walked: the walker settles into this stride" if gait.walked else
-                      f"walked not known: {gait.attractor.sentence(gait)}" if gait.walked is None else
+                      f"not known whether walked: {gait.attractor.sentence(gait)}" if gait.walked is None else
                       f"NOT walked: {gait.attractor.sentence(gait)}")
             print(f"{walked} (judged from the default start at these parameters)", file=stream)

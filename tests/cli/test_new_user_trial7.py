@@ -140,8 +140,8 @@ def test_a_trailing_foot_that_stays_names_its_own_assumption(monkeypatch):
 def test_a_symmetric_gait_whose_walk_is_too_short_to_judge_is_not_called_unwalkable(capsys):
     assert main(["symmetrize", "amputee_mid", "--target", "period", "--max-steps", "2"]) == 0
     out = capsys.readouterr().out
-    assert "walkability not known: what the walker does from the default start is not known" in out
-    assert "NOT walkable" not in out
+    assert "not known whether walked: what the walker does from the default start is not known" in out
+    assert "NOT walked" not in out
 
 
 def test_numpy_arrays_elsewhere_in_the_api():
