@@ -123,6 +123,10 @@ class SchedulerError(RuntimeError):
     """A Dask scheduler that cannot be reached, or has no workers, within the timeout."""
 
 
+class SchedulerAddressError(ValueError):
+    """A scheduler address Dask cannot parse (bad input, where `SchedulerError` is none)."""
+
+
 class SweepFolderError(RuntimeError):
     """An output folder that holds rows of points that are not this sweep's."""
 
@@ -132,7 +136,7 @@ def dask_client(scheduler: str | None = None, workers: int = 2, connect_timeout:
     """A Dask client: of the scheduler at `scheduler` (Dask's configuration applies), or
     of a `local_cluster` of `workers` processes, closed on exit.  A scheduler that does
     not answer, or has no worker, within `connect_timeout` seconds is a SchedulerError
-    (a bad address, a ValueError)."""
+    (a bad address, a SchedulerAddressError)."""
     from distributed import Client
 
     if scheduler:
@@ -141,7 +145,7 @@ def dask_client(scheduler: str | None = None, workers: int = 2, connect_timeout:
         except OSError as error:
             failure = SchedulerError(f"the Dask scheduler at {scheduler} does not answer ({error})")
         except ValueError as error:   # an address Dask cannot parse
-            failure = ValueError(str(error))
+            failure = SchedulerAddressError(str(error))
         else:
             failure = None
         if failure is not None:

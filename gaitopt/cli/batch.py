@@ -4,6 +4,7 @@ sweep-export, and basin (a basin of attraction's grid of walks, on Dask if asked
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 from pathlib import Path
@@ -13,7 +14,12 @@ import numpy as np
 from gaitopt.base.tables import write_csv
 from gaitopt.batch.dataset import done_keys, export_rows, read_dataset_files
 from gaitopt.batch.sweep_files import load_sweep
-from gaitopt.batch.sweeps import SchedulerError, SweepFolderError, run_sweep
+from gaitopt.batch.sweeps import (
+    SchedulerAddressError,
+    SchedulerError,
+    SweepFolderError,
+    run_sweep,
+)
 from gaitopt.cli.common import (
     POSITIVE,
     Failure,
@@ -85,6 +91,18 @@ def register(sub) -> None:
     p.set_defaults(run=cmd_basin)
 
 
+@contextlib.contextmanager
+def scheduler_failures(scheduler: str | None):
+    """A scheduler that does not answer, or has no workers, as exit 1; an address Dask cannot
+    parse as bad input (sweep and basin)."""
+    try:
+        yield
+    except SchedulerAddressError as error:
+        raise UsageError(f"--scheduler {scheduler}: {error}") from None
+    except SchedulerError as error:
+        raise Failure(str(error)) from None
+
+
 def cmd_sweep(args) -> int:
     out = output_folder(args.out)
     sweep = load_sweep(args.sweep)
@@ -100,16 +118,11 @@ def cmd_sweep(args) -> int:
             bars[0].set_postfix_str(f"failed {failed}")
 
     try:
-        report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers, progress=progress,
-                           retry_failed=args.retry_failed, connect_timeout=args.connect_timeout)
-    except SchedulerError as error:
-        raise Failure(str(error)) from None
+        with scheduler_failures(args.scheduler):
+            report = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers, progress=progress,
+                               retry_failed=args.retry_failed, connect_timeout=args.connect_timeout)
     except SweepFolderError as error:
         raise UsageError(f"--out {args.out}: {error}") from None
-    except ValueError as error:   # an address Dask cannot parse
-        if args.scheduler:
-            raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
-        raise
     except KeyboardInterrupt:
         # Counted in the folder: a batch can be written just before the Ctrl-C is seen.
         kept = len(done_keys(out))
@@ -224,16 +237,12 @@ def cmd_basin(args) -> int:
         if args.scheduler or args.workers:
             from gaitopt.batch.sweeps import dask_client
 
-            with dask_client(args.scheduler, args.workers or 2, args.connect_timeout) as client:
+            # as sweep says it (an outside trial: an internal error)
+            with scheduler_failures(args.scheduler), \
+                    dask_client(args.scheduler, args.workers or 2, args.connect_timeout) as client:
                 result = basin(gait, settings, client, progress if bar else None)
         else:
             result = basin(gait, settings, progress=progress if bar else None)
-    except SchedulerError as error:   # as sweep says it (an outside trial: an internal error)
-        raise Failure(str(error)) from None
-    except ValueError as error:   # an address Dask cannot parse
-        if args.scheduler:
-            raise UsageError(f"--scheduler {args.scheduler}: {error}") from None
-        raise
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (the basin is written when it is complete)") from None
     finally:

@@ -120,7 +120,7 @@ class GroundContact:
             words.append(f"at a heel strike the swing foot rises onto the slope at {-self.least_strike_speed:.3g} m/s "
                          "out of its dip through it instead of descending onto it: no heel strike of the model")
         if self.slips and not self.lifts_off:
-            where = "at heel strike" if self.impact_friction_needed >= self.friction_needed else "in stance"
+            where = friction_place(self.friction_needed, self.impact_friction_needed)
             words.append(f"the feet need a friction coefficient of {self.friction_needed:.4g} ({where}), more "
                          f"than the problem's friction_coefficient {self.friction_coefficient:g}: they would slip")
         return words
@@ -144,6 +144,13 @@ class GroundContact:
         if self.friction_coefficient is not None:
             tests["friction"] = self.friction_coefficient - self.friction_needed
         return tests
+
+
+def friction_place(needed: float, impact_needed: float) -> str:
+    """Where feet that need friction `needed` in all need it: "at heel strike" where the heel
+    strikes' impulses need `impact_needed` >= it, else "in stance" (an impact part not known,
+    NaN: in stance)."""
+    return "at heel strike" if impact_needed >= needed else "in stance"
 
 
 def ground_contact(problem: Problem, steps, settings: SimulationSettings, after=None) -> GroundContact:

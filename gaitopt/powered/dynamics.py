@@ -27,9 +27,7 @@ from gaitopt.hybrid.rk import rk_step
 from gaitopt.model.shapes import SEGMENT_SIZE, SegmentKind, foot_geometry
 from gaitopt.model.walker import (
     BODY_SIZE,
-    GRAVITY,
     HIP_MASS,
-    SLOPE,
     STANCE_COM,
     STANCE_INERTIA,
     STANCE_LENGTH,
@@ -40,6 +38,7 @@ from gaitopt.model.walker import (
     SWING_MASS,
     e_y,
     equations_of_motion,
+    gravity_vector,
     heel_strike,
     kinematics,
     mechanical_energy,
@@ -82,10 +81,8 @@ def _ground_force(kind: SegmentKind):
     com = (masses[0] * kin.hip + masses[1] * kin.stance_com + masses[2] * kin.swing_com) / total
     com_velocity = ca.jacobian(com, x[:2]) @ x[2:]
     acceleration = ca.jacobian(com_velocity, x) @ actuated_ode(kind)(x, body, seg, u)
-    # gravity in the slope frame: (g sin(slope), -g cos(slope)), the slope falling along +x
-    tangential = total * (acceleration[0] - body[GRAVITY] * ca.sin(body[SLOPE]))
-    normal = total * (acceleration[1] + body[GRAVITY] * ca.cos(body[SLOPE]))
-    return x, body, seg, u, tangential, normal
+    force = total * (acceleration - gravity_vector(body))
+    return x, body, seg, u, force[0], force[1]
 
 
 @functools.lru_cache(maxsize=None)

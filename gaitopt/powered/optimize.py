@@ -106,10 +106,11 @@ def solve_from(problem: Problem, settings: PoweredSettings, plan, w0, p, min_gap
     the model), it is solved again with the foot coming down there; where a heel strike would
     need the ground to pull the leading foot down (a push-off that launches the walker), with
     the leading foot pressed on it by the collision."""
-    w, pressed, descending, landing = w0, False, False, False
+    w, asked = w0, set()   # the constraints of RESOLVED_BY added so far
     while True:
         system = powered_system(*structure_of(problem), plan, settings.actuators)
-        w, stats, objective = solve_nlp(system, problem, settings, p, w, min_gap, pressed, descending, landing)
+        w, stats, objective = solve_nlp(system, problem, settings, p, w, min_gap,
+                                        **{flag: flag in asked for flag in RESOLVED_BY.values()})
         status = str(stats["return_status"])
         base = dict(problem=problem, settings=settings, status=status, iterations=int(stats["iter_count"]),
                     objective=objective, period=len(plan), w=w, plan=plan)
@@ -117,23 +118,22 @@ def solve_from(problem: Problem, settings: PoweredSettings, plan, w0, p, min_gap
             return PoweredGait(converged=False, verdict=Verdict.NLP_FAILED,
                                reason=f"Ipopt did not solve the NLP ({status})" + (
                                    "; it was solved again with the stance foot kept pressed on the ground, as the "
-                                   "optimum without that pulls the foot off it" if pressed else ""),
+                                   "optimum without that pulls the foot off it" if "pressed" in asked else ""),
                                solve_time=time.perf_counter() - began, **base)
         gait = describe(system, w, p, min_gap, began, base)
-        if gait.verdict is Verdict.LIFTS_OFF and not pressed:
-            pressed = True   # the same grid again, now keeping the stance foot pressed
-            continue
-        if gait.verdict is Verdict.STRIKE_RISES and not descending:
-            descending = True   # the same grid again, the swing foot coming down at heel strike
-            continue
-        if gait.verdict is Verdict.IMPACT_PULLS and not landing:
-            landing = True   # the same grid again, each collision pressing the leading foot down
+        flag = RESOLVED_BY.get(gait.verdict)
+        if flag is not None and flag not in asked:
+            asked.add(flag)   # the same grid again, from the answer, with that constraint
             continue
         if gait.verdict not in REFINED or 2 * settings.rk_steps > MAX_RK_STEPS:
             return gait
         settings = dataclasses.replace(settings, rk_steps=2 * settings.rk_steps)
         plan = powered_plan(plan, None, settings.rk_steps)
 
+
+RESOLVED_BY = {Verdict.LIFTS_OFF: "pressed", Verdict.STRIKE_RISES: "descending", Verdict.IMPACT_PULLS: "landing"}
+"""What a constraint of the NLP mends, by its `solve_nlp` flag: the stance foot kept pressed,
+the swing foot coming down at heel strike, each collision pressing the leading foot down."""
 
 MAX_RK_STEPS = 16
 """The finest substeps `solve_from` refines to, per shooting interval."""

@@ -14,6 +14,7 @@ import numpy as np
 
 from gaitopt.base.files import write_text
 from gaitopt.continuation.saved import SavedResultError, saved_problem
+from gaitopt.hybrid.ground_contact import friction_place
 from gaitopt.model.problem import Problem
 from gaitopt.model.shapes import SegmentKind
 from gaitopt.periodic.gait import MultiplierStability, problem_definition, repeat_period
@@ -138,7 +139,7 @@ class PoweredGait(MultiplierStability):
     def friction_place(self) -> str:
         """Where the feet need `friction_needed`: "at heel strike" or "in stance" (the words
         of the passive gait's `GroundContact`)."""
-        return "at heel strike" if self.impact_friction_needed >= self.friction_needed else "in stance"
+        return friction_place(self.friction_needed, self.impact_friction_needed)
 
     @property
     def step_period(self) -> float:
