@@ -48,3 +48,24 @@ def test_example_matches_its_page(page, tmp_path):
     assert abs(Decimal(printed.group(1)) - Decimal(page_value)) <= unit, (name, printed.group(1), page_value)
     for figure in re.findall(r"results/examples/(\w+\.png)", page.read_text()):  # the figures the page shows
         assert (tmp_path / figure).is_file(), f"{script.name} --quick did not draw {figure}"
+
+
+def python_blocks(page: Path) -> str:
+    """The page's ```python blocks in order, as one script."""
+    return "\n".join(re.findall(r"```python\n(.*?)```", page.read_text(), re.S))
+
+
+@pytest.mark.parametrize("page", [ROOT / "README.md", *PAGES], ids=lambda p: p.stem)
+def test_a_pages_python_runs_as_shown(page, tmp_path):
+    """What a reader copies runs: every name imported, every attribute there (the README
+    printed `foot.walkable` after SymmetryResult's field became `walked`).  The page's
+    folder /tmp/gaitopt-tutorial is this test's; a page that starts Dask's workers runs
+    under the `__main__` guard it tells the reader to use."""
+    code = python_blocks(page).replace("/tmp/gaitopt-tutorial", str(tmp_path))
+    if "dask_client" in code:
+        assert 'if __name__ == "__main__"' in page.read_text()
+        code = 'if __name__ == "__main__":\n' + "".join(f"    {line}\n" for line in code.splitlines())
+    script = tmp_path / "page.py"
+    script.write_text(code)
+    run = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, f"{page.name}:\n{run.stderr[-3000:]}"

@@ -44,6 +44,7 @@ import numpy as np
 
 from gaitopt.base import interrupts
 from gaitopt.base.evaluation import NumericFunction
+from gaitopt.base.ipopt_watch import IpoptWatch
 from gaitopt.model.keys import ContactModel
 from gaitopt.model.problem import Problem
 from gaitopt.model.shapes import SegmentKind
@@ -260,14 +261,25 @@ class ShootingSystem:
 
     @functools.cached_property
     def _ipopt(self):
-        nlp = {"x": self.z_symbol, "p": self.p_symbol, "f": 0, "g": ca.vertcat(self.equations, self.gaps)}
+        g = ca.vertcat(self.equations, self.gaps)
+        nlp = {"x": self.z_symbol, "p": self.p_symbol, "f": 0, "g": g}
         # NaN trial points are rejected by Ipopt's line search; CasADi's warnings about
         # them would only flood the user's terminal.
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                 "show_eval_warnings": False, "calc_lam_p": False, "calc_lam_x": False,
                 "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-12,
-                "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": 200}
+                "ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": 200,
+                "iteration_callback": self._stall_watch}
         return ca.nlpsol("gait", "ipopt", nlp, opts)
+
+    @functools.cached_property
+    def _stall_watch(self) -> IpoptWatch:
+        return IpoptWatch("gait_watch", self.n_z, self.n_z + self.gaps.size1(), self.n_params, stall=True)
+
+    def __getstate__(self):
+        # The Ipopt solver and its Python callback do not pickle; they are built again
+        # where they are first used.
+        return {k: v for k, v in self.__dict__.items() if k not in ("_ipopt", "_stall_watch")}
 
     def lower_bounds(self) -> np.ndarray:
         lbz = np.full(self.n_z, -np.inf)
@@ -369,13 +381,16 @@ class ShootingSystem:
         n_gap = self.gaps.size1()
         lbg = np.concatenate([np.zeros(n_eq), np.full(n_gap, min_gap)])
         ubg = np.concatenate([np.zeros(n_eq), np.full(n_gap, np.inf)])
-        solver = self._ipopt
+        solver, watch = self._ipopt, self._stall_watch
+        watch.start(lbg, ubg, tol)
         sol = solver(x0=z0, p=p, lbx=self.lower_bounds(), ubx=np.inf, lbg=lbg, ubg=ubg)
         stats = solver.stats()
         z = np.array(sol["x"], dtype=float).ravel()
         r = float(np.max(np.abs(self.residual_values(z, p))))
-        return SolverReport(z, bool(stats["success"]) and r < tol, str(stats["return_status"]), r,
-                             int(stats["iter_count"]), "ipopt")
+        status = str(stats["return_status"])
+        if watch.stalled_at is not None:
+            status = f"stopped by gaitopt: {watch.stalled_at} (Ipopt's User_Requested_Stop)"
+        return SolverReport(z, bool(stats["success"]) and r < tol, status, r, int(stats["iter_count"]), "ipopt")
 
     def monodromy(self, z, p, jacobian: np.ndarray | None = None) -> np.ndarray:
         """The exact Jacobian of the K-step return map at the first node (4 x 4), from the

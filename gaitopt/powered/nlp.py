@@ -16,7 +16,7 @@ import functools
 import casadi as ca
 import numpy as np
 
-from gaitopt.base import interrupts
+from gaitopt.base.ipopt_watch import IpoptWatch
 from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.model.walker import BODY_SIZE, GRAVITY, HIP_MASS, STANCE_MASS, SWING_MASS
 from gaitopt.periodic.settings import GaitError, OrbitSettings
@@ -179,7 +179,7 @@ class PoweredNLP:
                 "ipopt.max_iter": settings.max_iter, "ipopt.mu_strategy": "adaptive",
                 "ipopt.hessian_approximation": "limited-memory"}
         # A Ctrl-C (under `interrupts.deferred`) stops Ipopt at its next iteration.
-        self.stop = StopOnInterrupt(nlp["x"].size1(), nlp["g"].size1(), p.size1())
+        self.stop = IpoptWatch("stop_on_interrupt", nlp["x"].size1(), nlp["g"].size1(), p.size1())
         opts["iteration_callback"] = self.stop
         opts.update(settings.options)
         self.solver = ca.nlpsol("powered", "ipopt", nlp, opts)
@@ -223,34 +223,6 @@ class PoweredNLP:
         sol = self.solver(x0=x0, p=pv, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
         x = np.array(sol["x"], dtype=float).ravel()
         return x[:self.system.n_w] * self.scale, self.solver.stats(), float(sol["f"])
-
-
-class StopOnInterrupt(ca.Callback):
-    """Ipopt's iteration callback: asks it to stop when a Ctrl-C is pending (Ipopt then
-    returns User_Requested_Stop and the caller's `interrupts.check` raises)."""
-
-    def __init__(self, nx: int, ng: int, np_: int):
-        ca.Callback.__init__(self)
-        self.sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
-        self.construct("stop_on_interrupt", {})
-
-    def get_n_in(self):
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i):
-        return "stop"
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self.sizes[ca.nlpsol_out(i)], 1)
-
-    def eval(self, arg):
-        return [1 if interrupts.pending() else 0]
 
 
 @functools.lru_cache(maxsize=8)
