@@ -6,8 +6,11 @@ RuntimeError: the interrupt would look like a numerical failure.  Under `deferre
 (the `gaitopt` command runs in it) the first Ctrl-C only sets a flag, and gaitopt's
 own loops raise KeyboardInterrupt at their next `check` (every integrator call,
 Newton iteration and continuation step), where nothing is half done; a second
-Ctrl-C interrupts at once.  Outside `deferred` (gaitopt used as a library) Python's
-own handling applies, and `is_interrupt` recognises CasADi's wrapped interrupts.
+Ctrl-C interrupts at once.  SIGTERM (what `timeout`, `kill` and batch schedulers send
+at a time limit) is taken as a Ctrl-C, so that a run stopped that way keeps what it
+finished too; the command's exit status says which came (`exit_status`: 130, 143).
+Outside `deferred` (gaitopt used as a library) Python's own handling applies, and
+`is_interrupt` recognises CasADi's wrapped interrupts.
 """
 
 from __future__ import annotations
@@ -18,7 +21,10 @@ import signal
 import sys
 import threading
 
-_state = {"pending": False, "active": False}
+_state = {"pending": False, "active": False, "signal": signal.SIGINT}
+
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""The signals `deferred` takes as a Ctrl-C."""
 
 
 class LateInterrupt(KeyboardInterrupt):
@@ -29,7 +35,20 @@ class LateInterrupt(KeyboardInterrupt):
 def _handler(signum, frame):
     if _state["pending"]:
         raise KeyboardInterrupt   # a second Ctrl-C: now
-    _state["pending"] = True
+    _state.update(pending=True, signal=signum)
+
+
+def exit_status() -> int:
+    """The exit status of a command stopped by the last signal `deferred` took: 130 for
+    Ctrl-C (SIGINT), 143 for SIGTERM, as a shell reports a process those signals end."""
+    return 128 + int(_state["signal"])
+
+
+def interrupted_words(signum: int | None = None) -> str:
+    """'interrupted', or 'interrupted by SIGTERM': the start of the command's last line
+    (for `signum`, by default the last signal `deferred` took)."""
+    signum = _state["signal"] if signum is None else signum
+    return "interrupted" if signum == signal.SIGINT else f"interrupted by {signal.Signals(signum).name}"
 
 
 def pending() -> bool:
@@ -52,34 +71,42 @@ def is_interrupt(error: BaseException) -> bool:
 
 @contextlib.contextmanager
 def deferred():
-    """Ctrl-C sets a flag that `check` raises at the next safe point (main thread only)."""
+    """Ctrl-C (or SIGTERM) sets a flag that `check` raises at the next safe point (main
+    thread only)."""
     if threading.current_thread() is not threading.main_thread() or _state["active"]:
         yield
         return
-    previous = signal.signal(signal.SIGINT, _handler)
-    _state.update(pending=False, active=True)
+    previous = {signum: signal.signal(signum, _handler) for signum in SIGNALS}
+    _state.update(pending=False, active=True, signal=signal.SIGINT)
     try:
         yield
         if _state["pending"]:
             raise LateInterrupt
     finally:
-        signal.signal(signal.SIGINT, previous)
-        _state.update(pending=False, active=False)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        _state.update(pending=False, active=False)   # `signal` stays: the exit status reads it
 
 
 @contextlib.contextmanager
 def immediate():
-    """Within `deferred`: Ctrl-C raises at once (for waits that never reach a `check`,
+    """Within `deferred`: Ctrl-C (or SIGTERM) raises at once (for waits that never reach a `check`,
     such as waiting on a Dask cluster)."""
     if not _state["active"]:
         yield
         return
     check()
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    previous = {signum: signal.signal(signum, _at_once) for signum in SIGNALS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _at_once(signum, frame):
+    _state["signal"] = signum
+    raise KeyboardInterrupt
 
 
 def quiet_exit() -> None:

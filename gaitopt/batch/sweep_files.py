@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from gaitopt.model.key_paths import set_dotted, suggest
-from gaitopt.model.keys import ProblemError
+from gaitopt.model.keys import ProblemError, toml_value
 from gaitopt.model.problem import from_dict, load, read_toml
 from gaitopt.periodic.basins import COORDINATES
 
@@ -131,7 +131,7 @@ def sample_values(source, key, spec, count, rng) -> np.ndarray:
     from scipy.stats import truncnorm
 
     if not isinstance(spec, dict) or spec.get("distribution") not in DISTRIBUTIONS:
-        raise _error(source, key, f"{spec!r}: a table with distribution = one of {', '.join(DISTRIBUTIONS)}")
+        raise _error(source, key, f"{toml_value(spec)}: a table with distribution = one of {', '.join(DISTRIBUTIONS)}")
     allowed = {"distribution", "low", "high", "count"}
     if spec["distribution"] == "normal":
         allowed |= {"mean", "std"}
@@ -142,18 +142,18 @@ def sample_values(source, key, spec, count, rng) -> np.ndarray:
     low, high = spec.get("low", -math.inf), spec.get("high", math.inf)
     for name, bound in (("low", low), ("high", high)):
         if name in spec and not _is_number(bound):
-            raise _error(source, f"{key}.{name}", f"{bound!r}: a finite number")
+            raise _error(source, f"{key}.{name}", f"{toml_value(bound)}: a finite number")
     if not low < high:
-        raise _error(source, key, f"low = {low!r} must be below high = {high!r}")
+        raise _error(source, key, f"low = {toml_value(low)} must be below high = {toml_value(high)}")
     if spec["distribution"] == "uniform":
         if not (math.isfinite(low) and math.isfinite(high)):
             raise _error(source, key, "a uniform distribution needs both low and high")
         return rng.uniform(low, high, count)
     mean, std = spec.get("mean"), spec.get("std")
     if not _is_number(mean):
-        raise _error(source, f"{key}.mean", f"{mean!r}: a normal distribution needs a finite mean")
+        raise _error(source, f"{key}.mean", f"{toml_value(mean)}: a normal distribution needs a finite mean")
     if not (_is_number(std) and std > 0):
-        raise _error(source, f"{key}.std", f"{std!r}: a normal distribution needs std > 0")
+        raise _error(source, f"{key}.std", f"{toml_value(std)}: a normal distribution needs std > 0")
     a, b = (low - mean) / std, (high - mean) / std
     if not ndtr(b) - ndtr(a) > 1e-9:
         raise _error(source, key, f"[{low:g}, {high:g}] lies more than 6 standard deviations from the mean "
@@ -178,7 +178,7 @@ def _values(source, where, table, rng) -> list:
         grid = table["grid"]
         if not (isinstance(grid, list) and len(grid) == 3 and _is_number(grid[0]) and _is_number(grid[1])
                 and isinstance(grid[2], int) and not isinstance(grid[2], bool) and grid[2] >= 1):
-            raise _error(source, f"{where}.grid", f"{grid!r}: [start, stop, count], count an integer >= 1")
+            raise _error(source, f"{where}.grid", f"{toml_value(grid)}: [start, stop, count], count an integer >= 1")
         return [float(v) for v in np.linspace(grid[0], grid[1], grid[2])]
     if "distribution" in table:
         count = table.get("count")
@@ -246,19 +246,19 @@ def load_sweep(path) -> Sweep:
     try:
         task = Task(raw["task"])
     except ValueError:
-        raise _error(source, "task", f"{raw['task']!r}: one of {', '.join(t.value for t in Task)}") from None
+        raise _error(source, "task", f"{toml_value(raw['task'])}: one of {', '.join(t.value for t in Task)}") from None
     options = _task_options(source, raw, task)
     batch_size = raw.get("batch_size", 10)
     if not _count(1)(batch_size):
-        raise _error(source, "batch_size", f"{batch_size!r}: an integer >= 1")
+        raise _error(source, "batch_size", f"{toml_value(batch_size)}: an integer >= 1")
     seed = raw.get("seed", 0)
     if not _count(0)(seed):
-        raise _error(source, "seed", f"{seed!r}: an integer >= 0")
+        raise _error(source, "seed", f"{toml_value(seed)}: an integer >= 0")
     for key, kind, words in (("base", str, "a problem file's path"), ("set", dict, "a table of dotted keys"),
                              ("population", dict, "a table"), ("vary", list, "an array of tables ([[vary]])"),
                              ("name", str, "a string")):
         if key in raw and not isinstance(raw[key], kind):
-            raise _error(source, key, f"{raw[key]!r}: must be {words}")
+            raise _error(source, key, f"{toml_value(raw[key])}: must be {words}")
     if not all(isinstance(table, dict) for table in raw.get("vary", [])):
         raise _error(source, "vary", "each [[vary]] entry must be a table")
     rng = np.random.default_rng(seed)
@@ -274,7 +274,7 @@ def load_sweep(path) -> Sweep:
     sampled = set(people[0] or ())
     for i, (key, _) in enumerate(columns):
         if key in sampled:
-            raise _error(source, f"vary[{i}].key", f"{key!r} is sampled by [population] already: vary it there or "
+            raise _error(source, f"vary[{i}].key", f"{toml_value(key)} is sampled by [population] already: vary it there or "
                          "here, not both")
     points = _points(source, base.raw, people, columns, task, options)
     return Sweep(source, raw.get("name", path.stem), task, options, batch_size, tuple(points), str(base_path))
@@ -292,13 +292,13 @@ def _task_options(source, raw: dict, task: Task) -> dict:
                          f"{', '.join(allowed)}")
         test, words = OPTION_RULES[key]
         if not test(value):
-            raise _error(source, f"task_options.{key}", f"{value!r}: must be {words}")
+            raise _error(source, f"task_options.{key}", f"{toml_value(value)}: must be {words}")
     if task is Task.CONTINUE:
         for key in ("parameter", "start", "stop"):
             if key not in options:
                 raise _error(source, f"task_options.{key}", f"missing: {allowed[key]}")
         if options["start"] == options["stop"]:
-            raise _error(source, "task_options.stop", f"{options['stop']!r}: the same as start; a branch needs "
+            raise _error(source, "task_options.stop", f"{toml_value(options['stop'])}: the same as start; a branch needs "
                          "two different values")
     return options
 
@@ -334,7 +334,7 @@ def _people(source, population: dict | None, base, rng) -> list:
                          + ", ".join(f'"{k}"' for k in allowed))
     count = population.get("count")
     if not (isinstance(count, int) and count >= 1):
-        raise _error(source, "population.count", f"{count!r}: an integer >= 1")
+        raise _error(source, "population.count", f"{toml_value(count)}: an integer >= 1")
     sampled = {key: sample_values(source, f"population.{key}", population[key], count, rng)
                for key in allowed if key in population}
     return [{key: float(values[i]) for key, values in sampled.items()} for i in range(count)]
@@ -346,7 +346,7 @@ def _vary_tables(source, raw: dict):
         if "key" not in table:
             raise _error(source, f"vary[{i}].key", "missing: the dotted problem key to vary")
         if table["key"] in first:
-            raise _error(source, f"vary[{i}].key", f"{table['key']!r} is varied already by vary[{first[table['key']]}]: "
+            raise _error(source, f"vary[{i}].key", f"{toml_value(table['key'])} is varied already by vary[{first[table['key']]}]: "
                          "give all its values in one table")
         first[table["key"]] = i
         yield i, table

@@ -2,7 +2,7 @@
 
 Exit status, for every command: 0 success; 1 no solution or a numerical failure
 (with the solver's status), or an output the system could not write (a full
-disk); 2 bad input or usage; 130 interrupted (with what was
+disk); 2 bad input or usage; 130 interrupted by Ctrl-C, 143 by SIGTERM (with what was
 kept and where).  Every failure is one line on stderr, never a traceback (set
 GAITOPT_DEBUG=1 to see the traceback of an internal error).
 """
@@ -21,7 +21,7 @@ def main(argv: list[str] | None = None, *, exiting: bool = False) -> int:
     """Run the `gaitopt` command (`run_command`); after a Ctrl-C, quietly to the end.
     `exiting`: the process ends with the command (`console`)."""
     code = run_command(argv, exiting)
-    if code == 130:
+    if code in INTERRUPTED:
         interrupts.quiet_exit()
     return code
 
@@ -43,7 +43,8 @@ def run_command(argv: list[str] | None = None, exiting: bool = False) -> int:
     so that a Ctrl-C as the command finishes is answered too, not raised in the return."""
     pending = []
     main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: pending.append(signum)) if main_thread else None
+    previous = ({signum: signal.signal(signum, lambda signum, frame: pending.append(signum))
+                 for signum in interrupts.SIGNALS} if main_thread else {})
     try:
         try:
             one_blas_thread()   # before NumPy loads (gaitopt.base.threads)
@@ -51,16 +52,20 @@ def run_command(argv: list[str] | None = None, exiting: bool = False) -> int:
         except KeyboardInterrupt:
             pending.append(signal.SIGINT)
         if pending:
-            print("gaitopt: interrupted; nothing was written", file=sys.stderr)
-            return 130
+            print(f"gaitopt: {interrupts.interrupted_words(pending[0])}; nothing was written", file=sys.stderr)
+            return 128 + pending[0]
         code = run(argv)
-        if pending and code != 130:
-            print(LATE_INTERRUPT, file=sys.stderr)
-            return 130
+        if pending and code not in INTERRUPTED:
+            print(LATE_INTERRUPT.replace("interrupted", interrupts.interrupted_words(pending[0]), 1), file=sys.stderr)
+            return 128 + pending[0]
         return code
     finally:
-        if main_thread:
-            signal.signal(signal.SIGINT, signal.SIG_IGN if exiting else previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, signal.SIG_IGN if exiting else handler)
+
+
+INTERRUPTED = (128 + signal.SIGINT, 128 + signal.SIGTERM)
+"""The exit statuses of a command stopped by Ctrl-C (130) or SIGTERM (143)."""
 
 
 LATE_INTERRUPT = "gaitopt: interrupted as the command finished; what it printed and wrote is complete"

@@ -4,7 +4,7 @@ command group (gait, branches, amputee, ...), each adding its own subcommands
 
 Exit status, for every command: 0 success; 1 no solution or a numerical failure
 (with the solver's status), or an output the system could not write (a full
-disk); 2 bad input or usage; 130 interrupted (with what was
+disk); 2 bad input or usage; 130 interrupted by Ctrl-C, 143 by SIGTERM (with what was
 kept and where).  Every failure is one line on stderr, never a traceback (set
 GAITOPT_DEBUG=1 to see the traceback of an internal error).
 """
@@ -131,14 +131,14 @@ def main(argv: list[str] | None = None) -> int:
         _error(str(error))
         return 1
     except Interrupted as stop:
-        print(f"gaitopt: interrupted; {stop}", file=sys.stderr)
-        return 130
+        print(f"gaitopt: {interrupts.interrupted_words()}; {stop}", file=sys.stderr)
+        return interrupts.exit_status()
     except interrupts.LateInterrupt:
-        print(LATE_INTERRUPT, file=sys.stderr)
-        return 130
+        print(LATE_INTERRUPT.replace("interrupted", interrupts.interrupted_words(), 1), file=sys.stderr)
+        return interrupts.exit_status()
     except KeyboardInterrupt:
-        print("gaitopt: interrupted; nothing was written", file=sys.stderr)
-        return 130
+        print(f"gaitopt: {interrupts.interrupted_words()}; nothing was written", file=sys.stderr)
+        return interrupts.exit_status()
     except BrokenPipeError:        # the reader of our output went away (e.g. `| head`)
         _quiet_stdout()
         return 0

@@ -135,7 +135,7 @@ def _walked_summary(branch: Branch, parameter: str) -> str | None:
     stable = sum(p.gait.stable for p in branch.points)
     if not judged:
         # (a branch without a stable point said nothing of stability: an outside trial)
-        return f"{stable} stable points, none judged against the walk" if stable else "no stable point"
+        return f"{counted(stable, 'stable point')}, none judged against the walk" if stable else "no stable point"
     walked = [p for p in judged if p.gait.walked]
     text = f"the walker walks it at {len(walked)} of {len(judged)} judged stable points"
     if len(judged) < stable:

@@ -4,7 +4,7 @@ problem loading with its warnings, progress bars (docs/reference/commands.md).
 Exit status: 0 success; 1 no solution or a numerical failure (`Failure`, with the
 solver's status), or an output the system could not write (an OSError: a full
 disk); 2 bad input or usage (`UsageError` and the library's input
-errors); 130 interrupted (`Interrupted` says what was kept and where).  Every
+errors); 130 interrupted by Ctrl-C, 143 by SIGTERM (`Interrupted` says what was kept and where).  Every
 failure is one line on stderr.
 """
 
@@ -38,7 +38,7 @@ class Failure(Exception):
 
 
 class Interrupted(Exception):
-    """Ctrl-C, after the command kept what it could; the message says what and where (exit 130)."""
+    """Ctrl-C, after the command kept what it could; the message says what and where (exit 130; 143 after SIGTERM)."""
 
 
 # ---------------------------------------------------------------------------

@@ -59,7 +59,9 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the step table as JSON, with the walk's "
                    "ground_contact (its steps' margins, as solve gives a gait's; null for the pivot model, which "
                    "is not judged); the command exits 1 after the table where the stance foot would lift off or "
-                   "slip, which is no walk of the model")
+                   "slip in a finished step, which is no walk of the model; a walk that falls gives "
+                   "falling_step_lift_off, where in its last step the foot would leave the ground (null if it "
+                   "would not), which does not change the exit status: the walk fell")
     p.add_argument("--csv", metavar="FILE", help="also write the step table to FILE (.csv)")
     p.set_defaults(run=cmd_simulate)
 
@@ -194,9 +196,11 @@ def cmd_describe(args) -> int:
     masses = " + ".join(f"{leg.name} leg {leg.mass:.4f}" for leg in problem.legs)
     print(f"  walker total {problem.total_mass:.4f} kg = hip {problem.hip_mass:.4f} + {masses}; "
           f"slope {problem.slope_deg:g} deg; contact {out['contact']}")
-    if problem.person is not None:
+    if problem.person is not None and problem.person.prosthetic is not None:
         print(f"  person mass {out['person_mass']:g} kg: the intact person (hip = person.mass - 2 x "
               "physiological leg); the walker carries less when its prosthetic leg is lighter")
+    elif problem.person is not None:
+        print(f"  person mass {out['person_mass']:g} kg: hip = person.mass - 2 x leg")
     print(f"  mass ratio mu = {out['mass_ratio']:.4f}, length ratio beta = {out['length_ratio']:.4f}, "
           f"leg mass ratio nu = {out['leg_mass_ratio']:.4f}, leg length ratio gamma = "
           f"{out['leg_length_ratio']:.4f} (hip-to-centre-of-mass distances, second leg over first)")

@@ -63,9 +63,12 @@ def commands_page(parser: argparse.ArgumentParser) -> str:
     helps = {a.dest: a.help for a in subparsers._choices_actions}
     lines = [HEADER + "# Commands", "", "`gaitopt COMMAND ...`; `gaitopt COMMAND --help` prints the same.", "",
              "Exit status, for every command: 0 success; 1 no solution or a numerical failure (with the "
-             "solver's status), or an output the system could not write (a full disk); 2 bad input or usage; 130 interrupted (Ctrl-C: one line saying what was kept and "
-             "where).  Every failure is one line on stderr, never a traceback.  Output files are checked before "
-             "any work and written whole or not at all; figures are PNG, PDF or SVG by their suffix.", ""]
+             "solver's status), or an output the system could not write (a full disk); 2 bad input or usage; 130 "
+             "interrupted by Ctrl-C, 143 by SIGTERM (`timeout`, `kill`, a scheduler's time limit), with one line "
+             "saying what was kept and where.  Every failure is one line on stderr, never a traceback.  Output "
+             "files are checked before any work and written whole or not at all; figures are PNG, PDF or SVG by "
+             "their suffix.  `animate` draws a gait that is no walk of the model (its foot would lift off or "
+             "slip) all the same, saying so, and exits 0: the drawing is what was asked for.", ""]
     for name, sub in subparsers.choices.items():
         lines += [f"## `gaitopt {name}`", "", _cell(helps.get(name, "")), "", "| argument | meaning |", "|---|---|"]
         for action in sub._actions:

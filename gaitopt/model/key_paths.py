@@ -14,6 +14,7 @@ from typing import Any
 
 from gaitopt.model.keys import (
     FOOT_KEYS,
+    FOOT_KIND_KEY,
     LEG_KEYS,
     PERSON_KEYS,
     PROSTHESIS_KEYS,
@@ -21,6 +22,7 @@ from gaitopt.model.keys import (
     TOP_KEYS,
     FootKind,
     ProblemError,
+    toml_value,
 )
 
 
@@ -281,7 +283,8 @@ def differing_keys(a: dict, b: dict, rel: float = 1e-12) -> list[str]:
 
     def default(path: str):   # a top-level or leg key's default, which an absent key takes
         *table, name = path.split(".")
-        keys = TOP_KEYS if not table else LEG_KEYS if table[0] in ("leg", "legs") and table[-1] != "foot" else ()
+        keys = (TOP_KEYS if not table else LEG_KEYS if table[0] in ("leg", "legs") and table[-1] != "foot"
+                else (FOOT_KIND_KEY,) if table[0] in ("leg", "legs") else ())   # no foot table: a point foot
         return next((k.default for k in keys if k.name == name), MISSING)
 
     left, right = flat(a), flat(b)
@@ -293,6 +296,6 @@ def differing_keys(a: dict, b: dict, rel: float = 1e-12) -> list[str]:
         if MISSING in (x, y) and same(default(path), y if x is MISSING else x):
             continue   # written in one file as its default, left out in the other: the same walker
         (one if MISSING in (x, y) else both).append(
-            f"{path} = {'absent' if x is MISSING else repr(x)} against {'absent' if y is MISSING else repr(y)}")
+            f"{path} = {'absent' if x is MISSING else toml_value(x)} against {'absent' if y is MISSING else toml_value(y)}")
     return both + one
 

@@ -5,6 +5,7 @@ reference (docs/reference/keys.md) all read these tables (docs/problem-files.md)
 from __future__ import annotations
 
 import enum
+import json
 import math
 import numbers
 import unicodedata
@@ -31,6 +32,20 @@ class ProblemError(ValueError):
         self.source, self.key, self.reason = source, key, message
         where = f"{source}: " if source else ""
         super().__init__(f"{where}{message}")
+
+
+def toml_value(value: Any) -> str:
+    """A value as a TOML file writes it, for messages: true, "abc", [1, 2], {a = 1}
+    (Python's repr would say True and 'abc', which the file does not)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):   # JSON's escapes are TOML's: a newline stays \n, on one line
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {toml_value(v)}" for k, v in value.items()) + "}"
+    return repr(value)
 
 
 REQUIRED = object()
@@ -99,7 +114,7 @@ class Key:
     def check(self, source: str, path: str, value: Any) -> Any:
         """The value converted to this key's type, or a ProblemError."""
         def fail(hint=""):
-            raise ProblemError(source, f"key '{path}' = {value!r}: must be {self.allowed()}"
+            raise ProblemError(source, f"key '{path}' = {toml_value(value)}: must be {self.allowed()}"
                                + (f" ({self.unit})" if self.unit else "") + hint, path)
 
         if self.type is str:

@@ -38,6 +38,7 @@ from gaitopt.model.keys import (
     ContactModel,
     PivotImpact,
     ProblemError,
+    toml_value,
 )
 from gaitopt.model.validation import check_foot, check_table, lumped_from_person
 
@@ -172,7 +173,7 @@ def read_toml(path: str | Path, what: str = "problem file", allowed=None) -> dic
     path = Path(path)
     source = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")   # a byte-order mark (Windows editors write one) is no statement
     except FileNotFoundError:
         from gaitopt.model.shipped import missing_file_hint
 
@@ -335,7 +336,7 @@ def from_dict(raw: dict, source: str = "") -> Problem:
     elif first in names:
         first_index = names.index(first)
     else:
-        raise ProblemError(source, f"key 'first_stance' = {first!r}: must be one of "
+        raise ProblemError(source, f"key 'first_stance' = {toml_value(first)}: must be one of "
                            + ", ".join(f'"{n}"' for n in names), "first_stance")
     return Problem(
         name=values["name"] or (Path(source).stem if source else "problem"),

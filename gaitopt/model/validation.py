@@ -37,6 +37,7 @@ from gaitopt.model.keys import (
     SEGMENT_KEYS,
     Key,
     ProblemError,
+    toml_value,
 )
 from gaitopt.model.segment_tables import Sex, segment_table, segments_from_height
 from gaitopt.model.shapes import QUARTER_TURN, FootKind
@@ -85,7 +86,7 @@ def check_foot(source: str, prefix: str, table: Any, leg_length: float) -> Foot:
             allowed = f"its keys: {', '.join(sorted(names))}" if len(names) > 1 else "its only key is kind"
             article = "an" if kinds[0][0] in "aeiou" else "a"
             raise ProblemError(source, f"key '{prefix}.{name}' belongs to {article} {' or '.join(kinds)} foot, and "
-                               f"this foot is {kind_value!r} ({allowed}); remove the key or give another kind",
+                               f"this foot is {toml_value(kind_value)} ({allowed}); remove the key or give another kind",
                                f"{prefix}.{name}")
     values = check_table(source, prefix, table, keys)
     values.pop("kind")

@@ -39,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from gaitopt.model import shipped
-from gaitopt.model.keys import ProblemError
+from gaitopt.model.keys import ProblemError, toml_value
 from gaitopt.model.problem import read_toml
 
 DOF_PER_NODE = 3
@@ -258,11 +258,11 @@ def load_materials(path=MATERIALS) -> dict[str, Material]:
                 raise ProblemError(str(path), f"material '{name}': missing key '{key}'", f"{name}.{key}")
         allowable = table["allowable_stress"]
         if allowable != "unknown" and not (isinstance(allowable, (int, float)) and allowable > 0):
-            raise ProblemError(str(path), f"key '{name}.allowable_stress' = {allowable!r}: a stress > 0 Pa or "
+            raise ProblemError(str(path), f"key '{name}.allowable_stress' = {toml_value(allowable)}: a stress > 0 Pa or "
                                "\"unknown\"", f"{name}.allowable_stress")
         for key in ("density", "youngs_modulus"):
             if not (isinstance(table[key], (int, float)) and table[key] > 0):
-                raise ProblemError(str(path), f"key '{name}.{key}' = {table[key]!r}: must be a number > 0",
+                raise ProblemError(str(path), f"key '{name}.{key}' = {toml_value(table[key])}: must be a number > 0",
                                    f"{name}.{key}")
         out[name] = Material(name, table.get("description", name), float(table["density"]),
                              float(table["youngs_modulus"]), float(table["poisson_ratio"]),
@@ -342,7 +342,7 @@ def finite_numbers(source, key: str, value, what: str) -> np.ndarray:
         except ValueError:   # a ragged list
             array = None
     if array is None or not np.all(np.isfinite(array)):
-        raise ProblemError(source, f"key '{key}' = {value!r}: {what}, finite numbers", key)
+        raise ProblemError(source, f"key '{key}' = {toml_value(value)}: {what}, finite numbers", key)
     return array
 
 

@@ -34,7 +34,7 @@ def _without_timing(rows):
 @pytest.mark.parametrize("text, fragment", [
     ('base = "x.toml"\ntask = "solve"\ncolour = 1\n', "key 'colour': unknown"),
     ('task = "solve"\n', "key 'base': missing"),
-    ('base = "{goswami}"\ntask = "dance"\n', "key 'task': 'dance'"),
+    ('base = "{goswami}"\ntask = "dance"\n', "key 'task': \"dance\""),
     ('base = "{goswami}"\ntask = "solve"\n[task_options]\ntarget = "interleg"\n',
      "key 'task_options.target': not an option of task solve"),
     ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\ndistribution = "cauchy"\ncount = 3\n',
@@ -57,7 +57,7 @@ def _without_timing(rows):
     ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0]\ngrid = [2.0, 4.0, 3]\n',
      "give one of values, grid or distribution, not values and grid"),
     ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0]\n'
-     '[[vary]]\nkey = "slope_deg"\nvalues = [4.0]\n', "key 'vary[1].key': 'slope_deg' is varied already by vary[0]"),
+     '[[vary]]\nkey = "slope_deg"\nvalues = [4.0]\n', "key 'vary[1].key': \"slope_deg\" is varied already by vary[0]"),
     ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\nvalues = [3.0, 3.0]\n',
      "is the same problem as point 0: a value repeats"),
     ('base = "{goswami}"\ntask = "continue"\n[task_options]\nparameter = "slope_deg"\nstart = 3.0\nstop = 3.0\n',
@@ -67,7 +67,7 @@ def _without_timing(rows):
      "is the same problem as point 0: a value repeats"),
     ('base = "{mid}"\ntask = "solve"\n[population]\ncount = 2\n'
      '"person.mass" = {{distribution = "normal", mean = 80.0, std = 5.0}}\n[[vary]]\nkey = "person.mass"\n'
-     'values = [70.0]\n', "key 'vary[0].key': 'person.mass' is sampled by [population] already"),
+     'values = [70.0]\n', "key 'vary[0].key': \"person.mass\" is sampled by [population] already"),
 ])
 def test_bad_sweep_files_are_refused_by_name(tmp_path, capsys, text, fragment):
     path = tmp_path / "bad.toml"

@@ -31,9 +31,9 @@ def one_error_line(err: str) -> str:
     return lines[0]
 
 
-def interrupt_after(seconds: float) -> threading.Timer:
-    """Ctrl-C to this process after `seconds` (a terminal's SIGINT)."""
-    timer = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
+def interrupt_after(seconds: float, signum: int = signal.SIGINT) -> threading.Timer:
+    """Ctrl-C (a terminal's SIGINT, or another signal) to this process after `seconds`."""
+    timer = threading.Timer(seconds, lambda: os.kill(os.getpid(), signum))
     timer.start()
     return timer
 
@@ -280,6 +280,26 @@ def test_ctrl_c_in_simulate_keeps_the_finished_steps(tmp_path, capsys):
     assert kept > 0 and f"in {table}" in line
     assert len(table.read_text().splitlines()) == kept + 1
     assert [p.name for p in tmp_path.iterdir()] == ["steps.csv"]
+
+
+def test_sigterm_keeps_what_was_finished_as_ctrl_c_does(capsys, tmp_path):
+    """SIGTERM (what `timeout`, `kill` and a batch scheduler's time limit send) is taken as
+    a Ctrl-C: the points so far are kept and said where, exit 143 (an outside trial: the
+    command died silently and the computed points were lost)."""
+    assert main(["solve", "goswami"]) == 0      # warm the memoised functions, as below
+    capsys.readouterr()
+    table = tmp_path / "points.csv"
+    timer = interrupt_after(3.0, signal.SIGTERM)
+    try:
+        code = main(["continue", "goswami", "--param", "slope_deg", "--from", "3", "--to", "5.1",
+                     "--max-period", "16", "--csv", str(table)])
+    finally:
+        timer.cancel()
+    assert code == 143
+    assert one_error_line(capsys.readouterr().err) == \
+        f"gaitopt: interrupted by SIGTERM; the points computed so far are in {table}"
+    assert len(table.read_text().splitlines()) > 2
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL   # the command's handler is gone
 
 
 def test_ctrl_c_in_continue_without_an_output_does_not_claim_to_keep_points(capsys):

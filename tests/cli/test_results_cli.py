@@ -218,7 +218,7 @@ def test_a_gait_solved_from_another_folder_starts_a_continuation(capsys, monkeyp
     (["continue", "goswami", "--set", "slope_deg=3.1", "--param", "leg.mass", "--to", "6", "--start", "{gait}"],
      "(slope_deg = 3.0 against 3.1, saved against given)"),
     (["continue", "rollover_gain08", "--param", "slope_deg", "--to", "4", "--start", "{gait}"],
-     "leg.foot.kind = 'point' against 'rollover'"),
+     "leg.foot.kind = \"point\" against \"rollover\""),
     (["continue", "goswami", "--param", "slope_deg", "--from", "4", "--to", "5", "--start", "{gait}"],
      "the gait is at slope_deg = 3, not --from 4"),
     (["continue", "goswami", "--param", "slope_deg", "--to", "5", "--start", "{gait}", "--period", "2"],

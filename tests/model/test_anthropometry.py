@@ -185,3 +185,16 @@ def test_an_implausible_person_still_solves_with_one_warning_line(edit, finding,
         assert len(warnings) == 1 and finding in warnings[0] and "outside human ranges" in warnings[0], argv
         assert code in (0, 1) and "Traceback" not in err
     assert load(path).warnings() and not load(ROOT / "problems" / "amputee_mid.toml").warnings()
+
+
+def test_describe_speaks_of_a_prosthetic_leg_only_for_an_amputee(capsys, tmp_path):
+    """An outside trial: a person with two intact legs was told the walker carries less
+    when its prosthetic leg is lighter."""
+    path = tmp_path / "tall.toml"
+    path.write_text('slope_deg = 2.0\n[person]\nheight = 2.05\nmass = 130.0\n[leg.foot]\nkind = "arc"\nradius = 0.3\n'
+                    'hindfoot_arc = 0.03\nforefoot_arc = 0.1\n')
+    assert main(["describe", str(path)]) == 0
+    line = next(line for line in capsys.readouterr().out.splitlines() if "person mass" in line)
+    assert "prosthetic" not in line and "hip = person.mass - 2 x leg" in line
+    assert main(["describe", "amputee_mid"]) == 0
+    assert "the walker carries less when its prosthetic leg is lighter" in capsys.readouterr().out

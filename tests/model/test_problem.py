@@ -1,5 +1,6 @@
 """Problem files: loading, overrides and every kind of bad input."""
 
+import dataclasses
 import math
 import subprocess
 import sys
@@ -183,7 +184,7 @@ def error_of(text, overrides=None):
     (("kind = \"point\"", "kind = \"wheel\""), "leg.foot.kind", '"point", "rollover"'),
     # A key of another kind of foot says whose it is.
     (("kind = \"point\"", "kind = \"point\"\ngain = 1.0"), "leg.foot.gain",
-     "belongs to a parabola foot, and this foot is 'point' (its only key is kind)"),
+     'belongs to a parabola foot, and this foot is "point" (its only key is kind)'),
     (("kind = \"point\"", "kind = \"point\"\ngainn = 1.0"), "leg.foot.gainn", "unknown key"),
     (("name = \"test walker\"", "name = \"x\"\nslop_deg = 2"), "slop_deg", "did you mean 'slope_deg'"),
 ])
@@ -206,7 +207,7 @@ def test_setting_a_foot_kind_drops_the_old_kinds_keys():
     for given in ({"leg.foot.hindfoot_gain": 1.0, "leg.foot.kind": "point"},
                   {"leg.foot.kind": "point", "leg.foot.hindfoot_gain": 1.0}):
         assert "'leg.foot.hindfoot_gain'" in error_of(ROLLOVER, given)
-    assert "'leg.foot.kind' = 'wheel'" in error_of(ROLLOVER, {"leg.foot.kind": "wheel"})
+    assert "'leg.foot.kind' = \"wheel\"" in error_of(ROLLOVER, {"leg.foot.kind": "wheel"})
 
 
 @pytest.mark.parametrize("edit, fragment", [
@@ -234,7 +235,7 @@ def test_bad_arc_and_parabola():
 
 
 @pytest.mark.parametrize("edit, fragment", [
-    (("first_stance = \"prosthetic\"", "first_stance = \"left\""), "'first_stance' = 'left'"),
+    (("first_stance = \"prosthetic\"", "first_stance = \"left\""), "'first_stance' = \"left\""),
     (("[legs.prosthetic]", "[legs.prosthetic]\nfoo = 1"), "unknown key 'legs.prosthetic.foo'"),
 ])
 def test_bad_two_leg_files(edit, fragment):
@@ -252,7 +253,7 @@ def test_layout_errors():
 
 def test_bad_overrides():
     # A name with a newline split the one-line messages (an outside trial): on one line.
-    assert "key 'name' = 'a\\nb': must be a string; on one line, without control characters" in \
+    assert "key 'name' = \"a\\nb\": must be a string; on one line, without control characters" in \
         error_of(GOSWAMI, {"name": "a\nb"})
     assert loads(GOSWAMI, {"name": "Gait é☃"}, source="walker.toml").name == "Gait é☃"   # any printable text
     assert "unknown key 'leg.foot.forefoot_gian'" in error_of(ROLLOVER, {"leg.foot.forefoot_gian": 1})
@@ -353,7 +354,35 @@ def test_differing_keys_are_the_files_own_a_default_written_out_is_no_difference
 
     a = {"name": "a", "slope_deg": 3.0, "gravity": 9.81, "leg": {"mass": 5, "foot": {"kind": "point"}}}
     b = {"name": "b", "slope_deg": 3.1, "leg": {"mass": 5.0, "foot": {"kind": "arc", "radius": 0.3}}}
-    assert differing_keys(a, b) == ["leg.foot.kind = 'point' against 'arc'", "slope_deg = 3.0 against 3.1",
+    assert differing_keys(a, b) == ['leg.foot.kind = "point" against "arc"', "slope_deg = 3.0 against 3.1",
                                     "leg.foot.radius = absent against 0.3"]
     assert differing_keys(a, dict(a, gravity=1.0)) == ["gravity = 9.81 against 1.0"]
     assert differing_keys({"gravity": 1.0}, {}) == ["gravity = 1.0 against absent"]
+    # A leg without a foot table has a point foot (an outside trial: a file that left it out
+    # was said to differ from one that wrote kind = "point")
+    assert differing_keys({"leg": {"mass": 5}}, {"leg": {"mass": 5, "foot": {"kind": "point"}}}) == []
+    assert differing_keys({"leg": {"mass": 5}}, {"leg": {"mass": 5, "foot": {"kind": "arc", "radius": 0.3}}}) == \
+        ['leg.foot.kind = absent against "arc"', "leg.foot.radius = absent against 0.3"]
+
+
+def test_messages_quote_values_as_the_file_writes_them(tmp_path):
+    """true, not Python's True; "abc", not 'abc' (an outside trial)."""
+    from gaitopt.model.keys import toml_value
+
+    assert [toml_value(v) for v in (True, False, "a\"b", [1, 2.5, "x"], {"a": 1}, 0.1, float("nan"))] == \
+        ["true", "false", '"a\\"b"', '[1, 2.5, "x"]', "{a = 1}", "0.1", "nan"]
+    path = tmp_path / "p.toml"
+    path.write_text('slope_deg = 3.0\nhip_mass = true\n[leg]\nmass = 5.0\nlength = 1.0\ncom_from_ankle = 0.5\n')
+    with pytest.raises(ProblemError, match="key 'hip_mass' = true: must be a number > 0"):
+        load(path)
+
+
+def test_a_problem_file_with_a_byte_order_mark_is_read(tmp_path):
+    """Windows editors start a UTF-8 file with a byte-order mark, which TOML itself refuses
+    (an outside trial: 'Invalid statement (at line 1, column 1)')."""
+    text = 'slope_deg = 2.5\nhip_mass = 10.0\n[leg]\nmass = 5.0\nlength = 1.0\ncom_from_ankle = 0.5\n'
+    plain, marked = tmp_path / "plain.toml", tmp_path / "marked.toml"
+    plain.write_text(text, encoding="utf-8")
+    marked.write_text(text, encoding="utf-8-sig")
+    assert marked.read_bytes().startswith(b"\xef\xbb\xbf")
+    assert dataclasses.replace(load(marked), name="", source="") == dataclasses.replace(load(plain), name="", source="")

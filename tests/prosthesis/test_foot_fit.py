@@ -174,10 +174,10 @@ def test_catalogue_holds_the_thesis_tables():
     # An outside trial: NaN and inf ran the whole fit (CasADi's NaN warnings, RMS nan), a
     # string or a ragged list was an internal error, and sole = "false" counted as true.
     (lambda t: t.replace("thickness = 0.006", "thickness = nan"), "key 'parts[3].thickness' = nan"),
-    (lambda t: t.replace("thickness = 0.006", 'thickness = "thick"'), "key 'parts[3].thickness' = 'thick'"),
+    (lambda t: t.replace("thickness = 0.006", 'thickness = "thick"'), "key 'parts[3].thickness' = \"thick\""),
     (lambda t: t.replace("width = 0.05", "width = inf", 1), "key 'parts[0].width' = inf"),
     (lambda t: t.replace("clamp = [0.01, 0.12]", "clamp = [nan, 0.12]"), "key 'clamp' = [nan, 0.12]"),
-    (lambda t: t.replace("clamp = [0.01, 0.12]", 'clamp = "top"'), "key 'clamp' = 'top'"),
+    (lambda t: t.replace("clamp = [0.01, 0.12]", 'clamp = "top"'), "key 'clamp' = \"top\""),
     (lambda t: t.replace("centreline = [[0.01, 0.0], [-0.005, -0.03]]", "centreline = [[0.01, 0.0], [nan, -0.03]]"),
      "centreline' = [[0.01, 0.0], [nan, -0.03]]"),
     (lambda t: t.replace("centreline = [[0.01, 0.0], [-0.005, -0.03]]", "centreline = [[0.01, 0.0], [-0.005]]"),
