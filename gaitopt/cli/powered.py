@@ -113,9 +113,6 @@ def cmd_optimize(args) -> int:
         gait = optimize(problem, settings)
     except KeyboardInterrupt:
         raise Interrupted("nothing was written (optimize writes its result only when it has it)") from None
-    if problem.friction_coefficient is not None:   # a new user's trial: it was ignored without a word
-        print(f"gaitopt: warning: the optimisation does not bound the friction the powered gait needs; "
-              f"friction_coefficient = {problem.friction_coefficient:g} is checked on its answer", file=sys.stderr)
     if save is not None:
         gait.save(save)
     if args.json:
@@ -275,5 +272,7 @@ def report(gait) -> None:
         print(f"independent simulation of the controls: back to the first state within "
               f"{gait.verification_error:.1e}", file=out)
     if math.isfinite(gait.friction_needed):
-        print(f"friction needed {gait.friction_needed:.4g} ({gait.friction_place}; the optimisation does not "
-              "bound it)", file=out)
+        mu = gait.problem.friction_coefficient
+        bound = (f"the optimisation keeps it within friction_coefficient {mu:g}" if mu is not None
+                 else "unbounded: the problem has no friction_coefficient")
+        print(f"friction needed {gait.friction_needed:.4g} ({gait.friction_place}; {bound})", file=out)

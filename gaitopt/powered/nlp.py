@@ -49,6 +49,11 @@ in units of M sqrt(g L) (the momentum of the walker at a pendulum's speed), wher
 asks for it (`landing`)."""
 
 
+FRICTION_MARGIN = 0.01
+"""The share of the friction coefficient the NLP leaves unused (`friction_cone`), so that
+the friction the feet need between its substeps stays within it."""
+
+
 CLEARANCE_RAMP = 0.05
 """How far ahead of the heel-strike gap (in shorter-leg lengths) the swing clearance is
 reached (a tanh ramp)."""
@@ -144,7 +149,12 @@ class PoweredNLP:
         # launches the walker), so that the optima that do not are found as before.
         pressing = (system.impact_normals / (problem.total_mass * np.sqrt(problem.gravity * shorter))
                     - IMPACT_NORMAL_MARGIN if landing else ca.MX(0, 1))
-        ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T, force, coming_down, pressing))
+        # With the problem's friction_coefficient: the ground's force on the stance foot at the
+        # substeps, the collision's impulse on the leading foot and the push on the trailing one
+        # inside the friction cone (|F_t| <= mu F_n, which keeps F_n >= 0 too), by a margin that
+        # holds between the substeps (the independent simulation checks it throughout).
+        cone = friction_cone(system, problem, shorter) if problem.friction_coefficient is not None else ca.MX(0, 1)
+        ineq = of(ca.vertcat(system.gaps, system.phase_margins, lift.T, force, coming_down, pressing, cone))
         n_gap = system.gaps.size1()
         g.append(ineq)
         lbg.append(np.concatenate([np.full(n_gap, min_gap), np.zeros(ineq.size1() - n_gap)]))
@@ -223,6 +233,23 @@ class PoweredNLP:
         sol = self.solver(x0=x0, p=pv, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
         x = np.array(sol["x"], dtype=float).ravel()
         return x[:self.system.n_w] * self.scale, self.solver.stats(), float(sol["f"])
+
+
+def friction_cone(system, problem, shorter: float) -> ca.MX:
+    """mu' F_n -+ F_t >= 0 (scaled) for the stance foot's force at every substep, the leading
+    foot's impulse at every heel strike and, with a push-off, the trailing foot's push, with
+    mu' the problem's friction_coefficient less `FRICTION_MARGIN` of it."""
+    grip = problem.friction_coefficient * (1 - FRICTION_MARGIN)
+    weight = problem.total_mass * problem.gravity
+    momentum = problem.total_mass * np.sqrt(problem.gravity * shorter)
+    rows = []
+    for tangential, normal, unit in [(system.tangential_reactions, system.normal_reactions, weight),
+                                     (system.impact_tangentials, system.impact_normals, momentum)]:
+        rows += [(grip * normal - tangential) / unit, (grip * normal + tangential) / unit]
+    if system.push_off:
+        rows += [(grip * system.pushes[1, :] - system.pushes[0, :]).T / momentum,
+                 (grip * system.pushes[1, :] + system.pushes[0, :]).T / momentum]
+    return ca.vertcat(*rows)
 
 
 @functools.lru_cache(maxsize=8)

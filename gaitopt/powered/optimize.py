@@ -118,7 +118,10 @@ def solve_from(problem: Problem, settings: PoweredSettings, plan, w0, p, min_gap
             return PoweredGait(converged=False, verdict=Verdict.NLP_FAILED,
                                reason=f"Ipopt did not solve the NLP ({status})" + (
                                    "; it was solved again with the stance foot kept pressed on the ground, as the "
-                                   "optimum without that pulls the foot off it" if "pressed" in asked else ""),
+                                   "optimum without that pulls the foot off it" if "pressed" in asked else "") + (
+                                   f"; the feet's friction is bounded by friction_coefficient = "
+                                   f"{problem.friction_coefficient:g}, which the targets may need more than"
+                                   if problem.friction_coefficient is not None else ""),
                                solve_time=time.perf_counter() - began, **base)
         gait = describe(system, w, p, min_gap, began, base)
         flag = RESOLVED_BY.get(gait.verdict)

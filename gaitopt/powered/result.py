@@ -109,7 +109,8 @@ class PoweredGait(MultiplierStability):
     friction_needed: float = math.nan
     """The least coefficient of static friction that holds the feet, in stance and at the
     heel strikes' impulses, from the verifying simulation (`verify.Replay.friction_needed`;
-    the NLP does not bound it)."""
+    the NLP keeps it within the problem's friction_coefficient when it has one,
+    `nlp.friction_cone`)."""
     impact_friction_needed: float = math.nan
     """Its part at the heel strikes: the largest |P_t / P_n| of the ground's impulses on the
     leading foot and, with a push-off, on the trailing foot (`verify.Replay`)."""

@@ -28,6 +28,7 @@ from gaitopt.model.walker import BODY_SIZE, step_functions, swap_roles
 from gaitopt.periodic.shooting import PhasePlan, StepPlan, return_map_jacobian
 from gaitopt.powered.actuators import TORQUES, Actuator
 from gaitopt.powered.dynamics import (
+    actuated_ground_reaction,
     actuated_normal_reaction,
     actuated_substeps,
     powered_heel_strike,
@@ -94,6 +95,7 @@ class PoweredSystem:
         self._functions = {}
         equations, spacing, gaps, margins, clearances, self.steps = [], [], [], [], [], []
         self._reactions, self._strike_rates, self._impact_normals = [], [], []
+        self._tangentials, self._impact_tangentials, self._pushes = [], [], []
         for k, step in enumerate(plan):
             self.steps.append(self._add_step(k, step, w, feet, p[:BODY_SIZE], equations, spacing, gaps,
                                              margins, clearances))
@@ -106,6 +108,11 @@ class PoweredSystem:
         # The normal component of the ground's impulse on the leading foot at each heel strike
         # (N s): the collision must press it on the ground (a push-off can launch the walker).
         self.impact_normals = ca.vertcat(*self._impact_normals)
+        # Along the slope, beside them (N, N s), and the push-off's impulse on the trailing
+        # foot (a row of tangential and a row of normal components): what friction must hold.
+        self.tangential_reactions = ca.vertcat(*self._tangentials)
+        self.impact_tangentials = ca.vertcat(*self._impact_tangentials)
+        self.pushes = ca.horzcat(*self._pushes)
         self.equations = ca.vertcat(*equations)
         self.spacing = ca.vertcat(*spacing) if spacing else ca.MX(0, 1)
         self.gaps = ca.vertcat(*gaps)
@@ -146,6 +153,8 @@ class PoweredSystem:
                 x_end = states[:, -1]
                 reaction = actuated_normal_reaction(phase.kind)
                 self._reactions += [reaction(states[:, m], body, seg, u) for m in range(phase.rk_steps + 1)]
+                ground = actuated_ground_reaction(phase.kind)
+                self._tangentials += [ground(states[:, m], body, seg, u)[0] for m in range(phase.rk_steps + 1)]
                 # The swing foot's height and gap at the interval's start (but the step's first)
                 # and at its Runge-Kutta substeps: where the NLP may keep it above the ground.
                 # Not in the step's last interval, where it comes down to strike.
@@ -173,6 +182,8 @@ class PoweredSystem:
                         work[Actuator.PUSH_OFF].append(push_work)
                     equations.append(guard[0])
                     self._impact_normals.append(grounds[1, 0])
+                    self._impact_tangentials.append(grounds[0, 0])
+                    self._pushes.append(grounds[:, 1])
                     self._strike_rates.append(strike_rate(phase.kind, f.guard)(x_end, body, seg, swing_foot, u))
                     equations.append(x_plus - w[self.columns[(k + 1) % len(self.plan)][0][0].node])
                     gaps.append(guard[1])

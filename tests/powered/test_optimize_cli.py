@@ -276,31 +276,34 @@ def test_an_optimum_at_the_least_step_comes_down_onto_the_slope(capsys):
     # An outside trial's own replay of the controls: its stance foot needs friction 2.05; the
     # heel strike of so short a step (legs nearly upright, the collision taking mostly the
     # horizontal momentum) needs more, 9.88.
-    assert "friction needed 9.88" in out and "(at heel strike;" in out
+    assert "friction needed 9.884 (at heel strike; unbounded: the problem has no friction_coefficient)" in out
+    # With friction_coefficient 1 the NLP keeps the feet in the friction cone (by its 1 % margin):
+    # another optimum, whose feet hold.
     assert main(["optimize", "goswami", "--set", "slope_deg=0", "--step-period", "0.05", "--quiet",
-                 "--set", "friction_coefficient=1.0"]) == 1
-    assert "its feet need a friction coefficient of 9.88" in capsys.readouterr().err
+                 "--set", "friction_coefficient=1.0"]) == 0
+    assert "friction needed 0.99 (in stance; the optimisation keeps it within friction_coefficient 1)" in \
+        capsys.readouterr().out
     kuo = ["optimize", "simplest_walker", "--set", "slope_deg=0", "--speed", "0.3", "--ignore-scuffing", "--json"]
     assert main(kuo) == 0
     gait = json.loads(capsys.readouterr().out)
     assert gait["converged"] and gait["steps"][0]["step_length"] == pytest.approx(0.02, abs=1e-5)
 
 
-def test_a_friction_coefficient_is_checked_on_the_optimum(capsys):
+def test_a_friction_coefficient_bounds_the_optimum(capsys):
     """A new user's trial: `optimize` ran with friction_coefficient = 0.05 (the Goswami
     walker's passive gait needs 0.274) and said nothing about it; an outside trial found
-    optima needing friction 2-9.  The NLP does not bound it (said so); the optimum's
-    friction, in stance and at the heel strikes, from its verifying simulation, is checked
-    and reported.  Kuo's walker pushes on its nearly massless stance leg along it: |F_t / F_n|
-    is largest at the step's end, tan of half the inter-leg angle there, and the push-off and
-    the collision act along the legs, with the same ratio (to the legs' mass, 1e-3)."""
-    assert main(["optimize", *KUO, "--set", "friction_coefficient=0.05", "--quiet"]) == 1
-    warning, error = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
-    assert "the optimisation does not bound the friction" in warning and "friction_coefficient = 0.05" in warning
-    assert "its feet need a friction coefficient of 0.204" in error and "they would slip" in error
+    optima needing friction 2-9.  The NLP keeps the feet in the friction cone
+    (`friction_cone`), and the optimum's friction, in stance and at the heel strikes, from
+    its verifying simulation, is reported.  Kuo's walker pushes on its nearly massless stance
+    leg along it: |F_t / F_n| is largest at the step's end, tan of half the inter-leg angle
+    there, and the push-off and the collision act along the legs, with the same ratio (to the
+    legs' mass, 1e-3): at the fixed step length 0.4 m that is 0.204 whatever the actuators do,
+    so below it the NLP is infeasible, which the failure says."""
     assert main(["optimize", *KUO, "--set", "friction_coefficient=0.1", "--quiet", "--json"]) == 1
-    slipping = json.loads(capsys.readouterr().out)   # the JSON says why it exits 1 (a third trial)
-    assert slipping["slips"] is True and slipping["friction_coefficient"] == 0.1
+    failed = json.loads(capsys.readouterr().out)   # the JSON says why it exits 1 (a third trial)
+    assert not failed["converged"] and failed["friction_coefficient"] == 0.1
+    assert "Infeasible_Problem_Detected" in failed["reason"]
+    assert "the feet's friction is bounded by friction_coefficient = 0.1" in failed["reason"]
     assert main(["optimize", *KUO, "--set", "friction_coefficient=0.3", "--quiet", "--json"]) == 0
     gait = json.loads(capsys.readouterr().out)
     assert gait["slips"] is False

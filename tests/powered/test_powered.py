@@ -487,3 +487,18 @@ def test_a_crossing_between_integration_steps_is_found():
     assert zero_crossings(sol, event, (0.0, 1.0), 1) == pytest.approx([0.40], abs=1e-12)
     assert zero_crossings(sol, event, (0.0, 1.0), -1) == pytest.approx([0.50], abs=1e-12)
     assert zero_crossings(sol, event, (0.6, 1.0), -1) == []
+
+
+def test_the_friction_cone_holds_an_optimum_where_it_binds():
+    """Tutorial 8's optimum (the Goswami walker on level ground, push-off and hip, 0.6 m/s,
+    16 intervals) needs friction 0.328 at its heel strikes and 0.40677 J of positive work a
+    step (the page's checked number).  With friction_coefficient 0.25 the NLP's friction cone
+    binds: the optimum the independent simulation verifies needs 0.25 less FRICTION_MARGIN of
+    it, at heel strike, holds there, and costs more work than the unbounded optimum."""
+    from gaitopt.powered.nlp import FRICTION_MARGIN
+
+    level = load("goswami").with_values({"slope_deg": 0, "friction_coefficient": 0.25})
+    gait = optimize(level, PoweredSettings(actuators=(Actuator.PUSH_OFF, Actuator.HIP), speed=0.6, intervals=16))
+    assert gait.converged and not gait.slips and gait.friction_place == "at heel strike"
+    assert gait.friction_needed == pytest.approx(0.25 * (1 - FRICTION_MARGIN), rel=1e-6)
+    assert gait.positive_work_per_step > 0.40677
