@@ -70,7 +70,13 @@ def optimize(problem: Problem, settings: PoweredSettings | None = None, start: P
     system = powered_system(*structure_of(problem), plan, settings.actuators)
     for length in start_lengths(system, settings, w0, p):
         interrupts.check()
-        held = solve_nlp(system, problem, dataclasses.replace(settings, step_length=length), p, w0, min_gap)
+        try:
+            held = solve_nlp(system, problem, dataclasses.replace(settings, step_length=length), p, w0, min_gap)
+        except GaitError as error:   # an outside trial: the targets named were not the user's
+            powered_nlp(system, problem, target_free(settings), ())   # the targets alone: its own error
+            raise GaitError(f"starts = {settings.starts}: each extra start holds the step length first, for which "
+                            "these actuators and targets leave no freedom (one equation more than they have "
+                            "unknowns); give one start, or an actuator more") from error
         if held[1]["success"]:
             starts.append(held[0])
     gaits = [solve_from(problem, settings, plan, w, p, min_gap, began) for w in starts]

@@ -309,3 +309,15 @@ def test_a_friction_coefficient_bounds_the_optimum(capsys):
     assert gait["slips"] is False
     assert gait["friction_needed"] == pytest.approx(math.tan(gait["steps"][0]["inter_leg_angle"] / 2), rel=1e-3)
     assert gait["impact_friction_needed"] == pytest.approx(gait["friction_needed"], rel=1e-3)
+
+
+def test_extra_starts_without_a_spare_freedom_say_so(capsys):
+    """An outside trial: push-off alone at a target speed with --starts 4 was refused for
+    'targets speed, step_length', a step length it had not asked for (the extra starts hold
+    it first)."""
+    args = ["optimize", "simplest_walker", "--set", "slope_deg=0", "--actuators", "push_off", "--speed", "0.3",
+            "--ignore-scuffing", "--starts", "4"]
+    assert main(args) == 2
+    line = capsys.readouterr().err.strip()
+    assert line.startswith("gaitopt: error: starts = 4: each extra start holds the step length first")
+    assert "step_length" not in line
