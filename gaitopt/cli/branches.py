@@ -156,6 +156,25 @@ def check_range(problem, name: str, ends: dict) -> None:
             raise UsageError(f"{option} {value:g}: {refused}")
 
 
+def human_range_left(problem, name: str, root: Branch) -> str | None:
+    """Where a branch in a [person]'s key leaves human ranges that its start is within
+    (`Problem.implausible`), in words; None if it does not.  Walkers past it still solve,
+    but a person there is not a person (an outside trial: a branch to a height of 2.6 m
+    said nothing)."""
+    if problem.person is None:
+        return None
+    parameter = continuation_parameter(problem, name)
+    for branch in root.all_branches():
+        for point in branch.points:
+            new = [what for what in parameter.problem_at(problem, point.parameter).implausible
+                   if what not in problem.implausible]
+            if new:
+                where = "" if branch is root else f" (branch {branch.name})"
+                return (f"the branch leaves human ranges from its point at {name} = {point.parameter:.6g}{where}: "
+                        + "; ".join(new) + " (the walkers beyond solve all the same)")
+    return None
+
+
 def cmd_continue(args) -> int:
     csv_path = output_file(args.csv, "--csv", (".csv",))
     plot = figure_file(args.plot)
@@ -195,6 +214,8 @@ def cmd_continue(args) -> int:
         branch_figure(root, args.param, plot)
         if not args.json:
             print(f"diagram written to {plot}")
+    if (leaving := human_range_left(problem, args.param, root)) is not None:
+        print(f"gaitopt: warning: {leaving}", file=sys.stderr)
     if interrupted:
         raise points_kept((csv_path, plot), args.json, "the branches computed so far are summarised above; their "
                           "points were not saved")

@@ -98,3 +98,20 @@ def test_at_its_own_value_a_parameter_leaves_the_walker_as_the_file_has_it(probl
     np.testing.assert_array_equal(parameter_vector(param.problem_at(problem, value)), parameter_vector(problem))
     p, _ = param.vector(parameter_vector(problem), value)
     np.testing.assert_allclose(p, parameter_vector(problem), rtol=1e-15, atol=0)
+
+
+def test_a_branch_leaving_human_ranges_is_said_where():
+    """An outside trial continued a person to a height of 2.6 m and was told nothing: the
+    leg (0.53 of the height, Winter 2009) passes 1.3 m, HUMAN_RANGES' tallest, at 2.4528 m."""
+    from gaitopt.cli.branches import human_range_left
+    from gaitopt.continuation.branch import Branch, BranchPoint
+
+    def branch(heights):
+        return Branch("person.height", 2, points=[BranchPoint(h, None, 0.0, {}) for h in heights])
+
+    assert TALL.implausible == ()
+    assert human_range_left(TALL, "person.height", branch([1.8, 2.0, 2.4])) is None
+    words = human_range_left(TALL, "person.height", branch([1.8, 2.2, 2.45, 2.46, 2.6]))
+    assert words.startswith("the branch leaves human ranges from its point at person.height = 2.46: leg length 1.3")
+    assert "(human: 0.5-1.3 m)" in words
+    assert human_range_left(load("goswami"), "slope_deg", branch([3.0, 9.0])) is None   # no [person]
