@@ -109,6 +109,34 @@ def _at_once(signum, frame):
     raise KeyboardInterrupt
 
 
+@contextlib.contextmanager
+def ignored_by_new_processes():
+    """Worker processes started within ignore Ctrl-C (they inherit the ignored SIGINT
+    through exec: a Ctrl-C to the process group is this process's to handle), and a Ctrl-C
+    meanwhile is held for this process, not lost: SIGINT is blocked here too, and on Linux a
+    blocked signal is never discarded, so it is taken when the block ends (a sweep's
+    cluster takes a second or two to start, and a Ctrl-C then ran the whole sweep: an
+    outside trial).  The block is this thread's: the `gaitopt` command has no other then,
+    but a thread that a library started earlier without blocking SIGINT (an OpenBLAS pool)
+    can still take the signal and lose it.  Main thread only; elsewhere nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    # multiprocessing's resource tracker, started with the first worker, blocks SIGINT for its
+    # own start and then unblocks it, which would end the block below and lose a Ctrl-C
+    # meanwhile: started first, it does not start again.
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
 def quiet_exit() -> None:
     """After a Ctrl-C the command has said in one line what happened: nothing more on
     stderr as Python exits.  Worker pools stopped mid-way leave threads and pipes behind,

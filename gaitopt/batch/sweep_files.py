@@ -182,7 +182,7 @@ def _values(source, where, table, rng) -> list:
         return [float(v) for v in np.linspace(grid[0], grid[1], grid[2])]
     if "distribution" in table:
         count = table.get("count")
-        if not (isinstance(count, int) and count >= 1):
+        if not _count(1)(count):
             raise _error(source, f"{where}.count", "a sampled parameter needs count, an integer >= 1")
         return [float(v) for v in sample_values(source, where, table, count, rng)]
     raise _error(source, where, "needs values, grid or distribution")
@@ -307,16 +307,20 @@ def _check_task_keys(source, base, task: Task, options: dict) -> None:
     """The task's problem keys (symmetrize's `vary`, continue's `parameter`) checked against
     the base problem now, so that a short form or a misspelt key is refused before any point runs."""
     from gaitopt.amputee.design import design_parameters
-    from gaitopt.continuation.parameters import continuation_parameter
+    from gaitopt.continuation.parameters import continuation_parameter, refused_value
 
     try:
         if task is Task.SYMMETRIZE:
             design_parameters(base, tuple(options.get("vary", ("legs.prosthetic.foot.gain",))))
         elif task is Task.CONTINUE:
-            continuation_parameter(base, options["parameter"])
+            parameter = continuation_parameter(base, options["parameter"])
     except ProblemError as error:
         key = "task_options.vary" if task is Task.SYMMETRIZE else "task_options.parameter"
         raise _error(source, key, error.reason) from None
+    if task is Task.CONTINUE:   # an end the key cannot take failed every point (an outside trial)
+        for key in ("start", "stop"):
+            if (refused := refused_value(parameter, base, float(options[key]))) is not None:
+                raise _error(source, f"task_options.{key}", f"{toml_value(options[key])}: {refused}")
 
 
 def _people(source, population: dict | None, base, rng) -> list:
@@ -333,7 +337,7 @@ def _people(source, population: dict | None, base, rng) -> list:
             raise _error(source, f"population.{key}", f"unknown{hint}; allowed for this base person: count, "
                          + ", ".join(f'"{k}"' for k in allowed))
     count = population.get("count")
-    if not (isinstance(count, int) and count >= 1):
+    if not _count(1)(count):
         raise _error(source, "population.count", f"{toml_value(count)}: an integer >= 1")
     sampled = {key: sample_values(source, f"population.{key}", population[key], count, rng)
                for key in allowed if key in population}

@@ -96,27 +96,27 @@ def local_cluster(workers: int):
     127.0.0.1 (scheduler, workers, and the scheduler's small HTTP server on a free port;
     the Bokeh dashboard is not installed, so there is none)."""
     import logging
-    import signal
-    import threading
 
     from distributed import LocalCluster
 
     # Ctrl-C is the client's to handle (it shuts the cluster down and keeps the finished
-    # batches): worker processes started while SIGINT is ignored inherit that.  The
+    # batches): the worker processes ignore it (`ignored_by_new_processes`).  The
     # cluster's own logs are silenced too: tasks cancelled by the shutdown, and a worker's
     # heartbeat meeting the closed scheduler as the cluster shuts down (a new user's trial
     # saw its CommClosedError traceback, logged at ERROR, after a sweep that succeeded).  A
     # failure that matters reaches the client: a point's error is its row, a lost worker
     # Dask's KilledWorker.
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
-        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                            dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
-                            silence_logs=logging.CRITICAL)
-    finally:
-        if main:
-            signal.signal(signal.SIGINT, previous)
+        with interrupts.ignored_by_new_processes():
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                dashboard_address="127.0.0.1:0", worker_dashboard_address="127.0.0.1:0",
+                                silence_logs=logging.CRITICAL)
+    except Exception:
+        # A SIGTERM to the process group (`timeout`'s) stops the starting workers too: the
+        # cluster's failure is the interruption, not an error of its own.
+        if interrupts.pending():
+            raise KeyboardInterrupt from None
+        raise
 
 
 class SchedulerError(RuntimeError):

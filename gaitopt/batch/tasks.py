@@ -103,7 +103,7 @@ def _continue_row(problem: Problem, options: dict) -> dict:
     values = [p.parameter for p in branch.points]
     failed = branch.end is None or branch.end.failed
     return {"status": "failed" if failed else "converged", "reason": branch.end_reason if failed else "",
-            "branch_end": branch.end_reason or "interrupted", "residual": 0.0, "branch_points": len(values),
+            "branch_end": branch.end_reason or "interrupted", "residual": math.nan, "branch_points": len(values),
             "branch_from": float(values[0]), "branch_to": float(values[-1]),
             "special": json.dumps([{"kind": s.kind.value, "parameter": s.parameter} for s in branch.special])}
 

@@ -231,7 +231,9 @@ class PoweredNLP:
         x0 = np.concatenate([np.asarray(w0) / self.scale, np.zeros(self.n_slack)])
         pv = np.concatenate([p, target_values])
         sol = self.solver(x0=x0, p=pv, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
-        x = np.array(sol["x"], dtype=float).ravel()
+        # Ipopt may end a bound's relaxation (bound_relax_factor, 1e-8) beyond it: a push-off
+        # of -2.6e-10 N s was refused as a pull on the ground (an outside trial).
+        x = np.clip(np.array(sol["x"], dtype=float).ravel(), self.lbx, self.ubx)
         return x[:self.system.n_w] * self.scale, self.solver.stats(), float(sol["f"])
 
 

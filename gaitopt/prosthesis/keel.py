@@ -414,12 +414,16 @@ def load_keel(path, materials_path=None) -> KeelProblem:
             raise ProblemError(source, f"missing key '{key}'", key)
     for key in ("name", "materials"):
         if key in raw and not isinstance(raw[key], str):
-            raise ProblemError(source, f"key '{key}' = {raw[key]!r}: a string", key)
+            raise ProblemError(source, f"key '{key}' = {toml_value(raw[key])}: a string", key)
     if not (isinstance(raw["parts"], list) and raw["parts"] and all(isinstance(t, dict) for t in raw["parts"])):
         raise ProblemError(source, "key 'parts': one [[parts]] table per part", "parts")
     catalogue = materials_path or (path.parent / raw["materials"] if "materials" in raw else MATERIALS)
     materials = load_materials(catalogue)
     parts = [_part(source, i, table, materials) for i, table in enumerate(raw["parts"])]
+    for i, part in enumerate(parts):   # a name is how a fit and its report know a part (an outside trial)
+        if part.name in [other.name for other in parts[:i]]:
+            raise ProblemError(source, f"key 'parts[{i}].name' = {toml_value(part.name)}: another part has this "
+                               "name; each part needs its own", f"parts[{i}].name")
     if not any(part.sole for part in parts):
         raise ProblemError(source, "no part has sole = true: the loads need a sole", "parts")
     clamp = finite_numbers(source, "clamp", raw["clamp"], "[x, y] of the clamped node in the shank frame (m)")

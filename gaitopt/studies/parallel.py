@@ -18,7 +18,6 @@ continuations are not lost with the stage (the complete stage removes that file)
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import threading
@@ -184,7 +183,7 @@ def _run_parts(function, items, workers, results, finished, progress, name) -> N
     executor = ProcessPoolExecutor(max_workers=min(workers, len(items)), mp_context=get_context("spawn"),
                                    initializer=_start_worker)
     try:
-        with _workers_ignore_ctrl_c():   # the workers start as the parts are submitted
+        with interrupts.ignored_by_new_processes():   # the workers start as the parts are submitted
             futures = {executor.submit(function, item): index for index, item in enumerate(items)}
         pending = set(futures)
         while pending:
@@ -209,18 +208,3 @@ def _run_parts(function, items, workers, results, finished, progress, name) -> N
         if isinstance(error, BrokenProcessPool):
             interrupts.check()   # a Ctrl-C that reached a worker before it could ignore it
         raise
-
-
-@contextlib.contextmanager
-def _workers_ignore_ctrl_c():
-    """SIGINT ignored while worker processes start: they inherit that from their first
-    instruction (their initializer ignores it too late for a Ctrl-C while they import).
-    A Ctrl-C in these milliseconds is lost; the main process handles every later one."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)

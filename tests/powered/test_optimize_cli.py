@@ -321,3 +321,14 @@ def test_extra_starts_without_a_spare_freedom_say_so(capsys):
     line = capsys.readouterr().err.strip()
     assert line.startswith("gaitopt: error: starts = 4: each extra start holds the step length first")
     assert "step_length" not in line
+
+
+def test_an_optimum_a_rounding_beyond_a_bound_is_a_gait(capsys):
+    """An outside trial: the least-torque optimum at 0.8 m/s ended with a push-off impulse
+    of -2.6e-10 N s, inside Ipopt's relaxation of its bound 0 (bound_relax_factor 1e-8), and
+    was refused as a push that pulls on the ground.  The unknowns are clipped to their
+    bounds: a verified gait, no impulse below 0."""
+    assert main(["optimize", "goswami", "--actuators", "hip,push_off", "--objective", "torque_squared",
+                 "--speed", "0.8", "--json"]) == 0
+    gait = json.loads(capsys.readouterr().out)
+    assert gait["converged"] and all(step["push_off_impulse"] >= 0 for step in gait["steps"])

@@ -183,6 +183,10 @@ def test_catalogue_holds_the_thesis_tables():
     (lambda t: t.replace("centreline = [[0.01, 0.0], [-0.005, -0.03]]", "centreline = [[0.01, 0.0], [-0.005]]"),
      "centreline' = [[0.01, 0.0], [-0.005]]"),
     (lambda t: t.replace("sole = true", 'sole = "false"'), "sole' = 'false': true if the part's underside"),
+    # An outside trial: two parts of one name made one part of the fit (the connector fitted,
+    # and reported, as the rear spring; a mass of 0.465 kg for 0.541)
+    (lambda t: t.replace('name = "connector"', 'name = "rear_spring"'),
+     "key 'parts[3].name' = \"rear_spring\": another part has this name"),
 ])
 def test_bad_foot_files_are_refused_by_name(tmp_path, capsys, edit, fragment):
     path = tmp_path / "foot.toml"
