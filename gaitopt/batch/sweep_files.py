@@ -267,7 +267,12 @@ def load_sweep(path) -> Sweep:
     if not base_path.exists() and not Path(raw["base"]).is_absolute() and not raw["base"].startswith((".", "~")):
         with contextlib.suppress(FileNotFoundError, OSError):
             base_path = shipped_problem(raw["base"])
-    base = load(base_path, raw.get("set", {}))
+    base = load(base_path)   # its own mistakes are the base file's
+    if raw.get("set"):
+        try:
+            base = load(base_path, raw["set"])
+        except ProblemError as error:   # the sweep file's, in its [set] (an outside trial: the base was named)
+            raise ProblemError(source, f"[set]: {error.reason}", f"set.{error.key}" if error.key else "set") from None
     _check_task_keys(source, base, task, options)
     people = _people(source, raw.get("population"), base, rng)
     columns = [(table["key"], _values(source, f"vary[{i}]", table, rng)) for i, table in _vary_tables(source, raw)]

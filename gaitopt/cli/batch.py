@@ -168,6 +168,8 @@ def cmd_sweep_report(args) -> int:
 def _read_sweep(folder: str):
     """The readable rows of a sweep folder, the unreadable batch files warned about."""
     path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"{folder}: a file, not a sweep folder (the --out folder of `gaitopt sweep`)")
     if not path.is_dir():
         raise UsageError(f"{folder}: no such sweep folder")
     dataset = read_dataset_files(path)

@@ -119,6 +119,8 @@ def rollover_walker(args) -> tuple[dict, str | None, str]:
 
 TABLE_NAME = re.compile(r"[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)*")
 """A TOML table name of bare keys, such as legs.prosthetic.foot."""
+FOOT_TABLE = re.compile(r"legs\.[A-Za-z0-9_-]+\.foot")
+"""A foot table of a two-leg problem file (`--table`); leg.foot is the other."""
 
 
 def cmd_rollover(args) -> int:
@@ -127,9 +129,18 @@ def cmd_rollover(args) -> int:
     from gaitopt.prosthesis.gait_data import TrialSettings
     from gaitopt.prosthesis.rollover_fit import FitKind, measure_rollover
 
-    if not TABLE_NAME.fullmatch(args.table):
-        raise UsageError(f"--table {args.table!r}: the name of a problem file's table, dotted bare keys "
-                         "(letters, digits, _ and -) such as leg.foot or legs.prosthetic.foot")
+    if not (TABLE_NAME.fullmatch(args.table) and (args.table == "leg.foot" or FOOT_TABLE.fullmatch(args.table))):
+        raise UsageError(f"--table {args.table!r}: the name of a problem file's foot table, leg.foot or "
+                         "legs.NAME.foot (NAME of letters, digits, _ and -), such as legs.prosthetic.foot")
+    # Options for files not asked for would change nothing (an outside trial: they were ignored).
+    for option, value, default, needs in (("--walker", args.walker, None, args.problem),
+                                          ("--leg", args.leg, None, args.problem),
+                                          ("--table", args.table, "leg.foot", args.foot_table),
+                                          ("--kind", args.kind, "parabola", args.foot_table or args.problem)):
+        if value != default and not needs:
+            files = "--problem FILE" if option in ("--walker", "--leg") else (
+                "--foot-table FILE" if option == "--table" else "--foot-table FILE or --problem FILE")
+            raise UsageError(f"{option} sets what {files} writes: give {files} too")
     plot = figure_file(args.plot)
     foot_table = output_file(args.foot_table, "--foot-table", (".toml",))
     problem_file = output_file(args.problem, "--problem", (".toml",))

@@ -153,9 +153,11 @@ def read_trial(path, settings: TrialSettings = TrialSettings()) -> Trial:
     header, rows = _header_and_rows(path)
     index = {}
     for quantity, names in COLUMNS.items():
-        found = next((header.index(n) for n in names if n in header), None)
-        if found is not None:
-            index[quantity] = found
+        given = [n for n in names if n in header]
+        if len(given) > 1:   # which one is meant? (an outside trial: the first was taken without a word)
+            raise TrialError(path, f"columns {' and '.join(given)} are both {quantity}: keep one")
+        if given:
+            index[quantity] = header.index(given[0])
     missing = [q for q in REQUIRED if q not in index]
     if "moment_z" not in index and "cop_x" not in index:
         missing.append("moment_z or cop_x")

@@ -318,8 +318,14 @@ def measure_rollover(path, mass: float, settings=None) -> RolloverMeasurement:
         peak = float(forces.max()) / (mass * STANDARD_GRAVITY) if len(forces) else math.nan
         unit = (f" (the largest vertical force is {peak:.3g} body weights for a body mass of {mass:g} kg: is the "
                 "mass the subject's, in kg?)" if peak < PLAUSIBLE_PEAK_FORCE[0] else "")
+        # The shape is the centre of pressure in the shank frame: it needs both markers too
+        # (an outside trial's ankle column of NaN was blamed on the force).
+        lost = [name for name, marker in (("knee", trial.knee), ("ankle", trial.ankle))
+                if not np.any(np.all(np.isfinite(marker), axis=1))]
+        why = (f"the {' and '.join(lost)} marker{'s are' if len(lost) > 1 else ' is'} missing in every sample" if lost
+               else f"the force samples that give the centre of pressure are missing or below the contact "
+                    f"threshold{unit}")
         raise TrialError(trial.source, f"{len(x)} roll-over points in {len(stances)} stances, fewer than the "
-                         f"{MIN_POINTS} a fit needs: the force samples that give the centre of pressure are "
-                         f"missing or below the contact threshold{unit}")
+                         f"{MIN_POINTS} a fit needs: {why}")
     everything = fit_all(x, y)
     return RolloverMeasurement(trial.source, mass, stances, everything["circle"], everything["fits"])

@@ -35,6 +35,14 @@ def _without_timing(rows):
     ('base = "x.toml"\ntask = "solve"\ncolour = 1\n', "key 'colour': unknown"),
     ('task = "solve"\n', "key 'base': missing"),
     ('base = "{goswami}"\ntask = "dance"\n', "key 'task': \"dance\""),
+    # An outside trial: the sweep file's own mistakes, in [set], a sampled count, a continue
+    # task's end, were blamed on the base file or found only by every point failing.
+    ('base = "{goswami}"\ntask = "solve"\n[set]\n"leg.mass" = -1\n',
+     "bad.toml: [set]: key 'leg.mass' = -1: must be a number > 0"),
+    ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\ndistribution = "uniform"\nlow = 2.0\n'
+     'high = 3.0\ncount = true\n', "key 'vary[0].count': a sampled parameter needs count"),
+    ('base = "{goswami}"\ntask = "continue"\n[task_options]\nparameter = "slope_deg"\nstart = 3.0\nstop = 50.0\n',
+     "key 'task_options.stop': 50.0: key 'slope_deg' = 50.0: must be a number >= 0 and < 45"),
     ('base = "{goswami}"\ntask = "solve"\n[task_options]\ntarget = "interleg"\n',
      "key 'task_options.target': not an option of task solve"),
     ('base = "{goswami}"\ntask = "solve"\n[[vary]]\nkey = "slope_deg"\ndistribution = "cauchy"\ncount = 3\n',
@@ -369,3 +377,12 @@ def test_a_shipped_problem_is_a_base_by_name(tmp_path):
     path.write_text('base = "no_such_walker"\ntask = "solve"\n')
     with pytest.raises(ProblemError, match=str(tmp_path / "no_such_walker")):
         load_sweep(path)
+
+
+def test_a_file_given_as_a_sweep_folder_is_said_so(tmp_path, capsys):
+    """An outside trial: an ordinary file was 'no such sweep folder'."""
+    path = tmp_path / "afile"
+    path.write_text("x")
+    for command in (["sweep-export", str(path), "--csv", str(tmp_path / "x.csv")], ["sweep-report", str(path)]):
+        assert cli.main(command) == 2
+        assert "a file, not a sweep folder" in capsys.readouterr().err

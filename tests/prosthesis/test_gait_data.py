@@ -226,9 +226,10 @@ def test_markers_that_give_no_shank_are_refused(tmp_path, capsys, name, edit, fr
     assert fragment in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("table", ["", "a b", "leg.[foot]", "leg..foot"])
+@pytest.mark.parametrize("table", ["", "a b", "leg.[foot]", "leg..foot", "leg", "legs.prosthetic", "legs.a.b.foot"])
 def test_a_table_name_that_is_no_toml_table_is_refused(tmp_path, capsys, table):
-    """`--table ""` wrote `[]` and `--table "a b"` wrote `[a b]`, neither of them TOML."""
+    """`--table ""` wrote `[]` and `--table "a b"` wrote `[a b]`, neither of them TOML; an
+    outside trial's `--table leg` wrote a foot's keys into [leg], which no problem file takes."""
     out = tmp_path / "foot.toml"
     assert cli.main(["rollover", str(TRIAL), "--mass", str(MASS), "--table", table, "--foot-table", str(out)]) == 2
     assert "--table" in capsys.readouterr().err and not out.exists()
@@ -321,3 +322,30 @@ def test_a_time_in_milliseconds_and_a_force_of_one_hump_are_warned_of(tmp_path):
     (time_unit,) = slow.warnings()
     assert "lasts 960 s; a walking stance lasts about 0.4-1.5 s: is the time in seconds?" in time_unit
     assert measure_rollover(TRIAL, MASS).warnings() == []
+
+
+@pytest.mark.parametrize("options, fragment", [
+    (["--walker", "goswami"], "--walker sets what --problem FILE writes"),
+    (["--leg", "prosthetic"], "--leg sets what --problem FILE writes"),
+    (["--kind", "rollover"], "--kind sets what --foot-table FILE or --problem FILE writes"),
+    (["--table", "legs.prosthetic.foot"], "--table sets what --foot-table FILE writes"),
+])
+def test_options_for_files_not_asked_for_are_refused(capsys, options, fragment):
+    """An outside trial: they changed nothing, without a word."""
+    assert cli.main(["rollover", str(TRIAL), "--mass", str(MASS), *options]) == 2
+    assert fragment in capsys.readouterr().err
+
+
+def test_a_marker_missing_in_every_sample_is_named(tmp_path, capsys):
+    """An outside trial: an ankle column of NaN was blamed on the force samples."""
+    path = _bad_trial(tmp_path, "nan_ankle.txt", lambda lines: _markers(lines, lambda w: w[:7] + ["NaN", "NaN"] + w[9:]))
+    assert cli.main(["rollover", str(path), "--mass", "67.2"]) == 2
+    line = capsys.readouterr().err.strip()
+    assert line.endswith("fewer than the 6 a fit needs: the ankle marker is missing in every sample")
+
+
+def test_two_columns_of_one_quantity_are_refused(tmp_path):
+    """An outside trial: knee_x beside the CSU name of the same marker, the first taken."""
+    path = _bad_trial(tmp_path, "two_knees.txt", lambda lines: [lines[0] + "\tknee_x"] + [l + "\t0.5" for l in lines[1:]])
+    with pytest.raises(TrialError, match="columns knee_x and RLEK.PosX are both knee_x: keep one"):
+        read_trial(path)
