@@ -54,7 +54,34 @@ def read_dataset_files(out: Path, columns=None) -> Dataset:
             old = by_key.get(row["key"])
             if old is None or row.get("status") == "converged" or old.get("status") != "converged":
                 by_key[row["key"]] = row
+    places = point_order(out)
+    if places and (columns is None or "point" in columns):
+        for key, row in by_key.items():
+            row["point"] = places.get(key, row.get("point"))
     return Dataset(tuple(by_key.values()), tuple(corrupt))
+
+
+POINT_ORDER = ".points.json"
+"""The keys of the sweep's points in their order, as of its last run: a row computed
+before the sweep file changed (a value added to a [[vary]] list) takes its place now
+(an outside trial exported two rows of point 2 and none of 6)."""
+
+
+def write_point_order(out: Path, keys) -> None:
+    """Record the sweep's point keys in their order (`POINT_ORDER`)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out / POINT_ORDER) as tmp:
+        Path(tmp).write_text(json.dumps({"keys": list(keys)}))
+
+
+def point_order(out: Path) -> dict[str, int]:
+    """{key: place} from `POINT_ORDER` ({} where there is none, or it cannot be read)."""
+    try:
+        keys = json.loads((Path(out) / POINT_ORDER).read_text())["keys"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+    return {key: place for place, key in enumerate(keys)} if isinstance(keys, list) else {}
 
 
 def done_keys(out: Path) -> set[str]:

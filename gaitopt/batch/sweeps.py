@@ -67,6 +67,7 @@ from gaitopt.batch.dataset import (
     read_dataset_files,
     set_aside,
     write_batch,
+    write_point_order,
 )
 from gaitopt.batch.sweep_files import Sweep
 from gaitopt.batch.tasks import run_batch
@@ -199,7 +200,10 @@ def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, work
     start = time.perf_counter()
     if progress:
         progress(report.skipped, 0, report.total)
+    order = [p.key for p in sweep.points]   # the rows' places, as of this run (`write_point_order`)
     if not todo:
+        if out.is_dir():
+            write_point_order(out, order)
         return report
     written = []
     with contextlib.ExitStack() as stack:
@@ -211,6 +215,8 @@ def run_sweep(sweep: Sweep, out, client=None, scheduler: str | None = None, work
             stack.enter_context(interrupts.immediate())   # the wait below never reaches a check
             for future in as_completed(futures):
                 rows = future.result()
+                if not written:
+                    write_point_order(out, order)
                 written.append(write_batch(out, rows))
                 report.files.append(str(written[-1]))
                 report.computed += len(rows)

@@ -386,3 +386,18 @@ def test_a_file_given_as_a_sweep_folder_is_said_so(tmp_path, capsys):
     for command in (["sweep-export", str(path), "--csv", str(tmp_path / "x.csv")], ["sweep-report", str(path)]):
         assert cli.main(command) == 2
         assert "a file, not a sweep folder" in capsys.readouterr().err
+
+
+def test_a_grown_sweep_numbers_its_earlier_rows_anew(tmp_path):
+    """An outside trial added a value to a [[vary]] list and resumed: the rows of the first
+    run kept their old places (two rows of point 2, none of 6).  The places are the sweep's
+    as of its last run (`POINT_ORDER`)."""
+    from gaitopt.batch.dataset import write_batch
+
+    out = tmp_path / "out"
+    first = load_sweep(slope_sweep(tmp_path, count=2, batch_size=2, name="s.toml"))   # 2 and 4 deg
+    write_batch(out, run_batch(first.points, first.task, first.options))
+    grown = load_sweep(slope_sweep(tmp_path, count=3, batch_size=2, name="s.toml"))   # 2, 3 and 4 deg
+    assert run_sweep(grown, out, workers=1).computed == 1
+    places = {row["param.slope_deg"]: row["point"] for row in read_dataset(out)}
+    assert places == {2.0: 0, 3.0: 1, 4.0: 2} == {p.values["slope_deg"]: p.index for p in grown.points}
