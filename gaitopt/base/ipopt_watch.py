@@ -7,9 +7,9 @@ flat to every printed digit, or wanders without getting lower, until its iterati
 limit: in the test suite 135 of 420 Ipopt solves ran their 200 iterations and took 60 %
 of its Ipopt time (the search over the candidate starts of a walker with no gait ran 76
 of them).  Of the 82 solves that converged none had been flat (changes below
-`STALL_CHANGE`) for more than 9 iterations in a row, and none had gone more than 84
+`STALL_CHANGE`) for more than 9 iterations in a row, and none had gone more than 82
 iterations without lowering its least violation by `PROGRESS` (one converged after 103
-iterations, 84 of them above its starting violation).  A solve flat for `FLAT_ITERATIONS`
+iterations, 82 of them without it).  A solve flat for `FLAT_ITERATIONS`
 or without that progress for `PROGRESS_ITERATIONS` is stopped.
 """
 
