@@ -360,22 +360,22 @@ def _part(source, index, table, materials) -> Part:
             raise ProblemError(source, f"missing key '{where}.{key}': {PART_KEYS[key]}", f"{where}.{key}")
     name = table["name"]
     if table["material"] not in materials:
-        raise ProblemError(source, f"key '{where}.material' = {table['material']!r}: not in the catalogue; "
+        raise ProblemError(source, f"key '{where}.material' = {toml_value(table['material'])}: not in the catalogue; "
                            f"known: {', '.join(sorted(materials))}", f"{where}.material")
     points = finite_numbers(source, f"{where}.centreline", table["centreline"], PART_KEYS["centreline"])
     if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2:
         raise ProblemError(source, f"key '{where}.centreline': {PART_KEYS['centreline']}", f"{where}.centreline")
     elements = table.get("elements", 10)
     if not (isinstance(elements, int) and not isinstance(elements, bool) and elements >= 1):
-        raise ProblemError(source, f"key '{where}.elements' = {elements!r}: {PART_KEYS['elements']}",
+        raise ProblemError(source, f"key '{where}.elements' = {toml_value(elements)}: {PART_KEYS['elements']}",
                            f"{where}.elements")
     width = table["width"]
     if not (isinstance(width, (int, float)) and not isinstance(width, bool) and 0 < width < math.inf):
-        raise ProblemError(source, f"key '{where}.width' = {width!r}: {PART_KEYS['width']}", f"{where}.width")
+        raise ProblemError(source, f"key '{where}.width' = {toml_value(width)}: {PART_KEYS['width']}", f"{where}.width")
     thickness = np.atleast_1d(finite_numbers(source, f"{where}.thickness", table.get("thickness", 1.0),
                                              PART_KEYS["thickness"]))
     if thickness.ndim != 1 or len(thickness) not in (1, len(points)) or np.any(thickness <= 0):
-        raise ProblemError(source, f"key '{where}.thickness' = {table['thickness']!r}: {PART_KEYS['thickness']}, "
+        raise ProblemError(source, f"key '{where}.thickness' = {toml_value(table['thickness'])}: {PART_KEYS['thickness']}, "
                            "all > 0", f"{where}.thickness")
     # Each straight piece of the centreline gets elements in proportion to its length (at
     # least one), so control points, where parts join, are nodes; thickness linear in arc length.
@@ -397,7 +397,7 @@ def _part(source, index, table, materials) -> Part:
         values = given
     for key, kind in (("name", str), ("component", str), ("sole", bool)):
         if key in table and not isinstance(table[key], kind):   # "false" is no boolean
-            raise ProblemError(source, f"key '{where}.{key}' = {table[key]!r}: {PART_KEYS[key]}, "
+            raise ProblemError(source, f"key '{where}.{key}' = {toml_value(table[key])}: {PART_KEYS[key]}, "
                                f"{'a string' if kind is str else 'true or false'}", f"{where}.{key}")
     return Part(str(name), nodes, values, float(width), table["material"], table.get("sole", False),
                 str(table.get("component", "")))
@@ -428,11 +428,11 @@ def load_keel(path, materials_path=None) -> KeelProblem:
         raise ProblemError(source, "no part has sole = true: the loads need a sole", "parts")
     clamp = finite_numbers(source, "clamp", raw["clamp"], "[x, y] of the clamped node in the shank frame (m)")
     if clamp.shape != (2,):
-        raise ProblemError(source, f"key 'clamp' = {raw['clamp']!r}: [x, y] of the clamped node in the shank "
+        raise ProblemError(source, f"key 'clamp' = {toml_value(raw['clamp'])}: [x, y] of the clamped node in the shank "
                            "frame (m)", "clamp")
     keel = assemble(parts, clamp)
     if np.hypot(*(keel.nodes[keel.clamped[0]] - clamp)) > 1e-9:
-        raise ProblemError(source, f"key 'clamp' = {raw['clamp']!r}: not a node of any part (the clamp is at "
+        raise ProblemError(source, f"key 'clamp' = {toml_value(raw['clamp'])}: not a node of any part (the clamp is at "
                            "the top of the pylon, guideline 1)", "clamp")
     _check_connected(source, keel)
     fit = raw.get("fit", {})
@@ -444,23 +444,23 @@ def load_keel(path, materials_path=None) -> KeelProblem:
     for key in ("vary_modulus", "vary_thickness"):
         for name in fit.get(key, []):
             if name not in names or (key == "vary_thickness" and name not in {p.name for p in parts}):
-                raise ProblemError(source, f"key 'fit.{key}' names {name!r}: not a "
+                raise ProblemError(source, f"key 'fit.{key}' names {toml_value(name)}: not a "
                                    f"{'part' if key == 'vary_thickness' else 'part or component'} of this foot "
                                    f"({', '.join(sorted(names))})", f"fit.{key}")
     if fit.get("kinematics", "linear") not in ("linear", "corotational"):
-        raise ProblemError(source, f"key 'fit.kinematics' = {fit['kinematics']!r}: {FIT_KEYS['kinematics']}",
+        raise ProblemError(source, f"key 'fit.kinematics' = {toml_value(fit['kinematics'])}: {FIT_KEYS['kinematics']}",
                            "fit.kinematics")
     for key in ("thickness_bounds", "modulus_bounds"):
         if key in fit:
             bounds = fit[key]
             if not (isinstance(bounds, list) and len(bounds) == 2
                     and 0 < finite_numbers(source, f"fit.{key}", bounds, FIT_KEYS[key])[0] < bounds[1]):
-                raise ProblemError(source, f"key 'fit.{key}' = {bounds!r}: {FIT_KEYS[key]}, 0 < low < high",
+                raise ProblemError(source, f"key 'fit.{key}' = {toml_value(bounds)}: {FIT_KEYS[key]}, 0 < low < high",
                                    f"fit.{key}")
     smoothness = fit.get("smoothness", 1.0)
     if not (isinstance(smoothness, (int, float)) and not isinstance(smoothness, bool)
             and 0 <= smoothness < math.inf):
-        raise ProblemError(source, f"key 'fit.smoothness' = {fit['smoothness']!r}: {FIT_KEYS['smoothness']}",
+        raise ProblemError(source, f"key 'fit.smoothness' = {toml_value(fit['smoothness'])}: {FIT_KEYS['smoothness']}",
                            "fit.smoothness")
     return KeelProblem(source, raw.get("name", path.stem), keel, materials, fit, raw, Path(catalogue).resolve())
 

@@ -165,12 +165,12 @@ def test_catalogue_holds_the_thesis_tables():
     (lambda t: t.replace("clamp = [0.01, 0.12]\n", ""), "missing key 'clamp'"),
     (lambda t: t.replace('name = "ESAR_1', 'colour = "red"\nname = "ESAR_1'), "key 'colour': unknown"),
     (lambda t: t.replace('material = "structural_steel"', 'material = "unobtainium"'),
-     "key 'parts[2].material' = 'unobtainium'"),
+     "key 'parts[2].material' = \"unobtainium\""),
     (lambda t: t.replace("thickness = 0.006", "thickness = -0.006"), "key 'parts[3].thickness'"),
     (lambda t: t.replace("centreline = [[0.01, 0.0], [-0.005, -0.03]]", "centreline = [[0.5, 0.5], [0.6, 0.6]]"),
      "not joined to the clamped part"),
     (lambda t: t.replace('vary_thickness = ["front_spring_forefoot"]', 'vary_thickness = ["front_spring"]'),
-     "key 'fit.vary_thickness' names 'front_spring'"),
+     "key 'fit.vary_thickness' names \"front_spring\""),
     # An outside trial: NaN and inf ran the whole fit (CasADi's NaN warnings, RMS nan), a
     # string or a ragged list was an internal error, and sole = "false" counted as true.
     (lambda t: t.replace("thickness = 0.006", "thickness = nan"), "key 'parts[3].thickness' = nan"),
@@ -182,7 +182,7 @@ def test_catalogue_holds_the_thesis_tables():
      "centreline' = [[0.01, 0.0], [nan, -0.03]]"),
     (lambda t: t.replace("centreline = [[0.01, 0.0], [-0.005, -0.03]]", "centreline = [[0.01, 0.0], [-0.005]]"),
      "centreline' = [[0.01, 0.0], [-0.005]]"),
-    (lambda t: t.replace("sole = true", 'sole = "false"'), "sole' = 'false': true if the part's underside"),
+    (lambda t: t.replace("sole = true", 'sole = "false"'), "sole' = \"false\": true if the part's underside"),
     # An outside trial: two parts of one name made one part of the fit (the connector fitted,
     # and reported, as the rear spring; a mass of 0.465 kg for 0.541)
     (lambda t: t.replace('name = "connector"', 'name = "rear_spring"'),
