@@ -38,10 +38,11 @@ def _handler(signum, frame):
     _state.update(pending=True, signal=signum)
 
 
-def exit_status() -> int:
-    """The exit status of a command stopped by the last signal `deferred` took: 130 for
-    Ctrl-C (SIGINT), 143 for SIGTERM, as a shell reports a process those signals end."""
-    return 128 + int(_state["signal"])
+def exit_status(signum: int | None = None) -> int:
+    """The exit status of a command stopped by `signum` (by default the last signal
+    `deferred` took): 130 for Ctrl-C (SIGINT), 143 for SIGTERM, as a shell reports a
+    process those signals end."""
+    return 128 + int(_state["signal"] if signum is None else signum)
 
 
 def interrupted_words(signum: int | None = None) -> str:

@@ -53,22 +53,22 @@ def run_command(argv: list[str] | None = None, exiting: bool = False) -> int:
             pending.append(signal.SIGINT)
         if pending:
             print(f"gaitopt: {interrupts.interrupted_words(pending[0])}; nothing was written", file=sys.stderr)
-            return 128 + pending[0]
+            return interrupts.exit_status(pending[0])
         code = run(argv)
         if pending and code not in INTERRUPTED:
-            print(LATE_INTERRUPT.replace("interrupted", interrupts.interrupted_words(pending[0]), 1), file=sys.stderr)
-            return 128 + pending[0]
+            print(LATE_INTERRUPT.format(interrupted=interrupts.interrupted_words(pending[0])), file=sys.stderr)
+            return interrupts.exit_status(pending[0])
         return code
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, signal.SIG_IGN if exiting else handler)
 
 
-INTERRUPTED = (128 + signal.SIGINT, 128 + signal.SIGTERM)
+INTERRUPTED = tuple(interrupts.exit_status(signum) for signum in interrupts.SIGNALS)
 """The exit statuses of a command stopped by Ctrl-C (130) or SIGTERM (143)."""
 
 
-LATE_INTERRUPT = "gaitopt: interrupted as the command finished; what it printed and wrote is complete"
+LATE_INTERRUPT = "gaitopt: {interrupted} as the command finished; what it printed and wrote is complete"
 """The line for a Ctrl-C that came after the work was done (exit 130)."""
 
 

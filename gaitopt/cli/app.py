@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gaitopt: {interrupts.interrupted_words()}; {stop}", file=sys.stderr)
         return interrupts.exit_status()
     except interrupts.LateInterrupt:
-        print(LATE_INTERRUPT.replace("interrupted", interrupts.interrupted_words(), 1), file=sys.stderr)
+        print(LATE_INTERRUPT.format(interrupted=interrupts.interrupted_words()), file=sys.stderr)
         return interrupts.exit_status()
     except KeyboardInterrupt:
         print(f"gaitopt: {interrupts.interrupted_words()}; nothing was written", file=sys.stderr)

@@ -133,13 +133,12 @@ def cmd_rollover(args) -> int:
         raise UsageError(f"--table {args.table!r}: the name of a problem file's foot table, leg.foot or "
                          "legs.NAME.foot (NAME of letters, digits, _ and -), such as legs.prosthetic.foot")
     # Options for files not asked for would change nothing (an outside trial: they were ignored).
-    for option, value, default, needs in (("--walker", args.walker, None, args.problem),
-                                          ("--leg", args.leg, None, args.problem),
-                                          ("--table", args.table, "leg.foot", args.foot_table),
-                                          ("--kind", args.kind, "parabola", args.foot_table or args.problem)):
-        if value != default and not needs:
-            files = "--problem FILE" if option in ("--walker", "--leg") else (
-                "--foot-table FILE" if option == "--table" else "--foot-table FILE or --problem FILE")
+    for option, value, default, given, files in (
+            ("--walker", args.walker, None, args.problem, "--problem FILE"),
+            ("--leg", args.leg, None, args.problem, "--problem FILE"),
+            ("--table", args.table, "leg.foot", args.foot_table, "--foot-table FILE"),
+            ("--kind", args.kind, "parabola", args.foot_table or args.problem, "--foot-table FILE or --problem FILE")):
+        if value != default and not given:
             raise UsageError(f"{option} sets what {files} writes: give {files} too")
     plot = figure_file(args.plot)
     foot_table = output_file(args.foot_table, "--foot-table", (".toml",))

@@ -29,7 +29,6 @@ from gaitopt.periodic.shooting import PhasePlan, StepPlan, return_map_jacobian
 from gaitopt.powered.actuators import TORQUES, Actuator
 from gaitopt.powered.dynamics import (
     actuated_ground_reaction,
-    actuated_normal_reaction,
     actuated_substeps,
     powered_heel_strike,
     strike_rate,
@@ -151,10 +150,10 @@ class PoweredSystem:
                 u = self.control_vector(w, cols)
                 states = ca.horzcat(x, substeps(x, body, seg, u, h))
                 x_end = states[:, -1]
-                reaction = actuated_normal_reaction(phase.kind)
-                self._reactions += [reaction(states[:, m], body, seg, u) for m in range(phase.rk_steps + 1)]
-                ground = actuated_ground_reaction(phase.kind)
-                self._tangentials += [ground(states[:, m], body, seg, u)[0] for m in range(phase.rk_steps + 1)]
+                ground = actuated_ground_reaction(phase.kind)   # [tangential, normal] (N)
+                forces = [ground(states[:, m], body, seg, u) for m in range(phase.rk_steps + 1)]
+                self._reactions += [force[1] for force in forces]
+                self._tangentials += [force[0] for force in forces]
                 # The swing foot's height and gap at the interval's start (but the step's first)
                 # and at its Runge-Kutta substeps: where the NLP may keep it above the ground.
                 # Not in the step's last interval, where it comes down to strike.
