@@ -4,6 +4,7 @@ AttributeError from deep inside (a new user's trial: `gaitopt.solve("goswami")` 
 supported between 'str' and 'int'", `solve(p, period=True)` spoke of `simulate`'s
 steps, and `load(path, [("slope_deg", 3)])` "'list' object has no attribute 'items'")."""
 
+import functools
 import json
 from pathlib import Path
 
@@ -12,8 +13,16 @@ import pytest
 
 import gaitopt
 from gaitopt.periodic.settings import GaitError
+from gaitopt.plots.asymmetry import asymmetry_figure
+from gaitopt.plots.branches import branch_figure
+from gaitopt.plots.gaits import phase_plane
 
 GOSWAMI = gaitopt.load("goswami")
+
+
+@functools.cache
+def GOSWAMI_GAIT():
+    return gaitopt.solve(GOSWAMI)
 
 
 @pytest.mark.parametrize("call, error, fragment", [
@@ -60,6 +69,29 @@ GOSWAMI = gaitopt.load("goswami")
     (lambda: gaitopt.asymmetry(gaitopt.solve(GOSWAMI)), GaitError, "asymmetry compares the two legs' steps: this "
                                                                    "walker's legs are identical and its gait has 1 step"),
     (lambda: gaitopt.solve(GOSWAMI).save(Path(__file__).parent), gaitopt.OutputError, "is a folder, not a file"),
+    # a second trial of the Python API: raw TypeErrors, AttributeErrors and matplotlib's own words
+    (lambda: gaitopt.animate(GOSWAMI_GAIT(), "walk.gif", fps="10"), ValueError, "fps = '10': must be a finite number > 0"),
+    (lambda: gaitopt.animate(GOSWAMI_GAIT(), "walk.gif", dpi=0), ValueError, "dpi = 0: must be a finite number > 0"),
+    (lambda: gaitopt.animate(GOSWAMI_GAIT(), "walk.gif", steps=1.5), ValueError, "steps = 1.5: must be a whole number"),
+    (lambda: phase_plane(GOSWAMI), TypeError, "phase_plane(gait): the gait must be a gaitopt Gait, not Problem"),
+    (lambda: branch_figure(GOSWAMI_GAIT()), TypeError, "branch_figure: the branch must be a gaitopt Branch"),
+    (lambda: asymmetry_figure([("own foot", GOSWAMI_GAIT())]), TypeError, "each case is a (name, Asymmetry) pair"),
+    (lambda: gaitopt.optimize(gaitopt.load("goswami", {"slope_deg": 0}), sped=0.6), TypeError,
+     "optimize() got unexpected keyword argument(s) 'sped'; the options of PoweredSettings are actuators"),
+    (lambda: gaitopt.load("amputee_mid").with_foot("point", leg="prosthetic"), TypeError,
+     "with_foot: the foot is a table of keys"),
+    (lambda: gaitopt.load("amputee_mid").with_foot({"kind": "point"}), gaitopt.ProblemError,
+     "with_foot: name the leg, leg='physiological' or 'prosthetic'"),
+    (lambda: gaitopt.load("amputee_mid", {"first_stance": 1}), gaitopt.ProblemError,
+     "key 'first_stance' = 1: must be a string; the quoted name of one of the file's legs"),
+    (lambda: gaitopt.continue_gait(gaitopt.load("able_72kg"), "person.heigth", 1.75, 1.85), gaitopt.ProblemError,
+     "'person.heigth': not a person key (did you mean 'person.height'?)"),
+    (lambda: gaitopt.continue_gait(GOSWAMI, "person.heigth", 1.75, 1.85), gaitopt.ProblemError,
+     "this problem has no [person]"),
+    (lambda: gaitopt.continue_gait(gaitopt.load("amputee_mid"), "legs.prosthetic.prosthesis_mas", 1.2, 2.0),
+     gaitopt.ProblemError, "(did you mean 'legs.prosthetic.prosthesis_mass'?) (numeric keys: foot.gain"),
+    (lambda: gaitopt.solve_near(GOSWAMI_GAIT(), gaitopt.load("rollover_gain08")), GaitError,
+     "has another structure (feet or contact model) than the gait's problem"),
 ])
 def test_a_wrong_argument_is_named(call, error, fragment):
     with pytest.raises(error) as raised:

@@ -15,7 +15,7 @@ from gaitopt.amputee.design import DesignParameter, problem_at
 from gaitopt.model.keys import ProblemError
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.gait import Gait
-from gaitopt.periodic.orbit import solve, solve_near
+from gaitopt.periodic.orbit import same_structure, solve, solve_near
 from gaitopt.periodic.settings import GaitError, OrbitSettings
 
 
@@ -46,8 +46,8 @@ def bracketing_start(problem: Problem, design: DesignParameter, target: Symmetry
                 candidate = problem_at(problem, (design,), [value])
             except ProblemError:   # beyond the key's valid range (an arc longer than a quarter circle)
                 break
-            gait = solve_near(previous, candidate, orbit)
-            if not gait.converged:
+            gait = solve_near(previous, candidate, orbit) if same_structure(previous, candidate) else None
+            if gait is None or not gait.converged:
                 gait = solve(candidate, orbit)
             if not gait.converged:
                 break

@@ -246,6 +246,12 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
     tell("the start stride")
     v0 = np.array([d.nominal for d in design])
     margin0 = max(1 - gait0.spectral_radius, -0.5)
+    own = _start_result(problem, gait0, design, target, settings, started, both, clipped)
+    if not clipped and _meets(own, settings, both) and (settings.objective is Objective.NOMINAL
+                                                         or not has_freedom(design, both)):
+        # The problem's own foot is already the answer (legs alike but for a last bit, say): the
+        # NLP, started there, can stop as "infeasible" on a constraint Jacobian that vanishes there.
+        return _judged(_accepted(own, design, both, "the problem's own foot", optimal=True), settings, tell)
     result = _solve_remeshed(problem, gait0.system, gait0.z, v0, margin0, design, target, settings, started,
                              both=both, progress=tell)
     if result.converged:
@@ -276,11 +282,13 @@ def _symmetrize(problem, target, vary, settings, bounds, start, both: bool, prog
     if _meets(closest, settings, both):
         how = f"Ipopt: {result.status}, least-squares fallback: {closest.status}"
         return _judged(_accepted(closest, design, both, how), settings, tell)
+    if _meets(own, settings, both):
+        return _judged(_accepted(own, design, both, f"Ipopt: {result.status}; the problem's own foot"),
+                       settings, tell)
     closest, how = _least_asymmetric([(closest, f"the least-asymmetry NLP: {closest.status}"),
                                       (retry, f"the restart from the bracketing gait: {retry and retry.status}"),
                                       (result, f"where the symmetry NLP stopped: {result.status}")],
-                                     _start_result(problem, gait0, design, target, settings, started, both, clipped),
-                                     target, both, settings.tol, all(within(d) for d in design))
+                                     own, target, both, settings.tol, all(within(d) for d in design))
     at = ", ".join(f"{name.rsplit('.', 1)[-1]} {value:.4g}" for name, value in closest.parameters.items())
     what = ("both symmetries (equal inter-leg angles and equal step periods)" if both
             else f"{target.value} symmetry")
@@ -353,14 +361,21 @@ IPOPT_MEANING = {
 """What an Ipopt status that ends without an answer says, for the user's message."""
 
 
-def _accepted(result: SymmetryResult, design, both: bool, how: str) -> SymmetryResult:
+def _accepted(result: SymmetryResult, design, both: bool, how: str, optimal: bool = False) -> SymmetryResult:
     """A result that meets every constraint though Ipopt did not say so (its status is
     kept): the verified gait is the arbiter of admissibility (its heel strikes, phases
     and durations are those an independent simulation reproduces).  It is optimal only
-    if the symmetries left no parameter free."""
-    free = len(design) > (2 if both else 1)
-    return replace(result, converged=True, closest=False, reason="", optimal=not free, both=both,
+    if the symmetries left no parameter free (or `optimal`: the problem's own foot, the
+    nominal objective's least)."""
+    return replace(result, converged=True, closest=False, reason="", optimal=optimal or not has_freedom(design, both),
+                   both=both,
                    status=f"{how}; the answer meets every constraint on verification")
+
+
+def has_freedom(design, both: bool) -> bool:
+    """Whether the varied parameters leave freedom beyond the symmetry constraints (one, or
+    two for both symmetries), which the objective then chooses."""
+    return len(design) > (2 if both else 1)
 
 
 def _meets(result: SymmetryResult, settings: SymmetrySettings, both: bool) -> bool:
@@ -464,7 +479,6 @@ def _result(problem, system, design, target, settings, z, v, stats, started, clo
     # Ipopt's acceptable level is no certified optimum where parameters are left free (an outside
     # trial: Solved_To_Acceptable_Level was reported optimal, the same status with a stability
     # margin not, by `_accepted`).
-    free = len(design) > (2 if both else 1)
-    optimal = stats["return_status"] == "Solve_Succeeded" or not free
+    optimal = stats["return_status"] == "Solve_Succeeded" or not has_freedom(design, both)
     return SymmetryResult(converged=ok, reason=reason, gait=gait, asymmetry=asym, constraint=constraint,
                           closest=closest, solve_time=time.perf_counter() - started, optimal=optimal, **base)

@@ -402,9 +402,10 @@ def cmd_solve(args) -> int:
               "not fall into it)")
     print(f"{gait_headline(gait)}{walked_over(gait)}; solved by {gait.method} in {counted(gait.iterations, 'iteration')}, residual "
           f"{gait.residual:.1e}, verified by simulation to {gait.verification_error:.1e}")
-    if attractor is not None and attractor.kind is AttractorKind.FALLS and not gait.stable and args.period is None:
-        print(f"(another period-{gait.period} gait may be stable: --period {gait.period} --gait stable searches the "
-              "default state's candidate starts for one)")
+    if (attractor is not None and attractor.kind is AttractorKind.FALLS and not gait.stable
+            and problem.model.continuous and args.gait == GaitChoice.STABLE.value):
+        # where the walk falls, an unstable answer is given only when no candidate start led to a stable one
+        print(f"(none of the default state's candidate starts leads to a stable period-{gait.period} gait)")
     print(f"{'step':>4} {'stance':>13} {'period s':>10} {'angle rad':>10} {'length m':>9} "
           f"{'speed m/s':>9} {'energy J':>11} {'L_h m':>7} {'L_f m':>7} {'arc m':>7}")
     for i, step in enumerate(gait.steps, 1):

@@ -296,6 +296,8 @@ class Branch:
         return rows
 
     def to_csv(self, path) -> Path:
+        """The wide table of `to_rows` (one row per point, the studies' form); the table
+        `continue --csv` writes, of the data dictionary, is `to_long_csv`."""
         from gaitopt.base.tables import write_csv
 
         return write_csv(path, self.to_rows())

@@ -127,6 +127,7 @@ class Continuation(ArclengthContinuation):
         branch = Branch(self.parameter.name, self.start.period, name=name, start=self.start_value,
                         target=self.target)
         self._follow_gait(branch, self.start, np.sign(self.target - self.start_value))
+        branch.tags()   # PD1, F1, ...: the names the tables, plots and --point use, set as the branch ends
         return branch
 
     def _follow_gait(self, branch, gait: Gait, direction: float):

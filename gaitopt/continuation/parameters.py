@@ -224,6 +224,12 @@ def _rederived(problem: Problem, name: str) -> ContinuationParameter | None:
     if key.leg not in (None, "leg") and key.leg not in [leg.name for leg in problem.legs]:
         return None  # no such leg: named by the general route below
     person_key = next((k for k in PERSON_KEYS if key.parts[0] == "person" and key.parts[1:] == (k.name,)), None)
+    if key.parts[0] == "person" and person_key is None:
+        table = problem.raw.get("person") or {}
+        given = [f"person.{k.name}" for k in PERSON_KEYS if k.type is float and k.name in table]
+        raise ProblemError(problem.source, f"--param '{name}': not a person key"
+                           f"{suggest_key(name, problem.raw, numeric=True)}; "
+                           + (f"this file's: {', '.join(given)}" if given else "this problem has no [person]"))
     if person_key is not None and person_key.type is not float:
         raise ProblemError(problem.source, f"--param '{name}': not a number ({person_key.allowed()})")
     if problem.person is not None and (in_leg in ("mass", "length", "com_from_ankle", "inertia")
@@ -305,7 +311,14 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
     leg_names = [leg.name for leg in legs]
 
     def numeric_keys(leg_name: str) -> str:
-        return ", ".join(n.split(".", 1)[1] for n in names if n.startswith(leg_name + "."))
+        # A person's legs are derived: their keys a continuation varies are the foot's and the
+        # prosthesis' (re-derived), not the lumped mass, length, centre of mass or inertia.
+        keys = [n.split(".", 1)[1] for n in names if n.startswith(leg_name + ".")
+                and not (person and n.split(".", 1)[1] in ("mass", "length", "com_from_ankle", "inertia"))]
+        prefix = "leg." if identical else f"legs.{leg_name}."
+        keys += [k[len(prefix):] for k in known_paths(problem.raw, numeric=True)
+                 if k.startswith(prefix) and k[len(prefix):] in REDERIVED_IN_LEG]
+        return ", ".join(keys)
 
     if key.leg != "leg" and identical:
         if f"{leg_names[0]}.{key.in_leg}" not in names:   # no such key under [leg] either: no suggestion
@@ -329,7 +342,8 @@ def continuation_parameter(problem: Problem, name: str) -> ContinuationParameter
                                f"{leg.foot.kind.value} foot, which has no parameters to continue")
         if column not in names:
             raise ProblemError(problem.source, f"--param '{name}': '{rest}' is not a numeric key of this "
-                               f"problem's legs (numeric keys: {numeric_keys(leg_name)})")
+                               f"problem's legs{suggest_key(name, problem.raw, numeric=True)} (numeric keys: "
+                               f"{numeric_keys(leg_name)})")
         entries.append(Direct(names.index(column)))
     return ContinuationParameter(name, name, (name,) * len(entries), tuple(entries))
 

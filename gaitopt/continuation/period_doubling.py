@@ -14,7 +14,7 @@ from gaitopt.hybrid.simulation import simulate
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.gait import Gait
 from gaitopt.periodic.guesses import guess_from_steps, phase_sequence
-from gaitopt.periodic.orbit import solve_from_guess, solve_near
+from gaitopt.periodic.orbit import same_structure, solve_from_guess, solve_near
 from gaitopt.periodic.settings import OrbitSettings
 
 
@@ -48,6 +48,8 @@ def _doubled_gait(gait: Gait, parameter: ContinuationParameter, base: Problem, v
     """The 2K-step gait born at the doubling at `value`, solved at value + shift (None if the
     K-step gait is stable there or no push reaches the born gait)."""
     problem = parameter.problem_at(base, value + shift)
+    if not same_structure(gait, problem):   # a foot's phase appearing there: not this doubling's gait
+        return None
     single = solve_near(gait, problem, orbit)
     if not single.converged or single.stable:
         return None
@@ -94,5 +96,8 @@ def born_here(candidate: Gait, parameter: ContinuationParameter, base: Problem, 
     again at `closer` (a quarter of that distance) has its halves about half as far
     apart.  Another 2K-step gait of the walker, which a push too large for the new
     gait's size can reach, keeps its separation there (docs/theory/continuation.md)."""
-    again = solve_near(candidate, parameter.problem_at(base, closer), orbit)
+    problem = parameter.problem_at(base, closer)
+    if not same_structure(candidate, problem):
+        return False
+    again = solve_near(candidate, problem, orbit)
     return again.converged and half_separation(again) < BORN_SHRINK * half_separation(candidate)

@@ -359,6 +359,7 @@ def continue_special_point(problem: Problem, kind: Condition | str, params: tupl
     runner = SpecialCurveContinuation(pair, condition, gait, stop, settings, orbit, on_point)
     curve.reborder(w)
     runner.follow(result, curve, w, np.sign(stop - v2), residual)
+    result.tags()
     return result
 
 

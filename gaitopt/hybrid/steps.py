@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
@@ -128,6 +128,9 @@ class Step:
             row[name] = list(row[name])
         return row
 
+
+STEP_DESCRIPTORS = tuple(f.name for f in fields(Step) if f.type == "float")
+"""The per-step numbers a branch figure can draw (step_period, interleg_angle, ...)."""
 
 # Step fields that are plain numbers (the columns of the step table).
 STEP_COLUMNS = ("stance_leg", "step_period", "interleg_angle", "contact_angle", "step_length", "velocity",

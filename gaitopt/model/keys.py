@@ -86,6 +86,9 @@ class Key:
     high: float | None = None
     high_open: bool = False
     choices: tuple[str, ...] | None = None
+    free_text: bool = True
+    """A string key of any text (a name), whose digits a file must quote; False for one that
+    names something of the file (first_stance: a leg)."""
 
     @property
     def required(self) -> bool:
@@ -118,10 +121,12 @@ class Key:
                                + (f" ({self.unit})" if self.unit else "") + hint, path)
 
         if self.type is str:
-            if not isinstance(value, str) and not self.choices and isinstance(value, (int, float)):
+            if not isinstance(value, str) and not self.choices and self.free_text and isinstance(value, (int, float)):
                 # TOML (and --set, which reads TOML) takes 5 for a number: a name of digits is quoted.
                 fail(f"; write it quoted, {path.rsplit('.', 1)[-1]} = \"{value}\" (on the command line: "
                      f"--set '{path}=\"{value}\"')")
+            if not isinstance(value, str) and not self.free_text:
+                fail("; the quoted name of one of the file's legs")
             if not isinstance(value, str) or (self.choices and value not in self.choices):
                 fail()
             if any(unicodedata.category(c) == "Cc" for c in value):   # a newline would split the one-line messages
@@ -146,7 +151,7 @@ TOP_KEYS: tuple[Key, ...] = (
     Key("hip_mass", "kg", "Point mass at the hip (upper body); derived instead when the file has a "
         "[person] table.", default=None, low=0, low_open=True),
     Key("first_stance", "", "Name of the leg that is stance in the first step "
-        "(default: the first leg in the file; 'left' for [leg]).", default=None, type=str),
+        "(default: the first leg in the file; 'left' for [leg]).", default=None, type=str, free_text=False),
     Key("friction_coefficient", "", "Coefficient of static friction between foot and slope; when "
         "given, continuation reports where the friction the gait needs exceeds it (default: not "
         "checked).", default=None, low=0, low_open=True),

@@ -107,6 +107,11 @@ class Problem:
 
     @property
     def slope_deg(self) -> float:
+        """The slope in degrees as the file gives it (3.0, where degrees(radians(3)) is
+        3.0000000000000004)."""
+        given = self.raw.get("slope_deg")
+        if isinstance(given, (int, float)) and math.radians(given) == self.slope:
+            return float(given)
         return math.degrees(self.slope)
 
     @property
@@ -120,6 +125,9 @@ class Problem:
     def with_foot(self, table: dict[str, Any], leg: str | None = None) -> "Problem":
         """A new problem with a leg's whole `foot` table replaced (both legs of a
         [leg] file, or the named leg of a [legs.<name>] file), validated."""
+        if not isinstance(table, dict):
+            raise TypeError(f"with_foot: the foot is a table of keys, e.g. {{'kind': 'arc', 'radius': 0.3}}, "
+                            f"not {table!r}")
         raw = copy.deepcopy(self.raw)
         if "leg" in raw:
             if leg is not None:
@@ -128,8 +136,8 @@ class Problem:
             raw["leg"]["foot"] = dict(table)
         else:
             if leg not in raw["legs"]:
-                raise ProblemError(self.source, f"with_foot: no leg {leg!r}; legs are "
-                                   + ", ".join(raw["legs"]))
+                what = "name the leg, leg=" if leg is None else f"no leg {leg!r}; legs are "
+                raise ProblemError(self.source, f"with_foot: {what}" + " or ".join(repr(n) for n in raw["legs"]))
             raw["legs"][leg]["foot"] = dict(table)
         return from_dict(raw, source=self.source)
 

@@ -83,7 +83,8 @@ def solve(problem: Problem, settings: OrbitSettings | None = None, progress=None
     (`attractor`): the smallest-period stable gait the walk settles onto, solved by
     shooting and verified; when the walk does not settle (aperiodic) or falls, the
     gait of the natural period (1 step for identical legs, a 2-step stride for
-    different legs) if it exists, with `walked` False.  `settings.period` or a
+    different legs) if it exists, with `walked` False (where the walk falls, a stable
+    one if the candidate starts lead to one: `stable_where_the_walk_falls`).  `settings.period` or a
     `settings.gait` other than STABLE force a gait (`solve_period`); it is judged
     against the walk all the same.  With `settings.attractor` None nothing is judged
     and the gait of the period asked for (default: the natural one) is returned.
@@ -115,6 +116,8 @@ def solve(problem: Problem, settings: OrbitSettings | None = None, progress=None
                        natural_gait=None if natural is None else replace(natural, walked=False))
     if first is None or not first.converged:
         first = _natural_gait(problem, period, walk, settings)
+    if walk.fell:
+        first = stable_where_the_walk_falls(first, problem, period, settings)
     if not first.converged and not walk.fell:   # say what the walk did, too
         first = replace(first, reason=f"{first.reason}; {attractor.sentence()}")
     return replace(first, attractor=attractor, walked=None if unknown_walk(attractor, first) else False)
@@ -213,9 +216,10 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
                 # The walk from the default start falls: the gait `solve` gives then (from the
                 # walk's first steps, its last, or the candidate starts), so that a forced period
                 # and the natural one agree.
-                gait = _falling_walk_gait(problem, period, settings)
+                gait = stable_where_the_walk_falls(_falling_walk_gait(problem, period, settings),
+                                                   problem, period, settings)
                 if gait.converged:
-                    return gait if gait.stable else stable_candidate(problem, period, settings) or gait
+                    return gait
                 return Gait(problem=problem, converged=False, status="no initial guess", reason=why,
                             residual=math.inf, method=settings.method.value, iterations=0, period=period)
             gait = solve_from_guess(problem, guess, settings)
@@ -251,6 +255,17 @@ def solve_period(problem: Problem, period: int, settings: OrbitSettings) -> Gait
                     method=settings.method.value, iterations=0, period=period)
     key = (lambda g: g.stride_period)
     return max(found, key=key) if settings.gait is GaitChoice.LONG else min(found, key=key)
+
+
+def stable_where_the_walk_falls(gait: Gait, problem: Problem, period: int, settings: OrbitSettings) -> Gait:
+    """The gait of `period` steps given where the walk from the default start falls: `gait`
+    (from the walk's steps or the first candidate start that leads to one) if it is stable or
+    no gait, else the stable gait of least spectral radius among the candidate starts', if any
+    (`stable_candidate`).  The natural period and a forced one answer alike (an outside trial:
+    `solve` gave an unstable stride of spectral radius 3.45 where `period=2` gave a stable one)."""
+    if not gait.converged or gait.stable:
+        return gait
+    return stable_candidate(problem, period, settings) or gait
 
 
 def stable_candidate(problem: Problem, period: int, settings: OrbitSettings) -> Gait | None:
@@ -327,6 +342,18 @@ def distinct_gaits(problem: Problem, period: int, settings: OrbitSettings,
     return found
 
 
+def same_structure(gait: Gait, problem: Problem) -> bool:
+    """Whether `problem` has the structure of the solved gait's shooting system (feet, contact
+    model, legs that allow its period), so that its unknowns can start `problem`'s solve: the
+    plan's phases are the gait's feet's (a point foot has no heel or toe phase), and another
+    structure's equations from them are no gait's."""
+    if gait.system is None or (not problem.identical_legs and gait.period % 2):
+        return False
+    system = system_for(problem, gait.system.plan, OrbitSettings())
+    return (system.structures, system.contact, system.n_params) == (gait.system.structures, gait.system.contact,
+                                                                    gait.system.n_params)
+
+
 def solve_near(gait: Gait, problem: Problem, settings: OrbitSettings | None = None) -> Gait:
     """Re-solve warm: the same shooting system (no rebuild), new parameter values,
     started from a converged gait's unknowns.  The route for scripted studies and
@@ -336,5 +363,8 @@ def solve_near(gait: Gait, problem: Problem, settings: OrbitSettings | None = No
     settings = settings or OrbitSettings()
     if gait.z is None or gait.system is None:
         raise GaitError("solve_near needs a solved gait (with its shooting unknowns) to start from")
+    if not same_structure(gait, problem):
+        raise GaitError(f"solve_near: '{problem.name}' has another structure (feet or contact model) than the "
+                        f"gait's problem '{gait.problem.name}'; solve it with solve(problem)")
     guess = Guess(gait.system.plan, gait.z, "previous gait")
     return solve_from_guess(problem, guess, settings)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import numbers
 from pathlib import Path
 
 import matplotlib
@@ -144,11 +145,12 @@ def animate(subject, path, steps: int | None = None, fps: float = 20.0, dpi: flo
     written atomically: a failure or Ctrl-C leaves nothing behind.
     """
     path = check_animation_path(path)
-    if not (fps > 0 and math.isfinite(fps)):
-        raise ValueError(f"fps = {fps!r}: must be a finite number > 0")
+    for name, value in (("fps", fps), ("dpi", dpi)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (value > 0 and math.isfinite(value)):
+            raise ValueError(f"{name} = {value!r}: must be a finite number > 0")
     fps = frame_rate(path, fps)
-    if steps is not None and steps < 1:
-        raise ValueError(f"steps = {steps!r}: must be >= 1")
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, numbers.Integral) or steps < 1):
+        raise ValueError(f"steps = {steps!r}: must be a whole number >= 1")
     walk = walk_of(subject, gait_steps(subject, steps) if isinstance(subject, Gait) else steps)
     times = frame_times(walk, fps)
     refusal = too_large(walk, path, fps, dpi)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from matplotlib.figure import Figure
 
+from gaitopt.amputee.asymmetry import Asymmetry
 from gaitopt.plots.style import (
     TITLE_SIZE,
     axis_label,
@@ -19,10 +20,14 @@ def asymmetry_figure(cases, path=None, *, axes=None) -> Figure:
     """Bars of each leg's inter-leg angle (left) and step period (right), one group per
     (name, Asymmetry) of `cases`, one bar per leg in the legs' colours, from zero.  Draws
     into `axes` (two axes) if given; returns the figure, written to `path` if given."""
+    cases = list(cases)
+    for case in cases:
+        if not (isinstance(case, tuple) and len(case) == 2 and isinstance(case[1], Asymmetry)):
+            raise TypeError("asymmetry_figure: each case is a (name, Asymmetry) pair, e.g. "
+                            f"('own foot', gaitopt.asymmetry(stride)), not {case!r:.80}")
     if axes is None:
         fig, axes = new_figure(1, 2, figsize=(9, 3.6), constrained_layout=True)
     fig = axes[0].figure
-    cases = list(cases)
     legs = cases[0][1].legs if cases else ()
     width = 0.8 / max(1, len(legs))
     for ax, quantity in zip(axes, ("interleg_angle", "step_period")):

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from gaitopt.hybrid.steps import STEP_DESCRIPTORS
 from gaitopt.plots.style import (
     CYCLE,
     LEG_COLOURS,
@@ -128,6 +129,12 @@ def branch_figure(root, parameter: str | None = None, path=None, descriptor: str
     `parameter` is the branch's own (`root.parameter`, the default); another is refused
     (ValueError), since the branch's values are of its parameter.  Draws into `ax` if
     given; returns the figure, written to `path` (PNG, PDF or SVG by its suffix) if given."""
+    if not callable(getattr(root, "all_branches", None)):
+        raise TypeError(f"branch_figure: the branch must be a gaitopt Branch (continue_gait's answer), "
+                        f"not {type(root).__name__}")
+    if descriptor not in STEP_DESCRIPTORS:
+        raise ValueError(f"branch_figure: descriptor {descriptor!r} is not a step's number; one of "
+                         + ", ".join(STEP_DESCRIPTORS))
     if parameter is None:
         parameter = root.parameter
     elif parameter != root.parameter:

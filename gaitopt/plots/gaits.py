@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from gaitopt.hybrid.simulation import simulate
-from gaitopt.periodic.gait import Gait
+from gaitopt.periodic.gait import Gait, require_gait
 from gaitopt.plots.style import (
     CYCLE,
     HEEL_STRIKE,
@@ -51,6 +51,7 @@ def phase_plane(gait: Gait, path: str | Path | None = None, *, ax=None) -> Figur
     the legs by name (physiological / prosthetic colours); period 3 or more: one colour
     per step.  Draws into `ax` if given; returns the figure, written to `path` if given.
     """
+    require_gait(gait, "phase_plane(gait)")
     fig, ax = figure_and_axes(ax, figsize=(6.4, 4.8))
     run = simulate(gait.problem, gait.state0, gait.period, stance=gait.stance0, record=True)
     parts = _leg_runs(gait, run)

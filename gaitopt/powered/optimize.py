@@ -21,6 +21,7 @@ import numpy as np
 import scipy.linalg
 
 from gaitopt.base import interrupts
+from gaitopt.base.options import with_options
 from gaitopt.hybrid.events import min_heel_strike_gap
 from gaitopt.hybrid.steps import SimulationSettings
 from gaitopt.model.feet import end_positions
@@ -56,7 +57,7 @@ def optimize(problem: Problem, settings: PoweredSettings | None = None, start: P
     NLP is solved first at step lengths spread around the start's and then freed from
     each; the verified gait of least objective is returned."""
     require_problem(problem, "optimize(problem)")
-    settings = dataclasses.replace(settings or PoweredSettings(), **options)
+    settings = with_options(settings or PoweredSettings(), options, "optimize")
     began = time.perf_counter()
     period = settings.period or (1 if problem.identical_legs else 2)
     check_problem(problem, settings, period)

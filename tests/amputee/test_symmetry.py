@@ -340,3 +340,27 @@ def test_bounds_that_leave_out_the_problems_foot_are_searched_from_within(mid):
     start = symmetrize(mid, SymmetryTarget.PERIOD, bounds={key: (3.0, 3.2)}, settings=SymmetrySettings(max_iter=0))
     assert start.parameters[key] == 3.0 and start.at_bounds == (key,)
     assert "(the problem's foot clipped into the bounds)" in start.reason
+
+
+def test_a_foot_that_is_already_symmetric_is_the_answer():
+    """A new user's amputee whose prosthesis is the calf and foot it replaces (4.27 kg at their
+    common centre of mass): the legs differ only in the last bit of their inertia, the stride
+    is period-symmetric to 4e-13 s, and Ipopt, started there, stopped as
+    Infeasible_Problem_Detected; symmetrize said no period-symmetric gait was found and gave
+    its own start as the closest.  The problem's own foot meets the target: it is the answer,
+    optimal for the nominal objective (no change), for either symmetry."""
+    raw = {"name": "prosthesis = calf + foot", "slope_deg": 2.0,
+           "person": {"height": 1.75, "mass": 70.0},
+           "legs": {"physiological": {"foot": {"kind": "parabola", "gain": 1.5, "hindfoot_arc": 0.03,
+                                               "forefoot_arc": 0.14}},
+                    "prosthetic": {"prosthesis_mass": 4.27, "prosthesis_com_height": 0.24620959426229505,
+                                   "foot": {"kind": "parabola", "gain": 1.5, "hindfoot_arc": 0.03,
+                                            "forefoot_arc": 0.14}}}}
+    problem = from_dict(raw)
+    assert not problem.identical_legs   # the two routes to the inertia differ in their last bit
+    for target in (SymmetryTarget.PERIOD, SymmetryTarget.INTERLEG):
+        result = symmetrize(problem, target, settings=SymmetrySettings(attractor=None))
+        assert result.converged and result.optimal and not result.closest, result.reason
+        assert result.parameters == {"legs.prosthetic.foot.gain": 1.5}
+        assert abs(result.asymmetry.difference(target)) < 1e-10
+        assert "the problem's own foot" in result.status

@@ -897,3 +897,13 @@ def test_no_branch_goes_past_the_end_of_the_range(stop, goswami_branch):
         beyond = [p.parameter for p in branch.points if p.parameter > stop + 1e-8]
         assert len(beyond) <= (1 if branch is not root else 0), (branch.name, beyond)
         assert branch.end is BranchEnd.RANGE_COVERED, (branch.name, branch.end_reason)
+
+
+def test_a_returned_branch_has_its_special_points_tagged():
+    """A new user's trial: the branch continue_gait returned had tag '' on every special point
+    until it was saved or drawn (Branch.tags() set them as a side effect), though the docs
+    and --point name them PD1, EP1, ...  They are set as the branch ends."""
+    branch = continue_gait(load("problems/goswami.toml"), "slope_deg", 3.0, 3.2)
+    fresh = [(s.tag, s.kind) for b in branch.all_branches() for s in b.special]
+    assert fresh and all(tag for tag, _ in fresh)
+    assert fresh == [(tag, s.kind) for tag, s in branch.tags().items()]

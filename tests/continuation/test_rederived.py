@@ -73,14 +73,14 @@ def test_person_height_scales_lengths_linearly_and_inertia_quadratically():
     (MID, "prosthesis_mass", "did you mean 'legs.prosthetic.prosthesis_mass'?"),
     # Suggestions are keys a continuation can vary: never a string key such as 'model'.
     (MID, "modell", "not a continuation parameter; use a numeric problem key"),
-    (MID, "person.mas", "no numeric value of it (did you mean 'person.mass'?)"),
+    (MID, "person.mas", "not a person key (did you mean 'person.mass'?); this file's: person.mass"),
     (MID, "gain", "did you mean 'legs.physiological.foot.gain' or 'legs.prosthetic.foot.gain'?"),
     # ... of the foot the file has: a point foot has no gain to suggest (a new user's trial)
     (load("goswami"), "gain", "not a continuation parameter; use a numeric problem key"),
     # A named leg of identical legs: 'leg.<key>' is suggested only where it is one (a new user's trial).
     (load("goswami"), "legs.prosthetic.mass", "name the key 'leg.mass'"),
     (load("goswami"), "legs.prosthetic.prosthesis_mass", "'prosthesis_mass' is not a numeric key of its legs "
-                                                         "(numeric keys: mass, length, com_from_ankle, inertia)"),
+                                                         "(numeric keys: mass, length, com_from_ankle, inertia, radius_of_gyration)"),
 ])
 def test_derived_and_short_keys_are_refused_by_name(problem, parameter, fragment):
     with pytest.raises(ProblemError) as error:

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 import pytest
-from persons import TRIAL_AMPUTEE, trial_amputee, winter_problem
+from persons import TRIAL_AMPUTEE, person_text, trial_amputee, winter_problem
 
 from gaitopt.hybrid.simulation import default_state, simulate
 from gaitopt.hybrid.steps import SimulationSettings, Step
@@ -274,12 +274,14 @@ def test_the_stable_gait_asked_for_is_found_where_the_default_start_misses_its_b
     """A new user's amputee from height and mass (1.785 m, 82 kg): the walk from the default
     start falls in step 5, and the stride from its first steps is unstable (spectral radius
     2.57), while continuation in height passes a stable stride there (0.978), which a walk
-    from its own state keeps.  `--period 2 --gait stable` returns that one (not walked);
-    the plain solve keeps the documented gait of the walk's steps."""
+    from its own state keeps.  `--period 2 --gait stable` returns that one (not walked), and
+    so does the plain solve, of the natural period 2 (another trial: the two answered
+    different gaits)."""
     person = trial_amputee(1.785)
     natural = solve(person)
-    assert natural.attractor.kind is AttractorKind.FALLS and not natural.stable and natural.walked is False
+    assert natural.attractor.kind is AttractorKind.FALLS and natural.stable and natural.walked is False
     stable = solve(person, period=2)
+    assert np.max(np.abs(stable.state0 - natural.state0)) < 1e-9
     assert stable.converged and stable.stable and stable.walked is False
     assert stable.spectral_radius == pytest.approx(0.978, abs=1e-3)
     run = simulate(person, stable.state0, 20, stance=stable.stance0)
@@ -291,5 +293,24 @@ def test_the_stable_gait_asked_for_is_found_where_the_default_start_misses_its_b
 
     path = tmp_path / "amputee.toml"
     path.write_text(TRIAL_AMPUTEE.format(height=1.785))
+    assert main(["solve", str(path), "--gait", "short"]) == 0
+    out = capsys.readouterr().out
+    assert "the walker does NOT walk it" in out and "candidate starts" not in out
     assert main(["solve", str(path)]) == 0
-    assert "(another period-2 gait may be stable: --period 2 --gait stable searches" in capsys.readouterr().out
+    assert "period-2 gait, stable (spectral radius 0.97" in capsys.readouterr().out
+
+
+def test_an_unstable_answer_where_the_walk_falls_says_no_candidate_start_leads_to_a_stable_gait(tmp_path, capsys):
+    """An outside checker's amputee (Winter, 1.75 m, 75 kg, a 1.6 kg prosthesis): the walk from
+    the default start falls in step 1 and the only period-2 stride found is strongly unstable
+    (spectral radius 436, which the checker's own finite-difference model reproduced).  The
+    plain solve searched the candidate starts for a stable one, so the command says that none
+    was found rather than pointing to a search it already made."""
+    from gaitopt.cli import main
+
+    path = tmp_path / "amputee.toml"
+    path.write_text(person_text("height = 1.75\nmass = 75.0", "prosthesis_mass = 1.6"))
+    assert main(["solve", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "period-2 gait, UNSTABLE (spectral radius 436.1" in out
+    assert "(none of the default state's candidate starts leads to a stable period-2 gait)" in out
