@@ -56,7 +56,8 @@ def inertia_rows(progress=None) -> list[dict]:
                 row[f"step_period_{leg}"] = a.step_period[leg]
                 row[f"interleg_angle_{leg}"] = a.interleg_angle[leg]
             walked = solve(problem)
-            row["walked_period"] = walked.period if walked.converged and walked.stable else None
+            # the gait the walk settles onto: a stable gait where the walk falls is not walked
+            row["walked_period"] = walked.period if walked.converged and walked.walked else None
             for target in SymmetryTarget:
                 result = symmetrize(problem, target, ("legs.prosthetic.foot.gain",), start=stride)
                 row[f"{target.value}_symmetric_gain"] = (result.parameters["legs.prosthetic.foot.gain"]
