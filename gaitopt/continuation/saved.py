@@ -437,7 +437,14 @@ def restart(branch: Branch, point: str, target: float, parameter: str | None = N
                                f"need not verify it: restart from the point before it, {owner.name}:"
                                f"{max(index - 1, 0)}") from None
     key = parameter or branch.parameter
-    base = branch.points[0].gait.problem if key == branch.parameter else gait.problem
+    if key != branch.parameter:
+        base = gait.problem
+    elif isinstance(branch, SpecialCurve) and branch.pair is not None:
+        # KEY1 moves along a curve of special points: the branch in KEY2 keeps the point's KEY1 (an
+        # outside trial: from EP1 at 4.4264 deg the branch went on at the curve's first, 4.3909 deg)
+        base = branch.pair.first.problem_at(branch.pair.base, start.first)
+    else:
+        base = branch.points[0].gait.problem   # the branch's own base (a ratio's legs as they started)
     param = continuation_parameter(base, key)
     value = param.value(gait.problem)
     if target == value:

@@ -265,6 +265,11 @@ VERIFY_STEP_TIME = 1.5
 """The verification's simulated steps may last this many times the solved step period."""
 
 
+VERIFICATION_FAILED = "verification failed"
+"""The status of a gait whose shooting equations are solved but which the independent
+simulation does not reproduce."""
+
+
 def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
              settings: OrbitSettings, solve_time: float) -> Gait:
     """Gait descriptors, multipliers and the verification of a solver's answer."""
@@ -293,7 +298,7 @@ def describe(problem: Problem, system: ShootingSystem, report: "SolverReport",
     base.update(steps=tuple(steps), state0=state0, z=z, system=system, plan=system.plan)
     # The shooting equations are solved; what fails from here is the gait, not the solver.
     solved = f"the shooting equations are solved ({report.method}, residual {report.residual:.1e}), but "
-    base["status"] = "verification failed"
+    base["status"] = VERIFICATION_FAILED
     # A true gait's heel strikes come at its solved step periods (to ~1e-10); a root that
     # is no gait can send the simulation on a long fall, which need not be followed to the end.
     limit = VERIFY_STEP_TIME * max(s.step_period for s in steps)

@@ -26,10 +26,11 @@ from gaitopt.periodic.attractor import (
     find_attractor,
     same_orbit,
 )
-from gaitopt.periodic.gait import Gait, describe, require_gait
+from gaitopt.periodic.gait import VERIFICATION_FAILED, Gait, describe, require_gait
 from gaitopt.periodic.guesses import (
     Guess,
     candidate_runs,
+    finer_plan,
     guess_from_steps,
     phase_sequence,
     settled_guess,
@@ -65,7 +66,26 @@ def solve_from_guess(problem: Problem, guess: Guess, settings: OrbitSettings, de
     if settings.method is SolveMethod.IPOPT or (settings.method is SolveMethod.AUTO and not report.success
                                                 and not deflate):
         report = system.ipopt(guess.z, p, settings.tol, min_heel_strike_gap(problem, settings.simulation))
-    return describe(problem, system, report, settings, time.perf_counter() - started)
+    gait = describe(problem, system, report, settings, time.perf_counter() - started)
+    while gait.status == VERIFICATION_FAILED and math.isfinite(gait.verification_error) and \
+            system.integration_error_value(report.z, p) > COARSE_MESH * settings.verify_tol:
+        # The mesh is chosen in the pendulum time sqrt(L / g); a leg whose centre of mass is near
+        # the hip swings far faster (an outside trial: 20 rad/s, a step of 0.12 s on one interval
+        # of two Runge-Kutta steps, its root 3e-3 from the walk the simulation repeats to 4e-12).
+        # Where the interval maps' own error estimate can explain the miss, their steps are
+        # doubled and the root solved again from the last (the unknowns do not change).
+        finer = finer_plan(system.plan, system.plan)
+        if finer is None:
+            break
+        system = system_for(problem, finer, settings)
+        report = system.newton(report.z, p, settings.tol, settings.max_iter, deflate)
+        gait = describe(problem, system, report, settings, time.perf_counter() - started)
+    return gait
+
+
+COARSE_MESH = 0.1
+"""A root the simulation misses is solved again on a finer mesh while the interval maps'
+error estimate exceeds this fraction of verify_tol (`solve_from_guess`)."""
 
 
 def system_for(problem: Problem, plan: tuple[StepPlan, ...], settings: OrbitSettings) -> ShootingSystem:

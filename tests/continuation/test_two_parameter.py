@@ -419,3 +419,23 @@ def test_the_point_located_is_the_start_gaits_own_nearest(goswami):
     branch = continue_gait(goswami, "slope_deg", 4.5, 5.0, max_period=2)
     (own,) = [s for s in branch.special if s.kind is SpecialKind.PERIOD_DOUBLING]
     assert gait.period == 2 and pair.first.value(gait.problem) == pytest.approx(own.parameter, abs=1e-7)
+
+
+def test_a_restart_from_a_curve_point_keeps_that_points_first_parameter(pd_curve, tmp_path):
+    """An outside trial: `continue --restart pd.json --point EP1` continued the Goswami walker in
+    the mass ratio on the slope of the curve's first point (4.3909 deg), not EP1's (here the
+    end at mass ratio 1.5): the branch's first point was EP1's gait, the rest
+    another walker's, and the period doubling it reported was 4.3909 deg's, at mass ratio 2.
+    Restarted from a curve point, the branch keeps that point's slope, and starts on the
+    doubling the point is."""
+    from gaitopt.continuation.saved import restart
+
+    again = load_result(pd_curve.save(tmp_path / "pd.json"))
+    end = again.tags()["EP1"].point
+    assert abs(end.first - again.points[0].first) > 0.1   # the curve's slope moves along it
+    branch = restart(again, "EP1", 1.55, settings=ContinuationSettings(switch_branches=False, max_points=12))
+    slopes = [p.gait.problem.slope_deg for p in branch.points]
+    assert len(slopes) > 3 and np.allclose(slopes, end.first, rtol=0, atol=1e-12)
+    # on the doubling and next to it: a multiplier at -1, then close to it (it was -0.964 at once)
+    nearest = [float(np.min(np.abs(np.asarray(p.gait.floquet_multipliers) + 1))) for p in branch.points[:2]]
+    assert nearest[0] < 1e-6 and nearest[1] < 5e-3

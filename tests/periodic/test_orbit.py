@@ -454,3 +454,28 @@ def test_a_gait_whose_steps_are_shorter_than_the_heel_strike_gap_is_said_to_be(g
     assert not gait.converged
     assert "from the walk's last steps the shooting equations are solved" in gait.reason
     assert "below the minimum heel-strike gap of 0.02 m" in gait.reason
+
+
+def test_a_leg_swinging_faster_than_the_pendulum_time_gets_a_finer_mesh(tmp_path, capsys):
+    """An outside trial: legs whose centre of mass is at 0.99 of their length (the documented
+    edge) swing at 20 rad/s, and the walk from the default start repeats a period-1 step of
+    0.123 s to 4e-12; `solve` called it aperiodic.  The mesh, chosen in the pendulum time
+    sqrt(L / g), gave that step one interval of two Runge-Kutta steps: the root missed the
+    walk by 3e-3 and failed verification.  Where the interval maps' own error estimate can
+    explain a miss, their steps are doubled until it cannot; the gait is then the walk's (its
+    step period to 1e-9), and the command says, as `simulate` does, that its trailing foot
+    would be driven into the slope at heel strike (exit 1)."""
+    path = tmp_path / "hip_heavy_legs.toml"
+    path.write_text("slope_deg = 3\nhip_mass = 10.0\n[leg]\nmass = 5.0\nlength = 1.0\ncom_from_ankle = 0.99\n")
+    problem = load(path)
+    gait = solve(problem)
+    assert gait.converged and gait.walked and gait.period == 1 and gait.stable
+    assert gait.integration_error < 1e-9 and gait.verification_error < 1e-8
+    assert all(ph.rk_steps >= 16 for step in gait.plan for ph in step.phases)
+    settled = simulate(problem, gait.state0, 30).steps[-1]
+    assert settled.step_period == pytest.approx(gait.steps[0].step_period, abs=1e-9)
+    assert not gait.ground_contact.walkable
+    assert main(["solve", str(path)]) == 1
+    captured = capsys.readouterr()
+    assert "the walker settles into a period-1 gait" in captured.out
+    assert "no walk of the model: just after a heel strike the trailing foot moves into the slope" in captured.err
