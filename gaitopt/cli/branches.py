@@ -32,11 +32,10 @@ from gaitopt.continuation.gaits import continue_gait
 from gaitopt.continuation.judging import judge_branches
 from gaitopt.continuation.orbit_diagram import orbit_diagram_rows
 from gaitopt.continuation.parameters import continuation_parameter, refused_value
+from gaitopt.continuation.restart import continue_from, restart
 from gaitopt.continuation.saved import (
-    continue_from,
     load_result,
     problem_difference,
-    restart,
     saved_words,
 )
 from gaitopt.model.key_paths import differing_keys
@@ -292,6 +291,10 @@ def _saved_start(args, problem, gait) -> Gait:
         raise UsageError(f"--start {args.start_gait}: {saved_words(gait)}, not a gait{restart}")
     parameter = continuation_parameter(problem, args.param)
     value = parameter.value(gait.problem)
+    fixed = [text for text in args.set or [] if text.partition("=")[0].strip() == args.param]
+    if fixed:   # it would be ignored: the saved gait's own value is the start
+        raise UsageError(f"--set {fixed[0]}: a continuation from --start starts at its gait's {args.param} "
+                         f"({value:.10g}); leave it out")
     if args.start is not None and not math.isclose(value, args.start, rel_tol=1e-9, abs_tol=1e-12):
         raise UsageError(f"--start {args.start_gait}: the gait is at {args.param} = {value:.10g}, not --from "
                          f"{args.start:g}")
@@ -383,6 +386,9 @@ def cmd_orbit_diagram(args) -> int:
     csv_path = output_file(args.csv, "--csv", (".csv",))
     plot = figure_file(args.plot)
     problem = load_problem(args)
+    if args.start == args.stop:
+        raise UsageError(f"--from {args.start:g} --to {args.stop:g}: the range is empty")
+    check_range(problem, args.param, {"--from": args.start, "--to": args.stop})
     values = np.linspace(args.start, args.stop, args.points)
     rows, interrupted = [], False
     bar = progress_bar(not (args.json or args.quiet), total=len(values), unit=" values")

@@ -1,7 +1,7 @@
 """Saved results read back: `load_result` rebuilds a `Gait` or a `Branch` from the
-JSON that `solve --json`, `continue --json`, `Gait.save` and `Branch.save` write,
-and `restart` continues from a labelled point of a saved branch
-(docs/problem-files.md, "Saved results").
+JSON that `solve --json`, `continue --json`, `Gait.save` and `Branch.save` write
+(docs/problem-files.md, "Saved results"); `continuation.restart` continues from a
+labelled point of a saved branch.
 
 A file is not trusted: a gait is rebuilt from the problem file's table saved in it,
 the shooting system of its saved phase plan and its saved unknowns z, polished by
@@ -26,7 +26,6 @@ import numpy as np
 from gaitopt.base.plain import PlainDataError, from_plain
 from gaitopt.continuation.bordered import Condition
 from gaitopt.continuation.branch import (
-    STOPPING,
     Branch,
     BranchEnd,
     BranchPoint,
@@ -36,10 +35,8 @@ from gaitopt.continuation.branch import (
     SpecialPoint,
 )
 from gaitopt.continuation.curve_result import CURVE_KINDS, CurvePoint, SpecialCurve
-from gaitopt.continuation.gaits import Continuation
 from gaitopt.continuation.parameter_pair import ParameterPair
 from gaitopt.continuation.parameters import continuation_parameter
-from gaitopt.continuation.period_doubling import switch_period_doubling
 from gaitopt.continuation.saved_descriptors import descriptor_mismatch, saved_mismatch
 from gaitopt.hybrid.steps import Step
 from gaitopt.model.keys import ContactModel, ProblemError
@@ -50,9 +47,7 @@ from gaitopt.periodic.orbit import system_for
 from gaitopt.periodic.pivot_gaits import solve_pivot_gait
 from gaitopt.periodic.settings import (
     GaitError,
-    NoGaitError,
     OrbitSettings,
-    check_continuous,
 )
 from gaitopt.periodic.shooting import StepPlan, parameter_vector
 
@@ -406,102 +401,3 @@ def problem_difference(a, b, rel: float = 1e-12, where: str = "") -> str | None:
         same = np.shape(a) == np.shape(b) and bool(np.allclose(a, b, rtol=rel, atol=rel))
         return None if same else f"{where} = {a!r} against {b!r}"
     return None if a == b else differs()
-
-
-def restart(branch: Branch, point: str, target: float, parameter: str | None = None,
-            settings: ContinuationSettings | None = None, orbit: OrbitSettings | None = None,
-            on_point=None) -> Branch:
-    """Continue from the point `point` of a (saved) branch towards `parameter` = target
-    (`Branch.point_at` names points: PD1, F1, 1.1:12).  The point's gait is rebuilt and
-    verified first.  At a period doubling (or the period limit met there) the new
-    branch is the period-doubled one (switched onto on the side of `target`); anywhere
-    else the branch through the point.  `parameter` defaults to the branch's; the
-    settings to those saved with it.
-
-    The restarted branch is named as in the saved file (`restart_name`), and its tags
-    number on after the saved file's (PD4 after PD1-PD3), so the two never share one."""
-    owner, start, special = branch.point_at(point)
-    limit = special is not None and special.kind in STOPPING
-    index = next((i for i, p in enumerate(owner.points) if p is start), 0)
-    # Beyond a physical limit the orbit is no walk of the model: a restart goes back only.
-    if limit and (parameter or branch.parameter) == branch.parameter and index > 0 and \
-            np.sign(target - start.parameter) == np.sign(start.parameter - owner.points[index - 1].parameter):
-        raise GaitError(f"--to {target:g}: beyond {point} ({special.kind.value} at {branch.parameter} = "
-                        f"{start.parameter:.8g}) the orbit is no walk of the model; restart the other way")
-    try:
-        gait = rebuild(start.gait, f"point {point}")
-    except SavedResultError as error:
-        if not limit:
-            raise
-        raise SavedResultError(f"{error}; {point} lies on its limit ({special.kind.value}), where the simulation "
-                               f"need not verify it: restart from the point before it, {owner.name}:"
-                               f"{max(index - 1, 0)}") from None
-    key = parameter or branch.parameter
-    if key != branch.parameter:
-        base = gait.problem
-    elif isinstance(branch, SpecialCurve) and branch.pair is not None:
-        # KEY1 moves along a curve of special points: the branch in KEY2 keeps the point's KEY1 (an
-        # outside trial: from EP1 at 4.4264 deg the branch went on at the curve's first, 4.3909 deg)
-        base = branch.pair.first.problem_at(branch.pair.base, start.first)
-    else:
-        base = branch.points[0].gait.problem   # the branch's own base (a ratio's legs as they started)
-    param = continuation_parameter(base, key)
-    value = param.value(gait.problem)
-    if target == value:
-        raise GaitError(f"--to {target:g}: the point {point} is at {key} = {value:g} already")
-    settings = settings or branch.settings or ContinuationSettings()
-    orbit = orbit or gait.settings or OrbitSettings()
-    if doubles(special):
-        if 2 * gait.period > settings.max_period:
-            raise GaitError(f"{point}: the period-doubled branch has period {2 * gait.period}, beyond the "
-                            f"maximum period {settings.max_period} (raise it: --max-period)")
-        scale = max(abs(target - value), 1e-6)   # the continuation's own scale of the range
-        doubled = switch_period_doubling(gait, param, base, float(np.sign(target - value)), scale, orbit)
-        if doubled is None:
-            raise NoGaitError(f"no period-{2 * gait.period} gait next to {point} ({key} = {value:.8g}) towards "
-                              f"{key} = {target:g}: the period-{gait.period} gait does not lose its stability "
-                              "that way, or the switch did not converge")
-        if np.sign(param.value(doubled.problem) - value) != np.sign(target - value):
-            raise NoGaitError(f"no period-{2 * gait.period} gait next to {point} ({key} = {value:.8g}) towards "
-                              f"{key} = {target:g}: the one born there lies the other way (give --to "
-                              f"{'above' if target < value else 'below'} {value:.8g})")
-        gait = doubled
-    counts = branch.tag_counts()
-    restarted = Continuation(base, param, gait, target, settings, orbit, on_point).run(
-        restart_name(owner, special))
-    restarted.settings, restarted.tag_start = settings, counts
-    restarted.tags()
-    return restarted
-
-
-def doubles(special: SpecialPoint | None) -> bool:
-    """A restart from `special` follows the period-doubled branch: a period doubling,
-    or the period limit that stopped the switch at one."""
-    return special is not None and special.kind in (SpecialKind.PERIOD_DOUBLING, SpecialKind.PERIOD_LIMIT)
-
-
-def restart_name(owner: Branch, special: SpecialPoint | None) -> str:
-    """The name of a branch restarted from a point of `owner`: the saved file's name of
-    the branch it follows.  Through the point: `owner`'s own (1, 1.1); at a period
-    doubling: the branch switched onto there (1.1 for PD1 on branch 1), or the next
-    child's name if none was (1.2 when 1.1 exists; 1.1.1 for PL1 on branch 1.1)."""
-    if not doubles(special):
-        return owner.name
-    same = [s for s in owner.special if s.point is special.point and s.child is not None]
-    if same:
-        return same[0].child.name
-    return f"{owner.name}.{len(owner.children) + 1}"
-
-
-def continue_from(gait: Gait, parameter: str, target: float, settings: ContinuationSettings | None = None,
-                  orbit: OrbitSettings | None = None, on_point=None, base: Problem | None = None) -> Branch:
-    """Continue a (saved) gait in `parameter` towards `target`, as `continue_gait` does
-    from the gait it solves; `base` is the problem whose `parameter` is moved (the
-    gait's own by default)."""
-    base = base or gait.problem
-    check_continuous(base, "continuation")
-    settings = settings or ContinuationSettings()
-    branch = Continuation(base, continuation_parameter(base, parameter), gait, target, settings,
-                          orbit or gait.settings or OrbitSettings(), on_point).run()
-    branch.settings = settings
-    return branch

@@ -67,8 +67,9 @@ def solve_from_guess(problem: Problem, guess: Guess, settings: OrbitSettings, de
                                                 and not deflate):
         report = system.ipopt(guess.z, p, settings.tol, min_heel_strike_gap(problem, settings.simulation))
     gait = describe(problem, system, report, settings, time.perf_counter() - started)
-    while gait.status == VERIFICATION_FAILED and math.isfinite(gait.verification_error) and \
-            system.integration_error_value(report.z, p) > COARSE_MESH * settings.verify_tol:
+    refining = False
+    while gait.status == VERIFICATION_FAILED and coarse_mesh(system.integration_error_value(report.z, p),
+                                                           gait.verification_error, settings, refining):
         # The mesh is chosen in the pendulum time sqrt(L / g); a leg whose centre of mass is near
         # the hip swings far faster (an outside trial: 20 rad/s, a step of 0.12 s on one interval
         # of two Runge-Kutta steps, its root 3e-3 from the walk the simulation repeats to 4e-12).
@@ -77,15 +78,28 @@ def solve_from_guess(problem: Problem, guess: Guess, settings: OrbitSettings, de
         finer = finer_plan(system.plan, system.plan)
         if finer is None:
             break
-        system = system_for(problem, finer, settings)
+        system, refining = system_for(problem, finer, settings), True
         report = system.newton(report.z, p, settings.tol, settings.max_iter, deflate)
         gait = describe(problem, system, report, settings, time.perf_counter() - started)
     return gait
 
 
-COARSE_MESH = 0.1
-"""A root the simulation misses is solved again on a finer mesh while the interval maps'
-error estimate exceeds this fraction of verify_tol (`solve_from_guess`)."""
+COARSE_MESH = (100.0, 0.1)
+"""A root the simulation misses is solved again on a finer mesh when the interval maps'
+error estimate exceeds 100 verify_tol (a mesh far too coarse for the motion), and again
+while it exceeds a tenth of verify_tol and of the miss (`coarse_mesh`)."""
+
+
+def coarse_mesh(estimate: float, miss: float, settings: OrbitSettings, refining: bool = False) -> bool:
+    """Whether the interval maps' error estimate shows a mesh too coarse for the root the
+    simulation missed: far beyond verify_tol to start refining (an ordinary mesh's estimate is
+    1e-11 to 1e-8, and its roots keep it: the search tries other guesses), then while it can
+    explain the miss, beyond a tenth of verify_tol and of the miss itself (a root that is no
+    gait misses by far more than its mesh's error)."""
+    start, explains = COARSE_MESH
+    if not math.isfinite(miss) or (not refining and estimate <= start * settings.verify_tol):
+        return False
+    return estimate > explains * max(settings.verify_tol, miss)
 
 
 def system_for(problem: Problem, plan: tuple[StepPlan, ...], settings: OrbitSettings) -> ShootingSystem:

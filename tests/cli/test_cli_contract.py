@@ -711,6 +711,24 @@ def test_a_range_end_a_ratio_cannot_take_names_the_ratio_and_the_key_it_sets(cap
                  "--to", "mass_ratio=-1", "--kind", "period-doubling"]) == 2
     assert one_error_line(capsys.readouterr().err) == ("gaitopt: error: --to: mass_ratio = -1 sets key 'hip_mass' "
                                                        "= -5.0: must be a number > 0 (kg)")
+    # orbit-diagram names the option too, and refuses an empty range as continue2 does (an outside trial:
+    # the problem file was blamed, and --from 4 --to 4 ran the same value three times)
+    assert main(["orbit-diagram", "goswami", "--param", "slope_deg", "--from", "4", "--to", "50"]) == 2
+    assert one_error_line(capsys.readouterr().err).startswith("gaitopt: error: --to 50: key 'slope_deg' = 50.0:")
+    assert main(["orbit-diagram", "goswami", "--param", "slope_deg", "--from", "4", "--to", "4", "--points", "3"]) == 2
+    assert one_error_line(capsys.readouterr().err) == "gaitopt: error: --from 4 --to 4: the range is empty"
+
+
+def test_a_set_of_the_continued_key_beside_a_saved_start_is_refused(tmp_path, capsys):
+    """An outside trial: `continue goswami --param slope_deg --start gait.json --set slope_deg=3.5`
+    ran from the gait's 3 deg and said nothing of the 3.5."""
+    saved = tmp_path / "gait.json"
+    assert main(["solve", "goswami", "--json"]) == 0
+    saved.write_text(capsys.readouterr().out)
+    assert main(["continue", "goswami", "--param", "slope_deg", "--start", str(saved), "--set", "slope_deg=3.5",
+                 "--to", "4"]) == 2
+    assert one_error_line(capsys.readouterr().err) == ("gaitopt: error: --set slope_deg=3.5: a continuation from "
+                                                       "--start starts at its gait's slope_deg (3); leave it out")
 
 
 @pytest.mark.parametrize("argv, words", [

@@ -26,13 +26,12 @@ import gaitopt
 from gaitopt.base.plain import PlainDataError, from_plain, to_plain
 from gaitopt.continuation.branch import BranchEnd, ContinuationSettings, SpecialKind
 from gaitopt.continuation.gaits import continue_gait
+from gaitopt.continuation.restart import continue_from, restart
 from gaitopt.continuation.saved import (
     SavedResultError,
-    continue_from,
     load_result,
     problem_difference,
     rebuild,
-    restart,
     result_from_dict,
 )
 from gaitopt.hybrid.steps import SimulationSettings

@@ -428,7 +428,7 @@ def test_a_restart_from_a_curve_point_keeps_that_points_first_parameter(pd_curve
     another walker's, and the period doubling it reported was 4.3909 deg's, at mass ratio 2.
     Restarted from a curve point, the branch keeps that point's slope, and starts on the
     doubling the point is."""
-    from gaitopt.continuation.saved import restart
+    from gaitopt.continuation.restart import restart
 
     again = load_result(pd_curve.save(tmp_path / "pd.json"))
     end = again.tags()["EP1"].point
