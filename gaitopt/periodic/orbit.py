@@ -84,10 +84,11 @@ def solve_from_guess(problem: Problem, guess: Guess, settings: OrbitSettings, de
     return gait
 
 
-COARSE_MESH = (100.0, 0.1)
+COARSE_MESH_START = 100.0
 """A root the simulation misses is solved again on a finer mesh when the interval maps'
-error estimate exceeds 100 verify_tol (a mesh far too coarse for the motion), and again
-while it exceeds a tenth of verify_tol and of the miss (`coarse_mesh`)."""
+error estimate exceeds this many verify_tol (a mesh far too coarse for the motion) ..."""
+COARSE_MESH_EXPLAINS = 0.1
+"""... and again while the estimate exceeds this fraction of verify_tol and of the miss."""
 
 
 def coarse_mesh(estimate: float, miss: float, settings: OrbitSettings, refining: bool = False) -> bool:
@@ -96,10 +97,9 @@ def coarse_mesh(estimate: float, miss: float, settings: OrbitSettings, refining:
     1e-11 to 1e-8, and its roots keep it: the search tries other guesses), then while it can
     explain the miss, beyond a tenth of verify_tol and of the miss itself (a root that is no
     gait misses by far more than its mesh's error)."""
-    start, explains = COARSE_MESH
-    if not math.isfinite(miss) or (not refining and estimate <= start * settings.verify_tol):
+    if not math.isfinite(miss) or (not refining and estimate <= COARSE_MESH_START * settings.verify_tol):
         return False
-    return estimate > explains * max(settings.verify_tol, miss)
+    return estimate > COARSE_MESH_EXPLAINS * max(settings.verify_tol, miss)
 
 
 def system_for(problem: Problem, plan: tuple[StepPlan, ...], settings: OrbitSettings) -> ShootingSystem:
@@ -381,7 +381,7 @@ def same_structure(gait: Gait, problem: Problem) -> bool:
     model, legs that allow its period), so that its unknowns can start `problem`'s solve: the
     plan's phases are the gait's feet's (a point foot has no heel or toe phase), and another
     structure's equations from them are no gait's."""
-    if gait.system is None or (not problem.identical_legs and gait.period % 2):
+    if gait.system is None or not problem.model.continuous or (not problem.identical_legs and gait.period % 2):
         return False
     system = system_for(problem, gait.system.plan, OrbitSettings())
     return (system.structures, system.contact, system.n_params) == (gait.system.structures, gait.system.contact,
