@@ -21,7 +21,8 @@ GOSWAMI = gaitopt.load("goswami")
 
 
 @functools.cache
-def GOSWAMI_GAIT():
+def goswami_gait():
+    """The Goswami gait, solved once for the cases that need a gait (not at collection)."""
     return gaitopt.solve(GOSWAMI)
 
 
@@ -70,12 +71,12 @@ def GOSWAMI_GAIT():
                                                                    "walker's legs are identical and its gait has 1 step"),
     (lambda: gaitopt.solve(GOSWAMI).save(Path(__file__).parent), gaitopt.OutputError, "is a folder, not a file"),
     # a second trial of the Python API: raw TypeErrors, AttributeErrors and matplotlib's own words
-    (lambda: gaitopt.animate(GOSWAMI_GAIT(), "walk.gif", fps="10"), ValueError, "fps = '10': must be a finite number > 0"),
-    (lambda: gaitopt.animate(GOSWAMI_GAIT(), "walk.gif", dpi=0), ValueError, "dpi = 0: must be a finite number > 0"),
-    (lambda: gaitopt.animate(GOSWAMI_GAIT(), "walk.gif", steps=1.5), ValueError, "steps = 1.5: must be a whole number"),
+    (lambda: gaitopt.animate(goswami_gait(), "walk.gif", fps="10"), ValueError, "fps = '10': must be a finite number > 0"),
+    (lambda: gaitopt.animate(goswami_gait(), "walk.gif", dpi=0), ValueError, "dpi = 0: must be a finite number > 0"),
+    (lambda: gaitopt.animate(goswami_gait(), "walk.gif", steps=1.5), ValueError, "steps = 1.5: must be a whole number"),
     (lambda: phase_plane(GOSWAMI), TypeError, "phase_plane(gait): the gait must be a gaitopt Gait, not Problem"),
-    (lambda: branch_figure(GOSWAMI_GAIT()), TypeError, "branch_figure: the branch must be a gaitopt Branch"),
-    (lambda: asymmetry_figure([("own foot", GOSWAMI_GAIT())]), TypeError, "each case is a (name, Asymmetry) pair"),
+    (lambda: branch_figure(goswami_gait()), TypeError, "branch_figure: the branch must be a gaitopt Branch"),
+    (lambda: asymmetry_figure([("own foot", goswami_gait())]), TypeError, "each case is a (name, Asymmetry) pair"),
     (lambda: gaitopt.optimize(gaitopt.load("goswami", {"slope_deg": 0}), sped=0.6), TypeError,
      "optimize() got unexpected keyword argument(s) 'sped'; the options of PoweredSettings are actuators"),
     (lambda: gaitopt.load("amputee_mid").with_foot("point", leg="prosthetic"), TypeError,
@@ -90,7 +91,7 @@ def GOSWAMI_GAIT():
      "this problem has no [person]"),
     (lambda: gaitopt.continue_gait(gaitopt.load("amputee_mid"), "legs.prosthetic.prosthesis_mas", 1.2, 2.0),
      gaitopt.ProblemError, "(did you mean 'legs.prosthetic.prosthesis_mass'?) (numeric keys: foot.gain"),
-    (lambda: gaitopt.solve_near(GOSWAMI_GAIT(), gaitopt.load("rollover_gain08")), GaitError,
+    (lambda: gaitopt.solve_near(goswami_gait(), gaitopt.load("rollover_gain08")), GaitError,
      "has another structure (feet or contact model) than the gait's problem"),
 ])
 def test_a_wrong_argument_is_named(call, error, fragment):
