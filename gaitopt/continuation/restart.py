@@ -6,22 +6,28 @@ curve of special points (`continue --restart BRANCH.json --point PD1`), and
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from gaitopt.continuation.branch import (
     STOPPING,
     Branch,
     ContinuationSettings,
+    SpecialAction,
     SpecialKind,
     SpecialPoint,
 )
 from gaitopt.continuation.curve_result import SpecialCurve
 from gaitopt.continuation.gaits import Continuation
+from gaitopt.continuation.multiplier_events import doubles_its_half
 from gaitopt.continuation.parameters import continuation_parameter
 from gaitopt.continuation.period_doubling import switch_period_doubling
 from gaitopt.continuation.saved import SavedResultError, rebuild
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.gait import Gait
+from gaitopt.periodic.guesses import guess_from_steps
+from gaitopt.periodic.orbit import solve_from_guess
 from gaitopt.periodic.settings import (
     GaitError,
     NoGaitError,
@@ -73,7 +79,14 @@ def restart(branch: Branch, point: str, target: float, parameter: str | None = N
         raise GaitError(f"--to {target:g}: the point {point} is at {key} = {value:g} already")
     settings = settings or branch.settings or ContinuationSettings()
     orbit = orbit or gait.settings or OrbitSettings()
-    if doubles(special):
+    name = restart_name(owner, special)
+    halved = ends_where_born(special, gait, orbit)
+    if halved is not None:
+        # The 2K-step branch ended where it is born, at a period doubling of the K-step gait: the
+        # restart follows that gait through it, as the branch's end advises (an outside trial: it
+        # tried to double the 2K-step gait and found no period-4K gait).
+        gait, name = halved, owner.name.rpartition(".")[0] or owner.name
+    elif doubles(special):
         if 2 * gait.period > settings.max_period:
             raise GaitError(f"{point}: the period-doubled branch has period {2 * gait.period}, beyond the "
                             f"maximum period {settings.max_period} (raise it: --max-period)")
@@ -89,11 +102,21 @@ def restart(branch: Branch, point: str, target: float, parameter: str | None = N
                               f"{'above' if target < value else 'below'} {value:.8g})")
         gait = doubled
     counts = branch.tag_counts()
-    restarted = Continuation(base, param, gait, target, settings, orbit, on_point).run(
-        restart_name(owner, special))
+    restarted = Continuation(base, param, gait, target, settings, orbit, on_point).run(name)
     restarted.settings, restarted.tag_start = settings, counts
     restarted.tags()
     return restarted
+
+
+def ends_where_born(special: SpecialPoint | None, gait: Gait, orbit: OrbitSettings) -> Gait | None:
+    """The K-step gait that `gait` (2K steps, at the period doubling that ended its branch)
+    doubles, solved from its first K steps; None elsewhere (`doubles_its_half`)."""
+    if not (doubles(special) and special.action is SpecialAction.STOPS and doubles_its_half(gait, orbit)):
+        return None
+    half = gait.period // 2
+    single = solve_from_guess(gait.problem, guess_from_steps(gait.problem, list(gait.steps[:half]), orbit),
+                              replace(orbit, period=half, attractor=None))
+    return single if single.converged else None
 
 
 def doubles(special: SpecialPoint | None) -> bool:

@@ -24,7 +24,12 @@ from hypothesis import strategies as st
 
 import gaitopt
 from gaitopt.base.plain import PlainDataError, from_plain, to_plain
-from gaitopt.continuation.branch import BranchEnd, ContinuationSettings, SpecialKind
+from gaitopt.continuation.branch import (
+    BranchEnd,
+    ContinuationSettings,
+    SpecialAction,
+    SpecialKind,
+)
 from gaitopt.continuation.gaits import continue_gait
 from gaitopt.continuation.restart import continue_from, restart
 from gaitopt.continuation.saved import (
@@ -35,6 +40,7 @@ from gaitopt.continuation.saved import (
     result_from_dict,
 )
 from gaitopt.hybrid.steps import SimulationSettings
+from gaitopt.model.problem import from_dict
 from gaitopt.periodic.orbit import solve, solve_near
 from gaitopt.periodic.settings import GaitChoice, GaitError, OrbitSettings, SolveMethod
 
@@ -370,3 +376,24 @@ def test_a_restart_from_a_physical_limit_goes_back_only():
     back = restart(branch, "TC1", 12.1)
     assert back.end is BranchEnd.RANGE_COVERED and back.points[0].parameter == pytest.approx(stop.parameter)
     assert not [s for s in back.special if s.kind is SpecialKind.TRAILING_CONTACT]
+
+
+def test_a_restart_from_the_doubling_that_ends_a_doubled_branch_follows_the_gait_it_doubles(tmp_path):
+    """An outside trial: big arc feet (radius 0.9 m), continued down in the radius, walk a
+    period-2 gait whose branch ends at PD1 (radius 0.7693), where it meets the period-1 gait it
+    doubles, and the branch's end says to continue that gait with period 1.  A restart from
+    PD1 tried to double the period-2 gait ("no period-4 gait next to PD1") and `--period 1` is
+    refused with --restart; it follows the period-1 gait through PD1 now, the gait a direct
+    solve gives there."""
+    problem = from_dict({"name": "big arc", "slope_deg": 2.0, "hip_mass": 10.0,
+                         "leg": {"mass": 5.0, "length": 1.0, "com_from_ankle": 0.5,
+                                 "foot": {"kind": "arc", "radius": 0.9, "hindfoot_arc": 0.1, "forefoot_arc": 0.2}}})
+    branch = load_result(continue_gait(problem, "leg.foot.radius", 0.9, 0.6).save(tmp_path / "arc.json"))
+    end = branch.tags()["PD1"]
+    assert branch.period == 2 and end.action is SpecialAction.STOPS and "continue it with period 1" in end.label
+    single = restart(branch, "PD1", 0.6)
+    assert single.period == 1 and single.points[0].parameter == pytest.approx(end.parameter, abs=1e-12)
+    assert np.min(np.abs(np.asarray(single.points[0].gait.floquet_multipliers) + 1)) < 1e-6
+    far = single.points[-1]
+    direct = solve(far.gait.problem, OrbitSettings(period=1, attractor=None))
+    assert np.max(np.abs(direct.state0 - far.gait.state0)) < 1e-9
