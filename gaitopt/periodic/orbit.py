@@ -81,6 +81,20 @@ def solve_from_guess(problem: Problem, guess: Guess, settings: OrbitSettings, de
         system, refining = system_for(problem, finer, settings), True
         report = system.newton(report.z, p, settings.tol, settings.max_iter, deflate)
         gait = describe(problem, system, report, settings, time.perf_counter() - started)
+    while gait.converged and gait.integration_error > settings.verify_tol:
+        # Verified step by step, but on maps less accurate than verify_tol: the fixed point's own
+        # error is that of the steps amplified by the return map's conditioning (an outside trial:
+        # unequal legs swinging fast, estimate 1.1e-8, state0 4e-7 from the walk the simulation
+        # settles to).  A finer mesh is kept if it verifies with a smaller estimate.
+        finer = finer_plan(system.plan, system.plan)
+        if finer is None:
+            break
+        finer_system = system_for(problem, finer, settings)
+        again = finer_system.newton(report.z, p, settings.tol, settings.max_iter, deflate)
+        refined = describe(problem, finer_system, again, settings, time.perf_counter() - started)
+        if not (refined.converged and refined.integration_error < gait.integration_error):
+            break
+        system, report, gait = finer_system, again, refined
     return gait
 
 

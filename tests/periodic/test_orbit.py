@@ -479,3 +479,22 @@ def test_a_leg_swinging_faster_than_the_pendulum_time_gets_a_finer_mesh(tmp_path
     captured = capsys.readouterr()
     assert "the walker settles into a period-1 gait" in captured.out
     assert "no walk of the model: just after a heel strike the trailing foot moves into the slope" in captured.err
+
+
+def test_a_verified_gait_on_maps_less_accurate_than_verify_tol_is_solved_on_a_finer_mesh():
+    """An outside trial: unequal legs, one with its centre of mass at 0.98 of its length (it
+    swings fast): the stride passed the step-by-step verification (3.3e-9) on interval maps
+    whose error estimate was 1.1e-8, and its state0 lay 4e-7 from the walk the simulation
+    settles to from it (the steps' error amplified by the return map's conditioning).  Such a
+    gait is solved again on finer meshes while that makes the estimate smaller; the walk from
+    state0 now stays within verify_tol of it."""
+    problem = from_dict({"name": "one leg's centre of mass near the hip", "slope_deg": 3.0, "hip_mass": 10.0,
+                         "legs": {"a": {"mass": 5.0, "length": 1.0, "com_from_ankle": 0.5},
+                                  "b": {"mass": 5.0, "length": 1.0, "com_from_ankle": 0.98}}})
+    gait = solve(problem)
+    assert gait.converged and gait.period == 2 and gait.stable
+    assert gait.integration_error < 1e-8
+    run = simulate(problem, gait.state0, 2 * 100, stance=gait.stance0)
+    assert len(run.steps) == 200
+    settled = np.array(run.steps[-1].state_after)
+    assert np.max(np.abs(settled - gait.state0)) < 1e-8
