@@ -50,18 +50,24 @@ def crossing_words(unstable: Gait) -> str:
 
 def doubles_its_half(gait: Gait, orbit: OrbitSettings) -> bool:
     """Is this gait of an even period 2K, at a turn of its branch, the K-step gait at its
-    period doubling (where the 2K-step branch is born, and turns back as its own copy)?
-    Its halves nearly agree, and the K-step gait solved from its first half is there and
-    has a multiplier at -1."""
+    period doubling (where the 2K-step branch is born, and turns back as its own copy)?"""
+    return the_half_it_doubles(gait, orbit) is not None
+
+
+def the_half_it_doubles(gait: Gait, orbit: OrbitSettings) -> Gait | None:
+    """The K-step gait that this 2K-step gait is at its period doubling, or None: its halves
+    nearly agree, and the K-step gait solved from its first half is there and has a
+    multiplier at -1."""
     half = gait.period // 2
     # A K-step gait of different legs has K even (its legs alternate); identical legs any K.
     if gait.period % 2 or not gait.steps or (half % 2 and not gait.problem.identical_legs):
-        return False
+        return None
     first, second = gait.steps[:half], gait.steps[half:]
     if any(np.max(np.abs(np.array(a.state_start) - np.array(b.state_start))) > HALVES_NEAR
            for a, b in zip(first, second)):
-        return False
+        return None
     guess = guess_from_steps(gait.problem, list(first), orbit)
     single = solve_from_guess(gait.problem, guess, replace(orbit, period=half, attractor=None))
-    return (single.converged and np.max(np.abs(np.asarray(single.state0) - gait.state0)) < HALVES_NEAR
-            and min(abs(m + 1) for m in single.floquet_multipliers) < 1e-4)
+    there = (single.converged and np.max(np.abs(np.asarray(single.state0) - gait.state0)) < HALVES_NEAR
+             and min(abs(m + 1) for m in single.floquet_multipliers) < 1e-4)
+    return single if there else None

@@ -6,8 +6,6 @@ curve of special points (`continue --restart BRANCH.json --point PD1`), and
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 
 from gaitopt.continuation.branch import (
@@ -20,14 +18,12 @@ from gaitopt.continuation.branch import (
 )
 from gaitopt.continuation.curve_result import SpecialCurve
 from gaitopt.continuation.gaits import Continuation
-from gaitopt.continuation.multiplier_events import doubles_its_half
+from gaitopt.continuation.multiplier_events import the_half_it_doubles
 from gaitopt.continuation.parameters import continuation_parameter
 from gaitopt.continuation.period_doubling import switch_period_doubling
 from gaitopt.continuation.saved import SavedResultError, rebuild
 from gaitopt.model.problem import Problem
 from gaitopt.periodic.gait import Gait
-from gaitopt.periodic.guesses import guess_from_steps
-from gaitopt.periodic.orbit import solve_from_guess
 from gaitopt.periodic.settings import (
     GaitError,
     NoGaitError,
@@ -110,13 +106,10 @@ def restart(branch: Branch, point: str, target: float, parameter: str | None = N
 
 def ends_where_born(special: SpecialPoint | None, gait: Gait, orbit: OrbitSettings) -> Gait | None:
     """The K-step gait that `gait` (2K steps, at the period doubling that ended its branch)
-    doubles, solved from its first K steps; None elsewhere (`doubles_its_half`)."""
-    if not (doubles(special) and special.action is SpecialAction.STOPS and doubles_its_half(gait, orbit)):
+    doubles; None elsewhere (`the_half_it_doubles`)."""
+    if not (doubles(special) and special.action is SpecialAction.STOPS):
         return None
-    half = gait.period // 2
-    single = solve_from_guess(gait.problem, guess_from_steps(gait.problem, list(gait.steps[:half]), orbit),
-                              replace(orbit, period=half, attractor=None))
-    return single if single.converged else None
+    return the_half_it_doubles(gait, orbit)
 
 
 def doubles(special: SpecialPoint | None) -> bool:

@@ -67,34 +67,47 @@ def solve_from_guess(problem: Problem, guess: Guess, settings: OrbitSettings, de
                                                 and not deflate):
         report = system.ipopt(guess.z, p, settings.tol, min_heel_strike_gap(problem, settings.simulation))
     gait = describe(problem, system, report, settings, time.perf_counter() - started)
+    return on_a_fine_enough_mesh(problem, system, report, gait, settings, deflate, started)
+
+
+def on_a_fine_enough_mesh(problem: Problem, system: ShootingSystem, report, gait: Gait, settings: OrbitSettings,
+                          deflate=(), started: float | None = None) -> Gait:
+    """`gait` (solved on `system` by `report`), or the same root solved again on meshes with the
+    Runge-Kutta steps doubled (the unknowns do not change; docs/theory/periodic-gaits.md):
+
+    * where the simulation misses the root and the interval maps' error estimate shows the mesh
+      too coarse for the motion (`coarse_mesh`): the mesh is chosen in the pendulum time
+      sqrt(L / g), and a leg whose centre of mass is near the hip swings far faster (an outside
+      trial: 20 rad/s, a step of 0.12 s on one interval of two Runge-Kutta steps, its root 3e-3
+      from the walk the simulation repeats to 4e-12);
+    * where the gait is verified step by step on maps less accurate than verify_tol, while a
+      finer mesh lowers the estimate: the fixed point's own error is the steps' amplified by
+      the return map's conditioning (unequal legs swinging fast: estimate 1.1e-8, state0 4e-7
+      from the walk the simulation settles to)."""
+    p = parameter_vector(problem)
+    started = time.perf_counter() if started is None else started
+
+    def finer(system, report):
+        """(system, report, gait) of the root solved again with its steps doubled, or None."""
+        plan = finer_plan(system.plan, system.plan)
+        if plan is None:
+            return None
+        system = system_for(problem, plan, settings)
+        report = system.newton(report.z, p, settings.tol, settings.max_iter, deflate)
+        return system, report, describe(problem, system, report, settings, time.perf_counter() - started)
+
     refining = False
     while gait.status == VERIFICATION_FAILED and coarse_mesh(system.integration_error_value(report.z, p),
                                                            gait.verification_error, settings, refining):
-        # The mesh is chosen in the pendulum time sqrt(L / g); a leg whose centre of mass is near
-        # the hip swings far faster (an outside trial: 20 rad/s, a step of 0.12 s on one interval
-        # of two Runge-Kutta steps, its root 3e-3 from the walk the simulation repeats to 4e-12).
-        # Where the interval maps' own error estimate can explain the miss, their steps are
-        # doubled and the root solved again from the last (the unknowns do not change).
-        finer = finer_plan(system.plan, system.plan)
-        if finer is None:
+        again = finer(system, report)
+        if again is None:
             break
-        system, refining = system_for(problem, finer, settings), True
-        report = system.newton(report.z, p, settings.tol, settings.max_iter, deflate)
-        gait = describe(problem, system, report, settings, time.perf_counter() - started)
+        (system, report, gait), refining = again, True
     while gait.converged and gait.integration_error > settings.verify_tol:
-        # Verified step by step, but on maps less accurate than verify_tol: the fixed point's own
-        # error is that of the steps amplified by the return map's conditioning (an outside trial:
-        # unequal legs swinging fast, estimate 1.1e-8, state0 4e-7 from the walk the simulation
-        # settles to).  A finer mesh is kept if it verifies with a smaller estimate.
-        finer = finer_plan(system.plan, system.plan)
-        if finer is None:
+        again = finer(system, report)
+        if again is None or not (again[2].converged and again[2].integration_error < gait.integration_error):
             break
-        finer_system = system_for(problem, finer, settings)
-        again = finer_system.newton(report.z, p, settings.tol, settings.max_iter, deflate)
-        refined = describe(problem, finer_system, again, settings, time.perf_counter() - started)
-        if not (refined.converged and refined.integration_error < gait.integration_error):
-            break
-        system, report, gait = finer_system, again, refined
+        system, report, gait = again
     return gait
 
 
